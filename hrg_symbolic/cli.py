@@ -1,0 +1,66 @@
+"""Command line ``hrg``: one sub-command per module ``hrg_symbolic.cli_<name>``.
+
+Each such module defines ``add_arguments(parser)`` and ``run(args) -> int``.
+Errors the user can fix (bad parameters, bad files) are raised as
+``UsageError`` (or ValueError/OSError) and printed as one line, exit status 2.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+__all__ = ["main", "UsageError"]
+
+COMMANDS = {
+    "audit": "audit the article claim by claim (the main job)",
+    "harmonics": "Fourier coefficients of the exact readout error",
+    "table": "exact harmonic coefficient tables to order N",
+    "verify": "check closed form and order-N tables against brute force",
+    "simulate": "simulate instrument recordings",
+    "fit": "fit the article's model to recordings",
+    "diagnose": "find, name and fit physics the article leaves out",
+    "bench": "blind benchmark of the mismatch finder",
+}
+
+
+class UsageError(Exception):
+    """A one-line, user-fixable error: printed without traceback, exit 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise UsageError(f"{self.prog}: {message}")
+
+
+def _build_parser(command: str | None):
+    parser = _Parser(prog="hrg", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for name, help_text in COMMANDS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        if name == command:  # import only the module that will run
+            importlib.import_module(f"hrg_symbolic.cli_{name}").add_arguments(p)
+    return parser
+
+
+def main(argv=None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    command = next((a for a in argv if not a.startswith("-")), None)
+    try:
+        parser = _build_parser(command if command in COMMANDS else None)
+        args = parser.parse_args(argv)
+        if not args.command:
+            parser.print_help()
+            return 2
+        module = importlib.import_module(f"hrg_symbolic.cli_{args.command}")
+        return int(module.run(args) or 0)
+    except (UsageError, ValueError, OSError, ArithmeticError) as exc:
+        print(f"hrg: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("hrg: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
