@@ -1,0 +1,48 @@
+"""``hrg diagnose PATH... [--json FILE] [--report DIR]``: find the left-out physics."""
+from __future__ import annotations
+
+import json
+import os
+
+
+def add_arguments(p):
+    p.add_argument("paths", nargs="+", metavar="PATH",
+                   help="recording files (CSV) or campaign directories")
+    p.add_argument("--json", metavar="FILE", help="write the diagnosis as JSON to FILE ('-' for stdout)")
+    p.add_argument("--report", metavar="DIR", help="write a Markdown report with plots to DIR")
+    p.add_argument("--no-channels", action="store_true",
+                   help="ignore raw channels As, Ac even when recorded")
+    p.add_argument("--quiet", action="store_true", help="no progress messages on stderr")
+
+
+def _refuse_input(path, inputs):
+    real = os.path.realpath(path)
+    if any(os.path.realpath(i) == real for i in inputs):
+        raise ValueError(f"{path}: is one of the input recordings; refusing to overwrite it")
+
+
+def run(args) -> int:
+    from .diagnose import diagnose
+    from .diagnose_report import write_report
+    from .recording import load_campaign
+
+    recordings = load_campaign(args.paths)
+    inputs = [str(r.path) for r in recordings]
+    if args.json and args.json != "-":
+        _refuse_input(args.json, inputs)
+    n = sum(len(r.t) for r in recordings)
+    result = diagnose(recordings, progress=not args.quiet and n > 200_000,
+                      use_channels=not args.no_channels)
+    doc = result.to_dict()
+    doc["warnings"] = [w for rec in recordings for w in getattr(rec, "warnings", [])]
+    if args.json == "-":
+        print(json.dumps(doc, indent=2))
+    else:
+        print(result.summary())
+        if args.json:
+            with open(args.json, "w", encoding="utf-8") as f:
+                json.dump(doc, f, indent=2)
+    if args.report:
+        path = write_report(result, args.report, inputs)
+        print(f"report: {path}")
+    return 0

@@ -1,0 +1,35 @@
+"""``hrg fit PATH... [--json]``: the article's model fitted to a campaign."""
+from __future__ import annotations
+
+import json
+
+
+def add_arguments(p):
+    p.add_argument("paths", nargs="+", metavar="PATH",
+                   help="recording files (CSV) or campaign directories")
+    p.add_argument("--json", action="store_true", help="print the fit as one JSON object")
+    p.add_argument("--no-channels", action="store_true",
+                   help="ignore raw channels As, Ac even when recorded")
+
+
+def run(args) -> int:
+    from .fit import fit_campaign
+    from .recording import load_campaign
+
+    recordings = load_campaign(args.paths)
+    result = fit_campaign(recordings, use_channels=not args.no_channels)
+    if args.json:
+        d = result.to_dict()
+        d["runs"] = [{"file": str(r.name), "table_rate": r.table_rate,
+                      "theta0": result.value(f"theta0[{j}]"),
+                      "rate": result.value(f"rate[{j}]"),
+                      "rate_stderr": result.stderr(f"rate[{j}]")}
+                     for j, r in enumerate(result.runs)]
+        d["warnings"] = [w for rec in recordings for w in getattr(rec, "warnings", [])]
+        print(json.dumps(d, indent=2))
+    else:
+        for rec in recordings:
+            for w in getattr(rec, "warnings", []):
+                print(f"warning: {w}")
+        print(result.report())
+    return 0

@@ -1,0 +1,79 @@
+"""Markdown report of a diagnosis, with the before/after plots (generated only)."""
+from __future__ import annotations
+
+import math
+import os
+
+from .diagnose import MISMATCH_SIGMA
+from .plots import write_diagnosis_plots
+
+__all__ = ["write_report", "report_markdown"]
+
+
+def _fmt(v, e=None):
+    if e is None or not math.isfinite(e):
+        return f"{v:.6g}"
+    return f"{v:.6g} ± {e:.2g}"
+
+
+def report_markdown(diagnosis, inputs=(), plots=None):
+    d = diagnosis.to_dict()
+    lines = ["# hrg diagnose report", "",
+             f"**Verdict: {d['verdict']}**", "",
+             "Inputs: " + ", ".join(f"`{os.path.basename(p)}`" for p in inputs), "",
+             f"Noise (white, from second differences of the residual): {d['noise_sigma']:.3e} rad "
+             "in the wave angle.", "",
+             "## Base fit: the article's model (exact all-order readout error)", "",
+             "| parameter | value |", "|---|---|"]
+    for k, v in d["base_fit"]["params"].items():
+        lines.append(f"| {k} | {_fmt(v, d['base_fit']['stderr'].get(k))} |")
+    lines += ["", f"Residual RMS {d['base_fit']['rms']:.4e} rad, BIC {d['base_fit']['bic']:.1f}.", "",
+              "## Where the mismatch is", "",
+              f"Every domain test, largest first (a mismatch is ≥ {MISMATCH_SIGMA:.0f} σ):", "",
+              "| domain | where | σ | evidence |", "|---|---|---|---|"]
+    for f in sorted(d["domains_tested"], key=lambda f: -f["significance"]):
+        lines.append(f"| {f['domain']} | {f['where']} | {f['significance']:.1f} | {f['evidence']} |")
+    lines += ["", "## Candidate effects (first selection step, ΔBIC against the base fit)", "",
+              "| effect | ΔBIC |", "|---|---|"]
+    for name, dbic in sorted(d["candidates"].items(), key=lambda kv: -kv[1]):
+        lines.append(f"| {name} | {dbic:.1f} |")
+    lines += ["", "## Left-out physics", ""]
+    if not d["left_out"]:
+        lines.append("None: no candidate improves the fit enough to be named.")
+    for item in d["left_out"]:
+        lines += [f"### {item['effect']}", "", item["physics"], "",
+                  "| parameter | value |", "|---|---|"]
+        for k, v in item["params"].items():
+            lines.append(f"| {k} | {_fmt(v, item['stderr'].get(k))} |")
+        lines += ["", f"ΔBIC {item['delta_bic']:.1f}; likelihood-ratio test {item['lr_sigma']:.1f} σ.", ""]
+    if d["left_out"]:
+        ratio = d["final_fit"]["rms"] / d["base_fit"]["rms"]
+        lines += ["## Final fit", "",
+                  f"Residual RMS {d['final_fit']['rms']:.4e} rad (ratio to base {ratio:.4f}), "
+                  f"BIC {d['final_fit']['bic']:.1f} (ΔBIC {d['base_fit']['bic'] - d['final_fit']['bic']:.1f}).", ""]
+        if d["remaining_mismatch"]:
+            lines.append("Still significant after the refit:")
+            lines += [f"- [{f['domain']}] {f['where']}: {f['significance']:.1f} σ" for f in d["remaining_mismatch"]]
+            lines.append("")
+    if d["ambiguities"]:
+        lines += ["## Ambiguities", ""]
+        lines += [f"- {', '.join(a['effects'])}: {a['note']}" for a in d["ambiguities"]]
+        lines.append("")
+    if plots:
+        lines += ["## Plots (base fit left, final fit right)", ""]
+        for name in plots:
+            lines += [f"![{name}]({name})", ""]
+    return "\n".join(lines)
+
+
+def write_report(diagnosis, outdir, inputs=()):
+    """Write report.md and its plots into outdir; returns the report path."""
+    os.makedirs(outdir, exist_ok=True)
+    for p in inputs:
+        if os.path.dirname(os.path.realpath(p)) == os.path.realpath(outdir):
+            raise ValueError(f"{outdir}: holds the input recordings; choose another report directory")
+    plots = write_diagnosis_plots(diagnosis, outdir)
+    path = os.path.join(outdir, "report.md")
+    with open(path, "w", encoding="utf-8") as f:
+        f.write(report_markdown(diagnosis, inputs, [os.path.basename(p) for p in plots]))
+    return path

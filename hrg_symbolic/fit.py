@@ -1,0 +1,486 @@
+"""Fit of the article's model (exact, all-order readout error) to recordings.
+
+Shared by all runs of one instrument: gamma, u1, u2 ((4.5)-(4.6)) and the
+parameters of any effect added by the mismatch finder.  Per run: the initial
+wave angle theta0, the wave rate (which carries K Omega_p and a constant rate
+bias) and, without raw channels, the unknown value of theta_meas at t = 0.
+The physical scale coefficient K (and the common bias) follow from the rates
+of all runs, ``rate_j = -K (Omega_j + bias)``, as in section 6.
+
+The fit is on the recorded angle theta_obs = -K_nominal psi_meas, where the
+readout noise is white (Omega = dpsi/T_c would carry it differenced).  The
+noise level is estimated from the residuals and the standard errors are not
+rescaled by anything else, so a missing effect shows up as excess residual
+(see ``diagnose``).  Least squares by Levenberg-Marquardt on normal equations
+accumulated run by run (memory ~ one run's Jacobian).
+
+Without raw channels the absolute wave angle is not observable; the model is
+then invariant under (theta0 + pi/4, gamma -> -gamma, u2 + i u1 -> i(u2 + i u1))
+and (theta0 + pi/2, u -> -u).  The reported solution has gamma >= 0 and the
+orientation of u chosen by the first run; with raw channels it is absolute.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .fit_effects import FIT_EFFECTS, FitEffect, get_fit_effect
+from .fit_model import ReadoutState, RunData, cumulative_integral, readout_forward, readout_meas
+
+__all__ = ["FitResult", "fit_runs", "fit_campaign", "runs_from_recordings"]
+
+BASE_READOUT = ("gamma", "u1", "u2")
+
+
+# --- data ---------------------------------------------------------------------
+
+def runs_from_recordings(recordings, use_channels=True):
+    """Turn loaded recordings into RunData (theta_obs = -K_nominal psi_meas)."""
+    runs = []
+    for rec in recordings:
+        K_nom = rec.K_nominal
+        if K_nom is None:
+            raise ValueError(f"{rec.path}: K_nominal is missing; the wave angle cannot be "
+                             "reconstructed from dpsi (add '# K_nominal: value')")
+        theta_obs = -K_nom * np.asarray(rec.psi_meas, dtype=float)
+        absolute = False
+        As = getattr(rec, "As", None)
+        Ac = getattr(rec, "Ac", None)
+        if use_channels and As is not None and Ac is not None:
+            # The tracker output itself: absolute angle (mod pi, the readout period).
+            theta_abs = np.unwrap(np.arctan2(As, Ac)) / 2
+            jump = theta_abs - theta_obs
+            theta_obs = theta_obs + np.median(jump)
+            absolute = True
+        runs.append(RunData(name=str(rec.path), t=np.asarray(rec.t, dtype=float),
+                            theta_obs=theta_obs, table_rate=float(rec.table_rate),
+                            K_nominal=float(K_nom), absolute=absolute, As=As, Ac=Ac))
+    return runs
+
+
+# --- parameter layout -----------------------------------------------------------
+
+@dataclass
+class Layout:
+    effects: tuple
+    runs: list
+    shared: list = field(default_factory=list)
+    readout: list = field(default_factory=list)
+
+    def __post_init__(self):
+        self.readout = list(BASE_READOUT)
+        self.motion, self.tracker = [], []
+        for eff in self.effects:
+            self.readout += [p for p in eff.readout if p not in self.readout]
+            self.motion += list(eff.motion)
+            self.tracker += list(eff.tracker)
+        self.shared = self.readout + self.motion + self.tracker
+        self.per_run = []
+        for run in self.runs:
+            names = ["theta0", "rate"] + ([] if run.absolute else ["offset"])
+            self.per_run.append(names)
+        self.offsets = []
+        pos = len(self.shared)
+        for names in self.per_run:
+            self.offsets.append(pos)
+            pos += len(names)
+        self.size = pos
+
+    def names(self):
+        out = list(self.shared)
+        for j, names in enumerate(self.per_run):
+            out += [f"{n}[{j}]" for n in names]
+        return out
+
+    def run_indices(self, j):
+        return list(range(len(self.shared))) + list(
+            range(self.offsets[j], self.offsets[j] + len(self.per_run[j])))
+
+
+# --- model evaluation -------------------------------------------------------------
+
+def _theta_true(run, layout, values, theta0, rate, picard_tol=1e-13, max_iter=60):
+    """theta_true(t) with the motion effects, and the motion columns used."""
+    base = theta0 + rate * run.t
+    theta = base
+    motion_effects = [e for e in layout.effects if e.motion_columns is not None]
+    columns = {}
+    for _ in range(max_iter if any(e.depends_on_theta for e in motion_effects) else 1):
+        columns = {}
+        for eff in motion_effects:
+            columns.update(eff.motion_columns(run, theta, rate))
+        new = base + sum((values[n] * columns[n] for n in layout.motion), np.zeros_like(base))
+        change = float(np.max(np.abs(new - theta))) if len(theta) else 0.0
+        theta = new
+        if change < picard_tol:
+            break
+    return theta, columns
+
+
+def _sensitivities(run, layout, values, theta, mcols, picard_tol=1e-12, max_iter=60):
+    """d theta_true / d(motion coefficients, theta0, rate), feedback included.
+
+    With a drift that depends on theta (damping anisotropy) a parameter change
+    dp moves theta_true by S with S = S0 + int D S dt, D = d(theta_dot)/d theta.
+    """
+    S0 = np.column_stack([mcols[n] for n in layout.motion] + [np.ones_like(theta), run.t])
+    D = sum((e.theta_derivative(theta, values) for e in layout.effects
+             if e.theta_derivative is not None), np.zeros_like(theta))
+    if not np.any(D):
+        return S0
+    S = S0
+    for _ in range(max_iter):
+        new = S0 + cumulative_integral(run.t, D[:, None] * S, D[0] * S0[0])
+        change = float(np.max(np.abs(new - S)))
+        S = new
+        if change < picard_tol * max(1.0, float(np.max(np.abs(S)))):
+            break
+    return S
+
+
+def evaluate_run(run, layout, p, j, with_jacobian=True):
+    """Model prediction of theta_obs for run j (and its Jacobian columns)."""
+    values = dict(zip(layout.shared, p[:len(layout.shared)]))
+    o = layout.offsets[j]
+    local = dict(zip(layout.per_run[j], p[o:o + len(layout.per_run[j])]))
+    theta, mcols = _theta_true(run, layout, values, local["theta0"], local["rate"])
+    state = ReadoutState(**{k: values.get(k, 0.0) for k in ("gamma", "u1", "u2", "eps", "kappa")})
+    if not with_jacobian and not layout.tracker:
+        pred = readout_meas(theta, state)
+        return (pred if run.absolute else pred - local["offset"]), None
+    theta_m, dtheta, rderiv = readout_forward(theta, state, want=layout.readout)
+    tcols = {}
+    for eff in layout.effects:
+        if eff.tracker_columns is not None:
+            tcols.update(eff.tracker_columns(run, theta_m))
+    pred = theta_m + sum((values[n] * tcols[n] for n in layout.tracker), np.zeros_like(theta_m))
+    if not run.absolute:
+        pred = pred - local["offset"]
+    if not with_jacobian:
+        return pred, None
+    S = _sensitivities(run, layout, values, theta, mcols)
+    nm = len(layout.motion)
+    cols = [rderiv[n] for n in layout.readout]
+    cols += [dtheta * S[:, i] for i in range(nm)]
+    cols += [tcols[n] for n in layout.tracker]
+    cols += [dtheta * S[:, nm], dtheta * S[:, nm + 1]]
+    if not run.absolute:
+        cols.append(-np.ones_like(pred))
+    return pred, np.column_stack(cols)
+
+
+# --- result ---------------------------------------------------------------------------
+
+@dataclass
+class FitResult:
+    """Fitted parameters with their statistics (lmfit-style report via ``report()``)."""
+    names: list
+    values: np.ndarray
+    cov: np.ndarray
+    rss: float
+    n: int
+    k: int
+    sigma: float
+    effects: tuple
+    runs: list
+    layout: Layout
+    converged: bool
+    iterations: int
+    rank_deficient: list = field(default_factory=list)
+
+    @property
+    def rms(self):
+        return math.sqrt(self.rss / self.n)
+
+    @property
+    def bic(self):
+        """Gaussian BIC with the noise variance estimated: n ln(RSS/n) + k ln n."""
+        return self.n * math.log(self.rss / self.n) + self.k * math.log(self.n)
+
+    @property
+    def aic(self):
+        return self.n * math.log(self.rss / self.n) + 2 * self.k
+
+    def value(self, name):
+        return float(self.values[self.names.index(name)])
+
+    def stderr(self, name):
+        i = self.names.index(name)
+        return float(math.sqrt(max(self.cov[i, i], 0.0)))
+
+    def readout_state(self):
+        """The fitted normalised readout (gamma, u1, u2, eps, kappa) as ReadoutState."""
+        return ReadoutState(**{k: (self.value(k) if k in self.layout.shared else 0.0)
+                               for k in ("gamma", "u1", "u2", "eps", "kappa")})
+
+    def shared_params(self):
+        return {n: self.value(n) for n in self.layout.shared}
+
+    def shared_stderr(self):
+        return {n: self.stderr(n) for n in self.layout.shared}
+
+    def cov_dict(self, names):
+        idx = [self.names.index(n) for n in names]
+        return {a: {b: float(self.cov[i, k]) for b, k in zip(names, idx)} for a, i in zip(names, idx)}
+
+    def run_values(self, name):
+        return np.array([self.value(f"{name}[{j}]") for j in range(len(self.runs))])
+
+    def run_stderrs(self, name):
+        return np.array([self.stderr(f"{name}[{j}]") for j in range(len(self.runs))])
+
+    def scale_coefficient(self):
+        """K and the common rate bias from rate_j = -K (Omega_j + bias) (section 6)."""
+        rates = self.run_values("rate")
+        errs = np.maximum(self.run_stderrs("rate"), 1e-300)
+        omega = np.array([r.table_rate for r in self.runs])
+        if len(set(np.round(omega, 12))) < 2:
+            K = -rates / omega
+            return {"K": float(np.mean(K)), "K_stderr": float(np.mean(errs / np.abs(omega))),
+                    "bias": 0.0, "bias_stderr": float("nan"), "chi2_red": float("nan")}
+        A = np.column_stack([-omega, -np.ones_like(omega)]) / errs[:, None]
+        coef, *_ = np.linalg.lstsq(A, rates / errs, rcond=None)
+        resid = rates / errs - A @ coef
+        dof = max(len(rates) - 2, 1)
+        chi2_red = float(resid @ resid / dof) if len(rates) > 2 else float("nan")
+        cov = np.linalg.inv(A.T @ A)
+        scale = max(chi2_red, 1.0) if np.isfinite(chi2_red) else 1.0
+        K, Kb = coef
+        varK, varKb, covKKb = cov[0, 0] * scale, cov[1, 1] * scale, cov[0, 1] * scale
+        bias = Kb / K
+        var_bias = (varKb / K ** 2 + Kb ** 2 * varK / K ** 4 - 2 * Kb * covKKb / K ** 3)
+        return {"K": float(K), "K_stderr": float(math.sqrt(varK)), "bias": float(bias),
+                "bias_stderr": float(math.sqrt(max(var_bias, 0.0))), "chi2_red": chi2_red}
+
+    def residuals(self):
+        p = self.values
+        out = []
+        for j, run in enumerate(self.runs):
+            pred, _ = evaluate_run(run, self.layout, p, j, with_jacobian=False)
+            out.append(run.theta_obs - pred)
+        return out
+
+    def theta_true(self):
+        out = []
+        values = dict(zip(self.layout.shared, self.values[:len(self.layout.shared)]))
+        for j, run in enumerate(self.runs):
+            th, _ = _theta_true(run, self.layout, values, self.value(f"theta0[{j}]"),
+                                self.value(f"rate[{j}]"))
+            out.append(th)
+        return out
+
+    def effect_params(self, name):
+        eff = get_fit_effect(name)
+        values = {n: self.value(n) for n in eff.parameters}
+        return eff.physical(values, self.cov_dict(list(eff.parameters)))
+
+    def to_dict(self):
+        K = self.scale_coefficient()
+        params = {n: self.value(n) for n in BASE_READOUT}
+        stderr = {n: self.stderr(n) for n in BASE_READOUT}
+        params["K"], stderr["K"] = K["K"], K["K_stderr"]
+        params["bias"], stderr["bias"] = K["bias"], K["bias_stderr"]
+        for eff in self.effects:
+            pp, ss = self.effect_params(eff.name)
+            params.update({f"{eff.name}.{k}": v for k, v in pp.items()})
+            stderr.update({f"{eff.name}.{k}": v for k, v in ss.items()})
+        return {"params": params, "stderr": stderr, "rms": self.rms, "bic": self.bic,
+                "aic": self.aic, "n": self.n, "k": self.k, "sigma": self.sigma,
+                "converged": self.converged, "effects": [e.name for e in self.effects],
+                "absolute_angle": all(r.absolute for r in self.runs)}
+
+    def report(self):
+        """A readable report of the fit, lmfit style."""
+        d = self.to_dict()
+        lines = [f"[[Fit]] model: article's exact readout error"
+                 + (" + " + ", ".join(d["effects"]) if d["effects"] else ""),
+                 f"    runs: {len(self.runs)}   data points: {self.n}   variables: {self.k}",
+                 f"    residual RMS: {self.rms:.4e} rad   noise sigma: {self.sigma:.4e} rad",
+                 f"    BIC: {self.bic:.2f}   AIC: {self.aic:.2f}   converged: {self.converged}",
+                 "[[Variables]]"]
+        for name, value in d["params"].items():
+            err = d["stderr"].get(name, float("nan"))
+            rel = f"({abs(err / value) * 100:.2f}%)" if value not in (0.0,) and np.isfinite(err) else ""
+            lines.append(f"    {name:<28s} {value: .8e} +/- {err:.2e} {rel}")
+        if not d["absolute_angle"]:
+            lines.append("    note: no raw channels: gamma >= 0 by convention and the sign of "
+                         "(u1, u2) is relative to the first run's wave angle")
+        if self.rank_deficient:
+            lines.append("    not identifiable with these data: " + ", ".join(self.rank_deficient))
+        return "\n".join(lines)
+
+
+# --- initial values ------------------------------------------------------------------
+
+def _initial_run(run):
+    """Linear trend, then 2theta and 4theta harmonics of the detrended angle."""
+    t, y = run.t, run.theta_obs
+    A = np.column_stack([np.ones_like(t), t])
+    (c0, v), *_ = np.linalg.lstsq(A, y, rcond=None)
+    th = y if run.absolute else v * t
+    B = np.column_stack([np.ones_like(t), t, np.sin(2 * th), np.cos(2 * th),
+                         np.sin(4 * th), np.cos(4 * th)])
+    coef, *_ = np.linalg.lstsq(B, y, rcond=None)
+    resid = y - B @ coef
+    sigma = float(np.std(resid)) * math.sqrt(2.0 / max(len(t), 1))
+    W2 = -coef[2] + 1j * coef[3]   # = 0.5 w e^{-2i theta0}
+    W4 = -coef[4] + 1j * coef[5]   # = -(gamma/4) e^{-4i theta0}
+    return c0, coef[1], W2, W4, sigma
+
+
+def _initial_values(layout):
+    p = np.zeros(layout.size)
+    ws, gammas = [], []
+    first = None
+    for j, run in enumerate(layout.runs):
+        c0, v, W2, W4, sig = _initial_run(run)
+        if run.absolute:
+            theta0 = 0.0  # theta_obs is absolute: theta_true ~ theta_obs
+            theta0 = float(run.theta_obs[0] - v * run.t[0])
+            gamma, w = -4 * W4.real, 2 * W2
+        else:
+            if abs(W4) > 5 * sig:
+                theta0 = -np.angle(-4 * W4) / 4
+            elif first is not None and abs(W2) > 5 * sig:
+                theta0 = -np.angle(first / (2 * W2)) / 2
+            else:
+                theta0 = 0.0
+            w = 2 * W2 * np.exp(2j * theta0)
+            if first is not None and (w * np.conj(first)).real < 0:
+                theta0 += math.pi / 2
+                w = -w
+            gamma = 4 * abs(W4)
+        if first is None:
+            first = w
+        ws.append(w)
+        gammas.append(gamma)
+        o = layout.offsets[j]
+        p[o] = theta0
+        p[o + 1] = v
+        if not run.absolute:
+            p[o + 2] = theta0 - c0
+    w = np.mean(ws)
+    p[layout.shared.index("gamma")] = float(np.mean(gammas))
+    p[layout.shared.index("u1")] = float(w.imag)
+    p[layout.shared.index("u2")] = float(w.real)
+    return p
+
+
+# --- solver ---------------------------------------------------------------------------
+
+def _normal_equations(layout, p):
+    n = layout.size
+    JTJ = np.zeros((n, n))
+    JTr = np.zeros(n)
+    rss = 0.0
+    for j, run in enumerate(layout.runs):
+        pred, J = evaluate_run(run, layout, p, j)
+        r = run.theta_obs - pred
+        idx = layout.run_indices(j)
+        JTJ[np.ix_(idx, idx)] += J.T @ J
+        JTr[idx] += J.T @ r
+        rss += float(r @ r)
+    return JTJ, JTr, rss
+
+
+def _rss(layout, p):
+    total = 0.0
+    for j, run in enumerate(layout.runs):
+        pred, _ = evaluate_run(run, layout, p, j, with_jacobian=False)
+        r = run.theta_obs - pred
+        total += float(r @ r)
+    return total
+
+
+def _solve(layout, p, max_iter=40, tol=1e-10):
+    lam = 1e-6
+    JTJ, JTr, rss = _normal_equations(layout, p)
+    converged = False
+    it = 0
+    for it in range(1, max_iter + 1):
+        scale = np.sqrt(np.maximum(np.diag(JTJ), 1e-300))
+        A = JTJ / np.outer(scale, scale)
+        g = JTr / scale
+        accepted = False
+        for _ in range(12):
+            step = np.linalg.lstsq(A + lam * np.eye(len(p)), g, rcond=1e-14)[0] / scale
+            new_rss = _rss(layout, p + step)
+            if new_rss <= rss:
+                accepted = True
+                break
+            lam *= 10
+        if not accepted:
+            converged = True  # no descent left at working precision
+            break
+        p = p + step
+        lam = max(lam / 10, 1e-12)
+        old = rss
+        JTJ, JTr, rss = _normal_equations(layout, p)
+        if old - rss <= tol * rss:
+            converged = True
+            break
+    return p, JTJ, rss, converged, it
+
+
+def _covariance(JTJ, sigma2, names):
+    scale = np.sqrt(np.maximum(np.diag(JTJ), 1e-300))
+    A = JTJ / np.outer(scale, scale)
+    w, V = np.linalg.eigh(A)
+    good = w > w.max() * 1e-12
+    inv = (V[:, good] / w[good]) @ V[:, good].T
+    deficient = []
+    if not good.all():
+        for vec in V[:, ~good].T:
+            deficient.append(names[int(np.argmax(np.abs(vec)))])
+    return sigma2 * inv / np.outer(scale, scale), deficient
+
+
+def fit_runs(runs, effects=(), start=None):
+    """Fit the base model plus the named effects to RunData; returns FitResult.
+
+    ``start`` (a previous FitResult) seeds the shared and per-run values.
+    """
+    effects = tuple(get_fit_effect(e) if isinstance(e, str) else e for e in effects)
+    layout = Layout(effects=effects, runs=list(runs))
+    p = _initial_values(layout)
+    if start is not None:
+        for i, name in enumerate(layout.names()):
+            if name in start.names:
+                p[i] = start.value(name)
+    p, JTJ, rss, converged, it = _solve(layout, p)
+    p = _canonical(layout, p)
+    JTJ, _, rss = _normal_equations(layout, p)
+    n = sum(r.n for r in runs)
+    k = layout.size
+    sigma2 = rss / max(n - k, 1)
+    cov, deficient = _covariance(JTJ, sigma2, layout.names())
+    return FitResult(names=layout.names(), values=p, cov=cov, rss=rss, n=n, k=k,
+                     sigma=math.sqrt(sigma2), effects=effects, runs=list(runs),
+                     layout=layout, converged=converged, iterations=it,
+                     rank_deficient=deficient)
+
+
+def _canonical(layout, p):
+    """Map to the gamma >= 0 representative when the absolute angle is unknown."""
+    if all(r.absolute for r in layout.runs):
+        return p
+    g = layout.shared.index("gamma")
+    if p[g] >= 0:
+        return p
+    p = p.copy()
+    u1, u2 = layout.shared.index("u1"), layout.shared.index("u2")
+    w = complex(p[u2], p[u1]) * 1j   # theta_meas(th; w, q) = theta_meas(th + pi/4; i w, -q) - pi/4
+    p[g] = -p[g]
+    p[u2], p[u1] = w.real, w.imag
+    for j in range(len(layout.runs)):
+        p[layout.offsets[j]] += math.pi / 4
+        if "offset" in layout.per_run[j]:
+            p[layout.offsets[j] + 2] += math.pi / 4
+    return p
+
+
+def fit_campaign(recordings, effects=(), use_channels=True):
+    """Load-and-fit convenience: recordings (from ``recording.load_campaign``)."""
+    return fit_runs(runs_from_recordings(recordings, use_channels=use_channels), effects)

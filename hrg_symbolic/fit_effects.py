@@ -1,0 +1,195 @@
+"""Fit-side models of the effects the article leaves out (names as in ``effects``).
+
+Each model adds parameters of one of three kinds to the base fit:
+
+* readout parameters entering the channel phasor Z (``eps``, ``kappa``);
+* motion columns: shared coefficients times a known function of the run that
+  is added to the true wave angle theta_true(t) (drift of the wave, table
+  motion, scale-factor change);
+* tracker columns: shared coefficients times a function of the measured angle
+  added to theta_meas (an approximate arctangent).
+
+``physical(values, cov)`` turns the fitted coefficients into the effect's own
+parameters (issue conventions) with propagated standard errors.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from .fit_model import RunData, cumulative_integral
+
+__all__ = ["FitEffect", "FIT_EFFECTS", "get_fit_effect", "ATAN_SWITCH_MARGIN"]
+
+ATAN_SWITCH_MARGIN = 0.1  # the article's Pi
+
+
+@dataclass
+class FitEffect:
+    name: str
+    readout: tuple = ()            # names of ReadoutState fields it frees
+    motion: tuple = ()             # names of shared motion coefficients
+    tracker: tuple = ()            # names of shared tracker coefficients
+    motion_columns: Callable | None = None   # (run, theta_true, rate) -> {name: array}
+    theta_derivative: Callable | None = None # (theta_true, values) -> d(theta_dot)/d(theta)
+    tracker_columns: Callable | None = None  # (run, theta_meas) -> {name: array}
+    physical: Callable = None                # (values, cov) -> (params, stderr)
+    depends_on_theta: bool = False           # motion columns need Picard iteration
+    needs_absolute_angle: bool = False
+    degenerate_without_channels: str = ""
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def parameters(self):
+        return self.readout + self.motion + self.tracker
+
+
+def _identity(names):
+    def physical(values, cov):
+        return ({n: values[n] for n in names},
+                {n: math.sqrt(max(cov[n][n], 0.0)) for n in names})
+    return physical
+
+
+def _polar(cname, sname, amp, angle, angle_scale, sign_s=1.0):
+    """(c, s) = amp*(cos, sign_s*sin)(angle/angle_scale) -> amp, angle with errors."""
+    def physical(values, cov):
+        c, s = values[cname], sign_s * values[sname]
+        a = math.hypot(c, s)
+        ang = math.atan2(s, c)
+        vcc, vss, vcs = cov[cname][cname], cov[sname][sname], sign_s * cov[cname][sname]
+        if a > 0:
+            va = (c * c * vcc + s * s * vss + 2 * c * s * vcs) / a ** 2
+            vang = (s * s * vcc + c * c * vss - 2 * c * s * vcs) / a ** 4
+        else:
+            va = vang = float("inf")
+        period = 2 * math.pi / angle_scale
+        return ({amp: a, angle: (ang / angle_scale) % period},
+                {amp: math.sqrt(max(va, 0.0)), angle: math.sqrt(max(vang, 0.0)) / angle_scale})
+    return physical
+
+
+# --- motion columns ---------------------------------------------------------
+
+def _damping_columns(run: RunData, theta_true, rate):
+    # theta_dot gets b sin 4(theta - theta_b) = ad_s sin 4theta + ad_c cos 4theta
+    s = cumulative_integral(run.t, np.sin(4 * theta_true))
+    c = cumulative_integral(run.t, np.cos(4 * theta_true))
+    return {"ad_s": s, "ad_c": c}
+
+
+def _damping_theta_derivative(theta_true, values):
+    return 4 * (values["ad_s"] * np.cos(4 * theta_true) - values["ad_c"] * np.sin(4 * theta_true))
+
+
+def _scale_drift_columns(run: RunData, theta_true, rate):
+    # K(t) = K (1 + d t): theta_dot = rate (1 + d t)
+    return {"dlnK_dt": rate * run.t ** 2 / 2}
+
+
+def _bias_drift_columns(run: RunData, theta_true, rate):
+    # case-rate bias b(t) = bias_rate t: theta_dot gets -K bias_rate t
+    K = _run_K(run, rate)
+    return {"bias_rate": -K * run.t ** 2 / 2}
+
+
+def _rate_ripple_columns(run: RunData, theta_true, rate):
+    # psi_dot = W + a|W| sin(psi + ph), psi ~ W t:
+    # psi gets a sgn(W) (cos ph - cos(W t + ph)) = sgn(W)[A (1 - cos Wt) + B sin Wt]
+    K = _run_K(run, rate)
+    w = run.table_rate
+    sgn = run.direction
+    return {"rr_c": -K * sgn * (1 - np.cos(w * run.t)),
+            "rr_s": -K * sgn * np.sin(w * run.t)}
+
+
+def _run_K(run: RunData, rate):
+    if run.table_rate != 0 and rate != 0:
+        return abs(rate / run.table_rate)
+    return run.K_nominal
+
+
+# --- tracker columns: approximate arctangent ---------------------------------
+
+ATAN_BASIS = ("at1", "at3", "at5", "at7")
+
+
+def atan_ranges(phi_m, direction, margin=ATAN_SWITCH_MARGIN):
+    """Range number parity of section 3 for measured 2theta, with hysteresis.
+
+    Moving in the direction of increasing 2theta, range n is kept until
+    2theta passes its nominal end (2n-1)pi/4 by delta = arctg(1+Pi) - pi/4;
+    in the other direction, until it passes its start by delta.
+    Returns a boolean array: True where an odd range (arctg B) is in use.
+    """
+    delta = math.atan(1 + margin) - math.pi / 4
+    shifted = phi_m - delta * (1.0 if direction > 0 else -1.0)
+    n = np.floor((shifted + math.pi / 4) / (math.pi / 2)).astype(np.int64) + 1
+    return (n % 2) == 1
+
+
+def _atan_columns(run: RunData, theta_meas):
+    phi = 2 * theta_meas
+    direction = np.sign(theta_meas[-1] - theta_meas[0]) or 1.0
+    odd = atan_ranges(phi, direction)
+    x = np.where(odd, np.tan(phi), 1 / np.tan(phi))
+    sign = np.where(odd, 1.0, -1.0)   # even ranges: arcctg y = pi/2 - arctg~(y)
+    cols = {}
+    for name in ATAN_BASIS:
+        p = int(name[2:])
+        cols[name] = 0.5 * sign * x ** p   # theta gets half of the 2theta error
+    return cols
+
+
+def _atan_physical(values, cov):
+    xs = np.linspace(-1 - ATAN_SWITCH_MARGIN, 1 + ATAN_SWITCH_MARGIN, 221)
+    basis = np.array([xs ** int(n[2:]) for n in ATAN_BASIS])
+    coeffs = np.array([values[n] for n in ATAN_BASIS])
+    err = coeffs @ basis
+    i = int(np.argmax(np.abs(err)))
+    c = np.array([[cov[a][b] for b in ATAN_BASIS] for a in ATAN_BASIS])
+    var = float(basis[:, i] @ c @ basis[:, i])
+    params = {"max_error": float(abs(err[i])), "x_at_max": float(xs[i])}
+    params.update({f"c{n[2:]}": values[n] for n in ATAN_BASIS})
+    stderr = {"max_error": math.sqrt(max(var, 0.0))}
+    stderr.update({f"c{n[2:]}": math.sqrt(max(cov[n][n], 0.0)) for n in ATAN_BASIS})
+    return params, stderr
+
+
+FIT_EFFECTS = {
+    "channel_skew": FitEffect(
+        "channel_skew", readout=("eps",), physical=_identity(("eps",)),
+        needs_absolute_angle=True,
+        degenerate_without_channels=(
+            "channel_skew is exactly equivalent to a gain mismatch in axes rotated by eps/2 "
+            "(a shift of every run's initial wave angle) when neither raw channels nor the "
+            "absolute wave angle are recorded; record As, Ac (or theta) to separate them")),
+    "pickoff_nonlinearity": FitEffect(
+        "pickoff_nonlinearity", readout=("kappa",), physical=_identity(("kappa",))),
+    "damping_anisotropy": FitEffect(
+        "damping_anisotropy", motion=("ad_s", "ad_c"), motion_columns=_damping_columns,
+        depends_on_theta=True, theta_derivative=_damping_theta_derivative,
+        physical=_polar("ad_s", "ad_c", "b", "theta_b", 4.0, sign_s=-1.0)),
+    "scale_factor_drift": FitEffect(
+        "scale_factor_drift", motion=("dlnK_dt",), motion_columns=_scale_drift_columns,
+        physical=_identity(("dlnK_dt",))),
+    "bias_drift": FitEffect(
+        "bias_drift", motion=("bias_rate",), motion_columns=_bias_drift_columns,
+        physical=_identity(("bias_rate",))),
+    "rate_ripple": FitEffect(
+        "rate_ripple", motion=("rr_c", "rr_s"), motion_columns=_rate_ripple_columns,
+        physical=_polar("rr_c", "rr_s", "a_rel", "phase", 1.0)),
+    "atan_approximation": FitEffect(
+        "atan_approximation", tracker=ATAN_BASIS, tracker_columns=_atan_columns,
+        physical=_atan_physical),
+}
+
+
+def get_fit_effect(name: str) -> FitEffect:
+    try:
+        return FIT_EFFECTS[name]
+    except KeyError:
+        raise ValueError(f"unknown effect {name!r}; known: {', '.join(FIT_EFFECTS)}") from None

@@ -1,0 +1,130 @@
+"""Forward model of a recording for fitting: wave motion, readout and tracker.
+
+The recorded angle of run j is ``theta_obs = -K_nominal * psi_meas`` (the
+instrument's (2.1) undone), which equals the tracker output ``theta_meas(t)``
+minus its unknown value at t = 0.  The model is
+
+    theta_true(t) = theta0_j + rate_j * t + sum of motion terms (effects),
+    theta_meas    = theta_true + (1/2) arg(Z(2 theta_true) e^{-2 i theta_true}) + tracker error,
+    theta_obs     = theta_meas - offset_j,
+
+with the normalised channel phasor ``Z = (x_c + u2) + i (x_s + u1)``,
+``x_s = a1 sin(phi + eps)``, ``x_c = a2 cos phi`` ((4.1)-(4.2), (4.5)-(4.7)).
+Every parameter derivative is analytic: ``d theta_meas/dp = Im(Z_p / Z)/2``.
+Effects contribute either readout parameters (entering Z or the tracker) or
+motion columns (entering theta_true); see ``fit_effects``.
+
+When the recording has raw channels the absolute angle is known: the offset
+is then fixed to zero (``theta_obs`` is the tracker output itself).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["RunData", "ReadoutState", "readout_forward", "readout_meas", "cumulative_integral"]
+
+
+@dataclass
+class RunData:
+    """One constant-rate run, reduced to what the fit needs (SI units)."""
+    name: str
+    t: np.ndarray            # s, sample times (t = 0 is the reference instant)
+    theta_obs: np.ndarray    # rad, wave angle as recorded (see module docstring)
+    table_rate: float        # rad/s, commanded Omega_p
+    K_nominal: float
+    absolute: bool = False   # theta_obs is the absolute tracker angle (raw channels)
+    As: np.ndarray | None = None
+    Ac: np.ndarray | None = None
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def n(self) -> int:
+        return len(self.t)
+
+    @property
+    def direction(self) -> float:
+        return float(np.sign(self.table_rate)) or 1.0
+
+
+@dataclass
+class ReadoutState:
+    """Normalised readout parameters; the effects add eps, kappa and tracker terms."""
+    gamma: float = 0.0
+    u1: float = 0.0
+    u2: float = 0.0
+    eps: float = 0.0
+    kappa: float = 0.0
+
+
+def readout_meas(theta_true, s: ReadoutState):
+    """theta_meas(theta_true) alone (no derivatives): the fast path of the fit."""
+    phi = 2 * np.asarray(theta_true, dtype=float)
+    xs = (1 + s.gamma / 2) * np.sin(phi + s.eps)
+    xc = (1 - s.gamma / 2) * np.cos(phi)
+    if s.kappa:
+        xs, xc = xs + s.kappa * xs ** 3, xc + s.kappa * xc ** 3
+    Z = (xc + s.u2) + 1j * (xs + s.u1)
+    return phi / 2 + 0.5 * np.angle(Z * np.exp(-1j * phi))
+
+
+def readout_forward(theta_true, s: ReadoutState, want=("gamma", "u1", "u2")):
+    """theta_meas(theta_true) and its derivatives.
+
+    Returns ``(theta_meas, dtheta_meas/dtheta_true, {name: dtheta_meas/dname})``
+    for the readout parameters named in ``want`` (any of gamma, u1, u2, eps,
+    kappa).  Exact to all orders: no series is truncated here.
+
+    >>> import numpy as np
+    >>> th = np.linspace(0, 3, 5)
+    >>> m, dm, d = readout_forward(th, ReadoutState(gamma=0.01, u1=0.002, u2=-0.003))
+    >>> from hrg_symbolic.readout import ReadoutParams, theta_meas
+    >>> ref = theta_meas(th, ReadoutParams.from_normalized(0.01, 0.002, -0.003))
+    >>> float(np.max(np.abs(m - ref))) < 1e-15
+    True
+    """
+    phi = 2 * np.asarray(theta_true, dtype=float)
+    a1, a2 = 1 + s.gamma / 2, 1 - s.gamma / 2
+    sin_pe, cos_pe = np.sin(phi + s.eps), np.cos(phi + s.eps)
+    sin_p, cos_p = np.sin(phi), np.cos(phi)
+    xs, xc = a1 * sin_pe, a2 * cos_p
+    gs, gc = 1 + 3 * s.kappa * xs * xs, 1 + 3 * s.kappa * xc * xc  # d(x + k x^3)/dx
+    Z = (xc + s.kappa * xc ** 3 + s.u2) + 1j * (xs + s.kappa * xs ** 3 + s.u1)
+    rot = np.exp(-1j * phi)
+    theta_m = phi / 2 + 0.5 * np.angle(Z * rot)
+    inv_z = 1 / Z
+    dZ_dphi = gc * (-a2 * sin_p) + 1j * gs * (a1 * cos_pe)
+    dtheta = np.imag(dZ_dphi * inv_z)  # = 2 * (1/2) Im(Z_phi/Z)
+    columns = {
+        "gamma": lambda: gc * (-cos_p / 2) + 1j * gs * (sin_pe / 2),
+        "u1": lambda: 1j,
+        "u2": lambda: 1.0,
+        "eps": lambda: 1j * gs * a1 * cos_pe,
+        "kappa": lambda: xc ** 3 + 1j * xs ** 3,
+    }
+    derivs = {name: 0.5 * np.imag(columns[name]() * inv_z) for name in want}
+    for name, value in derivs.items():
+        if np.ndim(value) == 0:
+            derivs[name] = np.full_like(theta_m, float(value))
+    return theta_m, dtheta, derivs
+
+
+def cumulative_integral(t, f, f0=None):
+    """Trapezoidal integral of samples f(t_i) from t = 0 to each t_i.
+
+    ``f0`` is the integrand at t = 0 (defaults to f[0]); the recording's first
+    sample is one cycle after the reference instant.
+
+    >>> import numpy as np
+    >>> t = np.linspace(0.01, 1, 100)
+    >>> float(abs(cumulative_integral(t, 2 * t, 0.0)[-1] - 1.0)) < 1e-12
+    True
+    """
+    f = np.asarray(f, dtype=float)
+    f0 = f[0] if f0 is None else f0
+    dt = np.diff(t) if f.ndim == 1 else np.diff(t)[:, None]
+    steps = np.empty_like(f)
+    steps[0] = 0.5 * (f0 + f[0]) * t[0]
+    steps[1:] = 0.5 * (f[1:] + f[:-1]) * dt
+    return np.cumsum(steps, axis=0)

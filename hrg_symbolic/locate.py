@@ -1,0 +1,248 @@
+"""Locate a mismatch: tests of the base-fit residuals in every domain (issue 6, item 1).
+
+Each test regresses the residuals on a small set of signature columns and
+turns the drop in residual sum of squares into a chi-square with the noise
+variance estimated from second differences of the residuals (var(d2 r)/6 for
+white noise) - an estimate that a smooth, unmodelled signal does not inflate,
+so a mismatch cannot hide its own significance.  Significance is given as the
+Gaussian-equivalent number of standard deviations of the chi-square p-value.
+
+Domains: ``wave angle`` (residual harmonics of theta, measured against the
+exact model's prediction), ``operating condition`` (the same 4theta
+coefficient fitted run by run: constant, ~1/Omega_p or ~sign Omega_p; the rate
+bias across runs), ``table angle`` (residual locked to psi), ``time`` (trends
+within runs and their rate dependence), ``raw channels`` (the Lissajous figure
+against (4.1)-(4.2)).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import stats
+
+__all__ = ["Finding", "noise_sigma", "locate", "sigma_from_chi2"]
+
+
+@dataclass
+class Finding:
+    domain: str
+    where: str
+    significance: float      # Gaussian-equivalent sigmas
+    evidence: str
+
+    def to_dict(self):
+        return {"domain": self.domain, "where": self.where,
+                "significance": round(float(self.significance), 2), "evidence": self.evidence}
+
+
+def sigma_from_chi2(chi2: float, dof: int) -> float:
+    """Gaussian-equivalent two-sided z of a chi-square tail probability.
+
+    Tails beyond double precision are followed in logarithms, so very large
+    mismatches keep their ordering instead of saturating.
+
+    >>> round(sigma_from_chi2(0.0, 2), 2)
+    0.0
+    >>> round(sigma_from_chi2(25.0, 1), 3)   # chi2 = z^2 with one degree of freedom
+    5.0
+    >>> round(sigma_from_chi2(1e6, 1) / 1000, 3)
+    1.0
+    """
+    if chi2 <= 0 or dof <= 0:
+        return 0.0
+    logp = float(stats.chi2.logsf(chi2, dof))
+    if not math.isfinite(logp):
+        # asymptotic upper incomplete gamma: Q(a, x) ~ x^(a-1) e^-x / Gamma(a)
+        a, x = dof / 2, chi2 / 2
+        logp = (a - 1) * math.log(x) - x - math.lgamma(a) + math.log1p(max(a - 1, 0) / x)
+    if logp > -700:
+        return float(stats.norm.isf(math.exp(logp) / 2))
+    # Solve log(2 sf_normal(z)) = logp with sf(z) ~ phi(z)/z (Mills ratio), by Newton.
+    z = math.sqrt(-2 * logp)
+    for _ in range(50):
+        f = math.log(2) - z * z / 2 - math.log(z * math.sqrt(2 * math.pi)) - logp
+        z_new = z + f / (z + 1 / z)
+        if abs(z_new - z) < 1e-12 * z:
+            break
+        z = z_new
+    return float(z)
+
+
+def noise_sigma(residuals) -> float:
+    """White-noise sigma from second differences, robust to smooth signals."""
+    d2 = np.concatenate([np.diff(r, 2) for r in residuals if len(r) > 3])
+    # median-based: robust to a few outliers (dropped samples, glitches)
+    mad = np.median(np.abs(d2 - np.median(d2))) * 1.4826
+    return float(mad / math.sqrt(6.0))
+
+
+def _chi2_drop(y, X, sigma):
+    """Chi-square of the least-squares projection of y on columns X."""
+    coef, *_ = np.linalg.lstsq(X, y, rcond=None)
+    fitted = X @ coef
+    return float(fitted @ fitted) / sigma ** 2, coef
+
+
+def _harmonic_columns(theta, k):
+    return np.column_stack([np.sin(2 * k * theta), np.cos(2 * k * theta)])
+
+
+def locate(fit, max_harmonic=8):
+    """Run every domain test on a FitResult; returns a list of Finding."""
+    res = fit.residuals()
+    thetas = fit.theta_true()
+    sigma = noise_sigma(res)
+    findings = []
+    findings += _wave_angle(fit, res, thetas, sigma, max_harmonic)
+    findings += _operating_condition(fit, res, thetas, sigma)
+    findings += _table_angle(fit, res, sigma)
+    findings += _time(fit, res, sigma)
+    findings += _raw_channels(fit, thetas)
+    return findings, sigma
+
+
+def _wave_angle(fit, res, thetas, sigma, max_harmonic):
+    from .readout import ReadoutParams, delta_theta  # noqa: local for clarity
+    out = []
+    y = np.concatenate(res)
+    th = np.concatenate(thetas)
+    params = ReadoutParams.from_normalized(fit.value("gamma"), fit.value("u1"), fit.value("u2"))
+    for k in range(1, max_harmonic + 1):
+        X = _harmonic_columns(th, k)
+        chi2, coef = _chi2_drop(y, X, sigma)
+        z = sigma_from_chi2(chi2, 2)
+        amp = math.hypot(*coef)
+        pred = _predicted_harmonic(params, k)
+        out.append(Finding(
+            "wave angle", f"{2 * k}theta harmonic", z,
+            f"residual amplitude {amp:.3e} rad at {2 * k}theta (fixed in theta, all runs); "
+            f"exact model predicts {pred:.3e} rad from the fitted gamma, u1, u2"))
+    return out
+
+
+def _predicted_harmonic(params, k, n=512):
+    from .readout import delta_theta
+    th = np.arange(n) * math.pi / n
+    c = np.fft.rfft(delta_theta(th, params)) * 2 / n
+    return float(abs(c[k])) if k < len(c) else 0.0
+
+
+def _operating_condition(fit, res, thetas, sigma):
+    out = []
+    omegas = np.array([r.table_rate for r in fit.runs])
+    # 4theta coefficient of the residual, run by run
+    coefs, errs = [], []
+    for r, th in zip(res, thetas):
+        X = _harmonic_columns(th, 2)
+        c, *_ = np.linalg.lstsq(X, r, rcond=None)
+        coefs.append(complex(c[0], c[1]))
+        errs.append(sigma * math.sqrt(2.0 / len(r)))
+    coefs, errs = np.array(coefs), np.array(errs)
+    if len(coefs) >= 2:
+        for label, shape in (("scales as 1/Omega_p (a drift of the wave, fixed in rate)", 1 / omegas),
+                             ("flips sign with the direction", np.sign(omegas))):
+            w = shape / errs
+            alpha = np.sum(np.conj(w) * coefs / errs) / np.sum(np.abs(w) ** 2)
+            chi2 = float(np.abs(alpha) ** 2 * np.sum(np.abs(w) ** 2))
+            z = sigma_from_chi2(chi2, 2)
+            out.append(Finding("operating condition", f"4theta coefficient {label.split(' (')[0]}", z,
+                               f"run-by-run 4theta residual amplitudes "
+                               + ", ".join(f"{abs(c):.2e}@{o * 180 / math.pi:+.0f}deg/s"
+                                           for c, o in zip(coefs, omegas))
+                               + f"; fitted pattern {label}"))
+    K = fit.scale_coefficient()
+    if np.isfinite(K.get("chi2_red", float("nan"))) and len(omegas) > 2:
+        dof = len(omegas) - 2
+        chi2 = K["chi2_red"] * dof
+        out.append(Finding("operating condition", "rate bias across runs",
+                           sigma_from_chi2(chi2, dof),
+                           f"rates fit -K(Omega_p + bias) with reduced chi2 {K['chi2_red']:.2f} "
+                           f"(K = {K['K']:.6f}, bias = {K['bias']:.3e} rad/s)"))
+    return out
+
+
+def _table_angle(fit, res, sigma):
+    cols = []
+    for r, run in zip(res, fit.runs):
+        psi = run.table_rate * run.t
+        cols.append(np.column_stack([np.sign(run.table_rate) * np.cos(psi),
+                                     np.sign(run.table_rate) * np.sin(psi)]))
+    X = np.vstack(cols)
+    y = np.concatenate(res)
+    # remove per-run linear trends that the base fit could trade for the columns
+    chi2, coef = _chi2_drop(y, X, sigma)
+    return [Finding("table angle", "once per table revolution (psi)", sigma_from_chi2(chi2, 2),
+                    f"residual locked to the table angle psi: amplitude {math.hypot(*coef):.3e} rad, "
+                    "common to all runs (sign follows the direction)")]
+
+
+def _time(fit, res, sigma):
+    out = []
+    omegas = np.array([r.table_rate for r in fit.runs])
+    quad, errs = [], []
+    for r, run in zip(res, fit.runs):
+        T = run.t[-1]
+        x = 2 * run.t / T - 1
+        X = np.column_stack([(3 * x ** 2 - 1) / 2, (5 * x ** 3 - 3 * x) / 2])
+        c, *_ = np.linalg.lstsq(X, r, rcond=None)
+        quad.append(c[0] / (T ** 2 / 8))  # curvature coefficient of t^2/2 ... per s^2
+        errs.append(sigma * math.sqrt(5.0 / len(r)) / (T ** 2 / 8))
+    quad, errs = np.array(quad), np.array(errs)
+    chi2 = float(np.sum((quad / errs) ** 2))
+    out.append(Finding("time", "trend within runs (t^2)", sigma_from_chi2(chi2, len(quad)),
+                       "per-run curvature of the residual: "
+                       + ", ".join(f"{q:.2e}@{o * 180 / math.pi:+.0f}deg/s" for q, o in zip(quad, omegas))
+                       + " rad/s^2"))
+    if len(quad) >= 2 and len(set(np.round(omegas, 9))) >= 2:
+        X = np.column_stack([np.ones_like(omegas), omegas]) / errs[:, None]
+        c, *_ = np.linalg.lstsq(X, quad / errs, rcond=None)
+        cov = np.linalg.inv(X.T @ X)
+        z_const = abs(c[0]) / math.sqrt(cov[0, 0])
+        z_rate = abs(c[1]) / math.sqrt(cov[1, 1])
+        out.append(Finding("time", "curvature independent of the rate", float(z_const),
+                           f"common part of the per-run curvature: {c[0]:.3e} rad/s^2 "
+                           "(a bias changing in time)"))
+        out.append(Finding("time", "curvature proportional to Omega_p", float(z_rate),
+                           f"rate-proportional part: {c[1]:.3e} rad/s^2 per rad/s "
+                           "(a scale coefficient changing in time)"))
+    return out
+
+
+def _raw_channels(fit, thetas):
+    """Channels against the fitted readout model: excess tilt and non-ellipse terms."""
+    if any(run.As is None or run.Ac is None for run in fit.runs):
+        return []
+    st = fit.readout_state()
+    a1, a2 = 1 + st.gamma / 2, 1 - st.gamma / 2
+    rows_s, rows_c = [], []
+    for th in thetas:
+        phi = 2 * th
+        xs, xc = a1 * np.sin(phi + st.eps), a2 * np.cos(phi)
+        xs, xc = xs + st.kappa * xs ** 3, xc + st.kappa * xc ** 3
+        one = np.ones_like(phi)
+        rows_s.append(np.column_stack([xs, one, np.cos(phi), np.sin(3 * phi), np.cos(3 * phi)]))
+        rows_c.append(np.column_stack([xc, one, np.sin(phi), np.cos(3 * phi), np.sin(3 * phi)]))
+    Xs, Xc = np.vstack(rows_s), np.vstack(rows_c)
+    ys = np.concatenate([r.As for r in fit.runs])
+    yc = np.concatenate([r.Ac for r in fit.runs])
+    cs, *_ = np.linalg.lstsq(Xs, ys, rcond=None)
+    cc, *_ = np.linalg.lstsq(Xc, yc, rcond=None)
+    sig = noise_sigma([ys - Xs @ cs, yc - Xc @ cc])
+    cov_s = np.linalg.pinv(Xs.T @ Xs) * sig ** 2
+    cov_c = np.linalg.pinv(Xc.T @ Xc) * sig ** 2
+    tilt_chi2 = cs[2] ** 2 / cov_s[2, 2] + cc[2] ** 2 / cov_c[2, 2]
+    out = [Finding("raw channels", "Lissajous axes vs channel axes",
+                   sigma_from_chi2(float(tilt_chi2), 2),
+                   f"beyond the fitted model As carries {cs[2] / cs[0]:+.3e} cos 2theta and Ac "
+                   f"{cc[2] / cc[0]:+.3e} sin 2theta (relative to the amplitude); a skew eps gives "
+                   "the first alone, (4.1)-(4.2) neither")]
+    chi2 = (cs[3] ** 2 / cov_s[3, 3] + cs[4] ** 2 / cov_s[4, 4]
+            + cc[3] ** 2 / cov_c[3, 3] + cc[4] ** 2 / cov_c[4, 4])
+    out.append(Finding("raw channels", "Lissajous figure is not an ellipse",
+                       sigma_from_chi2(float(chi2), 4),
+                       f"third harmonics beyond the model: As {math.hypot(cs[3], cs[4]) / cs[0]:.3e}, "
+                       f"Ac {math.hypot(cc[3], cc[4]) / cc[0]:.3e} of the amplitude "
+                       "(a cubic pick-off nonlinearity gives -kappa/4 and +kappa/4)"))
+    return out
