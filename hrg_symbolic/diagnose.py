@@ -26,7 +26,7 @@ import numpy as np
 from scipy import stats
 
 from .fit import fit_runs, runs_from_recordings
-from .fit_effects import FIT_EFFECTS
+from .fit_effects import FIT_EFFECTS, atan_variants
 from .locate import locate, sigma_from_chi2
 
 __all__ = ["Diagnosis", "diagnose", "diagnose_runs", "DELTA_BIC_MIN", "MISMATCH_SIGMA"]
@@ -137,13 +137,14 @@ def _lr_sigma(fit0, fit1):
 
 
 def _candidates(runs):
+    """{name: [FitEffect variants]} of the effects worth trying on these runs."""
     absolute = all(r.absolute for r in runs)
-    names = []
+    out = {}
     for name, eff in FIT_EFFECTS.items():
         if eff.needs_absolute_angle and not absolute:
             continue
-        names.append(name)
-    return names
+        out[name] = atan_variants() if name == "atan_approximation" else [eff]
+    return out
 
 
 def _progress(msg, enabled):
@@ -161,28 +162,33 @@ def diagnose_runs(runs, progress=False):
     findings, sigma = locate(base)
     screen_runs = _decimated(runs, SCREEN_POINTS)
     screen_base = fit_runs(screen_runs, start=base) if screen_runs is not runs else base
-    selected = []
+    selected = []          # FitEffect objects, in the order found
     current, current_screen = base, screen_base
     candidates = {}
-    names = _candidates(runs)
+    variants = _candidates(runs)
     ambiguities = []
     for step in range(MAX_EFFECTS):
         trial = {}
-        for name in names:
-            if name in selected:
+        chosen = {e.name for e in selected}
+        for name, options in variants.items():
+            if name in chosen:
                 continue
-            fit = fit_runs(screen_runs, selected + [name], start=current_screen)
-            trial[name] = (current_screen.bic - fit.bic, fit)
+            best_fit = None
+            for eff in options:
+                fit = fit_runs(screen_runs, selected + [eff], start=current_screen)
+                if best_fit is None or fit.bic < best_fit[1].bic:
+                    best_fit = (eff, fit)
+            trial[name] = (current_screen.bic - best_fit[1].bic, best_fit[1], best_fit[0])
             _progress(f"  step {step + 1}: {name:<22s} delta BIC {trial[name][0]:12.1f}", progress)
         if not trial:
             break
         if step == 0:
             candidates = {n: round(float(v[0]), 2) for n, v in trial.items()}
         ranked = sorted(trial.items(), key=lambda kv: -kv[1][0])
-        best, (dbic, _) = ranked[0]
+        best, (dbic, _, best_eff) = ranked[0]
         if dbic <= DELTA_BIC_MIN:
             break
-        full = fit_runs(runs, selected + [best], start=current)
+        full = fit_runs(runs, selected + [best_eff], start=current)
         full_dbic = current.bic - full.bic
         if full_dbic <= DELTA_BIC_MIN or _lr_sigma(current, full) < MISMATCH_SIGMA:
             break
@@ -195,14 +201,15 @@ def diagnose_runs(runs, progress=False):
                          f"(delta BIC {dbic:.1f} vs {ranked[1][1][0]:.1f}); "
                          + SEPARATES.get(frozenset({best, other}),
                                          "a campaign with more rates and directions separates them"))})
-        selected.append(best)
+        selected.append(best_eff)
         current = full
         current_screen = fit_runs(screen_runs, selected, start=full) if screen_runs is not runs else full
     timings["selection"] = time.perf_counter() - t0 - timings["base_fit"]
     final_findings, _ = locate(current) if selected else (findings, sigma)
     left_out = []
     previous = base
-    for i, name in enumerate(selected):
+    for i, eff in enumerate(selected):
+        name = eff.name
         params, stderr = current.effect_params(name)
         nested = fit_runs(runs, selected[:i + 1], start=current) if i + 1 < len(selected) else current
         left_out.append({"effect": name, "physics": _physics(name),

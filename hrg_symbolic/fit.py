@@ -272,7 +272,7 @@ class FitResult:
         return out
 
     def effect_params(self, name):
-        eff = get_fit_effect(name)
+        eff = next(e for e in self.effects if e.name == name)
         values = {n: self.value(n) for n in eff.parameters}
         return eff.physical(values, self.cov_dict(list(eff.parameters)))
 

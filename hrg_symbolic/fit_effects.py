@@ -22,7 +22,8 @@ import numpy as np
 
 from .fit_model import RunData, cumulative_integral
 
-__all__ = ["FitEffect", "FIT_EFFECTS", "get_fit_effect", "ATAN_SWITCH_MARGIN"]
+__all__ = ["FitEffect", "FIT_EFFECTS", "get_fit_effect", "atan_variants", "atan_ranges",
+           "ATAN_SWITCH_MARGIN"]
 
 ATAN_SWITCH_MARGIN = 0.1  # the article's Pi
 
@@ -114,7 +115,8 @@ def _run_K(run: RunData, rate):
 
 # --- tracker columns: approximate arctangent ---------------------------------
 
-ATAN_BASIS = ("at1", "at3", "at5", "at7")
+ATAN_GENERAL = ("at_atan", "at1", "at3", "at5", "at7", "at9")
+ATAN_ORDERS = (3, 5, 7, 9)
 
 
 def atan_ranges(phi_m, direction, margin=ATAN_SWITCH_MARGIN):
@@ -124,6 +126,12 @@ def atan_ranges(phi_m, direction, margin=ATAN_SWITCH_MARGIN):
     2theta passes its nominal end (2n-1)pi/4 by delta = arctg(1+Pi) - pi/4;
     in the other direction, until it passes its start by delta.
     Returns a boolean array: True where an odd range (arctg B) is in use.
+
+    >>> import numpy as np
+    >>> atan_ranges(np.array([0.0, 0.8, 1.6, 0.8]), +1).tolist()
+    [True, True, False, True]
+    >>> atan_ranges(np.array([0.8]), -1).tolist()
+    [False]
     """
     delta = math.atan(1 + margin) - math.pi / 4
     shifted = phi_m - delta * (1.0 if direction > 0 else -1.0)
@@ -131,32 +139,87 @@ def atan_ranges(phi_m, direction, margin=ATAN_SWITCH_MARGIN):
     return (n % 2) == 1
 
 
-def _atan_columns(run: RunData, theta_meas):
+def _range_argument(theta_meas):
+    """(x, sign): the tracker's argument B or 1/B and the sign of its error in 2theta."""
     phi = 2 * theta_meas
     direction = np.sign(theta_meas[-1] - theta_meas[0]) or 1.0
     odd = atan_ranges(phi, direction)
     x = np.where(odd, np.tan(phi), 1 / np.tan(phi))
-    sign = np.where(odd, 1.0, -1.0)   # even ranges: arcctg y = pi/2 - arctg~(y)
-    cols = {}
-    for name in ATAN_BASIS:
-        p = int(name[2:])
-        cols[name] = 0.5 * sign * x ** p   # theta gets half of the 2theta error
+    return x, np.where(odd, 1.0, -1.0)   # even ranges: arcctg y = pi/2 - arctg~(y)
+
+
+def _atan_general_columns(run: RunData, theta_meas):
+    # error of any odd polynomial arctangent of degree <= 9: poly(x) - atan(x)
+    x, sign = _range_argument(theta_meas)
+    cols = {"at_atan": 0.5 * sign * np.arctan(x)}
+    for name in ATAN_GENERAL[1:]:
+        cols[name] = 0.5 * sign * x ** int(name[2:])   # theta gets half of the 2theta error
     return cols
 
 
-def _atan_physical(values, cov):
-    xs = np.linspace(-1 - ATAN_SWITCH_MARGIN, 1 + ATAN_SWITCH_MARGIN, 221)
-    basis = np.array([xs ** int(n[2:]) for n in ATAN_BASIS])
-    coeffs = np.array([values[n] for n in ATAN_BASIS])
-    err = coeffs @ basis
-    i = int(np.argmax(np.abs(err)))
-    c = np.array([[cov[a][b] for b in ATAN_BASIS] for a in ATAN_BASIS])
-    var = float(basis[:, i] @ c @ basis[:, i])
-    params = {"max_error": float(abs(err[i])), "x_at_max": float(xs[i])}
-    params.update({f"c{n[2:]}": values[n] for n in ATAN_BASIS})
-    stderr = {"max_error": math.sqrt(max(var, 0.0))}
-    stderr.update({f"c{n[2:]}": math.sqrt(max(cov[n][n], 0.0)) for n in ATAN_BASIS})
+def _reference_error(order):
+    from .effects import atan_coefficients
+    coeffs = np.array(atan_coefficients(order))
+
+    def error(x):
+        powers = np.arange(1, order + 1, 2)
+        return (x[..., None] ** powers) @ coeffs - np.arctan(x)
+    return error
+
+
+def _atan_order_columns(order):
+    error = _reference_error(order)
+
+    def columns(run: RunData, theta_meas):
+        x, sign = _range_argument(theta_meas)
+        return {"scale": 0.5 * sign * error(x)}
+    return columns
+
+
+def _error_curve_stats(curve, cov_curve):
+    i = int(np.argmax(np.abs(curve)))
+    return float(abs(curve[i])), math.sqrt(max(float(cov_curve[i]), 0.0))
+
+
+_XS = np.linspace(-1 - ATAN_SWITCH_MARGIN, 1 + ATAN_SWITCH_MARGIN, 221)
+
+
+def _atan_general_physical(values, cov):
+    basis = np.array([np.arctan(_XS)] + [_XS ** int(n[2:]) for n in ATAN_GENERAL[1:]])
+    coeffs = np.array([values[n] for n in ATAN_GENERAL])
+    c = np.array([[cov[a][b] for b in ATAN_GENERAL] for a in ATAN_GENERAL])
+    curve = coeffs @ basis
+    var = np.einsum("ik,ij,jk->k", basis, c, basis)
+    max_err, err = _error_curve_stats(curve, var)
+    params = {"max_error": max_err}
+    params.update({f"c_{n[3:]}": values[n] for n in ATAN_GENERAL})
+    stderr = {"max_error": err}
+    stderr.update({f"c_{n[3:]}": math.sqrt(max(cov[n][n], 0.0)) for n in ATAN_GENERAL})
     return params, stderr
+
+
+def _atan_order_physical(order):
+    error = _reference_error(order)
+
+    def physical(values, cov):
+        curve = values["scale"] * error(_XS)
+        max_err = float(np.max(np.abs(curve)))
+        se = math.sqrt(max(cov["scale"]["scale"], 0.0))
+        return ({"order": order, "scale": values["scale"], "max_error": max_err},
+                {"scale": se, "max_error": se * float(np.max(np.abs(error(_XS))))})
+    return physical
+
+
+def atan_variants():
+    """The fit models tried for ``atan_approximation``: one scale per reference
+    polynomial order (the simulator's convention), and a general odd-polynomial error."""
+    out = [FitEffect("atan_approximation", tracker=("scale",),
+                     tracker_columns=_atan_order_columns(o), physical=_atan_order_physical(o),
+                     extra={"variant": f"order={o}"}) for o in ATAN_ORDERS]
+    out.append(FitEffect("atan_approximation", tracker=ATAN_GENERAL,
+                         tracker_columns=_atan_general_columns, physical=_atan_general_physical,
+                         extra={"variant": "general"}))
+    return out
 
 
 FIT_EFFECTS = {
@@ -183,8 +246,8 @@ FIT_EFFECTS = {
         "rate_ripple", motion=("rr_c", "rr_s"), motion_columns=_rate_ripple_columns,
         physical=_polar("rr_c", "rr_s", "a_rel", "phase", 1.0)),
     "atan_approximation": FitEffect(
-        "atan_approximation", tracker=ATAN_BASIS, tracker_columns=_atan_columns,
-        physical=_atan_physical),
+        "atan_approximation", tracker=ATAN_GENERAL, tracker_columns=_atan_general_columns,
+        physical=_atan_general_physical, extra={"variant": "general"}),
 }
 
 

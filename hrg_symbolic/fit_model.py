@@ -61,12 +61,13 @@ class ReadoutState:
 def readout_meas(theta_true, s: ReadoutState):
     """theta_meas(theta_true) alone (no derivatives): the fast path of the fit."""
     phi = 2 * np.asarray(theta_true, dtype=float)
-    xs = (1 + s.gamma / 2) * np.sin(phi + s.eps)
-    xc = (1 - s.gamma / 2) * np.cos(phi)
+    sin_p, cos_p = np.sin(phi), np.cos(phi)
+    xs = (1 + s.gamma / 2) * (np.sin(phi + s.eps) if s.eps else sin_p)
+    xc = (1 - s.gamma / 2) * cos_p
     if s.kappa:
         xs, xc = xs + s.kappa * xs ** 3, xc + s.kappa * xc ** 3
-    Z = (xc + s.u2) + 1j * (xs + s.u1)
-    return phi / 2 + 0.5 * np.angle(Z * np.exp(-1j * phi))
+    X, Y = xc + s.u2, xs + s.u1
+    return phi / 2 + 0.5 * np.arctan2(Y * cos_p - X * sin_p, X * cos_p + Y * sin_p)
 
 
 def readout_forward(theta_true, s: ReadoutState, want=("gamma", "u1", "u2")):
@@ -74,7 +75,9 @@ def readout_forward(theta_true, s: ReadoutState, want=("gamma", "u1", "u2")):
 
     Returns ``(theta_meas, dtheta_meas/dtheta_true, {name: dtheta_meas/dname})``
     for the readout parameters named in ``want`` (any of gamma, u1, u2, eps,
-    kappa).  Exact to all orders: no series is truncated here.
+    kappa).  Exact to all orders: no series is truncated here.  With
+    Z = X + iY, d arg Z/dp = Im(Z_p/Z) = (Im Z_p X - Re Z_p Y)/|Z|^2, all in
+    real arithmetic.
 
     >>> import numpy as np
     >>> th = np.linspace(0, 3, 5)
@@ -86,27 +89,41 @@ def readout_forward(theta_true, s: ReadoutState, want=("gamma", "u1", "u2")):
     """
     phi = 2 * np.asarray(theta_true, dtype=float)
     a1, a2 = 1 + s.gamma / 2, 1 - s.gamma / 2
-    sin_pe, cos_pe = np.sin(phi + s.eps), np.cos(phi + s.eps)
     sin_p, cos_p = np.sin(phi), np.cos(phi)
+    if s.eps:
+        sin_pe, cos_pe = np.sin(phi + s.eps), np.cos(phi + s.eps)
+    else:
+        sin_pe, cos_pe = sin_p, cos_p
     xs, xc = a1 * sin_pe, a2 * cos_p
-    gs, gc = 1 + 3 * s.kappa * xs * xs, 1 + 3 * s.kappa * xc * xc  # d(x + k x^3)/dx
-    Z = (xc + s.kappa * xc ** 3 + s.u2) + 1j * (xs + s.kappa * xs ** 3 + s.u1)
-    rot = np.exp(-1j * phi)
-    theta_m = phi / 2 + 0.5 * np.angle(Z * rot)
-    inv_z = 1 / Z
-    dZ_dphi = gc * (-a2 * sin_p) + 1j * gs * (a1 * cos_pe)
-    dtheta = np.imag(dZ_dphi * inv_z)  # = 2 * (1/2) Im(Z_phi/Z)
-    columns = {
-        "gamma": lambda: gc * (-cos_p / 2) + 1j * gs * (sin_pe / 2),
-        "u1": lambda: 1j,
-        "u2": lambda: 1.0,
-        "eps": lambda: 1j * gs * a1 * cos_pe,
-        "kappa": lambda: xc ** 3 + 1j * xs ** 3,
-    }
-    derivs = {name: 0.5 * np.imag(columns[name]() * inv_z) for name in want}
-    for name, value in derivs.items():
-        if np.ndim(value) == 0:
-            derivs[name] = np.full_like(theta_m, float(value))
+    if s.kappa:
+        gs, gc = 1 + 3 * s.kappa * xs * xs, 1 + 3 * s.kappa * xc * xc  # d(x + k x^3)/dx
+        X, Y = xc + s.kappa * xc ** 3 + s.u2, xs + s.kappa * xs ** 3 + s.u1
+    else:
+        gs = gc = 1.0
+        X, Y = xc + s.u2, xs + s.u1
+    # arg(Z e^{-i phi}) stays near 0: its principal value is the continuous one
+    theta_m = phi / 2 + 0.5 * np.arctan2(Y * cos_p - X * sin_p, X * cos_p + Y * sin_p)
+    inv = 1 / (X * X + Y * Y)
+    Xn, Yn = X * inv, Y * inv
+
+    def darg(re, im):
+        return im * Xn - re * Yn
+
+    dtheta = darg(-gc * a2 * sin_p, gs * a1 * cos_pe)
+    derivs = {}
+    for name in want:
+        if name == "u1":
+            derivs[name] = 0.5 * Xn
+        elif name == "u2":
+            derivs[name] = -0.5 * Yn
+        elif name == "gamma":
+            derivs[name] = 0.5 * darg(-gc * cos_p / 2, gs * sin_pe / 2)
+        elif name == "eps":
+            derivs[name] = 0.5 * darg(0.0, gs * a1 * cos_pe)
+        elif name == "kappa":
+            derivs[name] = 0.5 * darg(xc ** 3, xs ** 3)
+        else:
+            raise ValueError(f"unknown readout parameter {name!r}")
     return theta_m, dtheta, derivs
 
 
