@@ -245,10 +245,11 @@ class FitResult:
         resid = rates / errs - A @ coef
         dof = max(len(rates) - 2, 1)
         chi2_red = float(resid @ resid / dof) if len(rates) > 2 else float("nan")
+        # Not rescaled by chi2_red: the model says the bias is common to all runs; a
+        # chi2_red well above 1 is reported (diagnose flags it) rather than hidden.
         cov = np.linalg.inv(A.T @ A)
-        scale = max(chi2_red, 1.0) if np.isfinite(chi2_red) else 1.0
         K, Kb = coef
-        varK, varKb, covKKb = cov[0, 0] * scale, cov[1, 1] * scale, cov[0, 1] * scale
+        varK, varKb, covKKb = cov[0, 0], cov[1, 1], cov[0, 1]
         bias = Kb / K
         var_bias = (varKb / K ** 2 + Kb ** 2 * varK / K ** 4 - 2 * Kb * covKKb / K ** 3)
         return {"K": float(K), "K_stderr": float(math.sqrt(varK)), "bias": float(bias),
@@ -330,42 +331,61 @@ def _initial_run(run):
     return c0, coef[1], W2, W4, sigma
 
 
-def _initial_values(layout):
+def _initial_values(layout, ref_index=None):
+    """Start values: readout from one reference run's 2theta and 4theta harmonics
+    (by default the run covering most wave angle), then each run's theta0, rate
+    and offset by a grid search (a short run's own harmonics cannot fix them)."""
     p = np.zeros(layout.size)
-    ws, gammas = [], []
-    first = None
-    for j, run in enumerate(layout.runs):
-        c0, v, W2, W4, sig = _initial_run(run)
-        if run.absolute:
-            theta0 = 0.0  # theta_obs is absolute: theta_true ~ theta_obs
-            theta0 = float(run.theta_obs[0] - v * run.t[0])
-            gamma, w = -4 * W4.real, 2 * W2
-        else:
-            if abs(W4) > 5 * sig:
-                theta0 = -np.angle(-4 * W4) / 4
-            elif first is not None and abs(W2) > 5 * sig:
-                theta0 = -np.angle(first / (2 * W2)) / 2
-            else:
-                theta0 = 0.0
-            w = 2 * W2 * np.exp(2j * theta0)
-            if first is not None and (w * np.conj(first)).real < 0:
-                theta0 += math.pi / 2
-                w = -w
-            gamma = 4 * abs(W4)
-        if first is None:
-            first = w
-        ws.append(w)
-        gammas.append(gamma)
-        o = layout.offsets[j]
-        p[o] = theta0
-        p[o + 1] = v
-        if not run.absolute:
-            p[o + 2] = theta0 - c0
-    w = np.mean(ws)
-    p[layout.shared.index("gamma")] = float(np.mean(gammas))
+    first = [(_initial_run(run), run) for run in layout.runs]
+    if ref_index is None:
+        coverage = [abs(v) * (run.t[-1] - run.t[0]) for (c0, v, W2, W4, sig), run in first]
+        ref_index = int(np.argmax(coverage))
+    (c0, v, W2, W4, sig), ref = first[ref_index]
+    if ref.absolute:
+        gamma, w = -4 * W4.real, 2 * W2
+    else:
+        theta0 = -np.angle(-4 * W4) / 4 if abs(W4) > 5 * sig else 0.0
+        gamma, w = 4 * abs(W4), 2 * W2 * np.exp(2j * theta0)
+    p[layout.shared.index("gamma")] = float(gamma)
     p[layout.shared.index("u1")] = float(w.imag)
     p[layout.shared.index("u2")] = float(w.real)
+    state = ReadoutState(gamma=float(gamma), u1=float(w.imag), u2=float(w.real))
+    for j, ((c0, v, _, _, _), run) in enumerate(first):
+        o = layout.offsets[j]
+        p[o + 1] = v
+        if run.absolute:
+            p[o] = float(run.theta_obs[0] - v * run.t[0])
+            continue
+        p[o], p[o + 1], p[o + 2], _ = _grid_theta0(run, state, v)
     return p
+
+
+def _grid_theta0(run, state, rate, n_grid=32, max_points=4000, extra=()):
+    """theta0, rate and offset minimising the run's residual with the readout fixed.
+
+    For each theta0 on a grid over [0, pi) (the model's period in theta) the
+    rate and offset are refined by Gauss-Newton, since a short run's trend is
+    biased by its own ripple.  Returns (theta0, rate, offset, rss on the subsample).
+    """
+    step = max(1, run.n // max_points)
+    t, y = run.t[::step], run.theta_obs[::step]
+    best = None
+    for theta0 in list(np.arange(n_grid) * math.pi / n_grid) + list(extra):
+        v, offset = rate, 0.0
+        m, _, _ = readout_forward(theta0 + v * t, state, want=())
+        offset = float(np.mean(m - y))
+        for _ in range(3):   # each grid point is polished to the bottom of its basin
+            m, dm, _ = readout_forward(theta0 + v * t, state, want=())
+            r = y - (m - offset)
+            J = np.column_stack([dm, dm * t, -np.ones_like(t)])
+            (dth, dv, doff), *_ = np.linalg.lstsq(J, r, rcond=None)
+            theta0, v, offset = theta0 + dth, v + dv, offset + doff
+        m = readout_meas(theta0 + v * t, state)
+        r = y - (m - offset)
+        rss = float(r @ r)
+        if best is None or rss < best[3]:
+            best = (theta0, v, offset, rss)
+    return best
 
 
 # --- solver ---------------------------------------------------------------------------
@@ -444,11 +464,13 @@ def fit_runs(runs, effects=(), start=None):
     """
     effects = tuple(get_fit_effect(e) if isinstance(e, str) else e for e in effects)
     layout = Layout(effects=effects, runs=list(runs))
-    p = _initial_values(layout)
     if start is not None:
+        p = _initial_values(layout) if not effects else np.zeros(layout.size)
         for i, name in enumerate(layout.names()):
             if name in start.names:
                 p[i] = start.value(name)
+    else:
+        p = _multistart(layout)
     p, JTJ, rss, converged, it = _solve(layout, p)
     p = _canonical(layout, p)
     JTJ, _, rss = _normal_equations(layout, p)
@@ -460,6 +482,30 @@ def fit_runs(runs, effects=(), start=None):
                      sigma=math.sqrt(sigma2), effects=effects, runs=list(runs),
                      layout=layout, converged=converged, iterations=it,
                      rank_deficient=deficient)
+
+
+def _multistart(layout, max_points=20000, max_refs=4):
+    """Best start over every choice of reference run, judged on decimated data.
+
+    Short runs see less than a period of the 4theta harmonic, so the readout
+    guessed from one run can put the fit in a wrong basin; trying each run as
+    the reference and keeping the lowest residual avoids that.
+    """
+    from dataclasses import replace
+    small = []
+    for run in layout.runs:
+        step = max(1, run.n // max_points)
+        small.append(replace(run, t=run.t[::step], theta_obs=run.theta_obs[::step],
+                             As=None, Ac=None))
+    small_layout = Layout(effects=layout.effects, runs=small)
+    coverage = [abs(np.polyfit(r.t, r.theta_obs, 1)[0]) * (r.t[-1] - r.t[0]) for r in small]
+    best = None
+    for ref in list(np.argsort(coverage)[::-1][:max_refs]):
+        p0 = _initial_values(small_layout, ref_index=ref)
+        p, _, rss, _, _ = _solve(small_layout, p0, max_iter=15)
+        if best is None or rss < best[0]:
+            best = (rss, p)
+    return best[1]
 
 
 def _canonical(layout, p):
