@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import stats
 
-from .fit import fit_runs, runs_from_recordings
+from .fit import fit_runs, predicted_rss_drop, runs_from_recordings, single_thread_blas
 from .fit_effects import FIT_EFFECTS, atan_variants
 from .locate import locate, sigma_from_chi2
 
@@ -35,6 +35,7 @@ DELTA_BIC_MIN = 10.0       # accept an effect when BIC drops by more than this
 MISMATCH_SIGMA = 5.0       # a domain test above this many sigmas is a mismatch
 MAX_EFFECTS = 3
 SCREEN_POINTS = 400_000    # candidates are screened on at most this many samples
+FULL_FITS_PER_STEP = 3     # candidates ranked by the score test that are fitted in full
 
 # Pairs that look alike in some data sets, and what separates them.
 SEPARATES = {
@@ -152,6 +153,7 @@ def _progress(msg, enabled):
         print(msg, file=sys.stderr, flush=True)
 
 
+@single_thread_blas
 def diagnose_runs(runs, progress=False):
     """Diagnose RunData (see ``fit.runs_from_recordings``); returns Diagnosis."""
     t0 = time.perf_counter()
@@ -170,20 +172,32 @@ def diagnose_runs(runs, progress=False):
     for step in range(MAX_EFFECTS):
         trial = {}
         chosen = {e.name for e in selected}
+        ranked_by_score = []
         for name, options in variants.items():
             if name in chosen:
                 continue
-            best_fit = None
+            estimates = []
             for eff in options:
-                fit = fit_runs(screen_runs, selected + [eff], start=current_screen)
-                if best_fit is None or fit.bic < best_fit[1].bic:
-                    best_fit = (eff, fit)
-            trial[name] = (current_screen.bic - best_fit[1].bic, best_fit[1], best_fit[0])
-            _progress(f"  step {step + 1}: {name:<22s} delta BIC {trial[name][0]:12.1f}", progress)
+                drop, dk = predicted_rss_drop(current_screen, [eff])
+                rss = current_screen.rss
+                est = current_screen.n * math.log(rss / max(rss - drop, 1e-300)) \
+                    - dk * math.log(current_screen.n)
+                estimates.append((est, eff))
+            est, eff = max(estimates, key=lambda e: e[0])
+            ranked_by_score.append((est, name, eff))
+        ranked_by_score.sort(key=lambda e: -e[0])
+        for est, name, eff in ranked_by_score[:FULL_FITS_PER_STEP]:
+            fit = fit_runs(screen_runs, selected + [eff], start=current_screen)
+            trial[name] = (current_screen.bic - fit.bic, fit, eff)
+            _progress(f"  step {step + 1}: {name:<22s} delta BIC {trial[name][0]:12.1f} "
+                      f"(score test {est:.1f})", progress)
+        scores = {name: round(float(est), 2) for est, name, _ in ranked_by_score}
         if not trial:
             break
         if step == 0:
-            candidates = {n: round(float(v[0]), 2) for n, v in trial.items()}
+            candidates = {n: {"score_test_delta_bic": scores[n],
+                              "fitted_delta_bic": round(float(trial[n][0]), 2) if n in trial else None}
+                          for n in scores}
         ranked = sorted(trial.items(), key=lambda kv: -kv[1][0])
         best, (dbic, _, best_eff) = ranked[0]
         if dbic <= DELTA_BIC_MIN:

@@ -34,9 +34,10 @@ def report_markdown(diagnosis, inputs=(), plots=None):
     for f in sorted(d["domains_tested"], key=lambda f: -f["significance"]):
         lines.append(f"| {f['domain']} | {f['where']} | {f['significance']:.1f} | {f['evidence']} |")
     lines += ["", "## Candidate effects (first selection step, ΔBIC against the base fit)", "",
-              "| effect | ΔBIC |", "|---|---|"]
-    for name, dbic in sorted(d["candidates"].items(), key=lambda kv: -kv[1]):
-        lines.append(f"| {name} | {dbic:.1f} |")
+              "| effect | ΔBIC, score test | ΔBIC, fitted |", "|---|---|---|"]
+    for name, c in sorted(d["candidates"].items(), key=lambda kv: -kv[1]["score_test_delta_bic"]):
+        fitted = "not fitted" if c["fitted_delta_bic"] is None else f"{c['fitted_delta_bic']:.1f}"
+        lines.append(f"| {name} | {c['score_test_delta_bic']:.1f} | {fitted} |")
     lines += ["", "## Left-out physics", ""]
     if not d["left_out"]:
         lines.append("None: no candidate improves the fit enough to be named.")

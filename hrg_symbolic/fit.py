@@ -21,10 +21,12 @@ orientation of u chosen by the first run; with raw channels it is absolute.
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from .fit_effects import FIT_EFFECTS, FitEffect, get_fit_effect
 from .fit_model import ReadoutState, RunData, cumulative_integral, readout_forward, readout_meas
@@ -32,6 +34,16 @@ from .fit_model import ReadoutState, RunData, cumulative_integral, readout_forwa
 __all__ = ["FitResult", "fit_runs", "fit_campaign", "runs_from_recordings"]
 
 BASE_READOUT = ("gamma", "u1", "u2")
+
+
+def single_thread_blas(func):
+    """Run with one BLAS thread: the fit's many small products are several times
+    faster without OpenBLAS's thread hand-offs (measured 4-8x on 2 cores)."""
+    @functools.wraps(func)
+    def wrapper(*args, **kwargs):
+        with threadpool_limits(limits=1, user_api="blas"):
+            return func(*args, **kwargs)
+    return wrapper
 
 
 # --- data ---------------------------------------------------------------------
@@ -54,9 +66,18 @@ def runs_from_recordings(recordings, use_channels=True):
             jump = theta_abs - theta_obs
             theta_obs = theta_obs + np.median(jump)
             absolute = True
-        runs.append(RunData(name=str(rec.path), t=np.asarray(rec.t, dtype=float),
-                            theta_obs=theta_obs, table_rate=float(rec.table_rate),
-                            K_nominal=float(K_nom), absolute=absolute, As=As, Ac=Ac))
+        name = str(getattr(rec, "name", rec.path))
+        t = np.asarray(rec.t, dtype=float)
+        segments = list(getattr(rec, "segments", None) or [slice(0, len(t))])
+        for k, seg in enumerate(segments):
+            # a dropped-sample gap that breaks psi_meas = sum(dpsi) starts a new
+            # segment with its own unknown offset (same table rate, same clock)
+            runs.append(RunData(
+                name=name if len(segments) == 1 else f"{name}[segment {k + 1}]",
+                t=t[seg], theta_obs=theta_obs[seg], table_rate=float(rec.table_rate),
+                K_nominal=float(K_nom), absolute=absolute,
+                As=None if As is None else np.asarray(As)[seg],
+                Ac=None if Ac is None else np.asarray(Ac)[seg]))
     return runs
 
 
@@ -414,7 +435,7 @@ def _rss(layout, p):
     return total
 
 
-def _solve(layout, p, max_iter=40, tol=1e-10):
+def _solve(layout, p, max_iter=40, tol=1e-9):
     lam = 1e-6
     JTJ, JTr, rss = _normal_equations(layout, p)
     converged = False
@@ -457,6 +478,7 @@ def _covariance(JTJ, sigma2, names):
     return sigma2 * inv / np.outer(scale, scale), deficient
 
 
+@single_thread_blas
 def fit_runs(runs, effects=(), start=None):
     """Fit the base model plus the named effects to RunData; returns FitResult.
 
@@ -482,6 +504,28 @@ def fit_runs(runs, effects=(), start=None):
                      sigma=math.sqrt(sigma2), effects=effects, runs=list(runs),
                      layout=layout, converged=converged, iterations=it,
                      rank_deficient=deficient)
+
+
+@single_thread_blas
+def predicted_rss_drop(fit, extra_effects):
+    """Score test: the RSS drop one Gauss-Newton step would give if the model of
+    ``fit`` were extended by ``extra_effects`` (their parameters start at 0).
+
+    Cheap (one Jacobian) and exact to first order in the effect's size, so it
+    ranks candidate effects before any of them is fitted.  Returns (drop, k_added).
+    """
+    effects = tuple(fit.effects) + tuple(get_fit_effect(e) if isinstance(e, str) else e
+                                         for e in extra_effects)
+    layout = Layout(effects=effects, runs=fit.runs)
+    p = np.zeros(layout.size)
+    for i, name in enumerate(layout.names()):
+        if name in fit.names:
+            p[i] = fit.value(name)
+    JTJ, JTr, rss = _normal_equations(layout, p)
+    scale = np.sqrt(np.maximum(np.diag(JTJ), 1e-300))
+    step = np.linalg.lstsq(JTJ / np.outer(scale, scale), JTr / scale, rcond=1e-12)[0]
+    drop = float(np.clip((JTr / scale) @ step, 0.0, rss))
+    return drop, layout.size - fit.layout.size
 
 
 def _multistart(layout, max_points=20000, max_refs=4):

@@ -227,9 +227,10 @@ FIT_EFFECTS = {
         "channel_skew", readout=("eps",), physical=_identity(("eps",)),
         needs_absolute_angle=True,
         degenerate_without_channels=(
-            "channel_skew is exactly equivalent to a gain mismatch in axes rotated by eps/2 "
-            "(a shift of every run's initial wave angle) when neither raw channels nor the "
-            "absolute wave angle are recorded; record As, Ac (or theta) to separate them")),
+            "with only psi_meas recorded, channel_skew is exactly a gain mismatch in rotated "
+            "axes: the same theta_meas(theta) as the base model with gamma' = 2|Q|/|P| and every "
+            "run's wave angle shifted by (arg P - arg Q)/4 (P, Q of readout.py); record the raw "
+            "channels As, Ac (or the absolute angle theta) to separate them")),
     "pickoff_nonlinearity": FitEffect(
         "pickoff_nonlinearity", readout=("kappa",), physical=_identity(("kappa",))),
     "damping_anisotropy": FitEffect(
