@@ -58,9 +58,9 @@ def runs_from_recordings(recordings, use_channels=True):
                              "reconstructed from dpsi (add '# K_nominal: value')")
         theta_obs = -K_nom * np.asarray(rec.psi_meas, dtype=float)
         absolute = False
-        As = getattr(rec, "As", None)
-        Ac = getattr(rec, "Ac", None)
-        if use_channels and As is not None and Ac is not None:
+        As = getattr(rec, "As", None) if use_channels else None
+        Ac = getattr(rec, "Ac", None) if use_channels else None
+        if As is not None and Ac is not None:
             # The tracker output itself: absolute angle (mod pi, the readout period).
             theta_abs = np.unwrap(np.arctan2(As, Ac)) / 2
             jump = theta_abs - theta_obs

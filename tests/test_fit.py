@@ -1,0 +1,102 @@
+"""Base-model fit: recovery of the simulator's truth with honest standard errors."""
+import math
+
+import numpy as np
+import pytest
+
+from hrg_symbolic.fit import fit_campaign, fit_runs, runs_from_recordings
+from hrg_symbolic.simulator import InstrumentParams, RunSpec, simulate_run
+
+INSTR = InstrumentParams(K=0.29, A_avg=150, gamma=0.008, u1=0.005, u2=-0.004,
+                         noise=5e-5, adc_lsb=1e-5)
+RATES_DEG = (-8, 5, 12)
+
+
+def campaign(instr=INSTR, seed=0, channels=False, rates=RATES_DEG, duration=30, fs=200):
+    return [simulate_run(instr, RunSpec(math.radians(r), duration, fs,
+                                        theta0=0.3 * i + 0.1 * seed, seed=1000 * seed + i),
+                         record_channels=channels)[0]
+            for i, r in enumerate(rates)]
+
+
+def _estimates(seeds, channels):
+    rows = []
+    for seed in seeds:
+        d = fit_campaign(campaign(seed=seed, channels=channels)).to_dict()
+        p, s = d["params"], d["stderr"]
+        w = math.hypot(p["u1"], p["u2"])
+        # |w| is the offsets' invariant when their sign is a convention (no channels)
+        w_err = math.hypot(p["u1"] * s["u1"], p["u2"] * s["u2"]) / w
+        rows.append([(p["gamma"], s["gamma"]), (p["K"], s["K"]), (w, w_err),
+                     (p["u1"], s["u1"]), (p["u2"], s["u2"])])
+    return np.array(rows)
+
+
+@pytest.mark.parametrize("channels,n_seeds", [(False, 40), (True, 25)])
+def test_truth_within_three_sigma_and_honest_errors(channels, n_seeds):
+    est = _estimates(range(n_seeds), channels)
+    truth = [INSTR.gamma, INSTR.K, math.hypot(INSTR.u1, INSTR.u2), INSTR.u1, INSTR.u2]
+    names = ["gamma", "K", "|w|", "u1", "u2"]
+    checked = range(5) if channels else range(3)   # signed offsets need the absolute angle
+    for i in checked:
+        value, err = est[:, i, 0], est[:, i, 1]
+        z = (value - truth[i]) / err
+        assert np.all(np.abs(z) < 3.5), (names[i], z)
+        assert np.mean(np.abs(z) < 3) >= 0.95, names[i]
+        # the spread over seeds matches the reported standard error within 30 %
+        ratio = np.std(value, ddof=1) / np.mean(err)
+        assert 0.7 < ratio < 1.3, (names[i], ratio)
+
+
+def test_negative_gamma_is_recovered_with_channels_and_canonical_without():
+    instr = InstrumentParams(K=0.3, A_avg=100, gamma=-0.01, u1=0.004, u2=0.003, noise=3e-5)
+    with_ch = fit_campaign(campaign(instr, channels=True))
+    assert with_ch.value("gamma") == pytest.approx(-0.01, abs=4 * with_ch.stderr("gamma"))
+    assert with_ch.value("u1") == pytest.approx(0.004, abs=4 * with_ch.stderr("u1"))
+    without = fit_campaign(campaign(instr))
+    # same instrument seen from a quarter-turned wave angle: gamma >= 0, |w| unchanged
+    assert without.value("gamma") == pytest.approx(0.01, abs=4 * without.stderr("gamma"))
+    assert math.hypot(without.value("u1"), without.value("u2")) == pytest.approx(0.005, rel=0.01)
+    assert without.rms == pytest.approx(with_ch.rms, rel=0.05)
+
+
+def test_physical_K_and_bias_from_the_rates_when_K_nominal_differs():
+    instr = InstrumentParams(K=0.285, K_nominal=0.3, A_avg=100, gamma=0.006, u1=0.003,
+                             u2=0.002, noise=3e-5, bias=math.radians(50 / 3600))
+    fit = fit_campaign(campaign(instr, rates=(-10, 4, 9, 20)))
+    K = fit.scale_coefficient()
+    assert K["K"] == pytest.approx(0.285, abs=4 * K["K_stderr"])
+    assert K["bias"] == pytest.approx(math.radians(50 / 3600), abs=4 * K["bias_stderr"])
+    assert abs(K["K"] - 0.3) > 100 * K["K_stderr"]   # K_nominal is not what the fit returns
+
+
+def test_report_reads_like_a_fit_report():
+    fit = fit_campaign(campaign())
+    text = fit.report()
+    for word in ("gamma", "u1", "u2", "K", "BIC", "residual RMS", "+/-"):
+        assert word in text
+    d = fit.to_dict()
+    assert d["n"] == sum(r.n for r in fit.runs) and d["k"] == 3 + 3 * len(RATES_DEG)
+    assert d["bic"] == pytest.approx(d["n"] * math.log(fit.rss / d["n"]) + d["k"] * math.log(d["n"]))
+
+
+def test_missing_K_nominal_is_a_clear_error():
+    rec = campaign()[0]
+    rec.K_nominal = None
+    with pytest.raises(ValueError, match="K_nominal is missing"):
+        runs_from_recordings([rec])
+
+
+def test_a_broken_segment_gets_its_own_offset():
+    recs = campaign()
+    runs = runs_from_recordings(recs)
+    whole = fit_runs(runs)
+    # cut run 0 in two and move the second half by an unknown jump, as a lost
+    # increment would: the fit of the pieces must match the fit of the whole
+    r = runs[0]
+    from dataclasses import replace
+    a = replace(r, t=r.t[:2000], theta_obs=r.theta_obs[:2000])
+    b = replace(r, t=r.t[2000:], theta_obs=r.theta_obs[2000:] + 0.0123)
+    pieces = fit_runs([a, b] + runs[1:])
+    assert pieces.value("gamma") == pytest.approx(whole.value("gamma"), abs=3 * whole.stderr("gamma"))
+    assert pieces.rms == pytest.approx(whole.rms, rel=0.02)
