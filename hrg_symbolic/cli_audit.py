@@ -1,0 +1,53 @@
+"""``hrg audit``: check the article claim by claim and print the verdicts.
+
+With no arguments every claim of the registry (``paper_check``) is checked on
+the article's own figures and a table (claim, verdict, one-line evidence) with
+summary counts is printed.  ``--json`` prints
+``{"claims": [{"id": ..., "verdict": ..., "evidence": ...}, ...], "summary": {...}}``;
+``--out DIR`` also writes ``DIR/report.md`` (with figures in ``DIR/figures``)
+and ``DIR/audit.json``.
+
+>>> import argparse
+>>> p = argparse.ArgumentParser(); add_arguments(p)
+>>> p.parse_args(["--json", "--claim", "4.20"]).claim
+['4.20']
+"""
+from __future__ import annotations
+
+import json
+import shutil
+import sys
+
+__all__ = ["add_arguments", "run"]
+
+
+def add_arguments(parser):
+    parser.add_argument("--json", action="store_true", help="print the verdicts as JSON")
+    parser.add_argument("--out", metavar="DIR", help="also write report.md, audit.json and figures into DIR")
+    parser.add_argument("--claim", action="append", metavar="ID",
+                        help="check only this claim (repeatable), e.g. --claim 4.20")
+    parser.add_argument("--section", action="append", metavar="S",
+                        help="check only this section (abstract, 1 … 7; repeatable)")
+    parser.add_argument("--width", type=int, default=None,
+                        help="width of the table (default: the terminal's, at least 100)")
+    parser.add_argument("--no-figures", action="store_true", help="with --out: skip the figures")
+
+
+def run(args) -> int:
+    from paper_check.report import format_table, run_audit, to_json_dict, write_report
+
+    result = run_audit(args.claim, args.section)
+    if not result.rows:
+        raise ValueError("--section/--claim: no claim selected")
+    if args.out:
+        path = write_report(result, args.out, figures=not args.no_figures)
+        print(f"hrg audit: wrote {path}", file=sys.stderr)
+    if args.json:
+        json.dump(to_json_dict(result), sys.stdout, ensure_ascii=False, indent=1)
+        sys.stdout.write("\n")
+    else:
+        width = args.width or max(shutil.get_terminal_size((140, 24)).columns, 100)
+        if width < 60:
+            raise ValueError(f"--width: must be >= 60, got {width}")
+        print(format_table(result, width))
+    return 0

@@ -1,0 +1,185 @@
+"""``hrg simulate``: write a simulated campaign (one CSV per rate + truth.json).
+
+Example::
+
+    hrg simulate --out camp --rates "-8,4,8,16" --duration 90 --sample-rate 200 \\
+        --gamma 0.012 --u1 0.006 --u2 -0.005 --channels \\
+        --effect damping_anisotropy:b=1.5e-4,theta_b=0.3
+
+Numbers with a dimension accept a unit (``--bias "5 deg/h"``,
+``--duration "10 min"``); without one they are SI.  ``--rates`` are in deg/s
+unless a unit follows the list (``--rates "0.1,0.2 rad/s"``).
+"""
+from __future__ import annotations
+
+import math
+import os
+import re
+
+import numpy as np
+
+from .cli import UsageError
+from .effects import EFFECTS, parse_effect_spec
+from .units import UnitError, factor, split_value_unit
+
+__all__ = ["add_arguments", "run", "parse_rates"]
+
+
+def add_arguments(parser):
+    # let "--rates -8,4,8,16" through: argparse takes only plain negative numbers
+    # (not comma lists) for values; its matcher is a private attribute, so guard it
+    if hasattr(parser, "_negative_number_matcher"):
+        parser._negative_number_matcher = re.compile(r"^-(\d|\.\d)[\d.eE+\-,]*$")
+    g = parser.add_argument_group("campaign")
+    g.add_argument("--out", metavar="DIR", help="output directory (new or empty)")
+    g.add_argument("--force", action="store_true",
+                   help="write into an existing non-empty directory (overwrites same names)")
+    g.add_argument("--rates", default="-8,4,8,16",
+                   help="table rates, comma separated, deg/s unless a unit follows "
+                        "(default: -8,4,8,16)")
+    g.add_argument("--duration", default="90", help="duration of each run [s] (default 90)")
+    g.add_argument("--sample-rate", default="200", help="output rate [Hz] (default 200)")
+    g.add_argument("--seed", type=int, default=1, help="random seed of the campaign (default 1)")
+    g.add_argument("--theta0", default="random",
+                   help="initial wave angle of every run [rad], or 'random' (default: a "
+                        "random angle per run)")
+    g.add_argument("--channels", action="store_true", help="record the raw channels As, Ac")
+    g.add_argument("--theta", action="store_true", help="record the tracker's theta_meas")
+    g.add_argument("--dpsi-lsb", default=None,
+                   help="quantise dpsi to this step [rad], remainder carried (default: none)")
+    i = parser.add_argument_group("instrument")
+    i.add_argument("--K", default="0.3", help="scale coefficient K (1.1) (default 0.3)")
+    i.add_argument("--K-nominal", default=None,
+                   help="K the instrument divides by (2.1) (default: K)")
+    i.add_argument("--A", default="100", help="A_avg, channel amplitude (default 100)")
+    i.add_argument("--gamma", default="0.01", help="gain mismatch (4.5) (default 0.01)")
+    i.add_argument("--u1", default="0.005", help="offset u1 (4.6) (default 0.005)")
+    i.add_argument("--u2", default="-0.004", help="offset u2 (4.6) (default -0.004)")
+    i.add_argument("--eps", default="0", help="channel skew [rad] (default 0)")
+    i.add_argument("--noise", default="2e-5",
+                   help="white noise per channel, relative to A_avg (default 2e-5)")
+    i.add_argument("--adc-lsb", default=str(2.0 ** -16),
+                   help="ADC step relative to A_avg (default 2^-16; 0 = none)")
+    i.add_argument("--bias", default="0", help="constant case-rate bias [rad/s] (default 0)")
+    e = parser.add_argument_group("effects")
+    e.add_argument("--effect", action="extend", nargs="+", default=[], metavar="NAME:p=v,...",
+                   help="add an effect (repeatable); names: " + ", ".join(EFFECTS))
+    e.add_argument("--list-effects", action="store_true",
+                   help="print the effects with their parameters and exit")
+
+
+def _number(option, text, kind="dimensionless"):
+    try:
+        value, unit = split_value_unit(str(text))
+    except ValueError:
+        raise UsageError(f"{option}: not a number ({text!r})") from None
+    try:
+        value *= factor(unit, kind) if unit else 1.0
+    except UnitError as exc:
+        raise UsageError(f"{option}: {exc}") from None
+    if not math.isfinite(value):
+        raise UsageError(f"{option}: must be finite, got {text!r}")
+    return value
+
+
+def parse_rates(text: str) -> list:
+    """``'-8,4,8,16'`` (deg/s) or ``'0.1,0.2 rad/s'`` -> list of rad/s.
+
+    >>> [round(r, 6) for r in parse_rates("-8, 4")]
+    [-0.139626, 0.069813]
+    >>> parse_rates("0.1,-0.2 rad/s")
+    [0.1, -0.2]
+    """
+    text = text.strip()
+    m = text.rsplit(None, 1)
+    unit = "deg/s"
+    if len(m) == 2 and not m[1][-1:].isdigit():
+        text, unit = m[0], m[1]
+    try:
+        f = factor(unit, "rate")
+    except UnitError as exc:
+        raise UsageError(f"--rates: {exc}") from None
+    rates = []
+    for item in filter(None, (s.strip() for s in text.split(","))):
+        try:
+            value = float(item)
+        except ValueError:
+            raise UsageError(f"--rates: not a number ({item!r})") from None
+        if not math.isfinite(value) or value == 0:
+            raise UsageError(f"--rates: rates must be finite and non-zero, got {item!r}")
+        rates.append(value * f)
+    if not rates:
+        raise UsageError("--rates: no rates given")
+    return rates
+
+
+def _instrument(args):
+    from .simulator import InstrumentParams
+
+    k_nom = None if args.K_nominal is None else _number("--K-nominal", args.K_nominal)
+    try:
+        return InstrumentParams(
+            K=_number("--K", args.K), A_avg=_number("--A", args.A),
+            gamma=_number("--gamma", args.gamma), u1=_number("--u1", args.u1),
+            u2=_number("--u2", args.u2), eps=_number("--eps", args.eps, "angle"),
+            noise=_number("--noise", args.noise), adc_lsb=_number("--adc-lsb", args.adc_lsb),
+            K_nominal=k_nom, bias=_number("--bias", args.bias, "rate"))
+    except ValueError as exc:
+        raise UsageError(f"instrument: {exc}") from None
+
+
+def _runs(args):
+    from .simulator import RunSpec
+
+    rates = parse_rates(args.rates)
+    duration = _number("--duration", args.duration, "time")
+    fs = _number("--sample-rate", args.sample_rate, "frequency")
+    rng = np.random.default_rng(args.seed)
+    seeds = rng.integers(0, 2 ** 31, size=len(rates))
+    if args.theta0 == "random":
+        theta0s = rng.uniform(0.0, math.pi, size=len(rates))
+    else:
+        theta0s = [_number("--theta0", args.theta0, "angle")] * len(rates)
+    try:
+        return [RunSpec(table_rate=r, duration=duration, sample_rate=fs, theta0=float(th),
+                        seed=int(s)) for r, th, s in zip(rates, theta0s, seeds)]
+    except ValueError as exc:
+        raise UsageError(f"run: {exc}") from None
+
+
+def _effects(args):
+    out = []
+    for spec in args.effect:
+        try:
+            out.append(parse_effect_spec(spec))
+        except ValueError as exc:
+            raise UsageError(f"--effect {spec}: {exc}") from None
+    return out
+
+
+def run(args) -> int:
+    from .simulator import simulate_campaign
+
+    if args.list_effects:
+        for effect in EFFECTS.values():
+            print(effect.describe())
+        return 0
+    if not args.out:
+        raise UsageError("simulate: --out DIR is required")
+    instr = _instrument(args)
+    runs = _runs(args)
+    effects = _effects(args)
+    lsb = None if args.dpsi_lsb is None else _number("--dpsi-lsb", args.dpsi_lsb, "angle")
+    if os.path.isdir(args.out) and os.listdir(args.out) and not args.force:
+        raise UsageError(f"{args.out}: directory is not empty (use --force to write into it)")
+
+    def progress(i, n, path):
+        print(f"[{i}/{n}] wrote {path}", flush=True)
+
+    paths = simulate_campaign(instr, runs, effects, args.out, record_channels=args.channels,
+                              record_theta=args.theta, dpsi_lsb=lsb, overwrite=args.force,
+                              progress=progress, truth_extra={"seed": args.seed})
+    names = ", ".join(e.name for e in effects) or "none"
+    print(f"{len(paths)} runs, {runs[0].n} samples each; effects: {names}; "
+          f"truth: {os.path.join(args.out, 'truth.json')}")
+    return 0

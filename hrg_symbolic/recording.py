@@ -1,0 +1,773 @@
+"""Recording format of the instrument outputs, its loader and writer.
+
+One CSV file per constant-rate run (section 1: the rate table turns the
+instrument at a constant Omega_p; the instrument outputs the increments
+dpsi and the rates Omega every cycle T_c, (2.2)-(2.5)).  The format::
+
+    # hrg-recording: 1
+    # table_rate: -4 deg/s
+    # sample_period: 5 ms
+    # K_nominal: 0.3027
+    # instrument: HRG-17 channel X
+    t,dpsi[arcsec],omega[deg/s],As,Ac
+    0.005,-67.87,-3.77,96.20,146.88
+    ...
+
+* Leading lines ``# key: value unit`` (or ``value [unit]``) carry metadata:
+  ``hrg-recording`` (format version, 1), ``table_rate`` (commanded Omega_p,
+  signed), ``sample_period`` (T_c) or ``sample_rate``; optional ``K_nominal``
+  (the coefficient the instrument divides by, (2.1)), ``instrument``,
+  ``channel``, ``date``; other keys are kept as text.  No unit means SI.
+* Then a header row and data rows.  Columns: ``t`` and at least one of
+  ``dpsi`` (angle per cycle) and ``omega`` (rate); optionally the raw channels
+  ``As``, ``Ac`` (any common unit, the same for both) and ``theta`` (the
+  instrument's wave angle).  A column may carry a unit in brackets.
+
+Everything is converted to SI on load (rad, s, rad/s).  ``dpsi`` in row i is
+psi_meas(t_i) - psi_meas(t_{i-1}) (2.2); the first row's increment is from
+the instant one cycle before the first row (t = 0 when t starts at T_c), so
+``Recording.psi_meas`` = cumsum(dpsi) is psi_meas(t_i) - psi_meas(t_0 - T_c).
+With only ``omega`` recorded, dpsi = omega * T_c (2.4)-(2.5).
+
+Bad input raises ``RecordingError`` whose message is one line
+``<file>:<line>: <problem>``.  Dropped samples (a time step of k > 1 sample
+periods) are kept as they are -- t stays the true time, nothing is
+interpolated -- and reported in ``Recording.gaps`` and ``warnings``; each gap
+is classified by the increment recorded after it (``Gap.kind``).  Nothing in
+this module opens an input file for writing, and ``write_recording`` refuses
+to write over a file this process has loaded.
+
+>>> import os, tempfile
+>>> d = tempfile.mkdtemp()
+>>> path = os.path.join(d, "run.csv")
+>>> t = np.arange(1, 6) * 0.01
+>>> write_recording(path, {"t": t, "dpsi": np.full(5, 1e-3)},
+...                 {"table_rate": 0.1, "sample_period": 0.01, "K_nominal": 0.3})
+>>> rec = load_recording(path)
+>>> rec.table_rate, rec.sample_period, rec.K_nominal, len(rec.t)
+(0.1, 0.01, 0.3, 5)
+>>> float(rec.psi_meas[-1])
+0.005
+>>> write_recording(path, rec)  # doctest: +ELLIPSIS
+Traceback (most recent call last):
+    ...
+hrg_symbolic.recording.RecordingError: ...run.csv: refusing to write: this file was loaded as an input
+>>> import shutil; shutil.rmtree(d)
+"""
+from __future__ import annotations
+
+import math
+import os
+import re
+import tempfile
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+
+from .units import UnitError, factor, parse_column_name, split_value_unit
+
+__all__ = ["FORMAT_VERSION", "RecordingError", "Recording", "Gap", "load_recording",
+           "load_campaign", "write_recording", "COLUMNS", "METADATA"]
+
+FORMAT_VERSION = 1
+
+# column name -> kind of quantity (units.KINDS), in the order they are written
+COLUMNS = {"t": "time", "dpsi": "angle", "omega": "rate", "As": "signal", "Ac": "signal",
+           "theta": "angle"}
+# metadata keys with a numeric value -> kind
+METADATA = {"table_rate": "rate", "sample_period": "time", "sample_rate": "frequency",
+            "K_nominal": "dimensionless"}
+TEXT_METADATA = ("instrument", "channel", "date")
+
+_VOLTAGE = {"v": 1.0, "mv": 1e-3, "uv": 1e-6, "µv": 1e-6, "μv": 1e-6, "kv": 1e3}
+_MAX_HEADER_LINES = 10000
+_JITTER = 0.25          # a time step must be within 0.25 T_c of a whole number of periods
+_PERIOD_ERROR = 1e-2    # median time step vs sample_period: error above 1 %
+_PERIOD_WARN = 1e-3     # ... warning above 0.1 %
+
+
+class RecordingError(ValueError):
+    """Bad recording: one-line message ``<file>:<line>: <problem>``."""
+
+    def __init__(self, file, problem, line=None):
+        self.file = None if file is None else str(file)
+        self.line = line
+        self.problem = problem
+        where = self.file or "<recording>"
+        if line is not None:
+            where += f":{line}"
+        super().__init__(f"{where}: {problem}")
+
+
+class Gap(NamedTuple):
+    """Dropped samples before array index ``index`` (file line ``line``).
+
+    ``kind`` says what the increment recorded after the gap covers:
+    ``'spanning'`` -- the whole gap (dpsi[index] is ~ missing + 1 cycles'
+    worth: psi_meas = cumsum(dpsi) stays right); ``'own_cycle'`` -- only its
+    own cycle (the dropped increments are lost: psi_meas after the gap is off
+    by an unknown angle, a segment break); ``'unknown'`` -- the noise does not
+    tell (treated as a break).
+    """
+    index: int
+    line: int
+    t_before: float
+    t_after: float
+    missing: int
+    kind: str
+
+
+# paths (and inodes) loaded in this process: never written to
+_INPUTS: set = set()
+
+
+def _identity_of(path):
+    ids = {os.path.realpath(path)}
+    try:
+        st = os.stat(path)
+        ids.add((st.st_dev, st.st_ino))
+    except OSError:
+        pass
+    return ids
+
+
+@dataclass(eq=False)
+class Recording:
+    """One constant-rate run in SI units (see the module docstring).
+
+    ``omega``, ``As``, ``Ac``, ``theta`` are None when not recorded.
+    ``units`` maps each recorded column to the unit it had in the file.
+    """
+    path: str | None
+    meta: dict
+    table_rate: float
+    sample_period: float
+    K_nominal: float | None
+    t: np.ndarray
+    dpsi: np.ndarray
+    omega: np.ndarray | None = None
+    As: np.ndarray | None = None
+    Ac: np.ndarray | None = None
+    theta: np.ndarray | None = None
+    gaps: list = field(default_factory=list)
+    warnings: list = field(default_factory=list)
+    units: dict = field(default_factory=dict)
+
+    @property
+    def psi_meas(self) -> np.ndarray:
+        """psi_meas(t_i) - psi_meas(t_0 - T_c): the cumulative sum of dpsi, rad."""
+        return np.cumsum(self.dpsi)
+
+    @property
+    def has_channels(self) -> bool:
+        """True when the raw channels As and Ac are recorded."""
+        return self.As is not None and self.Ac is not None
+
+    @property
+    def n(self) -> int:
+        return len(self.t)
+
+    @property
+    def sample_rate(self) -> float:
+        return 1.0 / self.sample_period
+
+    @property
+    def duration(self) -> float:
+        """Time covered by the increments, from t_0 - T_c to the last sample, s."""
+        return float(self.t[-1] - self.t[0] + self.sample_period) if len(self.t) else 0.0
+
+    @property
+    def name(self) -> str:
+        return os.path.basename(self.path) if self.path else "<simulated>"
+
+    @property
+    def segments(self) -> list:
+        """Index slices over which psi_meas = cumsum(dpsi) is continuous.
+
+        Split at every gap whose kind is not ``'spanning'``.
+        """
+        cuts = [g.index for g in self.gaps if g.kind != "spanning"]
+        edges = [0] + cuts + [len(self.t)]
+        return [slice(a, b) for a, b in zip(edges[:-1], edges[1:])]
+
+    def __repr__(self):
+        cols = ", ".join(c for c in COLUMNS if getattr(self, c) is not None)
+        return (f"Recording({self.name!r}, table_rate={self.table_rate:.6g} rad/s, "
+                f"T_c={self.sample_period:.6g} s, n={self.n}, columns=[{cols}], "
+                f"gaps={len(self.gaps)}, warnings={len(self.warnings)})")
+
+
+# --- reading the head ----------------------------------------------------------
+
+@dataclass
+class _Head:
+    meta: dict
+    meta_lines: dict
+    header_line: int          # 1-based line number of the header row
+    names: list               # canonical names (None for ignored columns)
+    raw_names: list
+    units: list
+    warnings: list
+
+
+_CANONICAL = {name.lower(): name for name in COLUMNS}
+_KEY = re.compile(r"([A-Za-z][\w.\-]*)\s*:\s*(.*)")
+
+
+def _decode(raw: bytes, path, lineno):
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise RecordingError(path, "not UTF-8 text", lineno) from None
+
+
+def _read_head(fh, path) -> _Head:
+    meta, meta_lines, warnings = {}, {}, []
+    lineno, header, seen_text = 0, None, False
+    while header is None:
+        raw = fh.readline()
+        if not raw:
+            break
+        lineno += 1
+        if b"\x00" in raw:
+            raise RecordingError(path, "not a recording: binary data (NUL bytes)", lineno)
+        text = _decode(raw, path, lineno)
+        if lineno == 1:
+            text = text.lstrip("\ufeff")
+        text = text.strip()
+        if not text:
+            continue
+        seen_text = True
+        if not text.startswith("#"):
+            header = text
+        elif lineno > _MAX_HEADER_LINES:
+            raise RecordingError(path, f"not a recording: more than {_MAX_HEADER_LINES} "
+                                       "comment lines before the header", lineno)
+        else:
+            _parse_meta_line(text[1:].strip(), meta, meta_lines, path, lineno)
+    if not seen_text:
+        raise RecordingError(path, "empty file")
+    if "hrg-recording" not in meta:
+        seen = f" (line {lineno} reads {header[:40]!r})" if header is not None else ""
+        raise RecordingError(path, "not a recording: no '# hrg-recording: 1' line before "
+                                   "the header" + seen)
+    if header is None:
+        raise RecordingError(path, "no header row after the metadata", lineno)
+    names, raw_names, units = _parse_header(header, path, lineno, warnings)
+    return _Head(meta, meta_lines, lineno, names, raw_names, units, warnings)
+
+
+def _parse_meta_line(body, meta, meta_lines, path, lineno):
+    m = _KEY.fullmatch(body)
+    if m is None:
+        return                      # a free comment
+    key, value = m.group(1), m.group(2).strip()
+    if key in meta:
+        raise RecordingError(path, f"metadata key {key!r} given twice (first on line "
+                                   f"{meta_lines[key]})", lineno)
+    meta_lines[key] = lineno
+    if key == "hrg-recording":
+        try:
+            version = float(value)
+        except ValueError:
+            raise RecordingError(path, f"format version {value!r} is not a number",
+                                 lineno) from None
+        if version != FORMAT_VERSION:
+            raise RecordingError(path, f"unknown format version {value} (this reader knows "
+                                       f"hrg-recording: {FORMAT_VERSION})", lineno)
+        meta[key] = FORMAT_VERSION
+    elif key in METADATA:
+        kind = METADATA[key]
+        try:
+            number, unit = split_value_unit(value)
+        except ValueError:
+            raise RecordingError(path, f"{key}: not a number ({value!r})", lineno) from None
+        try:
+            number *= factor(unit, kind)
+        except UnitError as exc:
+            raise RecordingError(path, f"{key}: {exc}", lineno) from None
+        if not math.isfinite(number):
+            raise RecordingError(path, f"{key}: must be finite, got {value!r}", lineno)
+        if key != "table_rate" and number <= 0:
+            raise RecordingError(path, f"{key}: must be > 0, got {value!r}", lineno)
+        meta[key] = number
+    else:
+        meta[key] = value
+
+
+def _parse_header(text, path, lineno, warnings):
+    if "," not in text and (";" in text or "\t" in text):
+        raise RecordingError(path, "header row: columns must be separated by commas", lineno)
+    names, raw_names, units = [], [], []
+    for i, cell in enumerate(text.split(",")):
+        name, unit = parse_column_name(cell)
+        if not name:
+            raise RecordingError(path, f"header row: column {i + 1} has no name", lineno)
+        canon = _CANONICAL.get(name.lower())
+        if canon is not None and canon in names:
+            raise RecordingError(path, f"header row: column {canon!r} appears twice", lineno)
+        if canon is None:
+            warnings.append(f"column {name!r} is not part of the format; ignored")
+        names.append(canon)
+        raw_names.append(name)
+        units.append(unit)
+    if not any(n in ("dpsi", "omega", "t", "As", "Ac", "theta") for n in names):
+        raise RecordingError(path, f"not a recording: the header row {text[:60]!r} has none "
+                                   "of the columns t, dpsi, omega", lineno)
+    if "t" not in names:
+        raise RecordingError(path, "missing column 't' (time)", lineno)
+    if "dpsi" not in names and "omega" not in names:
+        raise RecordingError(path, "missing column: need 'dpsi' or 'omega'", lineno)
+    if ("As" in names) != ("Ac" in names):
+        have, lack = ("As", "Ac") if "As" in names else ("Ac", "As")
+        raise RecordingError(path, f"column {have!r} without {lack!r}: both raw channels "
+                                   "are needed", lineno)
+    return names, raw_names, units
+
+
+def _column_factors(head: _Head, path):
+    """SI factor per recorded column; channel units converted only between voltages."""
+    factors = {}
+    for name, unit in zip(head.names, head.units):
+        if name is None:
+            continue
+        kind = COLUMNS[name]
+        if kind == "signal":
+            continue
+        try:
+            factors[name] = factor(unit, kind)
+        except UnitError as exc:
+            raise RecordingError(path, f"column {name}: {exc}", head.header_line) from None
+    if "As" in head.names:
+        us = head.units[head.names.index("As")]
+        uc = head.units[head.names.index("Ac")]
+        vs, vc = _VOLTAGE.get(us.lower()), _VOLTAGE.get(uc.lower())
+        if vs is not None and vc is not None:
+            factors["As"], factors["Ac"] = vs, vc
+        elif us != uc:
+            raise RecordingError(path, f"channels As [{us}] and Ac [{uc}] have different "
+                                       "units", head.header_line)
+        else:
+            factors["As"] = factors["Ac"] = 1.0
+    return factors
+
+
+# --- reading the data ------------------------------------------------------------
+
+def _lines_from(path, first_line):
+    """Yield (line number, text) from ``first_line`` on (slow path, errors only)."""
+    with open(path, "rb") as fh:
+        for lineno, raw in enumerate(fh, start=1):
+            if lineno >= first_line:
+                yield lineno, raw.decode("utf-8", errors="replace").rstrip("\r\n")
+
+
+def _describe_cell(cell: str) -> str | None:
+    c = cell.strip()
+    if c == "":
+        return "empty cell"
+    try:
+        value = float(c)
+    except ValueError:
+        return f"not a number ({c[:30]!r})"
+    if math.isnan(value) or c.lower() in ("na", "n/a", "null", "none", "nan", "-nan"):
+        return f"not a number ({c!r})"
+    if math.isinf(value):
+        return f"infinite value ({c!r})"
+    return None
+
+
+def _first_bad_line(path, head: _Head, start_row=0):
+    """Scan the data lines for the first one that is not a full row of numbers."""
+    ncol = len(head.names)
+    first = head.header_line + 1 + start_row
+    trailing_blank = None
+    for lineno, text in _lines_from(path, first):
+        if not text.strip():
+            trailing_blank = trailing_blank or lineno
+            continue
+        if trailing_blank is not None:
+            return trailing_blank, "blank line inside the data"
+        if text.lstrip().startswith("#"):
+            return lineno, "comment line after the header row (metadata must come first)"
+        cells = text.split(",")
+        if len(cells) != ncol:
+            return lineno, f"{len(cells)} fields, the header row has {ncol}"
+        for name, raw, cell in zip(head.names, head.raw_names, cells):
+            if name is None:
+                continue
+            problem = _describe_cell(cell)
+            if problem:
+                return lineno, f"column {raw}: {problem}"
+    return None, None
+
+
+def _parse_data(path, fh, head: _Head):
+    import pandas as pd   # imported here: importing this module stays cheap
+
+    ncol = len(head.names)
+    dtype = {i: (np.float64 if n is not None else object) for i, n in enumerate(head.names)}
+    try:
+        frame = pd.read_csv(fh, header=None, names=list(range(ncol)), dtype=dtype,
+                            skip_blank_lines=False, engine="c", index_col=False)
+    except pd.errors.EmptyDataError:
+        raise RecordingError(path, "no data rows after the header", head.header_line) from None
+    except (ValueError, pd.errors.ParserError) as exc:
+        line, problem = _first_bad_line(path, head)
+        if line is None:
+            raise RecordingError(path, f"unreadable data ({str(exc).splitlines()[0]})") from None
+        raise RecordingError(path, problem, line) from None
+    cols = {n: frame[i].to_numpy(dtype=np.float64, copy=False)
+            for i, n in enumerate(head.names) if n is not None}
+    return cols
+
+
+def _check_finite(path, head, cols):
+    n = len(cols["t"])
+    bad = np.zeros(n, dtype=bool)
+    for a in cols.values():
+        bad |= ~np.isfinite(a)
+    if not bad.any():
+        return cols, n
+    # trailing blank lines come through as all-NaN rows: drop them
+    allnan = np.ones(n, dtype=bool)
+    for a in cols.values():
+        allnan &= np.isnan(a)
+    last = n
+    while last > 0 and allnan[last - 1]:
+        last -= 1
+    if last == 0:
+        raise RecordingError(path, "no data rows after the header", head.header_line)
+    if last < n and not bad[:last].any():
+        line, problem = _first_bad_line(path, head, start_row=last)
+        if line is None:           # only blank lines at the end
+            return {k: v[:last] for k, v in cols.items()}, last
+    row = int(np.argmax(bad))
+    line, problem = _first_bad_line(path, head, start_row=row)
+    if line is None:  # pragma: no cover - pandas and the scan disagree
+        line, problem = head.header_line + 1 + row, "not a number"
+    raise RecordingError(path, problem, line)
+
+
+def _sample_period(path, head: _Head):
+    meta, lines = head.meta, head.meta_lines
+    period = meta.get("sample_period")
+    rate = meta.get("sample_rate")
+    if period is None and rate is None:
+        raise RecordingError(path, "missing metadata 'sample_period' (or 'sample_rate'), "
+                                   "e.g. '# sample_period: 0.005 s'")
+    if period is not None and rate is not None and abs(period * rate - 1) > 1e-6:
+        raise RecordingError(path, f"sample_rate {rate:.9g} Hz contradicts sample_period "
+                                   f"{period:.9g} s", lines["sample_rate"])
+    return period if period is not None else 1.0 / rate
+
+
+def _check_time(path, head, t, period, max_missing_fraction):
+    """Validate time stamps; return (gap steps, index array of gaps, warnings)."""
+    first = head.header_line + 1
+    if len(t) < 2:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), []
+    dt = np.diff(t)
+    nonpos = dt <= 0
+    if nonpos.any():
+        i = int(np.argmax(nonpos)) + 1
+        if dt[i - 1] == 0:
+            raise RecordingError(path, f"duplicated time stamp t = {t[i]:.9g} s (also on line "
+                                       f"{first + i - 1})", first + i)
+        raise RecordingError(path, f"time goes backwards: t = {t[i]:.9g} s after "
+                                   f"{t[i - 1]:.9g} s (time stamps must increase)", first + i)
+    warnings = []
+    median = float(np.median(dt))
+    rel = median / period - 1
+    where = head.meta_lines.get("sample_period", head.meta_lines.get("sample_rate"))
+    if abs(rel) > _PERIOD_ERROR:
+        raise RecordingError(path, f"sample period {period:.9g} s contradicts the time column "
+                                   f"(median step {median:.9g} s, {1 / median:.6g} Hz)", where)
+    if abs(rel) > _PERIOD_WARN:
+        warnings.append(f"the time column runs at {1 / median:.7g} Hz, the metadata say "
+                        f"{1 / period:.7g} Hz ({100 * rel:+.2f} %); t is used as given")
+    steps = dt / median
+    k = np.rint(steps)
+    off = np.abs(steps - k) > _JITTER
+    off |= k < 1
+    if off.any():
+        i = int(np.argmax(off)) + 1
+        raise RecordingError(path, f"irregular time step {dt[i - 1]:.9g} s = "
+                                   f"{steps[i - 1]:.3f} sample periods (t = {t[i - 1]:.9g} s -> "
+                                   f"{t[i]:.9g} s)", first + i)
+    gap_idx = np.flatnonzero(k >= 2) + 1
+    missing = k[gap_idx - 1].astype(np.int64) - 1
+    total = int(missing.sum())
+    if total > max_missing_fraction * (len(t) + total):
+        i = int(gap_idx[0])
+        raise RecordingError(path, f"too many dropped samples: {total} missing in "
+                                   f"{len(gap_idx)} gaps, more than "
+                                   f"{100 * max_missing_fraction:g} % of the run (first gap "
+                                   f"before t = {t[i]:.9g} s)", first + i)
+    return missing, gap_idx, warnings
+
+
+def _classify_gap(dpsi, i, k):
+    """Does dpsi[i] (after k - 1 dropped samples) span the gap or cover its own cycle?"""
+    lo, hi = max(0, i - 20), min(len(dpsi), i + 21)
+    around = np.concatenate((dpsi[lo:i], dpsi[i + 1:hi]))
+    if len(around) < 4:
+        return "unknown"
+    one = float(np.median(around))
+    spread = 1.4826 * float(np.median(np.abs(around - one)))
+    sep = abs(one) * (k - 1)                       # distance between the two hypotheses
+    if sep == 0 or spread > 0.1 * sep:
+        return "unknown"
+    x = float(dpsi[i])
+    if abs(x - k * one) < 0.25 * sep:
+        return "spanning"
+    if abs(x - one) < 0.25 * sep:
+        return "own_cycle"
+    return "unknown"
+
+
+_GAP_TEXT = {
+    "spanning": "the next dpsi spans the gap (psi_meas stays continuous)",
+    "own_cycle": "the next dpsi covers its own cycle only: the dropped increments are lost "
+                 "(psi_meas has a segment break)",
+    "unknown": "the noise does not tell whether the next dpsi spans the gap (treated as a "
+               "segment break)",
+}
+
+
+def load_recording(path, *, max_missing_fraction: float = 0.01) -> Recording:
+    """Read and validate one recording file; return a Recording in SI units.
+
+    ``max_missing_fraction``: dropped samples beyond this share of the run are
+    an error; fewer are reported (``gaps``, ``warnings``) and kept as they are.
+    """
+    path = os.fspath(path)
+    if os.path.isdir(path):
+        raise RecordingError(path, "is a directory (use load_campaign for a campaign)")
+    try:
+        fh = open(path, "rb")
+    except OSError as exc:
+        raise RecordingError(path, exc.strerror or str(exc)) from None
+    with fh:
+        if b"\x00" in fh.read(8192):
+            raise RecordingError(path, "not a recording: binary data (NUL bytes)", 1)
+        fh.seek(0)
+        head = _read_head(fh, path)
+        factors = _column_factors(head, path)
+        period = _sample_period(path, head)
+        if "table_rate" not in head.meta:
+            raise RecordingError(path, "missing metadata 'table_rate' (the commanded rate, "
+                                       "e.g. '# table_rate: 8 deg/s')")
+        cols = _parse_data(path, fh, head)
+    cols, n = _check_finite(path, head, cols)
+    if n == 0:
+        raise RecordingError(path, "no data rows after the header", head.header_line)
+    for name, f in factors.items():
+        if f != 1.0:
+            cols[name] = cols[name] * f
+    warnings = list(head.warnings)
+    t = cols["t"]
+    missing, gap_idx, w = _check_time(path, head, t, period, max_missing_fraction)
+    warnings += w
+    if "dpsi" in cols:
+        dpsi = cols["dpsi"]
+        if "omega" in cols:
+            _check_omega(cols["omega"], dpsi, period, warnings)
+    else:
+        dpsi = cols["omega"] * period
+    gaps = []
+    first = head.header_line + 1
+    for i, m in zip(gap_idx.tolist(), missing.tolist()):
+        kind = _classify_gap(dpsi, i, m + 1)
+        gaps.append(Gap(i, first + i, float(t[i - 1]), float(t[i]), m, kind))
+        warnings.append(f"line {first + i}: {m} dropped sample{'s' if m > 1 else ''} "
+                        f"(t = {t[i - 1]:.9g} s -> {t[i]:.9g} s); {_GAP_TEXT[kind]}")
+    meta = dict(head.meta)
+    _check_mean_rate(meta["table_rate"], dpsi, t, period, gaps, warnings)
+    units = {n: u for n, u in zip(head.names, head.units) if n is not None}
+    rec = Recording(path=path, meta=meta, table_rate=meta["table_rate"], sample_period=period,
+                    K_nominal=meta.get("K_nominal"), t=t, dpsi=dpsi, omega=cols.get("omega"),
+                    As=cols.get("As"), Ac=cols.get("Ac"), theta=cols.get("theta"),
+                    gaps=gaps, warnings=warnings, units=units)
+    _INPUTS.update(_identity_of(path))
+    return rec
+
+
+def _check_omega(omega, dpsi, period, warnings):
+    scale = float(np.sqrt(np.mean(dpsi * dpsi))) or 1.0
+    diff = float(np.max(np.abs(omega * period - dpsi)))
+    if diff > 1e-6 * scale:
+        warnings.append(f"omega is not dpsi/T_c (max |omega T_c - dpsi| = {diff:.3g} rad, "
+                        f"{diff / scale:.2g} of the rms increment); dpsi is used")
+
+
+def _check_mean_rate(table_rate, dpsi, t, period, gaps, warnings):
+    if table_rate == 0 or len(t) < 2:
+        return
+    span = float(t[-1] - t[0] + period)
+    mean = float(np.sum(dpsi)) / span
+    if gaps and any(g.kind != "spanning" for g in gaps):
+        mean = float(np.mean(dpsi)) / period
+    ratio = mean / table_rate
+    if ratio < 0:
+        warnings.append(f"the recorded mean rate {mean:.6g} rad/s has the opposite sign of "
+                        f"table_rate {table_rate:.6g} rad/s")
+    elif abs(ratio - 1) > 0.1:
+        warnings.append(f"the recorded mean rate {mean:.6g} rad/s differs from table_rate "
+                        f"{table_rate:.6g} rad/s by {100 * (ratio - 1):+.1f} % (units?)")
+
+
+def load_campaign(paths_or_dir, **kwargs) -> list:
+    """Load a campaign: a directory (all ``*.csv`` in it, sorted) or a list of paths.
+
+    Directories inside the list are expanded the same way; other files in a
+    directory (``truth.json``, notes) are ignored.  Keyword arguments go to
+    ``load_recording``.  A K_nominal that differs between files is reported
+    in the later file's warnings.
+    """
+    items = [paths_or_dir] if isinstance(paths_or_dir, (str, os.PathLike)) else \
+        list(paths_or_dir)
+    if not items:
+        raise RecordingError(None, "no recordings given")
+    files = []
+    for item in items:
+        item = os.fspath(item)
+        if os.path.isdir(item):
+            found = sorted(os.path.join(item, f) for f in os.listdir(item)
+                           if f.lower().endswith(".csv") and
+                           os.path.isfile(os.path.join(item, f)))
+            if not found:
+                raise RecordingError(item, "no *.csv recordings in this directory")
+            files += found
+        else:
+            files.append(item)
+    seen, recs = set(), []
+    for f in files:
+        key = os.path.realpath(f)
+        if key in seen:
+            continue
+        seen.add(key)
+        recs.append(load_recording(f, **kwargs))
+    first = recs[0]
+    for r in recs[1:]:
+        if r.K_nominal != first.K_nominal:
+            r.warnings.append(f"K_nominal {r.K_nominal} differs from {first.K_nominal} in "
+                              f"{first.name}")
+    return recs
+
+
+# --- writing ----------------------------------------------------------------
+
+def _format_value(key, value):
+    if isinstance(value, (float, np.floating)):
+        return repr(float(value))
+    text = str(value)
+    if "\n" in text or "\r" in text:
+        raise ValueError(f"metadata {key!r}: value must be one line")
+    return text
+
+
+def write_recording(path, rec_or_arrays, meta=None, *, overwrite: bool = False,
+                    chunk: int = 100_000) -> None:
+    """Write a recording file in the format of this module (SI units, exact floats).
+
+    ``rec_or_arrays``: a Recording, or a mapping with ``t`` and ``dpsi`` and/or
+    ``omega`` (optionally ``As``, ``Ac``, ``theta``), SI units.  ``meta``:
+    ``table_rate`` [rad/s], ``sample_period`` [s] (or ``sample_rate`` [Hz]),
+    optional ``K_nominal`` and any text keys; it updates a Recording's own
+    meta.  Floats are written with ``repr`` so that loading gives the same
+    numbers bit for bit.  Refuses to write over an existing file unless
+    ``overwrite``, and always over a file loaded as an input.
+    """
+    path = os.fspath(path)
+    if _identity_of(path) & _INPUTS:
+        raise RecordingError(path, "refusing to write: this file was loaded as an input")
+    if os.path.exists(path) and not overwrite:
+        raise RecordingError(path, "exists; not overwritten (pass overwrite=True)")
+    if isinstance(rec_or_arrays, Recording):
+        arrays = {c: getattr(rec_or_arrays, c) for c in COLUMNS}
+        if rec_or_arrays.units.get("dpsi") is None and "omega" in rec_or_arrays.units:
+            arrays["dpsi"] = None   # omega-only recording: keep it omega-only
+        full_meta = dict(rec_or_arrays.meta)
+        full_meta.setdefault("table_rate", rec_or_arrays.table_rate)
+        full_meta["sample_period"] = rec_or_arrays.sample_period
+        full_meta.pop("sample_rate", None)
+        if rec_or_arrays.K_nominal is not None:
+            full_meta["K_nominal"] = rec_or_arrays.K_nominal
+    else:
+        arrays = {c: rec_or_arrays.get(c) for c in COLUMNS}
+        unknown = set(rec_or_arrays) - set(COLUMNS)
+        if unknown:
+            raise ValueError(f"write_recording: unknown columns {sorted(unknown)} "
+                             f"(known: {', '.join(COLUMNS)})")
+        full_meta = {}
+    full_meta.update(meta or {})
+    lines = _meta_lines(path, full_meta)
+    names = [c for c in COLUMNS if arrays[c] is not None]
+    data = [np.asarray(arrays[c], dtype=np.float64) for c in names]
+    _check_arrays(path, names, data)
+    lines.append(",".join(names))
+    if overwrite:   # write aside, then replace: a failure leaves the old file intact
+        fd, tmp = tempfile.mkstemp(prefix=".hrg-", suffix=".tmp",
+                                   dir=os.path.dirname(os.path.abspath(path)))
+        out = os.fdopen(fd, "w", encoding="utf-8", newline="\n")
+    else:
+        tmp = path
+        out = open(path, "x", encoding="utf-8", newline="\n")
+    with out:
+        out.write("\n".join(lines) + "\n")
+        row = ",".join(["%r"] * len(names)) + "\n"
+        n = len(data[0])
+        for a in range(0, n, chunk):
+            b = min(n, a + chunk)
+            flat = np.column_stack([d[a:b] for d in data]).ravel().tolist()
+            out.write((row * (b - a)) % tuple(flat))
+    if tmp != path:
+        # mkstemp makes the file private (0600): give it the mode a new file would get
+        if os.path.exists(path):
+            mode = os.stat(path).st_mode & 0o777
+        else:
+            umask = os.umask(0)
+            os.umask(umask)
+            mode = 0o666 & ~umask
+        os.chmod(tmp, mode)
+        os.replace(tmp, path)
+
+
+def _meta_lines(path, meta):
+    if "table_rate" not in meta:
+        raise ValueError(f"{path}: write_recording needs meta 'table_rate' [rad/s]")
+    if "sample_period" not in meta and "sample_rate" not in meta:
+        raise ValueError(f"{path}: write_recording needs meta 'sample_period' [s] "
+                         "(or 'sample_rate' [Hz])")
+    lines = [f"# hrg-recording: {FORMAT_VERSION}"]
+    units = {"table_rate": "rad/s", "sample_period": "s", "sample_rate": "Hz"}
+    for key in ("table_rate", "sample_period", "sample_rate", "K_nominal"):
+        if meta.get(key) is not None:
+            value = float(meta[key])
+            if not math.isfinite(value):
+                raise ValueError(f"{path}: meta {key!r} must be finite, got {meta[key]!r}")
+            unit = units.get(key)
+            lines.append(f"# {key}: {value!r}" + (f" {unit}" if unit else ""))
+    for key, value in meta.items():
+        if key in ("hrg-recording", "table_rate", "sample_period", "sample_rate",
+                   "K_nominal") or value is None:
+            continue
+        if not _KEY.fullmatch(f"{key}: x"):
+            raise ValueError(f"{path}: metadata key {key!r} is not a plain word")
+        lines.append(f"# {key}: {_format_value(key, value)}")
+    return lines
+
+
+def _check_arrays(path, names, data):
+    if "t" not in names or not ({"dpsi", "omega"} & set(names)):
+        raise ValueError(f"{path}: write_recording needs arrays 't' and 'dpsi' or 'omega'")
+    if ("As" in names) != ("Ac" in names):
+        raise ValueError(f"{path}: write_recording needs both channels As and Ac, or neither")
+    n = len(data[0])
+    for name, d in zip(names, data):
+        if d.ndim != 1 or len(d) != n:
+            raise ValueError(f"{path}: column {name!r} has shape {d.shape}, expected ({n},)")
+        if not np.all(np.isfinite(d)):
+            raise ValueError(f"{path}: column {name!r} has NaN or infinite values")

@@ -1,0 +1,446 @@
+"""Checks of section 5 in the time domain: (5.1)-(5.14) against a simulated instrument.
+
+The instrument is simulated under a constant table rate (5.5) with the exact
+readout map (``hrg_symbolic.differentiation.simulate_constant_rate``): wave
+angle θ = −Kψ, θ_meas from the exact all-order error, ψ_meas = −θ_meas/K, the
+increments δψ_meas per cycle T_c and the rate output Ω = δψ_meas/T_c, as the
+computing unit makes them.  Harmonics kω (ω = 2KΩ_p) are fitted to the
+simulated ψ_meas, δψ_meas and Ω series and compared with the article's
+phasors.  The order of each formula in (γ, u1, u2) is *measured*: the
+simulation is repeated with γ, u1, u2 halved and the error of the formula
+must fall as 2^(p+1) for a formula correct to order p.
+
+The reference instrument is ``_common.REFERENCE`` (instrument 2 of section 6
+with illustrative offsets), ψ0 = 0.3 rad, Ω_p = 1 rad/s, T_c = 1/100 s.
+
+>>> td = time_domain(1.0)
+>>> round(td.fits["omega"].amplitude(2) / td.Omega_p, 4)     # ≈ γ (5.12)
+0.013
+"""
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import sympy
+
+from hrg_symbolic.differentiation import (HarmonicFit, estimate_frequency, fit_harmonics,
+                                          predicted_phasors, simulate_constant_rate, sinc, transfer)
+from hrg_symbolic.readout import ReadoutParams
+
+from ._common import REFERENCE, fmt_num, identity_holds, reference_params, _table
+from .claims import Verdict, claim, verdict_of
+
+PSI0 = 0.3
+OMEGA_P = 1.0
+TC = 1 / 100
+KMAX = 8
+
+
+@dataclass(frozen=True)
+class TimeDomain:
+    """A simulated constant-rate run and the harmonics fitted to its outputs."""
+    params: ReadoutParams
+    K: float
+    Omega_p: float
+    Tc: float
+    psi0: float
+    run: object
+    fits: dict          # "psi" (with trend), "dpsi", "omega": HarmonicFit
+
+    @property
+    def omega(self):
+        return 2 * self.K * self.Omega_p
+
+
+@functools.lru_cache(maxsize=None)
+def time_domain(scale: float = 1.0, Omega_p: float = OMEGA_P, Tc: float = TC,
+                periods: int = 4, kmax: int = KMAX, K_setting: float | None = None) -> TimeDomain:
+    """Simulate the reference instrument with γ, u1, u2 × ``scale`` and fit harmonics."""
+    p = reference_params(scale)
+    K = REFERENCE["K"]
+    w = 2 * K * Omega_p
+    n = int(round(periods * 2 * math.pi / abs(w) / Tc))
+    run = simulate_constant_rate(p, K, Omega_p, Tc, n, psi0=PSI0, K_setting=K_setting)
+    fits = {"psi": fit_harmonics(run.t, run.psi_meas, w, kmax, trend=True),
+            "dpsi": fit_harmonics(run.t_out, run.dpsi_meas, w, kmax),
+            "omega": fit_harmonics(run.t_out, run.omega_meas, w, kmax)}
+    return TimeDomain(p, K, Omega_p, Tc, PSI0, run, fits)
+
+
+def article_phasors(p: ReadoutParams, K: float, psi0: float, kind: str = "psi", Omega_p: float = 1.0,
+                    Tc: float = TC, h1="0.5", sin4="0.25", phi1_shift="-pi", omega_factor="2",
+                    kmax: int = KMAX):
+    """The article's phasors Z_k (harmonic k = index + 1; zero for k ≥ 3).
+
+    kind "psi": (5.7) with (5.3), (5.8): Δψ_им1 sin(ωt + φ1) + Δψ_им2 sin(2ωt + φ2),
+    i.e. Z_1 = −i Δψ_им1 e^{iφ1}, Z_2 = −i Δψ_им2 e^{iφ2}; "omega": (5.10), Z^Ω_k = i k ω Z_k;
+    "dpsi": (5.13), T_c Z^Ω_k.  m and α are (4.13) with its branch rule.
+    """
+    w = float(sympy.sympify(omega_factor)) * Omega_p * K                     # (5.9)
+    d1 = float(sympy.sympify(h1, rational=True)) * p.m / K                   # (5.3)
+    d2 = float(sympy.sympify(sin4, rational=True)) * p.gamma / K
+    phi1 = 2 * psi0 * K + float(sympy.sympify(phi1_shift)) + p.alpha         # (5.8)
+    phi2 = 4 * psi0 * K
+    Z = np.zeros(kmax, dtype=complex)
+    Z[0] = -1j * d1 * np.exp(1j * phi1)
+    Z[1] = -1j * d2 * np.exp(1j * phi2)
+    if kind == "psi":
+        return Z
+    k = np.arange(1, kmax + 1)
+    ZO = 1j * k * w * Z
+    if kind == "omega":
+        return ZO
+    if kind == "dpsi":
+        return Tc * ZO
+    raise ValueError(f"kind: must be psi, omega or dpsi, got {kind!r}")
+
+
+def _H(td: TimeDomain, kmax=KMAX):
+    return np.array([transfer(k * td.omega, td.Tc) for k in range(1, kmax + 1)])
+
+
+def _slope(e1, e2):
+    return math.log2(e1 / e2) if e1 > 0 and e2 > 0 else float("inf")
+
+
+def scaling_order(error_of, scales=(1.0, 0.5)):
+    """(observed exponent, error at the first scale) of ``error_of(TimeDomain)`` as γ, u1, u2
+    are scaled from ``scales[0]`` to ``scales[1]``."""
+    e = [error_of(time_domain(s)) for s in scales]
+    return _slope(e[0], e[1]) / math.log2(scales[0] / scales[1]), e[0]
+
+
+def _order_verdict(name, observed, err, what, extra="", first_neglected=None, claimed=1):
+    """Verdict from a measured exponent: the error falls as scale^(p+1) for order p."""
+    p = int(round(observed)) - 1
+    sim = (f"time-domain simulation of the reference instrument (γ={REFERENCE['gamma']}, "
+           f"u1={REFERENCE['u1']}, u2={REFERENCE['u2']}, K={REFERENCE['K']}, Ω_p={OMEGA_P} rad/s, "
+           f"T_c={TC} s, {what}): the error of {name} is {fmt_num(err, 3)} and falls as "
+           f"scale^{observed:.2f} when γ, u1, u2 are halved")
+    if abs(observed - round(observed)) > 0.25 or p < claimed:
+        return Verdict.wrong(f"{sim}", f"{name} is off at order {max(p + 1, 1)}",
+                             f"{sim}. {extra}".strip(), observed=observed, error=err)
+    return Verdict.to_order(p, first_neglected or f"an error of order {p + 1} ({fmt_num(err, 3)} at the reference)",
+                            f"{sim}. {extra}".strip(), observed=observed, error=err,
+                            brief=f"simulated: error of {name} ∝ (γ, u)^{observed:.2f}, "
+                            f"{fmt_num(err, 2)} at the reference")
+
+
+def _dtheta_verdict(check_name):
+    return verdict_of(check_name)
+
+
+def _wrap(v, prefix="", suffix="", brief=None):
+    return Verdict(v.kind, f"{prefix}{v.evidence}{suffix}", v.order, v.parameter, v.first_neglected,
+                   v.counterexample, v.correct_form, brief or v.brief, v.data)
+
+
+# ---------------------------------------------------------------------------
+
+@claim("5.1", "5", "θ_изм(θ) = θ + Δθ(θ) = θ + 0,5m·sin(2θ + π − α) + 0,25γ·sin 4θ + …")
+def check_5_1():
+    v = _dtheta_verdict("4.22")
+    return _wrap(v, "θ_meas = θ + Δθ is (4.4); its accuracy is that of (4.22): ")
+
+
+def _psi_of_theta_identity():
+    th, K, A, Bc, al = sympy.symbols("theta K A B alpha", positive=True)
+    lhs = -(th + A * sympy.sin(2 * th + sympy.pi - al) + Bc * sympy.sin(4 * th)) / K
+    rhs = -th / K - (A / K) * sympy.sin(2 * th + sympy.pi - al) - (Bc / K) * sympy.sin(4 * th)
+    return identity_holds(lhs - rhs, [th, K, A, Bc, al])[0]
+
+
+@claim("5.2", "5", "ψ_изм(θ) = −θ/K − (0,5m/K)·sin(2θ + π − α) − (0,25γ/K)·sin 4θ − … = "
+       "−θ/K − Δψ_им1·sin(2θ + π − α) − Δψ_им2·sin 4θ − …")
+def check_5_2():
+    ok = _psi_of_theta_identity()
+    v = _dtheta_verdict("4.22")
+    if not ok:
+        return Verdict.wrong("the step (5.1) → (2.1) fails", "ψ_meas = −θ_meas/K", "mpmath identity")
+    return _wrap(v, "(5.1) substituted in (2.1): the step holds identically (mpmath, 50/80 digits); "
+                    "ψ_meas − (−θ/K) = −Δθ/K, so the accuracy is that of (4.22): ")
+
+
+@claim("5.3", "5", "Δψ_им1 = 0,5m/K, Δψ_им2 = 0,25γ/K", h1="0.5", sin4="0.25")
+def check_5_3(h1, sin4):
+    def err(td):
+        art = article_phasors(td.params, td.K, td.psi0, "psi", h1=h1, sin4=sin4)
+        return max(abs(td.fits["psi"].amplitude(k) - abs(art[k - 1])) for k in (1, 2))
+    obs, e = scaling_order(err)
+    td = time_domain(1.0)
+    p = td.params
+    ex1 = math.hypot(p.u1, p.u2) / (2 * td.K)
+    ex2 = abs(p.gamma + complex(p.u2, p.u1) ** 2) / (4 * td.K)
+    extra = (f"Fitted ψ_meas amplitudes {td.fits['psi'].amplitude(1):.6g}, {td.fits['psi'].amplitude(2):.6g} rad "
+             f"= the exact √(u1²+u2²)/(2K) = {ex1:.6g}, |γ + (u2 + i u1)²|/(4K) = {ex2:.6g}")
+    fn = (f"Δψ_им1 = m/(2K) with m of (4.13): {verdict_of('4.13').first_neglected}, over 2K; "
+          f"Δψ_им2: the 4θ harmonic's {verdict_of('4.22.h2').first_neglected}, over K")
+    return _order_verdict("(5.3)", obs, e, "harmonics fitted to ψ_meas(t)", extra, first_neglected=fn)
+
+
+@claim("5.4", "5", "ψ_изм(ψ) = ψ + Δψ_им1·sin(2ψK + α − π) + Δψ_им2·sin(4ψK) + …")
+def check_5_4():
+    psi, K, A, Bc, al = sympy.symbols("psi K A B alpha", positive=True)
+    th = -psi * K                                                      # (1.1)
+    lhs = -th / K - A * sympy.sin(2 * th + sympy.pi - al) - Bc * sympy.sin(4 * th)
+    rhs = psi + A * sympy.sin(2 * psi * K + al - sympy.pi) + Bc * sympy.sin(4 * psi * K)
+    ok = identity_holds(lhs - rhs, [psi, K, A, Bc, al])[0]
+    if not ok:
+        return Verdict.wrong("substituting θ = −Kψ in (5.2) does not give (5.4)",
+                             "ψ + Δψ1 sin(2Kψ + α − π) + Δψ2 sin 4Kψ", "mpmath identity")
+    v = _dtheta_verdict("4.22")
+    return _wrap(v, "θ = −Kψ (1.1) in (5.2) gives (5.4) identically (mpmath, 50/80 digits; signs "
+                    "and the phase α − π right); accuracy that of (4.22): ")
+
+
+@claim("5.5", "5", "ψ(t) = ψ_0 + Ω_п t", kind="definition")
+def check_5_5():
+    return Verdict.not_checkable("the commanded table motion (input of the simulation)")
+
+
+@claim("5.6", "5", "δψ(t) = (ψ_0 + Ω_п t) − [ψ_0 + Ω_п (t − T_ц)] = T_ц·Ω_п = δψ_п")
+def check_5_6():
+    t, Tc, p0, Op = sympy.symbols("t T_c psi0 Omega_p")
+    d = sympy.expand((p0 + Op * t) - (p0 + Op * (t - Tc)) - Tc * Op)
+    td = time_domain(0.0)         # ideal channels: the increments of ψ itself
+    dev = float(np.max(np.abs(td.run.dpsi_meas - td.Tc * td.Omega_p)))
+    if d == 0 and dev < 1e-12:
+        return Verdict.exact(f"sympy: the difference expands to 0; simulated ideal instrument: "
+                             f"max |δψ − T_c·Ω_p| = {fmt_num(dev, 2)}; (2.4) is exact for a constant rate")
+    return Verdict.wrong(f"difference {d}, simulated {dev}", "δψ = T_c Ω_p", "sympy")
+
+
+def _psi_phasor_error(td, **article):
+    fit = td.fits["psi"]
+    art = article_phasors(td.params, td.K, td.psi0, "psi", **article)
+    return max(float(np.max(np.abs(fit.Z - art))), abs(fit.slope - td.Omega_p),
+               abs(fit.constant - td.psi0))
+
+
+@claim("5.7", "5", "ψ_изм(t) = ψ_0 + Ω_п t + Δψ_им1·sin(ωt + φ_1) + Δψ_им2·sin(2ωt + φ_2) + …",
+       h1="0.5", sin4="0.25", phi1_shift="-pi", omega_factor="2")
+def check_5_7(h1, sin4, phi1_shift, omega_factor):
+    psi0, Op, t, K, A, Bc, al = sympy.symbols("psi0 Omega_p t K A B alpha", positive=True)
+    ps = psi0 + Op * t
+    lhs = ps + A * sympy.sin(2 * ps * K + al - sympy.pi) + Bc * sympy.sin(4 * ps * K)
+    rhs = ps + A * sympy.sin(2 * Op * K * t + 2 * psi0 * K - sympy.pi + al) + Bc * sympy.sin(4 * Op * K * t + 4 * psi0 * K)
+    ok = identity_holds(lhs - rhs, [psi0, Op, t, K, A, Bc, al])[0]
+    art = dict(h1=h1, sin4=sin4, phi1_shift=phi1_shift, omega_factor=omega_factor)
+    obs, e = scaling_order(lambda td: _psi_phasor_error(td, **art))
+    v = _order_verdict("(5.7)", obs, e, "ψ_meas(t) fitted with ψ0 + Ω_p t + Σ harmonics kω",
+                       "(5.5) in (5.4) gives (5.7) identically (mpmath)." if ok else
+                       "(5.5) in (5.4) does NOT give (5.7).")
+    return v if ok else Verdict.wrong("substitution fails", "(5.4) with ψ = ψ0 + Ω_p t", v.evidence)
+
+
+@claim("5.8", "5", "φ_1 = 2ψ_0 K − π + α, φ_2 = 4ψ_0 K", kind="definition", phi1_shift="-pi")
+def check_5_8(phi1_shift):
+    obs, e = scaling_order(lambda td: _psi_phasor_error(td, phi1_shift=phi1_shift))
+    td = time_domain(1.0)
+    fit, art = td.fits["psi"], article_phasors(td.params, td.K, td.psi0, "psi", phi1_shift=phi1_shift)
+    d1, d2 = (float(np.angle(art[k] / fit.Z[k])) for k in (0, 1))      # article − simulated
+    # negative table rate: ω < 0, the same formulas must hold
+    neg = time_domain(1.0, Omega_p=-OMEGA_P)
+    neg_art = article_phasors(neg.params, neg.K, neg.psi0, "psi", Omega_p=-OMEGA_P, phi1_shift=phi1_shift)
+    dn = max(abs(float(np.angle(neg.fits["psi"].Z[k] / neg_art[k]))) for k in (0, 1))
+    extra = (f"φ_1, φ_2 minus the phases of the fitted harmonics: {d1:+.5f}, {d2:+.5f} rad (φ_1 is off by "
+             f"≈ −(γ/2)·sin 2α from the a-weights of α, φ_2 by the u² part of the 4θ harmonic); for "
+             f"Ω_p < 0 (ω = 2KΩ_p < 0, sin with a negative frequency) the same formulas deviate by "
+             f"the same amounts (max {dn:.5f} rad) — the sign conventions of (5.7)-(5.8) are consistent")
+    p = td.params
+    predicted = -p.gamma / 2 * math.sin(2 * math.atan2(p.u1, p.u2))
+    fn = (f"at the reference φ_1 − (exact phase) = {d1:+.2e} rad (−(γ/2)·sin 2α = {predicted:+.2e}) and "
+          f"φ_2 by {d2:+.2e} rad (the u² part of the 4θ harmonic)")
+    return _order_verdict("the phasors with φ_1, φ_2 of (5.8)", obs, e, "ψ_meas(t) fitted", extra,
+                          first_neglected=fn)
+
+
+@claim("5.9", "5", "ω = 2Ω_п K", omega_factor="2")
+def check_5_9(omega_factor):
+    f = float(sympy.sympify(omega_factor))
+    out = []
+    for Op in (OMEGA_P, -OMEGA_P, 7.0):
+        td = time_domain(1.0, Omega_p=Op, periods=6)
+        w_claim = f * Op * td.K
+        w_est = estimate_frequency(td.run.t_out, td.run.omega_meas, 1.01 * 2 * Op * td.K, kmax=6)
+        out.append((Op, w_est, w_claim))
+    dev = max(abs(e / c - 1) for _, e, c in out)
+    ev = ("frequency of the simulated Ω output estimated from the data (phase-slope refinement from "
+          "a guess 1 % off): " + ", ".join(f"Ω_p={Op:g}: ω_est/ω_claimed − 1 = {e / c - 1:.1e}"
+                                            for Op, e, c in out))
+    if dev < 1e-8:
+        return Verdict.exact(ev + "; the frequencies kω do not depend on γ, u1, u2 (exact for every order)")
+    return Verdict.wrong(ev, "ω = 2Ω_p K", ev)
+
+
+@claim("5.10", "5", "Ω_изм(t) = Ω_п + ω·Δψ_им1·cos(ωt + φ_1) + 2ω·Δψ_им2·cos(2ωt + φ_2) + … = "
+       "Ω_п + Ω_им1·cos(ωt + φ_1) + Ω_им2·cos(2ωt + φ_2) + …", h1="0.5", sin4="0.25")
+def check_5_10(h1, sin4):
+    t, w, A, Bc, f1, f2, Op = sympy.symbols("t omega A B phi1 phi2 Omega_p")
+    psi = Op * t + A * sympy.sin(w * t + f1) + Bc * sympy.sin(2 * w * t + f2)
+    d = sympy.expand(sympy.diff(psi, t) - (Op + w * A * sympy.cos(w * t + f1) + 2 * w * Bc * sympy.cos(2 * w * t + f2)))
+
+    def err(td):
+        art = article_phasors(td.params, td.K, td.psi0, "omega", Omega_p=td.Omega_p, h1=h1, sin4=sin4)
+        fit = td.fits["omega"]
+        return max(float(np.max(np.abs(fit.Z - art * _H(td)))), abs(fit.constant - td.Omega_p))
+    obs, e = scaling_order(err)
+    td = time_domain(1.0)
+    H2 = transfer(2 * td.omega, td.Tc)
+    extra = (("d/dt of (5.7) is (5.10) exactly (sympy)." if d == 0 else "d/dt of (5.7) is NOT (5.10).")
+             + f" The instrument's Ω is δψ_meas/T_c, not the derivative (2.3): each harmonic is "
+             f"multiplied by H = sinc(kωT_c/2)·e^(−ikωT_c/2) (here |1 − H(2ω)| = {abs(1 - H2):.2e}, "
+             f"a delay of T_c/2 = {td.Tc / 2 * 1e3:.1f} ms); the comparison applies H to (5.10)")
+    v = _order_verdict("(5.10)", obs, e, "harmonics fitted to Ω = δψ_meas/T_c", extra)
+    return v if d == 0 else Verdict.wrong("derivative mismatch", "(5.10)", v.evidence)
+
+
+def _amplitude_claim(k, name, article_ratio, exact_ratio_text, exact_ratio):
+    """Ω_им_k against the simulated rate output, with the sinc factor of differencing applied."""
+    def err(td):
+        return abs(td.fits["omega"].amplitude(k)
+                   - article_ratio(td.params) * abs(td.Omega_p) * sinc(k * td.omega * td.Tc / 2))
+    obs, e = scaling_order(err)
+    td = time_domain(1.0)
+    fit_ratio = td.fits["omega"].amplitude(k) / abs(td.Omega_p)
+    ex = exact_ratio(td.params) * sinc(k * td.omega * td.Tc / 2)
+    extra = (f"Simulated Ω_им{k}/Ω_p = {fit_ratio:.8g}; exact {exact_ratio_text}·sinc(kωT_c/2) = "
+             f"{ex:.8g} (difference {fmt_num(abs(fit_ratio - ex), 2)}); the sinc factor is "
+             f"{sinc(k * td.omega * td.Tc / 2):.8f} here and 1 for the derivative (2.3)")
+    return _order_verdict(name, obs, e, f"amplitude of harmonic {k} fitted to Ω = δψ/T_c", extra)
+
+
+@claim("5.11", "5", "Ω_им1 = ω·Δψ_им1 = 2Ω_п K·Δψ_им1 = m·Ω_п", h1="0.5")
+def check_5_11(h1):
+    Op, K, m = sympy.symbols("Omega_p K m", positive=True)
+    ok = sympy.simplify(2 * Op * K * sympy.sympify(h1, rational=True) * m / K - m * Op) == 0
+    v = _amplitude_claim(1, "(5.11)", lambda p: 2 * float(sympy.sympify(h1)) * p.m,
+                         "√(u1² + u2²)", lambda p: math.hypot(p.u1, p.u2))
+    if not ok:
+        return Verdict.wrong(f"2Ω_p K·({h1} m/K) ≠ m Ω_p", "Ω_им1 = m Ω_p", "sympy")
+    return _wrap(v, "algebra 2Ω_p K·(0,5m/K) = mΩ_p exact (sympy); ",
+                 brief=f"{v.label} with m of (4.13); exact √(u1²+u2²)·Ω_p·sinc(ωT_c/2) for the "
+                 f"instrument's Ω")
+
+
+@claim("5.12", "5", "Ω_им2 = 2ω·Δψ_им2 = 4Ω_п K·Δψ_им2 = γ·Ω_п", sin4="0.25")
+def check_5_12(sin4):
+    Op, K, g = sympy.symbols("Omega_p K gamma", positive=True)
+    ok = sympy.simplify(4 * Op * K * sympy.sympify(sin4, rational=True) * g / K - g * Op) == 0
+    v = _amplitude_claim(2, "(5.12)", lambda p: 4 * float(sympy.sympify(sin4)) * p.gamma,
+                         "|γ + (u2 + i u1)²|", lambda p: abs(p.gamma + complex(p.u2, p.u1) ** 2))
+    if not ok:
+        return Verdict.wrong(f"4Ω_p K·({sin4} γ/K) ≠ γ Ω_p", "Ω_им2 = γ Ω_p", "sympy")
+    return _wrap(v, "algebra 4Ω_p K·(0,25γ/K) = γΩ_p exact (sympy); ",
+                 brief=f"{v.label}; exact |γ + (u2 + i u1)²|·Ω_p·sinc(ωT_c) for the instrument's Ω")
+
+
+def _tc_scaling(error_of, Omega_p=30.0, Tcs=(1 / 100, 1 / 200)):
+    """Exponent of T_c in ``error_of(TimeDomain)`` at a high rate (differencing dominates)."""
+    e = [error_of(time_domain(1.0, Omega_p=Omega_p, Tc=Tc, periods=8, kmax=10)) for Tc in Tcs]
+    return _slope(e[0], e[1]) / math.log2(Tcs[0] / Tcs[1]), e[0]
+
+
+def _exact_deriv(td, kmax=10):
+    return predicted_phasors(td.params, td.K, td.Omega_p, td.Tc, kmax, td.psi0, kind="omega_derivative")
+
+
+@claim("5.13", "5", "δψ_изм(t) ≈ T_ц·Ω_п + T_ц·Ω_им1·cos(ωt + φ_1) + T_ц·Ω_им2·cos(2ωt + φ_2) + … = "
+       "δψ_п + δψ_им1·cos(ωt + φ_1) + δψ_им2·cos(2ωt + φ_2) + …")
+def check_5_13():
+    def err(td):   # against T_c × the exact derivative: only the differencing is tested
+        return float(np.max(np.abs(td.fits["dpsi"].Z - td.Tc * _exact_deriv(td))))
+    obs, e = _tc_scaling(err)
+    v10 = _dtheta_verdict("5.10")
+    p = int(round(obs)) - 1
+    ev = (f"(2.5) applied to (5.10). Simulated at Ω_p = 30 rad/s, T_c = 1/100 and 1/200 s, harmonics "
+          f"fitted to δψ_meas and compared with T_c × the exact derivative: the error falls as "
+          f"T_c^{obs:.2f} (ripple lags by T_c/2: phase −kωT_c/2; amplitude × sinc(kωT_c/2)); in "
+          f"γ, u1, u2 it inherits (5.10): {v10.label}")
+    if p < 1 or abs(obs - round(obs)) > 0.25:
+        return Verdict.wrong(f"error ∝ T_c^{obs:.2f}", "δψ = T_c Ω (1 + O(ωT_c))", ev)
+    return Verdict.to_order(p, "−(T_c²/2)·dΩ_изм/dt: phase −kωT_c/2 (delay T_c/2), amplitude × "
+                            "sinc(kωT_c/2)", ev, parameter="T_c (γ, u1, u2: as (5.10))",
+                            observed=obs, error=e,
+                            brief=f"simulated: error ∝ T_c^{obs:.2f} (the ripple lags by T_c/2, "
+                            f"amplitude × sinc(kωT_c/2)); in γ, u as (5.10)")
+
+
+@claim("5.14", "5", "δψ_им1 = T_ц·Ω_им1 = T_ц·m·Ω_п, δψ_им2 = T_ц·Ω_им2 = T_ц·γ·Ω_п",
+       h1="0.5", sin4="0.25")
+def check_5_14(h1, sin4):
+    def err(td):
+        return max(abs(td.fits["dpsi"].amplitude(1) - td.Tc * 2 * float(sympy.sympify(h1)) * td.params.m * abs(td.Omega_p) * sinc(td.omega * td.Tc / 2)),
+                   abs(td.fits["dpsi"].amplitude(2) - td.Tc * 4 * float(sympy.sympify(sin4)) * td.params.gamma * abs(td.Omega_p) * sinc(td.omega * td.Tc)))
+    obs, e = scaling_order(err)
+
+    def err_tc(td):
+        d = _exact_deriv(td)
+        return max(abs(td.fits["dpsi"].amplitude(k) - td.Tc * abs(d[k - 1])) for k in (1, 2))
+    obs_tc, _ = _tc_scaling(err_tc)
+    extra = (f"In T_c the amplitude relation is better than the time function: |δψ_им| = "
+             f"T_c·|Ω_им|·sinc(kωT_c/2), error ∝ T_c^{obs_tc:.2f} (simulated, Ω_p = 30 rad/s), i.e. "
+             f"correct to order {int(round(obs_tc)) - 1} in T_c, first neglected −T_c³(kω)²Ω_им/24")
+    v = _order_verdict("(5.14)", obs, e, "amplitudes fitted to δψ_meas", extra)
+    return Verdict(v.kind, v.evidence, v.order, "γ, u1, u2 (T_c: order 2)" if v.order is not None else None,
+                   v.first_neglected, v.counterexample, v.correct_form, v.brief,
+                   {**v.data, "observed_tc": obs_tc})
+
+
+def _ratio_claim(k, symbol, article_value, exact_text, exact_value):
+    def err(td):
+        r_omega = td.fits["omega"].amplitude(k) / abs(td.Omega_p)
+        r_dpsi = td.fits["dpsi"].amplitude(k) / abs(float(np.mean(td.run.dpsi_meas)))
+        return max(abs(r_omega - article_value(td.params) * sinc(k * td.omega * td.Tc / 2)),
+                   abs(r_dpsi - article_value(td.params) * sinc(k * td.omega * td.Tc / 2)))
+    obs, e = scaling_order(err)
+    td = time_domain(1.0)
+    r_o = td.fits["omega"].amplitude(k) / abs(td.Omega_p)
+    r_d = td.fits["dpsi"].amplitude(k) / abs(float(np.mean(td.run.dpsi_meas)))
+    extra = (f"Simulated Ω_им{k}/Ω_п = {r_o:.8g}, δψ_им{k}/δψ_п = {r_d:.8g} (equal: both come from "
+             f"the same increments); exact {exact_text}·sinc(kωT_c/2) = "
+             f"{exact_value(td.params) * sinc(k * td.omega * td.Tc / 2):.8g}")
+    return _order_verdict(f"Ω_им{k}/Ω_п = δψ_им{k}/δψ_п = {symbol}", obs, e,
+                          f"ratios of the fitted harmonic {k}", extra)
+
+
+@claim("sec5.ratio_m", "5", "Ω_им1/Ω_п = δψ_им1/δψ_п = m", kind="relation", factor="1")
+def check_ratio_m(factor):
+    f = float(factor)
+    return _ratio_claim(1, "m", lambda p: f * p.m, "√(u1² + u2²)", lambda p: math.hypot(p.u1, p.u2))
+
+
+@claim("sec5.ratio_gamma", "5", "Ω_им2/Ω_п = δψ_им2/δψ_п = γ", kind="relation", factor="1",
+       title="the relation section 6 cites as (5.15)")
+def check_ratio_gamma(factor):
+    f = float(factor)
+    return _ratio_claim(2, "γ", lambda p: f * p.gamma, "|γ + (u2 + i u1)²|",
+                        lambda p: abs(p.gamma + complex(p.u2, p.u1) ** 2))
+
+
+def higher_harmonic_ratios(kmax: int = 6):
+    """Leading-order Ω_имk/Ω_п = 2k × amplitude of harmonic k of Δθ, from the exact table (SymPy)."""
+    from hrg_symbolic.series import amplitude_phase
+    tab = _table(3)
+    return {k: sympy.simplify(2 * k * amplitude_phase(tab, k).amplitude) for k in range(1, kmax + 1)}
+
+
+@claim("sec5.conclusion", "5", "the errors of Ω_изм(t) and δψ_изм(t) are mainly due to m (4.6), (4.7), "
+       "(4.13) and γ (4.5)", kind="conclusion")
+def check_sec5_conclusion():
+    def err(td):
+        return max(td.fits["omega"].amplitude(k) for k in range(3, KMAX + 1)) / abs(td.Omega_p)
+    obs, e = scaling_order(err)
+    lead = higher_harmonic_ratios(4)
+    td = time_domain(1.0)
+    share = sum(td.fits["omega"].amplitude(k) ** 2 for k in (1, 2)) / sum(
+        td.fits["omega"].amplitude(k) ** 2 for k in range(1, KMAX + 1))
+    from ._common import fmt_expr
+    extra = (f"Harmonics 1, 2 carry a fraction {share:.8f} of the ripple power; the exact model adds "
+             f"Ω_им3/Ω_п = {fmt_expr(lead[3])}, Ω_им4/Ω_п = {fmt_expr(lead[4])} at leading order (table)")
+    return _order_verdict("“only m and γ”", obs, e,
+                          "largest fitted harmonic k ≥ 3 of Ω", extra,
+                          first_neglected=f"Ω_им3/Ω_п ≈ {fmt_expr(lead[3])}, Ω_им4/Ω_п ≈ {fmt_expr(lead[4])}")
