@@ -1,10 +1,53 @@
 """hrg-symbolic: exact readout error of rate-integrating hemispherical resonator gyros.
 
-The public API is re-exported here; see the README for the tour.
+A small public API, one module per concept of the article (A. A. Zakharov,
+"Expression of the methodical measurement error of a wave solid-state
+gyroscope with differentiation"):
+
+* ``readout``        - channels (4.1)-(4.2) with skew, normalised quantities (4.5)-(4.13);
+* ``tracker``        - the range-switching arctangent of section 3;
+* ``exact_error``    - the all-order closed form and the brute-force mpmath error;
+* ``series``         - exact harmonic tables to any order (and the inverse series);
+* ``differentiation``- section 5: what the instrument's digital differentiation does;
+* ``recording``, ``simulator``, ``effects`` - recordings, the instrument simulator,
+  the physics the article leaves out;
+* ``fit``, ``diagnose`` - the article's model fitted to recordings, and the mismatch finder.
+
+Heavy modules (sympy, scipy) load on first use, so ``import hrg_symbolic`` is cheap.
 """
+from importlib import import_module
+
 from .readout import (ReadoutParams, OutsideDomainError, channels, delta_theta,
                       theta_meas, theta_from_meas)
 
 __version__ = "0.1.0"
+
+_LAZY = {
+    "switching_tracker": "tracker", "switching_tracker_scalar": "tracker",
+    "max_safe_step": "tracker", "RangeLossError": "tracker",
+    "HarmonicSeries": "exact_error", "closed_form_harmonics": "exact_error",
+    "numeric_harmonics": "exact_error", "brute_force_delta_theta": "exact_error",
+    "harmonic_table": "series", "inverse_table": "series", "HarmonicTable": "series",
+    "simulate_constant_rate": "differentiation", "difference_response": "differentiation",
+    "Recording": "recording", "RecordingError": "recording", "load_recording": "recording",
+    "load_campaign": "recording", "write_recording": "recording",
+    "InstrumentParams": "simulator", "RunSpec": "simulator", "simulate_run": "simulator",
+    "simulate_campaign": "simulator",
+    "EFFECTS": "effects", "make_effect": ("effects", "make"),
+    "FitResult": "fit", "fit_campaign": "fit", "fit_runs": "fit",
+    # not "diagnose": that name is the submodule hrg_symbolic.diagnose
+    "Diagnosis": "diagnose", "diagnose_recordings": ("diagnose", "diagnose"),
+}
+
 __all__ = ["ReadoutParams", "OutsideDomainError", "channels", "delta_theta",
-           "theta_meas", "theta_from_meas"]
+           "theta_meas", "theta_from_meas", *_LAZY]
+
+
+def __getattr__(name):
+    target = _LAZY.get(name)
+    if target is None:
+        raise AttributeError(f"module 'hrg_symbolic' has no attribute {name!r}")
+    module, attr = target if isinstance(target, tuple) else (target, name)
+    value = getattr(import_module(f".{module}", __name__), attr)
+    globals()[name] = value
+    return value

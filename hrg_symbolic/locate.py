@@ -113,20 +113,24 @@ def _wave_angle(fit, res, thetas, sigma, max_harmonic):
         X = _harmonic_columns(th, k)
         chi2, coef = _chi2_drop(y, X, sigma)
         z = sigma_from_chi2(chi2, 2)
-        amp = math.hypot(*coef)
-        pred = _predicted_harmonic(params, k)
+        S, C = _predicted_harmonic(params, k)
+        measured = math.hypot(S + coef[0], C + coef[1])
         out.append(Finding(
             "wave angle", f"{2 * k}theta harmonic", z,
-            f"residual amplitude {amp:.3e} rad at {2 * k}theta (fixed in theta, all runs); "
-            f"exact model predicts {pred:.3e} rad from the fitted gamma, u1, u2"))
+            f"measured {2 * k}theta amplitude {measured:.3e} rad against {math.hypot(S, C):.3e} "
+            f"predicted by the exact model from the fitted gamma, u1, u2 (excess "
+            f"{math.hypot(*coef):.2e} rad, fixed in theta in all runs)"))
     return out
 
 
 def _predicted_harmonic(params, k, n=512):
+    """(S_k, C_k) of the exact model's error at 2k theta (FFT of delta_theta)."""
     from .readout import delta_theta
     th = np.arange(n) * math.pi / n
     c = np.fft.rfft(delta_theta(th, params)) * 2 / n
-    return float(abs(c[k])) if k < len(c) else 0.0
+    if k >= len(c):
+        return 0.0, 0.0
+    return float(-c[k].imag), float(c[k].real)
 
 
 def _operating_condition(fit, res, thetas, sigma):
