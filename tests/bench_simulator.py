@@ -27,7 +27,9 @@ sys.path.insert(0, os.path.dirname(__file__))
 from hrg_symbolic.effects import make  # noqa: E402
 from hrg_symbolic.simulator import InstrumentParams, RunSpec, simulate_run  # noqa: E402
 
-EXAMPLES = "/work/shared/recordings"
+# the shared/ folder beside the repository (CI lays a copy there)
+SHARED = next((p for p in (os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "shared"), "/work/shared") if os.path.isdir(p)), "/work/shared")
+EXAMPLES = os.path.join(SHARED, "recordings")
 
 
 def bench_speed(n):

@@ -12,7 +12,10 @@ from paper_check._common import G, U1, U2, compare_fourier, graded_parts, printe
 from paper_check.claims import (ARTICLE_EQUATIONS, VERDICT_KINDS, Verdict, get, registry,
                                 verdict_of)
 
-ARTICLE = Path("/work/shared/paper/000_cbeb3922c3f591a8.txt")
+# the shared/ folder beside the repository (CI lays a copy there)
+_SHARED = next((p for p in (Path(__file__).resolve().parents[2] / "shared", Path("/work/shared"))
+                if p.is_dir()), Path("/work/shared"))
+ARTICLE = _SHARED / "paper" / "000_cbeb3922c3f591a8.txt"
 
 
 # ---------------------------------------------------------------------------

@@ -9,7 +9,9 @@ import pytest
 from hrg_symbolic.recording import (Gap, Recording, RecordingError, load_campaign,
                                     load_recording, write_recording)
 
-EXAMPLES = "/work/shared/recordings"
+# the shared/ folder beside the repository (CI lays a copy there)
+SHARED = next((p for p in (os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "shared"), "/work/shared") if os.path.isdir(p)), "/work/shared")
+EXAMPLES = os.path.join(SHARED, "recordings")
 HEAD = ["# hrg-recording: 1", "# table_rate: 0.1 rad/s", "# sample_period: 0.01 s",
         "# K_nominal: 0.3"]
 

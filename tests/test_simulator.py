@@ -17,7 +17,9 @@ from hrg_symbolic.simulator import (InstrumentParams, RunSpec, integrate_picard,
                                     simulate_run, tracker_with_arctangent)
 from hrg_symbolic.tracker import switching_tracker
 
-EXAMPLES = "/work/shared/recordings"
+# the shared/ folder beside the repository (CI lays a copy there)
+SHARED = next((p for p in (os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "shared"), "/work/shared") if os.path.isdir(p)), "/work/shared")
+EXAMPLES = os.path.join(SHARED, "recordings")
 INSTR = InstrumentParams(K=0.3, A_avg=100.0, gamma=0.012, u1=0.005, u2=-0.004, eps=0.003)
 
 
