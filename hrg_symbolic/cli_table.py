@@ -1,0 +1,54 @@
+"""``hrg table``: exact harmonic coefficient tables of the readout error to order N.
+
+    hrg table --order N [--skew] [--format md|latex|csv|json] [--in gamma|A]
+              [--amplitude] [--inverse] [--output FILE]
+
+Prints, for each harmonic k and kind (sin/cos of 2kθ), the coefficient of
+Δθ(θ) (4.4) as an exact polynomial in (γ, u1, u2[, ε]) truncated at total
+degree N (harmonics up to 2N carry degree-N terms) — or, with ``--in A``,
+re-expressed exactly in the article's A1, A2, c1, c2 as Σ_d N_d/(A1 + A2)^d
+(see ``hrg_symbolic.tables``).  ``--amplitude`` prints the leading-order
+amplitude and phase a_k sin(2kθ + φ_k) per harmonic instead; ``--inverse``
+the compensation series θ − θ_meas in terms of θ_meas.
+
+JSON form: {"order": N, "variables": ["gamma","u1","u2"], "harmonics":
+[{"k": 2, "kind": "sin", "terms": [{"powers": [1,0,0], "coeff": "1/4"}, ...]}, ...]}.
+"""
+from __future__ import annotations
+
+from .cli import UsageError
+
+__all__ = ["add_arguments", "run"]
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--order", type=int, required=True, metavar="N",
+                        help="total degree N in the small parameters (>= 1)")
+    parser.add_argument("--skew", action="store_true",
+                        help="include the channel skew eps: As = A1 sin(2 theta + eps) + c1")
+    parser.add_argument("--format", default="md", choices=("md", "latex", "csv", "json"),
+                        help="output form (default md)")
+    parser.add_argument("--in", dest="variables", default="gamma", choices=("gamma", "A"),
+                        help="variables: normalised gamma, u1, u2 (default) or A1, A2, c1, c2")
+    parser.add_argument("--amplitude", action="store_true",
+                        help="amplitude and phase per harmonic, a sin(2k theta + phi), leading order")
+    parser.add_argument("--inverse", action="store_true",
+                        help="the compensation series theta - theta_meas(theta_meas) instead")
+    parser.add_argument("--output", "-o", default=None, metavar="FILE",
+                        help="write to FILE instead of standard output")
+
+
+def run(args) -> int:
+    from .series import harmonic_table, inverse_table
+    from .tables import format_table
+    if args.order < 1:
+        raise UsageError(f"--order: must be >= 1, got {args.order}")
+    build = inverse_table if args.inverse else harmonic_table
+    table = build(args.order, skew=args.skew)
+    text = format_table(table, args.format, args.variables, args.amplitude, args.inverse)
+    if args.output:
+        with open(args.output, "w", encoding="utf-8") as fh:
+            fh.write(text)
+    else:
+        print(text, end="")
+    return 0
