@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 __all__ = ["main", "UsageError"]
@@ -34,7 +35,8 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _build_parser(command: str | None):
-    parser = _Parser(prog="hrg", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="hrg", description="hrg-symbolic: audit the article, derive and tabulate the "
+                     "exact readout error, simulate, fit and diagnose recordings")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name, help_text in COMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
@@ -54,6 +56,10 @@ def main(argv=None) -> int:
             return 2
         module = importlib.import_module(f"hrg_symbolic.cli_{args.command}")
         return int(module.run(args) or 0)
+    except BrokenPipeError:
+        # output piped into e.g. `head`, which stopped reading: not an error of ours
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
     except (UsageError, ValueError, OSError, ArithmeticError) as exc:
         print(f"hrg: error: {exc}", file=sys.stderr)
         return 2
