@@ -92,7 +92,7 @@ class Diagnosis:
 
     def summary(self):
         lines = [f"verdict: {self.verdict}",
-                 f"base fit: rms {self.base.rms:.4e} rad, BIC {self.base.bic:.1f}, "
+                 f"base fit: rms {self.base.rms:.4e} rad, BIC {self.base.bic_total:.1f}, "
                  f"noise sigma (from second differences) {self.noise_sigma:.4e} rad"]
         mism = [f for f in self.findings if f.significance >= MISMATCH_SIGMA]
         if mism:
@@ -108,7 +108,7 @@ class Diagnosis:
             lines.append(f"left out: {item['effect']} ({item['physics']})")
             lines.append(f"  {ps}; delta BIC {item['delta_bic']:.1f}")
         if self.left_out:
-            lines.append(f"final fit: rms {self.final.rms:.4e} rad, BIC {self.final.bic:.1f} "
+            lines.append(f"final fit: rms {self.final.rms:.4e} rad, BIC {self.final.bic_total:.1f} "
                          f"(rms ratio {self.final.rms / self.base.rms:.4f})")
         for a in self.ambiguities:
             lines.append(f"ambiguity: {a['effects']}: {a['note']}")
@@ -132,8 +132,12 @@ def _decimated(runs, max_points):
 
 
 def _lr_sigma(fit0, fit1):
-    """Likelihood-ratio test of nested fits, as Gaussian sigmas."""
+    """Likelihood-ratio test of nested fits (angle, and Lissajous radius when the
+    raw channels are recorded), as Gaussian sigmas."""
     chi2 = fit0.n * math.log(fit0.rss / fit1.rss)
+    if fit0.has_channels and fit1.has_channels:
+        (r0, n), (r1, _) = fit0.radius_rss(), fit1.radius_rss()
+        chi2 += n * math.log(r0 / r1)
     return sigma_from_chi2(chi2, max(fit1.k - fit0.k, 1))
 
 
@@ -188,7 +192,7 @@ def diagnose_runs(runs, progress=False):
         ranked_by_score.sort(key=lambda e: -e[0])
         for est, name, eff in ranked_by_score[:FULL_FITS_PER_STEP]:
             fit = fit_runs(screen_runs, selected + [eff], start=current_screen)
-            trial[name] = (current_screen.bic - fit.bic, fit, eff)
+            trial[name] = (current_screen.bic_total - fit.bic_total, fit, eff)
             _progress(f"  step {step + 1}: {name:<22s} delta BIC {trial[name][0]:12.1f} "
                       f"(score test {est:.1f})", progress)
         scores = {name: round(float(est), 2) for est, name, _ in ranked_by_score}
@@ -203,7 +207,7 @@ def diagnose_runs(runs, progress=False):
         if dbic <= DELTA_BIC_MIN:
             break
         full = fit_runs(runs, selected + [best_eff], start=current)
-        full_dbic = current.bic - full.bic
+        full_dbic = current.bic_total - full.bic_total
         if full_dbic <= DELTA_BIC_MIN or _lr_sigma(current, full) < MISMATCH_SIGMA:
             break
         if len(ranked) > 1 and ranked[1][1][0] > DELTA_BIC_MIN and \
@@ -229,7 +233,7 @@ def diagnose_runs(runs, progress=False):
         left_out.append({"effect": name, "physics": _physics(name),
                          "params": {k: float(v) for k, v in params.items()},
                          "stderr": {k: float(v) for k, v in stderr.items()},
-                         "delta_bic": float(previous.bic - nested.bic),
+                         "delta_bic": float(previous.bic_total - nested.bic_total),
                          "lr_sigma": float(_lr_sigma(previous, nested))})
         previous = nested
     if not all(r.absolute for r in runs):

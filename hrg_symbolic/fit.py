@@ -221,6 +221,46 @@ class FitResult:
         return self.n * math.log(self.rss / self.n) + self.k * math.log(self.n)
 
     @property
+    def has_channels(self):
+        return all(r.As is not None and r.Ac is not None for r in self.runs)
+
+    def radius_rss(self):
+        """(RSS, n) of the Lissajous radius |(Ac, As)| against the fitted readout.
+
+        The angle of the channels is what theta_obs already holds; their radius is
+        independent information (to first order in the noise) that gamma, the
+        offsets, a skew or a pick-off nonlinearity must also explain.  The model
+        radius is A |Z(2 theta_true)| with one free amplitude A.
+        """
+        st = self.readout_state()
+        a1, a2 = 1 + st.gamma / 2, 1 - st.gamma / 2
+        rho, model = [], []
+        for run, th in zip(self.runs, self.theta_true()):
+            phi = 2 * th
+            xs, xc = a1 * np.sin(phi + st.eps), a2 * np.cos(phi)
+            xs, xc = xs + st.kappa * xs ** 3, xc + st.kappa * xc ** 3
+            model.append(np.hypot(xc + st.u2, xs + st.u1))
+            rho.append(np.hypot(run.As, run.Ac))
+        rho, model = np.concatenate(rho), np.concatenate(model)
+        A = float(rho @ model / (model @ model))
+        r = rho - A * model
+        return float(r @ r), len(r)
+
+    @property
+    def bic_total(self):
+        """BIC of the recorded angle plus, with raw channels, of the Lissajous radius.
+
+        The radius term (one extra parameter, its amplitude) is what lets raw
+        channels decide between readout effects that the angle alone confuses.
+        """
+        if not self.has_channels:
+            return self.bic
+        if getattr(self, "_radius_cache", None) is None:
+            rss, n = self.radius_rss()
+            self._radius_cache = n * math.log(rss / n) + math.log(n)
+        return self.bic + self._radius_cache
+
+    @property
     def aic(self):
         return self.n * math.log(self.rss / self.n) + 2 * self.k
 
@@ -308,7 +348,8 @@ class FitResult:
             pp, ss = self.effect_params(eff.name)
             params.update({f"{eff.name}.{k}": v for k, v in pp.items()})
             stderr.update({f"{eff.name}.{k}": v for k, v in ss.items()})
-        return {"params": params, "stderr": stderr, "rms": self.rms, "bic": self.bic,
+        return {"params": params, "stderr": stderr, "rms": self.rms, "bic": self.bic_total,
+                "bic_angle": self.bic,
                 "aic": self.aic, "n": self.n, "k": self.k, "sigma": self.sigma,
                 "converged": self.converged, "effects": [e.name for e in self.effects],
                 "absolute_angle": all(r.absolute for r in self.runs)}
