@@ -66,6 +66,10 @@ def runs_from_recordings(recordings, use_channels=True):
             jump = theta_abs - theta_obs
             theta_obs = theta_obs + np.median(jump)
             absolute = True
+        if absolute:
+            from .locate import noise_sigma
+            # weight of the radius rows: the ratio of the two white-noise levels
+            weight = noise_sigma([theta_obs]) / max(noise_sigma([np.hypot(As, Ac)]), 1e-300)
         name = str(getattr(rec, "name", rec.path))
         t = np.asarray(rec.t, dtype=float)
         segments = list(getattr(rec, "segments", None) or [slice(0, len(t))])
@@ -77,7 +81,8 @@ def runs_from_recordings(recordings, use_channels=True):
                 t=t[seg], theta_obs=theta_obs[seg], table_rate=float(rec.table_rate),
                 K_nominal=float(K_nom), absolute=absolute,
                 As=None if As is None else np.asarray(As)[seg],
-                Ac=None if Ac is None else np.asarray(Ac)[seg]))
+                Ac=None if Ac is None else np.asarray(Ac)[seg],
+                extra={"radius_weight": weight} if absolute else {}))
     return runs
 
 
@@ -97,7 +102,9 @@ class Layout:
             self.readout += [p for p in eff.readout if p not in self.readout]
             self.motion += list(eff.motion)
             self.tracker += list(eff.tracker)
-        self.shared = self.readout + self.motion + self.tracker
+        # with raw channels in every run, the Lissajous radius is fitted too (amplitude A_ch)
+        self.radius = all(r.As is not None and r.Ac is not None for r in self.runs)
+        self.shared = self.readout + self.motion + self.tracker + (["A_ch"] if self.radius else [])
         self.per_run = []
         for run in self.runs:
             names = ["theta0", "rate"] + ([] if run.absolute else ["offset"])
@@ -192,6 +199,75 @@ def evaluate_run(run, layout, p, j, with_jacobian=True):
     return pred, np.column_stack(cols)
 
 
+def radius_forward(theta_true, s: ReadoutState, want):
+    """|Z(2 theta_true)| and its derivatives (d/dtheta_true, {name: d/dname}).
+
+    The channels' radius sqrt(As^2 + Ac^2) = A_avg |Z|: independent of the
+    angle's noise to first order, it carries gamma, the offsets, a skew and a
+    pick-off nonlinearity but not the drift of the wave.
+    """
+    phi = 2 * np.asarray(theta_true, dtype=float)
+    a1, a2 = 1 + s.gamma / 2, 1 - s.gamma / 2
+    sin_p, cos_p = np.sin(phi), np.cos(phi)
+    sin_pe, cos_pe = (np.sin(phi + s.eps), np.cos(phi + s.eps)) if s.eps else (sin_p, cos_p)
+    xs, xc = a1 * sin_pe, a2 * cos_p
+    gs, gc = 1 + 3 * s.kappa * xs * xs, 1 + 3 * s.kappa * xc * xc
+    X, Y = xc + s.kappa * xc ** 3 + s.u2, xs + s.kappa * xs ** 3 + s.u1
+    mod = np.hypot(X, Y)
+    Xn, Yn = X / mod, Y / mod
+
+    def dmod(re, im):
+        return re * Xn + im * Yn
+
+    parts = {"u1": (0.0, 1.0), "u2": (1.0, 0.0),
+             "gamma": (gc * (-cos_p / 2), gs * sin_pe / 2),
+             "eps": (0.0, gs * a1 * cos_pe), "kappa": (xc ** 3, xs ** 3)}
+    derivs = {n: np.broadcast_to(dmod(*parts[n]), mod.shape) for n in want}
+    dtheta = 2 * dmod(-gc * a2 * sin_p, gs * a1 * cos_pe)
+    return mod, dtheta, derivs
+
+
+def _radius_block(run, layout, values, theta, S, state, with_jacobian):
+    """Weighted radius residual rows of a run: w (rho - A_ch |Z|)."""
+    w = run.extra["radius_weight"]
+    mod, dmod_dth, dmod = radius_forward(theta, state, layout.readout if with_jacobian else ())
+    A = values["A_ch"]
+    r = w * (run.rho - A * mod)
+    if not with_jacobian:
+        return r, None
+    nm = len(layout.motion)
+    cols = [w * A * dmod[n] for n in layout.readout]
+    cols += [w * A * dmod_dth * S[:, i] for i in range(nm)]
+    cols += [np.zeros_like(mod) for _ in layout.tracker]
+    cols.append(w * mod)                                  # A_ch
+    cols += [w * A * dmod_dth * S[:, nm], w * A * dmod_dth * S[:, nm + 1]]
+    if not run.absolute:
+        cols.append(np.zeros_like(mod))
+    return r, np.column_stack(cols)
+
+
+def run_residuals(run, layout, p, j, with_jacobian=True):
+    """Residual rows of run j (angle, then weighted radius) and their Jacobian
+    (of the model, so the least-squares step is J^+ r)."""
+    pred, J = evaluate_run(run, layout, p, j, with_jacobian=with_jacobian)
+    r = run.theta_obs - pred
+    if not layout.radius:
+        return r, J, None
+    values = dict(zip(layout.shared, p[:len(layout.shared)]))
+    o = layout.offsets[j]
+    local = dict(zip(layout.per_run[j], p[o:o + len(layout.per_run[j])]))
+    theta, mcols = _theta_true(run, layout, values, local["theta0"], local["rate"])
+    S = _sensitivities(run, layout, values, theta, mcols) if with_jacobian else None
+    state = ReadoutState(**{k: values.get(k, 0.0) for k in ("gamma", "u1", "u2", "eps", "kappa")})
+    rr, Jr = _radius_block(run, layout, values, theta, S, state, with_jacobian)
+    if with_jacobian:
+        # evaluate_run's columns lack A_ch: insert a zero column at its place
+        i = layout.shared.index("A_ch")
+        J = np.insert(J, i, 0.0, axis=1)
+        J = np.vstack([J, Jr])
+    return np.concatenate([r, rr]), J, len(rr)
+
+
 # --- result ---------------------------------------------------------------------------
 
 @dataclass
@@ -210,6 +286,8 @@ class FitResult:
     converged: bool
     iterations: int
     rank_deficient: list = field(default_factory=list)
+    rss_radius: float = 0.0
+    n_radius: int = 0
 
     @property
     def rms(self):
@@ -217,52 +295,29 @@ class FitResult:
 
     @property
     def bic(self):
-        """Gaussian BIC with the noise variance estimated: n ln(RSS/n) + k ln n."""
-        return self.n * math.log(self.rss / self.n) + self.k * math.log(self.n)
+        """Gaussian BIC, each data block with its variance estimated:
+        n ln(RSS/n) [+ n_radius ln(RSS_radius/n_radius)] + k ln(n + n_radius)."""
+        value = self.n * math.log(self.rss / self.n)
+        if self.n_radius:
+            value += self.n_radius * math.log(self.rss_radius / self.n_radius)
+        return value + self.k * math.log(self.n + self.n_radius)
 
     @property
     def has_channels(self):
-        return all(r.As is not None and r.Ac is not None for r in self.runs)
-
-    def radius_rss(self):
-        """(RSS, n) of the Lissajous radius |(Ac, As)| against the fitted readout.
-
-        The angle of the channels is what theta_obs already holds; their radius is
-        independent information (to first order in the noise) that gamma, the
-        offsets, a skew or a pick-off nonlinearity must also explain.  The model
-        radius is A |Z(2 theta_true)| with one free amplitude A.
-        """
-        st = self.readout_state()
-        a1, a2 = 1 + st.gamma / 2, 1 - st.gamma / 2
-        rho, model = [], []
-        for run, th in zip(self.runs, self.theta_true()):
-            phi = 2 * th
-            xs, xc = a1 * np.sin(phi + st.eps), a2 * np.cos(phi)
-            xs, xc = xs + st.kappa * xs ** 3, xc + st.kappa * xc ** 3
-            model.append(np.hypot(xc + st.u2, xs + st.u1))
-            rho.append(np.hypot(run.As, run.Ac))
-        rho, model = np.concatenate(rho), np.concatenate(model)
-        A = float(rho @ model / (model @ model))
-        r = rho - A * model
-        return float(r @ r), len(r)
+        return self.n_radius > 0
 
     @property
     def bic_total(self):
-        """BIC of the recorded angle plus, with raw channels, of the Lissajous radius.
+        """BIC of all the data fitted: the recorded angle and, with raw channels,
+        the Lissajous radius (each block Gaussian with its own variance)."""
+        return self.bic
 
-        The radius term (one extra parameter, its amplitude) is what lets raw
-        channels decide between readout effects that the angle alone confuses.
-        """
-        if not self.has_channels:
-            return self.bic
-        if getattr(self, "_radius_cache", None) is None:
-            rss, n = self.radius_rss()
-            self._radius_cache = n * math.log(rss / n) + math.log(n)
-        return self.bic + self._radius_cache
+    def radius_rss(self):
+        return self.rss_radius, self.n_radius
 
     @property
     def aic(self):
-        return self.n * math.log(self.rss / self.n) + 2 * self.k
+        return self.bic - self.k * math.log(self.n + self.n_radius) + 2 * self.k
 
     def value(self, name):
         return float(self.values[self.names.index(name)])
@@ -348,8 +403,7 @@ class FitResult:
             pp, ss = self.effect_params(eff.name)
             params.update({f"{eff.name}.{k}": v for k, v in pp.items()})
             stderr.update({f"{eff.name}.{k}": v for k, v in ss.items()})
-        return {"params": params, "stderr": stderr, "rms": self.rms, "bic": self.bic_total,
-                "bic_angle": self.bic,
+        return {"params": params, "stderr": stderr, "rms": self.rms, "bic": self.bic,
                 "aic": self.aic, "n": self.n, "k": self.k, "sigma": self.sigma,
                 "converged": self.converged, "effects": [e.name for e in self.effects],
                 "absolute_angle": all(r.absolute for r in self.runs)}
@@ -359,7 +413,9 @@ class FitResult:
         d = self.to_dict()
         lines = [f"[[Fit]] model: article's exact readout error"
                  + (" + " + ", ".join(d["effects"]) if d["effects"] else ""),
-                 f"    runs: {len(self.runs)}   data points: {self.n}   variables: {self.k}",
+                 f"    runs: {len(self.runs)}   data points: {self.n}"
+                 + (f" angles + {self.n_radius} Lissajous radii" if self.n_radius else "")
+                 + f"   variables: {self.k}",
                  f"    residual RMS: {self.rms:.4e} rad   noise sigma: {self.sigma:.4e} rad",
                  f"    BIC: {self.bic:.2f}   AIC: {self.aic:.2f}   converged: {self.converged}",
                  "[[Variables]]"]
@@ -458,8 +514,7 @@ def _normal_equations(layout, p):
     JTr = np.zeros(n)
     rss = 0.0
     for j, run in enumerate(layout.runs):
-        pred, J = evaluate_run(run, layout, p, j)
-        r = run.theta_obs - pred
+        r, J, _ = run_residuals(run, layout, p, j)
         idx = layout.run_indices(j)
         JTJ[np.ix_(idx, idx)] += J.T @ J
         JTr[idx] += J.T @ r
@@ -467,13 +522,22 @@ def _normal_equations(layout, p):
     return JTJ, JTr, rss
 
 
-def _rss(layout, p):
-    total = 0.0
+def _rss(layout, p, split=False):
+    """Total (weighted) RSS; with ``split``, (angle RSS, radius RSS unweighted, n radius)."""
+    total = angle = radius = 0.0
+    n_radius = 0
     for j, run in enumerate(layout.runs):
-        pred, _ = evaluate_run(run, layout, p, j, with_jacobian=False)
-        r = run.theta_obs - pred
+        r, _, nr = run_residuals(run, layout, p, j, with_jacobian=False)
         total += float(r @ r)
-    return total
+        if nr:
+            ra = r[:-nr]
+            angle += float(ra @ ra)
+            rr = r[-nr:] / run.extra["radius_weight"]
+            radius += float(rr @ rr)
+            n_radius += nr
+        else:
+            angle += float(r @ r)
+    return (angle, radius, n_radius) if split else total
 
 
 def _solve(layout, p, max_iter=40, tol=1e-9):
@@ -529,6 +593,8 @@ def fit_runs(runs, effects=(), start=None):
     layout = Layout(effects=effects, runs=list(runs))
     if start is not None:
         p = _initial_values(layout) if not effects else np.zeros(layout.size)
+        if layout.radius:
+            p[layout.shared.index("A_ch")] = _initial_amplitude(layout.runs)
         for i, name in enumerate(layout.names()):
             if name in start.names:
                 p[i] = start.value(name)
@@ -536,12 +602,14 @@ def fit_runs(runs, effects=(), start=None):
         p = _multistart(layout)
     p, JTJ, rss, converged, it = _solve(layout, p)
     p = _canonical(layout, p)
-    JTJ, _, rss = _normal_equations(layout, p)
+    JTJ, _, total = _normal_equations(layout, p)
+    rss, rss_radius, n_radius = _rss(layout, p, split=True)
     n = sum(r.n for r in runs)
     k = layout.size
-    sigma2 = rss / max(n - k, 1)
+    sigma2 = total / max(n + n_radius - k, 1)
     cov, deficient = _covariance(JTJ, sigma2, layout.names())
     return FitResult(names=layout.names(), values=p, cov=cov, rss=rss, n=n, k=k,
+                     rss_radius=rss_radius, n_radius=n_radius,
                      sigma=math.sqrt(sigma2), effects=effects, runs=list(runs),
                      layout=layout, converged=converged, iterations=it,
                      rank_deficient=deficient)
@@ -590,7 +658,19 @@ def _multistart(layout, max_points=20000, max_refs=4):
         p, _, rss, _, _ = _solve(small_layout, p0, max_iter=15)
         if best is None or rss < best[0]:
             best = (rss, p)
-    return best[1]
+    full = np.zeros(layout.size)
+    small_names = small_layout.names()
+    for i, name in enumerate(layout.names()):
+        if name in small_names:
+            full[i] = best[1][small_names.index(name)]
+    if layout.radius:
+        full[layout.shared.index("A_ch")] = _initial_amplitude(layout.runs)
+    return full
+
+
+def _initial_amplitude(runs):
+    """Channel amplitude A_avg ~ mean radius of the Lissajous figure."""
+    return float(np.mean(np.concatenate([r.rho for r in runs])))
 
 
 def _canonical(layout, p):

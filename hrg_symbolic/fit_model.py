@@ -44,6 +44,11 @@ class RunData:
         return len(self.t)
 
     @property
+    def rho(self) -> np.ndarray:
+        """Radius of the Lissajous figure, sqrt(As^2 + Ac^2) (raw channels only)."""
+        return np.hypot(self.As, self.Ac)
+
+    @property
     def direction(self) -> float:
         return float(np.sign(self.table_rate)) or 1.0
 
