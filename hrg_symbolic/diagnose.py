@@ -22,8 +22,6 @@ import sys
 import time
 from dataclasses import dataclass, field
 
-import numpy as np
-from scipy import stats
 
 from .fit import fit_runs, predicted_rss_drop, runs_from_recordings, single_thread_blas
 from .fit_effects import FIT_EFFECTS, atan_variants

@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from .fit_effects import FIT_EFFECTS, FitEffect, get_fit_effect
+from .fit_effects import get_fit_effect
 from .fit_model import ReadoutState, RunData, cumulative_integral, readout_forward, readout_meas
 
 __all__ = ["FitResult", "fit_runs", "fit_campaign", "runs_from_recordings"]
@@ -411,7 +411,7 @@ class FitResult:
     def report(self):
         """A readable report of the fit, lmfit style."""
         d = self.to_dict()
-        lines = [f"[[Fit]] model: article's exact readout error"
+        lines = ["[[Fit]] model: article's exact readout error"
                  + (" + " + ", ".join(d["effects"]) if d["effects"] else ""),
                  f"    runs: {len(self.runs)}   data points: {self.n}"
                  + (f" angles + {self.n_radius} Lissajous radii" if self.n_radius else "")

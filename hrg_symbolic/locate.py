@@ -104,7 +104,7 @@ def locate(fit, max_harmonic=8):
 
 
 def _wave_angle(fit, res, thetas, sigma, max_harmonic):
-    from .readout import ReadoutParams, delta_theta  # noqa: local for clarity
+    from .readout import ReadoutParams  # noqa: local for clarity
     out = []
     y = np.concatenate(res)
     th = np.concatenate(thetas)
@@ -152,7 +152,7 @@ def _operating_condition(fit, res, thetas, sigma):
             chi2 = float(np.abs(alpha) ** 2 * np.sum(np.abs(w) ** 2))
             z = sigma_from_chi2(chi2, 2)
             out.append(Finding("operating condition", f"4theta coefficient {label.split(' (')[0]}", z,
-                               f"run-by-run 4theta residual amplitudes "
+                               "run-by-run 4theta residual amplitudes "
                                + ", ".join(f"{abs(c):.2e}@{o * 180 / math.pi:+.0f}deg/s"
                                            for c, o in zip(coefs, omegas))
                                + f"; fitted pattern {label}"))

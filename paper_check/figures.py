@@ -16,7 +16,7 @@ import numpy as np
 from hrg_symbolic.differentiation import approximation_limit, error_fourier, sinc
 from hrg_symbolic.readout import ReadoutParams, delta_theta
 
-from ._common import REFERENCE, reference_params
+from ._common import reference_params
 
 __all__ = ["fig_error_vs_theta", "fig_harmonics", "fig_differencing", "fig_time_domain",
            "fig_section6", "fig_convergence", "article_delta_theta", "table_delta_theta",

@@ -14,7 +14,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from .claims import ARTICLE_EQUATIONS, SECTION_ORDER, VERDICT_KINDS, Claim, Verdict, get, registry, verdict_of
+from .claims import ARTICLE_EQUATIONS, SECTION_ORDER, VERDICT_KINDS, get, registry, verdict_of
 
 __all__ = ["AuditResult", "run_audit", "summary", "format_table", "to_json_dict", "write_report",
            "SECTION_TITLES"]

@@ -115,4 +115,4 @@ def check_bounded(Pi):
         return Verdict.exact(
             f"tracker over 6 turns: the number evaluated (B in odd ranges, 1/B in even ones) "
             f"never exceeds {used.max():.4f} ≤ 1 + Π = {lim} (|B| ≤ 1 exactly only for Π = 0)")
-    return Verdict.wrong(f"max |B or 1/B| = {used.max()}", f"|B| ≤ 1 + Π", "tracker")
+    return Verdict.wrong(f"max |B or 1/B| = {used.max()}", "|B| ≤ 1 + Π", "tracker")

@@ -28,7 +28,7 @@ import sympy
 
 from hrg_symbolic.readout import ReadoutParams, delta_theta, roots
 
-from ._common import (G, U1, U2, T, S2, C2, REFERENCE, compare_fourier, fmt_expr, fmt_num,
+from ._common import (G, U1, U2, S2, C2, fmt_expr, fmt_num,
                       format_terms, fourier_verdict, graded_parts, identity_holds,
                       reference_params, _table)
 from .claims import Verdict, claim
@@ -110,7 +110,7 @@ def check_error_condition():
     size = {k: float(np.max(np.abs(delta_theta(th, p)))) for k, p in cases.items()}
     ok = size["ideal"] < 1e-15 and all(size[k] > 1e-4 for k in ("A1≠A2", "c1≠0", "c2≠0"))
     # the table shows why: the 2θ harmonic is (−u2 sin 2θ + u1 cos 2θ)/2, the 4θ harmonic γ/4 + …
-    ev = (f"exact error max|Δθ|: " + ", ".join(f"{k}: {fmt_num(v, 3)}" for k, v in size.items())
+    ev = ("exact error max|Δθ|: " + ", ".join(f"{k}: {fmt_num(v, 3)}" for k, v in size.items())
           + "; the 2θ harmonic (u1 cos 2θ − u2 sin 2θ)/2 vanishes only for c1 = c2 = 0, then the "
           "4θ harmonic γ/4 only for A1 = A2 (closed form: 1 + w x − q x² ≡ 1 iff w = q = 0)")
     if ok:
@@ -554,8 +554,8 @@ def check_inequality(amp_odd, amp_even):
           f"the article's route carried out exactly (derivations.route, order 4) gives odd-range = "
           f"even-range = closed form at every order: {route.odd_equals_even}")
     if low is not None and low >= 2 and same:
-        return Verdict.exact(ev, brief=f"(4.20) and (4.21) agree at order 1; the exact route gives "
-                             f"one result in both kinds of range at every order")
+        return Verdict.exact(ev, brief="(4.20) and (4.21) agree at order 1; the exact route gives "
+                             "one result in both kinds of range at every order")
     if low is None:
         return Verdict.wrong("the two printed forms are identical through order 3: there is no "
                              "inequality to explain", "(4.20) = (4.21)", ev)

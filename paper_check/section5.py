@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 import sympy
 
-from hrg_symbolic.differentiation import (HarmonicFit, estimate_frequency, fit_harmonics,
+from hrg_symbolic.differentiation import (estimate_frequency, fit_harmonics,
                                           predicted_phasors, simulate_constant_rate, sinc, transfer)
 from hrg_symbolic.readout import ReadoutParams
 

@@ -27,7 +27,7 @@ def main():
         recs = load_campaign(tmp)
         t_load = time.perf_counter() - t0
         t0 = time.perf_counter()
-        base = fit_campaign(recs)
+        fit_campaign(recs)
         t_base = time.perf_counter() - t0
         t0 = time.perf_counter()
         d = diagnose(recs, progress=True)

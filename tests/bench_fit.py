@@ -8,7 +8,6 @@ peak resident memory is its own.
 import argparse
 import json
 import math
-import os
 import subprocess
 import sys
 import tempfile

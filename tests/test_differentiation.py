@@ -1,7 +1,6 @@
 """Digital differentiation (2.2)-(2.5) and the constant-rate simulator of section 5."""
 import math
 
-import mpmath
 import numpy as np
 import pytest
 

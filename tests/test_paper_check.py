@@ -1,7 +1,6 @@
 """The claim registry: coverage of the article, computed verdicts, and that every
 verdict follows its computation (perturbing an article-side value changes it)."""
 import re
-from fractions import Fraction
 from pathlib import Path
 
 import pytest
