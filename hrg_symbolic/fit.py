@@ -199,7 +199,7 @@ def evaluate_run(run, layout, p, j, with_jacobian=True):
     return pred, np.column_stack(cols)
 
 
-def radius_forward(theta_true, s: ReadoutState, want):
+def radius_forward(theta_true, s: ReadoutState, want=(), with_angle=True):
     """|Z(2 theta_true)| and its derivatives (d/dtheta_true, {name: d/dname}).
 
     The channels' radius sqrt(As^2 + Ac^2) = A_avg |Z|: independent of the
@@ -211,26 +211,40 @@ def radius_forward(theta_true, s: ReadoutState, want):
     sin_p, cos_p = np.sin(phi), np.cos(phi)
     sin_pe, cos_pe = (np.sin(phi + s.eps), np.cos(phi + s.eps)) if s.eps else (sin_p, cos_p)
     xs, xc = a1 * sin_pe, a2 * cos_p
-    gs, gc = 1 + 3 * s.kappa * xs * xs, 1 + 3 * s.kappa * xc * xc
-    X, Y = xc + s.kappa * xc ** 3 + s.u2, xs + s.kappa * xs ** 3 + s.u1
+    if s.kappa:
+        xs3, xc3 = xs * xs * xs, xc * xc * xc
+        gs, gc = 1 + 3 * s.kappa * xs * xs, 1 + 3 * s.kappa * xc * xc
+        X, Y = xc + s.kappa * xc3 + s.u2, xs + s.kappa * xs3 + s.u1
+    else:
+        gs = gc = 1.0
+        X, Y = xc + s.u2, xs + s.u1
     mod = np.hypot(X, Y)
+    if not want and not with_angle:
+        return mod, None, {}
     Xn, Yn = X / mod, Y / mod
-
-    def dmod(re, im):
-        return re * Xn + im * Yn
-
-    parts = {"u1": (0.0, 1.0), "u2": (1.0, 0.0),
-             "gamma": (gc * (-cos_p / 2), gs * sin_pe / 2),
-             "eps": (0.0, gs * a1 * cos_pe), "kappa": (xc ** 3, xs ** 3)}
-    derivs = {n: np.broadcast_to(dmod(*parts[n]), mod.shape) for n in want}
-    dtheta = 2 * dmod(-gc * a2 * sin_p, gs * a1 * cos_pe)
+    derivs = {}
+    for name in want:
+        if name == "u1":
+            derivs[name] = Yn
+        elif name == "u2":
+            derivs[name] = Xn
+        elif name == "gamma":
+            derivs[name] = (gc * (-cos_p / 2)) * Xn + (gs * sin_pe / 2) * Yn
+        elif name == "eps":
+            derivs[name] = (gs * a1 * cos_pe) * Yn
+        elif name == "kappa":
+            derivs[name] = (xc * xc * xc) * Xn + (xs * xs * xs) * Yn
+        else:
+            raise ValueError(f"unknown readout parameter {name!r}")
+    dtheta = 2 * ((-gc * a2 * sin_p) * Xn + (gs * a1 * cos_pe) * Yn) if with_angle else None
     return mod, dtheta, derivs
 
 
 def _radius_block(run, layout, values, theta, S, state, with_jacobian):
     """Weighted radius residual rows of a run: w (rho - A_ch |Z|)."""
     w = run.extra["radius_weight"]
-    mod, dmod_dth, dmod = radius_forward(theta, state, layout.readout if with_jacobian else ())
+    mod, dmod_dth, dmod = radius_forward(theta, state, layout.readout if with_jacobian else (),
+                                         with_angle=with_jacobian)
     A = values["A_ch"]
     r = w * (run.rho - A * mod)
     if not with_jacobian:

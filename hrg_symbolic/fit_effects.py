@@ -151,9 +151,12 @@ def _range_argument(theta_meas):
 def _atan_general_columns(run: RunData, theta_meas):
     # error of any odd polynomial arctangent of degree <= 9: poly(x) - atan(x)
     x, sign = _range_argument(theta_meas)
-    cols = {"at_atan": 0.5 * sign * np.arctan(x)}
-    for name in ATAN_GENERAL[1:]:
-        cols[name] = 0.5 * sign * x ** int(name[2:])   # theta gets half of the 2theta error
+    half = 0.5 * sign                       # theta gets half of the 2theta error
+    cols = {"at_atan": half * np.arctan(x)}
+    power, x2 = half * x, x * x
+    for name in ATAN_GENERAL[1:]:           # at1, at3, ... by repeated multiplication
+        cols[name] = power
+        power = power * x2
     return cols
 
 
@@ -162,8 +165,10 @@ def _reference_error(order):
     coeffs = np.array(atan_coefficients(order))
 
     def error(x):
-        powers = np.arange(1, order + 1, 2)
-        return (x[..., None] ** powers) @ coeffs - np.arctan(x)
+        x2, acc = x * x, np.full_like(x, coeffs[-1])
+        for c in coeffs[-2::-1]:            # Horner in x^2
+            acc = acc * x2 + c
+        return acc * x - np.arctan(x)
     return error
 
 

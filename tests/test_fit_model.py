@@ -64,3 +64,23 @@ def test_cumulative_integral_is_second_order():
         t = np.linspace(1 / n, 1, n)
         errs.append(abs(cumulative_integral(t, np.cos(t), 1.0)[-1] - math.sin(1.0)))
     assert 3.5 < errs[0] / errs[1] < 4.5
+
+
+@pytest.mark.parametrize("name", ["gamma", "u1", "u2", "eps", "kappa"])
+def test_radius_derivatives_against_finite_differences(name):
+    from hrg_symbolic.fit import radius_forward
+    h = 1e-6
+    mod, dth, d = radius_forward(THETA, STATE, want=(name,))
+    plus = ReadoutState(**{**STATE.__dict__, name: getattr(STATE, name) + h})
+    minus = ReadoutState(**{**STATE.__dict__, name: getattr(STATE, name) - h})
+    fd = (radius_forward(THETA, plus, with_angle=False)[0]
+          - radius_forward(THETA, minus, with_angle=False)[0]) / (2 * h)
+    assert np.max(np.abs(d[name] - fd)) < 1e-8
+    fd_theta = (radius_forward(THETA + h, STATE, with_angle=False)[0]
+                - radius_forward(THETA - h, STATE, with_angle=False)[0]) / (2 * h)
+    assert np.max(np.abs(dth - fd_theta)) < 1e-8
+    # the radius is the modulus of the channel phasor of (4.1)-(4.2) with the effects
+    phi = 2 * THETA
+    xs, xc = (1 + STATE.gamma / 2) * np.sin(phi + STATE.eps), (1 - STATE.gamma / 2) * np.cos(phi)
+    ref = np.hypot(xc + STATE.kappa * xc ** 3 + STATE.u2, xs + STATE.kappa * xs ** 3 + STATE.u1)
+    assert np.max(np.abs(mod - ref)) < 1e-15
