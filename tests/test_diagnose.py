@@ -25,7 +25,7 @@ CASES = {
     "damping_anisotropy": (dict(b=1e-5, theta_b=0.3), "b", False),
     "pickoff_nonlinearity": (dict(kappa=1e-4), "kappa", False),
     "scale_factor_drift": (dict(dlnK_dt=1e-6), "dlnK_dt", False),
-    "rate_ripple": (dict(a_rel=6e-5, phase=1.0), "a_rel", False),
+    "rate_ripple": (dict(a_rel=3e-5, phase=1.0), "a_rel", False),
     "bias_drift": (dict(bias_rate=2e-7), "bias_rate", False),
     "atan_approximation": (dict(order=7, scale=0.05), "scale", False),
     "channel_skew": (dict(eps=0.002), "eps", True),
@@ -62,13 +62,29 @@ def test_effect_is_named_fitted_and_improves_the_fit(diagnoses, name):
 
 
 @pytest.mark.parametrize("name", ["damping_anisotropy", "scale_factor_drift", "bias_drift",
-                                  "channel_skew"])
+                                  "rate_ripple", "channel_skew"])
 def test_effect_is_concealed_in_any_single_run(diagnoses, name):
     recs, _ = diagnoses[name]
     for rec in recs:
         # without the campaign (and, for skew, without the raw channels) nothing shows
         single = diagnose_runs(runs_from_recordings([rec], use_channels=False))
         assert single.verdict == "consistent", (rec.table_rate, single.summary())
+
+
+@pytest.mark.parametrize("name", ["pickoff_nonlinearity", "atan_approximation"])
+def test_readout_effect_hides_from_the_articles_spectrum(diagnoses, name):
+    # fixed in theta, these show above the article's two lines (omega, 2 omega: the 2theta
+    # and 4theta harmonics), which the article's model absorbs in every single run
+    from hrg_symbolic.locate import locate
+    from hrg_symbolic.fit import fit_runs
+    recs, d = diagnoses[name]
+    for rec in recs:
+        findings, _ = locate(fit_runs(runs_from_recordings([rec])))
+        low = {f.where: f.significance for f in findings if f.domain == "wave angle"}
+        assert low["2theta harmonic"] < 5 and low["4theta harmonic"] < 5, low
+    higher = [f for f in d.findings if f.domain == "wave angle" and f.where not in
+              ("2theta harmonic", "4theta harmonic") and f.significance >= 5]
+    assert higher, "the campaign locates the excess in the higher harmonics"
 
 
 def test_look_alike_effects_coincide_in_one_run(diagnoses):
