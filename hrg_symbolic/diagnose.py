@@ -188,18 +188,21 @@ def diagnose_runs(runs, progress=False):
             est, eff = max(estimates, key=lambda e: e[0])
             ranked_by_score.append((est, name, eff))
         ranked_by_score.sort(key=lambda e: -e[0])
-        for est, name, eff in ranked_by_score[:FULL_FITS_PER_STEP]:
+        # the score test is exact to first order in the effect's size, so a candidate it
+        # puts below zero cannot pass the threshold: only the promising ones are refitted
+        promising = [e for e in ranked_by_score if e[0] > 0][:FULL_FITS_PER_STEP]
+        for est, name, eff in promising:
             fit = fit_runs(screen_runs, selected + [eff], start=current_screen)
             trial[name] = (current_screen.bic_total - fit.bic_total, fit, eff)
             _progress(f"  step {step + 1}: {name:<22s} delta BIC {trial[name][0]:12.1f} "
                       f"(score test {est:.1f})", progress)
         scores = {name: round(float(est), 2) for est, name, _ in ranked_by_score}
-        if not trial:
-            break
         if step == 0:
             candidates = {n: {"score_test_delta_bic": scores[n],
                               "fitted_delta_bic": round(float(trial[n][0]), 2) if n in trial else None}
                           for n in scores}
+        if not trial:
+            break
         ranked = sorted(trial.items(), key=lambda kv: -kv[1][0])
         best, (dbic, _, best_eff) = ranked[0]
         if dbic <= DELTA_BIC_MIN:
