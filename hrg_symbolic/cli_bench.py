@@ -1,0 +1,105 @@
+"""``hrg bench generate|run``: the blind benchmark of the mismatch finder (issue 7).
+
+``hrg bench generate --out DIR`` writes a suite of concealed-effect campaigns
+(case folders with CSVs and truth.json); ``hrg bench run`` generates a suite
+from a fresh seed (or ``--seed``), runs ``hrg diagnose``'s finder on the CSV
+files only, scores it against truth.json, prints a table and writes JSON;
+``hrg bench run --cases DIR`` scores any directory of case folders instead
+(e.g. ../shared/recordings).
+"""
+from __future__ import annotations
+
+import json
+import os
+
+
+def _counts(p):
+    p.add_argument("--n-single", type=int, metavar="N",
+                   help="single-effect campaigns (default 210; --quick: 7)")
+    p.add_argument("--n-controls", type=int, metavar="N",
+                   help="base-model-only controls (default 100; --quick: 4)")
+    p.add_argument("--n-double", type=int, metavar="N",
+                   help="two-effect campaigns (default 42; --quick: 4)")
+    p.add_argument("--quick", action="store_true",
+                   help="short runs and few campaigns (CI: under a minute)")
+    p.add_argument("--jobs", type=int, metavar="J",
+                   help="worker processes (default: 2, or the number of cores if fewer)")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+
+
+def add_arguments(p):
+    sub = p.add_subparsers(dest="action", metavar="ACTION", required=True)
+    g = sub.add_parser("generate", help="write a suite of concealed-effect campaigns",
+                       description="write a suite of concealed-effect campaigns")
+    g.add_argument("--out", required=True, metavar="DIR", help="new (or empty) directory")
+    g.add_argument("--seed", type=int, metavar="S", help="suite seed (default: fresh)")
+    _counts(g)
+    r = sub.add_parser("run", help="generate a suite, run the finder blind, score it",
+                       description="generate a suite, run the finder blind, score it")
+    r.add_argument("--seed", type=int, metavar="S",
+                   help="suite seed (default: a fresh one, printed with the results)")
+    r.add_argument("--json", metavar="FILE", help="write the full result as JSON")
+    r.add_argument("--workdir", metavar="DIR",
+                   help="keep the generated suite in DIR (default: a temporary directory)")
+    r.add_argument("--cases", metavar="DIR",
+                   help="score the case folders in DIR (each with truth.json) instead")
+    _counts(r)
+
+
+def _spec(args):
+    from .bench import SuiteSpec
+
+    base = SuiteSpec.quick_spec() if args.quick else SuiteSpec()
+    values = {"n_single": args.n_single, "n_controls": args.n_controls,
+              "n_double": args.n_double}
+    for key, value in values.items():
+        if value is not None and value < 0:
+            raise ValueError(f"--{key.replace('_', '-')}: must be >= 0, got {value}")
+    spec = SuiteSpec(**{k: (getattr(base, k) if v is None else v) for k, v in values.items()},
+                     quick=args.quick)
+    if spec.total == 0:
+        raise ValueError("--n-single, --n-controls, --n-double: the suite would be empty")
+    return spec
+
+
+def _jobs(args):
+    if args.jobs is not None and args.jobs < 1:
+        raise ValueError(f"--jobs: must be >= 1, got {args.jobs}")
+    return args.jobs
+
+
+def run(args) -> int:
+    from . import bench
+
+    if args.action == "generate":
+        import secrets
+
+        seed = secrets.randbits(32) if args.seed is None else args.seed
+        out = args.out
+        if os.path.exists(out) and (not os.path.isdir(out) or os.listdir(out)):
+            raise ValueError(f"--out {out}: exists and is not an empty directory")
+        spec = _spec(args)
+        jobs = bench.default_jobs() if _jobs(args) is None else args.jobs
+        m = bench.generate_suite(out, seed, spec, jobs, bench._stderr_progress(args.quiet))
+        print(f"wrote {len(m['cases'])} campaigns to {out} (seed {seed}) in {m['seconds']:.1f} s; "
+              f"{m['samples']['total']} samples, at most {m['samples']['max']} per campaign; "
+              f"{m['redraws']['total']} designs redrawn for concealment/identifiability")
+        return 0
+    if args.json:
+        parent = os.path.dirname(os.path.abspath(args.json))
+        if not os.path.isdir(parent):
+            raise ValueError(f"--json {args.json}: directory {parent} does not exist")
+    if args.cases:
+        result = bench.run_external(args.cases, _jobs(args), quiet=args.quiet)
+    else:
+        if args.workdir and os.path.exists(args.workdir) and os.listdir(args.workdir):
+            raise ValueError(f"--workdir {args.workdir}: exists and is not empty")
+        result = bench.run_bench(args.seed, _spec(args), args.workdir, _jobs(args),
+                                 quiet=args.quiet)
+    print(bench.format_report(result))
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as fh:
+            json.dump(bench._jsonable(result), fh, indent=1)
+            fh.write("\n")
+        print(f"json: {args.json}")
+    return 0
