@@ -29,13 +29,29 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["ReadoutParams", "OutsideDomainError", "channels", "delta_theta",
+__all__ = ["ReadoutParams", "OutsideDomainError", "require_finite", "channels", "delta_theta",
            "theta_meas", "theta_from_meas", "complex_coefficients", "roots"]
 
 
 class OutsideDomainError(ValueError):
     """The origin is not inside the Lissajous ellipse: the closed form diverges
     and the arctangent tracker cannot follow the wave angle."""
+
+
+def require_finite(name, value):
+    """Raise a one-line ValueError naming ``name`` unless ``value`` is a finite number.
+
+    >>> require_finite("gamma", float("nan"))
+    Traceback (most recent call last):
+    ...
+    ValueError: gamma: must be finite, got nan
+    """
+    try:
+        ok = math.isfinite(float(value))
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: not a number ({value!r})") from None
+    if not ok:
+        raise ValueError(f"{name}: must be finite, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -53,13 +69,7 @@ class ReadoutParams:
 
     def __post_init__(self):
         for name in ("A1", "A2", "c1", "c2", "eps"):
-            value = getattr(self, name)
-            try:
-                ok = math.isfinite(float(value))
-            except (TypeError, ValueError):
-                raise ValueError(f"{name}: not a number ({value!r})") from None
-            if not ok:
-                raise ValueError(f"{name}: must be finite, got {value!r}")
+            require_finite(name, getattr(self, name))
         if self.A1 <= 0:
             raise ValueError(f"A1: must be > 0, got {self.A1!r}")
         if self.A2 <= 0:

@@ -46,7 +46,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from .effects import Effect, get_effect
-from .readout import ReadoutParams, roots
+from .readout import ReadoutParams, require_finite, roots
 from .recording import FORMAT_VERSION, Recording, RecordingError, write_recording
 
 __all__ = ["InstrumentParams", "RunSpec", "simulate_run", "simulate_campaign",
@@ -128,13 +128,7 @@ class RunSpec:
         return int(round(self.duration * self.sample_rate))
 
 
-def _finite(name, value):
-    try:
-        ok = math.isfinite(float(value))
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: not a number ({value!r})") from None
-    if not ok:
-        raise ValueError(f"{name}: must be finite, got {value!r}")
+_finite = require_finite   # one finiteness rule for every parameter of the package
 
 
 # --- integration ------------------------------------------------------------------
