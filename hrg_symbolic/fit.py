@@ -49,40 +49,54 @@ def single_thread_blas(func):
 # --- data ---------------------------------------------------------------------
 
 def runs_from_recordings(recordings, use_channels=True):
-    """Turn loaded recordings into RunData (theta_obs = -K_nominal psi_meas)."""
+    """Turn loaded recordings into RunData.
+
+    The angle fitted is theta_obs = -K_nominal psi_meas (the instrument's (2.1)
+    undone).  When the recording also holds the absolute wave angle - a ``theta``
+    column, or the raw channels As, Ac - the angle is absolute (with raw channels
+    the psi_meas-based angle is aligned to unwrap(atan2(As, Ac))/2 segment by
+    segment, so the instrument's own tracker output is kept).  ``use_channels=False``
+    ignores both, as if only dpsi/omega had been recorded.
+    """
     runs = []
     for rec in recordings:
-        K_nom = rec.K_nominal
-        if K_nom is None:
-            raise ValueError(f"{rec.path}: K_nominal is missing; the wave angle cannot be "
-                             "reconstructed from dpsi (add '# K_nominal: value')")
-        theta_obs = -K_nom * np.asarray(rec.psi_meas, dtype=float)
-        absolute = False
-        As = getattr(rec, "As", None) if use_channels else None
-        Ac = getattr(rec, "Ac", None) if use_channels else None
-        if As is not None and Ac is not None:
-            # The tracker output itself: absolute angle (mod pi, the readout period).
-            theta_abs = np.unwrap(np.arctan2(As, Ac)) / 2
-            jump = theta_abs - theta_obs
-            theta_obs = theta_obs + np.median(jump)
-            absolute = True
-        if absolute:
-            from .locate import noise_sigma
-            # weight of the radius rows: the ratio of the two white-noise levels
-            weight = noise_sigma([theta_obs]) / max(noise_sigma([np.hypot(As, Ac)]), 1e-300)
-        name = str(getattr(rec, "name", rec.path))
         t = np.asarray(rec.t, dtype=float)
         segments = list(getattr(rec, "segments", None) or [slice(0, len(t))])
+        As = getattr(rec, "As", None) if use_channels else None
+        Ac = getattr(rec, "Ac", None) if use_channels else None
+        theta_col = getattr(rec, "theta", None) if use_channels else None
+        K_nom = rec.K_nominal
+        if theta_col is not None:
+            theta_obs, absolute = np.asarray(theta_col, dtype=float), True
+            segments = [slice(0, len(t))]      # an absolute angle has no breaks
+        else:
+            if K_nom is None:
+                raise ValueError(f"{rec.path}: K_nominal is missing; the wave angle cannot be "
+                                 "reconstructed from dpsi (add '# K_nominal: value')")
+            theta_obs = -K_nom * np.asarray(rec.psi_meas, dtype=float)
+            absolute = As is not None and Ac is not None
+            if absolute:
+                theta_abs = np.unwrap(np.arctan2(As, Ac)) / 2
+                theta_obs = theta_obs.copy()
+                for seg in segments:   # the absolute angle mod pi, the readout's period
+                    theta_obs[seg] += np.median(theta_abs[seg] - theta_obs[seg])
+        extra = {}
+        if As is not None and Ac is not None:
+            from .locate import noise_sigma
+            # weight of the radius rows: the ratio of the two white-noise levels
+            extra["radius_weight"] = (noise_sigma([theta_obs])
+                                      / max(noise_sigma([np.hypot(As, Ac)]), 1e-300))
+        name = str(getattr(rec, "name", rec.path))
         for k, seg in enumerate(segments):
             # a dropped-sample gap that breaks psi_meas = sum(dpsi) starts a new
             # segment with its own unknown offset (same table rate, same clock)
             runs.append(RunData(
                 name=name if len(segments) == 1 else f"{name}[segment {k + 1}]",
                 t=t[seg], theta_obs=theta_obs[seg], table_rate=float(rec.table_rate),
-                K_nominal=float(K_nom), absolute=absolute,
+                K_nominal=float(K_nom) if K_nom is not None else float("nan"),
+                absolute=absolute,
                 As=None if As is None else np.asarray(As)[seg],
-                Ac=None if Ac is None else np.asarray(Ac)[seg],
-                extra={"radius_weight": weight} if absolute else {}))
+                Ac=None if Ac is None else np.asarray(Ac)[seg], extra=dict(extra)))
     return runs
 
 

@@ -147,3 +147,19 @@ def test_cli_refuses_to_write_json_over_an_input(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "refusing to overwrite" in err
     assert target.read_bytes() == before
+
+
+def test_a_recorded_absolute_angle_makes_skew_identifiable():
+    # the instrument's theta column (no raw channels) fixes the absolute angle,
+    # which is all it takes to separate a skew from a rotated gain mismatch
+    recs = [simulate_run(INSTR, RunSpec(math.radians(r), 40, 200, theta0=0.4 + 0.7 * i,
+                                        seed=500 + i), [make("channel_skew", eps=0.002)],
+                         record_theta=True)[0]
+            for i, r in enumerate(RATES_DEG)]
+    for rec in recs:
+        rec.K_nominal = None            # not needed when the angle itself is recorded
+    d = diagnose(recs)
+    assert [e["effect"] for e in d.left_out] == ["channel_skew"]
+    found = d.left_out[0]
+    assert abs(found["params"]["eps"] - 0.002) < 3 * found["stderr"]["eps"]
+    assert not any("channel_skew" in a["effects"] for a in d.ambiguities)
