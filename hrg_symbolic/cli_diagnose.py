@@ -11,7 +11,7 @@ def add_arguments(p):
     p.add_argument("--json", metavar="FILE", help="write the diagnosis as JSON to FILE ('-' for stdout)")
     p.add_argument("--report", metavar="DIR", help="write a Markdown report with plots to DIR")
     p.add_argument("--no-channels", action="store_true",
-                   help="ignore raw channels As, Ac even when recorded")
+                   help="ignore the absolute angle (raw channels As, Ac or a theta column) even when recorded")
     p.add_argument("--quiet", action="store_true", help="no progress messages on stderr")
 
 

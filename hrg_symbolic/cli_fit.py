@@ -9,7 +9,7 @@ def add_arguments(p):
                    help="recording files (CSV) or campaign directories")
     p.add_argument("--json", action="store_true", help="print the fit as one JSON object")
     p.add_argument("--no-channels", action="store_true",
-                   help="ignore raw channels As, Ac even when recorded")
+                   help="ignore the absolute angle (raw channels As, Ac or a theta column) even when recorded")
 
 
 def run(args) -> int:
