@@ -152,15 +152,10 @@ class AmplitudeTable:
         import sympy
         syms = sympy.symbols(self.variables)
         A1, A2 = syms[0], syms[1]
+        from .series import _expr   # exact terms {powers: Fraction} -> SymPy, one place
         out = sympy.Integer(0)
         for d, terms in sorted(self.coefficient(k, kind).items()):
-            num = sympy.Integer(0)
-            for p, c in terms.items():
-                t = sympy.Rational(c.numerator, c.denominator)
-                for s, e in zip(syms, p):
-                    t *= s ** e
-                num += t
-            out += num / (A1 + A2) ** d
+            out += _expr(terms, syms) / (A1 + A2) ** d
         return out
 
     def text(self, k, kind, style="md"):
