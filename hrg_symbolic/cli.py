@@ -22,6 +22,8 @@ COMMANDS = {
     "fit": "fit the article's model to recordings",
     "diagnose": "find, name and fit physics the article leaves out",
     "bench": "blind benchmark of the mismatch finder",
+    "compensate": "numeric compensation (inverse readout series, rate terms) from a diagnosis",
+    "apply": "correct recordings with a compensation; ripple before and after",
 }
 
 

@@ -1,0 +1,106 @@
+"""``hrg apply comp.json RECORDING... --out DIR``: corrected recordings and their ripple.
+
+Each recording is corrected with the compensation of ``hrg compensate`` and written
+to DIR under its own name, in the recording format (never over an input: the
+writer refuses any file this process loaded).  Printed per run: the angle-dependent
+ripple before and after, as the 2kθ harmonics (k = 1..--kmax) of ψ_meas − line and
+of Ω (fitted directly, and via ψ), with the noise floor and the residual ripple the
+compensation predicted.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+
+from .cli import UsageError
+
+
+def add_arguments(p):
+    p.add_argument("comp", metavar="COMP.json", help="compensation written by hrg compensate")
+    p.add_argument("paths", nargs="+", metavar="RECORDING",
+                   help="recording files (CSV) or campaign directories to correct")
+    p.add_argument("--out", required=True, metavar="DIR", help="directory for the corrected files")
+    p.add_argument("--force", action="store_true",
+                   help="overwrite earlier outputs of the same names in DIR (never an input)")
+    p.add_argument("--kmax", type=int, default=6, help="harmonics 2theta .. 2*kmax theta (default 6)")
+    p.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
+    p.add_argument("--no-channels", action="store_true",
+                   help="ignore the absolute angle of the recordings (estimate each run's offset)")
+
+
+def run(args) -> int:
+    from .compensation import load_compensation
+    from .recording import load_campaign, write_recording
+
+    if args.kmax < 1 or args.kmax > 32:
+        raise UsageError(f"--kmax: must be 1..32, got {args.kmax}")
+    comp = load_compensation(args.comp)
+    recordings = load_campaign(args.paths)
+    inputs = {os.path.realpath(str(r.path)) for r in recordings} | {os.path.realpath(args.comp)}
+    out = args.out
+    if os.path.exists(out) and not os.path.isdir(out):
+        raise UsageError(f"--out {out}: exists and is not a directory")
+    if os.path.realpath(out) in inputs:
+        raise UsageError(f"--out {out}: is an input; refusing to write into it")
+    targets = []
+    for rec in recordings:
+        path = os.path.join(out, rec.name)
+        real = os.path.realpath(path)
+        if real in inputs:
+            raise UsageError(f"{path}: is the input {rec.path}; refusing to write over it "
+                             "(choose another --out)")
+        if os.path.islink(path):
+            raise UsageError(f"{path}: is a symbolic link; refusing to write through it")
+        if os.path.exists(path) and not args.force:
+            raise UsageError(f"{path}: exists; not overwritten (use --force)")
+        targets.append(path)
+    if len(set(targets)) != len(targets):
+        raise UsageError("recordings of the same file name would be written to one output; "
+                         "correct them into separate --out directories")
+    results = [comp.correct(rec, kmax=args.kmax, use_channels=not args.no_channels)
+               for rec in recordings]
+    os.makedirs(out, exist_ok=True)
+    for res, path in zip(results, targets):
+        write_recording(path, res.recording, overwrite=args.force)
+    print(_table(comp, results, targets))
+    if args.json:
+        doc = {"compensation": os.path.basename(args.comp),
+               "runs": [_run_doc(r, p) for r, p in zip(results, targets)]}
+        text = json.dumps(doc, indent=1, allow_nan=False) + "\n"
+        from .cli_compensate import _check_out, _write
+        _check_out(args.json, list(inputs), args.force)
+        _write(args.json, text, args.force)
+    return 0
+
+
+def _run_doc(r, path):
+    return {"file": r.source.name, "written": path, "table_rate": r.source.table_rate,
+            "absolute_angle": r.absolute, "offsets": r.offsets,
+            "before": r.before.to_dict(), "after": r.after.to_dict(),
+            "predicted_psi": [float(x) for x in r.predicted],
+            "predicted_psi_total": r.predicted_total,
+            "predicted_omega_total": r.predicted_omega_total}
+
+
+def _table(comp, results, targets):
+    lines = [f"compensation: inverse series order {comp.order}"
+             + (" + " + ", ".join(comp.motion) if comp.motion else "")
+             + f"; K = {comp.K:.10g}",
+             "ripple = root of the summed squared amplitudes of harmonics 2theta..; floor = what "
+             "white noise alone gives",
+             f"{'file':<22s} {'rate[deg/s]':>11s} | {'psi before':>10s} {'after':>9s} {'floor':>9s} "
+             f"{'predicted':>9s} [rad] | {'Omega before':>12s} {'after':>9s} {'floor':>9s} "
+             f"{'via psi after':>13s} {'ratio':>7s} [rad/s]"]
+    for r in results:
+        b, a = r.before, r.after
+        ratio = b.omega_via_psi_total / a.omega_via_psi_total if a.omega_via_psi_total else math.inf
+        lines.append(f"{r.source.name:<22s} {math.degrees(r.source.table_rate):11.3f} | "
+                     f"{b.psi_total:10.3e} {a.psi_total:9.3e} {a.psi_floor_total:9.3e} "
+                     f"{r.predicted_total:9.3e}       | {b.omega_total:12.3e} {a.omega_total:9.3e} "
+                     f"{a.omega_floor_total:9.3e} {a.omega_via_psi_total:13.3e} {ratio:7.0f}")
+        if not r.absolute:
+            lines.append(f"  (no absolute angle: offset of theta_meas estimated, "
+                         f"{', '.join(f'{c:.6f}' for c in r.offsets)} rad)")
+    lines.append(f"wrote {len(targets)} corrected recording(s) to {os.path.dirname(targets[0]) or '.'}")
+    return "\n".join(lines)
