@@ -443,8 +443,11 @@ class Compensation:
         psi_before = np.asarray(rec.psi_meas, dtype=float)
         psi_after = np.cumsum(out)
         omega_in = rec.omega if rec.omega is not None else dpsi / T_c
-        before = measure_ripple(t, psi_before, T_c, theta_c, kmax, omega=omega_in)
-        after = measure_ripple(t, psi_after, T_c, theta_c, kmax, omega=out / T_c)
+        try:
+            before = measure_ripple(t, psi_before, T_c, theta_c, kmax, omega=omega_in)
+            after = measure_ripple(t, psi_after, T_c, theta_c, kmax, omega=out / T_c)
+        except ValueError as exc:
+            raise ValueError(f"{rec.path or rec.name}: {exc}") from None
         meta = {k: v for k, v in rec.meta.items()
                 if k not in ("hrg-recording", "sample_rate") and not isinstance(v, (int, float))}
         meta.update({"table_rate": rec.table_rate, "sample_period": T_c, "K_nominal": self.K,

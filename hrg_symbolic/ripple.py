@@ -144,6 +144,10 @@ def measure_ripple(t, psi, sample_period, theta, kmax: int = DEFAULT_KMAX,
                          f"of one length (got {n}, {len(psi)}, {len(theta)})")
     T_c = float(sample_period)
     v, th0 = np.polyfit(t, theta, 1)
+    covered = abs(v) * (t[-1] - t[0])
+    if covered < math.pi:
+        raise ValueError(f"the run covers {covered:.3g} rad of wave angle, less than one period "
+                         "(pi) of the readout error: its harmonics cannot be told from the line")
     th_line = th0 + v * t
     tc = t - t[0]
     X = np.column_stack([np.ones(n), tc, _harmonics(th_line, kmax)])
