@@ -77,7 +77,8 @@ def run(args) -> int:
 def _run_doc(r, path):
     return {"file": r.source.name, "written": path, "table_rate": r.source.table_rate,
             "absolute_angle": r.absolute, "offsets": r.offsets,
-            "before": r.before.to_dict(), "after": r.after.to_dict(),
+            "before": r.before.to_dict() if r.before else None,
+            "after": r.after.to_dict() if r.after else None, "note": r.note,
             "predicted_psi": [float(x) for x in r.predicted],
             "predicted_psi_total": r.predicted_total,
             "predicted_omega_total": r.predicted_omega_total}
@@ -94,6 +95,10 @@ def _table(comp, results, targets):
              f"{'via psi after':>13s} {'ratio':>7s} [rad/s]"]
     for r in results:
         b, a = r.before, r.after
+        if a is None:
+            lines.append(f"{r.source.name:<22s} {math.degrees(r.source.table_rate):11.3f} | "
+                         f"corrected; ripple not measured: {r.note}")
+            continue
         ratio = b.omega_via_psi_total / a.omega_via_psi_total if a.omega_via_psi_total else math.inf
         lines.append(f"{r.source.name:<22s} {math.degrees(r.source.table_rate):11.3f} | "
                      f"{b.psi_total:10.3e} {a.psi_total:9.3e} {a.psi_floor_total:9.3e} "

@@ -443,11 +443,13 @@ class Compensation:
         psi_before = np.asarray(rec.psi_meas, dtype=float)
         psi_after = np.cumsum(out)
         omega_in = rec.omega if rec.omega is not None else dpsi / T_c
+        note = ""
         try:
             before = measure_ripple(t, psi_before, T_c, theta_c, kmax, omega=omega_in)
             after = measure_ripple(t, psi_after, T_c, theta_c, kmax, omega=out / T_c)
-        except ValueError as exc:
-            raise ValueError(f"{rec.path or rec.name}: {exc}") from None
+        except ValueError as exc:      # too short a run to resolve the harmonics: still corrected
+            before = after = None
+            note = str(exc)
         meta = {k: v for k, v in rec.meta.items()
                 if k not in ("hrg-recording", "sample_rate") and not isinstance(v, (int, float))}
         meta.update({"table_rate": rec.table_rate, "sample_period": T_c, "K_nominal": self.K,
@@ -463,9 +465,10 @@ class Compensation:
         corrected = Recording(path=None, meta=meta, table_rate=rec.table_rate, sample_period=T_c,
                               K_nominal=self.K, t=t.copy(), dpsi=out,
                               omega=out / T_c if "omega" in rec.units else None, units=units)
+        rate = after.theta_rate if after is not None else float(np.polyfit(t, theta_c, 1)[0])
         return CorrectedRun(source=rec, recording=corrected, theta=theta_c, before=before,
-                            after=after, predicted=self.predicted_ripple(after.theta_rate, kmax),
-                            absolute=absolute, offsets=offsets)
+                            after=after, predicted=self.predicted_ripple(rate, kmax),
+                            absolute=absolute, offsets=offsets, theta_rate=rate, note=note)
 
     # -- output ------------------------------------------------------------------------------
     def to_dict(self):
@@ -631,15 +634,20 @@ def _at_least(chooser, order, residual):
 
 @dataclass
 class CorrectedRun:
-    """One recording corrected: the new Recording, ripple before/after, predicted after."""
+    """One recording corrected: the new Recording, ripple before/after, predicted after.
+
+    ``before``/``after`` are None (and ``note`` says why) when the run covers less than
+    one period of the readout error, too little to resolve its harmonics."""
     source: object
     recording: object
     theta: np.ndarray
-    before: RippleMeasure
-    after: RippleMeasure
+    before: RippleMeasure | None
+    after: RippleMeasure | None
     predicted: np.ndarray          # psi-domain amplitudes, k = 1..kmax [rad]
     absolute: bool
     offsets: list
+    theta_rate: float = 0.0
+    note: str = ""
 
     @property
     def predicted_total(self):
@@ -647,8 +655,9 @@ class CorrectedRun:
 
     @property
     def predicted_omega_total(self):
-        v, T_c = self.after.theta_rate, self.recording.sample_period
-        f = np.array([2 * abs(math.sin(k * v * T_c)) / T_c for k in self.after.k])
+        v, T_c = self.theta_rate, self.recording.sample_period
+        f = np.array([2 * abs(math.sin(k * v * T_c)) / T_c
+                      for k in range(1, len(self.predicted) + 1)])
         return float(np.sqrt(np.sum((self.predicted * f) ** 2)))
 
 
