@@ -456,15 +456,16 @@ class Compensation:
                      "compensated_from": rec.name,
                      "compensation": f"inverse readout series order {self.order}"
                                      + (" + " + " + ".join(self.motion) if self.motion else "")})
-        had_dpsi = "dpsi" in rec.units or "omega" not in rec.units
-        units = {"t": "s"}
-        if had_dpsi:
-            units["dpsi"] = "rad"
-        if "omega" in rec.units:
+        # the same columns as the input (a recording built in memory has no units: by presence)
+        has_omega = rec.omega is not None and ("omega" in rec.units or not rec.units)
+        units = {"t": "s", "dpsi": "rad"}
+        if has_omega:
             units["omega"] = "rad/s"
+            if rec.units and "dpsi" not in rec.units:
+                del units["dpsi"]
         corrected = Recording(path=None, meta=meta, table_rate=rec.table_rate, sample_period=T_c,
                               K_nominal=self.K, t=t.copy(), dpsi=out,
-                              omega=out / T_c if "omega" in rec.units else None, units=units)
+                              omega=out / T_c if has_omega else None, units=units)
         rate = after.theta_rate if after is not None else float(np.polyfit(t, theta_c, 1)[0])
         return CorrectedRun(source=rec, recording=corrected, theta=theta_c, before=before,
                             after=after, predicted=self.predicted_ripple(rate, kmax),
