@@ -68,9 +68,9 @@ def run(args) -> int:
         doc = {"compensation": os.path.basename(args.comp),
                "runs": [_run_doc(r, p) for r, p in zip(results, targets)]}
         text = json.dumps(doc, indent=1, allow_nan=False) + "\n"
-        from .cli_compensate import _check_out, _write
-        _check_out(args.json, list(inputs), args.force)
-        _write(args.json, text, args.force)
+        from .cli_compensate import check_output_path, write_output
+        check_output_path(args.json, list(inputs), args.force)
+        write_output(args.json, text, args.force)
     return 0
 
 

@@ -13,6 +13,8 @@ import os
 
 from .cli import UsageError
 
+__all__ = ["add_arguments", "run", "check_output_path", "write_output"]
+
 FORMATS = ("json", "c", "csv")
 
 
@@ -44,7 +46,7 @@ def _residual(text):
     return value
 
 
-def _check_out(path, inputs, force):
+def check_output_path(path, inputs, force):
     real = os.path.realpath(path)
     if any(os.path.realpath(i) == real for i in inputs):
         raise UsageError(f"--out {path}: is one of the input recordings; refusing to write over it")
@@ -56,7 +58,7 @@ def _check_out(path, inputs, force):
         raise UsageError(f"--out {path}: is a symbolic link; refusing to write through it")
 
 
-def _write(path, text, force):
+def write_output(path, text, force):
     """Through the guarded writer ``safe_io`` when it is there; else write aside and rename."""
     try:
         from .safe_io import write_text
@@ -97,7 +99,7 @@ def run(args) -> int:
         get_fit_effect(name)          # unknown names: one line, exit 2
     recordings = load_campaign(args.paths)
     inputs = [str(r.path) for r in recordings]
-    _check_out(args.out, inputs, args.force)
+    check_output_path(args.out, inputs, args.force)
     use_channels = not args.no_channels
     source = {"files": [r.name for r in recordings]}
     if args.fit_only or args.effect:
@@ -112,7 +114,7 @@ def run(args) -> int:
         comp = Compensation.from_diagnosis(diag, residual=residual, source=source)
         verdict = diag.verdict
     text = {"json": comp.to_json, "c": comp.to_c_header, "csv": comp.to_csv}[args.format]()
-    _write(args.out, text, args.force)
+    write_output(args.out, text, args.force)
     for rec in recordings:
         for w in getattr(rec, "warnings", []):
             print(f"warning: {w}")

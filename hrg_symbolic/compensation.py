@@ -52,13 +52,12 @@ import json
 import math
 import os
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 
-from .fit_model import ReadoutState, cumulative_integral, readout_meas
+from .fit_model import ReadoutState, readout_meas
 from .readout import ReadoutParams, theta_from_meas
-from .ripple import DEFAULT_KMAX, RippleMeasure, measure_ripple
+from .ripple import DEFAULT_KMAX, RippleMeasure, measure_ripple, omega_factor
 from .series import SKEW_VARIABLES, VARIABLES, HarmonicTable, inverse_table
 
 __all__ = ["SCHEMA_VERSION", "UNITS", "OrderChoice", "table_order_chooser", "Compensation",
@@ -381,25 +380,30 @@ class Compensation:
         br = self.motion.get("bias_drift", {}).get("params", {}).get("bias_rate", 0.0)
         return -dth / (self.K * (1 + d * tmid)) - (self.bias + br * tmid) * dt, th
 
-    def _segment_offset(self, theta_obs, t_ext, max_points=20000):
+    def _segment_offset(self, theta_obs, t_ext, max_points=20000, grid_points=2000):
         """Offset c making θ_obs + c the instrument's measured angle: the c in [0, π) whose
-        compensated table angle is straightest (constant-rate run), grid then refined."""
+        compensated table angle is straightest (constant-rate run); a grid on a coarse
+        subsample, then refined on a finer one."""
         from scipy.optimize import minimize_scalar
-        step = max(1, math.ceil(len(theta_obs) / max_points))
-        th, tt = theta_obs[::step], t_ext[::step]
-        A = np.column_stack([np.ones_like(tt[1:]), tt[1:]])
 
-        def rss(c):
-            inc, _ = self._increments(th + c, tt)
-            psi = np.cumsum(inc)
-            coef, *_ = np.linalg.lstsq(A, psi, rcond=None)
-            r = psi - A @ coef
-            return float(r @ r)
+        def objective(points):
+            step = max(1, math.ceil(len(theta_obs) / points))
+            th, tt = theta_obs[::step], t_ext[::step]
+            A = np.column_stack([np.ones_like(tt[1:]), tt[1:]])
+
+            def rss(c):
+                inc, _ = self._increments(th + c, tt)
+                psi = np.cumsum(inc)
+                coef, *_ = np.linalg.lstsq(A, psi, rcond=None)
+                r = psi - A @ coef
+                return float(r @ r)
+            return rss
+        coarse = objective(grid_points)
         grid = np.arange(64) * math.pi / 64
-        values = [rss(c) for c in grid]
-        i = int(np.argmin(values))
-        res = minimize_scalar(rss, bounds=(grid[i] - math.pi / 64, grid[i] + math.pi / 64),
-                              method="bounded", options={"xatol": 1e-10})
+        i = int(np.argmin([coarse(c) for c in grid]))
+        res = minimize_scalar(objective(max_points), method="bounded",
+                              bounds=(grid[i] - math.pi / 64, grid[i] + math.pi / 64),
+                              options={"xatol": 1e-10})
         return float(res.x)
 
     def correct(self, rec, kmax=DEFAULT_KMAX, use_channels=True) -> "CorrectedRun":
@@ -656,9 +660,7 @@ class CorrectedRun:
 
     @property
     def predicted_omega_total(self):
-        v, T_c = self.theta_rate, self.recording.sample_period
-        f = np.array([2 * abs(math.sin(k * v * T_c)) / T_c
-                      for k in range(1, len(self.predicted) + 1)])
+        f = omega_factor(len(self.predicted), self.theta_rate, self.recording.sample_period)
         return float(np.sqrt(np.sum((self.predicted * f) ** 2)))
 
 

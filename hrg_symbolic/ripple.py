@@ -41,7 +41,7 @@ import numpy as np
 
 from .locate import noise_sigma
 
-__all__ = ["RippleMeasure", "measure_ripple", "DEFAULT_KMAX"]
+__all__ = ["RippleMeasure", "measure_ripple", "omega_factor", "DEFAULT_KMAX"]
 
 DEFAULT_KMAX = 6   # harmonics 2θ … 12θ
 
@@ -109,6 +109,17 @@ class RippleMeasure:
                 "omega_mean": self.omega_mean, "omega_slope": self.omega_slope}
 
 
+def omega_factor(kmax, theta_rate, sample_period):
+    """Ω amplitude per ψ amplitude of harmonics 2kθ, k = 1..kmax, under the differencing of (2.2):
+    2 |sin(k v T_c)| / T_c for the wave angle rate v.
+
+    >>> omega_factor(2, 0.05, 0.005).round(6).tolist()
+    [0.1, 0.2]
+    """
+    T_c = float(sample_period)
+    return np.array([2 * abs(math.sin(k * theta_rate * T_c)) / T_c for k in range(1, kmax + 1)])
+
+
 def _harmonics(theta, kmax):
     cols = []
     for k in range(1, kmax + 1):
@@ -156,7 +167,7 @@ def measure_ripple(t, psi, sample_period, theta, kmax: int = DEFAULT_KMAX,
     sigma = noise_sigma([resid])
     XtX_inv = np.linalg.inv(X.T @ X)
     psi_amp, psi_floor = _amplitudes(coef, sigma ** 2 * XtX_inv, 2, kmax)
-    factor = np.array([2 * abs(math.sin(k * v * T_c)) / T_c for k in range(1, kmax + 1)])
+    factor = omega_factor(kmax, v, T_c)
     # Omega directly: regressors at the middle of each cycle
     if omega is None:
         om, t_om = np.diff(psi) / T_c, t[1:]

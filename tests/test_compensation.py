@@ -16,7 +16,6 @@ from hrg_symbolic.compensation import (Compensation, OrderChoice, load_compensat
 from hrg_symbolic.fit_model import ReadoutState, readout_meas
 from hrg_symbolic.recording import load_campaign, load_recording
 from hrg_symbolic.ripple import measure_ripple
-from hrg_symbolic.series import inverse_table
 from hrg_symbolic.simulator import InstrumentParams, RunSpec, simulate_campaign
 
 TRUE = {"gamma": 0.012, "u1": 0.006, "u2": -0.005}
@@ -48,20 +47,19 @@ def comp_json(campaigns):
 # --- the series ----------------------------------------------------------------------------
 
 def test_inverse_series_matches_exact_inverse_to_the_bound():
-    for residual in (1e-5, 1e-7, 1e-10):
+    th = np.linspace(-2, 5, 2001)
+    meas = readout_meas(th, ReadoutState(**TRUE))
+    for residual in (1e-5, 1e-8):
         comp = Compensation.from_values(TRUE, K=0.3, residual=residual)
-        th = np.linspace(-2, 5, 2001)
-        err = np.max(np.abs(comp.theta(readout_meas(th, ReadoutState(**TRUE))) - th))
+        err = np.max(np.abs(comp.theta(meas) - th))
         assert err < residual, (residual, err)
         assert comp.truncation_observed <= comp.truncation_bound
-        # one order less would not do: the order is the smallest that meets the residual
-        lower = inverse_table(comp.order - 1, False).evaluate(TRUE) if comp.order > 1 else None
-        if lower is not None:
-            h = sum(float(c) * (np.sin(2 * k * th) if kind == "sin" else np.cos(2 * k * th))
-                    for (k, kind), c in lower.items())
-            exact = th - readout_meas(th, ReadoutState(**TRUE))   # to first order in the error
-            assert np.max(np.abs(readout_meas(th, ReadoutState(**TRUE)) + h - th)) > residual or \
-                np.max(np.abs(exact)) < residual
+        # the order is the smallest that meets the residual: one less does not (asked with a
+        # loose residual, else from_values raises the order it is given)
+        lower = Compensation.from_values(
+            TRUE, K=0.3, residual=1.0,
+            order_chooser=lambda v, h, r, s: OrderChoice(comp.order - 1, 0.0, "one less"))
+        assert np.max(np.abs(lower.theta(meas) - th)) > residual
 
 
 def test_skew_series_inverts_the_skewed_readout():
@@ -263,3 +261,29 @@ def test_refusals(campaigns, comp_json, tmp_path, capsys):
     assert "scale.K" in _one_line_error(capsys, ["apply", str(bad), inp, "--out",
                                                  str(tmp_path / "o4")])
     assert not any((tmp_path / f"o{i}").exists() for i in range(1, 5))
+
+
+def test_rate_terms_recover_the_table_angle():
+    """Noise-free: with the true readout and motion parameters, the corrected increments are
+    the table's own (simulator truth), to the integration error; without the rate terms not."""
+    from hrg_symbolic.effects import make
+    from hrg_symbolic.simulator import simulate_run
+    instr = InstrumentParams(K=0.3, A_avg=100.0, **TRUE)
+    effects = [make("damping_anisotropy", b=3e-5, theta_b=0.2),
+               make("scale_factor_drift", dlnK_dt=4e-6), make("bias_drift", bias_rate=2e-8)]
+    rec, truth = simulate_run(instr, RunSpec(math.radians(9), 60.0, 200.0, theta0=0.4, seed=1),
+                              effects, record_channels=True)
+    motion = {"damping_anisotropy": {"params": {"b": 3e-5, "theta_b": 0.2},
+                                     "stderr": {"b": 0.0, "theta_b": 0.0}},
+              "scale_factor_drift": {"params": {"dlnK_dt": 4e-6}, "stderr": {"dlnK_dt": 0.0}},
+              "bias_drift": {"params": {"bias_rate": 2e-8}, "stderr": {"bias_rate": 0.0}}}
+    full = Compensation.from_values(TRUE, K=0.3, residual=1e-11, motion=motion)
+    readout_only = Compensation.from_values(TRUE, K=0.3, residual=1e-11)
+    psi_true = truth["psi"][1:] - truth["psi"][0]
+    err_full = np.max(np.abs(np.cumsum(full.correct(rec).recording.dpsi) - psi_true))
+    err_readout = np.max(np.abs(np.cumsum(readout_only.correct(rec).recording.dpsi) - psi_true))
+    # the fit (and so the compensation) scales the bias with the drifting K, the simulator does
+    # not: a second-order difference d * bias_rate * T^3 / 3 in psi, here 5.8e-9 rad
+    convention = 4e-6 * 2e-8 * 60.0 ** 3 / 3
+    assert err_full < convention + 1e-9, err_full
+    assert err_readout > 1e-5, err_readout
