@@ -11,7 +11,8 @@ gyroscope with differentiation"):
 * ``differentiation``- section 5: what the instrument's digital differentiation does;
 * ``recording``, ``simulator``, ``effects`` - recordings, the instrument simulator,
   the physics the article leaves out;
-* ``fit``, ``diagnose`` - the article's model fitted to recordings, and the mismatch finder.
+* ``fit``, ``diagnose`` - the article's model fitted to recordings, and the mismatch finder;
+* ``compensation``, ``ripple`` - the numeric compensation, and the ripple in harmonics of θ.
 
 Heavy modules (sympy, scipy) load on first use, so ``import hrg_symbolic`` is cheap.
 """
@@ -37,6 +38,8 @@ _LAZY = {
     "FitResult": "fit", "fit_campaign": "fit", "fit_runs": "fit",
     # not "diagnose": that name is the submodule hrg_symbolic.diagnose
     "Diagnosis": "diagnose", "diagnose_recordings": ("diagnose", "diagnose"),
+    "Compensation": "compensation", "load_compensation": "compensation",
+    "measure_ripple": "ripple",
 }
 
 __all__ = ["ReadoutParams", "OutsideDomainError", "channels", "delta_theta",
