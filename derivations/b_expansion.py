@@ -12,7 +12,7 @@ As = A1 sin(φ + ε) + c1), with a1 = 1 + tγ/2, a2 = 1 − tγ/2 (4.7), and the
 quotient is expanded to order t^N with nothing neglected.  The t^j
 coefficient is homogeneous of degree j in the parameters and has the form
 (P0(c) + s P1(c))/c^m (odd) or (P0(s) + c P1(s))/s^m (even), see
-``derivations.normal_form``.
+``hrg_symbolic.derivations.normal_form``.
 
 >>> B = b_series(2)
 >>> B[0].to_sympy()

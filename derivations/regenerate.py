@@ -5,13 +5,13 @@ tables of Δθ(θ) to total degree N, forward and inverse (compensation),
 without and with channel skew ε, as exact rationals keyed by exponent tuples
 (the JSON form of ``HarmonicTable.to_json_dict``).  ``tests/test_regression.py``
 checks that a fresh derivation — the closed-form route *and* the article's
-route of ``derivations.route`` — reproduces them exactly.
+route of ``hrg_symbolic.derivations.route`` — reproduces them exactly.
 
 Regenerate only when a change is meant to alter them, and review the diff:
 
-    python -m derivations.regenerate              # write orders 1..8
-    python -m derivations.regenerate --check      # compare only, exit 1 on a difference
-    python -m derivations.regenerate --orders 3 5 # only these orders
+    python -m hrg_symbolic.derivations.regenerate              # write orders 1..8
+    python -m hrg_symbolic.derivations.regenerate --check      # compare only, exit 1 on a difference
+    python -m hrg_symbolic.derivations.regenerate --orders 3 5 # only these orders
 
 Before writing, every forward table is cross-checked against the article's
 route in both ranges (``derive(N)``, with and without skew), and every
@@ -45,7 +45,7 @@ KINDS = {"forward": (harmonic_table, False), "forward_skew": (harmonic_table, Tr
 def canonical(order: int) -> dict:
     """The regression record of ``order``, freshly computed by the closed-form route."""
     out = {"format": FORMAT, "order": order,
-           "generated_by": "python -m derivations.regenerate"}
+           "generated_by": "python -m hrg_symbolic.derivations.regenerate"}
     for name, (fn, skew) in KINDS.items():
         out[name] = fn(order, skew).to_json_dict()
     return out
@@ -54,7 +54,7 @@ def canonical(order: int) -> dict:
 def _path(order: int, directory=None) -> Path:
     if directory is not None:
         return Path(directory) / f"order_{order}.json"
-    return Path(str(resources.files("derivations") / "regression" / f"order_{order}.json"))
+    return Path(str(resources.files(__package__) / "regression" / f"order_{order}.json"))
 
 
 def load(order: int, directory=None) -> dict:
@@ -64,7 +64,7 @@ def load(order: int, directory=None) -> dict:
         with open(path, encoding="utf-8") as fh:
             return json.load(fh)
     except FileNotFoundError:
-        raise ValueError(f"regression data: {path} not found (run python -m derivations.regenerate)") \
+        raise ValueError(f"regression data: {path} not found (run python -m hrg_symbolic.derivations.regenerate)") \
             from None
 
 
@@ -132,7 +132,7 @@ def regenerate(orders=ORDERS, directory=None, check: bool = False, cross_check: 
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m derivations.regenerate",
+    ap = argparse.ArgumentParser(prog="python -m hrg_symbolic.derivations.regenerate",
                                  description="Regenerate derivations/regression/order_N.json.")
     ap.add_argument("--orders", type=int, nargs="+", default=list(ORDERS))
     ap.add_argument("--check", action="store_true", help="compare only; exit 1 on a difference")

@@ -19,7 +19,7 @@ the comparison settles what the exact route gives.
 >>> print(r.report().splitlines()[2])
 | 1 | yes | yes | yes | 3 | 3 |
 
-Run ``python -m derivations.route N`` for the report and timings at order N.
+Run ``python -m hrg_symbolic.derivations.route N`` for the report and timings at order N.
 """
 from __future__ import annotations
 
@@ -144,7 +144,7 @@ def derive(order: int, skew: bool = False) -> RouteResult:
 
 
 def main(argv=None) -> int:
-    """``python -m derivations.route N [--skew]``: print the comparison and timings."""
+    """``python -m hrg_symbolic.derivations.route N [--skew]``: print the comparison and timings."""
     argv = list(sys.argv[1:] if argv is None else argv)
     skew = "--skew" in argv
     nums = [a for a in argv if not a.startswith("-")]

@@ -11,11 +11,26 @@ gyroscope with differentiation"):
 * ``differentiation``- section 5: what the instrument's digital differentiation does;
 * ``recording``, ``simulator``, ``effects`` - recordings, the instrument simulator,
   the physics the article leaves out;
-* ``fit``, ``diagnose`` - the article's model fitted to recordings, and the mismatch finder.
+* ``fit``, ``diagnose`` - the article's model fitted to recordings, and the mismatch finder;
+* ``stats`` - noise level, significance, information criteria, BLAS thread limit;
+* ``derivations``, ``paper_check`` - the article's route done exactly, and the audit
+  claim by claim (folders at the repository's top level, installed here).
 
 Heavy modules (sympy, scipy) load on first use, so ``import hrg_symbolic`` is cheap.
 """
+import os as _os
 from importlib import import_module
+
+# The repository keeps derivations/ and paper_check/ as top-level folders; an install
+# puts them here as hrg_symbolic.derivations and hrg_symbolic.paper_check
+# (pyproject.toml, package-dir).  Run from a source checkout (PYTHONPATH=repo, or
+# pytest from the repo root) this package dir has no such subpackages: then, and
+# only then, the repository root is searched for them as well.
+_ROOT = _os.path.dirname(_os.path.dirname(_os.path.abspath(__file__)))
+if any(_os.path.isfile(_os.path.join(_ROOT, sub, "__init__.py"))
+       and not _os.path.isdir(_os.path.join(__path__[0], sub))
+       for sub in ("derivations", "paper_check")):
+    __path__.append(_ROOT)
 
 from .readout import (ReadoutParams, OutsideDomainError, channels, delta_theta,
                       theta_meas, theta_from_meas)

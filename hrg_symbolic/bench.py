@@ -55,12 +55,13 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from .effects import EFFECTS, atan_max_error, make
+from .stats import single_thread_blas
 
 __all__ = ["EFFECT_NAMES", "MAIN_PARAM", "SIZE_PARAM", "PHYSICAL_RANGE", "SuiteSpec",
            "CasePlan", "plan_case", "main_value", "generate_suite", "diagnose_files", "score_case",
            "score_cases", "summarize", "targets", "format_report", "run_bench", "run_external",
            "case_dirs", "truth_effects", "truth_main", "rescore", "wilson", "default_jobs", "TARGETS",
-           "MAX_SAMPLES"]
+           "MAX_SAMPLES", "jsonable", "stderr_progress"]
 
 EFFECT_NAMES = tuple(EFFECTS)
 
@@ -206,14 +207,19 @@ class CasePlan:
             key, signed = MAIN_PARAM[e.name]
             main[e.name] = {"param": key, "value": main_value(e), "signed": signed}
         return {"bench": {"kind": self.kind, "main": main, "record_channels": self.record_channels,
-                          "redraws": self.redraws, "certificate": _jsonable(self.certificate)}}
+                          "redraws": self.redraws, "certificate": jsonable(self.certificate)}}
 
 
-def _jsonable(x):
+def jsonable(x):
+    """``x`` with numpy scalars turned into Python numbers and keys into strings (for json).
+
+    >>> jsonable({1: np.float64(0.5), "a": (np.int64(2), True)})
+    {'1': 0.5, 'a': [2, True]}
+    """
     if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
+        return {str(k): jsonable(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
+        return [jsonable(v) for v in x]
     if isinstance(x, (np.floating, np.integer, np.bool_)):
         return x.item()
     return x
@@ -306,15 +312,9 @@ def _suite_kinds(spec: SuiteSpec, rng):
     return [kinds[i] for i in rng.permutation(len(kinds))]
 
 
+@single_thread_blas
 def _make_case(job):
     """Worker: plan one case and write its campaign; returns a small record."""
-    from threadpoolctl import threadpool_limits
-
-    with threadpool_limits(limits=1, user_api="blas"):
-        return _make_case_inner(job)
-
-
-def _make_case_inner(job):
     from .simulator import simulate_campaign
 
     outdir, name, seed_words, kind, effects, quick, suite_seed = job
@@ -785,7 +785,9 @@ def format_report(result):
     return "\n".join(lines)
 
 
-def _stderr_progress(quiet):
+def stderr_progress(quiet):
+    """A ``progress(i, n, label, record)`` callback printing one line per item on stderr
+    (None when ``quiet``)."""
     if quiet:
         return None
     import sys
@@ -816,7 +818,7 @@ def run_bench(seed=None, spec: SuiteSpec = SuiteSpec(), workdir=None, jobs=None,
     if drawn:
         seed = secrets.randbits(32)
     jobs = default_jobs() if jobs is None else int(jobs)
-    progress = _stderr_progress(quiet)
+    progress = stderr_progress(quiet)
     tmp = None
     if workdir is None:
         tmp = tempfile.mkdtemp(prefix="hrg-bench-")
@@ -847,7 +849,7 @@ def run_external(root, jobs=None, quiet=True):
     """Score the finder on a directory of case folders with truth.json (``--cases``)."""
     jobs = default_jobs() if jobs is None else int(jobs)
     t0 = time.perf_counter()
-    records, _ = score_cases(root, jobs, _stderr_progress(quiet))
+    records, _ = score_cases(root, jobs, stderr_progress(quiet))
     summary = summarize(records)
     return {"title": f"cases in {os.fspath(root)}", "seed": None, "summary": summary,
             "timing": {"total": time.perf_counter() - t0}, "cases": records,

@@ -34,7 +34,7 @@ def add_arguments(parser):
 
 
 def run(args) -> int:
-    from paper_check.report import format_table, run_audit, to_json_dict, write_report
+    from .paper_check.report import format_table, run_audit, to_json_dict, write_report
 
     result = run_audit(args.claim, args.section)
     if not result.rows:

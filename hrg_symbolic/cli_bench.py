@@ -80,7 +80,7 @@ def run(args) -> int:
             raise ValueError(f"--out {out}: exists and is not an empty directory")
         spec = _spec(args)
         jobs = bench.default_jobs() if _jobs(args) is None else args.jobs
-        m = bench.generate_suite(out, seed, spec, jobs, bench._stderr_progress(args.quiet))
+        m = bench.generate_suite(out, seed, spec, jobs, bench.stderr_progress(args.quiet))
         print(f"wrote {len(m['cases'])} campaigns to {out} (seed {seed}) in {m['seconds']:.1f} s; "
               f"{m['samples']['total']} samples, at most {m['samples']['max']} per campaign; "
               f"{m['redraws']['total']} designs redrawn for concealment/identifiability")
@@ -99,7 +99,7 @@ def run(args) -> int:
     print(bench.format_report(result))
     if args.json:
         with open(args.json, "w", encoding="utf-8") as fh:
-            json.dump(bench._jsonable(result), fh, indent=1)
+            json.dump(bench.jsonable(result), fh, indent=1)
             fh.write("\n")
         print(f"json: {args.json}")
     return 0

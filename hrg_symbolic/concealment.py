@@ -86,8 +86,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .effects import make
-from .readout import ReadoutParams, theta_meas
+from .readout import ReadoutParams, channel_phasor, theta_meas
 from .simulator import InstrumentParams, simulate_run
+from .stats import sigma_from_chi2, single_thread_blas
 
 __all__ = ["Z_CONCEAL", "EVIDENCE_DELTA_BIC", "POWER", "DESIGN_RATE", "HARMONIC_LINES",
            "MECHANISM", "FAMILY_SIZE", "expected_sigma", "lambda_conceal", "lambda_required",
@@ -157,12 +158,7 @@ def n_family_params(name) -> int:
 
 def expected_sigma(lam: float, dk: int) -> float:
     """Gaussian-equivalent (two-sided) significance of a chi-square at its mean lam + dk."""
-    from scipy import stats
-
-    logp = float(stats.chi2.logsf(lam + dk, dk))
-    if logp > -700:
-        return float(stats.norm.isf(math.exp(logp) / 2))
-    return math.sqrt(-2 * logp)
+    return sigma_from_chi2(lam + dk, dk)
 
 
 @functools.lru_cache(maxsize=256)
@@ -288,14 +284,13 @@ class SignatureGrid:
     def base_channels(self, j):
         """Channel model (4.1)-(4.2): shared A_avg, gamma, c1, c2; per run theta0, rate."""
         base, ins = self.base[j], self.instr
-        phi, t = 2 * base.theta_true, base.t
-        s, c = np.sin(phi), np.cos(phi)
-        zero, one = np.zeros_like(phi), np.ones_like(phi)
-        a1, a2 = ins.A_avg * (1 + ins.gamma / 2), ins.A_avg * (1 - ins.gamma / 2)
+        t = base.t
+        z = channel_phasor(base.theta_true, ins.gamma, want=("gamma",), d_phi=True)
+        zero, one = np.zeros_like(t), np.ones_like(t)
+        (dc_g, ds_g), (dc_phi, ds_phi) = z.d["gamma"], z.d_phi
         shared = np.column_stack([np.concatenate(x) for x in (
-            ((1 + ins.gamma / 2) * s, (1 - ins.gamma / 2) * c),
-            (ins.A_avg / 2 * s, -ins.A_avg / 2 * c), (one, zero), (zero, one))])
-        d = np.concatenate([2 * a1 * c, -2 * a2 * s])
+            (z.xs, z.xc), (ins.A_avg * ds_g, ins.A_avg * dc_g), (one, zero), (zero, one))])
+        d = np.concatenate([2 * ins.A_avg * ds_phi, 2 * ins.A_avg * dc_phi])
         tt = np.concatenate([t, t])
         return shared, np.column_stack([d, d * tt])
 
@@ -395,19 +390,7 @@ def _stack(per_run_shared, per_run_local):
 
 # --- the certificate ------------------------------------------------------------------------------
 
-def _one_blas_thread(func):
-    """Run with a single BLAS thread: many small QRs, often in parallel worker
-    processes, where OpenBLAS's threads only contend for the cores."""
-    @functools.wraps(func)
-    def wrapper(*args, **kwargs):
-        from threadpoolctl import threadpool_limits
-
-        with threadpool_limits(limits=1, user_api="blas"):
-            return func(*args, **kwargs)
-    return wrapper
-
-
-@_one_blas_thread
+@single_thread_blas
 def certify(grid: SignatureGrid, effects, candidates, *, domains=("theta",), n_theta=None):
     """Concealment and identifiability of each effect in ``effects`` on this campaign.
 

@@ -23,9 +23,10 @@ import time
 from dataclasses import dataclass, field
 
 
-from .fit import fit_runs, predicted_rss_drop, runs_from_recordings, single_thread_blas
+from .fit import fit_runs, predicted_rss_drop, runs_from_recordings
 from .fit_effects import FIT_EFFECTS, atan_variants
-from .locate import locate, sigma_from_chi2
+from .locate import locate
+from .stats import sigma_from_chi2, single_thread_blas
 
 __all__ = ["Diagnosis", "diagnose", "diagnose_runs", "DELTA_BIC_MIN", "MISMATCH_SIGMA"]
 

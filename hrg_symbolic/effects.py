@@ -49,10 +49,11 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 
+from .readout import SWITCH_MARGIN
+
 __all__ = ["Param", "Effect", "EFFECTS", "get_effect", "make", "parse_effect_spec",
            "atan_coefficients", "atan_approx", "atan_max_error", "SWITCH_MARGIN"]
 
-SWITCH_MARGIN = 0.1   # the article's Pi: arctg is evaluated for |B| <= 1 + Pi
 
 
 class Param(NamedTuple):

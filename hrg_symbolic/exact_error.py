@@ -52,7 +52,7 @@ from fractions import Fraction
 
 import mpmath
 
-from .readout import OutsideDomainError, ReadoutParams
+from .readout import SWITCH_MARGIN, OutsideDomainError, ReadoutParams
 from .tracker import RangeLossError, max_safe_step, switching_tracker_scalar
 
 __all__ = ["HarmonicSeries", "closed_form_harmonics", "numeric_harmonics",
@@ -252,7 +252,7 @@ def _as_thetas(theta_values):
     return thetas
 
 
-def brute_force_delta_theta(theta_values, params: ReadoutParams, dps: int = 50, Pi=0.1):
+def brute_force_delta_theta(theta_values, params: ReadoutParams, dps: int = 50, Pi=SWITCH_MARGIN):
     """dtheta = theta_meas - theta from the mpmath tracker along a monotone sweep of theta.
 
     The tracker starts at the multiple of pi nearest the first value (the
@@ -327,7 +327,7 @@ def _numeric(p: ReadoutParams, kmax: int, work_dps: int, M: int, Pi):
 
 
 def numeric_harmonics(params: ReadoutParams, kmax: int, dps: int = 50, samples: int | None = None,
-                      Pi=0.1) -> HarmonicSeries:
+                      Pi=SWITCH_MARGIN) -> HarmonicSeries:
     """Brute-force harmonics: the mpmath tracker over theta_j = j pi/M, trapezoidal Fourier sums.
 
     ``samples`` (M) defaults to ``auto_samples(max|r|, kmax, dps)``.  The

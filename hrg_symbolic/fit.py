@@ -21,29 +21,19 @@ orientation of u chosen by the first run; with raw channels it is absolute.
 """
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from threadpoolctl import threadpool_limits
 
 from .fit_effects import get_fit_effect
 from .fit_model import ReadoutState, RunData, cumulative_integral, readout_forward, readout_meas
+from .readout import channel_phasor, component_times
+from .stats import gaussian_aic, gaussian_bic, noise_sigma, single_thread_blas
 
 __all__ = ["FitResult", "fit_runs", "fit_campaign", "runs_from_recordings"]
 
 BASE_READOUT = ("gamma", "u1", "u2")
-
-
-def single_thread_blas(func):
-    """Run with one BLAS thread: the fit's many small products are several times
-    faster without OpenBLAS's thread hand-offs (measured 4-8x on 2 cores)."""
-    @functools.wraps(func)
-    def wrapper(*args, **kwargs):
-        with threadpool_limits(limits=1, user_api="blas"):
-            return func(*args, **kwargs)
-    return wrapper
 
 
 # --- data ---------------------------------------------------------------------
@@ -82,7 +72,6 @@ def runs_from_recordings(recordings, use_channels=True):
                     theta_obs[seg] += np.median(theta_abs[seg] - theta_obs[seg])
         extra = {}
         if As is not None and Ac is not None:
-            from .locate import noise_sigma
             # weight of the radius rows: the ratio of the two white-noise levels
             extra["radius_weight"] = (noise_sigma([theta_obs])
                                       / max(noise_sigma([np.hypot(As, Ac)]), 1e-300))
@@ -216,41 +205,23 @@ def evaluate_run(run, layout, p, j, with_jacobian=True):
 def radius_forward(theta_true, s: ReadoutState, want=(), with_angle=True):
     """|Z(2 theta_true)| and its derivatives (d/dtheta_true, {name: d/dname}).
 
-    The channels' radius sqrt(As^2 + Ac^2) = A_avg |Z|: independent of the
-    angle's noise to first order, it carries gamma, the offsets, a skew and a
-    pick-off nonlinearity but not the drift of the wave.
+    The channels' radius sqrt(As^2 + Ac^2) = A_avg |Z| (``readout.channel_phasor``):
+    independent of the angle's noise to first order, it carries gamma, the
+    offsets, a skew and a pick-off nonlinearity but not the drift of the wave.
     """
-    phi = 2 * np.asarray(theta_true, dtype=float)
-    a1, a2 = 1 + s.gamma / 2, 1 - s.gamma / 2
-    sin_p, cos_p = np.sin(phi), np.cos(phi)
-    sin_pe, cos_pe = (np.sin(phi + s.eps), np.cos(phi + s.eps)) if s.eps else (sin_p, cos_p)
-    xs, xc = a1 * sin_pe, a2 * cos_p
-    if s.kappa:
-        xs3, xc3 = xs * xs * xs, xc * xc * xc
-        gs, gc = 1 + 3 * s.kappa * xs * xs, 1 + 3 * s.kappa * xc * xc
-        X, Y = xc + s.kappa * xc3 + s.u2, xs + s.kappa * xs3 + s.u1
-    else:
-        gs = gc = 1.0
-        X, Y = xc + s.u2, xs + s.u1
-    mod = np.hypot(X, Y)
+    z = channel_phasor(theta_true, s.gamma, s.u1, s.u2, s.eps, s.kappa, want=want,
+                       d_phi=with_angle)
+    mod = z.radius()
     if not want and not with_angle:
         return mod, None, {}
-    Xn, Yn = X / mod, Y / mod
-    derivs = {}
-    for name in want:
-        if name == "u1":
-            derivs[name] = Yn
-        elif name == "u2":
-            derivs[name] = Xn
-        elif name == "gamma":
-            derivs[name] = (gc * (-cos_p / 2)) * Xn + (gs * sin_pe / 2) * Yn
-        elif name == "eps":
-            derivs[name] = (gs * a1 * cos_pe) * Yn
-        elif name == "kappa":
-            derivs[name] = (xc * xc * xc) * Xn + (xs * xs * xs) * Yn
-        else:
-            raise ValueError(f"unknown readout parameter {name!r}")
-    dtheta = 2 * ((-gc * a2 * sin_p) * Xn + (gs * a1 * cos_pe) * Yn) if with_angle else None
+    Xn, Yn = z.X / mod, z.Y / mod
+
+    def along(re, im):          # Re(conj(Z) Z_p) / |Z|
+        a, b = component_times(re, Xn), component_times(im, Yn)
+        return a if b is None else (b if a is None else a + b)
+
+    derivs = {name: along(*z.d[name]) for name in want}
+    dtheta = 2 * along(*z.d_phi) if with_angle else None
     return mod, dtheta, derivs
 
 
@@ -325,10 +296,10 @@ class FitResult:
     def bic(self):
         """Gaussian BIC, each data block with its variance estimated:
         n ln(RSS/n) [+ n_radius ln(RSS_radius/n_radius)] + k ln(n + n_radius)."""
-        value = self.n * math.log(self.rss / self.n)
-        if self.n_radius:
-            value += self.n_radius * math.log(self.rss_radius / self.n_radius)
-        return value + self.k * math.log(self.n + self.n_radius)
+        return gaussian_bic(self._blocks(), self.k)
+
+    def _blocks(self):
+        return [(self.rss, self.n)] + ([(self.rss_radius, self.n_radius)] if self.n_radius else [])
 
     @property
     def has_channels(self):
@@ -345,7 +316,7 @@ class FitResult:
 
     @property
     def aic(self):
-        return self.bic - self.k * math.log(self.n + self.n_radius) + 2 * self.k
+        return gaussian_aic(self._blocks(), self.k)
 
     def value(self, name):
         return float(self.values[self.names.index(name)])

@@ -21,11 +21,10 @@ from typing import Callable
 import numpy as np
 
 from .fit_model import RunData, cumulative_integral
+from .readout import SWITCH_MARGIN
 
-__all__ = ["FitEffect", "FIT_EFFECTS", "get_fit_effect", "atan_variants", "atan_ranges",
-           "ATAN_SWITCH_MARGIN"]
+__all__ = ["FitEffect", "FIT_EFFECTS", "get_fit_effect", "atan_variants", "atan_ranges"]
 
-ATAN_SWITCH_MARGIN = 0.1  # the article's Pi
 
 
 @dataclass
@@ -119,7 +118,7 @@ ATAN_GENERAL = ("at_atan", "at1", "at3", "at5", "at7", "at9")
 ATAN_ORDERS = (3, 5, 7, 9)
 
 
-def atan_ranges(phi_m, direction, margin=ATAN_SWITCH_MARGIN):
+def atan_ranges(phi_m, direction, margin=SWITCH_MARGIN):
     """Range number parity of section 3 for measured 2theta, with hysteresis.
 
     Moving in the direction of increasing 2theta, range n is kept until
@@ -186,7 +185,7 @@ def _error_curve_stats(curve, cov_curve):
     return float(abs(curve[i])), math.sqrt(max(float(cov_curve[i]), 0.0))
 
 
-_XS = np.linspace(-1 - ATAN_SWITCH_MARGIN, 1 + ATAN_SWITCH_MARGIN, 221)
+_XS = np.linspace(-1 - SWITCH_MARGIN, 1 + SWITCH_MARGIN, 221)
 
 
 def _atan_general_physical(values, cov):

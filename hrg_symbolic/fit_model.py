@@ -8,8 +8,8 @@ minus its unknown value at t = 0.  The model is
     theta_meas    = theta_true + (1/2) arg(Z(2 theta_true) e^{-2 i theta_true}) + tracker error,
     theta_obs     = theta_meas - offset_j,
 
-with the normalised channel phasor ``Z = (x_c + u2) + i (x_s + u1)``,
-``x_s = a1 sin(phi + eps)``, ``x_c = a2 cos phi`` ((4.1)-(4.2), (4.5)-(4.7)).
+with the normalised channel phasor ``Z`` of ``readout.channel_phasor``
+((4.1)-(4.2), (4.5)-(4.7)).
 Every parameter derivative is analytic: ``d theta_meas/dp = Im(Z_p / Z)/2``.
 Effects contribute either readout parameters (entering Z or the tracker) or
 motion columns (entering theta_true); see ``fit_effects``.
@@ -22,6 +22,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from .readout import channel_phasor, component_times
 
 __all__ = ["RunData", "ReadoutState", "readout_forward", "readout_meas", "cumulative_integral"]
 
@@ -63,16 +65,13 @@ class ReadoutState:
     kappa: float = 0.0
 
 
+def _phasor(theta_true, s: ReadoutState, **kw):
+    return channel_phasor(theta_true, s.gamma, s.u1, s.u2, s.eps, s.kappa, **kw)
+
+
 def readout_meas(theta_true, s: ReadoutState):
     """theta_meas(theta_true) alone (no derivatives): the fast path of the fit."""
-    phi = 2 * np.asarray(theta_true, dtype=float)
-    sin_p, cos_p = np.sin(phi), np.cos(phi)
-    xs = (1 + s.gamma / 2) * (np.sin(phi + s.eps) if s.eps else sin_p)
-    xc = (1 - s.gamma / 2) * cos_p
-    if s.kappa:
-        xs, xc = xs + s.kappa * xs ** 3, xc + s.kappa * xc ** 3
-    X, Y = xc + s.u2, xs + s.u1
-    return phi / 2 + 0.5 * np.arctan2(Y * cos_p - X * sin_p, X * cos_p + Y * sin_p)
+    return _phasor(theta_true, s).theta_meas()
 
 
 def readout_forward(theta_true, s: ReadoutState, want=("gamma", "u1", "u2")):
@@ -81,8 +80,8 @@ def readout_forward(theta_true, s: ReadoutState, want=("gamma", "u1", "u2")):
     Returns ``(theta_meas, dtheta_meas/dtheta_true, {name: dtheta_meas/dname})``
     for the readout parameters named in ``want`` (any of gamma, u1, u2, eps,
     kappa).  Exact to all orders: no series is truncated here.  With
-    Z = X + iY, d arg Z/dp = Im(Z_p/Z) = (Im Z_p X - Re Z_p Y)/|Z|^2, all in
-    real arithmetic.
+    Z = X + iY (``readout.channel_phasor``), d arg Z/dp = Im(Z_p/Z) =
+    (Im Z_p X - Re Z_p Y)/|Z|^2, all in real arithmetic.
 
     >>> import numpy as np
     >>> th = np.linspace(0, 3, 5)
@@ -92,43 +91,17 @@ def readout_forward(theta_true, s: ReadoutState, want=("gamma", "u1", "u2")):
     >>> float(np.max(np.abs(m - ref))) < 1e-15
     True
     """
-    phi = 2 * np.asarray(theta_true, dtype=float)
-    a1, a2 = 1 + s.gamma / 2, 1 - s.gamma / 2
-    sin_p, cos_p = np.sin(phi), np.cos(phi)
-    if s.eps:
-        sin_pe, cos_pe = np.sin(phi + s.eps), np.cos(phi + s.eps)
-    else:
-        sin_pe, cos_pe = sin_p, cos_p
-    xs, xc = a1 * sin_pe, a2 * cos_p
-    if s.kappa:
-        gs, gc = 1 + 3 * s.kappa * xs * xs, 1 + 3 * s.kappa * xc * xc  # d(x + k x^3)/dx
-        X, Y = xc + s.kappa * xc ** 3 + s.u2, xs + s.kappa * xs ** 3 + s.u1
-    else:
-        gs = gc = 1.0
-        X, Y = xc + s.u2, xs + s.u1
-    # arg(Z e^{-i phi}) stays near 0: its principal value is the continuous one
-    theta_m = phi / 2 + 0.5 * np.arctan2(Y * cos_p - X * sin_p, X * cos_p + Y * sin_p)
-    inv = 1 / (X * X + Y * Y)
-    Xn, Yn = X * inv, Y * inv
+    z = _phasor(theta_true, s, want=want, d_phi=True)
+    theta_m = z.theta_meas()
+    inv = 1 / (z.X * z.X + z.Y * z.Y)
+    Xn, Yn = z.X * inv, z.Y * inv
 
     def darg(re, im):
-        return im * Xn - re * Yn
+        a, b = component_times(im, Xn), component_times(re, Yn)
+        return a if b is None else (-b if a is None else a - b)
 
-    dtheta = darg(-gc * a2 * sin_p, gs * a1 * cos_pe)
-    derivs = {}
-    for name in want:
-        if name == "u1":
-            derivs[name] = 0.5 * Xn
-        elif name == "u2":
-            derivs[name] = -0.5 * Yn
-        elif name == "gamma":
-            derivs[name] = 0.5 * darg(-gc * cos_p / 2, gs * sin_pe / 2)
-        elif name == "eps":
-            derivs[name] = 0.5 * darg(0.0, gs * a1 * cos_pe)
-        elif name == "kappa":
-            derivs[name] = 0.5 * darg(xc ** 3, xs ** 3)
-        else:
-            raise ValueError(f"unknown readout parameter {name!r}")
+    dtheta = darg(*z.d_phi)
+    derivs = {name: 0.5 * darg(*z.d[name]) for name in want}
     return theta_m, dtheta, derivs
 
 

@@ -20,9 +20,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import stats
 
-__all__ = ["Finding", "noise_sigma", "locate", "sigma_from_chi2"]
+from .readout import channel_phasor
+from .stats import noise_sigma, sigma_from_chi2
+
+__all__ = ["Finding", "locate"]
 
 
 @dataclass
@@ -35,47 +37,6 @@ class Finding:
     def to_dict(self):
         return {"domain": self.domain, "where": self.where,
                 "significance": round(float(self.significance), 2), "evidence": self.evidence}
-
-
-def sigma_from_chi2(chi2: float, dof: int) -> float:
-    """Gaussian-equivalent two-sided z of a chi-square tail probability.
-
-    Tails beyond double precision are followed in logarithms, so very large
-    mismatches keep their ordering instead of saturating.
-
-    >>> round(sigma_from_chi2(0.0, 2), 2)
-    0.0
-    >>> round(sigma_from_chi2(25.0, 1), 3)   # chi2 = z^2 with one degree of freedom
-    5.0
-    >>> round(sigma_from_chi2(1e6, 1) / 1000, 3)
-    1.0
-    """
-    if chi2 <= 0 or dof <= 0:
-        return 0.0
-    logp = float(stats.chi2.logsf(chi2, dof))
-    if not math.isfinite(logp):
-        # asymptotic upper incomplete gamma: Q(a, x) ~ x^(a-1) e^-x / Gamma(a)
-        a, x = dof / 2, chi2 / 2
-        logp = (a - 1) * math.log(x) - x - math.lgamma(a) + math.log1p(max(a - 1, 0) / x)
-    if logp > -700:
-        return float(stats.norm.isf(math.exp(logp) / 2))
-    # Solve log(2 sf_normal(z)) = logp with sf(z) ~ phi(z)/z (Mills ratio), by Newton.
-    z = math.sqrt(-2 * logp)
-    for _ in range(50):
-        f = math.log(2) - z * z / 2 - math.log(z * math.sqrt(2 * math.pi)) - logp
-        z_new = z + f / (z + 1 / z)
-        if abs(z_new - z) < 1e-12 * z:
-            break
-        z = z_new
-    return float(z)
-
-
-def noise_sigma(residuals) -> float:
-    """White-noise sigma from second differences, robust to smooth signals."""
-    d2 = np.concatenate([np.diff(r, 2) for r in residuals if len(r) > 3])
-    # median-based: robust to a few outliers (dropped samples, glitches)
-    mad = np.median(np.abs(d2 - np.median(d2))) * 1.4826
-    return float(mad / math.sqrt(6.0))
 
 
 def _chi2_drop(y, X, sigma):
@@ -175,7 +136,6 @@ def _table_angle(fit, res, sigma):
                                      np.sign(run.table_rate) * np.sin(psi)]))
     X = np.vstack(cols)
     y = np.concatenate(res)
-    # remove per-run linear trends that the base fit could trade for the columns
     chi2, coef = _chi2_drop(y, X, sigma)
     return [Finding("table angle", "once per table revolution (psi)", sigma_from_chi2(chi2, 2),
                     f"residual locked to the table angle psi: amplitude {math.hypot(*coef):.3e} rad, "
@@ -219,12 +179,10 @@ def _raw_channels(fit, thetas):
     if any(run.As is None or run.Ac is None for run in fit.runs):
         return []
     st = fit.readout_state()
-    a1, a2 = 1 + st.gamma / 2, 1 - st.gamma / 2
     rows_s, rows_c = [], []
     for th in thetas:
-        phi = 2 * th
-        xs, xc = a1 * np.sin(phi + st.eps), a2 * np.cos(phi)
-        xs, xc = xs + st.kappa * xs ** 3, xc + st.kappa * xc ** 3
+        z = channel_phasor(th, st.gamma, eps=st.eps, kappa=st.kappa)
+        phi, xs, xc = z.phi, z.xs, z.xc
         one = np.ones_like(phi)
         rows_s.append(np.column_stack([xs, one, np.cos(phi), np.sin(3 * phi), np.cos(3 * phi)]))
         rows_c.append(np.column_stack([xc, one, np.sin(phi), np.cos(3 * phi), np.sin(3 * phi)]))

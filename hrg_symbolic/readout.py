@@ -26,11 +26,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 __all__ = ["ReadoutParams", "OutsideDomainError", "require_finite", "channels", "delta_theta",
-           "theta_meas", "theta_from_meas", "complex_coefficients", "roots"]
+           "theta_meas", "theta_from_meas", "complex_coefficients", "roots", "SWITCH_MARGIN",
+           "PHASOR_PARAMETERS", "Phasor", "channel_phasor", "component_times", "pickoff_signals"]
+
+#: The article's Π (section 3): the tracker evaluates arctg B for |B| <= 1 + Π and
+#: switches between (3.3) and (3.5) with this hysteresis margin.
+SWITCH_MARGIN = 0.1
 
 
 class OutsideDomainError(ValueError):
@@ -161,12 +167,122 @@ def _check_domain(p: ReadoutParams):
     return r1, r2
 
 
+def pickoff_signals(theta, p: ReadoutParams):
+    """The pick-off signals of (4.1)-(4.2) before the zero signals: A1 sin(2 theta + eps), A2 cos 2 theta.
+
+    New arrays, computed in place (the simulator's 10^7-sample runs stay lean).
+    """
+    two = 2.0 * np.asarray(theta, dtype=float)
+    xs = np.sin(two + p.eps)
+    xs *= p.A1
+    xc = np.cos(two, out=two)
+    xc *= p.A2
+    return xs, xc
+
+
 def channels(theta, p: ReadoutParams):
     """(4.1)-(4.2) with skew: As, Ac for wave angle(s) theta [rad]."""
-    theta = np.asarray(theta, dtype=float)
-    As = p.A1 * np.sin(2 * theta + p.eps) + p.c1
-    Ac = p.A2 * np.cos(2 * theta) + p.c2
+    As, Ac = pickoff_signals(theta, p)
+    As += p.c1
+    Ac += p.c2
     return As, Ac
+
+
+#: Parameters of the normalised channel phasor, in the order of ``channel_phasor``.
+PHASOR_PARAMETERS = ("gamma", "u1", "u2", "eps", "kappa")
+
+
+class Phasor(NamedTuple):
+    """The normalised channel phasor Z = X + iY at phi = 2 theta, and its derivatives.
+
+    ``xs``, ``xc``: the pick-off signals (after the cubic nonlinearity, before the
+    offsets); ``d_phi``: (dX/dphi, dY/dphi) or None; ``d``: {name: (dX/dp, dY/dp)},
+    a component None where it is zero.
+    """
+    phi: np.ndarray
+    X: np.ndarray
+    Y: np.ndarray
+    xs: np.ndarray
+    xc: np.ndarray
+    sin_phi: np.ndarray
+    cos_phi: np.ndarray
+    d_phi: tuple | None
+    d: dict
+
+    def theta_meas(self):
+        """phi/2 + arg(Z e^{-i phi})/2 (the argument stays near 0: its principal value
+        is the continuous one)."""
+        X, Y, s, c = self.X, self.Y, self.sin_phi, self.cos_phi
+        return self.phi / 2 + 0.5 * np.arctan2(Y * c - X * s, X * c + Y * s)
+
+    def radius(self):
+        """|Z|: the Lissajous radius sqrt(As^2 + Ac^2) / A_avg."""
+        return np.hypot(self.X, self.Y)
+
+
+def component_times(c, a):
+    """c * a for a component c of a phasor derivative (None: zero, returned as None; 1.0: a).
+
+    >>> component_times(None, 2.0), component_times(1.0, 2.0), component_times(3.0, 2.0)
+    (None, 2.0, 6.0)
+    """
+    if c is None:
+        return None
+    return a if isinstance(c, float) and c == 1.0 else c * a
+
+
+def channel_phasor(theta, gamma=0.0, u1=0.0, u2=0.0, eps=0.0, kappa=0.0, *, want=(),
+                   d_phi=False) -> Phasor:
+    """Normalised channels Z = (x_c + u2) + i (x_s + u1) at wave angle(s) theta.
+
+    x_s = a1 sin(phi + eps), x_c = a2 cos phi ((4.1)-(4.2), (4.5)-(4.7), phi =
+    2 theta), each signal x then x + kappa x^3 (a cubic pick-off nonlinearity).
+    The one place of the readout's forward model: the fits, the mismatch
+    finder and the certificates use it.  ``want``: parameters of
+    ``PHASOR_PARAMETERS`` whose derivatives dZ/dp are returned; ``d_phi``:
+    return dZ/dphi as well.
+
+    >>> z = channel_phasor(np.array([0.3]), gamma=0.01, u1=0.002, u2=-0.003, want=("u1",))
+    >>> p = ReadoutParams.from_normalized(0.01, 0.002, -0.003)
+    >>> bool(abs(z.theta_meas()[0] - theta_meas(0.3, p)) < 1e-15), z.d["u1"]
+    (True, (None, 1.0))
+    """
+    phi = 2 * np.asarray(theta, dtype=float)
+    a1, a2 = 1 + gamma / 2, 1 - gamma / 2
+    sin_p, cos_p = np.sin(phi), np.cos(phi)
+    derivatives = bool(want) or d_phi
+    if eps:
+        sin_pe = np.sin(phi + eps)
+        cos_pe = np.cos(phi + eps) if derivatives else None
+    else:
+        sin_pe, cos_pe = sin_p, cos_p
+    xs, xc = a1 * sin_pe, a2 * cos_p
+    if kappa:
+        xs3, xc3 = xs * xs * xs, xc * xc * xc
+        gs, gc = 1 + 3 * kappa * xs * xs, 1 + 3 * kappa * xc * xc   # d(x + k x^3)/dx
+        xs, xc = xs + kappa * xs3, xc + kappa * xc3
+    else:
+        gs = gc = 1.0
+    X, Y = xc + u2, xs + u1
+    d = {}
+    for name in want:
+        if name == "u1":
+            d[name] = (None, 1.0)
+        elif name == "u2":
+            d[name] = (1.0, None)
+        elif name == "gamma":
+            d[name] = (-gc * cos_p / 2, gs * sin_pe / 2)
+        elif name == "eps":
+            d[name] = (None, gs * a1 * cos_pe)
+        elif name == "kappa":
+            if not kappa:
+                xs3, xc3 = xs * xs * xs, xc * xc * xc
+            d[name] = (xc3, xs3)
+        else:
+            raise ValueError(f"unknown readout parameter {name!r} "
+                             f"(known: {', '.join(PHASOR_PARAMETERS)})")
+    dz_phi = (-gc * a2 * sin_p, gs * a1 * cos_pe) if d_phi else None
+    return Phasor(phi, X, Y, xs, xc, sin_p, cos_p, dz_phi, d)
 
 
 def delta_theta(theta, p: ReadoutParams):

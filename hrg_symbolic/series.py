@@ -52,7 +52,8 @@ from fractions import Fraction
 
 __all__ = ["VARIABLES", "SKEW_VARIABLES", "KINDS", "HarmonicTable", "harmonic_table",
            "inverse_table", "compose_check", "amplitude_phase", "AmplitudePhase",
-           "param_ring", "forward_laurent", "laurent_to_table", "table_to_laurent"]
+           "param_ring", "forward_laurent", "laurent_to_table", "table_to_laurent",
+           "terms_to_sympy"]
 
 VARIABLES = ("gamma", "u1", "u2")
 SKEW_VARIABLES = ("gamma", "u1", "u2", "eps")
@@ -721,7 +722,14 @@ def _content(*parts):
     return Fraction(num, den) if num else Fraction(1)
 
 
-def _expr(terms, syms):
+def terms_to_sympy(terms, syms):
+    """Exact terms {exponent tuple: Fraction} as a SymPy polynomial in the symbols ``syms``.
+
+    >>> import sympy
+    >>> g, u = sympy.symbols("gamma u1")
+    >>> terms_to_sympy({(1, 0): Fraction(1, 4), (0, 2): Fraction(-1, 2)}, (g, u))
+    gamma/4 - u1**2/2
+    """
     import sympy
     out = sympy.Integer(0)
     for powers, c in terms.items():
@@ -752,7 +760,7 @@ def amplitude_phase(table: HarmonicTable, k: int) -> AmplitudePhase:
     S0 = {p: c for p, c in S.items() if sum(p) == d0}
     C0 = {p: c for p, c in C.items() if sum(p) == d0}
     syms = sympy.symbols(table.variables, real=True)
-    s_expr, c_expr = _expr(S0, syms), _expr(C0, syms)
+    s_expr, c_expr = terms_to_sympy(S0, syms), terms_to_sympy(C0, syms)
     amp = sympy.sqrt(sympy.factor(sympy.expand(s_expr ** 2 + c_expr ** 2)))
     g = _content(S0, C0)
     phase = sympy.atan2(sympy.expand(c_expr / sympy.Rational(g.numerator, g.denominator)),

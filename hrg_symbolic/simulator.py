@@ -46,7 +46,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from .effects import Effect, get_effect
-from .readout import ReadoutParams, require_finite, roots
+from .readout import SWITCH_MARGIN, ReadoutParams, pickoff_signals, require_finite, roots
 from .recording import FORMAT_VERSION, Recording, RecordingError, write_recording
 
 __all__ = ["InstrumentParams", "RunSpec", "simulate_run", "simulate_campaign",
@@ -211,7 +211,7 @@ def _oversample(effects, K, Omega_p, h):
 
 # --- tracker ------------------------------------------------------------------------
 
-def tracker_with_arctangent(As, Ac, arctangent, Pi=0.1, n0=None):
+def tracker_with_arctangent(As, Ac, arctangent, Pi=SWITCH_MARGIN, n0=None):
     """Section-3 tracker whose arctg is ``arctangent`` (arcctg y = pi/2 - arctangent(y)).
 
     The range numbers come from ``tracker.switching_tracker`` (the switching
@@ -312,11 +312,7 @@ def _motion(instr, run, effects, m):
 
 
 def _channels(theta, p: ReadoutParams, instr, effects, rng):
-    two = 2.0 * theta
-    xs = np.sin(two + p.eps)
-    xs *= p.A1
-    xc = np.cos(two, out=two)
-    xc *= p.A2
+    xs, xc = pickoff_signals(theta, p)
     for e in effects:
         if e.channel_signals is not None:
             xs, xc = e.channel_signals(xs, xc, instr.A_avg, e.values)
@@ -341,7 +337,7 @@ def _channels(theta, p: ReadoutParams, instr, effects, rng):
 
 
 def simulate_run(instr: InstrumentParams, run: RunSpec, effects=(), record_channels=False,
-                 dpsi_lsb=None, *, record_theta=False, oversample=None, Pi=0.1, n0=None):
+                 dpsi_lsb=None, *, record_theta=False, oversample=None, Pi=SWITCH_MARGIN, n0=None):
     """Simulate one run; return (Recording, truth).
 
     The Recording (``path=None``) holds the rows t_1..t_N: dpsi, omega and,
@@ -457,7 +453,7 @@ def _truth_document(instr, runs, effects, files, truths, dpsi_lsb, Pi):
 
 def simulate_campaign(instr: InstrumentParams, runs, effects=(), outdir=".", *,
                       record_channels=False, record_theta=False, dpsi_lsb=None,
-                      overwrite=False, Pi=0.1, progress=None, truth_extra=None):
+                      overwrite=False, Pi=SWITCH_MARGIN, progress=None, truth_extra=None):
     """Simulate several runs and write them as a campaign directory.
 
     One CSV per run (``run_file_name``; a repeated rate gets ``_2``, ...) and

@@ -34,7 +34,7 @@ import json
 from fractions import Fraction
 from math import comb
 
-from .series import HarmonicTable, _expr, amplitude_phase
+from .series import HarmonicTable, terms_to_sympy, amplitude_phase
 
 __all__ = ["FORMATS", "format_table", "in_amplitudes", "AmplitudeTable", "polynomial_text",
            "harmonic_label"]
@@ -152,10 +152,10 @@ class AmplitudeTable:
         import sympy
         syms = sympy.symbols(self.variables)
         A1, A2 = syms[0], syms[1]
-        from .series import _expr   # exact terms {powers: Fraction} -> SymPy, one place
+        from .series import terms_to_sympy   # exact terms {powers: Fraction} -> SymPy, one place
         out = sympy.Integer(0)
         for d, terms in sorted(self.coefficient(k, kind).items()):
-            out += _expr(terms, syms) / (A1 + A2) ** d
+            out += terms_to_sympy(terms, syms) / (A1 + A2) ** d
         return out
 
     def text(self, k, kind, style="md"):
@@ -267,7 +267,7 @@ def _amplitude_in_A(table, ap):
     dmax = max((d for v in parts.values() for d in v), default=0)
     total = syms[0] + syms[1]
     # numerators over the common positive denominator (A1 + A2)^dmax
-    num = {kind: sympy.expand(sum((_expr(t, syms) * total ** (dmax - d) for d, t in v.items()),
+    num = {kind: sympy.expand(sum((terms_to_sympy(t, syms) * total ** (dmax - d) for d, t in v.items()),
                                   sympy.Integer(0)))
            for kind, v in parts.items()}
     amp = sympy.sqrt(sympy.factor(sympy.expand(num["sin"] ** 2 + num["cos"] ** 2))) / total ** dmax

@@ -63,6 +63,8 @@ import math
 import mpmath
 import numpy as np
 
+from .readout import SWITCH_MARGIN
+
 __all__ = ["RangeLossError", "switching_tracker_scalar", "switching_tracker",
            "max_safe_step", "zone_half_width", "hysteresis_width"]
 
@@ -88,7 +90,7 @@ def _check_pi(Pi) -> float:
     return value
 
 
-def zone_half_width(Pi=0.1) -> float:
+def zone_half_width(Pi=SWITCH_MARGIN) -> float:
     """Half-width a = arctg(1 + Pi) of a range's validity zone around c_n, radians of 2 theta.
 
     >>> round(zone_half_width(0.1), 4)
@@ -97,7 +99,7 @@ def zone_half_width(Pi=0.1) -> float:
     return math.atan(1.0 + _check_pi(Pi))
 
 
-def hysteresis_width(Pi=0.1) -> float:
+def hysteresis_width(Pi=SWITCH_MARGIN) -> float:
     """Overlap 2 arctg(1 + Pi) - pi/2 of adjacent ranges, radians of 2 theta.
 
     >>> hysteresis_width(0.0)
@@ -106,7 +108,7 @@ def hysteresis_width(Pi=0.1) -> float:
     return 2.0 * zone_half_width(Pi) - math.pi / 2
 
 
-def max_safe_step(Pi=0.1) -> float:
+def max_safe_step(Pi=SWITCH_MARGIN) -> float:
     """Largest per-sample change of 2 theta_meas for which the tracker provably keeps its range.
 
     The unit is radians of the Lissajous angle ``2 theta_meas = arg(Ac + i As)``
@@ -188,7 +190,7 @@ def _switch(n: int, s, c, lim, inf, atan, half_pi):
     raise AssertionError("no range accepts the sample")  # pragma: no cover
 
 
-def switching_tracker_scalar(As, Ac, Pi=0.1, n0=None, *, return_ranges=False):
+def switching_tracker_scalar(As, Ac, Pi=SWITCH_MARGIN, n0=None, *, return_ranges=False):
     """Section-3 tracker on mpmath numbers at the current ``mpmath.mp.dps``; returns theta_meas.
 
     ``As``, ``Ac``: equal-length sequences (numbers, strings or mpf).  ``n0``:
@@ -281,7 +283,7 @@ def _chunk(s, c, state, lim, step, Pi, offset):
     return t, n, (float(beta[-1]), int(k[-1]), int(n[-1]))
 
 
-def switching_tracker(As, Ac, Pi=0.1, n0=None, *, return_ranges=False, block=1 << 16):
+def switching_tracker(As, Ac, Pi=SWITCH_MARGIN, n0=None, *, return_ranges=False, block=1 << 16):
     """Vectorised section-3 tracker for long float recordings; same answer as the scalar form.
 
     Returns theta_meas as a float array (and the int64 range numbers with

@@ -24,7 +24,8 @@ from hrg_symbolic.readout import ReadoutParams
 __all__ = ["G", "U1", "U2", "T", "THETA", "S2", "C2", "REFERENCE", "reference_params",
            "printed_matches", "printed_interval", "fmt_num", "fmt_expr", "identity_holds",
            "graded_parts", "FourierComparison", "compare_fourier", "format_terms",
-           "fourier_numeric", "DIRECTION", "params_along", "fourier_verdict"]
+           "fourier_numeric", "DIRECTION", "params_along", "fourier_verdict", "cached_table",
+           "rational_taylor"]
 
 # The article's small parameters (4.5)-(4.6) and the bookkeeping scale t.
 G, U1, U2 = sympy.symbols("gamma u1 u2")
@@ -122,7 +123,7 @@ def identity_holds(difference, symbols, points: int = 5, dps: int = 50, seed: in
 # ---------------------------------------------------------------------------
 # expansion in the bookkeeping t
 
-def _rational_taylor(num, den, order: int):
+def rational_taylor(num, den, order: int):
     """Taylor coefficients in T of num/den (polynomials in T), exactly: q_j = (n_j − Σ d_i q_{j−i})/d_0."""
     n = sympy.Poly(sympy.expand(num), T).all_coeffs()[::-1]
     d = sympy.Poly(sympy.expand(den), T).all_coeffs()[::-1]
@@ -154,13 +155,14 @@ def graded_parts(expr, order: int, variables=(G, U1, U2)):
     scaled = expr.subs({v: T * v for v in variables}, simultaneous=True)
     if scaled.is_rational_function(T, *variables):
         num, den = sympy.fraction(sympy.together(scaled))
-        return [sympy.expand(c) for c in _rational_taylor(num, den, order)]
+        return [sympy.expand(c) for c in rational_taylor(num, den, order)]
     ser = sympy.expand(sympy.series(scaled, T, 0, order + 1).removeO())
     return [sympy.expand(ser.coeff(T, j)) for j in range(order + 1)]
 
 
 @functools.lru_cache(maxsize=None)
-def _table(order: int):
+def cached_table(order: int):
+    """``series.harmonic_table(order)``, computed once per process."""
     from hrg_symbolic.series import harmonic_table
     return harmonic_table(order)
 
@@ -185,7 +187,7 @@ def compare_fourier(article: dict, ks=None, order: int = 3) -> FourierComparison
     ``ks``: harmonic numbers to compare (default: every k the table or the
     article has).  The article's coefficients are expanded in t exactly.
     """
-    tab = _table(order)
+    tab = cached_table(order)
     keys = set(article) | set(tab.harmonics())
     keys = sorted(key for key in keys if key[0] >= 1 and (ks is None or key[0] in ks))
     by_degree: dict[int, dict] = {}

@@ -51,9 +51,7 @@ ARTICLE_EQUATIONS = tuple(
 #: Order of sections in the report.
 SECTION_ORDER = ("abstract", "1", "2", "3", "4", "5", "6", "7")
 
-_MODULES = ("paper_check.section1", "paper_check.section2", "paper_check.section3",
-            "paper_check.section4", "paper_check.section5", "paper_check.section6",
-            "paper_check.conclusions")
+_MODULES = ("section1", "section2", "section3", "section4", "section5", "section6", "conclusions")
 
 
 @dataclass(frozen=True)
@@ -195,7 +193,7 @@ def claim(id: str, section: str, statement: str, kind: str = "equation", title: 
 
 def _load():
     for name in _MODULES:
-        importlib.import_module(name)
+        importlib.import_module(f".{name}", __package__)
 
 
 def registry() -> list[Claim]:

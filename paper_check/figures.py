@@ -38,8 +38,8 @@ def article_delta_theta(theta, p: ReadoutParams):
 
 def table_delta_theta(theta, p: ReadoutParams, order: int):
     """The exact harmonic table truncated at total degree ``order``, evaluated at p."""
-    from ._common import _table
-    tab = _table(order)
+    from ._common import cached_table
+    tab = cached_table(order)
     vals = {"gamma": float(p.gamma), "u1": float(p.u1), "u2": float(p.u2)}
     theta = np.asarray(theta, dtype=float)
     out = np.zeros_like(theta)

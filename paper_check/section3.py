@@ -15,6 +15,8 @@ import math
 import mpmath
 import numpy as np
 
+from hrg_symbolic.readout import SWITCH_MARGIN
+
 from ._common import fmt_num, printed_matches
 from .claims import Verdict, claim
 
@@ -123,7 +125,7 @@ def check_range_formula(lo, hi):
                          "direct evaluation")
 
 
-def _zone_check(parity: int, Pi=0.1):
+def _zone_check(parity: int, Pi=SWITCH_MARGIN):
     from hrg_symbolic.tracker import switching_tracker
     phi = np.concatenate([np.linspace(0, 9 * np.pi, 9001), np.linspace(9 * np.pi, -3 * np.pi, 12001)])
     s, c = np.sin(phi), np.cos(phi)

@@ -26,11 +26,11 @@ import mpmath
 import numpy as np
 import sympy
 
-from hrg_symbolic.readout import ReadoutParams, delta_theta, roots
+from hrg_symbolic.readout import SWITCH_MARGIN, ReadoutParams, delta_theta, roots
 
 from ._common import (G, U1, U2, S2, C2, fmt_expr, fmt_num,
                       format_terms, fourier_verdict, graded_parts, identity_holds,
-                      reference_params, _table)
+                      reference_params, cached_table)
 from .claims import Verdict, claim
 
 A1s, A2s, C1s, C2s = sympy.symbols("A1 A2 c1 c2", positive=True)
@@ -67,7 +67,7 @@ def _cross_terms(article, k=1):
 
 
 def _exact_k1_degrees(order=8):
-    tab = _table(order)
+    tab = cached_table(order)
     return sorted({sum(p) for kind in ("sin", "cos") for p in tab.coefficient(1, kind)})
 
 
@@ -435,7 +435,7 @@ _TG, _TD = sympy.symbols("T D_t")      # tg 2θ (or ctg 2θ), tg 2Δθ
 _X = sympy.Symbol("x")                # 2θ, for the addition formulas at 50 digits
 
 
-def _shift_bound(Pi=0.1):
+def _shift_bound(Pi=SWITCH_MARGIN):
     """max of |4 tg x/cos² x| = |4 T (1 + T²)| over |T| <= 1 + Pi (odd ranges; even alike)."""
     T_max = 1 + Pi
     return 4 * T_max * (1 + T_max ** 2)
@@ -469,8 +469,8 @@ def _shift_verdict(name, exact_in_T, steps, approx, bound_text, display, claimed
 
 
 def _rational_taylor_in(num, den, var, order):
-    from ._common import _rational_taylor, T as _T
-    return _rational_taylor(num.subs(var, _T), den.subs(var, _T), order)
+    from ._common import rational_taylor, T as _T
+    return rational_taylor(num.subs(var, _T), den.subs(var, _T), order)
 
 
 @claim("4.18", "4", "tg 2θ_изм = tg 2(θ + Δθ) = (tg 2θ + tg 2Δθ)/(1 − tg 2θ·tg 2Δθ) = "
@@ -536,7 +536,7 @@ def check_4_21(sin4, h1, amp):
 
 @functools.lru_cache(maxsize=4)
 def _route(order):
-    from derivations.route import derive
+    from hrg_symbolic.derivations.route import derive
     return derive(order)
 
 
@@ -631,7 +631,7 @@ def check_h2(sin4):
 @claim("4.22.rest", "4", "“+ …” in (4.22): the higher harmonics left out", kind="relation",
        title="which harmonics appear at second and third order")
 def check_rest():
-    tab = _table(3)
+    tab = cached_table(3)
     first = {}
     for k, kind in tab.harmonics():
         d = min(sum(p) for p in tab.coefficient(k, kind))

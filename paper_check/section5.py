@@ -30,7 +30,7 @@ from hrg_symbolic.differentiation import (estimate_frequency, fit_harmonics,
                                           predicted_phasors, simulate_constant_rate, sinc, transfer)
 from hrg_symbolic.readout import ReadoutParams
 
-from ._common import REFERENCE, fmt_num, identity_holds, reference_params, _table
+from ._common import REFERENCE, fmt_num, identity_holds, reference_params, cached_table
 from .claims import Verdict, claim, verdict_of
 
 PSI0 = 0.3
@@ -424,7 +424,7 @@ def check_ratio_gamma(factor):
 def higher_harmonic_ratios(kmax: int = 6):
     """Leading-order Ω_имk/Ω_п = 2k × amplitude of harmonic k of Δθ, from the exact table (SymPy)."""
     from hrg_symbolic.series import amplitude_phase
-    tab = _table(3)
+    tab = cached_table(3)
     return {k: sympy.simplify(2 * k * amplitude_phase(tab, k).amplitude) for k in range(1, kmax + 1)}
 
 

@@ -2,7 +2,7 @@
 
 Prints measured wall times and the targets of issue 3:
   * ``hrg table --order 12`` < 5 s and ``--order 20`` < 60 s, start-up included (subprocess);
-  * the article's route (derivations.route) to order 8 < 60 s;
+  * the article's route (hrg_symbolic.derivations.route) to order 8 < 60 s;
   * the ratio against the naive route at order 4: ``sympy.series`` of
     Delta theta = (atan(B) - phi)/2 in t, then per coefficient together/factor, ``fu``,
     and ``TR8`` until a pure Fourier sum -- run here, and its result checked
@@ -81,15 +81,15 @@ def main(argv=None):
                       "--format", "json"], 1)
     rows.append(("hrg table --order 20 --skew --format json", t, None))
 
-    from derivations.route import derive
+    from hrg_symbolic.derivations.route import derive
     from hrg_symbolic.series import harmonic_table
     t0 = time.perf_counter()
     r8 = derive(8)
     t_route8 = time.perf_counter() - t0
     assert all(r8.odd_equals_even) and all(r8.equals_closed_form)
     rows.append(("article's route to order 8, both ranges + comparison (in process)", t_route8, 60.0))
-    t, _ = _time_cmd([py, "-m", "derivations.route", "8"], args.repeat)
-    rows.append(("python -m derivations.route 8 (subprocess)", t, 60.0))
+    t, _ = _time_cmd([py, "-m", "hrg_symbolic.derivations.route", "8"], args.repeat)
+    rows.append(("python -m hrg_symbolic.derivations.route 8 (subprocess)", t, 60.0))
     t0 = time.perf_counter()
     derive(8, skew=True)
     rows.append(("article's route to order 8 with skew (in process)", time.perf_counter() - t0, None))
@@ -100,7 +100,7 @@ def main(argv=None):
     t0 = time.perf_counter()
     naive = naive_route(n)
     t_naive = time.perf_counter() - t0
-    from derivations.solve_ranges import solve_odd
+    from hrg_symbolic.derivations.solve_ranges import solve_odd
     from hrg_symbolic.series import _harmonic_table_cached
     t0 = time.perf_counter()
     ours = solve_odd(n).table

@@ -6,7 +6,7 @@ import sys
 import pytest
 
 from hrg_symbolic.cli import main
-from paper_check.claims import ARTICLE_EQUATIONS, VERDICT_KINDS
+from hrg_symbolic.paper_check.claims import ARTICLE_EQUATIONS, VERDICT_KINDS
 
 
 def test_table_lists_every_numbered_equation(capsys):

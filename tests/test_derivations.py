@@ -4,14 +4,14 @@ from fractions import Fraction
 import sympy as sp
 import pytest
 
-from derivations.article_forms import (article_4_20, article_4_21, article_4_22,
+from hrg_symbolic.derivations.article_forms import (article_4_20, article_4_21, article_4_22,
                                        article_steps_first_order, discrepancies)
-from derivations.b_expansion import (article_b_series, article_inv_b_series, b_cos2_parts,
+from hrg_symbolic.derivations.b_expansion import (article_b_series, article_inv_b_series, b_cos2_parts,
                                      b_series, inv_b_series)
-from derivations.normal_form import TrigFrac, route_ring
-from derivations.route import derive
-from derivations.solve_ranges import solve_even, solve_odd
-from derivations.tan_expansion import (cot_addition_coefficients, cot_derivative_polys,
+from hrg_symbolic.derivations.normal_form import TrigFrac, route_ring
+from hrg_symbolic.derivations.route import derive
+from hrg_symbolic.derivations.solve_ranges import solve_even, solve_odd
+from hrg_symbolic.derivations.tan_expansion import (cot_addition_coefficients, cot_derivative_polys,
                                        cot_shift_coefficients, tan_addition_coefficients,
                                        tan_derivative_polys, tan_shift_coefficients)
 from hrg_symbolic.series import harmonic_table

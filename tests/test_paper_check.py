@@ -6,9 +6,9 @@ from pathlib import Path
 import pytest
 import sympy
 
-from paper_check import report
-from paper_check._common import G, U1, U2, compare_fourier, graded_parts, printed_matches
-from paper_check.claims import (ARTICLE_EQUATIONS, VERDICT_KINDS, Verdict, get, registry,
+from hrg_symbolic.paper_check import report
+from hrg_symbolic.paper_check._common import G, U1, U2, compare_fourier, graded_parts, printed_matches
+from hrg_symbolic.paper_check.claims import (ARTICLE_EQUATIONS, VERDICT_KINDS, Verdict, get, registry,
                                 verdict_of)
 
 # the shared/ folder beside the repository (CI lays a copy there)
@@ -198,7 +198,7 @@ def test_the_audit_settles_the_listed_questions():
 def test_printed_rules_agree_with_the_tracker_on_a_random_walk():
     import numpy as np
     from hrg_symbolic.tracker import switching_tracker
-    from paper_check.section3 import rules_track
+    from hrg_symbolic.paper_check.section3 import rules_track
 
     rng = np.random.default_rng(3)
     phi = np.concatenate([[0.0], np.cumsum(rng.uniform(-0.6, 0.6, 400) + 0.05)])  # < bound 0.7378

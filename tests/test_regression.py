@@ -8,8 +8,8 @@ import json
 
 import pytest
 
-from derivations import regenerate as rg
-from derivations.route import derive
+from hrg_symbolic.derivations import regenerate as rg
+from hrg_symbolic.derivations.route import derive
 from hrg_symbolic import series
 from hrg_symbolic.series import HarmonicTable
 

@@ -6,7 +6,7 @@ import pytest
 
 import hrg_symbolic.series as series
 from hrg_symbolic.cli import UsageError, main
-from hrg_symbolic.cli_verify import verify
+from hrg_symbolic.verification import verify
 from hrg_symbolic.series import HarmonicTable
 
 
@@ -42,9 +42,9 @@ def test_a_wrong_table_is_caught(monkeypatch):
 
 
 def test_usage_errors():
-    with pytest.raises(UsageError, match="--dps"):
+    with pytest.raises(ValueError, match="dps"):
         verify(2, dps=5)
-    with pytest.raises(UsageError, match="--scales"):
+    with pytest.raises(ValueError, match="scales"):
         verify(2, dps=30, scales=2)
-    with pytest.raises(UsageError, match="--dps"):      # truncation errors below the precision floor
+    with pytest.raises(ValueError, match="dps"):      # truncation errors below the precision floor
         verify(12, dps=20, points=1, angles=8)
