@@ -14,7 +14,7 @@ gyroscope with differentiation"):
 * ``fit``, ``diagnose`` - the article's model fitted to recordings, and the mismatch finder;
 * ``stats`` - noise level, significance, information criteria, BLAS thread limit;
 * ``derivations``, ``paper_check`` - the article's route done exactly, and the audit
-  claim by claim (folders at the repository's top level, installed here).
+  claim by claim (folders at the repository's top level, installed here);
 * ``compensation``, ``ripple`` - the numeric compensation, and the ripple in harmonics of θ.
 
 Heavy modules (sympy, scipy) load on first use, so ``import hrg_symbolic`` is cheap.

@@ -19,7 +19,7 @@ as harmonics of θ, by linear least squares:
 
 Each harmonic amplitude comes with its noise floor: the root of the summed
 variances of its sine and cosine coefficients, for white angle noise of the
-level ``locate.noise_sigma`` finds from second differences (in the Ω domain
+level ``stats.noise_sigma`` finds from second differences (in the Ω domain
 that noise is differenced, and the floor says so exactly).  The ``total`` of
 harmonics k = 1..kmax is the root of the summed squared amplitudes; its floor
 is the total that noise alone gives on average.
@@ -39,7 +39,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .locate import noise_sigma
+from .stats import noise_sigma
 
 __all__ = ["RippleMeasure", "measure_ripple", "omega_factor", "DEFAULT_KMAX"]
 
