@@ -287,3 +287,26 @@ def test_rate_terms_recover_the_table_angle():
     convention = 4e-6 * 2e-8 * 60.0 ** 3 / 3
     assert err_full < convention + 1e-9, err_full
     assert err_readout > 1e-5, err_readout
+
+
+def test_dropped_samples_spanning_gap(campaigns, tmp_path):
+    """A gap whose next increment spans it: corrected psi at the remaining samples is the same
+    as in the complete recording (readout-only compensation: exact up to rounding)."""
+    from hrg_symbolic.recording import write_recording
+    _, _, held_dir = campaigns
+    full = load_recording(held_dir / "rate_p12dps.csv")
+    keep = np.ones(full.n, dtype=bool)
+    keep[5000:5003] = False                       # three samples dropped
+    dpsi = full.dpsi.copy()
+    dpsi[5003] = dpsi[5000:5004].sum()            # the next increment spans the gap
+    path = tmp_path / "gap.csv"
+    write_recording(path, {"t": full.t[keep], "dpsi": dpsi[keep], "As": full.As[keep],
+                           "Ac": full.Ac[keep]},
+                    {"table_rate": full.table_rate, "sample_period": full.sample_period,
+                     "K_nominal": full.K_nominal})
+    gapped = load_recording(path)
+    assert len(gapped.gaps) == 1 and gapped.gaps[0].kind == "spanning"
+    comp = Compensation.from_values(TRUE, K=0.3, residual=1e-9)
+    a = np.cumsum(comp.correct(full).recording.dpsi)[keep]
+    b = np.cumsum(comp.correct(gapped).recording.dpsi)
+    assert np.max(np.abs(a - b)) < 1e-12
