@@ -73,14 +73,24 @@ def run_case(name, spec, seed):
     fit_recs = [sim(r, FIT_DURATION, seed * 100 + i) for i, r in enumerate(FIT_RATES)]
     diag = diagnose(fit_recs)
     comp = Compensation.from_diagnosis(diag, residual=spec.get("residual", 1e-7))
+    # the same readout compensation without the rate terms: what the motion effects leave
+    readout_only = Compensation.from_values(comp.readout, comp.K, readout_cov=comp.readout_cov,
+                                            bias=comp.bias, residual=comp.residual)
     rows = []
     for i, (rate, dur) in enumerate(HELD):
-        c = comp.correct(sim(rate, dur, seed * 100 + 50 + i))
+        rec = sim(rate, dur, seed * 100 + 50 + i)
+        c = comp.correct(rec)
         b, a = c.before, c.after
-        rows.append({"via_psi": b.omega_via_psi_total / a.omega_via_psi_total,
-                     "direct": b.omega_total / a.omega_total,
-                     "after_over_floor": a.omega_via_psi_total / a.omega_via_psi_floor_total,
-                     "direct_after_over_floor": a.omega_total / a.omega_floor_total})
+        row = {"via_psi": b.omega_via_psi_total / a.omega_via_psi_total,
+               "direct": b.omega_total / a.omega_total,
+               "after_over_floor": a.omega_via_psi_total / a.omega_via_psi_floor_total,
+               "direct_after_over_floor": a.omega_total / a.omega_floor_total,
+               "slope": (abs(b.omega_slope), abs(a.omega_slope))}
+        if comp.motion:
+            ro = readout_only.correct(rec).after
+            row["readout_only_over_floor"] = ro.omega_via_psi_total / ro.omega_via_psi_floor_total
+            row["readout_only_slope"] = abs(ro.omega_slope)
+        rows.append(row)
     # achieved (true, noise-free) residual vs predicted
     images = _gauge_images(instr.gamma, instr.u1, instr.u2)
     fitted = np.array([comp.readout[n] for n in ("gamma", "u1", "u2")])
@@ -140,10 +150,14 @@ def main():
     ap.add_argument("--examples", default=None, help="folder of example campaigns "
                     "(default: ../shared/recordings or /work/shared/recordings)")
     ap.add_argument("--skip-sim", action="store_true")
+    ap.add_argument("--only", default=None, help="run only the scenarios whose name contains this")
+    ap.add_argument("--skip-examples", action="store_true")
     args = ap.parse_args()
     t0 = time.perf_counter()
     if not args.skip_sim:
         for name, spec in SCENARIOS.items():
+            if args.only and args.only not in name:
+                continue
             print(f"\n== {name} ==")
             results = [run_case(name, spec, 1000 + s) for s in range(args.seeds)]
             vp = [r["via_psi"] for res in results for r in res["rows"]]
@@ -156,6 +170,16 @@ def main():
             print(f"  Omega ripple drop, Omega column:  min {min(dr):10.0f}  median {np.median(dr):10.0f}")
             print(f"  after / noise floor, via psi:     median {np.median(fl):.2f} (max {max(fl):.2f}); "
                   f"Omega column: median {np.median(dfl):.2f} (max {max(dfl):.2f})")
+            sl = np.array([r["slope"] for res in results for r in res["rows"]])
+            print(f"  |Omega slope| over a run [rad/s^2], median: before {np.median(sl[:, 0]):.2e}, "
+                  f"after {np.median(sl[:, 1]):.2e}")
+            ro = [r["readout_only_over_floor"] for res in results for r in res["rows"]
+                  if "readout_only_over_floor" in r]
+            if ro:
+                ros = [r["readout_only_slope"] for res in results for r in res["rows"]
+                       if "readout_only_slope" in r]
+                print(f"  without the rate terms (readout series only): after / floor median "
+                      f"{np.median(ro):.1f} (min {min(ro):.1f}), |Omega slope| median {np.median(ros):.2e}")
             ratios = [r["achieved"] / r["predicted"] for r in results]
             print("  readout residual (true, noise-free) vs predicted, per seed: "
                   + ", ".join(f"{r['achieved']:.2e}/{r['predicted']:.2e} (90%: {r['lo90']:.1e}..{r['hi90']:.1e})"
@@ -177,7 +201,7 @@ def main():
             if os.path.isdir(cand):
                 root = cand
                 break
-    if root:
+    if root and not args.skip_examples:
         examples(root)
     print(f"\ntotal {time.perf_counter() - t0:.0f} s (2 shared cores: an upper bound)")
 
