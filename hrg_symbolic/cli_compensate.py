@@ -8,6 +8,7 @@ the residual ripple the parameters' standard errors predict.
 """
 from __future__ import annotations
 
+import importlib.util
 import math
 import os
 
@@ -27,6 +28,10 @@ def add_arguments(p):
     p.add_argument("--residual", default="1e-7", metavar="RAD",
                    help="truncation error allowed to the inverse series [rad] (default 1e-7)")
     p.add_argument("--force", action="store_true", help="overwrite FILE if it exists")
+    p.add_argument("--certified", action="store_true",
+                   help="choose the order by a certified bound of the truncation over the box "
+                        "fitted value +/- 5 standard errors (hrg_symbolic.certify) instead of "
+                        "the estimate from the exact tables")
     p.add_argument("--fit-only", action="store_true",
                    help="fit the article's model only (no search for left-out physics)")
     p.add_argument("--effect", action="append", default=[], metavar="NAME",
@@ -87,7 +92,7 @@ def _write_aside(path, text, force=False):
 
 
 def run(args) -> int:
-    from .compensation import Compensation
+    from .compensation import Compensation, certified_order_chooser, table_order_chooser
     from .fit import fit_campaign
     from .fit_effects import get_fit_effect
     from .recording import load_campaign
@@ -101,17 +106,22 @@ def run(args) -> int:
     inputs = [str(r.path) for r in recordings]
     check_output_path(args.out, inputs, args.force)
     use_channels = not args.no_channels
+    chooser = certified_order_chooser if args.certified else table_order_chooser
+    if args.certified and importlib.util.find_spec("hrg_symbolic.certify") is None:
+        raise UsageError("--certified: hrg_symbolic.certify is not part of this installation")
     source = {"files": [r.name for r in recordings]}
     if args.fit_only or args.effect:
         fit = fit_campaign(recordings, effects=tuple(args.effect), use_channels=use_channels)
-        comp = Compensation.from_fit(fit, residual=residual, source=source)
+        comp = Compensation.from_fit(fit, residual=residual, source=source,
+                                    order_chooser=chooser)
         verdict = None
     else:
         from .diagnose import diagnose
         n = sum(len(r.t) for r in recordings)
         diag = diagnose(recordings, progress=not args.quiet and n > 200_000,
                         use_channels=use_channels)
-        comp = Compensation.from_diagnosis(diag, residual=residual, source=source)
+        comp = Compensation.from_diagnosis(diag, residual=residual, source=source,
+                                         order_chooser=chooser)
         verdict = diag.verdict
     text = {"json": comp.to_json, "c": comp.to_c_header, "csv": comp.to_csv}[args.format]()
     write_output(args.out, text, args.force)

@@ -60,7 +60,8 @@ from .readout import ReadoutParams, theta_from_meas
 from .ripple import DEFAULT_KMAX, RippleMeasure, measure_ripple, omega_factor
 from .series import SKEW_VARIABLES, VARIABLES, HarmonicTable, inverse_table
 
-__all__ = ["SCHEMA_VERSION", "UNITS", "OrderChoice", "table_order_chooser", "Compensation",
+__all__ = ["SCHEMA_VERSION", "UNITS", "OrderChoice", "table_order_chooser",
+           "certified_order_chooser", "Compensation",
            "CorrectedRun", "load_compensation", "residual_harmonics", "MOTION_EFFECTS",
            "NOT_COMPENSATED"]
 
@@ -134,6 +135,28 @@ def table_order_chooser(values, halfwidths, residual, skew, max_order=MAX_ORDER)
                                        "box plus the degree N+2 part as a geometric tail")
     raise ValueError(f"--residual: {residual:g} rad is not reached by the inverse series up to "
                      f"order {max_order} for these parameters")
+
+
+def certified_order_chooser(values, halfwidths, residual, skew) -> OrderChoice:
+    """The order from a certified bound: ``certify.choose_order`` over the box value ± halfwidth.
+
+    The same signature as ``table_order_chooser``; needs ``hrg_symbolic.certify`` (rigorous
+    interval bounds of the order-N inverse truncation over a parameter box).
+    """
+    try:
+        from .certify import Box, choose_order
+    except ImportError:
+        raise ValueError("--certified: hrg_symbolic.certify is not part of this installation") from None
+    from fractions import Fraction
+    names = SKEW_VARIABLES if skew else VARIABLES
+    ranges = {}
+    for n in names:
+        v, h = Fraction(float(values.get(n, 0.0))), Fraction(abs(float(halfwidths.get(n, 0.0) or 0.0)))
+        ranges[n] = (v - h, v + h)
+    order, cert = choose_order(Box.from_ranges(ranges, skew), residual, inverse=True)
+    return OrderChoice(int(order), float(cert.bound_float),
+                       "certified bound of the inverse truncation over the parameter box "
+                       "(hrg_symbolic.certify)")
 
 
 # --- the compensation ------------------------------------------------------------------

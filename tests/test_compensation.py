@@ -310,3 +310,16 @@ def test_dropped_samples_spanning_gap(campaigns, tmp_path):
     a = np.cumsum(comp.correct(full).recording.dpsi)[keep]
     b = np.cumsum(comp.correct(gapped).recording.dpsi)
     assert np.max(np.abs(a - b)) < 1e-12
+
+
+def test_certified_order_chooser_plugs_in():
+    pytest.importorskip("hrg_symbolic.certify", reason="hrg_symbolic.certify not merged yet")
+    from hrg_symbolic.compensation import certified_order_chooser
+    cov = {n: {n: 1e-14} for n in TRUE}
+    comp = Compensation.from_values(TRUE, K=0.3, residual=1e-8, readout_cov=cov,
+                                    order_chooser=certified_order_chooser)
+    assert "certified" in comp.order_method and comp.truncation_bound < 1e-8
+    th = np.linspace(0, 3.2, 999)
+    assert np.max(np.abs(comp.theta(readout_meas(th, ReadoutState(**TRUE))) - th)) < 1e-8
+    # a certified bound holds over the box, so it is never below the estimate's observation
+    assert comp.truncation_bound >= comp.truncation_observed
