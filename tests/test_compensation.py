@@ -169,6 +169,24 @@ def test_compensate_json_roundtrip_and_formats(campaigns, comp_json, tmp_path):
     assert main(["compensate", str(fit_dir), "--out", str(csv_out), "--fit-only",
                  "--format", "csv"]) == 0
     assert csv_out.read_text().startswith("section,name,value,stderr,unit")
+    # the C header from the command line is the one the JSON describes
+    h_out = tmp_path / "c.h"
+    assert main(["compensate", str(fit_dir), "--out", str(h_out), "--fit-only",
+                 "--format", "c"]) == 0
+    assert h_out.read_text() == comp.to_c_header()
+
+
+def test_compensate_with_a_named_effect(campaigns, tmp_path):
+    """--effect fits the effect; on an instrument without damping its b is zero within errors
+    and the rate term is carried with its standard errors."""
+    _, fit_dir, _ = campaigns
+    out = tmp_path / "d.json"
+    assert main(["compensate", str(fit_dir), "--out", str(out),
+                 "--effect", "damping_anisotropy"]) == 0
+    comp = load_compensation(out)
+    block = comp.motion["damping_anisotropy"]
+    assert block["params"]["b"] < 5 * block["stderr"]["b"]
+    assert comp.predicted["damping_rate_ripple"] > 0
 
 
 def test_apply_roundtrip(campaigns, comp_json, tmp_path, capsys):
