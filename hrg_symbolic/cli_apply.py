@@ -90,9 +90,10 @@ def _table(comp, results, targets):
              + f"; K = {comp.K:.10g}",
              "ripple = root of the summed squared amplitudes of harmonics 2theta..; floor = what "
              "white noise alone gives",
+             "expected = predicted (+) floor in quadrature: what the after-value should read",
              f"{'file':<22s} {'rate[deg/s]':>11s} | {'psi before':>10s} {'after':>9s} {'floor':>9s} "
-             f"{'predicted':>9s} [rad] | {'Omega before':>12s} {'after':>9s} {'floor':>9s} "
-             f"{'via psi after':>13s} {'ratio':>7s} [rad/s]"]
+             f"{'predicted':>9s} {'after/expected':>14s} [rad] | {'Omega before':>12s} {'after':>9s} "
+             f"{'floor':>9s} {'via psi after':>13s} {'ratio':>7s} [rad/s]"]
     for r in results:
         b, a = r.before, r.after
         if a is None:
@@ -100,9 +101,11 @@ def _table(comp, results, targets):
                          f"corrected; ripple not measured: {r.note}")
             continue
         ratio = b.omega_via_psi_total / a.omega_via_psi_total if a.omega_via_psi_total else math.inf
+        expected = math.hypot(r.predicted_total, a.psi_floor_total)
         lines.append(f"{r.source.name:<22s} {math.degrees(r.source.table_rate):11.3f} | "
                      f"{b.psi_total:10.3e} {a.psi_total:9.3e} {a.psi_floor_total:9.3e} "
-                     f"{r.predicted_total:9.3e}       | {b.omega_total:12.3e} {a.omega_total:9.3e} "
+                     f"{r.predicted_total:9.3e} {a.psi_total / expected:14.2f}       | "
+                     f"{b.omega_total:12.3e} {a.omega_total:9.3e} "
                      f"{a.omega_floor_total:9.3e} {a.omega_via_psi_total:13.3e} {ratio:7.0f}")
         if not r.absolute:
             lines.append(f"  (no absolute angle: offset of theta_meas estimated, "

@@ -44,6 +44,7 @@ from .stats import noise_sigma
 __all__ = ["RippleMeasure", "measure_ripple", "omega_factor", "DEFAULT_KMAX"]
 
 DEFAULT_KMAX = 6   # harmonics 2θ … 12θ
+MIN_COVERAGE = 0.9 * math.pi   # wave angle a run must cover: about one period of 2θ
 
 
 @dataclass
@@ -156,9 +157,10 @@ def measure_ripple(t, psi, sample_period, theta, kmax: int = DEFAULT_KMAX,
     T_c = float(sample_period)
     v, th0 = np.polyfit(t, theta, 1)
     covered = abs(v) * (t[-1] - t[0])
-    if covered < math.pi:
-        raise ValueError(f"the run covers {covered:.3g} rad of wave angle, less than one period "
-                         "(pi) of the readout error: its harmonics cannot be told from the line")
+    if covered < MIN_COVERAGE:
+        raise ValueError(f"the run covers {covered:.3g} rad of wave angle, less than about one "
+                         "period (pi) of the readout error: its harmonics cannot be told from the "
+                         "line")
     th_line = th0 + v * t
     tc = t - t[0]
     X = np.column_stack([np.ones(n), tc, _harmonics(th_line, kmax)])
