@@ -94,14 +94,15 @@ def _write_aside(path, text, force=False):
 def run(args) -> int:
     from .compensation import Compensation, certified_order_chooser, table_order_chooser
     from .fit import fit_campaign
-    from .fit_effects import get_fit_effect
+    from .effects import EFFECTS
     from .recording import load_campaign
 
     residual = _residual(args.residual)
     if args.fit_only and args.effect:
         raise UsageError("--fit-only and --effect: give one or the other")
     for name in args.effect:
-        get_fit_effect(name)          # unknown names: one line, exit 2
+        if name not in EFFECTS:
+            raise UsageError(f"--effect: unknown effect {name!r}; known: {', '.join(EFFECTS)}")
     recordings = load_campaign(args.paths)
     inputs = [str(r.path) for r in recordings]
     check_output_path(args.out, inputs, args.force)
