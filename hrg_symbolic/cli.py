@@ -71,7 +71,7 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    # run the imported module's main, so that UsageError raised by the sub-command modules
-    # (which import hrg_symbolic.cli, not __main__) is the class main() catches
-    from hrg_symbolic.cli import main as _package_main
-    sys.exit(_package_main())
+    # run the imported module's main: sub-commands raise hrg_symbolic.cli.UsageError,
+    # which is not this __main__ module's class of the same name
+    from hrg_symbolic.cli import main as _main
+    sys.exit(_main())
