@@ -52,15 +52,24 @@ def _residual(text):
 
 
 def check_output_path(path, inputs, force):
+    """Refuse, before any work, an output that is an input, a directory, a link or (without
+    ``--force``) an existing file; by ``safe_io.check_target`` when that guard is installed."""
     real = os.path.realpath(path)
     if any(os.path.realpath(i) == real for i in inputs):
-        raise UsageError(f"--out {path}: is one of the input recordings; refusing to write over it")
+        raise UsageError(f"--out {path}: is one of the inputs; refusing to write over it")
+    try:
+        from .safe_io import check_target
+    except ImportError:
+        check_target = None
+    if check_target is not None:
+        check_target(path, force)
+        return
     if os.path.isdir(path):
         raise UsageError(f"--out {path}: is a directory")
-    if os.path.lexists(path) and not force:
-        raise UsageError(f"--out {path}: exists; not overwritten (use --force)")
     if os.path.islink(path):
         raise UsageError(f"--out {path}: is a symbolic link; refusing to write through it")
+    if os.path.lexists(path) and not force:
+        raise UsageError(f"--out {path}: exists; not overwritten (use --force)")
 
 
 def write_output(path, text, force):
