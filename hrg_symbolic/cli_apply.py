@@ -43,18 +43,15 @@ def run(args) -> int:
         raise UsageError(f"--out {out}: exists and is not a directory")
     if os.path.realpath(out) in inputs:
         raise UsageError(f"--out {out}: is an input; refusing to write into it")
+    from .cli_compensate import check_output_path
     targets = []
     for rec in recordings:
         path = os.path.join(out, rec.name)
-        real = os.path.realpath(path)
-        if real in inputs:
-            raise UsageError(f"{path}: is the input {rec.path}; refusing to write over it "
-                             "(choose another --out)")
-        if os.path.islink(path):
-            raise UsageError(f"{path}: is a symbolic link; refusing to write through it")
-        if os.path.exists(path) and not args.force:
-            raise UsageError(f"{path}: exists; not overwritten (use --force)")
+        if os.path.isdir(out):          # (a new DIR has nothing in it to check)
+            check_output_path(path, inputs, args.force)
         targets.append(path)
+    if args.json:
+        check_output_path(args.json, list(inputs), args.force)
     if len(set(targets)) != len(targets):
         raise UsageError("recordings of the same file name would be written to one output; "
                          "correct them into separate --out directories")
@@ -68,8 +65,7 @@ def run(args) -> int:
         doc = {"compensation": os.path.basename(args.comp),
                "runs": [_run_doc(r, p) for r, p in zip(results, targets)]}
         text = json.dumps(doc, indent=1, allow_nan=False) + "\n"
-        from .cli_compensate import check_output_path, write_output
-        check_output_path(args.json, list(inputs), args.force)
+        from .cli_compensate import write_output
         write_output(args.json, text, args.force)
     return 0
 
