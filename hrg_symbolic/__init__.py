@@ -15,7 +15,7 @@ gyroscope with differentiation"):
 * ``stats`` - noise level, significance, information criteria, BLAS thread limit;
 * ``derivations``, ``paper_check`` - the article's route done exactly, and the audit
   claim by claim (folders at the repository's top level, installed here);
-* ``compensation``, ``ripple`` - the numeric compensation, and the ripple in harmonics of θ.
+* ``compensation``, ``harmonic_ripple`` - the numeric compensation, and the ripple in harmonics of θ.
 
 Heavy modules (sympy, scipy) load on first use, so ``import hrg_symbolic`` is cheap.
 """
@@ -54,7 +54,7 @@ _LAZY = {
     # not "diagnose": that name is the submodule hrg_symbolic.diagnose
     "Diagnosis": "diagnose", "diagnose_recordings": ("diagnose", "diagnose"),
     "Compensation": "compensation", "load_compensation": "compensation",
-    "measure_ripple": "ripple",
+    "measure_ripple": "harmonic_ripple",
 }
 
 __all__ = ["ReadoutParams", "OutsideDomainError", "channels", "delta_theta",

@@ -57,7 +57,7 @@ import numpy as np
 
 from .fit_model import ReadoutState, readout_meas
 from .readout import ReadoutParams, theta_from_meas
-from .ripple import DEFAULT_KMAX, RippleMeasure, measure_ripple, omega_factor
+from .harmonic_ripple import DEFAULT_KMAX, RippleMeasure, measure_ripple, omega_factor
 from .series import SKEW_VARIABLES, VARIABLES, HarmonicTable, inverse_table
 
 __all__ = ["SCHEMA_VERSION", "UNITS", "OrderChoice", "table_order_chooser",

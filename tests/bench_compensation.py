@@ -4,7 +4,7 @@ independent example campaigns.  Run by hand: ``python tests/bench_compensation.p
 For each scenario and seed: a fitting campaign (4 rates, 90 s) is diagnosed and compensated
 (``Compensation.from_diagnosis``); held-out runs of the same instrument at other rates and
 durations (other seeds, other start angles) are corrected and their ripple measured
-(``ripple.measure_ripple``: harmonics 2theta..12theta).  Printed per scenario:
+(``harmonic_ripple.measure_ripple``: harmonics 2theta..12theta).  Printed per scenario:
 
 * the drop of the angle-dependent ripple of Omega on the held-out runs, measured via psi
   (efficient) and directly on the Omega column, and how the after-value compares with its

@@ -15,7 +15,7 @@ from hrg_symbolic.compensation import (Compensation, OrderChoice, load_compensat
                                        residual_harmonics, table_order_chooser)
 from hrg_symbolic.fit_model import ReadoutState, readout_meas
 from hrg_symbolic.recording import load_campaign, load_recording
-from hrg_symbolic.ripple import measure_ripple
+from hrg_symbolic.harmonic_ripple import measure_ripple
 from hrg_symbolic.simulator import InstrumentParams, RunSpec, simulate_campaign
 
 TRUE = {"gamma": 0.012, "u1": 0.006, "u2": -0.005}
