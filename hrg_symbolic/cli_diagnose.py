@@ -30,15 +30,19 @@ def run(args) -> int:
     inputs = [str(r.path) for r in recordings]
     if args.json and args.json != "-":
         _refuse_input(args.json, inputs)
+    from .cli_fit import K_from_ripple_or_note
+    ripple, ripple_line = K_from_ripple_or_note(recordings)
     n = sum(len(r.t) for r in recordings)
     result = diagnose(recordings, progress=not args.quiet and n > 200_000,
                       use_channels=not args.no_channels)
     doc = result.to_dict()
     doc["warnings"] = [w for rec in recordings for w in getattr(rec, "warnings", [])]
+    doc["K_from_ripple"] = ripple
     if args.json == "-":
         print(json.dumps(doc, indent=2))
     else:
         print(result.summary())
+        print(ripple_line)
         if args.json:
             with open(args.json, "w", encoding="utf-8") as f:
                 json.dump(doc, f, indent=2)

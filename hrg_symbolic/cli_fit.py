@@ -17,6 +17,7 @@ def run(args) -> int:
     from .recording import load_campaign
 
     recordings = load_campaign(args.paths)
+    ripple, ripple_line = K_from_ripple_or_note(recordings)
     result = fit_campaign(recordings, use_channels=not args.no_channels)
     if args.json:
         d = result.to_dict()
@@ -26,10 +27,29 @@ def run(args) -> int:
                       "rate_stderr": result.stderr(f"rate[{j}]")}
                      for j, r in enumerate(result.runs)]
         d["warnings"] = [w for rec in recordings for w in getattr(rec, "warnings", [])]
+        d["K_from_ripple"] = ripple
         print(json.dumps(d, indent=2))
     else:
         for rec in recordings:
             for w in getattr(rec, "warnings", []):
                 print(f"warning: {w}")
         print(result.report())
+        print(ripple_line)
     return 0
+
+
+def K_from_ripple_or_note(recordings):
+    """(the JSON ``K_from_ripple`` {"value", "stderr", "method", ...}, one line of text).  Without K_nominal a failure is an error (the fit needs the
+    divisor); with it, the failure is reported in ``method`` and the fit goes on."""
+    from .ripple import K_from_ripple
+
+    noms = {r.K_nominal for r in recordings}
+    K_nominal = noms.pop() if len(noms) == 1 else None
+    try:
+        est = K_from_ripple(recordings)
+    except ValueError as exc:
+        if None in {r.K_nominal for r in recordings}:
+            raise
+        return ({"value": None, "stderr": None, "method": f"not estimable: {exc}"},
+                f"K from the ripple frequency: not estimable ({exc})")
+    return est.to_dict(K_nominal), est.comparison(K_nominal)

@@ -56,9 +56,12 @@ def runs_from_recordings(recordings, use_channels=True):
     column, or the raw channels As, Ac - the angle is absolute (with raw channels
     the psi_meas-based angle is aligned to unwrap(atan2(As, Ac))/2 segment by
     segment, so the instrument's own tracker output is kept).  ``use_channels=False``
-    ignores both, as if only dpsi/omega had been recorded.
+    ignores both, as if only dpsi/omega had been recorded.  A recording without K_nominal
+    (and without a theta column) uses the divisor K_s found from the ripple frequency
+    (``ripple.K_from_ripple``, the article's section-6 method).
     """
     runs = []
+    divisor = None
     for rec in recordings:
         t = np.asarray(rec.t, dtype=float)
         segments = list(getattr(rec, "segments", None) or [slice(0, len(t))])
@@ -71,8 +74,10 @@ def runs_from_recordings(recordings, use_channels=True):
             segments = [slice(0, len(t))]      # an absolute angle has no breaks
         else:
             if K_nom is None:
-                raise ValueError(f"{rec.path}: K_nominal is missing; the wave angle cannot be "
-                                 "reconstructed from dpsi (add '# K_nominal: value')")
+                if divisor is None:
+                    from .ripple import K_from_ripple
+                    divisor = K_from_ripple(recordings).divisor
+                K_nom = divisor
             theta_obs = -K_nom * np.asarray(rec.psi_meas, dtype=float)
             absolute = As is not None and Ac is not None
             if absolute:
