@@ -36,7 +36,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import least_squares
+from scipy.optimize import least_squares, minimize_scalar
 from threadpoolctl import threadpool_limits
 
 __all__ = ["RunRipple", "KFromRipple", "run_ripple", "K_from_ripple", "DEFAULT_K_RANGE",
@@ -154,15 +154,24 @@ def _base_frequency(tc, y, table_rate, K_range, kmax, max_points=4000):
     lo, hi = (2 * k * abs(table_rate) for k in K_range)
     grid = np.arange(lo, hi + res / 4, res / 4)
     rss = np.array([_rss_at(tc_d, y_d, w, kmax) for w in grid])
-    i = int(np.argmin(rss))
-    sigma2 = rss[i] / max(len(y_d) - 2 * kmax - 3, 1)
-    if _rss_at(tc_d, y_d, grid[i], 0) - rss[i] < 100 * sigma2 * (2 * kmax):
+    # the lowest few local minima (ends included), each refined off the grid: a strong line's
+    # residual rises steeply within a fraction of a grid step
+    padded = np.r_[np.inf, rss, np.inf]
+    minima = np.nonzero((rss <= padded[:-2]) & (rss <= padded[2:]))[0]
+    minima = minima[np.argsort(rss[minima])][:4]
+    cands = []
+    for m in minima:
+        r = minimize_scalar(lambda w: _rss_at(tc_d, y_d, w, kmax), method="bounded",
+                            bounds=(grid[m] - res / 4, grid[m] + res / 4),
+                            options={"xatol": 1e-4 * res})
+        cands.append((float(r.x), float(r.fun)))
+    w_best, rss_best = min(cands, key=lambda c: c[1])
+    sigma2 = rss_best / max(len(y_d) - 2 * kmax - 3, 1)
+    if _rss_at(tc_d, y_d, w_best, 0) - rss_best < 100 * sigma2 * (2 * kmax):
         raise ValueError("no ripple line above the noise: K cannot be read from the ripple "
                          "frequency (record longer, or give K_nominal)")
-    interior = np.r_[False, (rss[1:-1] <= rss[:-2]) & (rss[1:-1] <= rss[2:]), False]
-    near = interior & (rss < rss[i] + 25 * sigma2) & (np.abs(grid - grid[i]) > 2 * res)
-    j = int(np.nonzero(near)[0].max()) if near.any() and grid[near].max() > grid[i] else i
-    w = float(grid[j])
+    near = [w for w, r in cands if r < rss_best + 25 * sigma2 and abs(w - w_best) > 2 * res]
+    w = max([w_best] + near)
     X = _jacobian(np.concatenate([np.zeros(2 * kmax + 2), [w]]), tc_d, kmax)[:, :-1]
     coef = np.linalg.solve(X.T @ X, X.T @ y_d)
     amps = np.hypot(coef[2::2], coef[3::2])
