@@ -14,6 +14,7 @@ import functools
 import math
 from dataclasses import dataclass
 from decimal import Decimal
+from fractions import Fraction
 
 import mpmath
 import numpy as np
@@ -22,7 +23,7 @@ import sympy
 from hrg_symbolic.readout import ReadoutParams
 
 __all__ = ["G", "U1", "U2", "T", "THETA", "S2", "C2", "REFERENCE", "reference_params",
-           "printed_matches", "printed_interval", "fmt_num", "fmt_expr", "identity_holds",
+           "printed_matches", "printed_interval", "printed_bounds", "fmt_num", "fmt_expr", "identity_holds",
            "graded_parts", "FourierComparison", "compare_fourier", "format_terms",
            "fourier_numeric", "DIRECTION", "params_along", "fourier_verdict"]
 
@@ -56,11 +57,22 @@ def params_along(t: float, direction=DIRECTION) -> ReadoutParams:
 # ---------------------------------------------------------------------------
 # printed numbers
 
-def printed_interval(printed: str):
-    """The interval of values that round to ``printed`` (half a unit of its last digit)."""
+def printed_bounds(printed: str):
+    """The exact interval (Fractions) of values that round to ``printed``: ± half a unit of
+    its last digit ("1.09" → [1.085, 1.095]).
+
+    >>> printed_bounds("1.09")
+    (Fraction(217, 200), Fraction(219, 200))
+    """
     d = Decimal(printed.replace(",", "."))
     half = Decimal(1).scaleb(d.as_tuple().exponent) / 2
-    return float(d - half), float(d + half)
+    return Fraction(d - half), Fraction(d + half)
+
+
+def printed_interval(printed: str):
+    """The interval of values that round to ``printed`` (half a unit of its last digit)."""
+    lo, hi = printed_bounds(printed)
+    return float(lo), float(hi)
 
 
 def printed_matches(value: float, printed: str) -> bool:
