@@ -52,8 +52,8 @@ ARTICLE_EQUATIONS = tuple(
 SECTION_ORDER = ("abstract", "1", "2", "3", "4", "5", "6", "7")
 
 _MODULES = ("paper_check.section1", "paper_check.section2", "paper_check.section3",
-            "paper_check.section4", "paper_check.section5", "paper_check.section6",
-            "paper_check.conclusions")
+            "paper_check.section4", "paper_check.validity", "paper_check.section5",
+            "paper_check.section6", "paper_check.evidence", "paper_check.conclusions")
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,8 @@ and Omega = delta_psi/T_c.  Expanded in T_c (sympy, generic psi(t)):
 
     delta_psi = T_c psi' - T_c^2/2 psi'' + ...,   delta_psi/T_c = psi' - T_c/2 psi'' + ...
 
-so (2.4)-(2.5) are correct to order 1 in T_c.  On a harmonic of angular
+so (2.4)-(2.5) and Ω ≈ δψ/T_c are one approximation: relative error −T_cΩ′/(2Ω), i.e.
+−ikωT_c/2 on a line kω, correct to order 0 in the dimensionless ωT_c.  On a harmonic of angular
 frequency w the exact effect is the factor sinc(w T_c/2) on the amplitude and a
 lag w T_c/2 (a delay of T_c/2), see ``hrg_symbolic.differentiation``.
 
@@ -67,6 +68,34 @@ def tc_expansion(which: str, approx: str = "1"):
     return None, "0"
 
 
+def relative_error(which: str, approx: str = "1"):
+    """(order p in ωT_c to which the approximation holds, first neglected relative term,
+    the same on a line kω) — orders counted in the dimensionless ωT_c.
+
+    The difference exact − approximation is divided by the leading term (T_c·Ω for the
+    increment, Ω for the rate), so δψ ≈ T_cΩ and Ω ≈ δψ/T_c, which are one approximation,
+    get one order: the relative error is −T_cΩ′/(2Ω), i.e. ∓ikωT_c/2 on a line e^{ikωt}.
+
+    >>> relative_error("increment")[:2], relative_error("rate")[:2]
+    ((0, '-T_c·Ω′/(2·Ω)'), (0, 'T_c·Ω′/(2·Ω)'))
+    """
+    order, _ = tc_expansion(which, approx)
+    if order is None:
+        return None, "0", "0"
+    a = sympy.sympify(approx, rational=True)
+    incr = _psi_at(0) - _psi_at(-_h)
+    diff = incr - a * _h * _OMEGA[0] if which == "increment" else _OMEGA[0] - a * incr / _h
+    lead = _h * _OMEGA[0] if which == "increment" else _OMEGA[0]
+    j = order + 1
+    rel = sympy.expand(diff).coeff(_h, j) * _h ** j / lead
+    k, w, x = sympy.symbols("k omega x", positive=True)
+    line = sympy.simplify(rel.subs({_OMEGA[n]: (sympy.I * k * w) ** n * _OMEGA[0] for n in range(1, 5)})
+                          .subs(_h, x / w))
+    text = sympy.sstr(rel).replace("**", "^").replace("*", "·")
+    return j - 1 - (1 if which == "increment" else 0), text, \
+        sympy.sstr(line).replace("x", "ωT_c").replace("*", "·")
+
+
 def _order_verdict(which, approx, name):
     order, term = tc_expansion(which, approx)
     if order is None:
@@ -75,9 +104,15 @@ def _order_verdict(which, approx, name):
     if order < base:
         return Verdict.wrong(f"exact − approximation = {term} + … (order {order + 1} in T_c)",
                              f"{name} with coefficient 1", "sympy series in T_c of ψ(t) − ψ(t − T_c)")
-    return Verdict.to_order(order, term, f"{name}: ψ(t) − ψ(t − T_c) expanded in T_c (generic ψ as its "
-                            f"Taylor polynomial, sympy): exact − approximation = {term} + O(T_c^{order + 2}); exact for a "
-                            f"constant rate (5.6)", parameter="T_c")
+    p, rel, line = relative_error(which, approx)
+    return Verdict.to_order(p, f"relative {rel}, i.e. {line} on a line kω (absolute: {term})",
+                            f"{name}: ψ(t) − ψ(t − T_c) expanded in T_c (generic ψ as its "
+                            f"Taylor polynomial, sympy): exact − approximation = {term} + O(T_c^{order + 2}); "
+                            f"relative to the leading term {rel}, on a line kω {line}: orders are counted "
+                            f"in the dimensionless ωT_c, so δψ ≈ T_c·Ω and Ω ≈ δψ/T_c (one approximation) "
+                            f"get one order; exact for a constant rate (5.6)", parameter="ωT_c",
+                            brief=f"relative error {line} on a line kω ({rel}); one order with "
+                            "(2.4)/(2.5), counted in ωT_c")
 
 
 def _definition(what, note=""):
@@ -143,9 +178,9 @@ def check_omega_approx(coefficient):
 @claim("sec2.omega_meas_approx", "2", "Ω_изм(t) ≈ δψ_изм(t)/T_ц", kind="relation", coefficient="1")
 def check_omega_meas_approx(coefficient):
     v = _order_verdict("rate", coefficient, "Ω_meas ≈ δψ_meas/T_c")
-    order, term = tc_expansion("centred")
+    order, term = tc_expansion("centred")     # relative to Ω (order 0): the same order in ωT_c
     return _append(v, f" Referred to the middle of the cycle it is better: Ω(t − T_c/2) − δψ/T_c = "
-                      f"{term} + … (derivatives at t; correct to order {order} in T_c): the backward "
+                      f"{term} + … (derivatives at t; correct to order {order} in ωT_c): the backward "
                       f"difference is the centred derivative at t − T_c/2")
 
 
@@ -208,5 +243,6 @@ def check_2_5(coefficient):
             f"at 100 Hz) unless the output is time-stamped at the middle of the cycle.")
     return Verdict(v.kind, v.evidence + text, v.order, v.parameter, v.first_neglected,
                    v.counterexample, v.correct_form,
-                   brief="order 1 in T_c; on a harmonic: amplitude × sinc(kωT_c/2), delay T_c/2",
+                   brief="order 0 in ωT_c (relative error −ikωT_c/2); on a harmonic: amplitude × "
+                         "sinc(kωT_c/2) (order 1), delay T_c/2",
                    data={"deviation": dev, "limits": lim})

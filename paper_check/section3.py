@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import functools
 import math
+from fractions import Fraction
 
 import mpmath
 import numpy as np
@@ -318,19 +319,31 @@ def check_0673(printed):
     return Verdict.wrong(ev, f"{exact:.3f}", "arithmetic")
 
 
+def squared_step(base: str, printed: str, bound: float, what: str):
+    """The printed step “base² = printed” of a chain whose value is ``bound``: exact when both
+    the step and the bound round to ``printed``; a misprint when only the bound does (the
+    cosine/sine was rounded before squaring); wrong when the bound does not."""
+    sq = float(Fraction(base) ** 2)
+    ev = (f"{base}² = {sq:.6f}, which rounds to {sq:.3f}; the bound itself is {what} = "
+          f"{bound:.6f}")
+    step_ok, bound_ok = printed_matches(sq, printed), printed_matches(bound, printed)
+    if step_ok and bound_ok:
+        return Verdict.exact(ev + f"; both round to {printed}")
+    if bound_ok:
+        exact_base = math.sqrt(bound)
+        return Verdict.misprint(f"{what} = {exact_base:.4f}² = {bound:.4f} ≈ {printed} ({base} rounded "
+                                "too early)",
+                                ev + f": the printed {printed} is the right bound, the middle term "
+                                f"{base}² of the chain is the rounded factor squared (the same step in "
+                                "the cos² 47,7° and sin² 42,3° chains: sec3.0.673sq, sec3.sin2_bound)",
+                                brief=f"bound {bound:.6f} → {printed} right; the step {base}² = {sq:.6f} "
+                                      f"rounds to {sq:.3f} (the same slip in both chains)")
+    return Verdict.wrong(ev, f"{bound:.3f}", "arithmetic")
+
+
 @claim("sec3.0.673sq", "3", "0,673² = 0,452", kind="number", printed="0.452", base="0.673")
 def check_0673_sq(printed, base):
-    sq = float(base) ** 2
-    bound = cos2_bound(0.1)
-    ev = (f"{base}² = {sq:.6f}, which rounds to {sq:.3f}; the bound itself is cos²(arctg 1.1) = "
-          f"1/2.21 = {bound:.6f}")
-    if printed_matches(sq, printed):
-        return Verdict.exact(ev)
-    if printed_matches(bound, printed):
-        return Verdict.misprint(f"cos²(47,7°) = 0,6727² = {bound:.4f} ≈ {printed} (0,673 rounded too early)",
-                                ev + f": the printed {printed} is the right bound, the middle term "
-                                "of the chain is the rounded cosine (same slip in the sin² 42,3° chain)")
-    return Verdict.wrong(ev, f"{sq:.3f}", "arithmetic")
+    return squared_step(base, printed, cos2_bound(0.1), "cos²(arctg 1.1) = 1/2.21")
 
 
 @claim("sec3.cos2_bound", "3", "1 ≥ cos² 2θ ≥ cos²(arctg 1,1) = cos²(47,7°) = 0,452 (odd ranges)",
@@ -382,10 +395,11 @@ def check_42_3(printed, x):
 
 
 @claim("sec3.sin2_bound", "3", "1 ≥ sin² 2θ ≥ sin²(arctg 1/1,1) = sin²(42,3°) = 0,673² = 0,452 "
-       "(even ranges)", kind="number", printed="0.452", Pi="0.1")
-def check_sin2(printed, Pi):
+       "(even ranges)", kind="number", printed="0.452", Pi="0.1", base="0.673")
+def check_sin2(printed, Pi, base):
     b = math.sin(math.atan(1 / (1 + float(Pi)))) ** 2
-    return _number(b, printed, f"sin²(arctg(1/(1+Π))) = {b:.6f} = cos²(arctg(1+Π))")
+    v = squared_step(base, printed, b, f"sin²(arctg(1/(1+Π))) = cos²(arctg(1+Π))")
+    return v
 
 
 @claim("sec3.bounded", "3", "tg 2θ, cos² 2θ (odd ranges) and ctg 2θ, sin² 2θ (even ranges) are bounded",

@@ -40,7 +40,7 @@ def campaign(instr, seed, duration):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=30)
-    ap.add_argument("--durations", default="20,40,80,160")
+    ap.add_argument("--durations", default="30,60,120,240")
     ap.add_argument("--noises", default="3e-5,1e-4,3e-4")
     ap.add_argument("--out", default=str(Path(__file__).with_name("bench_ripple.png")))
     a = ap.parse_args(argv)

@@ -1,0 +1,250 @@
+"""The article's evidence: what the measured ripple shows and what it supports.
+
+Claims of the abstract and section 1 that are observations or hypotheses, each checked
+against the package's simulator (``hrg_symbolic.simulator``, its effects) and exact error:
+
+* the ripple's amplitude and frequency are both ∝ Ω_п — the observation that separates a
+  readout error (a fixed function of θ: Ω_имq/Ω_п independent of Ω_п) from a drift of the
+  wave (damping or frequency anisotropy: a rate b/K fixed in Ω, so Ω_имq/Ω_п ∝ 1/Ω_п, its
+  sign flipping with the direction);
+* the attribution test (``attribution``): which effects give a line at the same 4KΩ_п and how
+  each scales with Ω_п and the direction — the article's thesis "readout error, not drift";
+* the output rate 100–600 Hz, the hypothesis of [4] (plain arctg B without the range
+  algorithm) against "the algorithm was present", and the quantisation of the converters
+  and of the δψ output, which the article's model leaves out.
+
+>>> row = attribution()["gain mismatch γ (the article)"]
+>>> abs(row["ratio_scaling"] - 1) < 0.01
+True
+"""
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+
+from hrg_symbolic.differentiation import fit_harmonics
+
+from ._common import REFERENCE, fmt_num
+from .claims import Verdict, claim
+
+#: Rates of the attribution test [rad/s]: Ω, 2Ω and −Ω.
+TEST_RATES = (0.5, 1.0, -0.5)
+TC = 0.01
+
+
+def _instrument(**over):
+    from hrg_symbolic.simulator import InstrumentParams
+    base = dict(K=REFERENCE["K"], A_avg=1.0, gamma=REFERENCE["gamma"], u1=REFERENCE["u1"],
+                u2=REFERENCE["u2"])
+    base.update(over)
+    return InstrumentParams(**base)
+
+
+def _line(instr, Omega_p, effects=(), periods=6):
+    """Phasor, as a function of the true θ, of the 4θ line of Ω/Ω_п − 1 (Ω = δψ/T_c) from a
+    noise-free simulated run: Ω/Ω_п ≈ 1 + Re(Z e^{4iθ}); a readout error is a fixed function
+    of θ (Z the same in both directions), a drift of the wave is fixed in Ω (Z ∝ 1/Ω_п)."""
+    from hrg_symbolic.simulator import RunSpec, simulate_run
+    w = 2 * instr.K * abs(Omega_p)
+    n = int(round(periods * 2 * math.pi / w / TC))
+    rec, truth = simulate_run(instr, RunSpec(Omega_p, n * TC, 1 / TC, theta0=0.0, psi0=0.0, seed=1),
+                              effects)
+    th = 0.5 * (truth["theta"][1:] + truth["theta"][:-1])      # the cycle's middle
+    X = np.column_stack([np.ones_like(th), np.cos(4 * th), np.sin(4 * th)])
+    coef, *_ = np.linalg.lstsq(X, rec.omega / Omega_p, rcond=None)
+    return complex(coef[1], -coef[2])
+
+
+@functools.lru_cache(maxsize=None)
+def attribution():
+    """For every effect that gives a line at 4KΩ_п: Ω_им2/Ω_п at Ω, 2Ω and −Ω (simulated),
+    ``ratio_scaling`` = (ratio at 2Ω)/(ratio at Ω) (1: fixed in θ, ½: ∝ 1/Ω_п) and
+    ``direction`` = the line's phasor at −Ω over that at +Ω (+1: the same, −1: flipped)."""
+    from hrg_symbolic.effects import make
+    ideal = _instrument(gamma=0.0, u1=0.0, u2=0.0)
+    b = REFERENCE["gamma"] * REFERENCE["K"] * 0.5       # drift giving a comparable line at 0.5 rad/s
+    cases = {
+        "gain mismatch γ (the article)": (_instrument(), ()),
+        # a gain mismatch along axes turned by δ = 0.1: γ cos 4δ along the channels plus the
+        # quadrature part γ sin 4δ, which is what a skew of the channels gives (channel_skew)
+        "pick-off misalignment (rotated gain mismatch)": (
+            _instrument(gamma=REFERENCE["gamma"] * math.cos(0.4), u1=0.0, u2=0.0),
+            (make("channel_skew", eps=REFERENCE["gamma"] * math.sin(0.4)),)),
+        "demodulator phase / quadrature (channel skew ε)": (ideal, (make("channel_skew", eps=0.01),)),
+        "damping anisotropy (wave drift b sin 4(θ − θ_b))": (
+            ideal, (make("damping_anisotropy", b=b, theta_b=0.3),)),
+        "frequency anisotropy under quadrature control (the same drift law)": (
+            ideal, (make("damping_anisotropy", b=b, theta_b=-0.5),)),
+    }
+    out = {}
+    for name, (instr, effects) in cases.items():
+        Z = {Op: _line(instr, Op, effects) for Op in TEST_RATES}
+        r = {Op: abs(z) for Op, z in Z.items()}
+        out[name] = {"ratio": r, "ratio_scaling": r[TEST_RATES[1]] / r[TEST_RATES[0]],
+                     "direction": Z[TEST_RATES[2]] / Z[TEST_RATES[0]],
+                     "readout_type": abs(r[TEST_RATES[1]] / r[TEST_RATES[0]] - 1) < 0.05}
+    return out
+
+
+def attribution_outcome():
+    """(supported: bool, text) — the outcome of the attribution test, computed."""
+    res = attribution()
+    readout = [n for n, v in res.items() if v["readout_type"]]
+    drift = [n for n, v in res.items() if not v["readout_type"]]
+    lines = [f"{n}: Ω_им2/Ω_п at Ω_п = {TEST_RATES[0]}, {TEST_RATES[1]}, {TEST_RATES[2]} rad/s = "
+             + ", ".join(f"{v['ratio'][Op]:.3e}" for Op in TEST_RATES)
+             + f" (×{v['ratio_scaling']:.3f} when Ω_п doubles; phasor at −Ω_п / at +Ω_п = "
+             f"{v['direction'].real:+.3f}{v['direction'].imag:+.3f}i)" for n, v in res.items()]
+    gm = res["gain mismatch γ (the article)"]
+    supported = gm["readout_type"] and all(not res[n]["readout_type"] for n in drift) and bool(drift)
+    text = ("; ".join(lines) + ". Outcome: a ripple whose amplitude is ∝ Ω_п (ratio fixed) is a "
+            "readout error — " + ", ".join(readout) + " — and not a drift of the wave ("
+            + ", ".join(drift) + ": ratio ∝ 1/Ω_п, the line's sign flips with the direction). So the "
+            "article's observation supports its thesis against wave drift, provided the "
+            "proportionality was seen over several rates and both directions (the article prints one "
+            "ratio per instrument, no rates, no phases). It does not single out the gain mismatch: "
+            "pick-off misalignment and demodulator phase give the same line with the same scaling; "
+            "only the phase φ2 against an absolute θ reference or the tilt of the raw-channel "
+            "Lissajous ellipse separates them")
+    return supported, text
+
+
+@claim("abstract.ripple_scaling", "abstract", "a periodic interference with a dominant harmonic "
+       "whose amplitude and frequency are proportional to Ω_п", kind="relation", power="1")
+def check_ripple_scaling(power):
+    res = attribution()["gain mismatch γ (the article)"]
+    from hrg_symbolic.differentiation import sinc
+    Op = TEST_RATES
+    # amplitude of the Ω line ∝ Ω_п^power? the exact model: ratio × sinc(2ωT_c/2) only
+    amp = {o: res["ratio"][o] * abs(o) for o in Op}
+    slope = math.log(amp[Op[1]] / amp[Op[0]]) / math.log(abs(Op[1] / Op[0]))
+    s = [sinc(2 * REFERENCE["K"] * abs(o) * 2 * TC / 2) for o in Op[:2]]
+    expected = 1 + math.log(s[1] / s[0]) / math.log(abs(Op[1] / Op[0]))
+    ev = (f"simulated instrument (readout error only), noise-free: the 2ω line of Ω has amplitude "
+          f"∝ Ω_п^{slope:.6f} (the exact model with differencing: 1 + the sinc(kωT_c/2) factor's "
+          f"share {expected - 1:+.2e}) and frequency 4KΩ_п ((5.9), exact); a drift of the wave "
+          f"gives ∝ Ω_п^0 in Ω (sec6.attribution)")
+    if abs(slope - float(power)) < 1e-3:
+        return Verdict.exact(ev, brief=f"amplitude ∝ Ω_п^{slope:.4f}, frequency 4KΩ_п: a readout "
+                             "error; a wave drift would give amplitude ∝ Ω_п^0")
+    return Verdict.wrong(ev, f"amplitude ∝ Ω_п^{slope:.3f}", ev)
+
+
+@claim("sec6.attribution", "6", "the thesis: the measured ripple is caused by the forming and "
+       "converting of the channel signals (a readout error), not by another cause",
+       kind="conclusion", title="attribution test against effects with a line at 4KΩ_п")
+def check_attribution():
+    supported, text = attribution_outcome()
+    if supported:
+        return Verdict.not_checkable(
+            "a thesis on the instruments; the article's evidence is tested against the effects "
+            "that give a line at 4KΩ_п", text,
+            brief="supported against wave drift (ratio fixed vs ∝ 1/Ω_п); readout errors "
+                  "(γ, misalignment, demodulator phase) not told apart", supported=True)
+    return Verdict.wrong(text, "the observed scaling does not separate the causes", text)
+
+
+@claim("sec1.output_rate", "1", "δψ, Ω are output cyclically at 100 to 600 Hz", kind="assumption",
+       lo="100", hi="600")
+def check_output_rate(lo, hi):
+    from hrg_symbolic.differentiation import approximation_limit, sinc
+    from hrg_symbolic.tracker import max_safe_step
+    K = REFERENCE["K"]
+    fs = (float(lo), float(hi))
+    x = approximation_limit(1e-3)
+    parts = []
+    for f in fs:
+        Om_sinc = x * f / (2 * 2 * K)                     # 2ω T_c = x
+        Om_track = max_safe_step(0.1) * f / (2 * K)
+        parts.append(f"{f:.0f} Hz: sinc(ωT_c) of the 2ω line off by 1e-3 from Ω_п = {Om_sinc:.1f} rad/s; "
+                     f"tracking limit Ω_п = {Om_track:.0f} rad/s; at Ω_п = 1 rad/s the 2ω line is "
+                     f"× {sinc(2 * K / f):.8f}")
+    return Verdict.not_checkable("a specification of the instrument", "; ".join(parts),
+                                 brief=f"spec; differencing matters from Ω_п ≈ {x * fs[0] / (4 * K):.0f} rad/s "
+                                       f"at {lo} Hz")
+
+
+def plain_arctg_ripple(B_max: float, n: int = 1 << 16):
+    """Ω_имk/Ω_п, k = 1..6, of the plain arctg (1.2) without the range algorithm for an ideal
+    readout, with B = A_s/A_c saturating at ±B_max where it overflows the computing unit's
+    word (the quadrant otherwise counted right): the only error is arctg(B_max) − π/2 in a
+    zone of width ≈ 2/B_max around every 2θ = π/2 + nπ."""
+    theta = (np.arange(n) + 0.5) * (math.pi / 2) / n            # one period of the error, π/2
+    two = 2 * theta
+    B = np.clip(np.tan(two), -B_max, B_max)
+    meas = np.arctan(B) + math.pi * np.round((two - np.arctan(B)) / math.pi)
+    err = 0.5 * (meas - two)
+    spec = np.fft.rfft(err) / n
+    # harmonic j of the period π/2 is sin 4jθ: the line 2j (in ω = 2KΩ_п), Ω ratio 4j·|amp|
+    return {2 * j: float(4 * j * 2 * abs(spec[j])) for j in range(1, 4)}
+
+
+def _B_max_for(ratio: float):
+    from scipy.optimize import brentq
+    return brentq(lambda lb: plain_arctg_ripple(10 ** lb)[2] - ratio, 0.0, 6.0, xtol=1e-10)
+
+
+@claim("sec1.hypothesis_4", "1", "[4]: the ripple may come from the plain 2θ_изм = arctg B (1.2) "
+       "without the range algorithm (B overflows the word); but it was established that the "
+       "algorithm was present", kind="assumption", title="the hypothesis of [4] against the measured ripple")
+def check_hypothesis_4():
+    from .section6 import INSTRUMENTS
+    parts = []
+    for n, d in INSTRUMENTS.items():
+        R = float(d["ratio"])
+        lb = _B_max_for(R)
+        r = plain_arctg_ripple(10 ** lb)
+        parts.append(f"instrument {n}: Ω_им2/Ω_п = {R} needs B to saturate at ±{10 ** lb:.1f}; the "
+                     f"4ω, 6ω lines are then {r[4] / r[2]:.2f}, {r[6] / r[2]:.2f} × the 2ω line")
+    gm = REFERENCE["gamma"] / 2
+    ev = ("the plain arctg (1.2) with B saturating at ±B_max (the overflow the range algorithm "
+          "avoids): the error is a narrow notch at every 2θ = π/2 + nπ, whose lines 2ω, 4ω, 6ω do "
+          "not fall with the order (in Ω they grow). " + "; ".join(parts) + f". A readout error gives a 4ω line "
+          f"≈ γ/2 ≈ {gm:.4f} × the 2ω line (sec6.dominant): the article's “dominant harmonic” fits "
+          f"its readout error and not [4]'s cause, consistent with “the algorithm was present” "
+          f"(which the article states, not shows)")
+    return Verdict.not_checkable("a statement about the instruments' firmware", ev,
+                                 brief="[4]'s overflow would give 4ω, 6ω lines larger than the 2ω one; "
+                                       "the observed single dominant line argues against it")
+
+
+@functools.lru_cache(maxsize=None)
+def quantisation(lsb_factors=(0.1, 10.0), adc_lsbs=(1e-4, 1e-3), Omega_p=0.5):
+    """Relative error of the fitted 2ω line of Ω (over 6 ripple periods, channel noise 1e-4)
+    with the δψ output quantised to LSB = factor·γΩ_пT_c (remainder carried) and with the
+    channels quantised to ``adc_lsb`` (relative to A_ср), against the unquantised run."""
+    from hrg_symbolic.simulator import RunSpec, simulate_run
+    instr = _instrument(noise=1e-4)
+    w = 2 * instr.K * Omega_p
+    n = int(round(6 * 2 * math.pi / w / TC))
+    spec = RunSpec(Omega_p, n * TC, 1 / TC, theta0=0.2, seed=5)
+
+    def amp(rec):
+        return fit_harmonics(rec.t, rec.omega, w, 2).amplitude(2)
+    ref = amp(simulate_run(instr, spec)[0])
+    step = instr.gamma * Omega_p * TC
+    out = {"dpsi": {}, "adc": {}, "reference": ref, "step": step}
+    for f in lsb_factors:
+        out["dpsi"][f] = amp(simulate_run(instr, spec, dpsi_lsb=f * step)[0]) / ref - 1
+    for lsb in adc_lsbs:
+        out["adc"][lsb] = amp(simulate_run(_instrument(noise=1e-4, adc_lsb=lsb), spec)[0]) / ref - 1
+    return out
+
+
+@claim("sec1.quantisation", "1", "the model: the channels and δψ are exact numbers (no "
+       "quantisation of the converters or of the δψ output)", kind="assumption")
+def check_quantisation():
+    q = quantisation()
+    ev = (f"simulated (channel noise 1e-4, Ω_п = 0.5 rad/s, 6 ripple periods): the δψ output "
+          f"quantised with the remainder carried gives Ω steps of LSB/T_c; with LSB = 0.1 and 10 × "
+          f"γΩ_пT_c = {q['step']:.2e} rad the fitted 2ω line changes by "
+          + ", ".join(f"{v:+.1e}" for v in q["dpsi"].values())
+          + " (relative) — the line stays measurable even when one Ω step exceeds its amplitude γΩ_п, "
+          "because the carried remainder makes the quantisation a white ψ error of LSB/√12; channel "
+          "converters with LSB " + ", ".join(f"{k:g}" for k in q["adc"]) + " of A_ср change it by "
+          + ", ".join(f"{v:+.1e}" for v in q["adc"].values()))
+    return Verdict.not_checkable("a modelling assumption the article does not state", ev,
+                                 brief="quantisation modelled: the 2ω line survives LSB ≫ γΩ_пT_c "
+                                       f"(change {max(abs(v) for v in q['dpsi'].values()):.1e})")
