@@ -129,6 +129,24 @@ def _order_verdict(name, observed, err, what, extra="", first_neglected=None, cl
                             f"{fmt_num(err, 2)} at the reference")
 
 
+@functools.lru_cache(maxsize=None)
+def amplitude_corrections():
+    """First neglected terms (order 2, SymPy series in a bookkeeping t) of the line
+    amplitudes in Ω/Ω_п: (m of (4.13) vs the exact |w| = √(u1² + u2²) of line 1,
+    |γ + w²| − γ of line 2 for γ > 0), as text."""
+    from ._common import G, U1, U2, fmt_expr
+    t = sympy.Symbol("t", positive=True)
+    g, a, b = (sympy.Symbol(n, positive=True) for n in ("g", "a", "b"))
+    a1, a2 = 1 + t * g / 2, 1 - t * g / 2
+    m413 = sympy.sqrt(a2 ** 2 * (t * a) ** 2 + a1 ** 2 * (t * b) ** 2)
+    line1 = sympy.series(sympy.sqrt((t * a) ** 2 + (t * b) ** 2) - m413, t, 0, 3).removeO()
+    line2 = sympy.series(sympy.sqrt((t * g + (t * b) ** 2 - (t * a) ** 2) ** 2
+                                    + 4 * (t * a) ** 2 * (t * b) ** 2) - t * g, t, 0, 3).removeO()
+    back = {g: G, a: U1, b: U2, t: 1}
+    return (fmt_expr(sympy.simplify(line1.subs(back))), fmt_expr(sympy.expand(line2.subs(back))))
+
+
+
 def _dtheta_verdict(check_name):
     return verdict_of(check_name)
 
@@ -230,9 +248,11 @@ def check_5_7(h1, sin4, phi1_shift, omega_factor):
     ok = identity_holds(lhs - rhs, [psi0, Op, t, K, A, Bc, al])[0]
     art = dict(h1=h1, sin4=sin4, phi1_shift=phi1_shift, omega_factor=omega_factor)
     obs, e = scaling_order(lambda td: _psi_phasor_error(td, **art))
+    fn = (f"ψ_изм − (5.7) = −(1/K)·[{verdict_of('4.22').first_neglected}] at θ = −K(ψ0 + Ω_п t), "
+          f"+ order 3 (the order-2 terms of Δθ that (4.22) drops, over K)")
     v = _order_verdict("(5.7)", obs, e, "ψ_meas(t) fitted with ψ0 + Ω_p t + Σ harmonics kω",
                        "(5.5) in (5.4) gives (5.7) identically (mpmath)." if ok else
-                       "(5.5) in (5.4) does NOT give (5.7).")
+                       "(5.5) in (5.4) does NOT give (5.7).", first_neglected=fn)
     return v if ok else Verdict.wrong("substitution fails", "(5.4) with ψ = ψ0 + Ω_p t", v.evidence)
 
 
@@ -294,11 +314,13 @@ def check_5_10(h1, sin4):
              + f" The instrument's Ω is δψ_meas/T_c, not the derivative (2.3): each harmonic is "
              f"multiplied by H = sinc(kωT_c/2)·e^(−ikωT_c/2) (here |1 − H(2ω)| = {abs(1 - H2):.2e}, "
              f"a delay of T_c/2 = {td.Tc / 2 * 1e3:.1f} ms); the comparison applies H to (5.10)")
-    v = _order_verdict("(5.10)", obs, e, "harmonics fitted to Ω = δψ_meas/T_c", extra)
+    fn = (f"Ω_изм − (5.10) = Ω_п·d/dθ[{verdict_of('4.22').first_neglected}] at θ = −K(ψ0 + Ω_п t), "
+          f"+ order 3")
+    v = _order_verdict("(5.10)", obs, e, "harmonics fitted to Ω = δψ_meas/T_c", extra, first_neglected=fn)
     return v if d == 0 else Verdict.wrong("derivative mismatch", "(5.10)", v.evidence)
 
 
-def _amplitude_claim(k, name, article_ratio, exact_ratio_text, exact_ratio):
+def _amplitude_claim(k, name, article_ratio, exact_ratio_text, exact_ratio, first_neglected=None):
     """Ω_им_k against the simulated rate output, with the sinc factor of differencing applied."""
     def err(td):
         return abs(td.fits["omega"].amplitude(k)
@@ -310,7 +332,8 @@ def _amplitude_claim(k, name, article_ratio, exact_ratio_text, exact_ratio):
     extra = (f"Simulated Ω_им{k}/Ω_p = {fit_ratio:.8g}; exact {exact_ratio_text}·sinc(kωT_c/2) = "
              f"{ex:.8g} (difference {fmt_num(abs(fit_ratio - ex), 2)}); the sinc factor is "
              f"{sinc(k * td.omega * td.Tc / 2):.8f} here and 1 for the derivative (2.3)")
-    return _order_verdict(name, obs, e, f"amplitude of harmonic {k} fitted to Ω = δψ/T_c", extra)
+    return _order_verdict(name, obs, e, f"amplitude of harmonic {k} fitted to Ω = δψ/T_c", extra,
+                          first_neglected=first_neglected)
 
 
 @claim("5.11", "5", "Ω_им1 = ω·Δψ_им1 = 2Ω_п K·Δψ_им1 = m·Ω_п", h1="0.5")
@@ -318,7 +341,9 @@ def check_5_11(h1):
     Op, K, m = sympy.symbols("Omega_p K m", positive=True)
     ok = sympy.simplify(2 * Op * K * sympy.sympify(h1, rational=True) * m / K - m * Op) == 0
     v = _amplitude_claim(1, "(5.11)", lambda p: 2 * float(sympy.sympify(h1)) * p.m,
-                         "√(u1² + u2²)", lambda p: math.hypot(p.u1, p.u2))
+                         "√(u1² + u2²)", lambda p: math.hypot(p.u1, p.u2),
+                         f"Ω_им1/Ω_п − m = {amplitude_corrections()[0]} with m of (4.13) (zero with "
+                         f"m = √(u1² + u2²): 5.11.m)")
     if not ok:
         return Verdict.wrong(f"2Ω_p K·({h1} m/K) ≠ m Ω_p", "Ω_им1 = m Ω_p", "sympy")
     return _wrap(v, "algebra 2Ω_p K·(0,5m/K) = mΩ_p exact (sympy); ",
@@ -331,7 +356,9 @@ def check_5_12(sin4):
     Op, K, g = sympy.symbols("Omega_p K gamma", positive=True)
     ok = sympy.simplify(4 * Op * K * sympy.sympify(sin4, rational=True) * g / K - g * Op) == 0
     v = _amplitude_claim(2, "(5.12)", lambda p: 4 * float(sympy.sympify(sin4)) * p.gamma,
-                         "|γ + (u2 + i u1)²|", lambda p: abs(p.gamma + complex(p.u2, p.u1) ** 2))
+                         "|γ + (u2 + i u1)²|", lambda p: abs(p.gamma + complex(p.u2, p.u1) ** 2),
+                         f"Ω_им2/Ω_п − γ = {amplitude_corrections()[1]} (γ > 0; relative failure when "
+                         f"|γ| ≲ m²: sec5.h2_small_gamma)")
     if not ok:
         return Verdict.wrong(f"4Ω_p K·({sin4} γ/K) ≠ γ Ω_p", "Ω_им2 = γ Ω_p", "sympy")
     return _wrap(v, "algebra 4Ω_p K·(0,25γ/K) = γΩ_p exact (sympy); ",
@@ -384,13 +411,16 @@ def check_5_14(h1, sin4):
     extra = (f"In T_c the amplitude relation is better than the time function: |δψ_им| = "
              f"T_c·|Ω_им|·sinc(kωT_c/2), error ∝ T_c^{obs_tc:.2f} (simulated, Ω_p = 30 rad/s), i.e. "
              f"correct to order {int(round(obs_tc)) - 1} in T_c, first neglected −T_c³(kω)²Ω_им/24")
-    v = _order_verdict("(5.14)", obs, e, "amplitudes fitted to δψ_meas", extra)
+    c1, c2 = amplitude_corrections()
+    fn = (f"δψ_им1 − T_c·m·Ω_п = T_c·Ω_п·({c1}) with m of (4.13); δψ_им2 − T_c·γ·Ω_п = T_c·Ω_п·({c2}); "
+          f"in ωT_c the factor sinc(kωT_c/2) = 1 − (kωT_c)²/24 + …")
+    v = _order_verdict("(5.14)", obs, e, "amplitudes fitted to δψ_meas", extra, first_neglected=fn)
     return Verdict(v.kind, v.evidence, v.order, "γ, u1, u2 (T_c: order 2)" if v.order is not None else None,
                    v.first_neglected, v.counterexample, v.correct_form, v.brief,
                    {**v.data, "observed_tc": obs_tc})
 
 
-def _ratio_claim(k, symbol, article_value, exact_text, exact_value):
+def _ratio_claim(k, symbol, article_value, exact_text, exact_value, first_neglected=None):
     def err(td):
         r_omega = td.fits["omega"].amplitude(k) / abs(td.Omega_p)
         r_dpsi = td.fits["dpsi"].amplitude(k) / abs(float(np.mean(td.run.dpsi_meas)))
@@ -404,13 +434,15 @@ def _ratio_claim(k, symbol, article_value, exact_text, exact_value):
              f"the same increments); exact {exact_text}·sinc(kωT_c/2) = "
              f"{exact_value(td.params) * sinc(k * td.omega * td.Tc / 2):.8g}")
     return _order_verdict(f"Ω_им{k}/Ω_п = δψ_им{k}/δψ_п = {symbol}", obs, e,
-                          f"ratios of the fitted harmonic {k}", extra)
+                          f"ratios of the fitted harmonic {k}", extra, first_neglected=first_neglected)
 
 
 @claim("sec5.ratio_m", "5", "Ω_им1/Ω_п = δψ_им1/δψ_п = m", kind="relation", factor="1")
 def check_ratio_m(factor):
     f = float(factor)
-    return _ratio_claim(1, "m", lambda p: f * p.m, "√(u1² + u2²)", lambda p: math.hypot(p.u1, p.u2))
+    return _ratio_claim(1, "m", lambda p: f * p.m, "√(u1² + u2²)", lambda p: math.hypot(p.u1, p.u2),
+                        f"{amplitude_corrections()[0]} with m of (4.13) (zero with m = √(u1² + u2²): "
+                        f"sec5.ratio_m.m); × sinc(ωT_c/2) for the instrument's Ω")
 
 
 @claim("sec5.ratio_gamma", "5", "Ω_им2/Ω_п = δψ_им2/δψ_п = γ", kind="relation", factor="1",
@@ -418,7 +450,8 @@ def check_ratio_m(factor):
 def check_ratio_gamma(factor):
     f = float(factor)
     return _ratio_claim(2, "γ", lambda p: f * p.gamma, "|γ + (u2 + i u1)²|",
-                        lambda p: abs(p.gamma + complex(p.u2, p.u1) ** 2))
+                        lambda p: abs(p.gamma + complex(p.u2, p.u1) ** 2),
+                        f"{amplitude_corrections()[1]} (γ > 0); × sinc(ωT_c) for the instrument's Ω")
 
 
 def higher_harmonic_ratios(kmax: int = 6):
@@ -444,3 +477,157 @@ def check_sec5_conclusion():
     return _order_verdict("“only m and γ”", obs, e,
                           "largest fitted harmonic k ≥ 3 of Ω", extra,
                           first_neglected=f"Ω_им3/Ω_п ≈ {fmt_expr(lead[3])}, Ω_им4/Ω_п ≈ {fmt_expr(lead[4])}")
+
+
+
+# ---------------------------------------------------------------------------
+# split verdicts: the 2θ parts with the article's own m ≈ √(u1² + u2²), the phases of (5.8),
+# and the 4θ formula when |γ| ≲ m²
+
+#: Points (γ, u1, u2) at which the exact error is evaluated for the split verdicts: the
+#: reference, its offsets scaled by 1/10, and a large point.
+SPLIT_POINTS = ((REFERENCE["gamma"], REFERENCE["u1"], REFERENCE["u2"]),
+                (REFERENCE["gamma"], REFERENCE["u1"] / 10, REFERENCE["u2"] / 10),
+                (0.27, 0.18, -0.12))
+
+
+def _exact_psi_phasors(g, u1, u2, K=REFERENCE["K"], psi0=PSI0, kind="psi"):
+    p = ReadoutParams.from_normalized(g, u1, u2)
+    return p, predicted_phasors(p, K, OMEGA_P, TC, 4, psi0, kind=kind)
+
+
+def _line1_article(p, K, psi0, h1, what):
+    """The article's line 1 with m = √(u1² + u2²) and α = arg(u2 + i u1) (the (4.13) branch rule
+    without the a-weights): ψ phasor −i·h1·m/K·e^{iφ1}, φ1 = 2ψ0K − π + α."""
+    m = math.hypot(p.u1, p.u2)
+    alpha = math.atan2(p.u1, p.u2)
+    Z = -1j * float(sympy.sympify(h1, rational=True)) * m / K * np.exp(1j * (2 * psi0 * K - math.pi + alpha))
+    if what == "amplitude":
+        return abs(Z)
+    if what == "rate":            # Ω_им1/Ω_п of the derivative: ω·Δψ_им1/Ω_п = 2K·Δψ_им1
+        return abs(Z) * 2 * K
+    return Z
+
+
+def _m_exact(name, h1, what):
+    worst = 0.0
+    for g, u1, u2 in SPLIT_POINTS:
+        kind = "omega_derivative" if what == "rate" else "psi"
+        p, Z = _exact_psi_phasors(g, u1, u2, kind=kind)
+        exact = abs(Z[0]) / OMEGA_P if what == "rate" else (abs(Z[0]) if what == "amplitude" else Z[0])
+        art = _line1_article(p, REFERENCE["K"], PSI0, h1, what)
+        worst = max(worst, abs(exact - art) / abs(exact))
+    ev = (f"{name} with the article's own m ≈ √(u1² + u2²) and α = arg(u2 + i u1) (its branch rule "
+          f"without the a-weights): exact line 1 (closed form via differentiation.predicted_phasors, "
+          f"double precision) at (γ, u1, u2) = {SPLIT_POINTS}: largest relative difference "
+          f"{fmt_num(worst, 2)}; the exact 2θ harmonic is −(u2/2) sin 2θ + (u1/2) cos 2θ to all orders")
+    if worst < 1e-9:
+        return Verdict.exact(ev, brief=f"exact with m = √(u1² + u2²) (relative {fmt_num(worst, 1)}); "
+                             f"order 1 only with m of (4.13)", worst=worst)
+    return Verdict.wrong(ev, f"{name}: line 1 = (u1/2 cos 2θ − u2/2 sin 2θ)", ev, worst=worst)
+
+
+@claim("5.3.h1", "5", "Δψ_им1 = 0,5m/K with m ≈ √(u1² + u2²)", h1="0.5")
+def check_5_3_h1(h1):
+    return _m_exact("Δψ_им1 = h1·m/K", h1, "amplitude")
+
+
+@claim("5.4.h1", "5", "the 2θ part of (5.4): Δψ_им1·sin(2ψK + α − π), m ≈ √(u1² + u2²)", h1="0.5")
+def check_5_4_h1(h1):
+    return _m_exact("the 2θ part of (5.4)", h1, "phasor")
+
+
+@claim("5.7.h1", "5", "the 2θ part of (5.7): Δψ_им1·sin(ωt + φ_1), m ≈ √(u1² + u2²)", h1="0.5")
+def check_5_7_h1(h1):
+    return _m_exact("the 2θ part of (5.7) with φ_1 of (5.8)", h1, "phasor")
+
+
+@claim("5.11.m", "5", "Ω_им1 = m·Ω_п with m ≈ √(u1² + u2²)", h1="0.5")
+def check_5_11_m(h1):
+    return _m_exact("Ω_им1/Ω_п = 2K·h1·m/K (the derivative (2.3); × sinc(ωT_c/2) for δψ/T_c)", h1, "rate")
+
+
+@claim("sec5.ratio_m.m", "5", "Ω_им1/Ω_п = m with m ≈ √(u1² + u2²)", kind="relation", h1="0.5")
+def check_ratio_m_m(h1):
+    return _m_exact("Ω_им1/Ω_п = m (the derivative; × sinc(ωT_c/2) for δψ/T_c)", h1, "rate")
+
+
+def phase_errors(phi1_shift="-pi", phi2_factor="4"):
+    """{point: (φ1 − exact phase of line 1, φ2 − exact phase of line 2)} [rad] with α of (4.13)."""
+    out = {}
+    for g, u1, u2 in SPLIT_POINTS[:2] + ((0.0, 0.003, 0.003),):
+        p, Z = _exact_psi_phasors(g, u1, u2)
+        K = REFERENCE["K"]
+        phi1 = 2 * PSI0 * K + float(sympy.sympify(phi1_shift)) + p.alpha
+        phi2 = float(sympy.sympify(phi2_factor)) * PSI0 * K
+        # (5.7): Δψ sin(ωt + φ) = Re(−i Δψ e^{iφ} e^{iωt}): the phase of −i·Z̄… as in article_phasors
+        e1 = float(np.angle(np.exp(1j * phi1) / (1j * Z[0])))
+        e2 = float(np.angle(np.exp(1j * phi2) / (1j * Z[1])))
+        out[(g, u1, u2)] = (e1, e2)
+    return out
+
+
+@claim("5.8.phi1", "5", "φ_1 = 2ψ_0K − π + α (the phase itself, α of (4.13))", kind="definition",
+       phi1_shift="-pi")
+def check_5_8_phi1(phi1_shift):
+    err = phase_errors(phi1_shift=phi1_shift)
+    (ref, e_ref), (tenth, e_tenth) = list(err.items())[:2]
+    p = ReadoutParams.from_normalized(*ref)
+    pred = -p.gamma / 2 * math.sin(2 * math.atan2(p.u1, p.u2))
+    ev = (f"exact phase of line 1 (closed form) minus φ_1: {e_ref[0] * 1e3:+.2f} mrad at the reference "
+          f"(γ, u1, u2) = {ref} and {e_tenth[0] * 1e3:+.2f} mrad with u scaled by 1/10 — it does not "
+          f"shrink with the offsets: ≈ −(γ/2)·sin 2α = {pred * 1e3:+.2f} mrad, the a-weights of α in "
+          f"(4.13). The phasor Δψ_им1·e^{{iφ1}} is correct to order 1 (error ∝ m·γ, 5.8); the phase to "
+          f"order 0 (error of order 1, in γ); with α = arg(u2 + i u1) it is exact (5.7.h1)")
+    if abs(e_ref[0] - pred) < 0.05 * abs(pred) + 1e-4 and abs(e_tenth[0] - e_ref[0]) < 0.1 * abs(e_ref[0]):
+        return Verdict.to_order(0, f"−(γ/2)·sin 2α = {pred * 1e3:+.2f} mrad at the reference, independent "
+                                "of |u|", ev, brief=f"phase to order 0: off by {e_ref[0] * 1e3:+.1f} mrad, still "
+                                f"{e_tenth[0] * 1e3:+.1f} mrad with u/10 (−(γ/2) sin 2α)")
+    return Verdict.wrong(ev, "φ_1 = 2ψ_0K − π + α", ev)
+
+
+@claim("5.8.phi2", "5", "φ_2 = 4ψ_0K (the phase itself)", kind="definition", phi2_factor="4")
+def check_5_8_phi2(phi2_factor):
+    err = phase_errors(phi2_factor=phi2_factor)
+    rows = []
+    ok = True
+    for (g, u1, u2), (_, e2) in err.items():
+        pred = math.atan2(-u1 * u2 / 2, (g + u2 ** 2 - u1 ** 2) / 4)     # the exact 4θ line's phase
+        approx = -2 * u1 * u2 / g if g else float("nan")
+        pt = ", ".join(fmt_num(x, 3) for x in (g, u1, u2))
+        rows.append(f"(γ, u1, u2) = ({pt}): φ_2 − exact = {e2:+.2e} rad "
+                    f"(≈ −2u1u2/γ = {approx:+.2e})" if g else
+                    f"(γ, u1, u2) = ({pt}): {e2:+.4f} rad = {e2 / math.pi:+.3f}π")
+        ok &= abs(abs(e2) - abs(pred)) < 1e-6 * max(1.0, abs(pred)) + 1e-9
+    ev = ("exact phase of line 2 (closed form) minus φ_2: " + "; ".join(rows) + ". The error "
+          "−2u1u2/γ is of order 0 (a ratio of small quantities): φ_2 holds only while m² ≪ |γ| and is "
+          "−π/2 off at γ = 0")
+    if ok:
+        return Verdict.to_order(0, "−2u1u2/γ (−π/2 at γ = 0)", ev, parameter="m²/|γ|",
+                                brief="phase correct to order 0 in m²/|γ|: off by ≈ −2u1u2/γ, −π/2 at γ = 0")
+    return Verdict.wrong(ev, "φ_2 = 4ψ_0K + arg(γ + (u2 + i u1)²)", ev)
+
+
+@claim("sec5.h2_small_gamma", "5", "Δψ_им2 = 0,25γ/K and φ_2 = 4ψ_0K describe the 4θ line "
+       "(and Ω_им2/Ω_п = γ)", kind="relation", sin4="0.25")
+def check_h2_small_gamma(sin4):
+    c = float(sympy.sympify(sin4, rational=True))
+    m2 = REFERENCE["u1"] ** 2 + REFERENCE["u2"] ** 2
+    rows = []
+    rels = []
+    for ratio in (100.0, 10.0, 1.0, 0.1):
+        g = ratio * m2
+        p, Z = _exact_psi_phasors(g, REFERENCE["u1"], REFERENCE["u2"])
+        exact = abs(Z[1]) * REFERENCE["K"]                 # |γ + w²|/4
+        rel = (c * g - exact) / exact
+        rels.append(rel)
+        rows.append(f"|γ|/m² = {ratio:g}: relative amplitude error {rel:+.3f}")
+    ev = ("exact 4θ line amplitude |γ + (u2 + i u1)²|/4 and phase ≈ −2u1u2/γ against 0.25γ: "
+          + "; ".join(rows) + f" (u1, u2 = {REFERENCE['u1']}, {REFERENCE['u2']}); the relative error "
+          "is (u2² − u1²)/γ to first order in m²/|γ| and reaches order 1 when |γ| ≲ m²")
+    if abs(rels[0]) < 0.02 and abs(rels[-1]) > 0.5:
+        return Verdict.to_order(0, "relative (u2² − u1²)/γ in amplitude, −2u1u2/γ in phase", ev,
+                                parameter="m²/|γ|",
+                                brief=f"fails in relative terms when |γ| ≲ m²: {rels[2]:+.2f} at |γ| = m², "
+                                      f"{rels[3]:+.2f} at m²/10")
+    return Verdict.wrong(ev, "the 4θ line |γ + (u2 + i u1)²|/4", ev)
