@@ -106,6 +106,28 @@ def _md_escape(text: str) -> str:
     return " ".join(str(text).split()).replace("|", "\\|")
 
 
+#: The claims the section "What the article's evidence supports" draws on, in its order.
+EVIDENCE_CLAIMS = ("abstract.ripple_scaling", "sec6.attribution", "sec1.hypothesis_4",
+                   "sec6.gamma_dev1", "sec6.gamma_dev2", "sec6.K_q2_dev1", "sec6.dpsi_dev2",
+                   "sec6.scale_factor", "sec1.quantisation")
+
+
+def evidence_section() -> list:
+    """Markdown lines of "What the article's evidence supports": the attribution test's
+    computed outcome and the verdicts it rests on (computed when called)."""
+    from .evidence import attribution_outcome
+    supported, text = attribution_outcome()
+    md = ["", "## What the article's evidence supports", "",
+          f"**Attribution test: the thesis “the ripple is a readout error, not a drift of the wave” is "
+          f"{'supported' if supported else 'NOT supported'} by the observation the article reports "
+          f"(amplitude and frequency ∝ Ω_п).** {_md_escape(text)}.", ""]
+    md += ["| claim | verdict | what it adds |", "|---|---|---|"]
+    for cid in EVIDENCE_CLAIMS:
+        v = verdict_of(cid)
+        md.append(f"| {cid} | {v.display} | {_md_escape(v.one_line)} |")
+    return md + [""]
+
+
 def write_report(result: AuditResult, out_dir, figures: bool = True) -> Path:
     """Write ``report.md``, ``audit.json`` and ``figures/*.png`` into ``out_dir``; return report path."""
     out = Path(out_dir)
@@ -140,6 +162,7 @@ def write_report(result: AuditResult, out_dir, figures: bool = True) -> Path:
            "parameter, the first neglected term is given; *wrong* — with a counterexample and the "
            "correct form; *misprint* — the printed form is wrong but an evident intended form holds; "
            "*not checkable* — a definition, assumption or measurement.", ""]
+    md += evidence_section()
     section = None
     for c, v in result.rows:
         if c.section != section:
