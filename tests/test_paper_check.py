@@ -145,7 +145,8 @@ def test_printed_matches_half_unit():
     ("sec4.inequality", {"amp_even": "1/a2**2"}, "wrong"),
     ("abstract.sin4", {"proportional_to": "(A1 - A2)**2/(A1 + A2)"}, "wrong"),
     ("sec3.cos2_bound", {"printed": "0.462"}, "wrong"),
-    ("sec3.0.673sq", {"printed": "0.453"}, "exact"),
+    ("sec3.0.673sq", {"base": "0.6726"}, "exact"),     # the chain with the step rounding right
+    ("sec3.0.673sq", {"printed": "0.453"}, "wrong"),   # the step right, the bound (0.4525) not
     ("sec3.sin2_arctg", {"function": "arcctg"}, "exact"),
     ("sec3.47.7", {"printed": "47.2"}, "wrong"),
     ("sec3.range_formula", {"hi": "(2*n)*pi/4"}, "wrong"),
