@@ -93,7 +93,7 @@ def relative_error(which: str, approx: str = "1"):
                           .subs(_h, x / w))
     text = sympy.sstr(rel).replace("**", "^").replace("*", "·")
     return j - 1 - (1 if which == "increment" else 0), text, \
-        sympy.sstr(line).replace("x", "ωT_c").replace("*", "·")
+        sympy.sstr(line).replace("x", "ωT_c").replace("*", "·").replace("I·", "i·")
 
 
 def _order_verdict(which, approx, name):
