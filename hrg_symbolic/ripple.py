@@ -37,7 +37,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import least_squares, minimize_scalar
-from threadpoolctl import threadpool_limits
+
+from .stats import single_thread_blas
 
 __all__ = ["RunRipple", "KFromRipple", "run_ripple", "K_from_ripple", "DEFAULT_K_RANGE",
            "MIN_PERIODS"]
@@ -178,14 +179,14 @@ def _base_frequency(tc, y, table_rate, K_range, kmax, max_points=4000):
     return w, int(np.argmax(amps)) + 1
 
 
+@single_thread_blas
 def run_ripple(t, psi_meas, table_rate: float, kmax: int = 4, K_range=DEFAULT_K_RANGE,
                name: str = "") -> RunRipple:
     """Fit trend + lines ω…kmax·ω with their base frequency to one run's ψ_изм(t).
 
     ``t`` [s], ``psi_meas`` [rad] (any constant offset), ``table_rate`` Ω_п [rad/s, signed].
     """
-    with threadpool_limits(limits=1, user_api="blas"):   # many small products: one thread
-        return _run_ripple(t, psi_meas, table_rate, kmax, K_range, name)
+    return _run_ripple(t, psi_meas, table_rate, kmax, K_range, name)
 
 
 def _run_ripple(t, psi_meas, table_rate, kmax, K_range, name):

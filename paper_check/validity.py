@@ -17,7 +17,7 @@ import math
 import numpy as np
 import sympy
 
-from hrg_symbolic.readout import ReadoutParams, roots
+from hrg_symbolic.readout import ReadoutParams, channels, roots
 
 from ._common import fmt_num
 from .claims import Verdict, claim
@@ -26,8 +26,7 @@ from .claims import Verdict, claim
 def winding(u1: float, gamma: float = 0.0, n: int = 4001) -> float:
     """Turns of θ_изм (unwrapped atan2 of the channels, /2) per turn of θ, with offset u1."""
     theta = np.linspace(0, math.pi, n)
-    As = (1 + gamma / 2) * np.sin(2 * theta) + u1
-    Ac = (1 - gamma / 2) * np.cos(2 * theta)
+    As, Ac = channels(theta, ReadoutParams.from_normalized(gamma, u1, 0.0))
     th = np.unwrap(np.arctan2(As, Ac)) / 2
     return float((th[-1] - th[0]) / math.pi)
 

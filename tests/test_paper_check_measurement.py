@@ -5,10 +5,10 @@ from fractions import Fraction
 
 import pytest
 
-from paper_check import report
-from paper_check._common import printed_bounds
-from paper_check.claims import get, verdict_of
-from paper_check.section6 import K_interval, dpsi_interval
+from hrg_symbolic.paper_check import report
+from hrg_symbolic.paper_check._common import printed_bounds
+from hrg_symbolic.paper_check.claims import get, verdict_of
+from hrg_symbolic.paper_check.section6 import K_interval, dpsi_interval
 
 
 @pytest.mark.parametrize("cid, override, expected", [
@@ -64,7 +64,7 @@ def test_the_unrounded_K_gives_0_63_degrees_and_the_printed_0_62_comes_from_K_0_
 def test_gamma_is_only_its_modulus():
     v = verdict_of("sec6.gamma_dev1")
     assert "|γ|" in v.one_line and "sign" in v.one_line
-    from paper_check.section6 import sign_invariance
+    from hrg_symbolic.paper_check.section6 import sign_invariance
     diff, shift = sign_invariance(0.013, 0.002, -0.003)
     assert diff < 1e-15
     assert abs(abs(shift[1]) - 3.141592653589793) < 1e-9          # the 2ω line flips sign
@@ -93,7 +93,7 @@ def test_phase_of_5_8_figures():
 
 
 def test_attribution_separates_readout_from_drift_and_is_in_the_report(tmp_path):
-    from paper_check.evidence import attribution
+    from hrg_symbolic.paper_check.evidence import attribution
     res = attribution()
     drift = res["damping anisotropy (wave drift b sin 4(θ − θ_b))"]
     assert abs(drift["ratio_scaling"] - 0.5) < 0.01 and drift["direction"].real < -0.99
