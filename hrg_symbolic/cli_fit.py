@@ -49,7 +49,7 @@ def K_from_ripple_or_note(recordings):
         est = K_from_ripple(recordings)
     except ValueError as exc:
         if None in {r.K_nominal for r in recordings}:
-            raise
+            raise ValueError(f"K_nominal is missing and the ripple does not give it ({exc})") from None
         return ({"value": None, "stderr": None, "method": f"not estimable: {exc}"},
                 f"K from the ripple frequency: not estimable ({exc})")
     return est.to_dict(K_nominal), est.comparison(K_nominal)

@@ -66,7 +66,11 @@ def runs_from_recordings(recordings, use_channels=True):
             if K_nom is None:
                 if divisor is None:
                     from .ripple import K_from_ripple
-                    divisor = K_from_ripple(recordings).divisor
+                    try:
+                        divisor = K_from_ripple(recordings).divisor
+                    except ValueError as exc:
+                        raise ValueError(f"{rec.path}: K_nominal is missing and the ripple does not "
+                                         f"give it ({exc})") from None
                 K_nom = divisor
             theta_obs = -K_nom * np.asarray(rec.psi_meas, dtype=float)
             absolute = As is not None and Ac is not None

@@ -249,7 +249,8 @@ def K_from_ripple(recordings, kmax: int = 4, K_range=DEFAULT_K_RANGE) -> KFromRi
                 runs.append(run_ripple(np.asarray(rec.t)[seg], psi[seg], float(rec.table_rate),
                                        kmax, K_range, name=label))
             except ValueError as exc:
-                raise ValueError(f"{label}: {exc}") from None
+                msg = str(exc)
+                raise ValueError(msg if msg.startswith(label) else f"{label}: {msg}") from None
     Om = np.array([r.table_rate for r in runs])
     nu = np.array([r.wave_rate for r in runs])
     se = np.array([r.wave_rate_stderr for r in runs])

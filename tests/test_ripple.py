@@ -116,4 +116,4 @@ def test_cli_refuses_flat_recording_without_K_nominal(tmp_path, capsys):
     _strip_K_nominal(paths)
     assert main(["fit", str(tmp_path / "c")]) == 2
     err = capsys.readouterr().err
-    assert "no ripple line" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert "no ripple line" in err and "K_nominal is missing" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
