@@ -49,8 +49,8 @@ def check_validity_origin(u_inside, u_outside):
           f"ellipse): {wo:.3f} turns — θ_изм no longer follows θ and no expansion in u holds")
     if abs(wi - 1) < 1e-9 and abs(wo) < 1e-9:
         return Verdict.not_checkable("a condition on the instrument, not stated by the article",
-                                     ev, brief=f"needed: origin inside the ellipse (turns {wi:.0f} vs "
-                                     f"{wo:.0f} outside); the closed form converges iff max|r| < 1")
+                                     ev, brief=f"needed: origin inside the ellipse (θ_изм turns {abs(wi):.0f} "
+                                     f"time(s) per turn of θ, {abs(wo):.0f} outside); the closed form converges iff max|r| < 1")
     return Verdict.wrong(ev, "the origin inside the ellipse", ev)
 
 
