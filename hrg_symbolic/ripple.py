@@ -79,6 +79,7 @@ class KFromRipple:
     chi2_red: float
     method: str
     runs: tuple = field(default_factory=tuple)
+    skipped: tuple = field(default_factory=tuple)      # runs that gave no frequency, with why
 
     def to_dict(self, K_nominal: float | None = None) -> dict:
         """``{"value", "stderr", "method", ...}`` (the JSON of ``hrg fit``/``hrg diagnose``);
@@ -88,7 +89,8 @@ class KFromRipple:
              "divisor": self.divisor, "divisor_stderr": self.divisor_stderr,
              "chi2_red": self.chi2_red,
              "runs": [{"name": r.name, "table_rate": r.table_rate, "wave_rate": r.wave_rate,
-                       "wave_rate_stderr": r.wave_rate_stderr, "q": r.q} for r in self.runs]}
+                       "wave_rate_stderr": r.wave_rate_stderr, "q": r.q} for r in self.runs],
+             "skipped": list(self.skipped)}
         if K_nominal is not None:
             d["K_nominal"] = K_nominal
             d["K_nominal_minus_value_sigma"] = (K_nominal - self.value) / self.stderr
@@ -237,9 +239,11 @@ def K_from_ripple(recordings, kmax: int = 4, K_range=DEFAULT_K_RANGE) -> KFromRi
     those of the per-run frequency fits propagated, not rescaled (``chi2_red`` says how well
     the runs agree).
 
-    Raises ValueError (one line) when no run has a ripple line above the noise.
+    Runs that cannot give the frequency (too short or too slow for ``MIN_PERIODS`` periods, or no
+    line above the noise) are left out and listed in ``skipped``; ValueError (one line) when no
+    run gives it.
     """
-    runs = []
+    runs, skipped = [], []
     for rec in recordings:
         segs = list(getattr(rec, "segments", None) or [slice(0, len(rec.t))])
         psi = np.asarray(rec.psi_meas, dtype=float)
@@ -248,9 +252,11 @@ def K_from_ripple(recordings, kmax: int = 4, K_range=DEFAULT_K_RANGE) -> KFromRi
             try:
                 runs.append(run_ripple(np.asarray(rec.t)[seg], psi[seg], float(rec.table_rate),
                                        kmax, K_range, name=label))
-            except ValueError as exc:
+            except ValueError as exc:        # too short, too slow or flat: left out, listed
                 msg = str(exc)
-                raise ValueError(msg if msg.startswith(label) else f"{label}: {msg}") from None
+                skipped.append(msg if msg.startswith(label) else f"{label}: {msg}")
+    if not runs:
+        raise ValueError("no run gives the ripple frequency: " + "; ".join(skipped))
     Om = np.array([r.table_rate for r in runs])
     nu = np.array([r.wave_rate for r in runs])
     se = np.array([r.wave_rate_stderr for r in runs])
@@ -280,8 +286,9 @@ def K_from_ripple(recordings, kmax: int = 4, K_range=DEFAULT_K_RANGE) -> KFromRi
     wKs = 1 / np.array([r.divisor_stderr for r in runs]) ** 2
     divisor = float(np.sum(wKs * Ks) / np.sum(wKs))
     method = (f"ripple frequency: trend + lines 1..{kmax} x omega fitted jointly per run "
-              f"(Levenberg-Marquardt), theta_dot_j = -K Omega_j + d over {len(runs)} runs; {how}")
+              f"(Levenberg-Marquardt), theta_dot_j = -K Omega_j + d over {len(runs)} runs; {how}"
+              + (f"; {len(skipped)} run(s) left out: " + "; ".join(skipped) if skipped else ""))
     return KFromRipple(value=float(K), stderr=float(K_se), drift=float(d), drift_stderr=float(d_se),
                        divisor=divisor, divisor_stderr=float(1 / math.sqrt(np.sum(wKs))),
                        chi2_red=chi2 / dof if dof > 0 else float("nan"), method=method,
-                       runs=tuple(runs))
+                       runs=tuple(runs), skipped=tuple(skipped))

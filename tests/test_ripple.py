@@ -106,6 +106,9 @@ def test_cli_fit_uses_the_ripple_without_K_nominal(tmp_path, capsys):
     assert set(kr) >= {"value", "stderr", "method"} and "K_nominal" not in kr
     assert abs(kr["value"] - K_TRUE) < 4 * kr["stderr"]
     assert abs(doc["params"]["K"] - K_TRUE) < 5 * kr["stderr"]      # the fit with K_s found
+    assert main(["diagnose", "--quiet", "--json", "-", str(tmp_path / "c")]) == 0
+    kd = json.loads(capsys.readouterr().out)["K_from_ripple"]
+    assert kd["value"] == kr["value"] and abs(kd["value"] - K_TRUE) < 4 * kd["stderr"]
 
 
 def test_cli_refuses_flat_recording_without_K_nominal(tmp_path, capsys):
