@@ -135,9 +135,10 @@ def predictions(ratio: float, K: float, m_values=(0.0, 0.001, 0.003, 0.005), n_b
 
 # ---------------------------------------------------------------------------
 
-@claim("sec6.harmonic_choice", "6", "ω_q is ω_{q=1} = ω or ω_{q=2} = 2ω; K = ω/(2Ω_п); "
-       "K(q=1) = ω_{q=1}/(2Ω_п), K(q=2) = ω_{q=2}/(4Ω_п)", kind="relation")
-def check_harmonic_choice():
+@claim("sec6.harmonic_choice", "6", "ω_q can belong to only two harmonics: ω_{q=1} = ω or "
+       "ω_{q=2} = 2ω; K = ω/(2Ω_п); K(q=1) = ω_{q=1}/(2Ω_п), K(q=2) = ω_{q=2}/(4Ω_п)",
+       kind="relation", n_harmonics="2")
+def check_harmonic_choice(n_harmonics):
     from .section5 import higher_harmonic_ratios, time_domain
     from ._common import fmt_expr
     td = time_domain(1.0, periods=6)
@@ -155,6 +156,15 @@ def check_harmonic_choice():
           f"(sec5.conclusion), in the simulated reference run {amps[0]:.2e} and {amps[1]:.2e}")
     if dev >= 1e-8:
         return Verdict.wrong(ev, "K(q) = ω_q/(2qΩ_п)", ev)
+    # harmonic k of the exact error first appears at order first[k] (exact tables): "only n
+    # harmonics" holds through the order before the first harmonic beyond n appears
+    first = verdict_of("4.22.rest").data["first_order"]
+    n = int(n_harmonics)
+    order = min(o for k, o in first.items() if k > n) - 1
+    ev += f"; harmonic k first appears at order {dict(first)} (exact tables), so {n} harmonics hold through order {order}"
+    if order != 1:
+        return Verdict.to_order(order, f"the harmonics beyond {n}, from order {order + 1}", ev,
+                                brief=f"{n} harmonics hold through order {order}")
     return Verdict.to_order(1, f"the lines 3ω (Ω_им3/Ω_п ≈ {lead[3]}) and 4ω "
                             f"(Ω_им4/Ω_п ≈ {lead[4]})", ev,
                             brief=f"K(q) = ω_q/(2qΩ_п) exact; “two harmonics” to order 1: a 3ω line "

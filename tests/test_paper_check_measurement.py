@@ -19,6 +19,7 @@ from hrg_symbolic.paper_check.section6 import K_interval, dpsi_interval
     ("sec6.dpsi_dev1", {"printed_deg": "0.37"}, "wrong"),
     ("sec6.gamma_dev2", {"printed": "0.016"}, "wrong"),
     ("sec6.q_dev2", {"chosen": "1"}, "wrong"),
+    ("sec6.harmonic_choice", {"n_harmonics": "4"}, "correct to order 2"),   # was exact: first order
     # point 3: orders in ωT_c, phases of (5.8), the 2θ parts with m = √(u1² + u2²)
     ("sec2.omega_approx", {"coefficient": "1.1"}, "wrong"),
     ("5.8.phi1", {"phi1_shift": "0"}, "wrong"),
@@ -108,3 +109,21 @@ def test_attribution_separates_readout_from_drift_and_is_in_the_report(tmp_path)
 
 def test_printed_bounds_are_exact():
     assert printed_bounds("0.30") == (Fraction(295, 1000), Fraction(305, 1000))
+
+
+def test_scale_factor_drift_one_direction_biased_both_cancel():
+    import math
+    from hrg_symbolic.paper_check.section6 import drift_campaign
+    K, d, one, both = drift_campaign()
+    assert abs(one.value - (K - d / math.radians(60))) < 4 * one.stderr
+    assert abs(one.value - K) > 10 * one.stderr
+    assert abs(both.value - K) < 4 * both.stderr and "both directions" in both.method
+
+
+def test_hypothesis_4_and_quantisation_are_computed():
+    from hrg_symbolic.paper_check.evidence import _B_max_for, plain_arctg_ripple, quantisation
+    r = plain_arctg_ripple(10 ** _B_max_for(0.0066))
+    assert abs(r[2] - 0.0066) < 1e-8 and r[4] > r[2] and r[6] > r[4]     # no single dominant line
+    q = quantisation()
+    assert all(abs(v) < 1e-2 for v in q["dpsi"].values())    # the line survives LSB = 10·γΩ_пT_c
+    assert abs(q["adc"][1e-3]) > abs(q["adc"][1e-4])          # coarser converters, larger change
