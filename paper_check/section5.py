@@ -274,8 +274,12 @@ def check_5_8(phi1_shift):
     predicted = -p.gamma / 2 * math.sin(2 * math.atan2(p.u1, p.u2))
     fn = (f"at the reference φ_1 − (exact phase) = {d1:+.2e} rad (−(γ/2)·sin 2α = {predicted:+.2e}) and "
           f"φ_2 by {d2:+.2e} rad (the u² part of the 4θ harmonic)")
-    return _order_verdict("the phasors with φ_1, φ_2 of (5.8)", obs, e, "ψ_meas(t) fitted", extra,
-                          first_neglected=fn)
+    v = _order_verdict("the phasors with φ_1, φ_2 of (5.8)", obs, e, "ψ_meas(t) fitted", extra,
+                       first_neglected=fn)
+    if v.kind != "correct to order":
+        return v
+    return _wrap(v, brief=f"the phasors Δψ·e^(iφ) to order {v.order}; the phases themselves only to order 0: "
+                 "5.8.phi1, 5.8.phi2")
 
 
 @claim("5.9", "5", "ω = 2Ω_п K", omega_factor="2")
