@@ -18,6 +18,7 @@ COMMANDS = {
     "harmonics": "Fourier coefficients of the exact readout error",
     "table": "exact harmonic coefficient tables to order N",
     "verify": "check closed form and order-N tables against brute force",
+    "certify": "proved bound of an order-N table's truncation error over a box",
     "simulate": "simulate instrument recordings",
     "fit": "fit the article's model to recordings",
     "diagnose": "find, name and fit physics the article leaves out",
