@@ -18,8 +18,6 @@ from __future__ import annotations
 
 import json
 
-from .cli import UsageError
-
 __all__ = ["add_arguments", "run", "format_certificate"]
 
 
@@ -55,8 +53,8 @@ def format_certificate(cert) -> str:
 
 def run(args) -> int:
     from .certify import Box, certify
-    if args.order < 1:
-        raise UsageError(f"--order: must be >= 1, got {args.order}")
+    if args.order < 1:      # ValueError, not UsageError: also one line under `python -m hrg_symbolic.cli`
+        raise ValueError(f"--order: must be >= 1, got {args.order}")
     box = Box.parse(args.box, skew=args.skew)
     cert = certify(args.order, box, inverse=args.inverse)
     if args.json:

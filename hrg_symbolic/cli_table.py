@@ -36,6 +36,11 @@ def add_arguments(parser) -> None:
                         help="the compensation series theta - theta_meas(theta_meas) instead")
     parser.add_argument("--output", "-o", default=None, metavar="FILE",
                         help="write to FILE instead of standard output")
+    parser.add_argument("--certify", action="store_true",
+                        help="print beside the table a proved bound of its truncation error over --box "
+                             "(hrg certify)")
+    parser.add_argument("--box", default=None, metavar="gamma=G,u1=U1,u2=U2[,eps=E]",
+                        help="parameter box for --certify: X means |x| <= X, lo:hi an interval")
 
 
 def run(args) -> int:
@@ -43,12 +48,33 @@ def run(args) -> int:
     from .tables import format_table
     if args.order < 1:
         raise UsageError(f"--order: must be >= 1, got {args.order}")
+    if args.certify and (args.box is None or args.format == "csv"):
+        raise ValueError("--certify: needs --box" if args.box is None else
+                         "--certify: not with --format csv (use md, latex or json)")
+    if args.box is not None and not args.certify:
+        raise ValueError("--box: only with --certify")
     build = inverse_table if args.inverse else harmonic_table
     table = build(args.order, skew=args.skew)
     text = format_table(table, args.format, args.variables, args.amplitude, args.inverse)
+    if args.certify:
+        text = _with_certificate(text, args)
     if args.output:
         with open(args.output, "w", encoding="utf-8") as fh:
             fh.write(text)
     else:
         print(text, end="")
     return 0
+
+
+def _with_certificate(text, args):
+    """The table with its certified bound (hrg_symbolic.certify) after it (md, latex) or inside (json)."""
+    import json
+    from .certify import Box, certify
+    cert = certify(args.order, Box.parse(args.box, skew=args.skew), inverse=args.inverse)
+    line = (f"certified: |exact − table| <= {cert.bound_float:.4g} rad at every θ and every point of the "
+            f"box {cert.box.text()} (hrg certify; validity domain certified)")
+    if args.format == "json":
+        d = json.loads(text)
+        d["certified"] = cert.to_json_dict()
+        return json.dumps(d) + "\n"
+    return text + ("\n" + line + "\n" if args.format == "md" else f"% {line}\n")

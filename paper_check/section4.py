@@ -66,6 +66,51 @@ def _cross_terms(article, k=1):
             and graded_parts(v, 2)[2] != 0}
 
 
+# ---------------------------------------------------------------------------
+# certified size of what a "correct to order p" verdict neglects
+
+#: The article's parameter range.  γ: up to 0.013, the larger of the two values it identifies in
+#: section 6 (instrument 2, γ = 0,013; instrument 1 has 0,0066).  Offsets: the article gives no
+#: values, but section 6 finds the ripple's dominant harmonic to be the 2ω one (q = 2, the 4θ
+#: harmonic of (4.22)), i.e. 0,5m < 0,25γ, so m < γ/2 = 0.0065: |u1|, |u2| <= 0.0046
+#: (then m = √(u1² + u2²) <= 0.0065).
+ARTICLE_RANGE = "gamma=0.013,u1=0.0046,u2=0.0046"
+ARTICLE_RANGE_TEXT = ("|γ| <= 0.013 (section 6: γ = 0,0066 and 0,013), |u1|, |u2| <= 0.0046 (no offsets "
+                      "in the article; its dominant 2ω harmonic needs 0,5m < 0,25γ, m < 0.0065)")
+
+
+def _poly_terms(e):
+    """A SymPy polynomial in γ, u1, u2 as {powers: Fraction}."""
+    from fractions import Fraction
+    poly = sympy.Poly(sympy.expand(e), G, U1, U2)
+    return {m: Fraction(int(c.p), int(c.q)) for m, c in poly.terms()}
+
+
+def _certified(v, label):
+    """Add to a "correct to order p" verdict a proved bound, over ``ARTICLE_RANGE`` and every θ, of
+    its first neglected part and of the whole remainder of the order-p table (hrg_symbolic.certify)."""
+    diff = v.data.get("difference") if v.kind == "correct to order" else None
+    if not diff:
+        return v
+    from hrg_symbolic.certify import Box, certify, float_up, polynomial_bound
+    box = Box.parse(ARTICLE_RANGE)
+    total = None
+    for k in sorted({k for k, _ in diff}):
+        parts = [polynomial_bound(_poly_terms(diff.get((k, kind), 0)), ("gamma", "u1", "u2"), box)
+                 for kind in ("sin", "cos")]
+        amp = (parts[0] ** 2 + parts[1] ** 2).sqrt()          # |S sin + C cos| <= √(S² + C²)
+        total = amp if total is None else total + amp
+    first = float_up(total)
+    rest = certify(v.order, box, harmonics=False).bound_float
+    text = (f"Certified over the article's range {ARTICLE_RANGE_TEXT}, at every θ (ball arithmetic, "
+            f"hrg_symbolic.certify): the first neglected part of {label} is at most {first:.3g} rad and the "
+            f"whole remainder of the exact order-{v.order} table at most {rest:.3g} rad")
+    return Verdict(v.kind, f"{v.evidence} {text}.", v.order, v.parameter, v.first_neglected,
+                   v.counterexample, v.correct_form, v.brief,
+                   {**v.data, "certified_first_neglected": first, "certified_table_remainder": rest,
+                    "certified_range": ARTICLE_RANGE})
+
+
 def _exact_k1_degrees(order=8):
     tab = _table(order)
     return sorted({sum(p) for kind in ("sin", "cos") for p in tab.coefficient(1, kind)})
@@ -524,14 +569,14 @@ def _with_cross_terms(article, v, label):
        "(odd ranges)", sin4="0.25", h1="0.5", amp="1/a2**2")
 def check_4_20(sin4, h1, amp):
     art = article_dtheta(sin4, h1, amp)
-    return _with_cross_terms(art, fourier_verdict(art, what="(4.20)"), "(4.20)")
+    return _certified(_with_cross_terms(art, fourier_verdict(art, what="(4.20)"), "(4.20)"), "(4.20)")
 
 
 @claim("4.21", "4", "Δθ ≈ 0,25γ·sin 4θ − 0,5m_2·sin(2θ − α) = 0,25γ·sin 4θ − 0,5(m/a_1²)·sin(2θ − α) "
        "(even ranges)", sin4="0.25", h1="0.5", amp="1/a1**2")
 def check_4_21(sin4, h1, amp):
     art = article_dtheta(sin4, h1, amp)
-    return _with_cross_terms(art, fourier_verdict(art, what="(4.21)"), "(4.21)")
+    return _certified(_with_cross_terms(art, fourier_verdict(art, what="(4.21)"), "(4.21)"), "(4.21)")
 
 
 @functools.lru_cache(maxsize=4)
@@ -571,7 +616,8 @@ def check_inequality(amp_odd, amp_even):
        sin4="0.25", h1="0.5", amp="1")
 def check_corrected(sin4, h1, amp):
     art = article_dtheta(sin4, h1, amp)
-    return _with_cross_terms(art, fourier_verdict(art, what="corrected form"), "the corrected form")
+    return _certified(_with_cross_terms(art, fourier_verdict(art, what="corrected form"), "the corrected form"),
+                      "the corrected form")
 
 
 @claim("4.22", "4", "Δθ(θ) = 0,5m·sin(2θ + π − α) + 0,25γ·sin 4θ + …", sin4="0.25", h1="0.5")
@@ -583,7 +629,7 @@ def check_4_22(sin4, h1):
     v = fourier_verdict(art, what="(4.22)", extra="The rewriting −0,5m sin(2θ − α) = "
                         "0,5m sin(2θ + π − α) holds identically (mpmath, 50 and 80 digits)." if ok
                         else "The rewriting −sin(x − α) = sin(x + π − α) FAILS.")
-    return _with_cross_terms(art, v, "(4.22) with m, α of (4.13)")
+    return _certified(_with_cross_terms(art, v, "(4.22) with m, α of (4.13)"), "(4.22)")
 
 
 @claim("4.22.h1", "4", "2θ harmonic of (4.22): 0,5m·sin(2θ + π − α), m and α of (4.13)",
@@ -603,8 +649,9 @@ def check_h1(h1, phase):
              f"printed form is {plain.label} ({plain.one_line}). At the reference (FFT of the exact "
              f"error): a = {fmt_num(math.hypot(S[1], C[1]))} rad, φ = {phi_exact:.6f} rad; (4.13) gives "
              f"0,5m = {fmt_num(r.m / 2)} rad, π − α = {phi_art:.6f} rad")
-    return Verdict(v.kind, f"{v.evidence} {extra}", v.order, v.parameter, v.first_neglected,
-                   v.counterexample, v.correct_form, v.brief, {**v.data, "plain": plain.label})
+    return _certified(Verdict(v.kind, f"{v.evidence} {extra}", v.order, v.parameter, v.first_neglected,
+                              v.counterexample, v.correct_form, v.brief, {**v.data, "plain": plain.label}),
+                      "the 2θ harmonic")
 
 
 @claim("4.22.h2", "4", "4θ harmonic of (4.22): 0,25γ·sin 4θ", kind="relation",
@@ -624,8 +671,8 @@ def check_h2(sin4):
     extra = (f"Exact 4θ harmonic to all orders: (γ + u2² − u1²)/4·sin 4θ − (u1 u2/2)·cos 4θ, "
              f"amplitude |γ + (u2 + i u1)²|/4 (closed form at 50 digits, 3 points: max deviation "
              f"{mpmath.nstr(worst, 3)}); with c1 = c2 = 0 the printed 0,25γ is exact")
-    return Verdict(v.kind, f"{v.evidence} {extra}", v.order, v.parameter, v.first_neglected,
-                   v.counterexample, v.correct_form, v.brief, v.data)
+    return _certified(Verdict(v.kind, f"{v.evidence} {extra}", v.order, v.parameter, v.first_neglected,
+                              v.counterexample, v.correct_form, v.brief, v.data), "the 4θ harmonic")
 
 
 @claim("4.22.rest", "4", "“+ …” in (4.22): the higher harmonics left out", kind="relation",
@@ -644,5 +691,6 @@ def check_rest():
     names = {d: ", ".join(f"{2 * k}θ" for k in ks) for d, ks in by_order.items()}
     extra = ("First order of appearance (table): " + "; ".join(
         f"order {d}: {names[d]}" for d in sorted(names)) + " — harmonic k first appears at order ⌈k/2⌉")
-    return Verdict(v.kind, f"{v.evidence} {extra}", v.order, v.parameter, v.first_neglected,
-                   v.counterexample, v.correct_form, v.brief, {**v.data, "first_order": first})
+    return _certified(Verdict(v.kind, f"{v.evidence} {extra}", v.order, v.parameter, v.first_neglected,
+                              v.counterexample, v.correct_form, v.brief, {**v.data, "first_order": first}),
+                      "the higher harmonics")
