@@ -60,7 +60,7 @@ outside (checked with ``exact_error.mp_coefficients``: max|r| ≥ 1).
 >>> certify(1, Box.parse("gamma=0.5,u1=0.7,u2=0.7"))
 Traceback (most recent call last):
     ...
-hrg_symbolic.certify.BoxOutsideDomain: box leaves the validity domain: at gamma=-0.5, u1=-0.7, u2=-0.7 the origin is outside the Lissajous ellipse (max |r| = 1.231 >= 1)
+hrg_symbolic.certify.BoxOutsideDomain: box leaves the validity domain: at gamma=-0.5, u1=-0.7, u2=-0.7 the origin is outside the Lissajous ellipse (max |r| = 1.065 >= 1)
 """
 from __future__ import annotations
 
@@ -82,6 +82,9 @@ SCHEMA_VERSION = 1
 PREC = 128                    # bits of the ball arithmetic
 EXTRA_TERMS = 40              # Taylor coefficients of the majorant summed explicitly beyond N
 MAX_SUBBOXES = 20000          # bisection budget of the domain certificate
+#: Highest table order the exact-table route builds by default: series.inverse_table(N, skew=True)
+#: takes ~5 s at N = 8 and ~10 s at N = 9 on a loaded 2-core machine (the others < 1 s at N = 13).
+TABLE_ROUTE_MAX = {(True, True): 8}
 
 
 class BoxOutsideDomain(OutsideDomainError):
@@ -321,6 +324,8 @@ def _phi(s: _Sizes, t, inverse: bool, exp1, expm1):
         zq = (s.E + hyp) * t / 2 + (exp1 - s.E * t) + qt * exp1
         return -(1 - zq - s.W * t).log() / 2
     zp = exp1 * (1 + qt) / 2                                  # P − 1
+    if isinstance(zp, arb) and not (1 - zp) > 0:              # 1/(1 − zp) would be finite but meaningless
+        return arb("nan")
     zr = hyp * t / 2 + (exp1 - s.E * t) / 2 + qt * exp1 / 2   # (a1 e^{iε} − a2)/2
     z2 = zr / (1 - zp)                                        # … / P
     y = (1 + qt * qt) * (exp1 + expm1) / 4                    # a1 a2 sin²(ε/2) ≪ (1 + (Gt/2)²) sinh²(Et/2)
@@ -534,12 +539,16 @@ def _check_order(order):
     return int(order)
 
 
-def certify(order: int, box: Box, inverse: bool = False, harmonics: bool = True) -> Certificate:
+def certify(order: int, box: Box, inverse: bool = False, harmonics: bool = True,
+            table_route: bool | None = None) -> Certificate:
     """Certified bound of the order-``order`` table's error over every θ and the box.
 
     ``inverse``: the compensation series (``series.inverse_table``); the skew
     is a variable iff ``box.skew``.  ``harmonics=False`` skips the per-harmonic
     bounds and the exact-table route (faster; the bound may be looser).
+    ``table_route`` (default: when the order-(N+1) table is at most
+    ``TABLE_ROUTE_MAX``) bounds the degree-(N+1) part from the exact table;
+    without it every harmonic's remainder is bounded by (4/π)·Σ_{j>N} Φ_j.
     Raises ``BoxOutsideDomain`` or ``NotCertifiable`` (both ValueError).
     """
     N = _check_order(order)
@@ -560,6 +569,15 @@ def certify(order: int, box: Box, inverse: bool = False, harmonics: bool = True)
     cert = Certificate(N, bool(inverse), box, major, method="majorant series", tail=(J, rho),
                        domain=dom, majorant_bound=major)
     if not harmonics:
+        return cert
+    if table_route is None:
+        table_route = N + 1 <= TABLE_ROUTE_MAX.get((bool(inverse), box.skew), 10 ** 6)
+    if not table_route:
+        four_pi = 4 / arb.pi()
+        cert.harmonics = [(0, "cos", major)] if (box.skew or inverse) else []
+        cert.beyond = (1, four_pi * major)
+        cert.method = (f"majorant series; harmonics from the majorant only (the order-{N + 1} table "
+                       "is not built)")
         return cert
     nxt = _table(N + 1, bool(inverse), box.skew)
     top = nxt.homogeneous(N + 1)
@@ -585,12 +603,12 @@ def certify(order: int, box: Box, inverse: bool = False, harmonics: bool = True)
             direct = (polynomial_bound(S, variables, box) ** 2 + polynomial_bound(C, variables, box) ** 2).sqrt()
             amp = _amplitude_bound(S, C, variables, box, s.W)
             total += amp if amp.upper() < direct.upper() else direct
-    table_route = total + rest
+    via_table = total + rest
     cert.harmonics = rows
     cert.beyond = (kmax + 1, four_pi * rest)
-    cert.table_bound = table_route
-    if table_route.upper() < major.upper():
-        cert.bound = table_route
+    cert.table_bound = via_table
+    if via_table.upper() < 0.999 * major.upper():
+        cert.bound = via_table
         cert.method = "exact degree-(N+1) table terms + majorant series"
     return cert
 

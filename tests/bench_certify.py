@@ -57,9 +57,9 @@ def timing():
         exact = exact_inverse(theta, p) if inverse else exact_forward(theta, p)
         np.abs(exact - table_values(table, theta, p)).max()
         base = time.perf_counter() - t1
-        print(f"   {name(inverse, skew):16s} bound {cert.bound_float:.3e} rad   {dt:6.2f} s  "
+        print(f"   {name(inverse, skew):16s} [{cert.method}]\n{'':19s}bound {cert.bound_float:.3e} rad   {dt:6.2f} s  "
               f"(target < 10 s: {'met' if dt < 10 else 'NOT met'});  10^4-point float64 sampling "
-              f"(table cached) {base:.2f} s, ratio {dt / base:.1f}")
+              f"(table built) {base:.2f} s, ratio {dt / base:.1f}")
 
 
 def sampled_max(order, inverse, skew, box, nth=360, nrand=200):
@@ -90,7 +90,7 @@ def tightness(orders):
     for inverse, skew in CASES:
         for N in orders:
             box = box_for(N, inverse, skew)
-            cert = certify(N, box, inverse, harmonics=N <= _table_max(inverse, skew))
+            cert = certify(N, box, inverse)        # as hrg certify does (table route where it builds)
             m, how = sampled_max(N, inverse, skew, box)
             r = cert.bound_float / m
             worst_ratio[(inverse, skew)] = max(worst_ratio.get((inverse, skew), 0), r)
