@@ -27,13 +27,18 @@ of t-coefficients are sub-multiplicative, so each piece is majorised
 coefficient by coefficient by a series with non-negative coefficients in
 G = max|γ|, W = max|w| = √(U1² + U2²), E = max|ε|:
 
-    z ≪ Z(t) = Z_q(t) + W t,
-    Z_q(t) = (e^{Et} − 1)(1 + G t/2)/2 + ((e^{Et} − 1) + (G t/2)(1 + e^{Et}))/2,
+    z ≪ Z(t) = (E + H) t/2 + (e^{Et} − 1 − Et) + (G t/2)(e^{Et} − 1) + W t,   H = √(E² + G²),
     Φ_fwd(t) = −log(1 − Z(t))/2,
-    Φ_inv(t) = (−log(1 − Z_q(t)) + arcsin(W t/(1 − Z_q(t))))/2
 
-(log(1 + z), (1 + β)^{−1/2} and arcsin have the majorants −log(1 − Z),
-(1 − Z)^{−1/2} and arcsin(Z)), hence A_j ≤ Φ_j.  The remainder of the order-N
+and, splitting 1 + β = P (1 + x̄² T) with T = (a1 e^{iε} − a2)/P = tanh(artanh(γ/2) + iε/2),
+|P|² = 1 − a1 a2 sin²(ε/2),
+
+    Φ_inv(t) = (−log(1 − Z_p) − log(1 − Z_T) + arcsin(W t M_p/(1 − Z_T)))/2,
+    Z_p = (e^{Et} − 1)(1 + G t/2)/2,   M_p = (1 − (1 + G²t²/4) sinh²(Et/2))^{−1/2},
+    Z_T = tan(H t/2 + artanh(G t/2) − G t/2)   (or the cruder (T·P)/(1 − Z_p); the smaller wins)
+
+(log(1 + z), (1 + v)^{−1/2}, tanh and arcsin have the majorants −log(1 − Z),
+(1 − Z)^{−1/2}, tan and arcsin), hence A_j ≤ Φ_j.  The remainder of the order-N
 table is Σ_{j>N} f_j, bounded by
 
 * Φ_{N+1} + … + Φ_J (Taylor coefficients of Φ, computed as ``arb_series``) plus
@@ -316,23 +321,34 @@ def _sizes(box: Box) -> _Sizes:
     return _Sizes(_arb(box.magnitude("gamma")), (U1 * U1 + U2 * U2).sqrt(), E)
 
 
-def _phi(s: _Sizes, t, inverse: bool, exp1, expm1):
-    """Φ(t) for a ball t or an arb_series t (``exp1``, ``expm1`` = e^{±Et} − 1 of the same type)."""
+def _phi(s: _Sizes, t, inverse: bool, exp1, expm1, ratio: bool = False):
+    """Φ(t) for a ball t or an arb_series t (``exp1``, ``expm1`` = e^{±Et} − 1 of the same type).
+
+    Inverse: (a1 e^{iε} − a2)/P is majorised as tan(…) of its tanh form, or with ``ratio`` as
+    ((a1 e^{iε} − a2)/2)/(1 − (P − 1)) (exact Gt/2 without skew); both are proved majorants.
+    """
     qt = s.G * t / 2
     hyp = (s.E * s.E + s.G * s.G).sqrt()
     if not inverse:
         zq = (s.E + hyp) * t / 2 + (exp1 - s.E * t) + qt * exp1
         return -(1 - zq - s.W * t).log() / 2
     zp = exp1 * (1 + qt) / 2                                  # P − 1
-    if isinstance(zp, arb) and not (1 - zp) > 0:              # 1/(1 − zp) would be finite but meaningless
-        return arb("nan")
-    zr = hyp * t / 2 + (exp1 - s.E * t) / 2 + qt * exp1 / 2   # (a1 e^{iε} − a2)/2
-    z2 = zr / (1 - zp)                                        # … / P
+    # (a1 e^{iε} − a2)/P = tanh(y), y = artanh(γ/2) + iε/2 (a1/a2 = e^{2 artanh(γ/2)}):
+    # tanh ≪ tan, y ≪ hyp·t/2 + (artanh(Gt/2) − Gt/2)
+    if ratio:
+        if isinstance(zp, arb) and not (1 - zp) > 0:          # 1/(1 − zp) would be finite but meaningless
+            return arb("nan")
+        z2 = (hyp * t / 2 + (exp1 - s.E * t) / 2 + qt * exp1 / 2) / (1 - zp)
+    else:
+        y2 = hyp * t / 2 + ((1 + qt).log() - (1 - qt).log()) / 2 - qt
+        if isinstance(y2, arb) and not (y2 < arb.pi() / 4):  # tan is < 1 only below π/4
+            return arb("nan")
+        z2 = y2.tan()
     y = (1 + qt * qt) * (exp1 + expm1) / 4                    # a1 a2 sin²(ε/2) ≪ (1 + (Gt/2)²) sinh²(Et/2)
     return (-(1 - zp).log() - (1 - z2).log() + (s.W * t * (1 - y).rsqrt() / (1 - z2)).asin()) / 2
 
 
-def _z_float(s: _Sizes, t: float, inverse: bool = False) -> float:
+def _z_float(s: _Sizes, t: float, inverse: bool = False, ratio: bool = False) -> float:
     """The quantity that must stay below 1 for Φ(t) to converge (floats, for choosing ρ only).
 
     Forward: Z(t) = Z_q(t) + W t; inverse: the largest of the arguments of
@@ -343,15 +359,20 @@ def _z_float(s: _Sizes, t: float, inverse: bool = False) -> float:
     if not inverse:
         return (E + math.hypot(E, G)) * t / 2 + (e - E * t) + G * t / 2 * e + W * t
     zp = e * (1 + G * t / 2) / 2
-    zr = math.hypot(E, G) * t / 2 + (e - E * t) / 2 + G * t / 2 * e / 2
     y = (1 + (G * t / 2) ** 2) * (e + em) / 4
-    if zp >= 1 or y >= 1:
-        return max(zp, y)
-    z2 = zr / (1 - zp)
+    if zp >= 1 or y >= 1 or G * t / 2 >= 1:
+        return max(zp, y, G * t / 2)
+    if ratio:
+        z2 = (math.hypot(E, G) * t / 2 + (e - E * t) / 2 + G * t / 2 * e / 2) / (1 - zp)
+    else:
+        y2 = math.hypot(E, G) * t / 2 + math.atanh(G * t / 2) - G * t / 2
+        if y2 >= math.pi / 4:
+            return 1.0 + y2
+        z2 = math.tan(y2)
     return max(zp, y, z2 + W * t / math.sqrt(1 - y))
 
 
-def majorant_coefficients(box: Box, inverse: bool, J: int) -> list:
+def majorant_coefficients(box: Box, inverse: bool, J: int, ratio: bool = False) -> list:
     """Φ_0 … Φ_J (balls): A_j = sup_{θ, box} |f_j| <= Φ_j (module docstring).
 
     >>> b = Box.parse("gamma=0.02,u1=0,u2=0")
@@ -365,7 +386,7 @@ def majorant_coefficients(box: Box, inverse: bool, J: int) -> list:
         t = arb_series([0, 1], prec=J + 1)
         exp1 = arb_series([0, s.E], prec=J + 1).exp() - 1
         expm1 = arb_series([0, -s.E], prec=J + 1).exp() - 1
-        ser = _phi(s, t, inverse, exp1, expm1)
+        ser = _phi(s, t, inverse, exp1, expm1, ratio)
     finally:
         ctx.cap = old_cap
     if ser.prec != J + 1:
@@ -374,28 +395,28 @@ def majorant_coefficients(box: Box, inverse: bool, J: int) -> list:
     return (coeffs + [arb(0)] * (J + 1))[:J + 1]
 
 
-def _radius(s: _Sizes, inverse: bool) -> float:
+def _radius(s: _Sizes, inverse: bool, ratio: bool = False) -> float:
     """Where Z(t) = 1 (floats, bisection): the majorant's radius of convergence."""
-    if _z_float(s, 1.0, inverse) >= 1:
+    if _z_float(s, 1.0, inverse, ratio) >= 1:
         return 1.0
     lo, hi = 1.0, 2.0
-    while _z_float(s, hi, inverse) < 1 and hi < 1e12:
+    while _z_float(s, hi, inverse, ratio) < 1 and hi < 1e12:
         lo, hi = hi, 2 * hi
     for _ in range(80):
         mid = (lo + hi) / 2
-        lo, hi = (mid, hi) if _z_float(s, mid, inverse) < 1 else (lo, mid)
+        lo, hi = (mid, hi) if _z_float(s, mid, inverse, ratio) < 1 else (lo, mid)
     return lo
 
 
-def _tail(s: _Sizes, coeffs, inverse: bool) -> tuple:
+def _tail(s: _Sizes, coeffs, inverse: bool, ratio: bool = False) -> tuple:
     """(bound of Σ_{j>J} Φ_j, ρ used): Cauchy on |t| = ρ, J = len(coeffs) − 1."""
     J = len(coeffs) - 1
-    R = _radius(s, inverse)
+    R = _radius(s, inverse, ratio)
     best, best_rho = None, None
     for frac in (0.05, 0.1, 0.2, 0.35, 0.5, 0.65, 0.8, 0.9, 0.97):
         rho_f = 1 + (R - 1) * frac if math.isfinite(R) else 1 + frac * 10
         rho = _arb(Fraction(rho_f).limit_denominator(10 ** 12))
-        val = _phi(s, rho, inverse, (s.E * rho).exp() - 1, (-s.E * rho).exp() - 1)
+        val = _phi(s, rho, inverse, (s.E * rho).exp() - 1, (-s.E * rho).exp() - 1, ratio)
         if not val.is_finite():
             continue
         head = sum((c * rho ** j for j, c in enumerate(coeffs)), arb(0))
@@ -555,17 +576,27 @@ def certify(order: int, box: Box, inverse: bool = False, harmonics: bool = True,
     dom = certify_domain(box)
     ctx.prec = PREC
     s = _sizes(box)
-    z1 = _z_float(s, 1.0, inverse)
-    if not z1 < 1 - 1e-9:
+    J = N + EXTRA_TERMS
+    best = None
+    for ratio in ((False, True) if inverse else (False,)):     # two proved majorants: keep the smaller
+        z1 = _z_float(s, 1.0, inverse, ratio)
+        if not z1 < 1 - 1e-9:
+            continue
+        phi = majorant_coefficients(box, inverse, J, ratio)
+        try:
+            tail, rho = _tail(s, phi, inverse, ratio)
+        except NotCertifiable:
+            continue
+        major = sum(phi[N + 1:], arb(0)) + tail
+        if best is None or major.upper() < best[0].upper():
+            best = (major, phi, tail, rho)
+    if best is None:
         raise NotCertifiable(
             f"box inside the validity domain, but the t-series majorant reaches Z(1) = {z1:.4g} >= 1 "
             "(Z(1) = max|gamma|/2 + max|u2 + i u1| + skew terms; without skew it is the largest "
             "|w x - q x^2|, where the series in t diverges): shrink the box")
-    J = N + EXTRA_TERMS
-    phi = majorant_coefficients(box, inverse, J)
-    tail, rho = _tail(s, phi, inverse)
+    major, phi, tail, rho = best
     after = lambda j: sum(phi[j + 1:], arb(0)) + tail       # Σ_{i>j} Φ_i
-    major = after(N)
     cert = Certificate(N, bool(inverse), box, major, method="majorant series", tail=(J, rho),
                        domain=dom, majorant_bound=major)
     if not harmonics:
