@@ -59,7 +59,7 @@ def timing():
         base = time.perf_counter() - t1
         print(f"   {name(inverse, skew):16s} [{cert.method}]\n{'':19s}bound {cert.bound_float:.3e} rad   {dt:6.2f} s  "
               f"(target < 10 s: {'met' if dt < 10 else 'NOT met'});  10^4-point float64 sampling "
-              f"(table built) {base:.2f} s, ratio {dt / base:.1f}")
+              f"(table built) {base:.2f} s, ratio {dt / base:.2g}")
 
 
 def sampled_max(order, inverse, skew, box, nth=360, nrand=200):

@@ -337,3 +337,31 @@ def test_cli_json_and_refusal(capsys):
     assert "outside the Lissajous ellipse" in err and len(err.strip().splitlines()) == 1
     assert main(["certify", "--order", "3", "--box", "gamma=0.02,u1=0.01,u2=0.01,eps=0.01"]) == 2
     assert "eps needs --skew" in capsys.readouterr().err
+
+
+def test_table_prints_the_certified_bound(capsys):
+    from hrg_symbolic.cli import main
+    assert main(["table", "--order", "2", "--certify", "--box", ARTICLE]) == 0
+    out = capsys.readouterr().out
+    assert f"<= {certify(2, Box.parse(ARTICLE)).bound_float:.4g} rad" in out
+    assert main(["table", "--order", "2", "--certify"]) == 2        # --box missing: one line, exit 2
+
+
+def test_section4_first_neglected_bound():
+    """(4.20)'s certified first neglected part is ≥ its sampled maximum over the article's range, and close."""
+    import sympy
+    from paper_check.claims import verdict_of
+    from paper_check.section4 import ARTICLE_RANGE
+    from paper_check._common import G, U1, U2
+    v = verdict_of("4.20")
+    bound = v.data["certified_first_neglected"]
+    box = Box.parse(ARTICLE_RANGE)
+    th = np.linspace(0, np.pi, 721)
+    worst = 0.0
+    for c in box.corners():
+        val = np.zeros_like(th)
+        for (k, kind), e in v.data["difference"].items():
+            coef = float(sympy.sympify(e).subs({G: c["gamma"], U1: c["u1"], U2: c["u2"]}))
+            val += coef * (np.sin(2 * k * th) if kind == "sin" else np.cos(2 * k * th))
+        worst = max(worst, float(np.abs(val).max()))
+    assert worst <= bound < 3 * worst
