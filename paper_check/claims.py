@@ -51,7 +51,8 @@ ARTICLE_EQUATIONS = tuple(
 #: Order of sections in the report.
 SECTION_ORDER = ("abstract", "1", "2", "3", "4", "5", "6", "7")
 
-_MODULES = ("section1", "section2", "section3", "section4", "section5", "section6", "conclusions")
+_MODULES = ("section1", "section2", "section3", "section4", "validity", "section5", "section6",
+            "evidence", "conclusions")
 
 
 @dataclass(frozen=True)
