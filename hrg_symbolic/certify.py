@@ -80,7 +80,7 @@ from flint import arb, arb_series, ctx, fmpq
 from .readout import OutsideDomainError
 
 __all__ = ["Box", "Certificate", "BoxOutsideDomain", "NotCertifiable", "certify",
-           "certify_domain", "choose_order", "majorant_coefficients", "polynomial_bound",
+           "certify_domain", "domain_parts", "choose_order", "majorant_coefficients", "polynomial_bound",
            "float_up", "SCHEMA_VERSION"]
 
 SCHEMA_VERSION = 1
@@ -189,7 +189,7 @@ class Box:
                                  f"{', '.join(allowed)}")
             lo, hi = Fraction(lo), Fraction(hi)
             if lo > hi:
-                raise ValueError(f"--box: {name}: lower end {lo} above upper end {hi}")
+                raise ValueError(f"--box: {name}: lower end {float(lo):g} above upper end {float(hi):g}")
             clean[name] = (lo, hi)
         missing = [n for n in ("gamma", "u1", "u2") if n not in clean]
         if missing:
@@ -221,7 +221,7 @@ class Box:
 # ---------------------------------------------------------------------------
 # the validity domain, certified by bisection
 
-def _domain_parts(g, u1, u2, e):
+def domain_parts(g, u1, u2, e):
     """Ball values of a1, a2, cos ε and D = a1²a2² cos²ε − (a1²u2² + a2²u1² − 2 a1 a2 u1 u2 sin ε)."""
     a1, a2 = 1 + g / 2, 1 - g / 2
     ce, se = e.cos(), e.sin()
@@ -262,7 +262,7 @@ class DomainCertificate:
 def _point_fails(point):
     g, u1, u2 = (_arb(point[n]) for n in ("gamma", "u1", "u2"))
     e = _arb(point.get("eps", 0))
-    return any(not (v > 0) for v in _domain_parts(g, u1, u2, e))
+    return any(not (v > 0) for v in domain_parts(g, u1, u2, e))
 
 
 def certify_domain(box: Box) -> DomainCertificate:
@@ -286,7 +286,7 @@ def certify_domain(box: Box) -> DomainCertificate:
     while stack:
         piece = stack.pop()
         balls = {n: _interval(*piece[n]) for n in names}
-        parts = _domain_parts(balls["gamma"], balls["u1"], balls["u2"], balls.get("eps", arb(0)))
+        parts = domain_parts(balls["gamma"], balls["u1"], balls["u2"], balls.get("eps", arb(0)))
         if all(v > 0 for v in parts):
             done += 1
             margin = min(margin, float(parts[3].lower()))

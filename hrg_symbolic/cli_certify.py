@@ -47,7 +47,9 @@ def format_certificate(cert) -> str:
         for k, kind, _ in cert.harmonics:
             lines.append(f"{k:3d}  {kind:4s}  {cert.harmonic(k, kind):.4g}")
         k_from, _ = cert.beyond
-        lines.append(f"k >= {k_from}: each <= {cert.harmonic(k_from, 'sin'):.4g} (no term of degree <= {cert.order + 1})")
+        why = ("from the majorant alone" if "majorant only" in cert.method
+               else f"no term of degree <= {cert.order + 1}")
+        lines.append(f"k >= {k_from}: each <= {cert.harmonic(k_from, 'sin'):.4g} ({why})")
     return "\n".join(lines) + "\n"
 
 

@@ -303,12 +303,12 @@ def test_box_outside_domain_is_refused():
 
 def test_domain_condition_matches_roots():
     """The ellipse condition used by the domain certificate agrees with max|r| < 1."""
-    from hrg_symbolic.certify import _domain_parts  # noqa: F401  (same module's test)
+    from hrg_symbolic.certify import domain_parts
     rng = np.random.default_rng(2)
     for _ in range(300):
         g, e = rng.uniform(-1.5, 1.5), rng.uniform(-0.6, 0.6)
         u1, u2 = rng.uniform(-0.9, 0.9, 2)
-        parts = _domain_parts(arb(float(g)), arb(float(u1)), arb(float(u2)), arb(float(e)))
+        parts = domain_parts(arb(float(g)), arb(float(u1)), arb(float(u2)), arb(float(e)))
         inside = all(v > 0 for v in parts)
         outside = any(v < 0 for v in parts)
         with mpmath.workdps(30):
@@ -350,9 +350,9 @@ def test_table_prints_the_certified_bound(capsys):
 def test_section4_first_neglected_bound():
     """(4.20)'s certified first neglected part is ≥ its sampled maximum over the article's range, and close."""
     import sympy
-    from paper_check.claims import verdict_of
-    from paper_check.section4 import ARTICLE_RANGE
-    from paper_check._common import G, U1, U2
+    from hrg_symbolic.paper_check.claims import verdict_of
+    from hrg_symbolic.paper_check.section4 import ARTICLE_RANGE
+    from hrg_symbolic.paper_check._common import G, U1, U2
     v = verdict_of("4.20")
     bound = v.data["certified_first_neglected"]
     box = Box.parse(ARTICLE_RANGE)
