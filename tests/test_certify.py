@@ -365,3 +365,29 @@ def test_section4_first_neglected_bound():
             val += coef * (np.sin(2 * k * th) if kind == "sin" else np.cos(2 * k * th))
         worst = max(worst, float(np.abs(val).max()))
     assert worst <= bound < 3 * worst
+
+
+@pytest.mark.parametrize("inverse,skew", [(True, False), (False, True), (True, True)])
+def test_harmonic_bounds_hold_inverse_and_skew(inverse, skew):
+    """Harmonic remainders (FFT of the exact function, float64, 256 angles) within their bounds."""
+    box = Box.parse("gamma=0.2,u1=0.15,u2=0.15" + (",eps=0.1" if skew else ""), skew)
+    order = 3
+    cert = certify(order, box, inverse)
+    table = (inverse_table if inverse else harmonic_table)(order, skew=skew)
+    M = 256
+    th = np.pi * np.arange(M) / M
+    theta, p = random_points(box, 20, np.random.default_rng(4), corners=1)
+    checked = 0
+    for i in range(len(theta)):
+        q = {n: np.full(M, p[n][i]) for n in p}
+        f = exact_inverse(th, q) if inverse else exact_forward(th, q)
+        vals = {n: mpmath.mpf(float(p[n][i])) for n in table.variables}
+        coeffs = table.evaluate(vals, dps=20)
+        for k in range(0, cert.beyond[0] + 3):
+            for kind in (("cos",) if k == 0 else ("sin", "cos")):
+                basis = np.cos(2 * k * th) if kind == "cos" else np.sin(2 * k * th)
+                exact = (1 if k == 0 else 2) * float(np.dot(f, basis)) / M     # aliasing < 1e-30 here
+                diff = abs(exact - float(coeffs.get((k, kind), 0)))
+                assert diff <= cert.harmonic(k, kind) + 1e-14, (k, kind, diff, cert.harmonic(k, kind))
+                checked += diff > 1e-12
+    assert checked > 0
