@@ -251,9 +251,31 @@ def _ratio_check(name, exact_text, printed_forms, approx, first_neglected_expect
         return Verdict.wrong(f"{name} − ({approx}) = {fmt_expr(lead)} + … (order {low})",
                              f"{name} ≈ {fmt_expr(sympy.series(exact_val, G, 0, 2).removeO())}",
                              "sympy series in γ")
+    first, whole = _certified_in_gamma(lead, sympy.factor(sympy.cancel(exact_val - sympy.sympify(approx, locals=_NS))))
     return Verdict.to_order(low - 1, f"{fmt_expr(lead)}",
                             f"printed equalities exact (sympy cancel); {name} − ({fmt_expr(expr(approx))}) = "
-                            f"{fmt_expr(lead)} + O(γ^{low + 1}) (sympy series in γ)", parameter="γ")
+                            f"{fmt_expr(lead)} + O(γ^{low + 1}) (sympy series in γ). Certified over the "
+                            f"article's range |γ| <= 0.013 (section 6; ball arithmetic): the first neglected "
+                            f"part is at most {first:.3g} and the whole difference at most {whole:.3g}",
+                            parameter="γ", certified_first_neglected=first, certified_remainder=whole)
+
+
+def _certified_in_gamma(lead, whole):
+    """Upper bounds over |γ| <= max |γ| of ``ARTICLE_RANGE`` of |lead| (a polynomial) and |whole|
+    (a rational function of γ, evaluated on 64 sub-intervals in arb)."""
+    from flint import arb
+    from hrg_symbolic.certify import Box, float_up, polynomial_bound
+    box = Box.parse(ARTICLE_RANGE)
+    first = float_up(polynomial_bound(_poly_terms(lead), ("gamma", "u1", "u2"), box))
+    g_max = float(box.magnitude("gamma"))
+    f = sympy.lambdify(G, whole, modules=[{}, "math"])
+    worst = arb(0)
+    pieces = 64
+    for i in range(pieces):
+        lo, hi = -g_max + 2 * g_max * i / pieces, -g_max + 2 * g_max * (i + 1) / pieces
+        ball = arb((lo + hi) / 2, (hi - lo) / 2 * (1 + 1e-12))
+        worst = max(worst, abs(f(ball)).upper(), key=lambda x: float(x.upper()))
+    return first, float_up(worst)
 
 
 @claim("4.9", "4", "A_1/A_2 = (1 + γ/2)/(1 − γ/2) = (1 + γ/2)²/(1 − (γ/2)²) ≈ 1 + γ",
