@@ -387,11 +387,27 @@ def check_4_13(m_squared):
     if low <= 2:
         return Verdict.wrong(f"m² − (u1² + u2²) = {fmt_expr(lead)} is already of order {low}; {num}",
                              "m = √(u1² + u2²) (twice the exact 2θ amplitude)", note)
+    first, whole = _certified_m()
     return Verdict.to_order(
         low - 2, f"γ·u cross terms: m − √(u1²+u2²) = ({fmt_expr(lead)})/(2√(u1²+u2²)) + …",
         f"as the amplitude in (4.22): m² − (u1² + u2²) = {fmt_expr(lead)} + … (sympy, order "
-        f"{low} in m², {low - 1} in m); these γ·u cross terms are spurious: {note}; {num}",
-        brief="the a-weights add γ·u cross terms that the exact 2θ amplitude √(u1²+u2²) does not have")
+        f"{low} in m², {low - 1} in m); these γ·u cross terms are spurious: {note}; {num}. Certified "
+        f"over the article's range {ARTICLE_RANGE_TEXT} (ball arithmetic): the first neglected part "
+        f"is at most {first:.3g} and |m − √(u1²+u2²)| at most {whole:.3g}",
+        brief="the a-weights add γ·u cross terms that the exact 2θ amplitude √(u1²+u2²) does not have",
+        certified_first_neglected=first, certified_remainder=whole)
+
+
+def _certified_m():
+    """Bounds over ``ARTICLE_RANGE`` of |γ (u1² − u2²)|/(2 m0) <= G W/2 and of
+    |m − m0| = |(a2² − 1) u1² + (a1² − 1) u2²|/(m + m0) <= (G + G²/4) W/(2 − G/2), since
+    m >= min(a1, a2) m0 >= (1 − G/2) m0, m0 = √(u1² + u2²) <= W."""
+    from hrg_symbolic.certify import Box, float_up
+    from flint import arb, fmpq
+    box = Box.parse(ARTICLE_RANGE)
+    g, a, b = (arb(fmpq(box.magnitude(n).numerator, box.magnitude(n).denominator)) for n in ("gamma", "u1", "u2"))
+    W = (a * a + b * b).sqrt()
+    return float_up(g * W / 2), float_up((g + g * g / 4) * W / (2 - g / 2))
 
 
 @claim("4.13.alpha", "4", "α = arctg(a_2·u_1/(a_1·u_2)) = arctg(A_2·c_1/(A_1·c_2)) (c_2 > 0); "
