@@ -391,3 +391,20 @@ def test_harmonic_bounds_hold_inverse_and_skew(inverse, skew):
                 assert diff <= cert.harmonic(k, kind) + 1e-14, (k, kind, diff, cert.harmonic(k, kind))
                 checked += diff > 1e-12
     assert checked > 0
+
+
+def test_section4_other_certified_bounds():
+    """(4.9) and (4.13): certified bounds above the sampled values over the article's range, and close."""
+    from hrg_symbolic.paper_check.claims import verdict_of
+    g = np.linspace(-0.013, 0.013, 2001)
+    whole = np.abs((1 + g / 2) / (1 - g / 2) - 1 - g).max()
+    v = verdict_of("4.9")
+    assert whole <= v.data["certified_remainder"] < 1.01 * whole
+    assert 0.013 ** 2 / 2 <= v.data["certified_first_neglected"] < 1.01 * 0.013 ** 2 / 2
+    v = verdict_of("4.13")
+    worst = 0.0
+    for gg in (-0.013, 0.013):
+        for u1, u2 in ((0.0046, 0.0), (0.0, 0.0046), (0.0046, 0.0046)):
+            m = np.hypot((1 - gg / 2) * u1, (1 + gg / 2) * u2)
+            worst = max(worst, abs(m - np.hypot(u1, u2)))
+    assert worst <= v.data["certified_remainder"] < 3 * worst
