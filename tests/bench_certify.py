@@ -22,7 +22,6 @@ Figures taken on a shared 2-core machine: times are upper bounds.
 """
 from __future__ import annotations
 
-import itertools
 import os
 import sys
 import time
