@@ -648,6 +648,9 @@ def choose_order(box: Box, residual: float, inverse: bool = True, skew: bool | N
                  max_order: int = 30, harmonics: bool = False) -> tuple:
     """Smallest order N whose certified bound is below ``residual`` (rad): (N, Certificate).
 
+    The fast majorant bound is tried first; within a factor 2 of the residual the
+    exact-table route (``certify`` with harmonics) decides.
+
     ``skew`` (default: ``box.skew``) must agree with the box.  Raises
     ``NotCertifiable`` if no order up to ``max_order`` reaches the residual.
 
@@ -662,6 +665,8 @@ def choose_order(box: Box, residual: float, inverse: bool = True, skew: bool | N
     last = None
     for n in range(1, max_order + 1):
         last = certify(n, box, inverse, harmonics=harmonics)
+        if not harmonics and residual <= last.bound_float < 2 * residual:
+            last = certify(n, box, inverse)      # the exact-table route is up to ~2x tighter
         if last.bound_float < residual:
             return n, last
     raise NotCertifiable(f"no order up to {max_order} certifies a bound below {residual:g} rad "

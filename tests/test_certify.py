@@ -322,7 +322,7 @@ def test_domain_condition_matches_roots():
 def test_choose_order_is_smallest():
     box = Box.parse(ARTICLE)
     n, cert = choose_order(box, 1e-12, inverse=True)
-    assert cert.bound_float < 1e-12 <= certify(n - 1, box, True, harmonics=False).bound_float
+    assert cert.bound_float < 1e-12 <= certify(n - 1, box, True).bound_float
 
 
 def test_cli_json_and_refusal(capsys):
