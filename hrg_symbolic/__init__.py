@@ -4,13 +4,15 @@ A small public API, one module per concept of the article (A. A. Zakharov,
 "Expression of the methodical measurement error of a wave solid-state
 gyroscope with differentiation"):
 
-* ``readout``        - channels (4.1)-(4.2) with skew, normalised quantities (4.5)-(4.13);
+* ``readout``        - channels (4.1)-(4.2) with skew, normalised quantities (4.5)-(4.13),
+  the channel phasor used by every fit, and the article's switching margin Π;
 * ``tracker``        - the range-switching arctangent of section 3;
 * ``exact_error``    - the all-order closed form and the brute-force mpmath error;
 * ``series``         - exact harmonic tables to any order (and the inverse series);
 * ``differentiation``- section 5: what the instrument's digital differentiation does;
-* ``recording``, ``simulator``, ``effects`` - recordings, the instrument simulator,
-  the physics the article leaves out;
+* ``verification``   - the closed form and the tables against the brute-force tracker;
+* ``recording``, ``simulator`` - recordings and the instrument simulator;
+* ``effects`` - the physics the article leaves out, one plug-in module per effect;
 * ``fit``, ``diagnose`` - the article's model fitted to recordings, and the mismatch finder;
 * ``stats`` - noise level, significance, information criteria, BLAS thread limit;
 * ``derivations``, ``paper_check`` - the article's route done exactly, and the audit

@@ -54,10 +54,10 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from .effects import EFFECTS, atan_max_error, make
+from .effects import EFFECTS, get_effect, make
 from .stats import single_thread_blas
 
-__all__ = ["EFFECT_NAMES", "MAIN_PARAM", "SIZE_PARAM", "PHYSICAL_RANGE", "SuiteSpec",
+__all__ = ["EFFECT_NAMES", "MAIN_PARAM", "SuiteSpec",
            "CasePlan", "plan_case", "main_value", "generate_suite", "diagnose_files", "score_case",
            "score_cases", "summarize", "targets", "format_report", "run_bench", "run_external",
            "case_dirs", "truth_effects", "truth_main", "rescore", "wilson", "default_jobs", "TARGETS",
@@ -65,25 +65,8 @@ __all__ = ["EFFECT_NAMES", "MAIN_PARAM", "SIZE_PARAM", "PHYSICAL_RANGE", "SuiteS
 
 EFFECT_NAMES = tuple(EFFECTS)
 
-# The parameter whose recovery is scored, and whether its sign is meaningful.
-MAIN_PARAM = {"channel_skew": ("eps", True), "damping_anisotropy": ("b", False),
-              "pickoff_nonlinearity": ("kappa", True), "scale_factor_drift": ("dlnK_dt", True),
-              "rate_ripple": ("a_rel", False), "bias_drift": ("bias_rate", True),
-              "atan_approximation": ("max_error", False)}
-# The simulator parameter that sets the size.
-SIZE_PARAM = {"channel_skew": "eps", "damping_anisotropy": "b", "pickoff_nonlinearity": "kappa",
-              "scale_factor_drift": "dlnK_dt", "rate_ripple": "a_rel", "bias_drift": "bias_rate",
-              "atan_approximation": "scale"}
-# Realistic floor and ceiling of |size| (units of SIZE_PARAM).
-PHYSICAL_RANGE = {"channel_skew": (1e-6, 1e-2), "damping_anisotropy": (1e-9, 2e-4),
-                  "pickoff_nonlinearity": (1e-6, 3e-3), "scale_factor_drift": (1e-9, 1e-5),
-                  "rate_ripple": (1e-6, 1e-2), "bias_drift": (1e-12, 1e-7),
-                  "atan_approximation": (1e-3, 1.0)}
-_REFERENCE = {"channel_skew": 1e-5, "damping_anisotropy": 1e-7, "pickoff_nonlinearity": 1e-5,
-              "scale_factor_drift": 1e-8, "rate_ripple": 1e-5, "bias_drift": 1e-10,
-              "atan_approximation": 1e-2}
-_SIGNED = {"channel_skew", "pickoff_nonlinearity", "scale_factor_drift", "bias_drift"}
-_NEEDS_CHANNELS = {"channel_skew", "pickoff_nonlinearity"}
+# The scored parameter of each effect and whether its sign is meaningful (BenchSpec).
+MAIN_PARAM = {name: (e.bench.main_param, e.bench.signed) for name, e in EFFECTS.items()}
 
 MARGIN_BINS = ((1, 2), (2, 5), (5, 20), (20, math.inf))   # certificate margin classes
 SPAN = 10.0              # largest drawn size / identifiability edge
@@ -166,28 +149,19 @@ def _draw_design(rng, quick, ripple=False):
 
 def _effect(name, size, rng_params):
     """Effect instance of ``name`` with size ``size`` and its other parameters."""
-    kw = {SIZE_PARAM[name]: size}
+    kw = {get_effect(name).bench.size_param: size}
     kw.update(rng_params)
     return make(name, **kw)
 
 
 def _other_params(rng, name):
-    if name == "damping_anisotropy":
-        return {"theta_b": float(rng.uniform(0.0, math.pi / 2))}
-    if name == "rate_ripple":
-        return {"phase": float(rng.uniform(0.0, 2 * math.pi))}
-    if name == "atan_approximation":
-        return {"order": int(rng.choice([5, 7, 9]))}
-    return {}
+    draw = get_effect(name).bench.other_params
+    return draw(rng) if draw is not None else {}
 
 
 def main_value(effect):
     """True value of the scored main parameter of an Effect instance (MAIN_PARAM)."""
-    name = effect.name
-    key, _ = MAIN_PARAM[name]
-    if key == "max_error":
-        return atan_max_error(effect.values)
-    return float(effect.values[key])
+    return effect.main_value()
 
 
 @dataclass
@@ -243,7 +217,7 @@ def _window(cert_entry, name, ref):
             hi = min(hi, ref * math.sqrt(r["lambda_conceal"] / q))
         if mech == "not attributable at one run" and r["peak_over_sigma"] > 0:
             hi = min(hi, ref * PEAK_UNDER_NOISE / r["peak_over_sigma"])
-    phys_lo, phys_hi = PHYSICAL_RANGE[name]
+    phys_lo, phys_hi = get_effect(name).physical_range
     lo = max(lo, phys_lo)
     hi = min(0.95 * hi, phys_hi, SPAN * lo)
     return (lo, hi) if hi > lo else None
@@ -262,10 +236,11 @@ def plan_case(seed, kind, effect_names=(), quick=False, channels=None):
     rng = np.random.default_rng(seed)
     effect_names = list(effect_names)
     for attempt in range(MAX_REDRAWS):
-        instr, runs = _draw_design(rng, quick, ripple="rate_ripple" in effect_names)
+        instr, runs = _draw_design(rng, quick,
+                                   ripple=any(get_effect(n).bench.slow_rates for n in effect_names))
         if channels is not None:
             rec_ch = bool(channels)
-        elif any(n in _NEEDS_CHANNELS for n in effect_names):
+        elif any(get_effect(n).bench.needs_channels for n in effect_names):
             rec_ch = True
         else:
             rec_ch = bool(rng.random() < (0.5 if not effect_names else 0.25))
@@ -274,16 +249,17 @@ def plan_case(seed, kind, effect_names=(), quick=False, channels=None):
         domains = ("theta", "channels") if rec_ch else ("theta",)
         others = {n: _other_params(rng, n) for n in effect_names}
         grid = SignatureGrid(instr, runs)
-        ref = [_effect(n, _REFERENCE[n], others[n]) for n in effect_names]
+        refs = {n: get_effect(n).bench.reference for n in effect_names}
+        ref = [_effect(n, refs[n], others[n]) for n in effect_names]
         cert = certify(grid, ref, EFFECT_NAMES, domains=domains)
-        windows = [_window(cert[n], n, _REFERENCE[n]) for n in effect_names]
+        windows = [_window(cert[n], n, refs[n]) for n in effect_names]
         if any(w is None for w in windows):
             continue
         sizes = [math.exp(rng.uniform(math.log(lo), math.log(hi))) for lo, hi in windows]
         for _ in range(4):
             effects = []
             for n, size in zip(effect_names, sizes):
-                sign = float(rng.choice([-1.0, 1.0])) if n in _SIGNED else 1.0
+                sign = float(rng.choice([-1.0, 1.0])) if get_effect(n).bench.signed else 1.0
                 effects.append(_effect(n, sign * size, others[n]))
             cert = certify(grid, effects, EFFECT_NAMES, domains=domains)
             ok_c = [cert[n]["concealed"] for n in effect_names]
@@ -301,7 +277,7 @@ def plan_case(seed, kind, effect_names=(), quick=False, channels=None):
 
 def _suite_kinds(spec: SuiteSpec, rng):
     """[(kind, effect names)] in a shuffled order: singles cycle through the effects,
-    doubles through the 21 pairs."""
+    doubles through all pairs of effects (in registry order)."""
     import itertools
 
     kinds = [("single", (EFFECT_NAMES[i % len(EFFECT_NAMES)],)) for i in range(spec.n_single)]
@@ -468,14 +444,18 @@ def truth_main(truth, name):
     for place in places:
         if isinstance(place, dict) and isinstance(place.get(key), (int, float)):
             return float(place[key])
-    if key == "max_error":
-        derived = truth.get("derived", {}).get("atan_max_error")
+    effect = get_effect(name)
+    spec = effect.bench
+    if spec.main_derived:
+        derived = truth.get("derived", {}).get(spec.main_derived)
         if isinstance(derived, (int, float)):
             return float(derived)
+    if spec.main_value is not None:   # computed from the effect's parameters
         for place in places:
-            if isinstance(place, dict) and "scale" in place:
-                values = {k: place[k] for k in ("order", "scale", "bits") if k in place}
-                return atan_max_error(make(name, **values).values)
+            if isinstance(place, dict) and spec.size_param in place:
+                values = {k: place[k] for k in effect.params
+                          if isinstance(place.get(k), (int, float)) and not isinstance(place[k], bool)}
+                return effect.with_params(**values).main_value()
     return None
 
 
@@ -494,7 +474,9 @@ def _compare(name, true, item):
             "within": bool(rel <= 0.10 or se_ok)}
 
 
-_STANDING = {"channel_skew", "gain mismatch in rotated axes"}
+# ambiguities the finder always reports without raw channels (not a finding)
+_STANDING = [{name, e.fit.degenerate_with} for name, e in EFFECTS.items()
+             if e.fit.degenerate_without_channels]
 
 
 def score_case(truth, diag, seconds=None, name=None):
@@ -520,7 +502,7 @@ def score_case(truth, diag, seconds=None, name=None):
                 "primary": found[0] if found else "none",
                 "extra": [f for f in found if f not in want],
                 "ambiguities": [a.get("effects") for a in diag.get("ambiguities", [])
-                                if set(a.get("effects", [])) != _STANDING]})
+                                if set(a.get("effects", [])) not in _STANDING]})
     rec["false_alarm"] = bool(not want and (found or diag.get("verdict") != "consistent"))
     base, final = diag.get("base_fit", {}), diag.get("final_fit", {})
     if base.get("rms") and final.get("rms"):
@@ -702,9 +684,7 @@ def targets(summary, wall_seconds=None, n_campaigns=None):
 
 # --- report --------------------------------------------------------------------------------------
 
-_SHORT = {"channel_skew": "skew", "damping_anisotropy": "damping", "pickoff_nonlinearity": "pickoff",
-          "scale_factor_drift": "K drift", "rate_ripple": "ripple", "bias_drift": "bias drift",
-          "atan_approximation": "atan", "none": "none", "error": "error"}
+_SHORT = {**{name: e.bench.short for name, e in EFFECTS.items()}, "none": "none", "error": "error"}
 
 
 def _pct(rate):

@@ -26,7 +26,8 @@ A_avg sqrt(noise^2 + adc_lsb^2/12) per channel and, since theta_meas =
 arg(Ac + i As)/2, sigma_theta = sigma_channel / (2 A_avg) (to the 1-2 %
 by which |As + i Ac| differs from A_avg).
 
-Concealed (at every run j, for the article's model fitted to run j alone):
+Concealed (at every run j, for the article's model fitted to run j alone), by
+the mechanism its ``BenchSpec`` names (``effects.base``):
 
 ``absorbed``
     the single-run residual lambda_1 = |(I - P_j) s_j|^2/sigma^2 has an
@@ -60,9 +61,9 @@ lower bound on the information of the whole data, so one domain is enough:
 the recorded angle, or -- when recorded -- the raw channels As, Ac against
 (4.1)-(4.2) with shared A_avg, gamma, c1, c2 and per-run theta0 and rate
 (sigma_channel per sample).  The candidates are the registry's effects with
-all their parameters free (two phases for damping_anisotropy and
-rate_ripple; every odd polynomial arctangent of degree <= 9 for
-atan_approximation).
+all their parameters free (``Effect.family``: two phases for
+damping_anisotropy and rate_ripple; every odd polynomial arctangent of degree
+<= 9 for atan_approximation).
 
 Accuracy: the design grid (``DESIGN_RATE`` = 25 Hz) reproduces the full-rate
 noncentralities to 0.2 % (tests/test_bench.py compares with 200 Hz), and the
@@ -85,13 +86,13 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .effects import make
+from .effects import get_effect
 from .readout import ReadoutParams, channel_phasor, theta_meas
 from .simulator import InstrumentParams, simulate_run
 from .stats import sigma_from_chi2, single_thread_blas
 
 __all__ = ["Z_CONCEAL", "EVIDENCE_DELTA_BIC", "POWER", "DESIGN_RATE", "HARMONIC_LINES",
-           "MECHANISM", "FAMILY_SIZE", "expected_sigma", "lambda_conceal", "lambda_required",
+           "expected_sigma", "lambda_conceal", "lambda_required",
            "lambda_separation_required", "noise_levels", "SignatureGrid", "certify",
            "n_family_params"]
 
@@ -102,56 +103,13 @@ DESIGN_RATE = 25.0         # Hz: grid of the noise-free design simulations
 HARMONIC_LINES = 16        # the article's lines 2k theta, k = 1..16, for the spectrum check
 PEAK_UNDER_NOISE = 1.0     # "under the noise": single-run residual peak / sigma
 
-# How each effect is concealed at a single run (module docstring).
-MECHANISM = {
-    "channel_skew": "absorbed",
-    "damping_anisotropy": "absorbed",
-    "pickoff_nonlinearity": "on the article's lines",
-    "atan_approximation": "on the article's lines",
-    "rate_ripple": "on the article's lines",
-    "scale_factor_drift": "not attributable at one run",
-    "bias_drift": "not attributable at one run",
-}
-
-# Small parameter steps for the tangent columns of each candidate family
-# (signature / step = derivative; the effects are linear to ~step/size here).
-FAMILY_SIZE = {"channel_skew": 1e-6, "damping_anisotropy": 1e-8, "pickoff_nonlinearity": 1e-6,
-               "scale_factor_drift": 1e-9, "bias_drift": 1e-11, "rate_ripple": 1e-6,
-               "atan_approximation": 1e-4}
-
-
-def _family(name):
-    """Effect instances whose signatures / step span the candidate family ``name``.
-
-    damping_anisotropy and rate_ripple: two phases (sin and cos); the
-    arctangent: every odd polynomial of degree <= 9 and a multiple of arctg
-    itself (the general polynomial arctangent, which contains each
-    ``atan_coefficients(order)`` approximation as one direction).
-    """
-    h = FAMILY_SIZE[name]
-    if name == "damping_anisotropy":
-        return [make(name, b=h, theta_b=0.0), make(name, b=h, theta_b=math.pi / 8)]
-    if name == "rate_ripple":
-        return [make(name, a_rel=h, phase=0.0), make(name, a_rel=h, phase=math.pi / 2)]
-    if name == "atan_approximation":
-        # arctangent + scale (poly - arctg): poly = 0, scale = -h gives (1 + h) arctg
-        out = [make(name, coeffs=(0.0,), scale=-h)]
-        for k in range(5):
-            coeffs = tuple(1.0 if i == k else 0.0 for i in range(k + 1))
-            out.append(make(name, coeffs=coeffs, scale=h))
-        return out
-    key = {"channel_skew": "eps", "pickoff_nonlinearity": "kappa",
-           "scale_factor_drift": "dlnK_dt", "bias_drift": "bias_rate"}[name]
-    return [make(name, **{key: h})]
-
-
 def n_family_params(name) -> int:
-    """Number of parameters an ideal analyst fits for the effect ``name``.
+    """Number of parameters an ideal analyst fits for the effect ``name`` (its BenchSpec).
 
     >>> n_family_params("rate_ripple"), n_family_params("bias_drift")
     (2, 1)
     """
-    return {"damping_anisotropy": 2, "rate_ripple": 2}.get(name, 1)
+    return get_effect(name).bench.n_params
 
 
 # --- thresholds -----------------------------------------------------------------------
@@ -254,8 +212,9 @@ class SignatureGrid:
     def family(self, name):
         """Per run: (theta columns, channel columns) spanning the candidate ``name``."""
         if name not in self._families:
-            members = _family(name)
-            h = FAMILY_SIZE[name]
+            effect = get_effect(name)
+            h = effect.bench.family_size
+            members = effect.family(h)
             cols = []
             for sig_run in zip(*[self.signature([m]) for m in members]):
                 cols.append((np.column_stack([s[0] for s in sig_run]) / h,
@@ -285,12 +244,13 @@ class SignatureGrid:
         """Channel model (4.1)-(4.2): shared A_avg, gamma, c1, c2; per run theta0, rate."""
         base, ins = self.base[j], self.instr
         t = base.t
-        z = channel_phasor(base.theta_true, ins.gamma, want=("gamma",), d_phi=True)
+        z = channel_phasor(base.theta_true, ins.gamma, want=("gamma",))
         zero, one = np.zeros_like(t), np.ones_like(t)
-        (dc_g, ds_g), (dc_phi, ds_phi) = z.d["gamma"], z.d_phi
+        dc_g, ds_g = z.d["gamma"]
         shared = np.column_stack([np.concatenate(x) for x in (
             (z.xs, z.xc), (ins.A_avg * ds_g, ins.A_avg * dc_g), (one, zero), (zero, one))])
-        d = np.concatenate([2 * ins.A_avg * ds_phi, 2 * ins.A_avg * dc_phi])
+        p = ins.readout       # d/dtheta of A1 sin 2theta, A2 cos 2theta (no skew here)
+        d = np.concatenate([2 * p.A1 * z.cos_phi, -2 * p.A2 * z.sin_phi])
         tt = np.concatenate([t, t])
         return shared, np.column_stack([d, d * tt])
 
@@ -411,7 +371,7 @@ def certify(grid: SignatureGrid, effects, candidates, *, domains=("theta",), n_t
         nuisance = tuple(o.name for o in effects if o is not e)
         sig = grid.signature([e])
         dk = n_family_params(e.name)
-        entry = {"mechanism": MECHANISM[e.name], "dk": dk,
+        entry = {"mechanism": e.bench.mechanism, "dk": dk,
                  "runs": _single_runs(grid, e, sig, candidates, sigma_th, dk),
                  "domains": {}}
         entry["concealed"] = all(r["concealed"] for r in entry["runs"])
@@ -457,7 +417,7 @@ def _single_runs(grid, e, sig, candidates, sigma, dk):
             named[c] = alt.rss(s) * w
         closest = min(named, key=named.get) if named else None
         lam_name = named[closest] if named else lam1
-        mech = MECHANISM[e.name]
+        mech = e.bench.mechanism
         if mech == "absorbed":
             ok = lam1 <= lam_c
         elif mech == "on the article's lines":

@@ -9,8 +9,10 @@ step confirmed by a likelihood-ratio test), refits jointly, and returns a
 A candidate is accepted only when it lowers the BIC by more than
 ``DELTA_BIC_MIN`` (on top of the BIC's own ln n per parameter).  When the
 absolute wave angle is not recorded, candidates that are exactly degenerate
-with the base model (``channel_skew``) are not tried and the ambiguity is
-reported with the measurement that would separate them.
+with the base model without it (``FitEffect.needs_absolute_angle``) are not
+tried and the ambiguity is reported with the measurement that would separate
+them (``FitEffect.degenerate_without_channels``).  Look-alike pairs are
+reported with what separates them (``Effect.separates``).
 
 >>> DELTA_BIC_MIN > 0
 True
@@ -24,7 +26,7 @@ from dataclasses import dataclass, field
 
 
 from .fit import fit_runs, predicted_rss_drop, runs_from_recordings
-from .fit_effects import FIT_EFFECTS, atan_variants
+from .effects import EFFECTS, separation
 from .locate import locate
 from .stats import sigma_from_chi2, single_thread_blas
 
@@ -35,25 +37,6 @@ MISMATCH_SIGMA = 5.0       # a domain test above this many sigmas is a mismatch
 MAX_EFFECTS = 3
 SCREEN_POINTS = 400_000    # candidates are screened on at most this many samples
 FULL_FITS_PER_STEP = 3     # candidates ranked by the score test that are fitted in full
-
-# Pairs that look alike in some data sets, and what separates them.
-SEPARATES = {
-    frozenset({"pickoff_nonlinearity", "atan_approximation"}):
-        "raw channels As, Ac (a pick-off nonlinearity bends the Lissajous ellipse, an "
-        "approximate arctangent does not), or the 16theta and 24theta harmonics",
-    frozenset({"bias_drift", "scale_factor_drift"}):
-        "runs at several rates of both signs (a bias drift is independent of Omega_p, "
-        "a scale-factor drift is proportional to it)",
-    frozenset({"damping_anisotropy", "pickoff_nonlinearity"}):
-        "runs at different rates (damping anisotropy scales as 1/Omega_p, a readout error does not)",
-    frozenset({"damping_anisotropy", "atan_approximation"}):
-        "runs at different rates (damping anisotropy scales as 1/Omega_p, a readout error does not)",
-    frozenset({"rate_ripple", "bias_drift"}):
-        "longer runs covering several table revolutions",
-    frozenset({"rate_ripple", "scale_factor_drift"}):
-        "longer runs covering several table revolutions",
-}
-
 
 @dataclass
 class Diagnosis:
@@ -114,11 +97,6 @@ class Diagnosis:
         return "\n".join(lines)
 
 
-def _physics(name):
-    from .effects import EFFECTS  # the simulator's registry holds the physics text
-    return EFFECTS[name].physics
-
-
 def _decimated(runs, max_points):
     total = sum(r.n for r in runs)
     step = max(1, math.ceil(total / max_points))
@@ -143,12 +121,8 @@ def _lr_sigma(fit0, fit1):
 def _candidates(runs):
     """{name: [FitEffect variants]} of the effects worth trying on these runs."""
     absolute = all(r.absolute for r in runs)
-    out = {}
-    for name, eff in FIT_EFFECTS.items():
-        if eff.needs_absolute_angle and not absolute:
-            continue
-        out[name] = atan_variants() if name == "atan_approximation" else [eff]
-    return out
+    return {name: list(e.fit_candidates) for name, e in EFFECTS.items()
+            if absolute or not e.fit.needs_absolute_angle}
 
 
 def _progress(msg, enabled):
@@ -219,8 +193,8 @@ def diagnose_runs(runs, progress=False):
                 "effects": [best, other],
                 "note": (f"{best} and {other} explain the data almost equally well "
                          f"(delta BIC {dbic:.1f} vs {ranked[1][1][0]:.1f}); "
-                         + SEPARATES.get(frozenset({best, other}),
-                                         "a campaign with more rates and directions separates them"))})
+                         + (separation(best, other)
+                            or "a campaign with more rates and directions separates them"))})
         selected.append(best_eff)
         current = full
         current_screen = fit_runs(screen_runs, selected, start=full) if screen_runs is not runs else full
@@ -232,16 +206,17 @@ def diagnose_runs(runs, progress=False):
         name = eff.name
         params, stderr = current.effect_params(name)
         nested = fit_runs(runs, selected[:i + 1], start=current) if i + 1 < len(selected) else current
-        left_out.append({"effect": name, "physics": _physics(name),
+        left_out.append({"effect": name, "physics": EFFECTS[name].physics,
                          "params": {k: float(v) for k, v in params.items()},
                          "stderr": {k: float(v) for k, v in stderr.items()},
                          "delta_bic": float(previous.bic_total - nested.bic_total),
                          "lr_sigma": float(_lr_sigma(previous, nested))})
         previous = nested
     if not all(r.absolute for r in runs):
-        eff = FIT_EFFECTS["channel_skew"]
-        ambiguities.append({"effects": ["channel_skew", "gain mismatch in rotated axes"],
-                            "note": eff.degenerate_without_channels})
+        for name, e in EFFECTS.items():
+            if e.fit.degenerate_without_channels:
+                ambiguities.append({"effects": [name, e.fit.degenerate_with],
+                                    "note": e.fit.degenerate_without_channels})
     significant = [f for f in findings if f.significance >= MISMATCH_SIGMA]
     remaining = [f for f in final_findings if f.significance >= MISMATCH_SIGMA]
     if not selected:

@@ -12,7 +12,7 @@ with the normalised channel phasor ``Z`` of ``readout.channel_phasor``
 ((4.1)-(4.2), (4.5)-(4.7)).
 Every parameter derivative is analytic: ``d theta_meas/dp = Im(Z_p / Z)/2``.
 Effects contribute either readout parameters (entering Z or the tracker) or
-motion columns (entering theta_true); see ``fit_effects``.
+motion columns (entering theta_true); see ``effects.base.FitEffect``.
 
 When the recording has raw channels the absolute angle is known: the offset
 is then fixed to zero (``theta_obs`` is the tracker output itself).

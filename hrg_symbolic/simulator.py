@@ -415,8 +415,6 @@ def _json_value(v):
 
 
 def _truth_document(instr, runs, effects, files, truths, dpsi_lsb, Pi):
-    from .effects import atan_max_error
-
     ro = _readout_totals(instr, effects)   # eps etc. including the effects' share
     params = {"K": instr.K, "A": instr.A_avg, "gamma": ro["gamma"], "u1": ro["u1"],
               "u2": ro["u2"], "eps": ro["eps"], "noise": instr.noise,
@@ -428,8 +426,8 @@ def _truth_document(instr, runs, effects, files, truths, dpsi_lsb, Pi):
         for k, v in values.items():
             # flat, as in the example campaigns; readout keys already hold the total
             params.setdefault(k, v)
-        if e.arctangent is not None and e.name == "atan_approximation":
-            derived["atan_max_error"] = atan_max_error(e.values, Pi)
+        if e.derived is not None:
+            derived.update(e.derived(e.values, Pi))
     names = [e.name for e in effects]
     doc = {"generator": "hrg_symbolic.simulator",
            "effect": names[0] if len(names) == 1 else ("none" if not names else "+".join(names)),

@@ -32,6 +32,14 @@ CASES = {
 }
 
 
+def test_every_registered_effect_has_a_case():
+    # adding an effect = one file in hrg_symbolic/effects/ + one entry of CASES
+    from hrg_symbolic.effects import EFFECTS
+    missing = sorted(set(EFFECTS) - set(CASES))
+    assert not missing, f"add a CASES entry for {missing}"
+    assert set(CASES) <= set(EFFECTS)
+
+
 def campaign(effects=(), channels=False, seed=1):
     return [simulate_run(INSTR, RunSpec(math.radians(r), 40, 200, theta0=0.4 + 0.7 * i,
                                         seed=seed * 100 + i), effects, record_channels=channels)[0]

@@ -27,7 +27,7 @@ def lstsq(columns, y):
 # --- registry ----------------------------------------------------------------------
 
 def test_registry_has_the_issue_names_and_parameters():
-    assert {n: set(e.params) for n, e in EFFECTS.items()} == ISSUE_NAMES
+    assert {n: set(EFFECTS[n].params) for n in ISSUE_NAMES if n in EFFECTS} == ISSUE_NAMES
     for name, e in EFFECTS.items():
         assert isinstance(e, Effect) and e.name == name and get_effect(name) is e
         assert e.physics.endswith(".") and len(e.physics) > 60

@@ -1,0 +1,71 @@
+"""Damping anisotropy: the standing wave drifts towards the axis of least damping.
+
+>>> float(EFFECT.wave_drift(0.0, np.pi / 8, 0.3, 0.1, 0.1, {"b": 2e-4, "theta_b": 0.0}))
+0.0002
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..fit_model import cumulative_integral
+from .base import BenchSpec, Effect, FitEffect, Param, polar_physical
+
+
+def _drift(t, theta, K, Omega_p, psi_dot, p):
+    return p["b"] * np.sin(4 * (theta - p["theta_b"]))
+
+
+def _lipschitz(K, Omega_p, p):
+    return 4 * abs(p["b"])
+
+
+def _columns(run, theta_true, rate):
+    # theta_dot gets b sin 4(theta - theta_b) = b_s sin 4theta + b_c cos 4theta
+    s = cumulative_integral(run.t, np.sin(4 * theta_true))
+    c = cumulative_integral(run.t, np.cos(4 * theta_true))
+    return {"b_s": s, "b_c": c}
+
+
+def _theta_derivative(theta_true, values):
+    return 4 * (values["b_s"] * np.cos(4 * theta_true) - values["b_c"] * np.sin(4 * theta_true))
+
+
+def _family(effect, h):
+    return [effect.with_params(b=h, theta_b=0.0), effect.with_params(b=h, theta_b=math.pi / 8)]
+
+
+def _other_params(rng):
+    return {"theta_b": float(rng.uniform(0.0, math.pi / 2))}
+
+
+_BY_RATE = "runs at different rates (damping anisotropy scales as 1/Omega_p, a readout error does not)"
+
+EFFECT = Effect(
+    name="damping_anisotropy", rank=1,
+    physics=("Anisotropy of the resonator's damping (unequal Q along two axes of the "
+             "n = 2 mode) makes the standing wave drift towards the axis of least "
+             "damping: theta_dot = -K psi_dot + b sin 4(theta - theta_b)."),
+    params={"b": Param(1e-4, "rad/s", "amplitude of the angle-dependent wave drift", (1e-9, 2e-4)),
+            "theta_b": Param(0.0, "rad", "orientation of the damping axes")},
+    signature=("wave angle theta: a 4 theta harmonic of amplitude b/(4 K |Omega_p|) in "
+               "theta (a drift of the wave, fixed in rate: b/K in Omega_meas at every "
+               "rate) -- it scales as 1/Omega_p and flips sign with the direction of "
+               "rotation, unlike the gain mismatch's fixed 0.25 gamma sin 4 theta."),
+    concealment=("At one rate its ripple has the frequency 4 K Omega_p of the article's "
+                 "0.25 gamma sin 4 theta term: a single run is fitted by a different "
+                 "gamma and initial angle; only the operating condition (1/Omega_p "
+                 "scaling, sign flip with direction) separates a drift of the wave from "
+                 "a readout error."),
+    wave_drift=_drift, lipschitz=_lipschitz,
+    # linear coefficients (b_s, b_c) = b (cos 4 theta_b, -sin 4 theta_b): the score test
+    # starts at b = 0, where (b, theta_b) is singular
+    fit=FitEffect("damping_anisotropy", motion=("b_s", "b_c"), motion_columns=_columns,
+                  depends_on_theta=True, theta_derivative=_theta_derivative,
+                  physical=polar_physical("b_s", "b_c", "b", "theta_b", 4.0, sign_s=-1.0)),
+    bench=BenchSpec(mechanism="absorbed", n_params=2, family_size=1e-8, main_param="b",
+                    signed=False, size_param="b", reference=1e-7,
+                    short="damping", family=_family, other_params=_other_params),
+    separates={"pickoff_nonlinearity": _BY_RATE, "atan_approximation": _BY_RATE},
+)
