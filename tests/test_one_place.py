@@ -1,4 +1,5 @@
-"""One concept in one place: the channel phasor and the article's Π live in readout.py only.
+"""One concept in one place: the channel phasor and the article's Π live in readout.py only,
+and no module imports another's private (``_name``) names.
 
 The library's code (docstrings and comments left out) is searched for a second
 copy: a numeric default of Π, a second definition of the margin, the skewed
@@ -14,7 +15,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-LIBRARY = [p for d in ("hrg_symbolic", "derivations", "paper_check") for p in sorted((ROOT / d).glob("*.py"))]
+LIBRARY = [p for d in ("hrg_symbolic", "hrg_symbolic/effects", "derivations", "paper_check")
+           for p in sorted((ROOT / d).glob("*.py"))]
 HOME = ROOT / "hrg_symbolic" / "readout.py"
 EXACT_ENGINE = ROOT / "hrg_symbolic" / "exact_error.py"
 
@@ -68,3 +70,37 @@ def test_readout_is_the_home():
                          ids=lambda p: str(p.relative_to(ROOT)))
 def test_no_second_copy(path):
     assert copies_in(path) == [], f"{path.relative_to(ROOT)}: import it from hrg_symbolic.readout"
+
+
+def private_imports(path: Path):
+    """``from m import _name`` and ``m._name`` (m an imported module) in a module's code."""
+    import ast
+
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    found, modules = [], set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            for alias in node.names:
+                modules.add(alias.asname or alias.name)
+                if alias.name.startswith("_") and not alias.name.startswith("__"):
+                    found.append(f"from {'.' * node.level}{node.module or ''} import {alias.name}")
+        elif isinstance(node, ast.Import):
+            modules.update((a.asname or a.name).split(".")[0] for a in node.names)
+    for node in ast.walk(tree):
+        if (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name)
+                and node.value.id in modules and node.attr.startswith("_")
+                and not node.attr.startswith("__")):
+            found.append(f"{node.value.id}.{node.attr}")
+    return found
+
+
+def test_private_import_search_finds_both_forms(tmp_path):
+    f = tmp_path / "m.py"
+    f.write_text("from .series import _expr, HarmonicTable\nfrom . import bench\n"
+                 "x = bench._jsonable(1)\nclass A:\n    def f(self):\n        return self._x\n")
+    assert private_imports(f) == ["from .series import _expr", "bench._jsonable"]
+
+
+@pytest.mark.parametrize("path", LIBRARY, ids=lambda p: str(p.relative_to(ROOT)))
+def test_no_module_imports_a_private_name(path):
+    assert private_imports(path) == []
