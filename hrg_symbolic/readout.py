@@ -258,7 +258,7 @@ def channel_phasor(theta, gamma=0.0, u1=0.0, u2=0.0, eps=0.0, kappa=0.0, *, want
         sin_pe, cos_pe = sin_p, cos_p
     xs, xc = a1 * sin_pe, a2 * cos_p
     if kappa:
-        xs3, xc3 = xs ** 3, xc ** 3
+        xs3, xc3 = xs * xs * xs, xc * xc * xc
         gs, gc = 1 + 3 * kappa * xs * xs, 1 + 3 * kappa * xc * xc   # d(x + k x^3)/dx
         xs, xc = xs + kappa * xs3, xc + kappa * xc3
     else:
@@ -276,7 +276,7 @@ def channel_phasor(theta, gamma=0.0, u1=0.0, u2=0.0, eps=0.0, kappa=0.0, *, want
             d[name] = (None, gs * a1 * cos_pe)
         elif name == "kappa":
             if not kappa:
-                xs3, xc3 = xs ** 3, xc ** 3
+                xs3, xc3 = xs * xs * xs, xc * xc * xc
             d[name] = (xc3, xs3)
         else:
             raise ValueError(f"unknown readout parameter {name!r} "
