@@ -22,6 +22,7 @@ COMMANDS = {
     "fit": "fit the article's model to recordings",
     "diagnose": "find, name and fit physics the article leaves out",
     "bench": "blind benchmark of the mismatch finder",
+    "fleet": "diagnose every campaign of a fleet on Dask, with a fleet summary",
 }
 
 
@@ -69,4 +70,7 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    # run the package's own module, so that UsageError raised by cli_* modules
+    # (imported from hrg_symbolic.cli) is the class caught in main()
+    from hrg_symbolic.cli import main as _package_main
+    sys.exit(_package_main())
