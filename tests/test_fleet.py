@@ -212,3 +212,19 @@ def test_bad_options_and_outputs_refused(fleet_root, tmp_path, capsys):
     assert cli.main(["fleet", str(tmp_path / "missing")]) == 2
     assert "not a directory" in capsys.readouterr().err
     assert sorted(os.listdir(inside)) == before and os.listdir(other) == ["keep.txt"]
+
+
+def test_cli_on_an_existing_scheduler(fleet_root, reference, client, tmp_path, capsys):
+    one = find_campaigns([fleet_root])[3]
+    root = tmp_path / "lab"
+    shutil.copytree(one.path, root / "HRG-X" / "c")
+    out = tmp_path / "out"
+    assert cli.main(["fleet", str(root), "--out", str(out), "--quiet",
+                     "--scheduler", client.scheduler.address]) == 0
+    text = capsys.readouterr().out
+    assert "1 campaigns: 1 diagnosed now, 0 already done, 0 failed" in text
+    (res,) = glob.glob(str(out / "campaigns" / "*.json"))
+    assert open(res, "rb").read() == reference[one.label]
+    row = pd.read_csv(out / "summary.csv").iloc[0]
+    assert one.label == "HRG-001/campaign-1"               # no '# instrument:' metadata:
+    assert row["instrument"] == "HRG-X" and row["campaign"] == "HRG-X/c"   # its folder names it
