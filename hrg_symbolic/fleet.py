@@ -162,12 +162,12 @@ def diagnose_campaign(files, use_channels=True) -> dict:
     """Load and diagnose one campaign; the task each worker runs.
 
     Returns ``{"json": text, "instrument": str | None, "n_files", "n_samples",
-    "seconds", "pid"}``, or ``{"error": one line}`` when the loader refuses a
+    "seconds", "cpu_seconds" (of the task's thread), "pid"}``, or ``{"error": one line}`` when the loader refuses a
     file or the finder fails (the fleet goes on).
     """
     from .recording import load_campaign
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.thread_time()
     try:
         recordings = load_campaign(list(files))
         text = diagnosis_json(recordings, use_channels)
@@ -177,7 +177,8 @@ def diagnose_campaign(files, use_channels=True) -> dict:
                 "pid": os.getpid()}
     return {"json": text, "instrument": instrument_of(recordings),
             "n_files": len(recordings), "n_samples": int(sum(r.n for r in recordings)),
-            "seconds": time.perf_counter() - t0, "pid": os.getpid()}
+            "seconds": time.perf_counter() - t0, "cpu_seconds": time.thread_time() - c0,
+            "pid": os.getpid()}
 
 
 # --- results on disk ----------------------------------------------------------------------------
@@ -242,7 +243,8 @@ def _store(out, campaign, outcome, fingerprint):
               "instrument": instrument or campaign.folder_instrument(),
               "instrument_source": "metadata" if instrument else "folder",
               "n_files": outcome["n_files"], "n_samples": outcome["n_samples"],
-              "seconds": outcome["seconds"], "sha256": hashlib.sha256(data).hexdigest(),
+              "seconds": outcome["seconds"], "cpu_seconds": outcome["cpu_seconds"],
+              "sha256": hashlib.sha256(data).hexdigest(),
               "fingerprint": fingerprint}
     _atomic_write(json_path, data)                       # the result first ...
     _atomic_write(done_path, json.dumps(marker, indent=1).encode("utf-8"))   # ... then its marker
@@ -415,7 +417,8 @@ def _summary_row(marker, doc):
            "verdict": doc.get("verdict"),
            "effects": ";".join(item["effect"] for item in doc.get("left_out", [])),
            "n_files": marker["n_files"], "n_samples": marker["n_samples"],
-           "seconds": marker["seconds"], "noise_sigma": doc.get("noise_sigma"),
+           "seconds": marker["seconds"], "cpu_seconds": marker.get("cpu_seconds"),
+           "noise_sigma": doc.get("noise_sigma"),
            "base_rms": doc.get("base_fit", {}).get("rms"), "final_rms": final.get("rms"),
            "error": ""}
     for name, value in final.get("params", {}).items():

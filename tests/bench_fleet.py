@@ -14,6 +14,7 @@ upper bounds and the ratio is a lower bound of what 2 free cores give.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import statistics
 import sys
@@ -80,6 +81,10 @@ def main(argv=None):
         wcpu1 = client.run(time.process_time)
         cpu_fleet = sum(wcpu1[w] - wcpu0[w] for w in wcpu0 if w in wcpu1)
         cpu_client = time.process_time() - mcpu0
+        cpu_tasks = 0.0
+        for c in camps:
+            with open(os.path.join(out, "campaigns", c.key + ".done"), encoding="utf-8") as fh:
+                cpu_tasks += json.load(fh)["cpu_seconds"]
         restarted = set(wcpu0) != set(wcpu1)
         identical = len(res.computed) == len(camps) and not res.errors and all(
             open(os.path.join(out, "campaigns", c.key + ".json"), encoding="utf-8").read()
@@ -116,10 +121,10 @@ def main(argv=None):
           f"{cpu_serial / t_serial:.2f} cores; fleet workers {cpu_fleet:.1f} CPU-s (+ client "
           f"{cpu_client:.1f}) in {t_fleet - t_start:.1f} s = {(cpu_fleet + cpu_client) / (t_fleet - t_start):.2f} cores"
           f"{' (a worker restarted: its CPU is missing)' if restarted else ''}")
-    print(f"CPU per campaign: serial {cpu_serial / n:.3f} s, fleet {(cpu_fleet + cpu_client) / n:.3f} s "
-          f"(ratio {(cpu_fleet + cpu_client) / cpu_serial:.3f}: Dask's CPU cost); throughput on "
-          f"2 free cores, projected from CPU time (start-up excluded): "
-          f"{2 * cpu_serial / (cpu_fleet + cpu_client):.2f}x")
+    print(f"CPU per campaign: serial {cpu_serial / n:.3f} s; fleet: the tasks' own threads "
+          f"{cpu_tasks / n:.3f} s, all worker and client threads {(cpu_fleet + cpu_client) / n:.3f} s")
+    print(f"projected on 2 free cores (CPU time as measured, start-up {t_start:.1f} s as measured): "
+          f"{cpu_serial / (t_start + (cpu_fleet + cpu_client) / 2):.2f}x -- a projection, not a measurement")
     print(f"results identical to serial diagnose (byte for byte, {n} JSONs): {identical}")
     print(f"dask overhead: {args.noop_tasks} no-op tasks returning {size} bytes in {t_noop:.2f} s "
           f"= {1e3 * t_noop / args.noop_tasks:.2f} ms per task of wall time "
