@@ -463,10 +463,23 @@ def write_summary(out, campaigns, errors=None):
     files = {"summary.csv": os.path.join(out, "summary.csv"),
              "summary.parquet": os.path.join(out, "summary.parquet")}
     _atomic_write(files["summary.csv"], df.to_csv(index=False).encode("utf-8"))
-    _atomic_write(files["summary.parquet"], df.to_parquet(index=False, engine="pyarrow"))
+    _atomic_write(files["summary.parquet"],
+                  _parquet_ready(df).to_parquet(index=False, engine="pyarrow"))
     if rows:
         files.update(_plots(out, df))
     return df, files
+
+
+def _parquet_ready(df):
+    """A column holding numbers in some rows and text in others (e.g. a noise-model field) as text."""
+    df = df.copy()
+    for col in df.columns[df.dtypes == object]:
+        kinds = {type(v) for v in df[col] if v is not None and not (isinstance(v, float) and
+                                                                     math.isnan(v))}
+        if len(kinds) > 1:
+            df[col] = [None if v is None or (isinstance(v, float) and math.isnan(v)) else str(v)
+                       for v in df[col]]
+    return df
 
 
 def _plots(out, df):
