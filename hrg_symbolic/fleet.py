@@ -207,8 +207,11 @@ def _paths(out, campaign):
     return os.path.join(d, campaign.key + ".json"), os.path.join(d, campaign.key + ".done")
 
 
-def _read_marker(out, campaign):
-    """The done-marker of a campaign when its result is whole and of the same inputs, else None."""
+def _read_marker(out, campaign, use_channels=None):
+    """The done-marker of a campaign when its result is whole and of the same inputs, else None.
+
+    ``use_channels``: when given, also the same option as the result was made with.
+    """
     json_path, done_path = _paths(out, campaign)
     try:
         with open(done_path, "rb") as fh:
@@ -219,7 +222,8 @@ def _read_marker(out, campaign):
         return None
     if not isinstance(marker, dict) or marker.get("format") != FORMAT or \
             marker.get("campaign") != campaign.label or \
-            marker.get("sha256") != hashlib.sha256(data).hexdigest():
+            marker.get("sha256") != hashlib.sha256(data).hexdigest() or \
+            (use_channels is not None and marker.get("use_channels") != bool(use_channels)):
         return None
     try:
         if marker.get("fingerprint") != campaign.fingerprint():
@@ -230,12 +234,12 @@ def _read_marker(out, campaign):
     return marker
 
 
-def is_done(out, campaign) -> bool:
-    """True when ``out`` holds a whole result of this campaign for its current files."""
-    return _read_marker(out, campaign) is not None
+def is_done(out, campaign, use_channels=True) -> bool:
+    """True when ``out`` holds a whole result of this campaign for its current files and options."""
+    return _read_marker(out, campaign, use_channels) is not None
 
 
-def _store(out, campaign, outcome, fingerprint):
+def _store(out, campaign, outcome, fingerprint, use_channels):
     json_path, done_path = _paths(out, campaign)
     data = outcome["json"].encode("utf-8")
     instrument = outcome["instrument"]
@@ -244,8 +248,8 @@ def _store(out, campaign, outcome, fingerprint):
               "instrument_source": "metadata" if instrument else "folder",
               "n_files": outcome["n_files"], "n_samples": outcome["n_samples"],
               "seconds": outcome["seconds"], "cpu_seconds": outcome["cpu_seconds"],
-              "sha256": hashlib.sha256(data).hexdigest(),
-              "fingerprint": fingerprint}
+              "worker_pid": outcome["pid"], "sha256": hashlib.sha256(data).hexdigest(),
+              "use_channels": bool(use_channels), "fingerprint": fingerprint}
     _atomic_write(json_path, data)                       # the result first ...
     _atomic_write(done_path, json.dumps(marker, indent=1).encode("utf-8"))   # ... then its marker
 
@@ -316,7 +320,7 @@ def run_fleet(roots, out, *, scheduler=None, workers=2, force=False, use_channel
     t0 = time.perf_counter()
     campaigns = find_campaigns(roots, exclude=[out])
     _prepare_out(out, campaigns, force)
-    skipped = [] if force else [c for c in campaigns if is_done(out, c)]
+    skipped = [] if force else [c for c in campaigns if is_done(out, c, use_channels)]
     done = {c.label for c in skipped}
     todo = [c for c in campaigns if c.label not in done]
     result = FleetResult(campaigns=campaigns, skipped=skipped, computed=[])
@@ -353,9 +357,9 @@ def _compute(client, todo, out, use_channels, progress, on_result, result):
     futures = {}
     for c in todo:
         prints[c.label] = c.fingerprint()     # the inputs as they were when submitted
+        token = hashlib.sha1(repr((prints[c.label], use_channels)).encode()).hexdigest()[:8]
         fut = client.submit(diagnose_campaign, c.files, use_channels,
-                            key=f"hrg-fleet-{c.key}-{hashlib.sha1(repr(prints[c.label]).encode()).hexdigest()[:8]}",
-                            pure=False)
+                            key=f"hrg-fleet-{c.key}-{token}", pure=False)
         futures[fut] = c
     try:
         for fut in as_completed(list(futures)):
@@ -368,7 +372,7 @@ def _compute(client, todo, out, use_channels, progress, on_result, result):
             if "error" in outcome:
                 result.errors[c.label] = outcome["error"]
             else:
-                _store(out, c, outcome, prints[c.label])
+                _store(out, c, outcome, prints[c.label], use_channels)
                 result.computed.append(c)
                 if on_result is not None:
                     on_result(len(result.computed), c)

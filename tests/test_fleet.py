@@ -96,12 +96,13 @@ def test_killed_worker_reruns_its_campaigns_results_identical(fleet_root, refere
     def kill_one_busy_worker(done_now, campaign):
         if killed:
             return
-        busy = {w: ks for w, ks in client.processing().items() if ks}
+        pids = client.run(os.getpid)
+        busy = {w: ks for w, ks in client.processing().items() if ks and w in pids}
         if not busy:
             return
         addr, keys = sorted(busy.items())[0]
-        pid = client.run(os.getpid, workers=[addr])[addr]
-        os.kill(pid, signal.SIGKILL)
+        pid = pids[addr]
+        os.kill(pid, signal.SIGKILL)                   # at once: it is still holding `keys`
         killed.update(addr=addr, pid=pid, keys=list(keys))
 
     res = run_fleet([fleet_root], out, client=client, progress=False,
@@ -111,6 +112,11 @@ def test_killed_worker_reruns_its_campaigns_results_identical(fleet_root, refere
     while killed["addr"] in client.scheduler_info()["workers"] and time.time() < deadline:
         time.sleep(0.1)
     assert killed["addr"] not in client.scheduler_info()["workers"]    # it really died
+    held = [c for c in res.campaigns if any(c.key in str(k) for k in killed["keys"])]
+    assert held                                        # its campaigns were diagnosed elsewhere:
+    for c in held:
+        with open(out / "campaigns" / (c.key + ".done")) as fh:
+            assert json.load(fh)["worker_pid"] != killed["pid"]
     labels = [c.label for c in res.computed]
     assert sorted(labels) == sorted(reference) and len(set(labels)) == len(labels)
     assert not res.errors and not res.skipped
@@ -134,6 +140,8 @@ def test_killed_worker_reruns_its_campaigns_results_identical(fleet_root, refere
     # a second run finds everything done and computes nothing
     again = run_fleet([fleet_root], out, client=client, progress=False)
     assert not again.computed and len(again.skipped) == len(reference)
+    # ... but not for another choice of --no-channels
+    assert not any(is_done(out, c, use_channels=False) for c in res.campaigns)
 
 
 def test_interrupted_run_resumes_without_loss_or_duplicates(fleet_root, reference, client,
