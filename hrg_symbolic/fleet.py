@@ -143,11 +143,9 @@ def find_campaigns(roots, exclude=()) -> list:
 
 def diagnosis_json(recordings, use_channels=True) -> str:
     """The text ``hrg diagnose --json FILE`` writes for these recordings."""
-    from .diagnose import diagnose
+    from .cli_diagnose import diagnosis_document
 
-    result = diagnose(recordings, progress=False, use_channels=use_channels)
-    doc = result.to_dict()
-    doc["warnings"] = [w for rec in recordings for w in getattr(rec, "warnings", [])]
+    _, doc, _ = diagnosis_document(recordings, use_channels=use_channels)
     return json.dumps(doc, indent=2)
 
 
