@@ -21,8 +21,23 @@ def _refuse_input(path, inputs):
         raise ValueError(f"{path}: is one of the input recordings; refusing to overwrite it")
 
 
-def run(args) -> int:
+def diagnosis_document(recordings, use_channels=True, progress=False):
+    """Diagnose loaded recordings: (Diagnosis, the document ``--json`` writes, the ripple line).
+
+    The one place that builds the ``hrg diagnose --json`` document (``hrg fleet`` writes it too).
+    """
+    from .cli_fit import K_from_ripple_or_note
     from .diagnose import diagnose
+
+    ripple, ripple_line = K_from_ripple_or_note(recordings)
+    result = diagnose(recordings, progress=progress, use_channels=use_channels)
+    doc = result.to_dict()
+    doc["warnings"] = [w for rec in recordings for w in getattr(rec, "warnings", [])]
+    doc["K_from_ripple"] = ripple
+    return result, doc, ripple_line
+
+
+def run(args) -> int:
     from .diagnose_report import write_report
     from .recording import load_campaign
 
@@ -30,14 +45,9 @@ def run(args) -> int:
     inputs = [str(r.path) for r in recordings]
     if args.json and args.json != "-":
         _refuse_input(args.json, inputs)
-    from .cli_fit import K_from_ripple_or_note
-    ripple, ripple_line = K_from_ripple_or_note(recordings)
     n = sum(len(r.t) for r in recordings)
-    result = diagnose(recordings, progress=not args.quiet and n > 200_000,
-                      use_channels=not args.no_channels)
-    doc = result.to_dict()
-    doc["warnings"] = [w for rec in recordings for w in getattr(rec, "warnings", [])]
-    doc["K_from_ripple"] = ripple
+    result, doc, ripple_line = diagnosis_document(
+        recordings, use_channels=not args.no_channels, progress=not args.quiet and n > 200_000)
     if args.json == "-":
         print(json.dumps(doc, indent=2))
     else:
