@@ -25,6 +25,7 @@ COMMANDS = {
     "bench": "blind benchmark of the mismatch finder",
     "compensate": "numeric compensation (inverse readout series, rate terms) from a diagnosis",
     "apply": "correct recordings with a compensation; ripple before and after",
+    "fleet": "diagnose every campaign of a fleet on Dask, with a fleet summary",
 }
 
 
@@ -72,7 +73,7 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    # run the imported module's main: sub-commands raise hrg_symbolic.cli.UsageError,
-    # which is not this __main__ module's class of the same name
-    from hrg_symbolic.cli import main as _main
-    sys.exit(_main())
+    # run the package's own module, so that UsageError raised by cli_* modules
+    # (imported from hrg_symbolic.cli) is the class caught in main()
+    from hrg_symbolic.cli import main as _package_main
+    sys.exit(_package_main())
