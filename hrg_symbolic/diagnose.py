@@ -12,8 +12,8 @@ absolute wave angle is not recorded, candidates that are exactly degenerate
 with the base model (``channel_skew``) are not tried and the ambiguity is
 reported with the measurement that would separate them.
 
->>> DELTA_BIC_MIN > 0
-True
+>>> accept(10.5, 6.0), accept(9.5, 6.0), accept(10.5, 4.9)
+(True, False, False)
 """
 from __future__ import annotations
 
@@ -27,13 +27,20 @@ from .fit import fit_runs, predicted_rss_drop, runs_from_recordings, single_thre
 from .fit_effects import FIT_EFFECTS, atan_variants
 from .locate import locate, sigma_from_chi2
 
-__all__ = ["Diagnosis", "diagnose", "diagnose_runs", "DELTA_BIC_MIN", "MISMATCH_SIGMA"]
+__all__ = ["Diagnosis", "diagnose", "diagnose_runs", "accept", "DELTA_BIC_MIN", "MISMATCH_SIGMA"]
 
 DELTA_BIC_MIN = 10.0       # accept an effect when BIC drops by more than this
 MISMATCH_SIGMA = 5.0       # a domain test above this many sigmas is a mismatch
 MAX_EFFECTS = 3
 SCREEN_POINTS = 400_000    # candidates are screened on at most this many samples
 FULL_FITS_PER_STEP = 3     # candidates ranked by the score test that are fitted in full
+
+
+def accept(delta_bic: float, lr_sigma: float) -> bool:
+    """The acceptance rule of a candidate effect, on its full joint refit: the BIC drops by
+    more than ``DELTA_BIC_MIN`` and the likelihood-ratio test reaches ``MISMATCH_SIGMA``."""
+    return delta_bic > DELTA_BIC_MIN and lr_sigma >= MISMATCH_SIGMA
+
 
 # Pairs that look alike in some data sets, and what separates them.
 SEPARATES = {
@@ -209,7 +216,7 @@ def diagnose_runs(runs, progress=False):
             break
         full = fit_runs(runs, selected + [best_eff], start=current)
         full_dbic = current.bic_total - full.bic_total
-        if full_dbic <= DELTA_BIC_MIN or _lr_sigma(current, full) < MISMATCH_SIGMA:
+        if not accept(full_dbic, _lr_sigma(current, full)):
             break
         if len(ranked) > 1 and ranked[1][1][0] > DELTA_BIC_MIN and \
                 ranked[1][1][0] > dbic - max(10.0, 0.01 * dbic):

@@ -290,13 +290,26 @@ def check_algorithm(Pi):
 
 
 @claim("sec3.tg_bound", "3", "tg 2θ ≈ tg 2θ_изм = −1−Π … 1+Π; Π = 0,1: −1,1 ≤ tg 2θ ≤ 1,1",
-       kind="number", printed="1.1", Pi="0.1")
-def check_tg_bound(printed, Pi):
-    used, _ = _zone_check(1, float(Pi))
-    if printed_matches(1 + float(Pi), printed) and used <= 1 + float(Pi) + 1e-12:
-        return Verdict.exact(f"|tg 2θ_meas| = |B| ≤ 1 + Π = {1 + float(Pi)} in odd ranges "
-                             f"(tracker: max {used:.4f}); for the true θ only ≈ (Δθ is small)")
-    return Verdict.wrong(f"1 + Π = {1 + float(Pi)} vs printed {printed}", f"{1 + float(Pi)}", "arithmetic")
+       kind="number", printed="1.1", printed_lo="-1.1", Pi="0.1")
+def check_tg_bound(printed, printed_lo, Pi):
+    return _bound_verdict("tg 2θ_meas", "B", "odd", 1, printed, printed_lo, Pi)
+
+
+def _bound_verdict(name, ratio, parity_name, parity, printed, printed_lo, Pi):
+    """Both printed ends of the interval −1−Π … 1+Π against ∓(1 + Π), each to its printed
+    digits, and the tracker's largest |ratio| (B in odd ranges, 1/B in even ones) against 1 + Π."""
+    lim = 1 + float(Pi)
+    used, _ = _zone_check(parity, float(Pi))
+    ends = f"the printed ends {printed_lo} … {printed} against ∓(1 + Π) = ∓{lim:g}"
+    if not (printed_matches(lim, printed) and printed_matches(-lim, printed_lo)):
+        return Verdict.wrong(f"printed {printed_lo} … {printed}", f"{-lim:g} … {lim:g}",
+                             f"{ends}: they do not round to each other (arithmetic)")
+    if used > lim + 1e-12:
+        return Verdict.wrong(f"the tracker reaches |{ratio}| = {used:.6f}", f"|{ratio}| ≤ 1 + Π",
+                             f"tracker in {parity_name} ranges: |{ratio}| exceeds 1 + Π = {lim:g}")
+    return Verdict.exact(f"|{name}| = |{ratio}| ≤ 1 + Π = {lim:g} in {parity_name} ranges (tracker: "
+                         f"max {used:.4f}); {ends} agree to the printed digits; for the true θ only "
+                         f"≈ (Δθ is small)")
 
 
 @claim("sec3.47.7", "3", "arctg 1,1 = 47,7°", kind="number", printed="47.7", x="1.1")
@@ -346,12 +359,9 @@ def check_cos2(printed, Pi):
 
 
 @claim("sec3.ctg_bound", "3", "ctg 2θ ≈ ctg 2θ_изм = 1+Π … −1−Π; Π = 0,1: 1,1 ≥ ctg 2θ ≥ −1,1",
-       kind="number", printed="1.1", Pi="0.1")
-def check_ctg_bound(printed, Pi):
-    used, _ = _zone_check(0, float(Pi))
-    if printed_matches(1 + float(Pi), printed) and used <= 1 + float(Pi) + 1e-12:
-        return Verdict.exact(f"|ctg 2θ_meas| = |1/B| ≤ 1 + Π in even ranges (tracker: max {used:.4f})")
-    return Verdict.wrong(f"1 + Π = {1 + float(Pi)} vs printed {printed}", f"{1 + float(Pi)}", "arithmetic")
+       kind="number", printed="1.1", printed_lo="-1.1", Pi="0.1")
+def check_ctg_bound(printed, printed_lo, Pi):
+    return _bound_verdict("ctg 2θ_meas", "1/B", "even", 0, printed, printed_lo, Pi)
 
 
 @claim("sec3.sin2_arctg", "3", "sin² 2θ ≈ sin²(arctg(1/B) + (n_чт − 2)·π/2) = "

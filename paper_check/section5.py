@@ -258,6 +258,11 @@ def check_5_8(phi1_shift):
                           first_neglected=fn)
 
 
+#: (5.9) is exact when the estimated frequency matches the claimed one to this relative
+#: precision: the estimate itself is good to ~3e-12 (noise-free simulation, 6 periods).
+OMEGA_RTOL = 1e-8
+
+
 @claim("5.9", "5", "ω = 2Ω_п K", omega_factor="2")
 def check_5_9(omega_factor):
     f = float(sympy.sympify(omega_factor))
@@ -271,7 +276,8 @@ def check_5_9(omega_factor):
     ev = ("frequency of the simulated Ω output estimated from the data (phase-slope refinement from "
           "a guess 1 % off): " + ", ".join(f"Ω_p={Op:g}: ω_est/ω_claimed − 1 = {e / c - 1:.1e}"
                                             for Op, e, c in out))
-    if dev < 1e-8:
+    ev += f"; largest |ω_est/ω_claimed − 1| = {dev:.1e} against the precision {OMEGA_RTOL:g}"
+    if dev < OMEGA_RTOL:
         return Verdict.exact(ev + "; the frequencies kω do not depend on γ, u1, u2 (exact for every order)")
     return Verdict.wrong(ev, "ω = 2Ω_p K", ev)
 

@@ -1,0 +1,194 @@
+"""Boundary tests: every tolerance, gate and guard with a case just inside and just outside it
+(issue 19).  Each was a surviving mutant: the suite only tested it far from its boundary.
+"""
+import math
+
+import numpy as np
+import pytest
+
+from hrg_symbolic import diagnose as diagnose_mod
+from hrg_symbolic.concealment import SignatureGrid, certify
+from hrg_symbolic.diagnose import DELTA_BIC_MIN, MISMATCH_SIGMA, accept
+from hrg_symbolic.effects import make
+from hrg_symbolic.locate import noise_sigma, sigma_from_chi2
+from hrg_symbolic.simulator import InstrumentParams, RunSpec, simulate_run
+from paper_check.claims import get
+
+# ---------------------------------------------------------------------------------------------
+# sec3.tg_bound, sec3.ctg_bound: the printed ends ∓1,1 are compared with ∓(1 + Π), each to its
+# printed digits (1.1 stands for [1.05, 1.15]).
+
+
+@pytest.mark.parametrize("cid", ["sec3.tg_bound", "sec3.ctg_bound"])
+def test_tg_ctg_bound_compare_the_printed_number(cid):
+    c = get(cid)
+    assert c.run().kind == "exact"
+    assert c.run(printed="1.10").kind == "exact"
+    assert c.run(printed="1.2").kind == "wrong"
+    assert c.run(printed="1.0").kind == "wrong"
+    assert c.run(printed_lo="-1.2").kind == "wrong"
+    assert c.run(printed_lo="1.1").kind == "wrong"          # the sign of the lower end
+
+
+@pytest.mark.parametrize("cid", ["sec3.tg_bound", "sec3.ctg_bound"])
+@pytest.mark.parametrize("Pi, kind", [("0.149", "exact"), ("0.151", "wrong"),    # 1.149 | 1.151
+                                      ("0.051", "exact"), ("0.049", "wrong")])   # 1.051 | 1.049
+def test_tg_ctg_bound_rounding_edges(cid, Pi, kind):
+    # 1 + Π just inside / just outside the half unit of the printed 1,1
+    assert get(cid).run(Pi=Pi).kind == kind
+
+
+# ---------------------------------------------------------------------------------------------
+# (5.9): ω = 2Ω_p K is "exact" when the frequency estimated from the simulated Ω output matches
+# the claimed one to the relative precision 1e-8 (the estimate is good to ~3e-12).
+
+def test_5_9_true_value_is_far_inside_the_precision():
+    v = get("5.9").run()
+    assert v.kind == "exact"
+
+
+@pytest.mark.parametrize("factor, kind", [
+    ("2.000000016", "exact"), ("1.999999984", "exact"),     # 0.8e-8 relative: just inside
+    ("2.000000024", "wrong"), ("1.999999976", "wrong"),     # 1.2e-8 relative: just outside
+    ("2.0000001", "wrong"),                                 # 5e-8: the issue's case
+])
+def test_5_9_tolerance_edges(factor, kind):
+    assert get("5.9").run(omega_factor=factor).kind == kind
+
+
+# ---------------------------------------------------------------------------------------------
+# concealment: "not attributable at one run" also needs the single-run residual peak to stay
+# under one sample's sigma.  bias_drift at one rate is exactly scale_factor_drift's t² trend
+# (lambda_not_named = 0), so the peak guard alone decides; the peak is linear in bias_rate
+# (1.0795 sigma at 2e-7 at -20 deg/s).
+
+INSTR = InstrumentParams(K=0.29, A_avg=150.0, gamma=0.008, u1=0.005, u2=-0.004, noise=3e-5,
+                         adc_lsb=1e-5)
+TWO_RUNS = [RunSpec(math.radians(-20), 60.0, 200.0, theta0=0.1, seed=0),
+            RunSpec(math.radians(8), 60.0, 200.0, theta0=0.9, seed=2)]
+
+
+@pytest.fixture(scope="module")
+def two_run_grid():
+    return SignatureGrid(INSTR, TWO_RUNS)
+
+
+@pytest.mark.parametrize("bias_rate, peak, concealed", [
+    (2e-7, 1.0795, False),        # the issue's case: 1.08 sigma at -20 deg/s
+    (1.9e-7, 1.0255, False),      # just outside
+    (1.8e-7, 0.9716, True),       # just inside
+])
+def test_peak_under_the_noise_guard(two_run_grid, bias_rate, peak, concealed):
+    c = certify(two_run_grid, [make("bias_drift", bias_rate=bias_rate)],
+                ["bias_drift", "scale_factor_drift", "rate_ripple"])["bias_drift"]
+    worst = c["runs"][0]
+    assert worst["lambda_not_named"] < 1e-6 * worst["lambda_conceal"]   # only the peak decides
+    assert worst["peak_over_sigma"] == pytest.approx(peak, rel=2e-3)
+    assert c["runs"][1]["concealed"]                                     # +8 deg/s: 0.07 sigma
+    assert c["concealed"] is concealed
+
+
+# ---------------------------------------------------------------------------------------------
+# the second-difference noise estimate: its scale, since every significance divides by it
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_noise_sigma_scale_under_a_smooth_signal(seed):
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0.0, 60.0, 120_001)
+    smooth = 3e-3 * np.sin(2 * np.pi * 0.2 * t) + 1e-6 * t ** 2     # 300 sigma, slow
+    white = rng.normal(0.0, 1e-5, t.size)
+    est = noise_sigma([smooth + white])
+    # 120 000 samples: the MAD of second differences is known to ~0.5 %
+    assert est == pytest.approx(1e-5, rel=0.05)
+    assert est == pytest.approx(float(np.std(white)), rel=0.02)
+
+
+def test_noise_sigma_ignores_a_few_glitches():
+    rng = np.random.default_rng(3)
+    r = rng.normal(0.0, 1e-5, 50_000)
+    r[::1000] += 1e-2                                   # 50 glitches of 1000 sigma
+    assert noise_sigma([r]) == pytest.approx(1e-5, rel=0.05)
+
+
+# ---------------------------------------------------------------------------------------------
+# diagnose's acceptance rule: ΔBIC > 10 AND the likelihood-ratio test at 5 sigma
+
+def test_gate_constants():
+    assert (DELTA_BIC_MIN, MISMATCH_SIGMA) == (10.0, 5.0)
+
+
+@pytest.mark.parametrize("dbic, z, ok", [
+    (10.01, 6.0, True), (9.99, 6.0, False), (10.0, 6.0, False),     # the ΔBIC gate (strict)
+    (50.0, 5.01, True), (50.0, 4.99, False), (50.0, 5.0, True),     # the 5 sigma gate
+    (0.5, 50.0, False),                                             # ΔBIC in (0, 10), LR passes
+])
+def test_accept_gate_edges(dbic, z, ok):
+    assert accept(dbic, z) is ok
+
+
+def test_bic_gate_is_not_shadowed_by_the_likelihood_ratio_gate():
+    # nested fits on n angle samples: LR chi2 = n ln(rss0/rss1), ΔBIC = chi2 - dk ln n.
+    # A 2-parameter effect (damping: b, theta_b) on 20 000 samples with chi2 = 29.5 passes
+    # 5 sigma and yet gives ΔBIC = 9.69: only the ΔBIC gate rejects it.
+    n, dk, chi2 = 20_000, 2, 29.5
+    z, dbic = sigma_from_chi2(chi2, dk), chi2 - dk * math.log(n)
+    assert z > MISMATCH_SIGMA and 0 < dbic < DELTA_BIC_MIN
+    assert not accept(dbic, z)
+    chi2 = 30.0                                                   # ΔBIC 10.19: accepted
+    assert accept(chi2 - dk * math.log(n), sigma_from_chi2(chi2, dk))
+
+
+def test_diagnose_decides_through_accept(monkeypatch):
+    instr = InstrumentParams(K=0.29, A_avg=150, gamma=0.009, u1=0.006, u2=-0.005, noise=3e-5,
+                             adc_lsb=1e-5)
+    recs = [simulate_run(instr, RunSpec(math.radians(r), 20, 100, theta0=0.4 + 0.7 * i, seed=i),
+                         [make("damping_anisotropy", b=1e-5, theta_b=0.3)])[0]
+            for i, r in enumerate((-12, 6))]
+    calls = []
+
+    def refuse(dbic, z):
+        calls.append((dbic, z))
+        return False
+    monkeypatch.setattr(diagnose_mod, "accept", refuse)
+    d = diagnose_mod.diagnose(recs)
+    assert calls and calls[0][0] > DELTA_BIC_MIN and calls[0][1] > MISMATCH_SIGMA
+    assert d.left_out == [] and d.verdict == "unexplained"
+    monkeypatch.undo()
+    assert [e["effect"] for e in diagnose_mod.diagnose(recs).left_out][:1] == ["damping_anisotropy"]
+
+
+# ---------------------------------------------------------------------------------------------
+# the audit's perturbation list, generated: every printed number of every judged claim is moved
+# by one unit of its last digit (paper_check.perturb); the verdict must change, or the value is
+# listed in INSENSITIVE with the reason -- and then it must indeed not change.
+
+def test_every_printed_value_moves_its_verdict():
+    from paper_check.perturb import INSENSITIVE, claims_with_printed_inputs, insensitive_inputs
+
+    claims = claims_with_printed_inputs()
+    assert len(claims) >= 50                         # the generator finds them, none hand-picked
+    found = insensitive_inputs()
+    unlisted = {k: v for k, v in found.items() if k not in INSENSITIVE}
+    stale = sorted(k for k in INSENSITIVE if k not in found)
+    assert not unlisted, f"printed values whose neighbours leave the verdict unchanged: {unlisted}"
+    assert not stale, f"listed as insensitive, but the verdict does change: {stale}"
+    assert all(len(why) > 20 for why in INSENSITIVE.values())
+
+
+def test_perturbation_neighbours():
+    from paper_check.perturb import neighbours, perturbations, printed_inputs
+
+    assert neighbours("0.0066") == ("0.0065", "0.0067")
+    assert neighbours("0.30") == ("0.29", "0.31")        # the printed digits are kept
+    assert neighbours("-pi") == ("-99*pi/100", "-101*pi/100")
+    assert neighbours("arctg") is None and neighbours("(2*n - 3)*pi/4") is None
+    c = get("sec6.K_q1_dev1")
+    assert ("K_range", 1, "0.31") in printed_inputs(c)
+    ps = {(p.name, p.perturbed): p.override for p in perturbations(c)}
+    assert ps[("K_range", "0.32")] == {"K_range": ("0.28", "0.32")}
+    assert get("sec3.tg_bound").run(**ps_of("sec3.tg_bound", "printed", "1.2")).kind == "wrong"
+
+
+def ps_of(cid, name, perturbed):
+    from paper_check.perturb import perturbations
+    return next(p.override for p in perturbations(get(cid)) if (p.name, p.perturbed) == (name, perturbed))
