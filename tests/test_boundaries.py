@@ -192,3 +192,51 @@ def test_perturbation_neighbours():
 def ps_of(cid, name, perturbed):
     from paper_check.perturb import perturbations
     return next(p.override for p in perturbations(get(cid)) if (p.name, p.perturbed) == (name, perturbed))
+
+
+# ---------------------------------------------------------------------------------------------
+# readout: the domain guard |r| < 1 at its edge, A2 > 0, from_normalized's defaults, and the
+# documented "floats or mpmath numbers" (mutation survivors of tests/mutation.py)
+
+def test_readout_domain_edge():
+    from hrg_symbolic.readout import OutsideDomainError, ReadoutParams, delta_theta, roots
+
+    edge = ReadoutParams.from_normalized(0.0, u1=1.0)           # r = (0, -i): |r| = 1 exactly
+    assert max(abs(r) for r in roots(edge)) == 1.0
+    with pytest.raises(OutsideDomainError, match=">= 1"):
+        delta_theta(0.1, edge)
+    inside = ReadoutParams.from_normalized(0.0, u1=1.0 - 1e-6)
+    assert math.isfinite(float(delta_theta(0.1, inside)))
+
+
+def test_readout_gains_must_be_positive():
+    from hrg_symbolic.readout import ReadoutParams
+
+    for bad in (dict(A1=0.0, A2=1.0), dict(A1=1.0, A2=0.0)):
+        with pytest.raises(ValueError, match="must be > 0"):
+            ReadoutParams(**bad)
+    assert ReadoutParams(A1=1e-300, A2=1e-300).A_avg == 1e-300
+
+
+def test_from_normalized_defaults_and_skew():
+    from hrg_symbolic.readout import ReadoutParams
+
+    p = ReadoutParams.from_normalized(0.02)
+    assert (p.c1, p.c2, p.eps, p.A_avg) == (0.0, 0.0, 0.0, 1.0)
+    assert ReadoutParams.from_normalized(0.02, eps=0.03).eps == 0.03
+
+
+def test_readout_accepts_mpmath_and_fraction_angles():
+    from fractions import Fraction
+
+    import mpmath
+
+    from hrg_symbolic.readout import (ReadoutParams, channels, delta_theta, theta_from_meas,
+                                      theta_meas)
+
+    p = ReadoutParams.from_normalized(0.013, 0.003, -0.002, 0.01)
+    for x in (mpmath.mpf("0.3"), Fraction(3, 10)):
+        assert float(delta_theta(x, p)) == float(delta_theta(0.3, p))
+        assert float(theta_meas(x, p)) == float(theta_meas(0.3, p))
+        assert float(theta_from_meas(x, p)) == float(theta_from_meas(0.3, p))
+        assert [float(v) for v in channels(x, p)] == [float(v) for v in channels(0.3, p)]

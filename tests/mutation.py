@@ -1,0 +1,252 @@
+"""Mutation testing of the core modules (issue 19) -- run by hand, never by the test run.
+
+    python tests/mutation.py                      # every target below, one after the other
+    python tests/mutation.py readout tracker      # some targets
+    python tests/mutation.py --list               # the targets and their tests
+    python tests/mutation.py --jobs 2 readout     # mutmut's --max-children (default 1)
+
+Tool: mutmut 3 (``[tool.mutmut]`` in pyproject.toml holds the shared settings).  It was the
+fastest of the three measured on this code base (readout.py against tests/test_readout.py, on
+the shared 2-core machine): mutmut 229 mutants in 19.5 s wall, 0.1 CPU s per mutant (it forks
+one warmed-up process per mutant and runs only the tests that reach the mutated function);
+cosmic-ray 2.7 s wall per mutant (a fresh pytest per mutant, 1023 mutants: ~46 min; it also
+edits the source in place, and a killed run leaves a mutant on disk); pytest-gremlins 1.12 did
+not finish its 118 mutants in 15 min (2.0 CPU s per mutant).
+
+Each target is run on its own in a scratch copy of the repository (``build/mutation/NAME``;
+the worktree is never mutated) with the narrowest test selection that covers it: its own test
+file and its doctests.  String mutants are disabled (``disable_mutation_types``): the strings
+here are messages and labels, and a mangled message passes any ``match=`` by construction.
+``functions`` restricts a target to some functions of a module (the finder's decision rules,
+paper_check's verdict logic).
+
+Score = killed / (mutants - equivalent).  Equivalent mutants are listed in
+``tests/mutation_equivalents.toml`` with the mutated line and the reason; the script checks that
+each listed mutant still exists and still makes that change (else it is reported stale and
+counted as a survivor).  Timeouts count as killed (the mutant changed behaviour enough to hang).
+"""
+from __future__ import annotations
+
+import argparse
+import fnmatch
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+EQUIVALENTS = ROOT / "tests" / "mutation_equivalents.toml"
+SCRATCH = ROOT / "build" / "mutation"
+COPY = ("hrg_symbolic", "paper_check", "derivations", "tests", "pyproject.toml")
+
+
+@dataclass
+class Target:
+    files: list            # modules to mutate
+    tests: list            # pytest selection (files, node ids, doctest modules)
+    functions: list = field(default_factory=list)   # mutmut name patterns; empty: every function
+    timeout: float = 3600.0
+
+
+def _b(*names):
+    """Node ids of tests/test_boundaries.py."""
+    return [f"tests/test_boundaries.py::{n}" for n in names]
+
+
+#: The core modules (issue 19) and the narrowest tests that cover each.
+TARGETS = {
+    "readout": Target(["hrg_symbolic/readout.py"],
+                      ["tests/test_readout.py", "hrg_symbolic/readout.py"]
+                      + _b("test_readout_domain_edge", "test_readout_gains_must_be_positive",
+                           "test_from_normalized_defaults_and_skew",
+                           "test_readout_accepts_mpmath_and_fraction_angles")),
+    "tracker": Target(["hrg_symbolic/tracker.py"], ["tests/test_tracker.py", "hrg_symbolic/tracker.py"]),
+    "exact_error": Target(["hrg_symbolic/exact_error.py"],
+                          ["tests/test_exact_error.py", "hrg_symbolic/exact_error.py"]),
+    "fit_model": Target(["hrg_symbolic/fit_model.py"],
+                        ["tests/test_fit_model.py", "hrg_symbolic/fit_model.py"]),
+    "tables": Target(["hrg_symbolic/tables.py"], ["tests/test_tables.py", "hrg_symbolic/tables.py"]),
+    "series": Target(["hrg_symbolic/series.py"],
+                     ["tests/test_series.py", "tests/test_regression.py", "hrg_symbolic/series.py"]),
+    "recording": Target(["hrg_symbolic/recording.py"],
+                        ["tests/test_recording.py", "hrg_symbolic/recording.py"]),
+    "decision_rules": Target(
+        ["hrg_symbolic/diagnose.py", "hrg_symbolic/locate.py", "hrg_symbolic/concealment.py"],
+        ["tests/test_boundaries.py", "hrg_symbolic/diagnose.py", "hrg_symbolic/locate.py",
+         "hrg_symbolic/concealment.py", "-k", "not printed_value and not perturbation"],
+        functions=["hrg_symbolic.diagnose.x_accept__mutmut_*",
+                   "hrg_symbolic.locate.x_noise_sigma__mutmut_*",
+                   "hrg_symbolic.locate.x_sigma_from_chi2__mutmut_*",
+                   "hrg_symbolic.concealment.x_expected_sigma__mutmut_*",
+                   "hrg_symbolic.concealment.x_lambda_conceal__mutmut_*",
+                   "hrg_symbolic.concealment.x_lambda_required__mutmut_*",
+                   "hrg_symbolic.concealment.x__single_runs__mutmut_*"]),
+    "verdicts": Target(
+        ["paper_check/_common.py", "paper_check/claims.py", "paper_check/perturb.py",
+         "paper_check/section3.py", "paper_check/section5.py"],
+        ["tests/test_boundaries.py", "tests/test_paper_check.py::test_printed_matches_half_unit",
+         "tests/test_paper_check.py::test_verdict_requires_its_parts", "paper_check/_common.py",
+         "paper_check/claims.py", "paper_check/perturb.py"],
+        functions=["paper_check._common.x_printed_interval__mutmut_*",
+                   "paper_check._common.x_printed_matches__mutmut_*",
+                   "paper_check.claims.xǁVerdictǁ*", "paper_check.claims.xǁClaimǁrun__mutmut_*",
+                   "paper_check.perturb.x_*",
+                   "paper_check.section3.x__bound_verdict__mutmut_*",
+                   "paper_check.section3.x_check_tg_bound__mutmut_*",
+                   "paper_check.section3.x_check_ctg_bound__mutmut_*",
+                   "paper_check.section5.x_check_5_9__mutmut_*"]),
+}
+
+
+def _mutmut_section(target: Target) -> str:
+    """pyproject.toml's [tool.mutmut] with this target's files and tests."""
+    base = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["tool"]["mutmut"]
+    conf = dict(base, only_mutate=target.files,
+                pytest_add_cli_args_test_selection=target.tests)
+
+    def val(v):
+        if isinstance(v, list):
+            return "[" + ", ".join(val(x) for x in v) + "]"
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, (int, float)):
+            return repr(v)
+        return '"' + str(v).replace("\\", "\\\\").replace('"', '\\"') + '"'
+    return "[tool.mutmut]\n" + "".join(f"{k} = {val(v)}\n" for k, v in conf.items())
+
+
+def _prepare(name: str, target: Target) -> Path:
+    work = SCRATCH / name
+    if work.exists():
+        shutil.rmtree(work)
+    work.mkdir(parents=True)
+    ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
+    for item in COPY:
+        src = ROOT / item
+        if src.is_dir():
+            shutil.copytree(src, work / item, ignore=ignore)
+        else:
+            shutil.copy2(src, work / item)
+    text = (work / "pyproject.toml").read_text(encoding="utf-8")
+    text = re.sub(r"(?ms)^\[tool\.mutmut\]\n.*?(?=^\[|\Z)", "", text)
+    (work / "pyproject.toml").write_text(text.rstrip() + "\n\n" + _mutmut_section(target),
+                                         encoding="utf-8")
+    return work
+
+
+def _env():
+    env = dict(os.environ, MPLBACKEND="Agg")
+    env.pop("PYTHONPATH", None)       # the scratch copy's mutants must be the ones imported
+    return env
+
+
+def _results(work: Path):
+    out = subprocess.run([sys.executable, "-m", "mutmut", "results", "--all", "true"], cwd=work,
+                         env=_env(), capture_output=True, text=True)
+    rows = {}
+    for line in out.stdout.splitlines():
+        m = re.match(r"^\s*(\S+__mutmut_\d+): (.+)$", line)
+        if m:
+            rows[m.group(1)] = m.group(2).strip()
+    return rows
+
+
+def _diff(work: Path, mutant: str) -> str:
+    out = subprocess.run([sys.executable, "-m", "mutmut", "show", mutant], cwd=work, env=_env(),
+                         capture_output=True, text=True)
+    return "\n".join(line for line in out.stdout.splitlines()
+                     if line[:1] in "+-" and not line.startswith(("+++", "---")))
+
+
+def _equivalents():
+    if not EQUIVALENTS.exists():
+        return {}
+    data = tomllib.loads(EQUIVALENTS.read_text(encoding="utf-8"))
+    return {e["mutant"]: e for e in data.get("equivalent", [])}
+
+
+def run_target(name: str, target: Target, jobs: int):
+    work = _prepare(name, target)
+    t0 = time.perf_counter()
+    cmd = [sys.executable, "-m", "mutmut", "run", "--max-children", str(jobs), *target.functions]
+    try:
+        proc = subprocess.run(cmd, cwd=work, env=_env(), capture_output=True, text=True,
+                              timeout=target.timeout)
+        failed = proc.returncode != 0
+        log = proc.stdout[-2000:] + proc.stderr[-2000:]
+    except subprocess.TimeoutExpired:
+        failed, log = True, f"timed out after {target.timeout:.0f} s"
+    wall = time.perf_counter() - t0
+    rows = _results(work)
+    if target.functions:
+        rows = {k: v for k, v in rows.items() if any(fnmatch.fnmatch(k, p) for p in target.functions)}
+    eq_listed = _equivalents()
+    counts = {}
+    for status in rows.values():
+        counts[status] = counts.get(status, 0) + 1
+    killed = counts.get("killed", 0) + counts.get("timeout", 0)
+    survivors = sorted(k for k, v in rows.items() if v == "survived")
+    equivalent, stale, alive = [], [], []
+    for m in survivors:
+        diff = _diff(work, m)
+        if m in eq_listed:
+            (equivalent if eq_listed[m]["change"].strip() in diff else stale).append(m)
+        else:
+            alive.append((m, diff))
+    others = {k: v for k, v in counts.items() if k not in ("killed", "timeout", "survived")}
+    judged = len(rows) - len(equivalent)
+    score = killed / judged if judged else float("nan")
+    return {"name": name, "wall": wall, "mutants": len(rows), "killed": killed,
+            "equivalent": len(equivalent), "stale": stale, "survivors": alive, "other": others,
+            "score": score, "failed": failed, "log": log if failed or not rows else ""}
+
+
+def report(r):
+    print(f"{r['name']:<15s} {r['mutants']:5d} mutants  killed {r['killed']:5d}  equivalent "
+          f"{r['equivalent']:3d}  survived {len(r['survivors']) + len(r['stale']):3d}  "
+          f"score {100 * r['score']:5.1f} %  ({r['wall']:.0f} s)"
+          + (f"  other: {r['other']}" if r["other"] else ""), flush=True)
+    for m, diff in r["survivors"]:
+        print(f"    survived: {m}\n" + "\n".join("        " + line for line in diff.splitlines()))
+    for m in r["stale"]:
+        print(f"    stale equivalent entry (the mutant no longer makes the listed change): {m}")
+    if r["log"]:
+        print("    mutmut: " + r["log"].strip().replace("\n", "\n    "))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("targets", nargs="*", help=f"some of: {', '.join(TARGETS)} (default: all)")
+    ap.add_argument("--jobs", type=int, default=1, help="mutmut --max-children (default 1)")
+    ap.add_argument("--list", action="store_true", help="print the targets and their tests")
+    args = ap.parse_args(argv)
+    unknown = [t for t in args.targets if t not in TARGETS]
+    if unknown:
+        ap.error(f"unknown target(s) {', '.join(unknown)}; choose from {', '.join(TARGETS)}")
+    names = args.targets or list(TARGETS)
+    if args.list:
+        for n in names:
+            t = TARGETS[n]
+            print(f"{n}: mutate {', '.join(t.files)}"
+                  + (f" (functions {', '.join(t.functions)})" if t.functions else "")
+                  + f"; tests {' '.join(t.tests)}")
+        return 0
+    results = []
+    for n in names:
+        results.append(run_target(n, TARGETS[n], args.jobs))
+        report(results[-1])
+    judged = sum(r["mutants"] - r["equivalent"] for r in results)
+    killed = sum(r["killed"] for r in results)
+    print(f"total: {killed} of {judged} non-equivalent mutants killed "
+          f"({100 * killed / judged if judged else float('nan'):.1f} %) in {len(results)} target(s); "
+          f"{sum(r['equivalent'] for r in results)} equivalent (tests/mutation_equivalents.toml)")
+    return 0 if all(not r["failed"] for r in results) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
