@@ -175,7 +175,7 @@ def pickoff_signals(theta, p: ReadoutParams):
     two = 2.0 * np.asarray(theta, dtype=float)
     xs = np.sin(two + p.eps)
     xs *= p.A1
-    xc = np.cos(two, out=two)
+    xc = np.cos(two, out=two) if isinstance(two, np.ndarray) else np.cos(two)   # a scalar angle
     xc *= p.A2
     return xs, xc
 

@@ -10,7 +10,7 @@ from hrg_symbolic import diagnose as diagnose_mod
 from hrg_symbolic.concealment import SignatureGrid, certify
 from hrg_symbolic.diagnose import DELTA_BIC_MIN, MISMATCH_SIGMA, accept
 from hrg_symbolic.effects import make
-from hrg_symbolic.locate import noise_sigma, sigma_from_chi2
+from hrg_symbolic.stats import noise_sigma, sigma_from_chi2
 from hrg_symbolic.simulator import InstrumentParams, RunSpec, simulate_run
 from paper_check.claims import get
 
