@@ -65,7 +65,10 @@ TARGETS = {
                       + _b("test_readout_domain_edge", "test_readout_gains_must_be_positive",
                            "test_from_normalized_defaults_and_skew",
                            "test_readout_accepts_mpmath_and_fraction_angles")),
-    "tracker": Target(["hrg_symbolic/tracker.py"], ["tests/test_tracker.py", "hrg_symbolic/tracker.py"]),
+    "tracker": Target(["hrg_symbolic/tracker.py"],
+                      ["tests/test_tracker.py", "hrg_symbolic/tracker.py"]
+                      + _b("test_switching_rules_are_strict_at_the_edge",
+                           "test_range_loss_errors_say_why")),
     "exact_error": Target(["hrg_symbolic/exact_error.py"],
                           ["tests/test_exact_error.py", "hrg_symbolic/exact_error.py"]),
     "fit_model": Target(["hrg_symbolic/fit_model.py"],

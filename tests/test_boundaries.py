@@ -240,3 +240,39 @@ def test_readout_accepts_mpmath_and_fraction_angles():
         assert float(theta_meas(x, p)) == float(theta_meas(0.3, p))
         assert float(theta_from_meas(x, p)) == float(theta_from_meas(0.3, p))
         assert [float(v) for v in channels(x, p)] == [float(v) for v in channels(0.3, p)]
+
+
+# ---------------------------------------------------------------------------------------------
+# tracker: the printed switching rules are strict (B > 1+Π, B < −1−Π; 1/B < −1−Π, 1/B > 1+Π):
+# a sample exactly at the edge stays in its range, one 1e-25 beyond it switches (at 30 digits,
+# with the float Π = 0.1 read as the decimal 0.1)
+
+@pytest.mark.parametrize("As, Ac, n0, n", [
+    ("1.1", "1", 1, 1), ("1.1000000000000000000000001", "1", 1, 2),       # B = 1 + Π | beyond
+    ("-1.1", "1", 1, 1), ("-1.1000000000000000000000001", "1", 1, 0),     # B = −1 − Π
+    ("1", "-1.1", 2, 2), ("1", "-1.1000000000000000000000001", 2, 3),     # 1/B = −1 − Π
+    ("1", "1.1", 2, 2), ("1", "1.1000000000000000000000001", 2, 1),       # 1/B = 1 + Π
+])
+def test_switching_rules_are_strict_at_the_edge(As, Ac, n0, n):
+    import mpmath
+
+    from hrg_symbolic.tracker import switching_tracker_scalar
+
+    with mpmath.workdps(30):
+        _, ranges = switching_tracker_scalar([As], [Ac], Pi=0.1, n0=n0, return_ranges=True)
+        assert ranges == [n]
+        # the margin may also be given as an mpf or a decimal string
+        for Pi in (mpmath.mpf("0.1"), "0.1"):
+            assert switching_tracker_scalar([As], [Ac], Pi=Pi, n0=n0, return_ranges=True)[1] == [n]
+
+
+def test_range_loss_errors_say_why():
+    from hrg_symbolic.tracker import RangeLossError, switching_tracker_scalar
+
+    with pytest.raises(RangeLossError) as e:
+        switching_tracker_scalar([0.01], [-1.0], n0=1)
+    assert e.value.index == 0 and "range n = 1 gives an angle opposite" in e.value.reason
+    with pytest.raises(RangeLossError) as e:
+        switching_tracker_scalar([0.0, 0.9], [1.0, 0.3], n0=1)     # a step of 1.249 rad > 0.738
+    assert e.value.index == 1 and "change of 2*theta_meas 1.249046 rad" in e.value.reason
+    assert str(e.value) == f"sample 1: {e.value.reason}"
