@@ -68,7 +68,8 @@ TARGETS = {
     "tracker": Target(["hrg_symbolic/tracker.py"],
                       ["tests/test_tracker.py", "hrg_symbolic/tracker.py"]
                       + _b("test_switching_rules_are_strict_at_the_edge",
-                           "test_range_loss_errors_say_why")),
+                           "test_range_loss_errors_say_why",
+                           "test_first_sample_on_an_axis_with_a_given_range")),
     "exact_error": Target(["hrg_symbolic/exact_error.py"],
                           ["tests/test_exact_error.py", "hrg_symbolic/exact_error.py"]),
     "fit_model": Target(["hrg_symbolic/fit_model.py"],

@@ -276,3 +276,14 @@ def test_range_loss_errors_say_why():
         switching_tracker_scalar([0.0, 0.9], [1.0, 0.3], n0=1)     # a step of 1.249 rad > 0.738
     assert e.value.index == 1 and "change of 2*theta_meas 1.249046 rad" in e.value.reason
     assert str(e.value) == f"sample 1: {e.value.reason}"
+
+
+@pytest.mark.parametrize("As, Ac, n0, n, theta", [
+    (-1, 0, 1, 0, -math.pi / 4), (1, 0, 1, 2, math.pi / 4),      # Ac = 0 in an odd range
+    (0, -1, 2, 3, math.pi / 2), (0, 1, 2, 1, 0.0),               # As = 0 in an even range
+])
+def test_first_sample_on_an_axis_with_a_given_range(As, Ac, n0, n, theta):
+    from hrg_symbolic.tracker import switching_tracker_scalar
+
+    th, ranges = switching_tracker_scalar([As], [Ac], n0=n0, return_ranges=True)
+    assert ranges == [n] and float(th[0]) == pytest.approx(theta, abs=1e-15)
