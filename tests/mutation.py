@@ -81,8 +81,17 @@ TARGETS = {
                         ["tests/test_recording.py", "hrg_symbolic/recording.py"]),
     "decision_rules": Target(
         ["hrg_symbolic/diagnose.py", "hrg_symbolic/stats.py", "hrg_symbolic/concealment.py"],
-        ["tests/test_boundaries.py", "hrg_symbolic/diagnose.py", "hrg_symbolic/stats.py",
-         "hrg_symbolic/concealment.py", "-k", "not printed_value and not perturbation"],
+        _b("test_peak_under_the_noise_guard", "test_absorbed_guard_at_the_3_sigma_edge",
+           "test_noise_sigma_scale_under_a_smooth_signal", "test_noise_sigma_ignores_a_few_glitches",
+           "test_gate_constants", "test_accept_gate_edges",
+           "test_bic_gate_is_not_shadowed_by_the_likelihood_ratio_gate",
+           "test_diagnose_decides_through_accept")
+        + [f"tests/test_bench.py::{n}" for n in (
+            "test_skew_absorbed_in_angle_identifiable_in_channels",
+            "test_pickoff_needs_channels_against_general_arctangent",
+            "test_damping_absorbed_at_one_run_not_across_rates",
+            "test_linearised_single_run_residual_matches_a_real_fit")]
+        + ["hrg_symbolic/diagnose.py", "hrg_symbolic/stats.py", "hrg_symbolic/concealment.py"],
         functions=["hrg_symbolic.diagnose.x_accept__mutmut_*",
                    "hrg_symbolic.stats.x_noise_sigma__mutmut_*",
                    "hrg_symbolic.stats.x_sigma_from_chi2__mutmut_*",

@@ -287,3 +287,20 @@ def test_first_sample_on_an_axis_with_a_given_range(As, Ac, n0, n, theta):
 
     th, ranges = switching_tracker_scalar([As], [Ac], n0=n0, return_ranges=True)
     assert ranges == [n] and float(th[0]) == pytest.approx(theta, abs=1e-15)
+
+
+@pytest.mark.parametrize("b, lam, concealed", [
+    (7.03e-5, 9.471, True),       # just inside lambda_conceal(2) = 9.829 (3 sigma expected)
+    (7.31e-5, 10.19, False),      # just outside
+])
+def test_absorbed_guard_at_the_3_sigma_edge(two_run_grid, b, lam, concealed):
+    # damping_anisotropy is "absorbed": concealed while the single-run residual's noncentrality
+    # stays within lambda_conceal; the +8 deg/s run decides (it absorbs least)
+    from hrg_symbolic.concealment import lambda_conceal
+
+    c = certify(two_run_grid, [make("damping_anisotropy", b=b, theta_b=0.3)],
+                ["damping_anisotropy", "bias_drift"])["damping_anisotropy"]
+    slow = c["runs"][1]
+    assert slow["lambda_conceal"] == pytest.approx(lambda_conceal(2)) == pytest.approx(9.829, abs=1e-3)
+    assert slow["lambda_single"] == pytest.approx(lam, rel=2e-3)
+    assert c["runs"][0]["concealed"] and c["concealed"] is concealed
