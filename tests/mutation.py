@@ -69,7 +69,9 @@ TARGETS = {
                       ["tests/test_tracker.py", "hrg_symbolic/tracker.py"]
                       + _b("test_switching_rules_are_strict_at_the_edge",
                            "test_range_loss_errors_say_why",
-                           "test_first_sample_on_an_axis_with_a_given_range")),
+                           "test_first_sample_on_an_axis_with_a_given_range",
+                           "test_vectorised_tracker_on_the_axes_without_warnings",
+                           "test_vectorised_tracker_first_range_and_loss_reasons")),
     "exact_error": Target(["hrg_symbolic/exact_error.py"],
                           ["tests/test_exact_error.py", "hrg_symbolic/exact_error.py"]),
     "fit_model": Target(["hrg_symbolic/fit_model.py"],
@@ -183,7 +185,9 @@ def _equivalents():
     return {e["mutant"]: e for e in data.get("equivalent", [])}
 
 
-def run_target(name: str, target: Target, jobs: int):
+def run_target(name: str, target: Target, jobs: int, only=()):
+    if only:      # some mutants only (fnmatch patterns), e.g. the survivors of a previous run
+        target = Target(target.files, target.tests, list(only), target.timeout)
     work = _prepare(name, target)
     t0 = time.perf_counter()
     cmd = [sys.executable, "-m", "mutmut", "run", "--max-children", str(jobs), *target.functions]
@@ -237,6 +241,8 @@ def main(argv=None):
     ap.add_argument("targets", nargs="*", help=f"some of: {', '.join(TARGETS)} (default: all)")
     ap.add_argument("--jobs", type=int, default=1, help="mutmut --max-children (default 1)")
     ap.add_argument("--list", action="store_true", help="print the targets and their tests")
+    ap.add_argument("--only", action="append", default=[], metavar="PATTERN",
+                    help="run only the mutants matching this name pattern (repeatable)")
     args = ap.parse_args(argv)
     unknown = [t for t in args.targets if t not in TARGETS]
     if unknown:
@@ -251,7 +257,7 @@ def main(argv=None):
         return 0
     results = []
     for n in names:
-        results.append(run_target(n, TARGETS[n], args.jobs))
+        results.append(run_target(n, TARGETS[n], args.jobs, args.only))
         report(results[-1])
     judged = sum(r["mutants"] - r["equivalent"] for r in results)
     killed = sum(r["killed"] for r in results)

@@ -304,3 +304,34 @@ def test_absorbed_guard_at_the_3_sigma_edge(two_run_grid, b, lam, concealed):
     assert slow["lambda_conceal"] == pytest.approx(lambda_conceal(2)) == pytest.approx(9.829, abs=1e-3)
     assert slow["lambda_single"] == pytest.approx(lam, rel=2e-3)
     assert c["runs"][0]["concealed"] and c["concealed"] is concealed
+
+
+def test_vectorised_tracker_on_the_axes_without_warnings():
+    import warnings
+
+    from hrg_symbolic.tracker import switching_tracker
+
+    phi = np.linspace(0.0, 2 * np.pi, 17)                    # samples exactly on the axes
+    As, Ac = np.round(np.sin(phi), 15), np.round(np.cos(phi), 15)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")                       # As/Ac = ±inf is meant, silently
+        th, n = switching_tracker(As, Ac, n0=1, return_ranges=True)
+        first, n1 = switching_tracker(np.array([-1.0]), np.array([0.0]), n0=1, return_ranges=True)
+    assert np.max(np.abs(2 * th - phi)) < 1e-12
+    assert n.tolist() == [1, 1, 1, 2, 2, 2, 2, 3, 3, 3, 3, 4, 4, 4, 4, 5, 5]
+    assert n1.tolist() == [0] and first[0] == pytest.approx(-math.pi / 4, abs=1e-15)
+
+
+def test_vectorised_tracker_first_range_and_loss_reasons():
+    from hrg_symbolic.tracker import RangeLossError, switching_tracker
+
+    th, n = switching_tracker(np.array([1.5]), np.array([1.0]), n0=1, return_ranges=True)
+    assert n.tolist() == [2] and th[0] == pytest.approx(math.atan2(1.5, 1.0) / 2, abs=1e-15)
+    with pytest.raises(RangeLossError) as e:
+        switching_tracker(np.array([0.0, 0.9]), np.array([1.0, 0.3]), n0=1)
+    assert e.value.index == 1
+    assert e.value.reason.startswith("per-sample change of 2*theta_meas 1.249046 rad exceeds "
+                                     "the safe bound 0.737815 rad (Pi = 0.1)")
+    with pytest.raises(RangeLossError) as e:
+        switching_tracker(np.array([0.01]), np.array([-1.0]), n0=1)
+    assert e.value.index == 0 and "range n = 1 gives an angle opposite" in e.value.reason
