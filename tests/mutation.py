@@ -84,7 +84,9 @@ TARGETS = {
     "decision_rules": Target(
         ["hrg_symbolic/diagnose.py", "hrg_symbolic/stats.py", "hrg_symbolic/concealment.py"],
         _b("test_peak_under_the_noise_guard", "test_absorbed_guard_at_the_3_sigma_edge",
+           "test_not_attributable_names_the_closest_look_alike",
            "test_noise_sigma_scale_under_a_smooth_signal", "test_noise_sigma_ignores_a_few_glitches",
+           "test_noise_sigma_segment_length_guard",
            "test_gate_constants", "test_accept_gate_edges",
            "test_bic_gate_is_not_shadowed_by_the_likelihood_ratio_gate",
            "test_diagnose_decides_through_accept")

@@ -335,3 +335,25 @@ def test_vectorised_tracker_first_range_and_loss_reasons():
     with pytest.raises(RangeLossError) as e:
         switching_tracker(np.array([0.01]), np.array([-1.0]), n0=1)
     assert e.value.index == 0 and "range n = 1 gives an angle opposite" in e.value.reason
+
+
+def test_not_attributable_names_the_closest_look_alike(two_run_grid):
+    # "not attributable at one run": judged against the candidate closest to the run's residual
+    bias = make("bias_drift", bias_rate=1.8e-7)
+    runs = certify(two_run_grid, [bias], ["bias_drift", "scale_factor_drift", "rate_ripple"])
+    assert [r["closest_at_run"] for r in runs["bias_drift"]["runs"]] == ["scale_factor_drift"] * 2
+    runs = certify(two_run_grid, [bias], ["bias_drift", "rate_ripple"])["bias_drift"]["runs"]
+    assert [r["closest_at_run"] for r in runs] == ["rate_ripple"] * 2
+    assert [r["lambda_not_named"] for r in runs] == pytest.approx([2300.71, 0.022319], rel=1e-3)
+    assert [r["concealed"] for r in runs] == [False, True]
+    alone = certify(two_run_grid, [bias], ["bias_drift"])["bias_drift"]["runs"]   # no look-alike
+    assert [r["closest_at_run"] for r in alone] == [None, None]
+    assert [r["lambda_not_named"] for r in alone] == [r["lambda_single"] for r in alone]
+
+
+def test_noise_sigma_segment_length_guard():
+    # segments of fewer than 4 samples are left out (one second difference is no estimate)
+    r = np.random.default_rng(4).normal(0.0, 1e-5, 2001)
+    base = noise_sigma([r])
+    assert noise_sigma([r, np.array([0.0, 1.0, 0.0])]) == base                 # 3 samples: ignored
+    assert noise_sigma([r, np.array([0.0, 1.0, 0.0, 1.0])]) != base            # 4 samples: used
