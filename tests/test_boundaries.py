@@ -357,3 +357,34 @@ def test_noise_sigma_segment_length_guard():
     base = noise_sigma([r])
     assert noise_sigma([r, np.array([0.0, 1.0, 0.0])]) == base                 # 3 samples: ignored
     assert noise_sigma([r, np.array([0.0, 1.0, 0.0, 1.0])]) != base            # 4 samples: used
+
+
+# ---------------------------------------------------------------------------------------------
+# sigma_from_chi2 on both sides of its two switches: the guard chi2 <= 0 or dof <= 0, and the
+# change at log p = -700 (chi2 ~ 1392 at one degree of freedom) from the exact normal quantile
+# to the Mills-ratio Newton solve (and the asymptotic Q(a, x) where scipy's logsf underflows).
+# Reference: 40-digit mpmath (regularised upper gamma, erfc root).
+
+def _z_reference(chi2, dof):
+    import mpmath
+
+    with mpmath.workdps(40):
+        lp = mpmath.log(mpmath.gammainc(mpmath.mpf(dof) / 2, mpmath.mpf(chi2) / 2, mpmath.inf,
+                                        regularized=True))
+        return float(mpmath.findroot(lambda z: mpmath.log(mpmath.erfc(z / mpmath.sqrt(2))) - lp,
+                                     mpmath.sqrt(-2 * lp)))
+
+
+@pytest.mark.parametrize("chi2, dof, rel", [
+    (25.0, 1, 1e-13), (50.0, 4, 1e-13), (1000.0, 3, 1e-13), (1390.0, 1, 1e-13),   # exact side
+    (1396.0, 1, 1e-6), (3000.0, 5, 1e-6), (1e4, 3, 1e-7), (1e6, 7, 1e-11), (1e6, 1, 1e-13),
+])
+def test_sigma_from_chi2_against_high_precision(chi2, dof, rel):
+    assert sigma_from_chi2(chi2, dof) == pytest.approx(_z_reference(chi2, dof), rel=rel)
+
+
+def test_sigma_from_chi2_guard_edges():
+    assert sigma_from_chi2(0.0, 1) == 0.0 and sigma_from_chi2(-1.0, 1) == 0.0
+    assert sigma_from_chi2(5.0, 0) == 0.0 and sigma_from_chi2(5.0, -1) == 0.0
+    assert sigma_from_chi2(1e-12, 1) == pytest.approx(1e-6, rel=1e-6)     # just inside: sqrt(chi2)
+    assert sigma_from_chi2(5.0, 1) == pytest.approx(math.sqrt(5.0), rel=1e-13)
