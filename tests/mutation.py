@@ -87,7 +87,7 @@ TARGETS = {
            "test_not_attributable_names_the_closest_look_alike",
            "test_noise_sigma_scale_under_a_smooth_signal", "test_noise_sigma_ignores_a_few_glitches",
            "test_noise_sigma_segment_length_guard", "test_sigma_from_chi2_against_high_precision",
-           "test_sigma_from_chi2_guard_edges",
+           "test_sigma_from_chi2_guard_edges", "test_noise_sigma_ignores_a_quadratic_drift",
            "test_gate_constants", "test_accept_gate_edges",
            "test_bic_gate_is_not_shadowed_by_the_likelihood_ratio_gate",
            "test_diagnose_decides_through_accept")

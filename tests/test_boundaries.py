@@ -388,3 +388,10 @@ def test_sigma_from_chi2_guard_edges():
     assert sigma_from_chi2(5.0, 0) == 0.0 and sigma_from_chi2(5.0, -1) == 0.0
     assert sigma_from_chi2(1e-12, 1) == pytest.approx(1e-6, rel=1e-6)     # just inside: sqrt(chi2)
     assert sigma_from_chi2(5.0, 1) == pytest.approx(math.sqrt(5.0), rel=1e-13)
+
+
+def test_noise_sigma_ignores_a_quadratic_drift():
+    # a t^2 drift has a constant second difference (here 20 sigma): the median removes it
+    rng = np.random.default_rng(5)
+    i = np.arange(50_000, dtype=float)
+    assert noise_sigma([rng.normal(0.0, 1e-5, i.size) + 1e-4 * i ** 2]) == pytest.approx(1e-5, rel=0.05)
