@@ -75,7 +75,8 @@ TARGETS = {
     "exact_error": Target(["hrg_symbolic/exact_error.py"],
                           ["tests/test_exact_error.py", "hrg_symbolic/exact_error.py"]),
     "fit_model": Target(["hrg_symbolic/fit_model.py"],
-                        ["tests/test_fit_model.py", "hrg_symbolic/fit_model.py"]),
+                        ["tests/test_fit_model.py", "hrg_symbolic/fit_model.py"]
+                        + _b("test_cumulative_integral_defaults_integers_and_columns")),
     "tables": Target(["hrg_symbolic/tables.py"], ["tests/test_tables.py", "hrg_symbolic/tables.py"]),
     "series": Target(["hrg_symbolic/series.py"],
                      ["tests/test_series.py", "tests/test_regression.py", "hrg_symbolic/series.py"]),

@@ -395,3 +395,18 @@ def test_noise_sigma_ignores_a_quadratic_drift():
     rng = np.random.default_rng(5)
     i = np.arange(50_000, dtype=float)
     assert noise_sigma([rng.normal(0.0, 1e-5, i.size) + 1e-4 * i ** 2]) == pytest.approx(1e-5, rel=0.05)
+
+
+# ---------------------------------------------------------------------------------------------
+# fit_model.cumulative_integral: its default f0, integer samples, and columns
+
+def test_cumulative_integral_defaults_integers_and_columns():
+    from hrg_symbolic.fit_model import cumulative_integral
+
+    t = np.array([0.5, 1.0, 1.5])
+    # f0 = f[0] by default: the first step is 0.5 (1 + 1) 0.5 = 0.5, then 0.75, 1.25
+    assert cumulative_integral(t, [1, 2, 3]).tolist() == [0.5, 1.25, 2.5]      # integer samples
+    assert cumulative_integral(t, [1, 2, 3], f0=0.0).tolist() == [0.25, 1.0, 2.25]
+    cols = cumulative_integral(t, np.array([[1.0, 2.0], [2.0, 4.0], [3.0, 6.0]]))
+    assert cols.shape == (3, 2) and cols[:, 0].tolist() == [0.5, 1.25, 2.5]
+    assert cols[:, 1].tolist() == [1.0, 2.5, 5.0]
