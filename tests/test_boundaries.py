@@ -407,6 +407,7 @@ def test_cumulative_integral_defaults_integers_and_columns():
     # f0 = f[0] by default: the first step is 0.5 (1 + 1) 0.5 = 0.5, then 0.75, 1.25
     assert cumulative_integral(t, [1, 2, 3]).tolist() == [0.5, 1.25, 2.5]      # integer samples
     assert cumulative_integral(t, [1, 2, 3], f0=0.0).tolist() == [0.25, 1.0, 2.25]
-    cols = cumulative_integral(t, np.array([[1.0, 2.0], [2.0, 4.0], [3.0, 6.0]]))
-    assert cols.shape == (3, 2) and cols[:, 0].tolist() == [0.5, 1.25, 2.5]
-    assert cols[:, 1].tolist() == [1.0, 2.5, 5.0]
+    t4 = np.array([0.5, 1.0, 1.5, 2.0])                  # 4 samples, 2 columns: no accidental broadcast
+    cols = cumulative_integral(t4, np.array([[1.0, 2.0], [2.0, 4.0], [3.0, 6.0], [4.0, 8.0]]))
+    assert cols.shape == (4, 2) and cols[:, 0].tolist() == [0.5, 1.25, 2.5, 4.25]
+    assert cols[:, 1].tolist() == [1.0, 2.5, 5.0, 8.5]
