@@ -272,9 +272,10 @@ def test_range_loss_errors_say_why():
     with pytest.raises(RangeLossError) as e:
         switching_tracker_scalar([0.01], [-1.0], n0=1)
     assert e.value.index == 0 and "range n = 1 gives an angle opposite" in e.value.reason
-    with pytest.raises(RangeLossError) as e:
-        switching_tracker_scalar([0.0, 0.9], [1.0, 0.3], n0=1)     # a step of 1.249 rad > 0.738
-    assert e.value.index == 1 and "change of 2*theta_meas 1.249046 rad" in e.value.reason
+    with pytest.raises(RangeLossError) as e:                       # 2θ from 0.25 to 1.25 rad:
+        switching_tracker_scalar([math.sin(0.25), math.sin(1.25)],   # a step of 1 rad > 0.738
+                                 [math.cos(0.25), math.cos(1.25)], n0=1)
+    assert e.value.index == 1 and "change of 2*theta_meas 1.000000 rad" in e.value.reason
     assert str(e.value) == f"sample 1: {e.value.reason}"
 
 
