@@ -61,7 +61,8 @@ def _b(*names):
 #: The core modules (issue 19) and the narrowest tests that cover each.
 TARGETS = {
     "readout": Target(["hrg_symbolic/readout.py"],
-                      ["tests/test_readout.py", "hrg_symbolic/readout.py"]
+                      ["tests/test_readout.py", "hrg_symbolic/readout.py",
+                       "tests/test_fit_model.py"]          # channel_phasor's derivatives
                       + _b("test_readout_domain_edge", "test_readout_gains_must_be_positive",
                            "test_from_normalized_defaults_and_skew",
                            "test_readout_accepts_mpmath_and_fraction_angles")),
