@@ -20,7 +20,7 @@ Verdicts:
   (``correct_form``);
 * ``not checkable`` -- a definition, assumption or measurement; ``evidence`` says why.
 
->>> from paper_check.claims import Verdict
+>>> from hrg_symbolic.paper_check.claims import Verdict
 >>> v = Verdict.to_order(1, "gamma^2/2", "sympy series", parameter="gamma")
 >>> v.label, v.order
 ('correct to order 1', 1)
