@@ -14,8 +14,8 @@ tried and the ambiguity is reported with the measurement that would separate
 them (``FitEffect.degenerate_without_channels``).  Look-alike pairs are
 reported with what separates them (``Effect.separates``).
 
->>> DELTA_BIC_MIN > 0
-True
+>>> accept(10.5, 6.0), accept(9.5, 6.0), accept(10.5, 4.9)
+(True, False, False)
 """
 from __future__ import annotations
 
@@ -30,13 +30,20 @@ from .effects import EFFECTS, separation
 from .locate import locate
 from .stats import sigma_from_chi2, single_thread_blas
 
-__all__ = ["Diagnosis", "diagnose", "diagnose_runs", "DELTA_BIC_MIN", "MISMATCH_SIGMA"]
+__all__ = ["Diagnosis", "diagnose", "diagnose_runs", "accept", "DELTA_BIC_MIN", "MISMATCH_SIGMA"]
 
 DELTA_BIC_MIN = 10.0       # accept an effect when BIC drops by more than this
 MISMATCH_SIGMA = 5.0       # a domain test above this many sigmas is a mismatch
 MAX_EFFECTS = 3
 SCREEN_POINTS = 400_000    # candidates are screened on at most this many samples
 FULL_FITS_PER_STEP = 3     # candidates ranked by the score test that are fitted in full
+
+
+def accept(delta_bic: float, lr_sigma: float) -> bool:
+    """The acceptance rule of a candidate effect, on its full joint refit: the BIC drops by
+    more than ``DELTA_BIC_MIN`` and the likelihood-ratio test reaches ``MISMATCH_SIGMA``."""
+    return delta_bic > DELTA_BIC_MIN and lr_sigma >= MISMATCH_SIGMA
+
 
 @dataclass
 class Diagnosis:
@@ -184,7 +191,7 @@ def diagnose_runs(runs, progress=False):
             break
         full = fit_runs(runs, selected + [best_eff], start=current)
         full_dbic = current.bic_total - full.bic_total
-        if full_dbic <= DELTA_BIC_MIN or _lr_sigma(current, full) < MISMATCH_SIGMA:
+        if not accept(full_dbic, _lr_sigma(current, full)):
             break
         if len(ranked) > 1 and ranked[1][1][0] > DELTA_BIC_MIN and \
                 ranked[1][1][0] > dbic - max(10.0, 0.01 * dbic):
