@@ -22,16 +22,23 @@ import sys
 import time
 from dataclasses import dataclass, field
 
+import numpy as np
+from scipy import stats
+
 
 from .fit import fit_runs, predicted_rss_drop, runs_from_recordings, single_thread_blas
 from .fit_effects import FIT_EFFECTS, atan_variants
-from .locate import locate, sigma_from_chi2
+from .locate import locate, noise_sigma, sigma_from_chi2
+from .whitening import estimate_noise
 
 __all__ = ["Diagnosis", "diagnose", "diagnose_runs", "DELTA_BIC_MIN", "MISMATCH_SIGMA"]
 
 DELTA_BIC_MIN = 10.0       # accept an effect when BIC drops by more than this
 MISMATCH_SIGMA = 5.0       # a domain test above this many sigmas is a mismatch
 MAX_EFFECTS = 3
+MAX_NOISE_PASSES = 3       # selections under successively re-estimated noise models
+ADEQUACY = 0.25            # an effect must remove this share of the clear excess chi2 it is chosen for
+GOF_P_MIN = 1e-3           # the goodness-of-fit test of the whole model passes above this p-value
 SCREEN_POINTS = 400_000    # candidates are screened on at most this many samples
 FULL_FITS_PER_STEP = 3     # candidates ranked by the score test that are fitted in full
 
@@ -66,6 +73,11 @@ class Diagnosis:
     candidates: dict
     noise_sigma: float
     timings: dict = field(default_factory=dict)
+    noise: object = None
+    noise_runs: list = field(default_factory=list)
+    goodness_of_fit: dict = field(default_factory=dict)
+    base_goodness_of_fit: dict = field(default_factory=dict)
+    rejected: list = field(default_factory=list)
 
     def to_dict(self):
         base = self.base.to_dict()
@@ -83,15 +95,36 @@ class Diagnosis:
             "ambiguities": self.ambiguities,
             "candidates": self.candidates,
             "noise_sigma": self.noise_sigma,
+            "noise_model": self.noise_model_dict(self.noise),
+            "noise_model_runs": [dict(run=name, **self.noise_model_dict(m))
+                                 for name, m in self.noise_runs],
+            "goodness_of_fit": self.goodness_of_fit,
+            "base_goodness_of_fit": self.base_goodness_of_fit,
+            "rejected_candidates": self.rejected,
             "domains_tested": [f.to_dict() for f in self.findings],
             "remaining_mismatch": [f.to_dict() for f in self.final_findings
                                    if f.significance >= MISMATCH_SIGMA],
         }
 
+    def noise_model_dict(self, model):
+        if model is None:
+            return None
+        return model.field(self.final.scale_coefficient()["K"])
+
     def summary(self):
         lines = [f"verdict: {self.verdict}",
                  f"base fit: rms {self.base.rms:.4e} rad, BIC {self.base.bic_total:.1f}, "
                  f"noise sigma (from second differences) {self.noise_sigma:.4e} rad"]
+        if self.noise is not None:
+            nm = self.noise_model_dict(self.noise)
+            terms = [f"{k} = {v:.3g}" for k, v in nm.items() if v is not None]
+            lines.append("noise model (output rate, IEEE 952 terms): " + ", ".join(terms)
+                         + ("; the likelihood is whitened by it" if self.noise.colored else
+                            "; white"))
+        g = self.goodness_of_fit
+        if g:
+            lines.append(f"goodness of fit: chi2 {g['statistic']:.1f} on {g['dof']} dof, "
+                         f"p = {g['p_value']:.3g} ({'passes' if g['passes'] else 'fails'})")
         mism = [f for f in self.findings if f.significance >= MISMATCH_SIGMA]
         if mism:
             lines.append("mismatch located:")
@@ -157,20 +190,55 @@ def _progress(msg, enabled):
 
 @single_thread_blas
 def diagnose_runs(runs, progress=False):
-    """Diagnose RunData (see ``fit.runs_from_recordings``); returns Diagnosis."""
+    """Diagnose RunData (see ``fit.runs_from_recordings``); returns Diagnosis.
+
+    The noise model is estimated from the base fit's residual; when effects are
+    found, it is estimated again from what they leave (an effect the base model
+    lacks can pass in part for rate noise) and, if it changed, the selection is
+    made again under the new model.
+    """
     t0 = time.perf_counter()
+    white_base = fit_runs(runs)
+    base_noise = _noise_model(white_base)
+    # first pass under white noise: an effect the base model lacks would otherwise
+    # pass in part for rate noise; then again under the noise that is left
+    model = base_noise.with_terms(arw=0.0, flicker=0.0, rrw=0.0)
+    for _ in range(MAX_NOISE_PASSES):
+        result = _diagnose_under(runs, white_base, model, progress, t0)
+        new = _noise_model(result.final) if result.left_out else base_noise
+        if not _noise_changed(model, new):
+            break
+        _progress(f"noise model: {', '.join(new.detected)}; selection made again", progress)
+        model = new
+    return result
+
+
+def _noise_changed(a, b, tol=0.25):
+    if set(a.detected) != set(b.detected):
+        return True
+    for name in a.detected:
+        x, y = getattr(a, name), getattr(b, name)
+        if abs(math.log(max(x, 1e-300) / max(y, 1e-300))) > tol:
+            return True
+    return False
+
+
+def _diagnose_under(runs, white_base, noise, progress, t0):
     timings = {}
-    base = fit_runs(runs)
+    base = fit_runs(runs, start=white_base, noise=noise) if noise.colored else white_base
     timings["base_fit"] = time.perf_counter() - t0
-    _progress(f"base fit: rms {base.rms:.3e} rad ({timings['base_fit']:.1f} s)", progress)
+    _progress(f"base fit: rms {base.rms:.3e} rad ({timings['base_fit']:.1f} s); noise "
+              f"terms {', '.join(noise.detected)}", progress)
     findings, sigma = locate(base)
+    base_gof = goodness_of_fit(base, noise)
     screen_runs = _decimated(runs, SCREEN_POINTS)
-    screen_base = fit_runs(screen_runs, start=base) if screen_runs is not runs else base
+    screen_base = fit_runs(screen_runs, start=base, noise=noise) if screen_runs is not runs else base
     selected = []          # FitEffect objects, in the order found
     current, current_screen = base, screen_base
     candidates = {}
     variants = _candidates(runs)
     ambiguities = []
+    rejected = []
     for step in range(MAX_EFFECTS):
         trial = {}
         chosen = {e.name for e in selected}
@@ -192,7 +260,7 @@ def diagnose_runs(runs, progress=False):
         # puts below zero cannot pass the threshold: only the promising ones are refitted
         promising = [e for e in ranked_by_score if e[0] > 0][:FULL_FITS_PER_STEP]
         for est, name, eff in promising:
-            fit = fit_runs(screen_runs, selected + [eff], start=current_screen)
+            fit = fit_runs(screen_runs, selected + [eff], start=current_screen, noise=noise)
             trial[name] = (current_screen.bic_total - fit.bic_total, fit, eff)
             _progress(f"  step {step + 1}: {name:<22s} delta BIC {trial[name][0]:12.1f} "
                       f"(score test {est:.1f})", progress)
@@ -207,9 +275,16 @@ def diagnose_runs(runs, progress=False):
         best, (dbic, _, best_eff) = ranked[0]
         if dbic <= DELTA_BIC_MIN:
             break
-        full = fit_runs(runs, selected + [best_eff], start=current)
+        full = fit_runs(runs, selected + [best_eff], start=current, noise=noise)
         full_dbic = current.bic_total - full.bic_total
         if full_dbic <= DELTA_BIC_MIN or _lr_sigma(current, full) < MISMATCH_SIGMA:
+            break
+        share = explained_share(current, full, noise)
+        if share is not None and share < ADEQUACY:
+            rejected.append({"effect": best, "delta_bic": round(float(full_dbic), 2),
+                             "explains_fraction": round(float(share), 4),
+                             "why": f"removes {share:.1%} of the excess over the noise model "
+                                    f"(needs {ADEQUACY:.0%})"})
             break
         if len(ranked) > 1 and ranked[1][1][0] > DELTA_BIC_MIN and \
                 ranked[1][1][0] > dbic - max(10.0, 0.01 * dbic):
@@ -222,7 +297,8 @@ def diagnose_runs(runs, progress=False):
                                          "a campaign with more rates and directions separates them"))})
         selected.append(best_eff)
         current = full
-        current_screen = fit_runs(screen_runs, selected, start=full) if screen_runs is not runs else full
+        current_screen = (fit_runs(screen_runs, selected, start=full, noise=noise)
+                          if screen_runs is not runs else full)
     timings["selection"] = time.perf_counter() - t0 - timings["base_fit"]
     final_findings, _ = locate(current) if selected else (findings, sigma)
     left_out = []
@@ -230,8 +306,11 @@ def diagnose_runs(runs, progress=False):
     for i, eff in enumerate(selected):
         name = eff.name
         params, stderr = current.effect_params(name)
-        nested = fit_runs(runs, selected[:i + 1], start=current) if i + 1 < len(selected) else current
+        nested = (fit_runs(runs, selected[:i + 1], start=current, noise=noise)
+                  if i + 1 < len(selected) else current)
+        share = explained_share(previous, nested, noise)
         left_out.append({"effect": name, "physics": _physics(name),
+                         "explains_fraction": None if share is None else float(share),
                          "params": {k: float(v) for k, v in params.items()},
                          "stderr": {k: float(v) for k, v in stderr.items()},
                          "delta_bic": float(previous.bic_total - nested.bic_total),
@@ -243,14 +322,78 @@ def diagnose_runs(runs, progress=False):
                             "note": eff.degenerate_without_channels})
     significant = [f for f in findings if f.significance >= MISMATCH_SIGMA]
     remaining = [f for f in final_findings if f.significance >= MISMATCH_SIGMA]
+    final_gof = goodness_of_fit(current, noise) if selected else base_gof
     if not selected:
-        verdict = "unexplained" if significant else "consistent"
+        verdict = "unexplained" if significant or not base_gof["passes"] else "consistent"
     else:
-        verdict = "unexplained" if remaining else "explained"
+        verdict = "unexplained" if remaining or not final_gof["passes"] else "explained"
+    noise_runs = _noise_runs(white_base)
     timings["total"] = time.perf_counter() - t0
     return Diagnosis(verdict=verdict, base=base, final=current, findings=findings,
                      final_findings=final_findings, left_out=left_out, ambiguities=ambiguities,
-                     candidates=candidates, noise_sigma=sigma, timings=timings)
+                     candidates=candidates, noise_sigma=sigma, timings=timings, noise=noise,
+                     noise_runs=noise_runs, goodness_of_fit=final_gof,
+                     base_goodness_of_fit=base_gof, rejected=rejected)
+
+
+def _structure_free(fit):
+    """Residuals for the noise estimate: each run's curvature (Legendre P2, P3)
+    removed, so a slow drift the model lacks is not taken for rate noise."""
+    out = []
+    for r, run in zip(fit.residuals(), fit.runs):
+        x = 2 * (run.t - run.t[0]) / max(run.t[-1] - run.t[0], 1e-300) - 1
+        X = np.column_stack([np.ones_like(x), x, (3 * x ** 2 - 1) / 2, (5 * x ** 3 - 3 * x) / 2])
+        c, *_ = np.linalg.lstsq(X, r, rcond=None)
+        out.append(r - X @ c)
+    return out
+
+
+def _noise_model(fit):
+    """The campaign's noise model, estimated from the (white) base fit's residual."""
+    model, _ = estimate_noise(_structure_free(fit), fit.runs)
+    return model
+
+
+def _noise_runs(fit):
+    out = []
+    for r, run in zip(_structure_free(fit), fit.runs):
+        try:
+            out.append((run.name, estimate_noise([r], [run])[0]))
+        except ValueError:
+            continue
+    return out
+
+
+def _chi2(fit, noise):
+    """Chi-square of a fit's angle residual against the noise model, and its dof."""
+    chi2 = fit.rss if fit.noise is not None else fit.rss / noise.white ** 2
+    return float(chi2), max(fit.n - fit.k, 1)
+
+
+def goodness_of_fit(fit, noise):
+    """Test of the whole model against the noise model: the angle residual's
+    chi-square (whitened under a colored noise model) against its degrees of
+    freedom, the variance of the statistic widened by the noise model's own
+    uncertainty (its white level is estimated from the same data)."""
+    chi2, dof = _chi2(fit, noise)
+    u = 2 * noise.white_var_rel_err
+    z = (chi2 - dof) / math.sqrt(2 * dof + (u * dof) ** 2)
+    p = float(stats.norm.sf(z))
+    return {"statistic": round(chi2, 3), "dof": int(dof), "p_value": p,
+            "z": round(float(z), 3), "passes": bool(p > GOF_P_MIN)}
+
+
+def explained_share(before, after, noise):
+    """Share of the clear excess chi2 of ``before`` (over the noise model) that
+    ``after`` removes; None when there is no clear excess to share."""
+    c0, dof = _chi2(before, noise)
+    c1, _ = _chi2(after, noise)
+    u = 2 * noise.white_var_rel_err
+    spread = math.sqrt(2 * dof + (u * dof) ** 2)
+    excess = c0 - dof
+    if excess <= 3 * spread:
+        return None
+    return (c0 - c1) / excess
 
 
 def diagnose(recordings, progress=False, use_channels=True):

@@ -86,6 +86,7 @@ def runs_from_recordings(recordings, use_channels=True):
             # weight of the radius rows: the ratio of the two white-noise levels
             extra["radius_weight"] = (noise_sigma([theta_obs])
                                       / max(noise_sigma([np.hypot(As, Ac)]), 1e-300))
+            extra["theta_sigma"] = noise_sigma([theta_obs])
         name = str(getattr(rec, "name", rec.path))
         for k, seg in enumerate(segments):
             # a dropped-sample gap that breaks psi_meas = sum(dpsi) starts a new
@@ -108,8 +109,14 @@ class Layout:
     runs: list
     shared: list = field(default_factory=list)
     readout: list = field(default_factory=list)
+    noise: object = None          # whitening.NoiseModel, or None for white angle noise
 
     def __post_init__(self):
+        self.filters = [None] * len(self.runs)
+        if self.noise is not None:
+            for j, run in enumerate(self.runs):
+                T = float(np.median(np.diff(run.t))) if run.n > 1 else 1.0
+                self.filters[j] = self.noise.filter(T, float(run.t[-1] - run.t[0]) + T)
         self.readout = list(BASE_READOUT)
         self.motion, self.tracker = [], []
         for eff in self.effects:
@@ -279,6 +286,11 @@ def run_residuals(run, layout, p, j, with_jacobian=True):
     (of the model, so the least-squares step is J^+ r)."""
     pred, J = evaluate_run(run, layout, p, j, with_jacobian=with_jacobian)
     r = run.theta_obs - pred
+    f = layout.filters[j]
+    if f is not None:            # generalised least squares under the gyro noise model
+        r = f.whiten(r)
+        if J is not None:
+            J = f.whiten(J)
     if not layout.radius:
         return r, J, None
     values = dict(zip(layout.shared, p[:len(layout.shared)]))
@@ -288,6 +300,9 @@ def run_residuals(run, layout, p, j, with_jacobian=True):
     S = _sensitivities(run, layout, values, theta, mcols) if with_jacobian else None
     state = ReadoutState(**{k: values.get(k, 0.0) for k in ("gamma", "u1", "u2", "eps", "kappa")})
     rr, Jr = _radius_block(run, layout, values, theta, S, state, with_jacobian)
+    if f is not None:            # angle rows are in units of their noise: so are the radius rows
+        rr = rr / run.extra["theta_sigma"]
+        Jr = None if Jr is None else Jr / run.extra["theta_sigma"]
     if with_jacobian:
         # evaluate_run's columns lack A_ch: insert a zero column at its place
         i = layout.shared.index("A_ch")
@@ -316,10 +331,14 @@ class FitResult:
     rank_deficient: list = field(default_factory=list)
     rss_radius: float = 0.0
     n_radius: int = 0
+    noise: object = None          # the NoiseModel the likelihood used (None: white)
+    rss_raw: float = float("nan")  # angle RSS in rad^2 (``rss`` is whitened under a noise model)
 
     @property
     def rms(self):
-        return math.sqrt(self.rss / self.n)
+        """RMS of the angle residual, rad."""
+        raw = self.rss if self.noise is None else self.rss_raw
+        return math.sqrt(raw / self.n)
 
     @property
     def bic(self):
@@ -561,6 +580,8 @@ def _rss(layout, p, split=False):
             ra = r[:-nr]
             angle += float(ra @ ra)
             rr = r[-nr:] / run.extra["radius_weight"]
+            if layout.filters[j] is not None:
+                rr = rr * run.extra["theta_sigma"]
             radius += float(rr @ rr)
             n_radius += nr
         else:
@@ -612,13 +633,19 @@ def _covariance(JTJ, sigma2, names):
 
 
 @single_thread_blas
-def fit_runs(runs, effects=(), start=None):
+def fit_runs(runs, effects=(), start=None, noise=None):
     """Fit the base model plus the named effects to RunData; returns FitResult.
 
     ``start`` (a previous FitResult) seeds the shared and per-run values.
+    ``noise`` (a ``whitening.NoiseModel`` with colored terms) makes the fit
+    generalised least squares under that noise: residuals and Jacobian of the
+    angle are whitened run by run, so the standard errors, the BIC and every
+    test built on the fit hold under angle random walk and bias instability.
     """
     effects = tuple(get_fit_effect(e) if isinstance(e, str) else e for e in effects)
-    layout = Layout(effects=effects, runs=list(runs))
+    if noise is not None and not noise.colored:
+        noise = None
+    layout = Layout(effects=effects, runs=list(runs), noise=noise)
     if start is not None:
         p = _initial_values(layout) if not effects else np.zeros(layout.size)
         if layout.radius:
@@ -636,11 +663,15 @@ def fit_runs(runs, effects=(), start=None):
     k = layout.size
     sigma2 = total / max(n + n_radius - k, 1)
     cov, deficient = _covariance(JTJ, sigma2, layout.names())
-    return FitResult(names=layout.names(), values=p, cov=cov, rss=rss, n=n, k=k,
-                     rss_radius=rss_radius, n_radius=n_radius,
-                     sigma=math.sqrt(sigma2), effects=effects, runs=list(runs),
-                     layout=layout, converged=converged, iterations=it,
-                     rank_deficient=deficient)
+    result = FitResult(names=layout.names(), values=p, cov=cov, rss=rss, n=n, k=k,
+                       rss_radius=rss_radius, n_radius=n_radius,
+                       sigma=math.sqrt(sigma2), effects=effects, runs=list(runs),
+                       layout=layout, converged=converged, iterations=it,
+                       rank_deficient=deficient, noise=noise)
+    if noise is not None:
+        result.rss_raw = float(sum(float(r @ r) for r in result.residuals()))
+        result.sigma = noise.white * math.sqrt(sigma2)
+    return result
 
 
 @single_thread_blas
@@ -653,7 +684,7 @@ def predicted_rss_drop(fit, extra_effects):
     """
     effects = tuple(fit.effects) + tuple(get_fit_effect(e) if isinstance(e, str) else e
                                          for e in extra_effects)
-    layout = Layout(effects=effects, runs=fit.runs)
+    layout = Layout(effects=effects, runs=fit.runs, noise=fit.noise)
     p = np.zeros(layout.size)
     for i, name in enumerate(layout.names()):
         if name in fit.names:

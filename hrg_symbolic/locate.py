@@ -78,11 +78,40 @@ def noise_sigma(residuals) -> float:
     return float(mad / math.sqrt(6.0))
 
 
-def _chi2_drop(y, X, sigma):
-    """Chi-square of the least-squares projection of y on columns X."""
-    coef, *_ = np.linalg.lstsq(X, y, rcond=None)
+class Whitener:
+    """Rows in units of their noise, run by run: white noise divides by sigma
+    (from second differences); under a gyro noise model (``fit.noise``) the run's
+    innovation filter is applied, so every test below is generalised least
+    squares under that noise."""
+
+    def __init__(self, fit, residuals):
+        self.filters = fit.layout.filters if getattr(fit, "noise", None) is not None else None
+        self.sigma = noise_sigma(residuals) if self.filters is None else 1.0
+
+    def __call__(self, j, x):
+        if self.filters is None:
+            return np.asarray(x, dtype=float) / self.sigma
+        return self.filters[j].whiten(x)
+
+
+def _gls(ys, Xs, whiten):
+    """Least squares of the whitened residuals of all runs on whitened columns.
+
+    ``ys``, ``Xs``: per-run residuals and column blocks.  Returns (chi2 of the
+    projection, coefficients, their covariance)."""
+    Y = np.concatenate([whiten(j, y) for j, y in enumerate(ys)])
+    X = np.vstack([whiten(j, x) for j, x in enumerate(Xs)])
+    coef, *_ = np.linalg.lstsq(X, Y, rcond=None)
     fitted = X @ coef
-    return float(fitted @ fitted) / sigma ** 2, coef
+    cov = np.linalg.pinv(X.T @ X)
+    return float(fitted @ fitted), coef, cov
+
+
+def _gls_run(y, X, j, whiten):
+    """The same for one run alone."""
+    Xw = whiten(j, X)
+    coef, *_ = np.linalg.lstsq(Xw, whiten(j, y), rcond=None)
+    return coef, np.linalg.pinv(Xw.T @ Xw)
 
 
 def _harmonic_columns(theta, k):
@@ -94,24 +123,26 @@ def locate(fit, max_harmonic=8):
     res = fit.residuals()
     thetas = fit.theta_true()
     sigma = noise_sigma(res)
+    whiten = Whitener(fit, res)
     findings = []
-    findings += _wave_angle(fit, res, thetas, sigma, max_harmonic)
-    findings += _operating_condition(fit, res, thetas, sigma)
-    findings += _table_angle(fit, res, sigma)
-    findings += _time(fit, res, sigma)
+    findings += _wave_angle(fit, res, thetas, whiten, max_harmonic)
+    findings += _operating_condition(fit, res, thetas, whiten)
+    findings += _table_angle(fit, res, whiten)
+    findings += _time(fit, res, whiten)
+    if getattr(fit, "noise", None) is not None:
+        # the wave wanders with the rate noise about the fitted smooth motion: the
+        # Lissajous figure is tested at the angle the channels show
+        thetas = [th + r for th, r in zip(thetas, res)]
     findings += _raw_channels(fit, thetas)
     return findings, sigma
 
 
-def _wave_angle(fit, res, thetas, sigma, max_harmonic):
+def _wave_angle(fit, res, thetas, whiten, max_harmonic):
     from .readout import ReadoutParams  # noqa: local for clarity
     out = []
-    y = np.concatenate(res)
-    th = np.concatenate(thetas)
     params = ReadoutParams.from_normalized(fit.value("gamma"), fit.value("u1"), fit.value("u2"))
     for k in range(1, max_harmonic + 1):
-        X = _harmonic_columns(th, k)
-        chi2, coef = _chi2_drop(y, X, sigma)
+        chi2, coef, _ = _gls(res, [_harmonic_columns(th, k) for th in thetas], whiten)
         z = sigma_from_chi2(chi2, 2)
         S, C = _predicted_harmonic(params, k)
         measured = math.hypot(S + coef[0], C + coef[1])
@@ -133,16 +164,15 @@ def _predicted_harmonic(params, k, n=512):
     return float(-c[k].imag), float(c[k].real)
 
 
-def _operating_condition(fit, res, thetas, sigma):
+def _operating_condition(fit, res, thetas, whiten):
     out = []
     omegas = np.array([r.table_rate for r in fit.runs])
     # 4theta coefficient of the residual, run by run
     coefs, errs = [], []
-    for r, th in zip(res, thetas):
-        X = _harmonic_columns(th, 2)
-        c, *_ = np.linalg.lstsq(X, r, rcond=None)
+    for j, (r, th) in enumerate(zip(res, thetas)):
+        c, cov = _gls_run(r, _harmonic_columns(th, 2), j, whiten)
         coefs.append(complex(c[0], c[1]))
-        errs.append(sigma * math.sqrt(2.0 / len(r)))
+        errs.append(math.sqrt(max((cov[0, 0] + cov[1, 1]) / 2, 1e-300)))   # per component
     coefs, errs = np.array(coefs), np.array(errs)
     if len(coefs) >= 2:
         for label, shape in (("scales as 1/Omega_p (a drift of the wave, fixed in rate)", 1 / omegas),
@@ -167,32 +197,29 @@ def _operating_condition(fit, res, thetas, sigma):
     return out
 
 
-def _table_angle(fit, res, sigma):
+def _table_angle(fit, res, whiten):
     cols = []
     for r, run in zip(res, fit.runs):
         psi = run.table_rate * run.t
         cols.append(np.column_stack([np.sign(run.table_rate) * np.cos(psi),
                                      np.sign(run.table_rate) * np.sin(psi)]))
-    X = np.vstack(cols)
-    y = np.concatenate(res)
-    # remove per-run linear trends that the base fit could trade for the columns
-    chi2, coef = _chi2_drop(y, X, sigma)
+    chi2, coef, _ = _gls(res, cols, whiten)
     return [Finding("table angle", "once per table revolution (psi)", sigma_from_chi2(chi2, 2),
                     f"residual locked to the table angle psi: amplitude {math.hypot(*coef):.3e} rad, "
                     "common to all runs (sign follows the direction)")]
 
 
-def _time(fit, res, sigma):
+def _time(fit, res, whiten):
     out = []
     omegas = np.array([r.table_rate for r in fit.runs])
     quad, errs = [], []
-    for r, run in zip(res, fit.runs):
+    for j, (r, run) in enumerate(zip(res, fit.runs)):
         T = run.t[-1]
         x = 2 * run.t / T - 1
         X = np.column_stack([(3 * x ** 2 - 1) / 2, (5 * x ** 3 - 3 * x) / 2])
-        c, *_ = np.linalg.lstsq(X, r, rcond=None)
+        c, cov = _gls_run(r, X, j, whiten)
         quad.append(c[0] / (T ** 2 / 8))  # curvature coefficient of t^2/2 ... per s^2
-        errs.append(sigma * math.sqrt(5.0 / len(r)) / (T ** 2 / 8))
+        errs.append(math.sqrt(max(cov[0, 0], 1e-300)) / (T ** 2 / 8))
     quad, errs = np.array(quad), np.array(errs)
     chi2 = float(np.sum((quad / errs) ** 2))
     out.append(Finding("time", "trend within runs (t^2)", sigma_from_chi2(chi2, len(quad)),

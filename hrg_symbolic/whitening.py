@@ -1,0 +1,338 @@
+"""The likelihood of a recording under real gyro noise: a whitening filter.
+
+The recorded wave angle carries, besides the white readout noise of the
+channels (and their quantisation), the noise of the wave's own motion that a
+gyro engineer reads off an Allan deviation plot (IEEE Std 952):
+
+* angle random walk (ARW, coefficient ``N``): white noise of the rate, a random
+  walk of the angle, Allan slope -1/2;
+* bias instability (``B``): flicker (1/f) noise of the rate, Allan slope 0,
+  floor 0.664 B;
+* rate random walk (RRW, ``K``): a random walk of the rate, slope +1/2.
+
+All three are written here in the units of the wave angle theta (rad, s); the
+field's units of the output rate (deg/sqrt(h), deg/h, deg/h/sqrt(h)) follow by
+dividing by the scale coefficient K (theta = -K psi) - see ``NoiseModel.field``.
+
+The noise is a linear state-space model: the angle integrates the rate noise
+(ARW enters the angle directly), flicker is a sum of Gauss-Markov (OU)
+processes one per decade of correlation time with equal variances, which gives
+a 1/f spectrum between the shortest and the longest time constant.  The
+steady-state Kalman filter of that model turns the angle noise into its
+innovations, white with variance S; applied as a fixed linear filter (second
+order sections, ``scipy.signal.sosfilt``) to the residual *and to every column
+of the Jacobian*, least squares on the filtered rows is generalised least
+squares, so the fit, the domain tests, the BIC and every standard error hold
+under that noise.  Its zeros are the model's own poles (1 for the angle, the OU
+poles exp(-T/tau)), known exactly; its poles are those of the filter.  With no
+colored term the filter is the identity and everything reduces to the white
+case exactly.
+
+The noise parameters are estimated by restricted maximum likelihood from the
+base fit's residual (each run's offset and slope profiled out), and each
+colored term is kept only when it raises the likelihood by more than its BIC
+penalty.
+
+>>> import numpy as np
+>>> m = NoiseModel(white=1e-5, arw=2e-6)
+>>> f = m.filter(0.005, 60.0)
+>>> e = f.whiten(np.zeros(10)); float(abs(e).max())
+0.0
+>>> white = NoiseModel(white=1e-5)
+>>> bool(np.allclose(white.filter(0.005, 60.0).whiten(np.ones(4)), 1e5))
+True
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import linalg, optimize, signal
+
+__all__ = ["NoiseModel", "InnovationFilter", "estimate_noise", "FLICKER_PER_DECADE"]
+
+FLICKER_PER_DECADE = 1        # OU processes per decade of correlation time
+FLICKER_ADEV_FACTOR = math.sqrt(2 * math.log(2) / math.pi)   # IEEE 952: ADEV floor = 0.664 B
+DEG_PER_RAD = 180.0 / math.pi
+HOUR = 3600.0
+
+
+@dataclass(frozen=True)
+class InnovationFilter:
+    """Innovations of the angle noise of one run: ``whiten(x)`` = H(z) x / sqrt(S)."""
+    sos: np.ndarray | None     # None: identity (white noise only)
+    S: float                   # innovation variance, rad^2
+
+    def whiten(self, x):
+        x = np.asarray(x, dtype=float)
+        if self.sos is not None:
+            x = signal.sosfilt(self.sos, x, axis=0)
+        return x / math.sqrt(self.S)
+
+    def logdet(self, n):
+        """log det of the noise covariance of n samples (steady state)."""
+        return n * math.log(self.S)
+
+
+@dataclass(frozen=True)
+class NoiseModel:
+    """Angle noise of the recorded wave angle (theta units).
+
+    white : rad, std of the white angle noise per sample (readout noise and
+        quantisation together: both have Allan slope -1)
+    arw : rad/sqrt(s), angle random walk N
+    flicker : rad/s, bias instability B (rate PSD B^2/(2 pi f))
+    rrw : rad/s/sqrt(s), rate random walk K
+    """
+    white: float
+    arw: float = 0.0
+    flicker: float = 0.0
+    rrw: float = 0.0
+    detected: tuple = ()
+    loglik: float = float("nan")
+    white_var_rel_err: float = 0.0   # relative standard error of white^2 (from the Whittle fit)
+    _cache: dict = field(default_factory=dict, compare=False, repr=False)
+
+    @property
+    def colored(self):
+        return self.arw > 0 or self.flicker > 0 or self.rrw > 0
+
+    def with_terms(self, **kw):
+        """A copy with some terms changed (a term set to 0 is no longer detected)."""
+        vals = {"white": self.white, "arw": self.arw, "flicker": self.flicker, "rrw": self.rrw,
+                "white_var_rel_err": self.white_var_rel_err}
+        vals.update(kw)
+        detected = tuple(t for t in self.detected if t == "white" or vals.get(t, 0) > 0)
+        return NoiseModel(detected=detected, **vals)
+
+    def filter(self, T: float, duration: float) -> InnovationFilter:
+        """Steady-state innovation filter for sample period T over a run of ``duration`` s."""
+        key = (round(T, 15), round(duration, 6))
+        if key in self._cache:
+            return self._cache[key]
+        if not self.colored:
+            out = InnovationFilter(None, self.white ** 2)
+            self._cache[key] = out
+            return out
+        unit = max(self.white, 1e-30)
+        taus = flicker_time_constants(T, duration) if self.flicker > 0 else np.array([])
+        n = 1 + len(taus) + (1 if self.rrw > 0 else 0)
+        A = np.zeros((n, n))
+        Q = np.zeros((n, n))
+        A[0, 0] = 1.0
+        Q[0, 0] = (self.arw ** 2 * T) / unit ** 2
+        # states 1..m: T * x_i (angle increment per sample from each OU rate component)
+        s2 = self.flicker ** 2 * math.log(10.0 ** (1.0 / FLICKER_PER_DECADE)) / math.pi
+        for i, tau in enumerate(taus, start=1):
+            phi = math.exp(-T / tau)
+            A[i, i] = phi
+            A[0, i] = 1.0
+            Q[i, i] = s2 * (1 - phi * phi) * T * T / unit ** 2
+        if self.rrw > 0:
+            A[n - 1, n - 1] = 1.0
+            A[0, n - 1] = 1.0
+            Q[n - 1, n - 1] = self.rrw ** 2 * T * T * T / unit ** 2
+        C = np.zeros((1, n))
+        C[0, 0] = 1.0
+        R = np.array([[max(self.white / unit, 1e-6) ** 2]])
+        P = linalg.solve_discrete_are(A.T, C.T, Q, R)
+        S = float((C @ P @ C.T + R)[0, 0])
+        Kf = (P @ C.T) / S
+        F = A - A @ Kf @ C
+        poles = np.linalg.eigvals(F)
+        zeros = np.diag(A).astype(complex)
+        sos = signal.zpk2sos(zeros, poles, 1.0)
+        out = InnovationFilter(sos, S * unit ** 2)
+        self._cache[key] = out
+        return out
+
+    # --- the field's units -------------------------------------------------------
+    def field(self, K: float) -> dict:
+        """The IEEE 952 terms of the output rate (psi = -theta/K) in the field's units."""
+        K = abs(K) if K else 1.0
+        d = {
+            "white_angle_rad": self.white / K if "white" in self.detected or not self.detected
+            else None,
+            "quantization_rad": None,
+            "arw_deg_per_sqrt_h": (self.arw / K * DEG_PER_RAD * math.sqrt(HOUR)
+                                   if "arw" in self.detected else None),
+            "bias_instability_deg_per_h": (self.flicker / K * DEG_PER_RAD * HOUR
+                                           if "flicker" in self.detected else None),
+            "rate_random_walk_deg_per_h_per_sqrt_h": (self.rrw / K * DEG_PER_RAD * HOUR
+                                                      * math.sqrt(HOUR)
+                                                      if "rrw" in self.detected else None),
+        }
+        return d
+
+    def allan_deviation(self, tau, T):
+        """Theoretical Allan deviation of the *rate* (theta units, rad/s) at tau (s)."""
+        tau = np.asarray(tau, dtype=float)
+        var = (3 * self.white ** 2 / tau ** 2              # white angle (phase) noise
+               + self.arw ** 2 / tau
+               + (FLICKER_ADEV_FACTOR * self.flicker) ** 2 * np.ones_like(tau)
+               + self.rrw ** 2 * tau / 3)
+        return np.sqrt(var)
+
+
+def flicker_time_constants(T, duration):
+    """Correlation times of the OU processes that make the flicker: one per decade
+    from 10 T to 3x the run (1/f holds between the two)."""
+    lo, hi = math.log10(10 * T), math.log10(max(3 * duration, 100 * T))
+    m = max(2, int(math.ceil((hi - lo) * FLICKER_PER_DECADE)) + 1)
+    return np.logspace(lo, hi, m)
+
+
+# --- estimation ---------------------------------------------------------------------
+
+TERMS = ("arw", "flicker", "rrw")
+
+
+def _run_geometry(runs):
+    out = []
+    for r in runs:
+        t = np.asarray(r.t, dtype=float)
+        T = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
+        out.append((T, float(t[-1] - t[0] + T)))
+    return out
+
+
+BANDS_PER_DECADE = 16
+# variance of the median-of-band estimator against the Whittle information: the
+# median of exponential ordinates has 1/(ln 2)^2 ~ 2.08 times the variance of
+# their mean, and the Hann taper's 1.5-bin bandwidth correlates neighbours
+ESTIMATOR_INFLATION = 2.08 * 1.5
+
+
+@dataclass
+class _Spectrum:
+    """Robust band spectrum of one run's differenced residual (Hann taper)."""
+    T: float
+    duration: float
+    nu: np.ndarray        # cycles per sample, mean frequency of each band
+    level: np.ndarray     # per band: median periodogram / ln 2 (robust to lines)
+    count: np.ndarray     # frequencies per band
+
+
+def _spectrum(residual, T, duration):
+    d = np.diff(np.asarray(residual, dtype=float))
+    n = len(d)
+    w = np.hanning(n + 2)[1:-1]
+    I = np.abs(np.fft.rfft(w * (d - d.mean()))) ** 2 / float(w @ w)
+    nu = np.arange(len(I)) / n
+    keep = slice(2, len(I))           # the taper's main lobe spreads the mean over 2 bins
+    nu, I = nu[keep], I[keep]
+    edges = np.log10(nu)
+    band = np.floor((edges - edges[0]) * BANDS_PER_DECADE).astype(int)
+    nb = band.max() + 1
+    level = np.zeros(nb)
+    count = np.bincount(band, minlength=nb)
+    order = np.argsort(band, kind="stable")
+    starts = np.concatenate([[0], np.cumsum(count)])
+    Is = I[order]
+    for b in range(nb):
+        seg = Is[starts[b]:starts[b + 1]]
+        level[b] = np.median(seg) / (math.log(2) if len(seg) > 2 else 1.0) if len(seg) else 0.0
+    good = count > 0
+    centre = np.bincount(band, weights=nu, minlength=nb)[good] / count[good]
+    return _Spectrum(T, duration, centre, level[good], count[good])
+
+
+def _psd_basis(nu, T, duration):
+    """Columns of the differenced-angle spectral density per unit variance of
+    (white, arw, flicker, rrw): S = G @ (sigma^2, N^2, B^2, K^2)."""
+    z = np.exp(-2j * np.pi * nu)
+    g_white = 2 * (1 - np.cos(2 * np.pi * nu))
+    g_arw = np.full_like(nu, T)
+    s2 = math.log(10.0 ** (1.0 / FLICKER_PER_DECADE)) / math.pi
+    g_flk = np.zeros_like(nu)
+    for tau in flicker_time_constants(T, duration):
+        phi = math.exp(-T / tau)
+        g_flk += s2 * (1 - phi * phi) * T * T / np.abs(1 - phi * z) ** 2
+    g_rrw = T ** 3 / np.abs(1 - z) ** 2
+    return np.column_stack([g_white, g_arw, g_flk, g_rrw])
+
+
+def differenced_psd(model, nu, T, duration):
+    """Spectral density of the differenced angle noise (rad^2 per cycle/sample)."""
+    G = _psd_basis(np.asarray(nu, dtype=float), T, duration)
+    return G @ np.array([model.white ** 2, model.arw ** 2, model.flicker ** 2, model.rrw ** 2])
+
+
+ALL_TERMS = ("white",) + TERMS
+
+
+def estimate_noise(residuals, runs, terms=TERMS):
+    """Noise model of the angle residuals of ``runs`` (RunData-like: ``.t``).
+
+    Whittle likelihood of the differenced residual's spectrum, in log-spaced
+    bands whose level is the *median* periodogram (so the lines of an
+    unmodelled effect do not pass for noise).  The spectral density is linear in
+    the four variances (white, N^2, B^2, K^2), which are found by bounded
+    quasi-Newton (L-BFGS-B, analytic gradient); then backward elimination: a
+    colored term stays only when dropping it lowers 2 log L by more than
+    ln n_bands (BIC).  Returns (NoiseModel, log L of the white-only model).
+    """
+    geometry = _run_geometry(runs)
+    spectra = [_spectrum(r, T, dur) for r, (T, dur) in zip(residuals, geometry) if len(r) > 16]
+    if not spectra:
+        raise ValueError("runs too short to estimate a noise model")
+    G = np.vstack([_psd_basis(sp.nu, sp.T, sp.duration) for sp in spectra])
+    level = np.concatenate([sp.level for sp in spectra])
+    count = np.concatenate([sp.count for sp in spectra]).astype(float)
+    n_eff = len(level)
+    # scales: each term alone explaining the mean level
+    scale = np.array([np.mean(level) / max(np.mean(G[:, i]), 1e-300) for i in range(4)])
+    Gs = G * scale
+
+    def fit(active):
+        idx = [0] + [ALL_TERMS.index(a) for a in active]
+        A = Gs[:, idx]
+
+        def objective(x):
+            S = np.maximum(A @ x, 1e-300)
+            return float(np.sum(count * (np.log(S) + level / S)))
+        x = np.full(len(idx), 1.0 / len(idx))
+        val = objective(x)
+        for _ in range(200):        # Fisher scoring, projected on x >= 0
+            S = np.maximum(A @ x, 1e-300)
+            U = A.T @ (count * (level - S) / S ** 2)
+            F = (A * (count / S ** 2)[:, None]).T @ A
+            step = np.linalg.lstsq(F, U, rcond=1e-12)[0]
+            for _ in range(30):
+                new = np.maximum(x + step, 0.0)
+                new[0] = max(new[0], 1e-12)
+                nv = objective(new)
+                if nv <= val + 1e-12 * abs(val):
+                    break
+                step /= 2
+            done = abs(val - nv) < 1e-10 * max(abs(val), 1.0)
+            x, val = new, min(nv, val)
+            if done:
+                break
+        var = np.zeros(4)
+        var[idx] = x * scale[idx]
+        S = np.maximum(A @ x, 1e-300)
+        F = (A * (count / S ** 2)[:, None]).T @ A
+        cov = np.linalg.pinv(F) * ESTIMATOR_INFLATION
+        rel = float(math.sqrt(max(cov[0, 0], 0.0)) / max(x[0], 1e-300))
+        return var, -val, rel
+
+    active = list(terms)
+    var, ll, rel = fit(active)
+    while active:
+        trials = []
+        for term in active:
+            rest = [a for a in active if a != term]
+            v, l, e = fit(rest)
+            trials.append((ll - l, term, v, l, e))
+        gain, term, v, l, e = min(trials, key=lambda e: e[0])
+        if 2 * gain > math.log(n_eff):
+            break
+        active.remove(term)
+        var, ll, rel = v, l, e
+    white_only = fit([])[1] if active else ll
+    sd = np.sqrt(np.maximum(var, 0.0))
+    return NoiseModel(white=float(sd[0]), arw=float(sd[1]), flicker=float(sd[2]),
+                      rrw=float(sd[3]), detected=("white",) + tuple(active), loglik=ll,
+                      white_var_rel_err=rel), white_only
