@@ -28,7 +28,7 @@ from scipy import stats
 
 from .fit import fit_runs, predicted_rss_drop, runs_from_recordings, single_thread_blas
 from .fit_effects import FIT_EFFECTS, atan_variants
-from .locate import locate, noise_sigma, sigma_from_chi2
+from .locate import Whitener, locate, noise_sigma, sigma_from_chi2
 from .whitening import estimate_noise
 
 __all__ = ["Diagnosis", "diagnose", "diagnose_runs", "DELTA_BIC_MIN", "MISMATCH_SIGMA"]
@@ -78,6 +78,8 @@ class Diagnosis:
     goodness_of_fit: dict = field(default_factory=dict)
     base_goodness_of_fit: dict = field(default_factory=dict)
     rejected: list = field(default_factory=list)
+    proposed: list = field(default_factory=list)
+    after_terms: dict | None = None
 
     def to_dict(self):
         base = self.base.to_dict()
@@ -101,6 +103,8 @@ class Diagnosis:
             "goodness_of_fit": self.goodness_of_fit,
             "base_goodness_of_fit": self.base_goodness_of_fit,
             "rejected_candidates": self.rejected,
+            "proposed_terms": [t.to_dict() for t in self.proposed],
+            "fit_with_proposed_terms": self.after_terms,
             "domains_tested": [f.to_dict() for f in self.findings],
             "remaining_mismatch": [f.to_dict() for f in self.final_findings
                                    if f.significance >= MISMATCH_SIGMA],
@@ -141,6 +145,19 @@ class Diagnosis:
         if self.left_out:
             lines.append(f"final fit: rms {self.final.rms:.4e} rad, BIC {self.final.bic_total:.1f} "
                          f"(rms ratio {self.final.rms / self.base.rms:.4f})")
+        for t in self.proposed:
+            d = t.to_dict()
+            where = ", ".join(f"{k} {d[k]:.6g}" if isinstance(d[k], float) else f"{k} {d[k]}"
+                              for k in ("k", "modulation", "freq_hz", "t_s", "run")
+                              if d[k] is not None)
+            lines.append(f"proposed term: {d['kind']} ({where}): amplitude {d['amplitude']:.3e} "
+                         f"+/- {d['stderr']:.1e}, {d['significance']:.1f} sigma, explains "
+                         f"{d['explains_fraction']:.0%} of the excess")
+            lines.append(f"  made by: {'; '.join(d['mechanisms'])}; separate by {d['separate_by']}")
+        if self.after_terms:
+            a = self.after_terms
+            lines.append(f"fit with the proposed terms: rms {a['rms']:.4e} rad, chi2 "
+                         f"{a['statistic']:.1f} on {a['dof']} dof (p = {a['p_value']:.3g})")
         for a in self.ambiguities:
             lines.append(f"ambiguity: {a['effects']}: {a['note']}")
         return "\n".join(lines)
@@ -327,13 +344,46 @@ def _diagnose_under(runs, white_base, noise, progress, t0):
         verdict = "unexplained" if significant or not base_gof["passes"] else "consistent"
     else:
         verdict = "unexplained" if remaining or not final_gof["passes"] else "explained"
+    proposed, after_terms = [], None
+    if verdict == "unexplained":
+        proposed, after_terms = _discover(current, noise, final_gof)
+        if proposed and after_terms["passes"]:
+            verdict = "discovered"
     noise_runs = _noise_runs(white_base)
     timings["total"] = time.perf_counter() - t0
     return Diagnosis(verdict=verdict, base=base, final=current, findings=findings,
                      final_findings=final_findings, left_out=left_out, ambiguities=ambiguities,
                      candidates=candidates, noise_sigma=sigma, timings=timings, noise=noise,
                      noise_runs=noise_runs, goodness_of_fit=final_gof,
-                     base_goodness_of_fit=base_gof, rejected=rejected)
+                     base_goodness_of_fit=base_gof, rejected=rejected,
+                     proposed=proposed, after_terms=after_terms)
+
+
+def _discover(fit, noise, gof):
+    """Data-driven terms for the excess the registry leaves (``discover``)."""
+    from .discover import propose_terms
+    chi2, dof = _chi2(fit, noise)
+    channel_sigma = amplitude = None
+    if fit.layout.radius:
+        channel_sigma = noise_sigma([r.As for r in fit.runs] + [r.Ac for r in fit.runs])
+        amplitude = abs(fit.value("A_ch"))
+    terms, remaining = propose_terms(fit, chi2 - dof, None, noise, channel_sigma, amplitude)
+    if not terms:
+        return [], None
+    whiten = Whitener(fit, fit.residuals())
+    chi2_after = float(sum(float(np.sum(whiten(j, r) ** 2)) for j, r in enumerate(remaining)))
+    if fit.noise is None:
+        chi2_after *= (whiten.sigma / noise.white) ** 2
+    k_terms = sum(np.vstack(t.columns).shape[1] for t in terms if t.columns)
+    dof_after = max(dof - k_terms, 1)
+    u = 2 * noise.white_var_rel_err
+    z = (chi2_after - dof_after) / math.sqrt(2 * dof_after + (u * dof_after) ** 2)
+    rms_after = math.sqrt(sum(float(r @ r) for r in remaining) / fit.n)
+    only_noise = [t for t in terms if t.kind == "excess_noise"]
+    return terms, {"statistic": round(chi2_after, 3), "dof": int(dof_after),
+                   "p_value": float(stats.norm.sf(z)), "z": round(float(z), 3),
+                   "passes": bool(stats.norm.sf(z) > GOF_P_MIN) or bool(only_noise),
+                   "rms": rms_after}
 
 
 def _structure_free(fit):
