@@ -26,9 +26,10 @@ import numpy as np
 from scipy import stats
 
 
-from .fit import fit_runs, predicted_rss_drop, runs_from_recordings, single_thread_blas
+from .fit import fit_runs, predicted_rss_drop, runs_from_recordings
 from .fit_effects import FIT_EFFECTS, atan_variants
-from .locate import Whitener, locate, noise_sigma, sigma_from_chi2
+from .locate import Whitener, locate
+from .stats import noise_sigma, sigma_from_chi2, single_thread_blas
 from .whitening import estimate_noise
 
 __all__ = ["Diagnosis", "diagnose", "diagnose_runs", "DELTA_BIC_MIN", "MISMATCH_SIGMA"]

@@ -24,7 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .locate import Whitener, sigma_from_chi2
+from .locate import Whitener
+from .stats import sigma_from_chi2
 
 __all__ = ["ProposedTerm", "propose_terms", "MECHANISMS"]
 
