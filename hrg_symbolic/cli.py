@@ -69,4 +69,6 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    # run the package's own module, so that UsageError raised by cli_* is the class caught here
+    from hrg_symbolic.cli import main as _package_main
+    sys.exit(_package_main())

@@ -6,6 +6,12 @@ Example::
         --gamma 0.012 --u1 0.006 --u2 -0.005 --channels \\
         --effect damping_anisotropy:b=1.5e-4,theta_b=0.3
 
+Gyro noise (IEEE 952 terms, in output-rate units, one path across the runs
+recorded ``--gap`` apart in the order of ``--rates``)::
+
+    hrg simulate --out camp --duration 600 --channels \
+        --noise "arw=0.01deg/sqrt(h),bias_instability=0.05deg/h,rrw=0.001deg/h/sqrt(h)"
+
 Numbers with a dimension accept a unit (``--bias "5 deg/h"``,
 ``--duration "10 min"``); without one they are SI.  ``--rates`` are in deg/s
 unless a unit follows the list (``--rates "0.1,0.2 rad/s"``).
@@ -22,7 +28,7 @@ from .cli import UsageError
 from .effects import EFFECTS, parse_effect_spec
 from .units import UnitError, factor, split_value_unit
 
-__all__ = ["add_arguments", "run", "parse_rates"]
+__all__ = ["add_arguments", "run", "parse_rates", "parse_noise_option"]
 
 
 def add_arguments(parser):
@@ -56,8 +62,16 @@ def add_arguments(parser):
     i.add_argument("--u1", default="0.005", help="offset u1 (4.6) (default 0.005)")
     i.add_argument("--u2", default="-0.004", help="offset u2 (4.6) (default -0.004)")
     i.add_argument("--eps", default="0", help="channel skew [rad] (default 0)")
-    i.add_argument("--noise", default="2e-5",
-                   help="white noise per channel, relative to A_avg (default 2e-5)")
+    i.add_argument("--noise", action="append", default=[], metavar="SPEC",
+                   help="noise, repeatable: a plain number is the white noise per channel "
+                        "relative to A_avg (default 2e-5; also channel=...); key=value terms "
+                        "separated by commas are gyro noise (IEEE 952, output-rate units): "
+                        "arw=0.01deg/sqrt(h), bias_instability=0.05deg/h, "
+                        "rrw=0.001deg/h/sqrt(h), white=1arcsec (white angle), "
+                        "quantization=0.5arcsec (Q; step sqrt(12) Q)")
+    i.add_argument("--gap", default="30",
+                   help="time between runs on the campaign clock, for the gyro noise "
+                        "[s] (default 30)")
     i.add_argument("--adc-lsb", default=str(2.0 ** -16),
                    help="ADC step relative to A_avg (default 2^-16; 0 = none)")
     i.add_argument("--bias", default="0", help="constant case-rate bias [rad/s] (default 0)")
@@ -113,6 +127,47 @@ def parse_rates(text: str) -> list:
     return rates
 
 
+def parse_noise_option(values):
+    """The ``--noise`` values -> (channel noise relative to A_avg, gyro NoiseModel | None).
+
+    >>> parse_noise_option([])
+    (2e-05, None)
+    >>> ch, m = parse_noise_option(["1e-5", "arw=0.01 deg/rt-h"])
+    >>> ch, round(m.arw, 12)
+    (1e-05, 2.908882e-06)
+    """
+    from .gyro_noise import NoiseModel, parse_noise_spec
+
+    channel, terms = None, []
+    for text in values:
+        for item in filter(None, (x.strip() for x in str(text).split(","))):
+            key, sep, value = item.partition("=")
+            if not sep or key.strip().lower() == "channel":
+                if channel is not None:
+                    raise UsageError(f"--noise: channel noise given twice ({item!r})")
+                if not sep:
+                    try:
+                        split_value_unit(item)
+                    except ValueError:
+                        raise UsageError(f"--noise: {item!r}: expected a number (channel noise) "
+                                         f"or key=value (white, quantization, arw, "
+                                         f"bias_instability, rrw)") from None
+                channel = _number("--noise", value if sep else item)
+                if channel < 0:
+                    raise UsageError(f"--noise: channel noise must be >= 0, got {item!r}")
+            else:
+                terms.append(item)
+    model = None
+    if terms:
+        try:
+            model = parse_noise_spec(",".join(terms))
+        except ValueError as exc:
+            raise UsageError(f"--noise: {exc}") from None
+        if model.is_zero:
+            model = None
+    return (2e-5 if channel is None else channel), model
+
+
 def _instrument(args):
     from .simulator import InstrumentParams
 
@@ -122,7 +177,7 @@ def _instrument(args):
             K=_number("--K", args.K), A_avg=_number("--A", args.A),
             gamma=_number("--gamma", args.gamma), u1=_number("--u1", args.u1),
             u2=_number("--u2", args.u2), eps=_number("--eps", args.eps, "angle"),
-            noise=_number("--noise", args.noise), adc_lsb=_number("--adc-lsb", args.adc_lsb),
+            noise=parse_noise_option(args.noise)[0], adc_lsb=_number("--adc-lsb", args.adc_lsb),
             K_nominal=k_nom, bias=_number("--bias", args.bias, "rate"))
     except ValueError as exc:
         raise UsageError(f"instrument: {exc}") from None
@@ -170,6 +225,13 @@ def run(args) -> int:
     runs = _runs(args)
     effects = _effects(args)
     lsb = None if args.dpsi_lsb is None else _number("--dpsi-lsb", args.dpsi_lsb, "angle")
+    _, noise = parse_noise_option(args.noise)
+    gap = _number("--gap", args.gap, "time")
+    if gap < 0:
+        raise UsageError(f"--gap: must be >= 0, got {args.gap!r}")
+    if noise is not None and noise.quantization and lsb is not None:
+        raise UsageError("--noise quantization=... and --dpsi-lsb both quantise psi_meas; "
+                         "give one")
     if os.path.isdir(args.out) and os.listdir(args.out) and not args.force:
         raise UsageError(f"{args.out}: directory is not empty (use --force to write into it)")
 
@@ -178,8 +240,13 @@ def run(args) -> int:
 
     paths = simulate_campaign(instr, runs, effects, args.out, record_channels=args.channels,
                               record_theta=args.theta, dpsi_lsb=lsb, overwrite=args.force,
-                              progress=progress, truth_extra={"seed": args.seed})
+                              progress=progress, truth_extra={"seed": args.seed},
+                              noise=noise, gap=gap,
+                              noise_seed=None if noise is None else [args.seed, 0x6E6F697365])
     names = ", ".join(e.name for e in effects) or "none"
+    if noise is not None:
+        terms = ", ".join(f"{k}={v:g}" for k, v in noise.to_dict().items() if v)
+        names += f"; gyro noise: {terms}"
     print(f"{len(paths)} runs, {runs[0].n} samples each; effects: {names}; "
           f"truth: {os.path.join(args.out, 'truth.json')}")
     return 0

@@ -15,6 +15,13 @@ The whole chain of the article, one constant-rate run at a time:
 5. psi_meas = -theta_meas/K_nominal (2.1); dpsi per cycle (2.2), optionally
    quantised to ``dpsi_lsb`` with the remainder carried; Omega = dpsi/T_c.
 
+Gyro noise (``gyro_noise.NoiseModel``, IEEE 952 terms in case-rate units):
+ARW, bias instability and rate random walk are rate noise n(t) of the wave,
+theta_dot gets -K n(t) in step 2 (like ``bias``); white angle noise is added
+to psi_meas after step 4 and quantisation Q rounds psi_meas to the step
+sqrt(12) Q in step 5.  In a campaign one noise path runs on the campaign
+clock through all runs and the gaps between them (``gyro_noise.campaign_noise``).
+
 Samples are at t_i = i T_c, i = 0..N; the recording holds rows i = 1..N
 (the first increment is from t = 0), as the recording format says.
 
@@ -46,6 +53,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from .effects import Effect, get_effect
+from .gyro_noise import NoiseModel, RunNoise, campaign_noise
 from .readout import ReadoutParams, require_finite, roots
 from .recording import FORMAT_VERSION, Recording, RecordingError, write_recording
 
@@ -278,8 +286,13 @@ def _readout_with_effects(instr, effects):
     return p
 
 
-def _motion(instr, run, effects, m):
-    """True psi, theta (and the fine grid) at the sample times, shape (N + 1,)."""
+def _motion(instr, run, effects, m, noise_angle=None):
+    """True psi, theta (and the fine grid) at the sample times, shape (N + 1,).
+
+    ``noise_angle`` [rad, case-rate units] at the sample times: theta gets
+    -K noise_angle (linearly interpolated on a finer grid, where it only
+    enters the effects' drift through theta).
+    """
     K, W = instr.K, run.table_rate
     n_fine = run.n * m + 1
     h = 1.0 / (run.sample_rate * m)
@@ -297,6 +310,10 @@ def _motion(instr, run, effects, m):
     theta = run.theta0 - K * (psi - run.psi0)
     if instr.bias:
         theta -= K * instr.bias * t
+    if noise_angle is not None:
+        if m > 1:
+            noise_angle = np.interp(t, t[::m], noise_angle)
+        theta -= K * noise_angle
     drift = [e for e in effects if e.wave_drift is not None]
     if drift:
         pd_full = np.full(n_fine, W) if psi_dot is None else psi_dot
@@ -340,8 +357,24 @@ def _channels(theta, p: ReadoutParams, instr, effects, rng):
     return As, Ac
 
 
+def _noise_model(noise):
+    """None, a NoiseModel or its field-unit dict (``NoiseModel.to_dict`` keys) -> NoiseModel | None."""
+    if noise is None:
+        return None
+    if isinstance(noise, dict):
+        noise = NoiseModel.from_dict(noise)
+    if not isinstance(noise, NoiseModel):
+        raise ValueError(f"noise: expected a NoiseModel or a dict, got {noise!r}")
+    return None if noise.is_zero else noise
+
+
+# the gyro noise of a run has its own random stream, so adding it leaves the channels' noise as it was
+_NOISE_STREAM = 0x6E6F697365
+
+
 def simulate_run(instr: InstrumentParams, run: RunSpec, effects=(), record_channels=False,
-                 dpsi_lsb=None, *, record_theta=False, oversample=None, Pi=0.1, n0=None):
+                 dpsi_lsb=None, *, record_theta=False, oversample=None, Pi=0.1, n0=None,
+                 noise=None):
     """Simulate one run; return (Recording, truth).
 
     The Recording (``path=None``) holds the rows t_1..t_N: dpsi, omega and,
@@ -350,6 +383,13 @@ def simulate_run(instr: InstrumentParams, run: RunSpec, effects=(), record_chann
     seed, ...) and the arrays at t_0..t_N: ``t``, ``psi`` and ``theta`` (true)
     and ``theta_meas``.  ``dpsi_lsb`` [rad]: quantise psi_meas to this step
     before differencing (the remainder is carried to the next cycle).
+
+    ``noise``: gyro noise, a ``gyro_noise.NoiseModel`` (or its dict; the run's
+    own path, drawn from the run's seed) or a ``gyro_noise.RunNoise`` (a piece
+    of a campaign's path, ``simulate_campaign``).  Its quantisation replaces
+    ``dpsi_lsb`` (giving both is an error).  truth then also has
+    ``noise_angle`` (t_0..t_N, case-rate units, from 0) and ``noise_start``
+    (the run's start on the campaign clock).
     """
     effects = _effects_list(effects)
     if dpsi_lsb is not None:
@@ -362,11 +402,24 @@ def simulate_run(instr: InstrumentParams, run: RunSpec, effects=(), record_chann
         seed = int(np.random.SeedSequence().entropy % (2 ** 63))
     rng = np.random.default_rng(seed)
     T_c = 1.0 / run.sample_rate
+    if not isinstance(noise, RunNoise):
+        model = _noise_model(noise)
+        noise = None if model is None else campaign_noise(
+            model, [(run.n, T_c)], seed=np.random.SeedSequence([seed, _NOISE_STREAM]))[0]
+    if noise is not None:
+        if len(noise.angle) != run.n + 1 or abs(noise.sample_period - T_c) > 1e-12 * T_c:
+            raise ValueError("noise: the noise path does not match the run's sample grid")
+        if noise.quantization_step:
+            if dpsi_lsb is not None:
+                raise ValueError("noise: quantization and dpsi_lsb both quantise psi_meas; "
+                                 "give one")
+            dpsi_lsb = noise.quantization_step
     m = _oversample(effects, instr.K, run.table_rate, T_c) if oversample is None \
         else int(oversample)
     if m < 1:
         raise ValueError(f"oversample: must be >= 1, got {oversample!r}")
-    psi, theta = _motion(instr, run, effects, m)
+    psi, theta = _motion(instr, run, effects, m,
+                         None if noise is None or not noise.angle.any() else noise.angle)
     As, Ac = _channels(theta, p, instr, effects, rng)
     atan = next((e for e in effects if e.arctangent is not None), None)
     if atan is None:
@@ -375,6 +428,8 @@ def simulate_run(instr: InstrumentParams, run: RunSpec, effects=(), record_chann
     else:
         theta_m = tracker_with_arctangent(As, Ac, lambda B: atan.arctangent(B, atan.values),
                                           Pi=Pi, n0=n0)
+    if noise is not None and noise.white is not None:
+        theta_m = theta_m - instr.K_nom * noise.white     # psi_meas gets + white
     psi_m = theta_m / -instr.K_nom
     if dpsi_lsb is not None:
         dpsi = np.diff(np.rint(psi_m / dpsi_lsb)) * dpsi_lsb
@@ -394,6 +449,9 @@ def simulate_run(instr: InstrumentParams, run: RunSpec, effects=(), record_chann
              "psi0": float(run.psi0), "seed": int(seed), "duration": float(run.duration),
              "sample_rate": float(run.sample_rate), "n": run.n, "oversample": m,
              "t": t, "psi": psi, "theta": theta, "theta_meas": theta_m}
+    if noise is not None:
+        truth.update(noise_angle=noise.angle, noise_start=noise.start,
+                     noise_mean_rate=noise.mean_rate)
     return rec, truth
 
 
@@ -418,7 +476,7 @@ def _json_value(v):
     return v
 
 
-def _truth_document(instr, runs, effects, files, truths, dpsi_lsb, Pi):
+def _truth_document(instr, runs, effects, files, truths, dpsi_lsb, Pi, noise=None):
     from .effects import atan_max_error
 
     ro = _readout_totals(instr, effects)   # eps etc. including the effects' share
@@ -446,6 +504,15 @@ def _truth_document(instr, runs, effects, files, truths, dpsi_lsb, Pi):
                      "duration": tr["duration"], "sample_rate": tr["sample_rate"]}
                     for f, tr in zip(files, truths)],
            "rates_deg_s": [math.degrees(r.table_rate) for r in runs]}
+    if noise is not None:
+        model, gap, order = noise
+        doc["noise"] = {**model.to_dict(), "units": "output rate (case-rate, psi) units",
+                        "gap_s": gap,
+                        "execution_order_deg_s": [math.degrees(runs[i].table_rate) for i in order],
+                        "T_camp": max(tr["noise_start"] + tr["duration"] for tr in truths)}
+        for entry, tr in zip(doc["runs"], truths):
+            entry["start_s"] = tr["noise_start"]
+            entry["noise_mean_rate"] = tr["noise_mean_rate"]
     durations = {r.duration for r in runs}
     rates = {r.sample_rate for r in runs}
     if len(durations) == 1:
@@ -457,7 +524,8 @@ def _truth_document(instr, runs, effects, files, truths, dpsi_lsb, Pi):
 
 def simulate_campaign(instr: InstrumentParams, runs, effects=(), outdir=".", *,
                       record_channels=False, record_theta=False, dpsi_lsb=None,
-                      overwrite=False, Pi=0.1, progress=None, truth_extra=None):
+                      overwrite=False, Pi=0.1, progress=None, truth_extra=None,
+                      noise=None, gap=30.0, order=None, noise_seed=None):
     """Simulate several runs and write them as a campaign directory.
 
     One CSV per run (``run_file_name``; a repeated rate gets ``_2``, ...) and
@@ -468,11 +536,28 @@ def simulate_campaign(instr: InstrumentParams, runs, effects=(), outdir=".", *,
     ``params`` gamma, u1, u2, eps are the effective readout values (an
     effect's eps included) and each effect's parameters are also listed flat,
     as in the example campaigns.  Returns the list of CSV paths.
+
+    ``noise`` (a ``gyro_noise.NoiseModel`` or its dict): one gyro-noise path
+    on a campaign clock, the runs recorded one after another in ``order``
+    (indices into ``runs``, default as given) ``gap`` [s] apart, the slow
+    noise continuing from run to run; drawn from ``noise_seed`` (default: from
+    the runs' seeds).  truth.json then has a ``noise`` block (field units,
+    gap, execution order, campaign length) and each run's ``start_s`` and
+    ``noise_mean_rate`` [rad/s].
     """
     effects = _effects_list(effects)
     runs = list(runs)
     if not runs:
         raise ValueError("simulate_campaign: no runs")
+    model = _noise_model(noise)
+    paths = [None] * len(runs)
+    if model is not None:
+        order = list(range(len(runs))) if order is None else list(order)
+        if noise_seed is None:
+            noise_seed = np.random.SeedSequence(
+                [_NOISE_STREAM] + [0 if r.seed is None else int(r.seed) for r in runs])
+        paths = campaign_noise(model, [(r.n, 1.0 / r.sample_rate) for r in runs], gap=gap,
+                               order=order, seed=noise_seed)
     outdir = os.fspath(outdir)
     if os.path.exists(outdir) and not os.path.isdir(outdir):
         raise RecordingError(outdir, "exists and is not a directory")
@@ -487,14 +572,15 @@ def simulate_campaign(instr: InstrumentParams, runs, effects=(), outdir=".", *,
             name, k = f"{base}_{k}.csv", k + 1
         used.add(name)
         rec, truth = simulate_run(instr, run, effects, record_channels, dpsi_lsb,
-                                  record_theta=record_theta, Pi=Pi)
+                                  record_theta=record_theta, Pi=Pi, noise=paths[i])
         path = os.path.join(outdir, name)
         write_recording(path, rec, overwrite=overwrite)
         files.append(name)
         truths.append(truth)
         if progress is not None:
             progress(i + 1, len(runs), path)
-    doc = _truth_document(instr, runs, effects, files, truths, dpsi_lsb, Pi)
+    doc = _truth_document(instr, runs, effects, files, truths, dpsi_lsb, Pi,
+                          None if model is None else (model, gap, order))
     doc.update(truth_extra or {})
     truth_path = os.path.join(outdir, "truth.json")
     with open(truth_path, "w" if overwrite else "x", encoding="utf-8") as fh:

@@ -1,0 +1,529 @@
+"""The gyro noise model estimated from data by Allan variance (IEEE Std 952, annex C).
+
+``estimate_noise_model(residuals, dt, K)`` takes angle residuals (one run or
+the runs of a campaign; in the wave angle theta's units with the scale
+coefficient K, or in psi units with K = 1) and returns the IEEE 952 terms of
+the output rate, as gyro engineers state them:
+
+* the overlapping Allan deviation of each run (``allantools.oadev`` on the
+  angle as phase data, tau = 2^k T_c up to a quarter of the run), with
+  equivalent degrees of freedom from Greenhall's algorithm
+  (``allantools.edf_greenhall``) for the noise type that dominates at that
+  tau, and chi-square confidence intervals (``allantools.confidence_interval``);
+  runs and gap-free segments are pooled per tau (AVAR weighted by edf);
+* a weighted non-negative least-squares fit of the terms' variances to the
+  AVAR, 3 w^2/tau^2 + N^2/tau + (2 ln2/pi) B^2 + K^2 tau/3 (slopes -1, -1/2,
+  0, +1/2 in ADEV; ``gyro_noise.allan_variance``), weights edf/(2 model^2)
+  iterated with the model (never the data's own scatter);
+* a term is *detected* when dropping it raises the weighted chi-square by at
+  least ``DETECT_CHI2`` = 9 (3 sigma for one parameter); otherwise its field
+  is null.
+
+White angle noise and quantisation have the same slope (-1) and the same
+Allan variance, 3 w^2/tau^2 against 3 Q^2/tau^2: no Allan statistic can tell
+them apart.  They are fitted as one white-angle term; when the quantisation
+step S of the recorded angle is known (``quantization_step`` detects it from
+the lattice of the recorded increments), Q = S/sqrt(12) is reported as
+``quantization_rad`` and the rest sqrt(w^2 - Q^2) as ``white_angle_rad``;
+otherwise ``quantization_rad`` is null and the whole term is
+``white_angle_rad``.
+
+The fit of slow terms is limited by the runs' length: tau stops at a quarter
+of a run, so a bias-instability floor that lies beyond it is reported as not
+detected (null), never guessed.
+
+>>> from hrg_symbolic.gyro_noise import campaign_noise, parse_noise_spec
+>>> truth = parse_noise_spec("white=1arcsec,arw=0.01deg/sqrt(h),bias_instability=0.2deg/h")
+>>> path = campaign_noise(truth, [(720000, 0.005)], seed=5)[0]      # one hour at 200 Hz
+>>> res = estimate_noise_model(path.angle + path.white, 0.005)
+>>> d = res.to_dict()
+>>> round(d["arw_deg_per_sqrt_h"], 4), round(d["bias_instability_deg_per_h"], 2)
+(0.0099, 0.2)
+>>> d["rate_random_walk_deg_per_h_per_sqrt_h"] is None, d["quantization_rad"] is None
+(True, True)
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .gyro_noise import (FIELD_UNITS, FLOOR_FACTOR, AngleNoiseParameters, NoiseModel,
+                         angle_noise_parameters, noise_unit_factor)
+
+__all__ = ["AllanDeviation", "NoiseModelEstimate", "estimate_noise_model", "allan_deviation",
+           "quantization_step", "plot_allan", "DETECT_CHI2", "TERMS"]
+
+#: chi-square increase a term must bring to count as detected (3 sigma, one parameter)
+DETECT_CHI2 = 9.0
+#: the fitted terms: name -> (AVAR basis in tau, power-law alpha of the rate for the edf)
+TERMS = {
+    "white_angle": (lambda tau: 3.0 / tau ** 2, 2),        # white phase, ADEV slope -1
+    "arw": (lambda tau: 1.0 / tau, 0),                     # white rate, slope -1/2
+    "bias_instability": (lambda tau: FLOOR_FACTOR ** 2 + 0 * tau, -1),   # flicker rate, 0
+    "rate_random_walk": (lambda tau: tau / 3.0, -2),       # random-walk rate, +1/2
+}
+_NAMES = tuple(TERMS)
+_ONE_SIGMA = math.erf(1 / math.sqrt(2))
+STOP_RATIO = 2          # largest tau = (run length - T_c) / 2: the last tau with a second difference
+
+
+# --- the Allan deviation -------------------------------------------------------------
+
+@dataclass(frozen=True)
+class AllanDeviation:
+    """Overlapping ADEV of the output rate, pooled over runs/segments.
+
+    ``tau`` [s], ``adev`` [rad/s, psi units], ``edf`` (equivalent degrees of
+    freedom), ``lo``/``hi`` the ``ci`` confidence interval of the ADEV,
+    ``n`` the number of second differences.
+    """
+    tau: np.ndarray
+    adev: np.ndarray
+    edf: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    n: np.ndarray
+    ci: float = _ONE_SIGMA
+
+    def to_dict(self) -> dict:
+        """Field units: tau [s], adev/lo/hi [deg/h]."""
+        f = noise_unit_factor("deg/h", 1.0)
+        return {"tau_s": self.tau.tolist(), "adev_deg_per_h": (self.adev / f).tolist(),
+                "lo_deg_per_h": (self.lo / f).tolist(), "hi_deg_per_h": (self.hi / f).tolist(),
+                "edf": self.edf.tolist(), "n": self.n.astype(int).tolist()}
+
+
+@dataclass
+class _Segment:
+    """One gap-free piece of angle (psi units): its raw overlapping AVAR per m."""
+    N: int
+    dt: float
+    m: np.ndarray
+    avar: np.ndarray
+    n: np.ndarray
+
+
+def _segments(residual, dt, K, t=None):
+    """Split a run into gap-free pieces (NaN marks a missing sample; or times ``t``)."""
+    x = np.asarray(residual, dtype=float).ravel() / float(K)
+    if t is not None:
+        t = np.asarray(t, dtype=float).ravel()
+        if t.shape != x.shape:
+            raise ValueError(f"t: {t.size} times for {x.size} residuals")
+        k = np.rint((t - t[0]) / dt).astype(np.int64)
+        if np.any(np.diff(k) <= 0):
+            raise ValueError("t: times must increase by at least one sample period")
+        grid = np.full(int(k[-1]) + 1, np.nan)
+        grid[k] = x
+        x = grid
+    if np.any(np.isinf(x)):
+        raise ValueError("residual: infinite values")
+    good = np.isfinite(x)
+    pieces, start = [], None
+    for i, g in enumerate(np.concatenate((good, [False]))):
+        if g and start is None:
+            start = i
+        elif not g and start is not None:
+            pieces.append(x[start:i])
+            start = None
+    return [p for p in pieces if len(p) >= 4 * 2 + 1]
+
+
+def _segment_avar(x, dt) -> _Segment:
+    import allantools
+
+    N = len(x)
+    kmax = int(math.floor(math.log2(max(1, (N - 1) // STOP_RATIO))))
+    m = 2.0 ** np.arange(kmax + 1)
+    taus, adev, _, n = allantools.oadev(x, rate=1.0 / dt, data_type="phase", taus=m * dt)
+    mm = np.rint(np.asarray(taus) / dt)
+    return _Segment(N=N, dt=dt, m=mm, avar=np.asarray(adev) ** 2, n=np.asarray(n, dtype=float))
+
+
+def _pool(segments, alpha_of):
+    """Pool the segments per tau: AVAR weighted by edf; edf summed (independent pieces)."""
+    import allantools
+
+    groups = {}
+    for s in segments:
+        for m, avar, n in zip(s.m, s.avar, s.n):
+            tau = m * s.dt
+            a = alpha_of(tau)
+            edf = float(allantools.edf_greenhall(alpha=a, d=2, m=int(m), N=s.N,
+                                                 overlapping=True, modified=False))
+            key = round(math.log(tau), 9)
+            g = groups.setdefault(key, [tau, 0.0, 0.0, 0.0])
+            g[1] += edf * avar
+            g[2] += edf
+            g[3] += n
+    rows = sorted(groups.values())
+    tau = np.array([r[0] for r in rows])
+    edf = np.array([r[2] for r in rows])
+    avar = np.array([r[1] for r in rows]) / edf
+    n = np.array([r[3] for r in rows])
+    return tau, avar, edf, n
+
+
+def _allan(tau, avar, edf, n, ci) -> AllanDeviation:
+    import allantools
+
+    adev = np.sqrt(avar)
+    lo, hi = np.empty_like(adev), np.empty_like(adev)
+    for i, (d, e) in enumerate(zip(adev, edf)):
+        lo[i], hi[i] = allantools.confidence_interval(d, e, ci)
+    return AllanDeviation(tau=tau, adev=adev, edf=edf, lo=lo, hi=hi, n=n, ci=ci)
+
+
+def _runs_list(residuals, dt, t):
+    """Normalise (one run | list of runs) and dt (scalar | per run) and t."""
+    if isinstance(residuals, np.ndarray) and residuals.ndim == 1 or (
+            len(residuals) and np.isscalar(residuals[0])):
+        residuals, t = [residuals], (None if t is None else [t])
+    residuals = list(residuals)
+    if not residuals:
+        raise ValueError("residuals: no runs")
+    dts = [float(dt)] * len(residuals) if np.isscalar(dt) else [float(d) for d in dt]
+    if len(dts) != len(residuals):
+        raise ValueError(f"dt: {len(dts)} sample periods for {len(residuals)} runs")
+    for d in dts:
+        if not (math.isfinite(d) and d > 0):
+            raise ValueError(f"dt: must be > 0, got {d!r}")
+    ts = [None] * len(residuals) if t is None else list(t)
+    if len(ts) != len(residuals):
+        raise ValueError(f"t: {len(ts)} time arrays for {len(residuals)} runs")
+    return residuals, dts, ts
+
+
+def allan_deviation(residuals, dt, K: float = 1.0, *, t=None, ci: float = _ONE_SIGMA,
+                    model: NoiseModel | None = None) -> AllanDeviation:
+    """Overlapping ADEV of the output rate from angle residuals, pooled over runs.
+
+    ``residuals``: one array or a list (one per run), in theta units with the
+    scale coefficient ``K`` (psi = theta/K) or in psi units with K = 1; NaN marks
+    a dropped sample, or give the sample times ``t``.  The edf (and so the
+    confidence interval) assumes the noise type that ``model`` makes dominant
+    at each tau (default: white rate noise, alpha = 0).
+
+    >>> x = np.cumsum(np.random.default_rng(0).standard_normal(40001)) * 1e-6   # ARW 1e-6 rad/sqrt(s)
+    >>> a = allan_deviation(x, 1.0)
+    >>> bool(np.all(abs(a.adev * np.sqrt(a.tau) / 1e-6 - 1) < 4 * (a.hi - a.lo) / a.adev))
+    True
+    """
+    runs, dts, ts = _runs_list(residuals, dt, t)
+    segs = [_segment_avar(p, d) for r, d, tt in zip(runs, dts, ts) for p in _segments(r, d, K, tt)]
+    if not segs:
+        raise ValueError("residuals: no gap-free piece of at least 9 samples")
+    alpha = _alpha_rule(model)
+    return _allan(*_pool(segs, alpha), ci)
+
+
+def _alpha_rule(model):
+    if model is None:
+        return lambda tau: 0
+    c = _coefficients(model)
+
+    def alpha(tau):
+        parts = [c[k] * TERMS[k][0](tau) for k in _NAMES]
+        return TERMS[_NAMES[int(np.argmax(parts))]][1]
+    return alpha
+
+
+def _coefficients(model: NoiseModel) -> dict:
+    return {"white_angle": model.white_angle ** 2 + model.quantization ** 2,
+            "arw": model.arw ** 2, "bias_instability": model.bias_instability ** 2,
+            "rate_random_walk": model.rate_random_walk ** 2}
+
+
+# --- the fit -----------------------------------------------------------------------------
+
+@dataclass
+class NoiseModelEstimate:
+    """IEEE 952 noise terms estimated from angle residuals (case-rate, psi units).
+
+    ``model``: the detected terms (undetected ones 0); ``fitted``: the
+    non-negative least-squares values of every term; ``detected``: term ->
+    bool; ``stderr``: term -> standard error [SI] from the weighted fit (the
+    Allan points at octave taus are treated as independent, so it is
+    optimistic by up to ~1.5x); ``delta_chi2``: what dropping each term costs;
+    ``allan``: the pooled Allan deviation; ``chi2``/``dof`` of the fit;
+    ``runs``: one estimate per run (for a campaign); ``K``: the scale
+    coefficient the residuals were divided by.
+    """
+    model: NoiseModel
+    fitted: NoiseModel
+    detected: dict
+    stderr: dict
+    delta_chi2: dict
+    allan: AllanDeviation
+    chi2: float
+    dof: int
+    K: float
+    quantization_known: bool = False
+    runs: list = field(default_factory=list)
+
+    def to_dict(self) -> dict:
+        """The five fields in field units; null where not detected."""
+        d = self.model.to_dict()
+        if not self.detected["white_angle"]:
+            d["white_angle_rad"] = None
+        if not self.quantization_known:
+            d["quantization_rad"] = None
+        for name in ("arw", "bias_instability", "rate_random_walk"):
+            if not self.detected[name]:
+                d[FIELD_UNITS[name][0]] = None
+        return d
+
+    def runs_to_dicts(self) -> list:
+        """Per-run ``to_dict`` (the JSON's ``noise_model_runs``)."""
+        return [r.to_dict() for r in self.runs]
+
+    def stderr_dict(self) -> dict:
+        """Standard errors in field units (white angle in rad), for the detected terms."""
+        out = {}
+        for name, se in self.stderr.items():
+            key, unit, p = FIELD_UNITS["white_angle" if name == "white_angle" else name]
+            out[key] = None if se is None or not self.detected[name] else \
+                float(se / noise_unit_factor(unit, p))
+        return out
+
+    def angle_noise(self, dt: float, span: float | None = None, K: float | None = None
+                    ) -> AngleNoiseParameters:
+        """Covariance parameters of the detected noise for an angle sampled every dt.
+
+        In theta units (the estimate's K) unless ``K`` is given (1: psi units);
+        see ``gyro_noise.AngleNoiseParameters``.
+        """
+        return angle_noise_parameters(self.model, dt, self.K if K is None else K, span)
+
+    def report(self) -> str:
+        """A few lines in field units: each term, its standard error, detected or not."""
+        d, se = self.to_dict(), self.stderr_dict()
+        lines = [f"noise model (IEEE 952, output-rate units; Allan deviation at "
+                 f"{len(self.allan.tau)} taus {self.allan.tau[0]:.3g}-{self.allan.tau[-1]:.3g} s, "
+                 f"chi2 {self.chi2:.1f} / {self.dof} dof)"]
+        for name in _NAMES:
+            key = FIELD_UNITS[name][0]
+            if d[key] is None:
+                lines.append(f"  {key:42s} not detected (delta chi2 {self.delta_chi2[name]:.1f})")
+            else:
+                lines.append(f"  {key:42s} {d[key]:.4g} +/- {se[key]:.2g}")
+        if self.quantization_known:
+            lines.append(f"  {'quantization_rad':42s} {d['quantization_rad']:.4g} (from the step)")
+        return "\n".join(lines)
+
+
+def _wnnls(A, y, w):
+    """Weighted NNLS: min sum w (y - A c)^2, c >= 0; columns scaled for conditioning."""
+    from scipy.optimize import nnls
+
+    sw = np.sqrt(w)
+    M = A * sw[:, None]
+    scale = np.sqrt(np.sum(M * M, axis=0))
+    scale[scale == 0] = 1.0
+    c, _ = nnls(M / scale, y * sw, maxiter=50 * A.shape[1])
+    c = c / scale
+    r = y - A @ c
+    return c, float(np.sum(w * r * r))
+
+
+def _fit(segments, quant_var, max_iter=8):
+    model = None
+    for _ in range(max_iter):
+        tau, avar, edf, n = _pool(segments, _alpha_rule(model))
+        A = np.column_stack([TERMS[k][0](tau) for k in _NAMES])
+        # weights from the model (the data's own scatter would bias the fit low)
+        mvar = avar if model is None else np.maximum(A @ np.array(
+            [_coefficients(model)[k] for k in _NAMES]), 1e-6 * avar)
+        w = edf / (2.0 * mvar ** 2)
+        c, chi2 = _wnnls(A, avar, w)
+        new = NoiseModel(white_angle=math.sqrt(c[0]), arw=math.sqrt(c[1]),
+                         bias_instability=math.sqrt(c[2]), rate_random_walk=math.sqrt(c[3]))
+        done = model is not None and all(
+            abs(a - b) <= 1e-6 * max(a, b, 1e-300) for a, b in
+            zip(_coefficients(new).values(), _coefficients(model).values()))
+        model = new
+        if done:
+            break
+    tau, avar, edf, n = _pool(segments, _alpha_rule(model))
+    A = np.column_stack([TERMS[k][0](tau) for k in _NAMES])
+    mvar = np.maximum(A @ c, 1e-6 * avar)
+    w = edf / (2.0 * mvar ** 2)
+    c, chi2 = _wnnls(A, avar, w)
+    delta, detected, stderr = {}, {}, {}
+    active = [j for j in range(len(_NAMES)) if c[j] > 0]
+    cov = None
+    if active:
+        Aa = A[:, active] * np.sqrt(w)[:, None]
+        try:
+            cov = np.linalg.inv(Aa.T @ Aa)
+        except np.linalg.LinAlgError:
+            cov = None
+    for j, name in enumerate(_NAMES):
+        if c[j] <= 0:
+            delta[name], detected[name], stderr[name] = 0.0, False, None
+            continue
+        keep = [k for k in range(len(_NAMES)) if k != j]
+        _, chi2_without = _wnnls(A[:, keep], avar, w)
+        delta[name] = chi2_without - chi2
+        detected[name] = delta[name] >= DETECT_CHI2
+        if cov is not None:
+            var_c = cov[active.index(j), active.index(j)]
+            stderr[name] = math.sqrt(max(var_c, 0.0)) / (2.0 * math.sqrt(c[j]))   # of sqrt(c)
+        else:
+            stderr[name] = None
+    fitted = NoiseModel(white_angle=math.sqrt(c[0]), arw=math.sqrt(c[1]),
+                        bias_instability=math.sqrt(c[2]), rate_random_walk=math.sqrt(c[3]))
+    w_total = c[0] if detected["white_angle"] else 0.0
+    if quant_var is not None:
+        white = math.sqrt(max(w_total - quant_var, 0.0)) if detected["white_angle"] else 0.0
+        q = math.sqrt(quant_var)
+    else:
+        white, q = math.sqrt(w_total), 0.0
+    model = NoiseModel(white_angle=white, quantization=q,
+                       arw=fitted.arw if detected["arw"] else 0.0,
+                       bias_instability=fitted.bias_instability if detected["bias_instability"]
+                       else 0.0,
+                       rate_random_walk=fitted.rate_random_walk if detected["rate_random_walk"]
+                       else 0.0)
+    return model, fitted, detected, stderr, delta, (tau, avar, edf, n), chi2, \
+        max(len(tau) - len(active), 0)
+
+
+def estimate_noise_model(residuals, dt, K: float = 1.0, *, t=None, quantization_step=None,
+                         ci: float = _ONE_SIGMA, per_run: bool = True) -> NoiseModelEstimate:
+    """Estimate the IEEE 952 terms from angle residuals of one run or a campaign.
+
+    ``residuals``: an array (one run) or a list of arrays (the runs of a
+    campaign), the angle left after the model fit, on the run's sample grid;
+    NaN marks a dropped sample (or pass the sample times ``t``, one array per
+    run).  ``dt`` [s]: the sample period (a scalar or one per run).  ``K``:
+    the residuals are in theta units and the figures are stated in psi
+    (output-rate) units, psi = theta / K; pass K = 1 for psi residuals.
+    ``quantization_step`` [rad, psi units]: the output angle's step S when
+    known (``quantization_step(rec.dpsi)``), to split quantisation Q = S/sqrt(12)
+    from white angle noise.  Returns a ``NoiseModelEstimate`` (per-run
+    estimates in ``.runs`` when there are several runs and ``per_run``).
+    """
+    if not (math.isfinite(K) and K > 0):
+        raise ValueError(f"K: must be > 0, got {K!r}")
+    runs, dts, ts = _runs_list(residuals, dt, t)
+    quant_var = None
+    if quantization_step is not None:
+        if not (math.isfinite(quantization_step) and quantization_step >= 0):
+            raise ValueError(f"quantization_step: must be >= 0, got {quantization_step!r}")
+        quant_var = quantization_step ** 2 / 12.0
+    per = []
+    for r, d, tt in zip(runs, dts, ts):
+        per.append([_segment_avar(p, d) for p in _segments(r, d, K, tt)])
+    segs = [s for p in per for s in p]
+    if not segs:
+        raise ValueError("residuals: no gap-free piece of at least 9 samples")
+    out = _estimate(segs, quant_var, K, ci)
+    if per_run and len(runs) > 1:
+        out.runs = [_estimate(p, quant_var, K, ci) if p else None for p in per]
+    return out
+
+
+def _estimate(segs, quant_var, K, ci):
+    model, fitted, detected, stderr, delta, pooled, chi2, dof = _fit(segs, quant_var)
+    return NoiseModelEstimate(model=model, fitted=fitted, detected=detected, stderr=stderr,
+                              delta_chi2=delta, allan=_allan(*pooled, ci), chi2=chi2, dof=dof,
+                              K=float(K), quantization_known=quant_var is not None)
+
+
+def quantization_step(values, rel_tol: float = 1e-6):
+    """The step S of a quantised series (e.g. a recording's dpsi), or None.
+
+    S is the smallest non-zero spacing of the distinct values, accepted when
+    every value is an integer multiple of it within ``rel_tol`` x S and there
+    are at least 3 distinct values.
+
+    >>> quantization_step(np.array([3, -2, 5, 0, 1]) * 2.5e-6)
+    2.5e-06
+    >>> quantization_step(np.random.default_rng(1).normal(size=100)) is None
+    True
+    """
+    v = np.unique(np.asarray(values, dtype=float))
+    v = v[np.isfinite(v)]
+    if len(v) < 3:
+        return None
+    d = np.diff(v)
+    step = float(np.min(d[d > 0])) if np.any(d > 0) else 0.0
+    if step <= 0:
+        return None
+    k = v / step
+    if np.all(np.abs(k - np.rint(k)) <= rel_tol):
+        return float(f"{step:.12g}")
+    return None
+
+
+# --- the plot ------------------------------------------------------------------------------
+
+def plot_allan(result: NoiseModelEstimate, path_or_ax, title: str | None = None):
+    """Log-log Allan deviation: data with confidence bars, each fitted term and their sum.
+
+    In field units (tau [s], sigma [deg/h]); the legend gives each term's
+    value.  ``path_or_ax``: a file path (a PNG is written, the path returned)
+    or a matplotlib Axes (drawn into, returned).
+    """
+    import matplotlib
+    if not hasattr(path_or_ax, "plot"):
+        matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    f = noise_unit_factor("deg/h", 1.0)
+    a = result.allan
+    own = not hasattr(path_or_ax, "plot")
+    if own:
+        fig, ax = plt.subplots(figsize=(7.5, 5.2), dpi=100)
+    else:
+        ax = path_or_ax
+    yerr = np.vstack([(a.adev - a.lo) / f, (a.hi - a.adev) / f])
+    ax.errorbar(a.tau, a.adev / f, yerr=yerr, fmt="o", ms=4, color="k", ecolor="0.45",
+                capsize=2, lw=1, label=f"overlapping ADEV ({a.ci * 100:.0f} % CI)", zorder=3)
+    tt = np.logspace(math.log10(a.tau[0]) - 0.15, math.log10(a.tau[-1]) + 0.15, 200)
+    d = result.to_dict()
+    coeffs = _coefficients(result.model)
+    labels = {
+        "white_angle": ("white angle / quantisation (slope -1)",
+                        lambda: f"w = {math.sqrt(coeffs['white_angle']):.3g} rad"
+                                f" = {math.sqrt(coeffs['white_angle']) * 648000 / math.pi:.3g}″"),
+        "arw": ("ARW (slope -1/2)", lambda: f"N = {d['arw_deg_per_sqrt_h']:.3g} °/√h"),
+        "bias_instability": ("bias instability (floor 0.664 B)",
+                             lambda: f"B = {d['bias_instability_deg_per_h']:.3g} °/h"),
+        "rate_random_walk": ("RRW (slope +1/2)",
+                             lambda: f"K = {d['rate_random_walk_deg_per_h_per_sqrt_h']:.3g} °/h/√h"),
+    }
+    colors = {"white_angle": "tab:purple", "arw": "tab:blue", "bias_instability": "tab:green",
+              "rate_random_walk": "tab:red"}
+    total = np.zeros_like(tt)
+    for name in _NAMES:
+        if not result.detected[name] or coeffs[name] <= 0:
+            continue
+        part = coeffs[name] * TERMS[name][0](tt)
+        total += part
+        head, value = labels[name]
+        ax.plot(tt, np.sqrt(part) / f, "--", color=colors[name], lw=1.3, label=f"{head}: {value()}")
+    if total.any():
+        ax.plot(tt, np.sqrt(total) / f, "-", color="tab:orange", lw=2, alpha=0.9,
+                label="sum of the fitted terms")
+    missing = [FIELD_UNITS[n][0].split("_deg")[0].split("_rad")[0] for n in _NAMES
+               if not result.detected[n]]
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("averaging time τ [s]")
+    ax.set_ylabel("Allan deviation σ(τ) of the output rate [°/h]")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.set_title(title or "Allan deviation (IEEE Std 952)", fontsize=11)
+    if missing:
+        ax.text(0.02, 0.02, "not detected: " + ", ".join(missing), transform=ax.transAxes,
+                fontsize=8, color="0.35")
+    ax.legend(fontsize=8, loc="upper right")
+    if own:
+        fig.tight_layout()
+        fig.savefig(path_or_ax, dpi=100)
+        plt.close(fig)
+        return path_or_ax
+    return ax
