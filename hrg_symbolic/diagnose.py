@@ -74,8 +74,8 @@ class Diagnosis:
     candidates: dict
     noise_sigma: float
     timings: dict = field(default_factory=dict)
-    noise: object = None
-    noise_runs: list = field(default_factory=list)
+    noise: object = None          # whitening.AngleNoise: what the likelihood used
+    allan: object = None          # allan.NoiseModelEstimate of the final residual
     goodness_of_fit: dict = field(default_factory=dict)
     base_goodness_of_fit: dict = field(default_factory=dict)
     rejected: list = field(default_factory=list)
@@ -98,9 +98,11 @@ class Diagnosis:
             "ambiguities": self.ambiguities,
             "candidates": self.candidates,
             "noise_sigma": self.noise_sigma,
-            "noise_model": self.noise_model_dict(self.noise),
-            "noise_model_runs": [dict(run=name, **self.noise_model_dict(m))
-                                 for name, m in self.noise_runs],
+            "noise_model": self.allan.to_dict() if self.allan is not None else None,
+            "noise_model_runs": ([dict(run=run.name, **d) for run, d in
+                                  zip(self.final.runs, self.allan.runs_to_dicts())]
+                                 if self.allan is not None else []),
+            "likelihood_noise_model": self.noise_model_dict(self.noise),
             "goodness_of_fit": self.goodness_of_fit,
             "base_goodness_of_fit": self.base_goodness_of_fit,
             "rejected_candidates": self.rejected,
@@ -123,9 +125,13 @@ class Diagnosis:
         if self.noise is not None:
             nm = self.noise_model_dict(self.noise)
             terms = [f"{k} = {v:.3g}" for k, v in nm.items() if v is not None]
-            lines.append("noise model (output rate, IEEE 952 terms): " + ", ".join(terms)
+            lines.append("noise model of the likelihood (output rate, IEEE 952 terms, Whittle "
+                         "estimate): " + ", ".join(terms)
                          + ("; the likelihood is whitened by it" if self.noise.colored else
                             "; white"))
+        if self.allan is not None:
+            terms = [f"{k} = {v:.3g}" for k, v in self.allan.to_dict().items() if v is not None]
+            lines.append("noise model read off the Allan deviation: " + ", ".join(terms))
         g = self.goodness_of_fit
         if g:
             lines.append(f"goodness of fit: chi2 {g['statistic']:.1f} on {g['dof']} dof, "
@@ -350,12 +356,12 @@ def _diagnose_under(runs, white_base, noise, progress, t0):
         proposed, after_terms = _discover(current, noise, final_gof)
         if proposed and after_terms["passes"]:
             verdict = "discovered"
-    noise_runs = _noise_runs(white_base)
+    allan = _allan_estimate(current)
     timings["total"] = time.perf_counter() - t0
     return Diagnosis(verdict=verdict, base=base, final=current, findings=findings,
                      final_findings=final_findings, left_out=left_out, ambiguities=ambiguities,
                      candidates=candidates, noise_sigma=sigma, timings=timings, noise=noise,
-                     noise_runs=noise_runs, goodness_of_fit=final_gof,
+                     allan=allan, goodness_of_fit=final_gof,
                      base_goodness_of_fit=base_gof, rejected=rejected,
                      proposed=proposed, after_terms=after_terms)
 
@@ -405,14 +411,18 @@ def _noise_model(fit):
     return model
 
 
-def _noise_runs(fit):
-    out = []
-    for r, run in zip(_structure_free(fit), fit.runs):
-        try:
-            out.append((run.name, estimate_noise([r], [run])[0]))
-        except ValueError:
-            continue
-    return out
+def _allan_estimate(fit):
+    """The IEEE 952 terms read off the Allan deviation of the final residual
+    (``allan.estimate_noise_model``), campaign and run by run, in psi units."""
+    from .allan import estimate_noise_model
+    res = _structure_free(fit)
+    dts = [float(np.median(np.diff(r.t))) for r in fit.runs]
+    K = abs(fit.scale_coefficient()["K"]) or 1.0
+    try:
+        return estimate_noise_model(res, dts, K, t=[r.t for r in fit.runs])
+    except (ValueError, NotImplementedError) as exc:   # runs too short for an Allan fit
+        print(f"hrg: warning: no Allan-deviation noise model: {exc}", file=sys.stderr)
+        return None
 
 
 def _chi2(fit, noise):

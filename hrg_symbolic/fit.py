@@ -98,7 +98,7 @@ class Layout:
     runs: list
     shared: list = field(default_factory=list)
     readout: list = field(default_factory=list)
-    noise: object = None          # whitening.NoiseModel, or None for white angle noise
+    noise: object = None          # whitening.AngleNoise, or None for white angle noise
 
     def __post_init__(self):
         self.filters = [None] * len(self.runs)
@@ -302,7 +302,7 @@ class FitResult:
     rank_deficient: list = field(default_factory=list)
     rss_radius: float = 0.0
     n_radius: int = 0
-    noise: object = None          # the NoiseModel the likelihood used (None: white)
+    noise: object = None          # the AngleNoise the likelihood used (None: white)
     rss_raw: float = float("nan")  # angle RSS in rad^2 (``rss`` is whitened under a noise model)
 
     @property
@@ -608,7 +608,7 @@ def fit_runs(runs, effects=(), start=None, noise=None):
     """Fit the base model plus the named effects to RunData; returns FitResult.
 
     ``start`` (a previous FitResult) seeds the shared and per-run values.
-    ``noise`` (a ``whitening.NoiseModel`` with colored terms) makes the fit
+    ``noise`` (a ``whitening.AngleNoise`` with colored terms) makes the fit
     generalised least squares under that noise: residuals and Jacobian of the
     angle are whitened run by run, so the standard errors, the BIC and every
     test built on the fit hold under angle random walk and bias instability.

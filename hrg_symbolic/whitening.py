@@ -12,7 +12,7 @@ gyro engineer reads off an Allan deviation plot (IEEE Std 952):
 
 All three are written here in the units of the wave angle theta (rad, s); the
 field's units of the output rate (deg/sqrt(h), deg/h, deg/h/sqrt(h)) follow by
-dividing by the scale coefficient K (theta = -K psi) - see ``NoiseModel.field``.
+dividing by the scale coefficient K (theta = -K psi) - see ``AngleNoise.field``.
 
 The noise is a linear state-space model: the angle integrates the rate noise
 (ARW enters the angle directly), flicker is a sum of Gauss-Markov (OU)
@@ -34,11 +34,11 @@ colored term is kept only when it raises the likelihood by more than its BIC
 penalty.
 
 >>> import numpy as np
->>> m = NoiseModel(white=1e-5, arw=2e-6)
+>>> m = AngleNoise(white=1e-5, arw=2e-6)
 >>> f = m.filter(0.005, 60.0)
 >>> e = f.whiten(np.zeros(10)); float(abs(e).max())
 0.0
->>> white = NoiseModel(white=1e-5)
+>>> white = AngleNoise(white=1e-5)
 >>> bool(np.allclose(white.filter(0.005, 60.0).whiten(np.ones(4)), 1e5))
 True
 """
@@ -50,12 +50,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import linalg, optimize, signal
 
-__all__ = ["NoiseModel", "InnovationFilter", "estimate_noise", "FLICKER_PER_DECADE"]
+__all__ = ["AngleNoise", "InnovationFilter", "estimate_noise", "FLICKER_PER_DECADE"]
 
 FLICKER_PER_DECADE = 1        # OU processes per decade of correlation time
 FLICKER_ADEV_FACTOR = math.sqrt(2 * math.log(2) / math.pi)   # IEEE 952: ADEV floor = 0.664 B
-DEG_PER_RAD = 180.0 / math.pi
-HOUR = 3600.0
 
 
 @dataclass(frozen=True)
@@ -76,7 +74,7 @@ class InnovationFilter:
 
 
 @dataclass(frozen=True)
-class NoiseModel:
+class AngleNoise:
     """Angle noise of the recorded wave angle (theta units).
 
     white : rad, std of the white angle noise per sample (readout noise and
@@ -104,7 +102,7 @@ class NoiseModel:
                 "white_var_rel_err": self.white_var_rel_err}
         vals.update(kw)
         detected = tuple(t for t in self.detected if t == "white" or vals.get(t, 0) > 0)
-        return NoiseModel(detected=detected, **vals)
+        return AngleNoise(detected=detected, **vals)
 
     def filter(self, T: float, duration: float) -> InnovationFilter:
         """Steady-state innovation filter for sample period T over a run of ``duration`` s."""
@@ -149,20 +147,18 @@ class NoiseModel:
 
     # --- the field's units -------------------------------------------------------
     def field(self, K: float) -> dict:
-        """The IEEE 952 terms of the output rate (psi = -theta/K) in the field's units."""
+        """The IEEE 952 terms of the output rate (psi = -theta/K) in the field's
+        units (``gyro_noise.FIELD_UNITS``), null where not detected."""
+        from .gyro_noise import FIELD_UNITS, NoiseModel
         K = abs(K) if K else 1.0
-        d = {
-            "white_angle_rad": self.white / K if "white" in self.detected or not self.detected
-            else None,
-            "quantization_rad": None,
-            "arw_deg_per_sqrt_h": (self.arw / K * DEG_PER_RAD * math.sqrt(HOUR)
-                                   if "arw" in self.detected else None),
-            "bias_instability_deg_per_h": (self.flicker / K * DEG_PER_RAD * HOUR
-                                           if "flicker" in self.detected else None),
-            "rate_random_walk_deg_per_h_per_sqrt_h": (self.rrw / K * DEG_PER_RAD * HOUR
-                                                      * math.sqrt(HOUR)
-                                                      if "rrw" in self.detected else None),
-        }
+        spec = NoiseModel(white_angle=self.white / K, arw=self.arw / K,
+                          bias_instability=self.flicker / K, rate_random_walk=self.rrw / K)
+        d = spec.to_dict()
+        d[FIELD_UNITS["quantization"][0]] = None      # not separated from white here
+        for ours, theirs in (("arw", "arw"), ("flicker", "bias_instability"),
+                             ("rrw", "rate_random_walk")):
+            if ours not in self.detected:
+                d[FIELD_UNITS[theirs][0]] = None
         return d
 
     def allan_deviation(self, tau, T):
@@ -271,7 +267,7 @@ def estimate_noise(residuals, runs, terms=TERMS):
     the four variances (white, N^2, B^2, K^2), which are found by bounded
     quasi-Newton (L-BFGS-B, analytic gradient); then backward elimination: a
     colored term stays only when dropping it lowers 2 log L by more than
-    ln n_bands (BIC).  Returns (NoiseModel, log L of the white-only model).
+    ln n_bands (BIC).  Returns (AngleNoise, log L of the white-only model).
     """
     geometry = _run_geometry(runs)
     spectra = [_spectrum(r, T, dur) for r, (T, dur) in zip(residuals, geometry) if len(r) > 16]
@@ -333,6 +329,6 @@ def estimate_noise(residuals, runs, terms=TERMS):
         var, ll, rel = v, l, e
     white_only = fit([])[1] if active else ll
     sd = np.sqrt(np.maximum(var, 0.0))
-    return NoiseModel(white=float(sd[0]), arw=float(sd[1]), flicker=float(sd[2]),
+    return AngleNoise(white=float(sd[0]), arw=float(sd[1]), flicker=float(sd[2]),
                       rrw=float(sd[3]), detected=("white",) + tuple(active), loglik=ll,
                       white_var_rel_err=rel), white_only

@@ -1,0 +1,127 @@
+"""The likelihood under gyro noise (issue 10): whitening filter, noise estimate,
+honest standard errors and the finder's verdicts under colored noise."""
+import math
+
+import numpy as np
+import pytest
+from scipy import signal
+
+from hrg_symbolic.diagnose import diagnose, explained_share, goodness_of_fit
+from hrg_symbolic.fit import fit_campaign
+from hrg_symbolic.gyro_noise import NoiseModel, campaign_noise
+from hrg_symbolic.simulator import InstrumentParams, RunSpec, simulate_run
+from hrg_symbolic.whitening import AngleNoise, estimate_noise, flicker_time_constants
+
+
+class _Run:
+    def __init__(self, t):
+        self.t = t
+
+
+def _angle_noise(model, T, n, rng):
+    """Angle noise with the state-space structure the filter assumes."""
+    ang = np.cumsum(model.arw * math.sqrt(T) * rng.standard_normal(n))
+    s2 = model.flicker ** 2 * math.log(10.0) / math.pi
+    for tau in flicker_time_constants(T, n * T):
+        phi = math.exp(-T / tau)
+        x = signal.lfilter([1], [1, -phi], rng.standard_normal(n) * math.sqrt(s2 * (1 - phi * phi)))
+        ang += np.cumsum(x * T)
+    return ang + model.white * rng.standard_normal(n)
+
+
+def test_filter_whitens_its_own_noise():
+    rng = np.random.default_rng(4)
+    m = AngleNoise(white=1e-5, arw=2e-6, flicker=3e-7)
+    T, n = 0.005, 40000
+    e = m.filter(T, n * T).whiten(_angle_noise(m, T, n, rng))[2000:]
+    assert abs(e.var() - 1) < 0.03
+    assert abs(np.corrcoef(e[:-1], e[1:])[0, 1]) < 0.02
+    # the same noise taken as white is far from white
+    raw = _angle_noise(m, T, n, rng)
+    d = np.diff(raw)
+    assert abs(np.corrcoef(d[:-1], d[1:])[0, 1]) > 0.3
+
+
+def test_white_noise_filter_is_the_identity():
+    f = AngleNoise(white=2e-5).filter(0.01, 10.0)
+    x = np.random.default_rng(0).standard_normal(100)
+    assert np.allclose(f.whiten(x), x / 2e-5)
+
+
+def test_estimate_recovers_arw_and_detects_nothing_on_white():
+    rng = np.random.default_rng(11)
+    T, n = 0.01, 30000
+    runs = [_Run(np.arange(n) * T) for _ in range(4)]
+    truth = AngleNoise(white=1e-5, arw=3e-6)
+    est, _ = estimate_noise([_angle_noise(truth, T, n, rng) for _ in runs], runs)
+    assert "arw" in est.detected and abs(est.arw / truth.arw - 1) < 0.15
+    assert abs(est.white / truth.white - 1) < 0.05
+    false = 0
+    for seed in range(5):
+        r = np.random.default_rng(seed)
+        est, _ = estimate_noise([1e-5 * r.standard_normal(n) for _ in runs], runs)
+        false += est.colored
+    assert false == 0
+
+
+INSTR = InstrumentParams(K=0.3, A_avg=1.0, gamma=0.01, u1=0.004, u2=-0.006, noise=2e-5,
+                         adc_lsb=1e-5)
+
+
+def _campaign(seed, noise, rates=(-10.0, 6.0, 12.0), duration=60.0, fs=100.0, channels=True):
+    rng = np.random.default_rng(seed)
+    specs = [RunSpec(table_rate=math.radians(w), duration=duration, sample_rate=fs,
+                     theta0=float(rng.uniform(0, math.pi)), seed=int(rng.integers(2 ** 31)))
+             for w in rates]
+    paths = campaign_noise(noise, [(int(round(s.duration * s.sample_rate)), 1 / s.sample_rate)
+                                   for s in specs], seed=seed) if noise is not None else [None] * len(specs)
+    recs = []
+    for s, p in zip(specs, paths):
+        rec, _ = simulate_run(INSTR, s, record_channels=channels, noise=p)
+        recs.append(rec)
+    return recs
+
+
+COLORED = NoiseModel(arw=math.radians(0.03) / 60, bias_instability=math.radians(0.2) / 3600)
+
+
+def test_colored_noise_controls_are_consistent():
+    for seed, channels in ((1, True), (2, False)):
+        d = diagnose(_campaign(seed, COLORED, channels=channels))
+        assert d.verdict == "consistent", (seed, d.summary())
+        assert not d.left_out and not d.proposed
+        assert d.noise.colored
+
+
+def test_standard_errors_honest_under_colored_noise():
+    """Spread over seeds against the mean reported standard error (GLS fit)."""
+    noise = NoiseModel(arw=math.radians(0.05) / 60)
+    vals = {"gamma": [], "u1": [], "K": []}
+    errs = {"gamma": [], "u1": [], "K": []}
+    from hrg_symbolic.diagnose import _noise_model
+    from hrg_symbolic.fit import fit_runs, runs_from_recordings
+    for seed in range(24):
+        runs = runs_from_recordings(_campaign(100 + seed, noise, rates=(-8.0, 8.0), duration=30.0))
+        white = fit_runs(runs)
+        fit = fit_runs(runs, start=white, noise=_noise_model(white))
+        K = fit.scale_coefficient()
+        for name in ("gamma", "u1"):
+            vals[name].append(fit.value(name))
+            errs[name].append(fit.stderr(name))
+        vals["K"].append(K["K"])
+        errs["K"].append(K["K_stderr"])
+    for name in vals:
+        ratio = np.std(vals[name], ddof=1) / np.mean(errs[name])
+        assert 0.65 < ratio < 1.45, (name, ratio)   # 24 seeds: the spread itself is +-15 %
+
+
+def test_goodness_of_fit_fails_on_excess_and_adequacy_rejects_slivers():
+    recs = _campaign(5, None)
+    fit = fit_campaign(recs)
+    from hrg_symbolic.diagnose import _noise_model
+    noise = _noise_model(fit)
+    assert goodness_of_fit(fit, noise)["passes"]
+    # the same residual level judged against a noise model 10 % too quiet fails
+    quiet = noise.with_terms(white=noise.white / 1.1)
+    assert not goodness_of_fit(fit, quiet)["passes"]
+    assert explained_share(fit, fit, noise) is None       # no clear excess: nothing to share
