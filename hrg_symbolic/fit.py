@@ -257,6 +257,7 @@ def run_residuals(run, layout, p, j, with_jacobian=True):
     (of the model, so the least-squares step is J^+ r)."""
     pred, J = evaluate_run(run, layout, p, j, with_jacobian=with_jacobian)
     r = run.theta_obs - pred
+    r_angle = r
     f = layout.filters[j]
     if f is not None:            # generalised least squares under the gyro noise model
         r = f.whiten(r)
@@ -270,6 +271,12 @@ def run_residuals(run, layout, p, j, with_jacobian=True):
     theta, mcols = _theta_true(run, layout, values, local["theta0"], local["rate"])
     S = _sensitivities(run, layout, values, theta, mcols) if with_jacobian else None
     state = ReadoutState(**{k: values.get(k, 0.0) for k in ("gamma", "u1", "u2", "eps", "kappa")})
+    if f is not None:
+        # Under rate noise the wave wanders about the fitted smooth motion: the radius
+        # is taken at the angle the wave has (fitted motion + angle residual), and
+        # it informs the readout only - the motion is the angle rows' to tell.
+        theta = theta + r_angle
+        S = None if S is None else np.zeros_like(S)
     rr, Jr = _radius_block(run, layout, values, theta, S, state, with_jacobian)
     if f is not None:            # angle rows are in units of their noise: so are the radius rows
         rr = rr / run.extra["theta_sigma"]

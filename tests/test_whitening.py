@@ -94,25 +94,33 @@ def test_colored_noise_controls_are_consistent():
 
 
 def test_standard_errors_honest_under_colored_noise():
-    """Spread over seeds against the mean reported standard error (GLS fit)."""
-    noise = NoiseModel(arw=math.radians(0.05) / 60)
-    vals = {"gamma": [], "u1": [], "K": []}
-    errs = {"gamma": [], "u1": [], "K": []}
+    """Spread over seeds against the mean reported standard error: the GLS fit
+    under the estimated noise model is honest, the white fit is not."""
     from hrg_symbolic.diagnose import _noise_model
     from hrg_symbolic.fit import fit_runs, runs_from_recordings
+    noise = NoiseModel(arw=math.radians(0.05) / 60)
+    names = ("gamma", "u1", "u2", "K")
+    vals = {n: [] for n in names}
+    errs = {n: [] for n in names}
+    white_gamma, white_err = [], []
     for seed in range(24):
-        runs = runs_from_recordings(_campaign(100 + seed, noise, rates=(-8.0, 8.0), duration=30.0))
+        runs = runs_from_recordings(_campaign(100 + seed, noise, rates=(-15.0, 25.0),
+                                              duration=60.0, fs=50.0))
         white = fit_runs(runs)
         fit = fit_runs(runs, start=white, noise=_noise_model(white))
+        assert fit.noise is not None and "arw" in fit.noise.detected
         K = fit.scale_coefficient()
-        for name in ("gamma", "u1"):
+        for name in names[:3]:
             vals[name].append(fit.value(name))
             errs[name].append(fit.stderr(name))
         vals["K"].append(K["K"])
         errs["K"].append(K["K_stderr"])
-    for name in vals:
+        white_gamma.append(white.value("gamma"))
+        white_err.append(white.stderr("gamma"))
+    for name in names:
         ratio = np.std(vals[name], ddof=1) / np.mean(errs[name])
-        assert 0.65 < ratio < 1.45, (name, ratio)   # 24 seeds: the spread itself is +-15 %
+        assert 0.7 < ratio < 1.35, (name, ratio)   # 24 seeds: the spread itself is +-15 %
+    assert np.std(white_gamma, ddof=1) / np.mean(white_err) > 2.0   # white errors would lie
 
 
 def test_goodness_of_fit_fails_on_excess_and_adequacy_rejects_slivers():
