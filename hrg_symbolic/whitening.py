@@ -145,6 +145,22 @@ class AngleNoise:
         self._cache[key] = out
         return out
 
+    def wander(self, residual, T):
+        """The wave's wander in an angle residual: the residual averaged over the
+        span where the colored noise overtakes the white (so little of the white
+        readout noise is left in it)."""
+        from scipy.ndimage import uniform_filter1d
+        spans = []
+        if self.arw > 0:
+            spans.append(self.white / (self.arw * math.sqrt(T)))
+        if self.flicker > 0:
+            spans.append((self.white / (self.flicker * T)) ** (2 / 3))
+        if self.rrw > 0:
+            spans.append((self.white / (self.rrw * T ** 1.5)) ** 0.5)
+        r = np.asarray(residual, dtype=float)
+        m = int(np.clip(round(min(spans)), 1, max(len(r) // 4, 1))) if spans else 1
+        return uniform_filter1d(r, m, mode="nearest") if m > 1 else r
+
     # --- the field's units -------------------------------------------------------
     def field(self, K: float) -> dict:
         """The IEEE 952 terms of the output rate (psi = -theta/K) in the field's
