@@ -30,7 +30,7 @@ from .fit import fit_runs, predicted_rss_drop, runs_from_recordings
 from .fit_effects import FIT_EFFECTS, atan_variants
 from .locate import Whitener, locate
 from .stats import noise_sigma, sigma_from_chi2, single_thread_blas
-from .whitening import estimate_noise
+from .whitening import noise_of_fit, structure_free_residuals
 
 __all__ = ["Diagnosis", "diagnose", "diagnose_runs", "DELTA_BIC_MIN", "MISMATCH_SIGMA"]
 
@@ -393,29 +393,15 @@ def _discover(fit, noise, gof):
                    "rms": rms_after}
 
 
-def _structure_free(fit):
-    """Residuals for the noise estimate: each run's curvature (Legendre P2, P3)
-    removed, so a slow drift the model lacks is not taken for rate noise."""
-    out = []
-    for r, run in zip(fit.residuals(), fit.runs):
-        x = 2 * (run.t - run.t[0]) / max(run.t[-1] - run.t[0], 1e-300) - 1
-        X = np.column_stack([np.ones_like(x), x, (3 * x ** 2 - 1) / 2, (5 * x ** 3 - 3 * x) / 2])
-        c, *_ = np.linalg.lstsq(X, r, rcond=None)
-        out.append(r - X @ c)
-    return out
-
-
 def _noise_model(fit):
-    """The campaign's noise model, estimated from the (white) base fit's residual."""
-    model, _ = estimate_noise(_structure_free(fit), fit.runs)
-    return model
+    return noise_of_fit(fit)
 
 
 def _allan_estimate(fit):
     """The IEEE 952 terms read off the Allan deviation of the final residual
     (``allan.estimate_noise_model``), campaign and run by run, in psi units."""
     from .allan import estimate_noise_model
-    res = _structure_free(fit)
+    res = structure_free_residuals(fit)
     dts = [float(np.median(np.diff(r.t))) for r in fit.runs]
     K = abs(fit.scale_coefficient()["K"]) or 1.0
     try:

@@ -23,6 +23,7 @@ def report_markdown(diagnosis, inputs=(), plots=None):
              "Inputs: " + ", ".join(f"`{os.path.basename(p)}`" for p in inputs), "",
              f"Noise (white, from second differences of the residual): {d['noise_sigma']:.3e} rad "
              "in the wave angle.", "",
+             *_noise_section(d, plots),
              "## Base fit: the article's model (exact all-order readout error)", "",
              "| parameter | value |", "|---|---|"]
     for k, v in d["base_fit"]["params"].items():
@@ -56,6 +57,29 @@ def report_markdown(diagnosis, inputs=(), plots=None):
             lines.append("Still significant after the refit:")
             lines += [f"- [{f['domain']}] {f['where']}: {f['significance']:.1f} σ" for f in d["remaining_mismatch"]]
             lines.append("")
+    if d.get("rejected_candidates"):
+        lines += ["## Candidates not named", "",
+                  "An effect is named only when it removes at least a quarter of the excess of the "
+                  "residual over the noise model that it was chosen for:", ""]
+        lines += [f"- {r['effect']}: ΔBIC {r['delta_bic']:.1f}, but {r['why']}"
+                  for r in d["rejected_candidates"]]
+        lines.append("")
+    if d.get("proposed_terms"):
+        lines += ["## Physics outside the registry: terms found from the data", "",
+                  "| kind | where | amplitude | σ | share of the excess | made by | separate by |",
+                  "|---|---|---|---|---|---|---|"]
+        for t in d["proposed_terms"]:
+            where = ", ".join(f"{k} = {t[k]:.6g}" if isinstance(t[k], float) else f"{k} = {t[k]}"
+                              for k in ("k", "modulation", "freq_hz", "t_s", "run")
+                              if t[k] is not None)
+            lines.append(f"| {t['kind']} | {where} | {t['amplitude']:.3e} ± {t['stderr']:.1e} | "
+                         f"{t['significance']:.1f} | {t['explains_fraction']:.0%} | "
+                         f"{'; '.join(t['mechanisms'])} | {t['separate_by']} |")
+        a = d.get("fit_with_proposed_terms")
+        if a:
+            lines += ["", f"With these terms the residual RMS is {a['rms']:.4e} rad and its χ² "
+                      f"{a['statistic']:.1f} on {a['dof']} degrees of freedom (p = {a['p_value']:.3g}); "
+                      "the time plot and the spectrum show the structure these terms describe.", ""]
     if d["ambiguities"]:
         lines += ["## Ambiguities", ""]
         lines += [f"- {', '.join(a['effects'])}: {a['note']}" for a in d["ambiguities"]]
@@ -63,8 +87,30 @@ def report_markdown(diagnosis, inputs=(), plots=None):
     if plots:
         lines += ["## Plots (base fit left, final fit right)", ""]
         for name in plots:
-            lines += [f"![{name}]({name})", ""]
+            if name != "allan.png":
+                lines += [f"![{name}]({name})", ""]
     return "\n".join(lines)
+
+
+def _noise_section(d, plots):
+    out = ["## Noise model", ""]
+    lik = d.get("likelihood_noise_model")
+    if lik:
+        terms = ", ".join(f"{k} = {v:.3g}" for k, v in lik.items() if v is not None)
+        out += [f"The likelihood (fit, domain tests, ΔBIC, standard errors) uses: {terms} "
+                "(IEEE 952 terms of the output rate; Whittle estimate from the residual).", ""]
+    nm = d.get("noise_model")
+    if nm:
+        terms = ", ".join(f"{k} = {v:.3g}" for k, v in nm.items() if v is not None)
+        out += [f"Read off the Allan deviation of the final residual: {terms}.", ""]
+    g = d.get("goodness_of_fit")
+    if g:
+        out += [f"Goodness of fit of the whole model against the noise model: χ² {g['statistic']:.1f} "
+                f"on {g['dof']} degrees of freedom, p = {g['p_value']:.3g} "
+                f"({'passes' if g['passes'] else 'fails'}).", ""]
+    if plots and "allan.png" in plots:
+        out += ["![Allan deviation of the residual](allan.png)", ""]
+    return out
 
 
 def write_report(diagnosis, outdir, inputs=()):
@@ -74,6 +120,10 @@ def write_report(diagnosis, outdir, inputs=()):
         if os.path.dirname(os.path.realpath(p)) == os.path.realpath(outdir):
             raise ValueError(f"{outdir}: holds the input recordings; choose another report directory")
     plots = write_diagnosis_plots(diagnosis, outdir)
+    if diagnosis.allan is not None:
+        from .allan import plot_allan
+        plots["allan"] = plot_allan(diagnosis.allan, os.path.join(outdir, "allan.png"),
+                                    title="Allan deviation of the final residual")
     path = os.path.join(outdir, "report.md")
     with open(path, "w", encoding="utf-8") as f:
         f.write(report_markdown(diagnosis, inputs, [os.path.basename(p) for p in plots]))

@@ -311,6 +311,7 @@ class FitResult:
     n_radius: int = 0
     noise: object = None          # the AngleNoise the likelihood used (None: white)
     rss_raw: float = float("nan")  # angle RSS in rad^2 (``rss`` is whitened under a noise model)
+    noise_model: object = None    # the AngleNoise estimated by ``fit_campaign`` (also when white)
 
     @property
     def rms(self):
@@ -453,6 +454,14 @@ class FitResult:
                          "(u1, u2) is relative to the first run's wave angle")
         if self.rank_deficient:
             lines.append("    not identifiable with these data: " + ", ".join(self.rank_deficient))
+        model = self.noise if self.noise is not None else self.noise_model
+        if model is not None:
+            terms = [f"{k} = {v:.3g}" for k, v in model.field(d["params"]["K"]).items()
+                     if v is not None]
+            lines.append("[[Noise]] (output rate, IEEE 952 terms; "
+                         + ("the fit is generalised least squares under it)" if self.noise is not None
+                            else "white: ordinary least squares)"))
+            lines.append("    " + ", ".join(terms))
         return "\n".join(lines)
 
 
@@ -729,6 +738,22 @@ def _canonical(layout, p):
     return p
 
 
-def fit_campaign(recordings, effects=(), use_channels=True):
-    """Load-and-fit convenience: recordings (from ``recording.load_campaign``)."""
-    return fit_runs(runs_from_recordings(recordings, use_channels=use_channels), effects)
+def fit_campaign(recordings, effects=(), use_channels=True, noise="auto"):
+    """Load-and-fit convenience: recordings (from ``recording.load_campaign``).
+
+    ``noise="auto"``: the noise model is estimated from the white fit's residual
+    (``whitening.noise_of_fit``) and, when it has colored terms (angle random
+    walk, bias instability, rate random walk), the fit is made again under it,
+    so its standard errors hold; ``None``: white noise; or an ``AngleNoise``.
+    """
+    runs = runs_from_recordings(recordings, use_channels=use_channels)
+    white = fit_runs(runs, effects)
+    if noise == "auto":
+        from .whitening import noise_of_fit
+        noise = noise_of_fit(white)
+    if noise is None or not noise.colored:
+        white.noise_model = noise
+        return white
+    result = fit_runs(runs, effects, start=white, noise=noise)
+    result.noise_model = noise
+    return result

@@ -50,7 +50,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import linalg, optimize, signal
 
-__all__ = ["AngleNoise", "InnovationFilter", "estimate_noise", "FLICKER_PER_DECADE"]
+__all__ = ["AngleNoise", "InnovationFilter", "estimate_noise", "noise_of_fit",
+           "structure_free_residuals", "FLICKER_PER_DECADE"]
 
 FLICKER_PER_DECADE = 1        # OU processes per decade of correlation time
 FLICKER_ADEV_FACTOR = math.sqrt(2 * math.log(2) / math.pi)   # IEEE 952: ADEV floor = 0.664 B
@@ -348,3 +349,20 @@ def estimate_noise(residuals, runs, terms=TERMS):
     return AngleNoise(white=float(sd[0]), arw=float(sd[1]), flicker=float(sd[2]),
                       rrw=float(sd[3]), detected=("white",) + tuple(active), loglik=ll,
                       white_var_rel_err=rel), white_only
+
+
+def structure_free_residuals(fit):
+    """A fit's angle residuals with each run's curvature (Legendre P2, P3)
+    removed, so that a slow drift the model lacks is not taken for rate noise."""
+    out = []
+    for r, run in zip(fit.residuals(), fit.runs):
+        x = 2 * (run.t - run.t[0]) / max(run.t[-1] - run.t[0], 1e-300) - 1
+        X = np.column_stack([np.ones_like(x), x, (3 * x ** 2 - 1) / 2, (5 * x ** 3 - 3 * x) / 2])
+        c, *_ = np.linalg.lstsq(X, r, rcond=None)
+        out.append(r - X @ c)
+    return out
+
+
+def noise_of_fit(fit):
+    """The campaign's AngleNoise, estimated from a fit's residual (``estimate_noise``)."""
+    return estimate_noise(structure_free_residuals(fit), fit.runs)[0]
