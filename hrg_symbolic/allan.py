@@ -8,16 +8,22 @@ the output rate, as gyro engineers state them:
 * the overlapping Allan deviation of each run (``allantools.oadev`` on the
   angle as phase data, tau = 2^k T_c up to a quarter of the run), with
   equivalent degrees of freedom from Greenhall's algorithm
-  (``allantools.edf_greenhall``) for the noise type that dominates at that
-  tau, and chi-square confidence intervals (``allantools.confidence_interval``);
-  runs and gap-free segments are pooled per tau (AVAR weighted by edf);
+  (``allantools.edf_greenhall``) for the mixture of noise types the model
+  has at that tau, and chi-square confidence intervals (``allantools.confidence_interval``);
+  runs and pieces of a run (between breaks of the angle) are pooled per tau
+  (AVAR weighted by edf); second differences that touch a dropped sample
+  are left out;
 * a weighted non-negative least-squares fit of the terms' variances to the
   AVAR, 3 w^2/tau^2 + N^2/tau + (2 ln2/pi) B^2 + K^2 tau/3 (slopes -1, -1/2,
   0, +1/2 in ADEV; ``gyro_noise.allan_variance``), weights edf/(2 model^2)
   iterated with the model (never the data's own scatter);
-* a term is *detected* when dropping it raises the weighted chi-square by at
-  least ``DETECT_CHI2`` = 9 (3 sigma for one parameter); otherwise its field
-  is null.
+* the fit is the maximum likelihood of the terms' variances (>= 0) with
+  each AVAR estimate distributed as model x chi2(edf)/edf, by Fisher scoring
+  (iterated weighted NNLS, weights edf/(2 model^2) from the model, never
+  from the data's own scatter);
+* a term is *detected* when dropping it raises the deviance (twice the
+  log-likelihood ratio) by at least ``DETECT_CHI2`` = 9 (3 sigma for one
+  parameter); otherwise its field is null.
 
 White angle noise and quantisation have the same slope (-1) and the same
 Allan variance, 3 w^2/tau^2 against 3 Q^2/tau^2: no Allan statistic can tell
@@ -38,7 +44,7 @@ detected (null), never guessed.
 >>> res = estimate_noise_model(path.angle + path.white, 0.005)
 >>> d = res.to_dict()
 >>> round(d["arw_deg_per_sqrt_h"], 4), round(d["bias_instability_deg_per_h"], 2)
-(0.0099, 0.2)
+(0.0099, 0.18)
 >>> d["rate_random_walk_deg_per_h_per_sqrt_h"] is None, d["quantization_rad"] is None
 (True, True)
 """
@@ -55,7 +61,7 @@ from .gyro_noise import (FIELD_UNITS, FLOOR_FACTOR, AngleNoiseParameters, NoiseM
 __all__ = ["AllanDeviation", "NoiseModelEstimate", "estimate_noise_model", "allan_deviation",
            "quantization_step", "plot_allan", "DETECT_CHI2", "TERMS"]
 
-#: chi-square increase a term must bring to count as detected (3 sigma, one parameter)
+#: deviance (2 x log-likelihood ratio) a term must bring to count as detected (3 sigma)
 DETECT_CHI2 = 9.0
 #: the fitted terms: name -> (AVAR basis in tau, power-law alpha of the rate for the edf)
 TERMS = {
@@ -97,7 +103,7 @@ class AllanDeviation:
 
 @dataclass
 class _Segment:
-    """One gap-free piece of angle (psi units): its raw overlapping AVAR per m."""
+    """One piece of continuous angle (psi units): its overlapping AVAR per m."""
     N: int
     dt: float
     m: np.ndarray
@@ -105,54 +111,106 @@ class _Segment:
     n: np.ndarray
 
 
-def _segments(residual, dt, K, t=None):
-    """Split a run into gap-free pieces (NaN marks a missing sample; or times ``t``)."""
-    x = np.asarray(residual, dtype=float).ravel() / float(K)
-    if t is not None:
-        t = np.asarray(t, dtype=float).ravel()
-        if t.shape != x.shape:
-            raise ValueError(f"t: {t.size} times for {x.size} residuals")
-        k = np.rint((t - t[0]) / dt).astype(np.int64)
-        if np.any(np.diff(k) <= 0):
-            raise ValueError("t: times must increase by at least one sample period")
-        grid = np.full(int(k[-1]) + 1, np.nan)
-        grid[k] = x
-        x = grid
-    if np.any(np.isinf(x)):
-        raise ValueError("residual: infinite values")
-    good = np.isfinite(x)
-    pieces, start = [], None
-    for i, g in enumerate(np.concatenate((good, [False]))):
-        if g and start is None:
-            start = i
-        elif not g and start is not None:
-            pieces.append(x[start:i])
-            start = None
-    return [p for p in pieces if len(p) >= 4 * 2 + 1]
+def _pieces(run, dt, K, t=None):
+    """A run -> its pieces of continuous angle (psi units), NaN at missing samples.
+
+    ``run``: one array, or a list of arrays when the angle has breaks (an
+    unknown offset between pieces, e.g. ``Recording.segments``).  With the
+    sample times ``t`` (an array, or one per piece) the samples are put on
+    the grid of period dt and the missing ones are NaN.
+    """
+    parts = [run] if _is_series(run) else list(run)
+    if t is None:
+        times = [None] * len(parts)
+    else:
+        times = [t] if _is_series(t) else list(t)
+        if len(times) != len(parts):
+            raise ValueError(f"t: {len(times)} time arrays for {len(parts)} pieces")
+    out = []
+    for x, tt in zip(parts, times):
+        x = np.asarray(x, dtype=float).ravel() / float(K)
+        if tt is not None:
+            tt = np.asarray(tt, dtype=float).ravel()
+            if tt.shape != x.shape:
+                raise ValueError(f"t: {tt.size} times for {x.size} residuals")
+            k = np.rint((tt - tt[0]) / dt).astype(np.int64)
+            if np.any(np.diff(k) <= 0):
+                raise ValueError("t: times must increase by at least one sample period")
+            grid = np.full(int(k[-1]) + 1, np.nan)
+            grid[k] = x
+            x = grid
+        if np.any(np.isinf(x)):
+            raise ValueError("residual: infinite values")
+        good = np.flatnonzero(np.isfinite(x))
+        if len(good) >= 9:
+            out.append(x[good[0]:good[-1] + 1])
+    return out
+
+
+def _is_series(x) -> bool:
+    return isinstance(x, np.ndarray) and x.ndim == 1 or (
+        isinstance(x, (list, tuple)) and len(x) > 0 and np.isscalar(x[0]))
 
 
 def _segment_avar(x, dt) -> _Segment:
+    """Overlapping AVAR at tau = 2^k dt of one piece (allantools.oadev).
+
+    With missing samples (NaN) the same estimator is evaluated with the
+    second differences that touch a missing sample left out (as Stable32
+    treats gaps); N is then the number of samples present.
+    """
     import allantools
 
     N = len(x)
     kmax = int(math.floor(math.log2(max(1, (N - 1) // STOP_RATIO))))
     m = 2.0 ** np.arange(kmax + 1)
-    taus, adev, _, n = allantools.oadev(x, rate=1.0 / dt, data_type="phase", taus=m * dt)
-    mm = np.rint(np.asarray(taus) / dt)
-    return _Segment(N=N, dt=dt, m=mm, avar=np.asarray(adev) ** 2, n=np.asarray(n, dtype=float))
+    missing = ~np.isfinite(x)
+    if not missing.any():
+        taus, adev, _, n = allantools.oadev(x, rate=1.0 / dt, data_type="phase", taus=m * dt)
+        mm = np.rint(np.asarray(taus) / dt)
+        return _Segment(N=N, dt=dt, m=mm, avar=np.asarray(adev) ** 2,
+                        n=np.asarray(n, dtype=float))
+    avar, n, keep = [], [], []
+    for mj in m.astype(int):
+        v = x[2 * mj:] - 2.0 * x[mj:-mj] + x[:-2 * mj]
+        v = v[np.isfinite(v)]
+        if len(v) >= 2:
+            avar.append(float(v @ v) / (2.0 * len(v) * (mj * dt) ** 2))
+            n.append(len(v))
+            keep.append(mj)
+    return _Segment(N=int(N - missing.sum()), dt=dt, m=np.array(keep, dtype=float),
+                    avar=np.array(avar), n=np.array(n, dtype=float))
 
 
-def _pool(segments, alpha_of):
-    """Pool the segments per tau: AVAR weighted by edf; edf summed (independent pieces)."""
+def _edf(alpha, m, N):
+    """Greenhall's edf of the overlapping AVAR; edf_simple where Greenhall's case is not coded."""
     import allantools
 
+    try:
+        return float(allantools.edf_greenhall(alpha=alpha, d=2, m=m, N=N, overlapping=True,
+                                              modified=False))
+    except NotImplementedError:     # white phase with fewer than ~2 tau of data left
+        return float(allantools.edf_simple(N, m, alpha))
+
+
+def _pool(segments, model=None):
+    """Pool the segments per tau: AVAR weighted by edf; edf summed (independent pieces).
+
+    The edf of a mixture of independent noise types: with the terms' shares
+    p_k of the model AVAR at that tau and Greenhall's edf_k of each type
+    alone, Var(AVAR estimate) / (2 model^2) = sum_k p_k^2/edf_k + sum_{a<b}
+    2 p_a p_b c_ab, where the cross factor c_ab lies between 1/max(edf_a, edf_b)
+    (a type whose second differences decorrelate within a few samples, as
+    white angle noise) and 1/sqrt(edf_a edf_b) (two types of one correlation
+    shape); the first is used, so edf = 1 / (sum_k p_k^2/edf_k + ...).
+    Without a model: white rate noise (alpha = 0).
+    """
+    coeffs = None if model is None else _coefficients(model)
     groups = {}
     for s in segments:
         for m, avar, n in zip(s.m, s.avar, s.n):
             tau = m * s.dt
-            a = alpha_of(tau)
-            edf = float(allantools.edf_greenhall(alpha=a, d=2, m=int(m), N=s.N,
-                                                 overlapping=True, modified=False))
+            edf = _mixture_edf(coeffs, tau, int(m), s.N)
             key = round(math.log(tau), 9)
             g = groups.setdefault(key, [tau, 0.0, 0.0, 0.0])
             g[1] += edf * avar
@@ -164,6 +222,21 @@ def _pool(segments, alpha_of):
     avar = np.array([r[1] for r in rows]) / edf
     n = np.array([r[3] for r in rows])
     return tau, avar, edf, n
+
+
+def _mixture_edf(coeffs, tau, m, N):
+    if coeffs is None:
+        return _edf(0, m, N)
+    parts = {k: coeffs[k] * float(TERMS[k][0](tau)) for k in _NAMES}
+    total = sum(parts.values())
+    if total <= 0:
+        return _edf(0, m, N)
+    share = [(p / total, _edf(TERMS[k][1], m, N)) for k, p in parts.items() if p > 0]
+    var = sum(p * p / e for p, e in share)
+    for i, (pa, ea) in enumerate(share):
+        for pb, eb in share[i + 1:]:
+            var += 2.0 * pa * pb / max(ea, eb)
+    return 1.0 / var
 
 
 def _allan(tau, avar, edf, n, ci) -> AllanDeviation:
@@ -178,8 +251,7 @@ def _allan(tau, avar, edf, n, ci) -> AllanDeviation:
 
 def _runs_list(residuals, dt, t):
     """Normalise (one run | list of runs) and dt (scalar | per run) and t."""
-    if isinstance(residuals, np.ndarray) and residuals.ndim == 1 or (
-            len(residuals) and np.isscalar(residuals[0])):
+    if _is_series(residuals):
         residuals, t = [residuals], (None if t is None else [t])
     residuals = list(residuals)
     if not residuals:
@@ -200,10 +272,11 @@ def allan_deviation(residuals, dt, K: float = 1.0, *, t=None, ci: float = _ONE_S
                     model: NoiseModel | None = None) -> AllanDeviation:
     """Overlapping ADEV of the output rate from angle residuals, pooled over runs.
 
-    ``residuals``: one array or a list (one per run), in theta units with the
-    scale coefficient ``K`` (psi = theta/K) or in psi units with K = 1; NaN marks
-    a dropped sample, or give the sample times ``t``.  The edf (and so the
-    confidence interval) assumes the noise type that ``model`` makes dominant
+    ``residuals``: one array or a list (one per run; a run with breaks of the
+    angle is itself a list of pieces), in theta units with the scale
+    coefficient ``K`` (psi = theta/K) or in psi units with K = 1; NaN marks a
+    dropped sample, or give the sample times ``t``.  The edf (and so the
+    confidence interval) is that of the mixture of noise types ``model`` has
     at each tau (default: white rate noise, alpha = 0).
 
     >>> x = np.cumsum(np.random.default_rng(0).standard_normal(40001)) * 1e-6   # ARW 1e-6 rad/sqrt(s)
@@ -212,22 +285,10 @@ def allan_deviation(residuals, dt, K: float = 1.0, *, t=None, ci: float = _ONE_S
     True
     """
     runs, dts, ts = _runs_list(residuals, dt, t)
-    segs = [_segment_avar(p, d) for r, d, tt in zip(runs, dts, ts) for p in _segments(r, d, K, tt)]
+    segs = [_segment_avar(p, d) for r, d, tt in zip(runs, dts, ts) for p in _pieces(r, d, K, tt)]
     if not segs:
-        raise ValueError("residuals: no gap-free piece of at least 9 samples")
-    alpha = _alpha_rule(model)
-    return _allan(*_pool(segs, alpha), ci)
-
-
-def _alpha_rule(model):
-    if model is None:
-        return lambda tau: 0
-    c = _coefficients(model)
-
-    def alpha(tau):
-        parts = [c[k] * TERMS[k][0](tau) for k in _NAMES]
-        return TERMS[_NAMES[int(np.argmax(parts))]][1]
-    return alpha
+        raise ValueError("residuals: no piece of at least 9 samples")
+    return _allan(*_pool(segs, model), ci)
 
 
 def _coefficients(model: NoiseModel) -> dict:
@@ -246,8 +307,8 @@ class NoiseModelEstimate:
     non-negative least-squares values of every term; ``detected``: term ->
     bool; ``stderr``: term -> standard error [SI] from the weighted fit (the
     Allan points at octave taus are treated as independent, so it is
-    optimistic by up to ~1.5x); ``delta_chi2``: what dropping each term costs;
-    ``allan``: the pooled Allan deviation; ``chi2``/``dof`` of the fit;
+    optimistic by up to ~1.5x); ``delta_deviance``: the deviance (2 x log-likelihood ratio) dropping each term costs;
+    ``allan``: the pooled Allan deviation; ``chi2``/``dof``: Pearson chi-square of the fit;
     ``runs``: one estimate per run (for a campaign); ``K``: the scale
     coefficient the residuals were divided by.
     """
@@ -255,7 +316,7 @@ class NoiseModelEstimate:
     fitted: NoiseModel
     detected: dict
     stderr: dict
-    delta_chi2: dict
+    delta_deviance: dict
     allan: AllanDeviation
     chi2: float
     dof: int
@@ -306,7 +367,7 @@ class NoiseModelEstimate:
         for name in _NAMES:
             key = FIELD_UNITS[name][0]
             if d[key] is None:
-                lines.append(f"  {key:42s} not detected (delta chi2 {self.delta_chi2[name]:.1f})")
+                lines.append(f"  {key:42s} not detected (deviance drop {self.delta_deviance[name]:.1f})")
             else:
                 lines.append(f"  {key:42s} {d[key]:.4g} +/- {se[key]:.2g}")
         if self.quantization_known:
@@ -323,35 +384,67 @@ def _wnnls(A, y, w):
     scale = np.sqrt(np.sum(M * M, axis=0))
     scale[scale == 0] = 1.0
     c, _ = nnls(M / scale, y * sw, maxiter=50 * A.shape[1])
-    c = c / scale
-    r = y - A @ c
-    return c, float(np.sum(w * r * r))
+    return c / scale
 
 
-def _fit(segments, quant_var, max_iter=8):
-    model = None
+def _irls(A, avar, edf, c=None, max_iter=60):
+    """Maximum likelihood of c >= 0 with avar_i ~ model_i chi2(edf_i)/edf_i (Fisher scoring).
+
+    Each step is a weighted NNLS with weights edf/(2 model^2) from the current
+    model (never from the data's own scatter), halved until the deviance
+    does not increase, so the iteration descends to the nearest maximum of
+    the likelihood from the start (default: the NNLS weighted by the data).
+    """
+    floor = 1e-12 * avar
+    if c is None:
+        c = _wnnls(A, avar, edf / (2.0 * avar ** 2))
+    model = np.maximum(A @ c, floor)
+    dev = _deviance(avar, model, edf)
     for _ in range(max_iter):
-        tau, avar, edf, n = _pool(segments, _alpha_rule(model))
-        A = np.column_stack([TERMS[k][0](tau) for k in _NAMES])
-        # weights from the model (the data's own scatter would bias the fit low)
-        mvar = avar if model is None else np.maximum(A @ np.array(
-            [_coefficients(model)[k] for k in _NAMES]), 1e-6 * avar)
-        w = edf / (2.0 * mvar ** 2)
-        c, chi2 = _wnnls(A, avar, w)
-        new = NoiseModel(white_angle=math.sqrt(c[0]), arw=math.sqrt(c[1]),
-                         bias_instability=math.sqrt(c[2]), rate_random_walk=math.sqrt(c[3]))
-        done = model is not None and all(
-            abs(a - b) <= 1e-6 * max(a, b, 1e-300) for a, b in
-            zip(_coefficients(new).values(), _coefficients(model).values()))
-        model = new
+        prop = _wnnls(A, avar, edf / (2.0 * model ** 2))
+        step = 1.0
+        while True:
+            trial = c + step * (prop - c)
+            m_trial = np.maximum(A @ trial, floor)
+            d_trial = _deviance(avar, m_trial, edf)
+            if d_trial <= dev + 1e-12 * abs(dev) or step < 1e-4:
+                break
+            step *= 0.5
+        if d_trial > dev + 1e-12 * abs(dev):
+            break
+        done = dev - d_trial <= 1e-10 * max(abs(dev), 1.0) and \
+            np.max(np.abs(m_trial / model - 1.0)) < 1e-8
+        c, model, dev = trial, m_trial, d_trial
         if done:
             break
-    tau, avar, edf, n = _pool(segments, _alpha_rule(model))
-    A = np.column_stack([TERMS[k][0](tau) for k in _NAMES])
-    mvar = np.maximum(A @ c, 1e-6 * avar)
+    return c, model
+
+
+def _deviance(avar, model, edf):
+    """Gamma deviance 2 (log L_saturated - log L): sum edf ((s - m)/m - log(s/m))."""
+    r = avar / model
+    return float(np.sum(edf * (r - 1.0 - np.log(r))))
+
+
+def _model_of(c) -> NoiseModel:
+    return NoiseModel(**{k: math.sqrt(max(float(v), 0.0)) for k, v in zip(_NAMES, c)})
+
+
+def _fit(segments, quant_var, outer=6):
+    """Fit the four terms; detect each by the likelihood ratio of dropping it."""
+    model, c = None, None
+    for _ in range(outer):
+        tau, avar, edf, n = _pool(segments, model)
+        A = np.column_stack([TERMS[k][0](tau) for k in _NAMES])
+        c_new, mvar = _irls(A, avar, edf, c)
+        new = _model_of(c_new)
+        same = c is not None and np.allclose(c_new, c, rtol=1e-7, atol=0)
+        c, model = c_new, new
+        if same:
+            break
+    dev = _deviance(avar, mvar, edf)
     w = edf / (2.0 * mvar ** 2)
-    c, chi2 = _wnnls(A, avar, w)
-    delta, detected, stderr = {}, {}, {}
+    chi2 = float(np.sum(w * (avar - mvar) ** 2))
     active = [j for j in range(len(_NAMES)) if c[j] > 0]
     cov = None
     if active:
@@ -360,21 +453,18 @@ def _fit(segments, quant_var, max_iter=8):
             cov = np.linalg.inv(Aa.T @ Aa)
         except np.linalg.LinAlgError:
             cov = None
+    delta, detected, stderr = {}, {}, {}
     for j, name in enumerate(_NAMES):
         if c[j] <= 0:
             delta[name], detected[name], stderr[name] = 0.0, False, None
             continue
         keep = [k for k in range(len(_NAMES)) if k != j]
-        _, chi2_without = _wnnls(A[:, keep], avar, w)
-        delta[name] = chi2_without - chi2
+        _, m_without = _irls(A[:, keep], avar, edf, c[keep])
+        delta[name] = _deviance(avar, m_without, edf) - dev
         detected[name] = delta[name] >= DETECT_CHI2
-        if cov is not None:
-            var_c = cov[active.index(j), active.index(j)]
-            stderr[name] = math.sqrt(max(var_c, 0.0)) / (2.0 * math.sqrt(c[j]))   # of sqrt(c)
-        else:
-            stderr[name] = None
-    fitted = NoiseModel(white_angle=math.sqrt(c[0]), arw=math.sqrt(c[1]),
-                        bias_instability=math.sqrt(c[2]), rate_random_walk=math.sqrt(c[3]))
+        stderr[name] = None if cov is None else \
+            math.sqrt(max(cov[active.index(j), active.index(j)], 0.0)) / (2.0 * math.sqrt(c[j]))
+    fitted = model
     w_total = c[0] if detected["white_angle"] else 0.0
     if quant_var is not None:
         white = math.sqrt(max(w_total - quant_var, 0.0)) if detected["white_angle"] else 0.0
@@ -382,11 +472,8 @@ def _fit(segments, quant_var, max_iter=8):
     else:
         white, q = math.sqrt(w_total), 0.0
     model = NoiseModel(white_angle=white, quantization=q,
-                       arw=fitted.arw if detected["arw"] else 0.0,
-                       bias_instability=fitted.bias_instability if detected["bias_instability"]
-                       else 0.0,
-                       rate_random_walk=fitted.rate_random_walk if detected["rate_random_walk"]
-                       else 0.0)
+                       **{k: getattr(fitted, k) if detected[k] else 0.0
+                          for k in ("arw", "bias_instability", "rate_random_walk")})
     return model, fitted, detected, stderr, delta, (tau, avar, edf, n), chi2, \
         max(len(tau) - len(active), 0)
 
@@ -397,8 +484,9 @@ def estimate_noise_model(residuals, dt, K: float = 1.0, *, t=None, quantization_
 
     ``residuals``: an array (one run) or a list of arrays (the runs of a
     campaign), the angle left after the model fit, on the run's sample grid;
-    NaN marks a dropped sample (or pass the sample times ``t``, one array per
-    run).  ``dt`` [s]: the sample period (a scalar or one per run).  ``K``:
+    a run whose angle has breaks (unknown offsets, ``Recording.segments``) is a
+    list of its pieces; NaN marks a dropped sample (or pass the sample times
+    ``t``, one array per run or piece).  ``dt`` [s]: the sample period (a scalar or one per run).  ``K``:
     the residuals are in theta units and the figures are stated in psi
     (output-rate) units, psi = theta / K; pass K = 1 for psi residuals.
     ``quantization_step`` [rad, psi units]: the output angle's step S when
@@ -416,10 +504,10 @@ def estimate_noise_model(residuals, dt, K: float = 1.0, *, t=None, quantization_
         quant_var = quantization_step ** 2 / 12.0
     per = []
     for r, d, tt in zip(runs, dts, ts):
-        per.append([_segment_avar(p, d) for p in _segments(r, d, K, tt)])
+        per.append([_segment_avar(p, d) for p in _pieces(r, d, K, tt)])
     segs = [s for p in per for s in p]
     if not segs:
-        raise ValueError("residuals: no gap-free piece of at least 9 samples")
+        raise ValueError("residuals: no piece of at least 9 samples")
     out = _estimate(segs, quant_var, K, ci)
     if per_run and len(runs) > 1:
         out.runs = [_estimate(p, quant_var, K, ci) if p else None for p in per]
@@ -429,16 +517,17 @@ def estimate_noise_model(residuals, dt, K: float = 1.0, *, t=None, quantization_
 def _estimate(segs, quant_var, K, ci):
     model, fitted, detected, stderr, delta, pooled, chi2, dof = _fit(segs, quant_var)
     return NoiseModelEstimate(model=model, fitted=fitted, detected=detected, stderr=stderr,
-                              delta_chi2=delta, allan=_allan(*pooled, ci), chi2=chi2, dof=dof,
+                              delta_deviance=delta, allan=_allan(*pooled, ci), chi2=chi2, dof=dof,
                               K=float(K), quantization_known=quant_var is not None)
 
 
 def quantization_step(values, rel_tol: float = 1e-6):
     """The step S of a quantised series (e.g. a recording's dpsi), or None.
 
-    S is the smallest non-zero spacing of the distinct values, accepted when
-    every value is an integer multiple of it within ``rel_tol`` x S and there
-    are at least 3 distinct values.
+    S is the smallest spacing of the distinct values (above 1e-9 of the
+    largest, which is rounding), refined by least squares over all of them,
+    accepted when every value is an integer multiple of it within
+    ``rel_tol`` x S and there are at least 3 distinct values.
 
     >>> quantization_step(np.array([3, -2, 5, 0, 1]) * 2.5e-6)
     2.5e-06
@@ -450,11 +539,13 @@ def quantization_step(values, rel_tol: float = 1e-6):
     if len(v) < 3:
         return None
     d = np.diff(v)
-    step = float(np.min(d[d > 0])) if np.any(d > 0) else 0.0
-    if step <= 0:
+    d = d[d > 1e-9 * float(np.max(np.abs(v)))]       # spacings below that are rounding
+    if not len(d):
         return None
-    k = v / step
-    if np.all(np.abs(k - np.rint(k)) <= rel_tol):
+    step0 = float(np.min(d))
+    k = np.rint(v / step0)
+    step = float(k @ v / (k @ k))                   # least squares over all values
+    if np.all(np.abs(v - k * step) <= rel_tol * step):
         return float(f"{step:.12g}")
     return None
 
