@@ -305,9 +305,10 @@ class NoiseModelEstimate:
 
     ``model``: the detected terms (undetected ones 0); ``fitted``: the
     non-negative least-squares values of every term; ``detected``: term ->
-    bool; ``stderr``: term -> standard error [SI] from the weighted fit (the
-    Allan points at octave taus are treated as independent, so it is
-    optimistic by up to ~1.5x); ``delta_deviance``: the deviance (2 x log-likelihood ratio) dropping each term costs;
+    bool; ``stderr``: term -> standard error [SI] of the fitted value from
+    the Fisher information (the Allan points at octave taus are treated as
+    independent; tests/bench_noise_model.py: the spread over seeds is
+    0.8-1.5x the mean standard error); ``delta_deviance``: the deviance (2 x log-likelihood ratio) dropping each term costs;
     ``allan``: the pooled Allan deviation; ``chi2``/``dof``: Pearson chi-square of the fit;
     ``runs``: one estimate per run (for a campaign); ``K``: the scale
     coefficient the residuals were divided by.
@@ -338,7 +339,7 @@ class NoiseModelEstimate:
 
     def runs_to_dicts(self) -> list:
         """Per-run ``to_dict`` (the JSON's ``noise_model_runs``)."""
-        return [r.to_dict() for r in self.runs]
+        return [None if r is None else r.to_dict() for r in self.runs]
 
     def stderr_dict(self) -> dict:
         """Standard errors in field units (white angle in rad), for the detected terms."""
@@ -430,7 +431,7 @@ def _model_of(c) -> NoiseModel:
     return NoiseModel(**{k: math.sqrt(max(float(v), 0.0)) for k, v in zip(_NAMES, c)})
 
 
-def _fit(segments, quant_var, outer=6):
+def _fit(segments, quant_var, detect=DETECT_CHI2, outer=6):
     """Fit the four terms; detect each by the likelihood ratio of dropping it."""
     model, c = None, None
     for _ in range(outer):
@@ -461,7 +462,7 @@ def _fit(segments, quant_var, outer=6):
         keep = [k for k in range(len(_NAMES)) if k != j]
         _, m_without = _irls(A[:, keep], avar, edf, c[keep])
         delta[name] = _deviance(avar, m_without, edf) - dev
-        detected[name] = delta[name] >= DETECT_CHI2
+        detected[name] = delta[name] >= detect
         stderr[name] = None if cov is None else \
             math.sqrt(max(cov[active.index(j), active.index(j)], 0.0)) / (2.0 * math.sqrt(c[j]))
     fitted = model
@@ -479,7 +480,8 @@ def _fit(segments, quant_var, outer=6):
 
 
 def estimate_noise_model(residuals, dt, K: float = 1.0, *, t=None, quantization_step=None,
-                         ci: float = _ONE_SIGMA, per_run: bool = True) -> NoiseModelEstimate:
+                         ci: float = _ONE_SIGMA, per_run: bool = True,
+                         detect: float = DETECT_CHI2) -> NoiseModelEstimate:
     """Estimate the IEEE 952 terms from angle residuals of one run or a campaign.
 
     ``residuals``: an array (one run) or a list of arrays (the runs of a
@@ -491,8 +493,9 @@ def estimate_noise_model(residuals, dt, K: float = 1.0, *, t=None, quantization_
     (output-rate) units, psi = theta / K; pass K = 1 for psi residuals.
     ``quantization_step`` [rad, psi units]: the output angle's step S when
     known (``quantization_step(rec.dpsi)``), to split quantisation Q = S/sqrt(12)
-    from white angle noise.  Returns a ``NoiseModelEstimate`` (per-run
-    estimates in ``.runs`` when there are several runs and ``per_run``).
+    from white angle noise.  ``detect``: the deviance drop a term needs to be
+    reported (default ``DETECT_CHI2`` = 9).  Returns a ``NoiseModelEstimate``
+    (per-run estimates in ``.runs`` when there are several runs and ``per_run``).
     """
     if not (math.isfinite(K) and K > 0):
         raise ValueError(f"K: must be > 0, got {K!r}")
@@ -508,14 +511,16 @@ def estimate_noise_model(residuals, dt, K: float = 1.0, *, t=None, quantization_
     segs = [s for p in per for s in p]
     if not segs:
         raise ValueError("residuals: no piece of at least 9 samples")
-    out = _estimate(segs, quant_var, K, ci)
+    if not (math.isfinite(detect) and detect >= 0):
+        raise ValueError(f"detect: must be >= 0, got {detect!r}")
+    out = _estimate(segs, quant_var, K, ci, detect)
     if per_run and len(runs) > 1:
-        out.runs = [_estimate(p, quant_var, K, ci) if p else None for p in per]
+        out.runs = [_estimate(p, quant_var, K, ci, detect) if p else None for p in per]
     return out
 
 
-def _estimate(segs, quant_var, K, ci):
-    model, fitted, detected, stderr, delta, pooled, chi2, dof = _fit(segs, quant_var)
+def _estimate(segs, quant_var, K, ci, detect=DETECT_CHI2):
+    model, fitted, detected, stderr, delta, pooled, chi2, dof = _fit(segs, quant_var, detect)
     return NoiseModelEstimate(model=model, fitted=fitted, detected=detected, stderr=stderr,
                               delta_deviance=delta, allan=_allan(*pooled, ci), chi2=chi2, dof=dof,
                               K=float(K), quantization_known=quant_var is not None)

@@ -21,6 +21,7 @@ COMMANDS = {
     "simulate": "simulate instrument recordings",
     "fit": "fit the article's model to recordings",
     "diagnose": "find, name and fit physics the article leaves out",
+    "noise": "the gyro noise model (IEEE 952) of a campaign, by Allan variance",
     "bench": "blind benchmark of the mismatch finder",
 }
 
