@@ -11,6 +11,7 @@ gyroscope with differentiation"):
 * ``differentiation``- section 5: what the instrument's digital differentiation does;
 * ``recording``, ``simulator``, ``effects`` - recordings, the instrument simulator,
   the physics the article leaves out;
+* ``gyro_noise``, ``allan`` - gyro noise (IEEE 952): simulated, and estimated by Allan variance;
 * ``fit``, ``diagnose`` - the article's model fitted to recordings, and the mismatch finder;
 * ``stats`` - noise level, significance, information criteria, BLAS thread limit;
 * ``derivations``, ``paper_check`` - the article's route done exactly, and the audit
@@ -48,6 +49,8 @@ _LAZY = {
     "load_campaign": "recording", "write_recording": "recording",
     "InstrumentParams": "simulator", "RunSpec": "simulator", "simulate_run": "simulator",
     "simulate_campaign": "simulator",
+    "NoiseModel": "gyro_noise", "parse_noise_spec": "gyro_noise",
+    "estimate_noise_model": "allan", "plot_allan": "allan",
     "EFFECTS": "effects", "make_effect": ("effects", "make"),
     "FitResult": "fit", "fit_campaign": "fit", "fit_runs": "fit",
     # not "diagnose": that name is the submodule hrg_symbolic.diagnose

@@ -350,14 +350,37 @@ class NoiseModelEstimate:
                 float(se / noise_unit_factor(unit, p))
         return out
 
+    @property
+    def slow_terms_ambiguous(self) -> bool:
+        """True when bias instability and RRW together are detected but neither alone.
+
+        The Allan deviation then flattens beyond ARW at long tau, and the record is
+        too short to tell a flicker floor from a rate-random-walk bowl: both
+        fields stay null, and ``likelihood_model`` keeps their fitted split.
+        """
+        return bool(self.detected["slow_terms"] and not self.detected["bias_instability"]
+                    and not self.detected["rate_random_walk"])
+
+    @property
+    def likelihood_model(self) -> NoiseModel:
+        """The noise a likelihood should carry: the detected terms, plus the fitted
+        bias instability and RRW when they are only detected together."""
+        if not self.slow_terms_ambiguous:
+            return self.model
+        m = self.model
+        return NoiseModel(white_angle=m.white_angle, quantization=m.quantization, arw=m.arw,
+                          bias_instability=self.fitted.bias_instability,
+                          rate_random_walk=self.fitted.rate_random_walk)
+
     def angle_noise(self, dt: float, span: float | None = None, K: float | None = None
                     ) -> AngleNoiseParameters:
-        """Covariance parameters of the detected noise for an angle sampled every dt.
+        """Covariance parameters of ``likelihood_model`` for an angle sampled every dt.
 
         In theta units (the estimate's K) unless ``K`` is given (1: psi units);
         see ``gyro_noise.AngleNoiseParameters``.
         """
-        return angle_noise_parameters(self.model, dt, self.K if K is None else K, span)
+        return angle_noise_parameters(self.likelihood_model, dt, self.K if K is None else K,
+                                      span)
 
     def report(self) -> str:
         """A few lines in field units: each term, its standard error, detected or not."""
@@ -373,6 +396,10 @@ class NoiseModelEstimate:
                 lines.append(f"  {key:42s} {d[key]:.4g} +/- {se[key]:.2g}")
         if self.quantization_known:
             lines.append(f"  {'quantization_rad':42s} {d['quantization_rad']:.4g} (from the step)")
+        if self.slow_terms_ambiguous:
+            lines.append(f"  the deviation flattens beyond ARW at long tau (deviance drop "
+                         f"{self.delta_deviance['slow_terms']:.1f}), but the record cannot tell "
+                         f"bias instability from rate random walk")
         return "\n".join(lines)
 
 
@@ -468,13 +495,29 @@ def _fit(segments, quant_var, detect=DETECT_CHI2, outer=6):
     fitted = model
     w_total = c[0] if detected["white_angle"] else 0.0
     if quant_var is not None:
-        white = math.sqrt(max(w_total - quant_var, 0.0)) if detected["white_angle"] else 0.0
+        # white noise beyond the known quantisation: reported when it exceeds 3 standard
+        # errors of the white-angle variance (se of c0 = 2 sqrt(c0) se of sqrt(c0))
+        excess = w_total - quant_var
+        se_c0 = 2.0 * math.sqrt(c[0]) * stderr["white_angle"] if stderr["white_angle"] else 0.0
+        if not (detected["white_angle"] and excess > 3.0 * se_c0):
+            detected["white_angle"] = False
+        white = math.sqrt(excess) if detected["white_angle"] else 0.0
         q = math.sqrt(quant_var)
     else:
         white, q = math.sqrt(w_total), 0.0
     model = NoiseModel(white_angle=white, quantization=q,
                        **{k: getattr(fitted, k) if detected[k] else 0.0
                           for k in ("arw", "bias_instability", "rate_random_walk")})
+    # the slow terms together: the record may show a flattening beyond ARW without telling
+    # bias instability from rate random walk
+    slow = [j for j, k in enumerate(_NAMES) if k in ("bias_instability", "rate_random_walk")]
+    if any(c[j] > 0 for j in slow):
+        keep = [k for k in range(len(_NAMES)) if k not in slow]
+        _, m_fast = _irls(A[:, keep], avar, edf, c[keep])
+        delta["slow_terms"] = _deviance(avar, m_fast, edf) - dev
+    else:
+        delta["slow_terms"] = 0.0
+    detected["slow_terms"] = delta["slow_terms"] >= detect
     return model, fitted, detected, stderr, delta, (tau, avar, edf, n), chi2, \
         max(len(tau) - len(active), 0)
 
@@ -584,7 +627,8 @@ def plot_allan(result: NoiseModelEstimate, path_or_ax, title: str | None = None)
     coeffs = _coefficients(result.model)
     labels = {
         "white_angle": ("white angle / quantisation (slope -1)",
-                        lambda: f"w = {math.sqrt(coeffs['white_angle']):.3g} rad"
+                        lambda: f"{'sqrt(w² + Q²)' if result.quantization_known else 'w'} = "
+                                f"{math.sqrt(coeffs['white_angle']):.3g} rad"
                                 f" = {math.sqrt(coeffs['white_angle']) * 648000 / math.pi:.3g}″"),
         "arw": ("ARW (slope -1/2)", lambda: f"N = {d['arw_deg_per_sqrt_h']:.3g} °/√h"),
         "bias_instability": ("bias instability (floor 0.664 B)",
@@ -596,17 +640,28 @@ def plot_allan(result: NoiseModelEstimate, path_or_ax, title: str | None = None)
               "rate_random_walk": "tab:red"}
     total = np.zeros_like(tt)
     for name in _NAMES:
-        if not result.detected[name] or coeffs[name] <= 0:
+        # the slope -1 line is white angle noise and/or the known quantisation
+        shown = coeffs[name] > 0 and (result.detected[name] or name == "white_angle")
+        if not shown:
             continue
         part = coeffs[name] * TERMS[name][0](tt)
         total += part
         head, value = labels[name]
         ax.plot(tt, np.sqrt(part) / f, "--", color=colors[name], lw=1.3, label=f"{head}: {value()}")
+    if result.slow_terms_ambiguous:
+        fm = result.fitted
+        part = (fm.bias_instability ** 2 * TERMS["bias_instability"][0](tt)
+                + fm.rate_random_walk ** 2 * TERMS["rate_random_walk"][0](tt))
+        total += part
+        ax.plot(tt, np.sqrt(part) / f, ":", color="tab:green", lw=1.6,
+                label="bias instability or RRW: present, not separable (fitted split)")
     if total.any():
         ax.plot(tt, np.sqrt(total) / f, "-", color="tab:orange", lw=2, alpha=0.9,
                 label="sum of the fitted terms")
     missing = [FIELD_UNITS[n][0].split("_deg")[0].split("_rad")[0] for n in _NAMES
-               if not result.detected[n]]
+               if not result.detected[n] and not (n == "white_angle" and coeffs[n] > 0)
+               and not (result.slow_terms_ambiguous and n in ("bias_instability",
+                                                               "rate_random_walk"))]
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("averaging time τ [s]")

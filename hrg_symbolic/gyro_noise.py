@@ -12,8 +12,8 @@ output rate is, at averaging time tau (C.2)-(C.11)::
 ``NoiseModel`` holds them in SI (rad, rad/sqrt(s), rad/s, rad/s/sqrt(s)), in
 **case-rate (psi) units**: the figures are those of the output rate
 Omega_meas, as gyro data sheets state them.  ``to_dict``/``from_dict`` use the
-field's units (arcsec-free: rad, deg/sqrt(h), deg/h, deg/h/sqrt(h)), with the
-keys of the estimated noise model (``hrg_symbolic.allan``)::
+field's units (rad, deg/sqrt(h), deg/h, deg/h/sqrt(h)), with the keys of the
+estimated noise model (``hrg_symbolic.allan``)::
 
     white_angle_rad, quantization_rad, arw_deg_per_sqrt_h,
     bias_instability_deg_per_h, rate_random_walk_deg_per_h_per_sqrt_h
@@ -485,7 +485,9 @@ def campaign_noise(model: NoiseModel, runs, gap: float = 30.0, order=None, seed=
     ``runs``: sequence of (n_samples, sample_period) per run (each run's grid is
     t_0..t_N, N = n_samples); they are recorded one after another in ``order``
     (indices into ``runs``; default as given), ``gap`` [s] apart on one campaign
-    clock.  The slow states (flicker, RRW rate) continue from run to run.
+    clock.  The slow states (flicker, RRW rate) continue from run to run: the
+    flicker processes start from their stationary distribution (so a campaign
+    has its own turn-on bias), the RRW rate from 0 at the campaign's start.
     Returns a list of ``RunNoise`` in the order of ``runs``.  Deterministic in
     ``seed`` (an int, a SeedSequence or a Generator).
 

@@ -7,8 +7,9 @@ For each case (IEEE 952 terms in case-rate units), ``--seeds`` campaigns of 1-ho
 and the noise model is estimated from the angle (``allan.estimate_noise_model``).  Printed per
 case: how often ARW and bias instability are detected, how often they are within 30 % of the
 truth (an undetected term counts as a miss), the median |relative error|, the spread of the
-estimates against their mean reported standard error, false detections of absent terms, and
-the time.  ``--pipeline`` also runs three campaigns through the whole chain (simulator with raw
+estimates against their mean reported standard error, false detections of absent terms, how
+often the slow terms are detected together but not separable (a flattening beyond ARW that the
+record cannot assign to bias instability or RRW), and the time.  ``--pipeline`` also runs three campaigns through the whole chain (simulator with raw
 channels -> base fit -> residual -> noise model).  Timings on the shared 2-core machine are upper
 bounds.
 """
@@ -53,12 +54,15 @@ def run_case(spec, n_runs, seeds, fs, seed0):
     n = int(round(3600 * fs))
     got = {k: [] for _, k in TERMS}
     se = {k: [] for _, k in TERMS}
+    slow, ambiguous = 0, 0
     t0 = time.perf_counter()
     for s in range(seeds):
         paths = campaign_noise(truth, [(n, dt)] * n_runs, gap=30.0, seed=seed0 + s)
         est = estimate_noise_model([p.angle + (p.white if p.white is not None else 0)
                                     for p in paths], dt, per_run=False)
         d, e = est.to_dict(), est.stderr_dict()
+        slow += bool(est.detected["slow_terms"])
+        ambiguous += est.slow_terms_ambiguous
         for _, k in TERMS:
             got[k].append(d[k])
             se[k].append(e[k])
@@ -80,6 +84,8 @@ def run_case(spec, n_runs, seeds, fs, seed0):
                         f"spread/mean stderr {spread / mean_se if errs else float('nan'):4.2f}")
         else:
             rows.append(f"    {name:17s} absent: detected (false) {len(det):2d}/{seeds}")
+    rows.append(f"    slow terms (BI and/or RRW) detected together {slow:2d}/{seeds}, of which "
+                f"not separable {ambiguous:2d}")
     return elapsed, rows, got, td
 
 

@@ -215,6 +215,31 @@ def test_absent_terms_are_null():
     assert d["arw_deg_per_sqrt_h"] is None and d["white_angle_rad"] == pytest.approx(1e-5, rel=0.01)
 
 
+def test_a_flattening_that_cannot_be_assigned_stays_null_but_is_kept_for_the_likelihood():
+    """ARW 0.01 deg/rt-h, B 0.05 deg/h in one hour: the floor starts only near 330 s, where a
+    flicker floor and a rate-random-walk bowl fit alike.  The slow terms are detected together
+    (4/4 seeds); where neither alone is, both fields are null and the likelihood model keeps
+    the fitted split (its angle noise has the flicker terms); with no slow noise, no flag."""
+    truth = parse_noise_spec("white=1arcsec,arw=0.01deg/sqrt(h),bias_instability=0.05deg/h")
+    n_ambiguous = 0
+    for seed in range(1, 5):
+        p = campaign_noise(truth, [(72000, 0.05)], seed=seed)[0]
+        r = estimate_noise_model(p.angle + p.white, 0.05)
+        assert r.detected["slow_terms"]
+        if r.slow_terms_ambiguous:
+            n_ambiguous += 1
+            assert r.to_dict()["bias_instability_deg_per_h"] is None
+            lm = r.likelihood_model
+            assert lm.bias_instability + lm.rate_random_walk > 0 and lm.arw == r.model.arw
+            assert r.angle_noise(0.05, span=3600.0).flicker or lm.bias_instability == 0
+            assert "cannot tell" in r.report()
+    assert n_ambiguous >= 1
+    p = campaign_noise(parse_noise_spec("white=1arcsec,arw=0.01deg/sqrt(h)"),
+                       [(72000, 0.05)], seed=1)[0]
+    r = estimate_noise_model(p.angle + p.white, 0.05)
+    assert not r.detected["slow_terms"] and r.likelihood_model == r.model
+
+
 def test_theta_units_gaps_breaks_and_a_campaign():
     truth = parse_noise_spec("white=2arcsec,arw=0.03deg/sqrt(h)")
     paths = campaign_noise(truth, [(40000, 0.01), (30000, 0.02)], gap=10.0, seed=7)
@@ -249,7 +274,11 @@ def test_quantization_split_when_the_step_is_known():
     assert step == pytest.approx(S, rel=1e-9)
     d = estimate_noise_model(q, 0.01, quantization_step=step).to_dict()
     assert d["quantization_rad"] == pytest.approx(S / math.sqrt(12), rel=1e-9)
-    assert d["white_angle_rad"] is not None and d["white_angle_rad"] < 0.3 * S / math.sqrt(12)
+    assert d["white_angle_rad"] is None          # the whole slope -1 term is the quantisation
+    # with white angle noise of 2 Q added, the rest is reported as white (within 10 %)
+    wq = q + np.random.default_rng(5).standard_normal(len(q)) * 2 * S / math.sqrt(12)
+    d = estimate_noise_model(wq, 0.01, quantization_step=step).to_dict()
+    assert d["white_angle_rad"] == pytest.approx(2 * S / math.sqrt(12), rel=0.1)
     assert quantization_step(np.diff(psi)) is None
 
 
@@ -325,3 +354,24 @@ def test_allan_plot_is_a_png_of_sensible_size(tmp_path):
     assert any("sum" in t for t in labels)
     assert ax.get_xscale() == "log" and ax.get_yscale() == "log"
     plt.close(fig)
+
+
+def test_hrg_noise_on_a_simulated_campaign(tmp_path, capsys):
+    out = tmp_path / "c"
+    assert main(["simulate", "--out", str(out), "--rates", "-10,10", "--duration", "30",
+                 "--sample-rate", "100", "--channels", "--noise",
+                 "arw=0.1deg/sqrt(h)", "--seed", "3"]) == 0
+    capsys.readouterr()
+    js, png = tmp_path / "n.json", tmp_path / "a.png"
+    assert main(["noise", str(out), "--json", str(js), "--plot", str(png)]) == 0
+    doc = json.loads(js.read_text())
+    assert set(doc["noise_model"]) == {"white_angle_rad", "quantization_rad",
+                                       "arw_deg_per_sqrt_h", "bias_instability_deg_per_h",
+                                       "rate_random_walk_deg_per_h_per_sqrt_h"}
+    assert len(doc["noise_model_runs"]) == 2
+    assert doc["noise_model"]["arw_deg_per_sqrt_h"] == pytest.approx(0.1, rel=0.3)
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    target = out / "rate_p10dps.csv"
+    before = target.read_bytes()
+    assert main(["noise", str(out), "--plot", str(target)]) == 2
+    assert "refusing to overwrite" in capsys.readouterr().err and target.read_bytes() == before
