@@ -352,7 +352,10 @@ def _diagnose_under(runs, white_base, noise, progress, t0):
     else:
         verdict = "unexplained" if remaining or not final_gof["passes"] else "explained"
     proposed, after_terms = [], None
-    if verdict == "unexplained":
+    if verdict != "explained":
+        # a structured term the registry lacks can hide under a passing chi2 test
+        # (its excess is small against sqrt(2n)): the term library is searched
+        # whenever the registry does not account for the data
         proposed, after_terms = _discover(current, noise, final_gof)
         if proposed and after_terms["passes"]:
             verdict = "discovered"
@@ -374,7 +377,9 @@ def _discover(fit, noise, gof):
     if fit.layout.radius:
         channel_sigma = noise_sigma([r.As for r in fit.runs] + [r.Ac for r in fit.runs])
         amplitude = abs(fit.value("A_ch"))
-    terms, remaining = propose_terms(fit, chi2 - dof, None, noise, channel_sigma, amplitude)
+    u = 2 * noise.white_var_rel_err
+    clear = 3 * math.sqrt(2 * dof + (u * dof) ** 2)
+    terms, remaining = propose_terms(fit, chi2 - dof, clear, noise, channel_sigma, amplitude)
     if not terms:
         return [], None
     whiten = Whitener(fit, fit.residuals())
@@ -383,7 +388,6 @@ def _discover(fit, noise, gof):
         chi2_after *= (whiten.sigma / noise.white) ** 2
     k_terms = sum(np.vstack(t.columns).shape[1] for t in terms if t.columns)
     dof_after = max(dof - k_terms, 1)
-    u = 2 * noise.white_var_rel_err
     z = (chi2_after - dof_after) / math.sqrt(2 * dof_after + (u * dof_after) ** 2)
     rms_after = math.sqrt(sum(float(r @ r) for r in remaining) / fit.n)
     only_noise = [t for t in terms if t.kind == "excess_noise"]

@@ -65,6 +65,9 @@ MECHANISMS = {
                          "a scale factor changing in time"],
                         "runs at several rates of both signs: a bias drift is independent of "
                         "Omega_p"),
+    "rate_power": (["a scale factor that depends on the rate (nonlinearity of the scale "
+                    "coefficient, amplitude control against rate)"],
+                   "more rates, both directions: the term grows as Omega_p |Omega_p|"),
     "excess_noise": (["noise added after the tracker (computing unit, output quantisation)",
                       "jitter of the sample instants"],
                      "the noise level against |Omega_p|: jitter noise grows with the rate, "
@@ -126,13 +129,17 @@ def _theta_candidates(fit, thetas, max_k=8):
     omega = np.array([r.table_rate for r in runs])
     out = []
     for k in range(1, max_k + 1):
-        for mod in ("sign_rate", "inv_rate", "time", "per_run"):
+        for mod in ("constant", "sign_rate", "inv_rate", "time", "per_run"):
+            if mod == "constant" and k <= 2:
+                continue          # 2theta, 4theta fixed in theta: the base model's own lines
             if mod in ("sign_rate", "inv_rate") and len(set(np.sign(omega))) < 2 and mod == "sign_rate":
                 continue
             blocks = []
             for j, (run, th) in enumerate(zip(runs, thetas)):
                 c = np.column_stack([np.sin(2 * k * th), np.cos(2 * k * th)])
-                if mod == "sign_rate":
+                if mod == "constant":
+                    blocks.append(c)
+                elif mod == "sign_rate":
                     blocks.append(c * np.sign(run.table_rate))
                 elif mod == "inv_rate":
                     blocks.append(c / run.table_rate * np.max(np.abs(omega)))
@@ -234,12 +241,13 @@ def _polynomial_candidates(fit):
     return [("time_polynomial", 2, None, None, None, None, blocks)]
 
 
-def propose_terms(fit, excess_chi2, chi2_of, noise, channel_sigma=None, amplitude=None):
+def propose_terms(fit, excess_chi2, clear_excess, noise, channel_sigma=None, amplitude=None):
     """Data-driven terms for what the final fit leaves, best first.
 
-    ``excess_chi2``: the chi2 excess of the fit over its dof; ``chi2_of(res)``
-    the chi2 of a residual set against the noise model.  Returns a list of
-    ProposedTerm (empty when nothing passes).
+    ``excess_chi2``: the chi2 excess of the fit over its dof; ``clear_excess``:
+    the excess above which it is clearly there (3 standard deviations of the
+    statistic), so that the adequacy rule applies.  Returns (list of
+    ProposedTerm, empty when nothing passes; the residual with them removed).
     """
     res = fit.residuals()
     thetas = fit.theta_true()
@@ -263,8 +271,9 @@ def propose_terms(fit, excess_chi2, chi2_of, noise, channel_sigma=None, amplitud
             break
         dbic, chi2, coef, cov, dof, cand = best
         sig = sigma_from_chi2(chi2, dof)
-        share = chi2 / excess if excess > 0 else 0.0
-        if dbic <= 10 or sig < SIGMA_MIN or share < ADEQUACY:
+        # the adequacy rule applies where there is a clear excess to take a share of
+        share = chi2 / excess if excess > clear_excess else None
+        if dbic <= 10 or sig < SIGMA_MIN or (share is not None and share < ADEQUACY):
             break
         kind, k, mod, f, tau, run, blocks = cand[:7]
         amp, err = _amplitude(coef, cov, kind)
@@ -274,14 +283,46 @@ def propose_terms(fit, excess_chi2, chi2_of, noise, channel_sigma=None, amplitud
         for j in range(len(remaining)):
             remaining[j] = remaining[j] - X_all[j][:, good] @ coef
         proposals.append(ProposedTerm(kind, k, mod, f, tau, run, amp, err, dbic,
-                                      min(share, 1.0), sig, blocks))
+                                      min(share if share is not None else chi2 / max(
+                                          excess, chi2), 1.0), sig, blocks))
         excess = excess - chi2
         if excess <= 0:
             break
     extra = _excess_noise(noise, channel_sigma, amplitude, n)
     if extra is not None:
         proposals.append(extra)
+    power = _rate_power(fit)
+    if power is not None:
+        proposals.append(power)
     return proposals, remaining
+
+
+def _rate_power(fit):
+    """A scale factor that depends on the rate: the runs' wave rates against
+    -K (Omega + bias) + c Omega |Omega| (each run's rate error from the fit)."""
+    runs = fit.runs
+    if len(runs) < 4 or len(set(np.round([abs(r.table_rate) for r in runs], 9))) < 2:
+        return None
+    rates = fit.run_values("rate")
+    errs = np.maximum(fit.run_stderrs("rate"), 1e-300)
+    om = np.array([r.table_rate for r in runs])
+    base = np.column_stack([-om, -np.ones_like(om)]) / errs[:, None]
+    ext = np.column_stack([base, om * np.abs(om) / errs])
+    y = rates / errs
+    r0 = y - base @ np.linalg.lstsq(base, y, rcond=None)[0]
+    c, *_ = np.linalg.lstsq(ext, y, rcond=None)
+    r1 = y - ext @ c
+    chi0, chi1 = float(r0 @ r0), float(r1 @ r1)
+    dof0 = len(runs) - 2
+    sig0 = sigma_from_chi2(chi0, dof0)
+    drop = chi0 - chi1
+    sig = sigma_from_chi2(drop, 1)
+    if sig0 < SIGMA_MIN or sig < SIGMA_MIN or drop < ADEQUACY * max(chi0 - dof0, 0.0):
+        return None
+    cov = np.linalg.pinv(ext.T @ ext)
+    return ProposedTerm("rate_power", 2, None, None, None, None, float(c[2]),
+                        float(math.sqrt(max(cov[2, 2], 0.0))), float(drop - math.log(len(runs))),
+                        float(min(drop / max(chi0 - dof0, 1e-300), 1.0)), float(sig), [])
 
 
 def _amplitude(coef, cov, kind):

@@ -1,0 +1,302 @@
+"""Benchmark of the finder on physics outside the registry (issue 11).
+
+    python tests/bench_out_of_registry.py [--per-kind 15] [--seed S] [--jobs 2] [--json FILE]
+
+Ten kinds of physics that no registry effect describes, each simulated by the
+package's simulator through its hooks (an ``effects.Effect`` built here and
+never registered, so the finder cannot know it): a table wobble at a fixed
+frequency in Hz, a step of the rate bias, a wave drift at 2 theta and at
+6 theta, a table-rate ripple at 2 psi and at 3 psi, an even-order (quadratic)
+pick-off distortion, a rate-dependent scale factor, a warm-up of the bias and
+white noise added after the tracker.  Each campaign is drawn as a control of
+``hrg bench`` (instrument, 2-5 runs of both signs, raw channels recorded), and
+the size of the physics is set from a noise-free simulation so that what the
+article's model cannot absorb has a noncentrality drawn log-uniformly in
+200-5000 noise variances (clearly there, never dominant).
+
+Scored blind (the finder sees the CSV files only): no registry effect named;
+verdict never ``explained``; the first proposed term of the right kind (and
+k, or the frequency within 2 %, or the change time within 1 s where they
+apply); the fit with the proposed terms within 10 % of the noise model (RMS).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import tempfile
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
+
+import numpy as np
+
+from hrg_symbolic import bench
+from hrg_symbolic.effects import Effect, Param
+from hrg_symbolic.simulator import simulate_campaign, simulate_run
+
+
+def _effect(name, params, **hooks):
+    return Effect(name=name, physics=name, params={k: Param(v, "", k) for k, v in params.items()},
+                  signature="outside the registry", concealment="outside the registry",
+                  values=dict(params), **hooks)
+
+
+def _zero(K, Omega_p, p):
+    return 0.0
+
+
+# kind -> (builder(rng, runs) -> (effect or None, post-processing or None), expected term)
+def _wobble(rng, runs):
+    f = float(math.exp(rng.uniform(math.log(0.3), math.log(5.0))))
+    phi = float(rng.uniform(0, 2 * math.pi))
+
+    def rate(t, psi, W, p):
+        return p["a"] * 2 * math.pi * p["f"] * np.cos(2 * math.pi * p["f"] * t + p["phi"])
+    return _effect("table_wobble", {"a": 1e-5, "f": f, "phi": phi}, table_rate=rate,
+                   lipschitz=_zero), {"kind": "time_line", "freq_hz": f}
+
+
+def _bias_step(rng, runs):
+    j = int(rng.integers(len(runs)))
+    t0 = float(rng.uniform(0.2, 0.8) * runs[j].duration)
+    sign = float(np.sign(runs[j].table_rate))
+
+    def drift(t, theta, K, W, pd, p):
+        on = (np.sign(W) == p["sign"]) & (abs(W - p["W"]) < 1e-12)
+        return -K * p["s"] * (np.asarray(t) > p["t0"]) * on + 0 * theta
+    return _effect("bias_step", {"s": 1e-6, "t0": t0, "sign": sign, "W": runs[j].table_rate},
+                   wave_drift=drift, lipschitz=_zero), {"kind": "change_point", "t_s": t0, "run": j}
+
+
+def _drift_k(k):
+    def build(rng, runs):
+        th = float(rng.uniform(0, math.pi / k))
+
+        def drift(t, theta, K, W, pd, p):
+            return p["b"] * np.sin(2 * k * (theta - p["th"]))
+
+        def lip(K, W, p):
+            return 2 * k * abs(p["b"])
+        return _effect(f"wave_drift_{2 * k}theta", {"b": 1e-5, "th": th}, wave_drift=drift,
+                       lipschitz=lip), {"kind": "theta_harmonic", "k": k}
+    return build
+
+
+def _ripple_psi(m):
+    def build(rng, runs):
+        ph = float(rng.uniform(0, 2 * math.pi))
+
+        def rate(t, psi, W, p):
+            return p["a"] * abs(W) * np.sin(m * psi + p["ph"])
+
+        def lip(K, W, p):
+            return m * abs(p["a"] * W)
+        return _effect(f"ripple_{m}psi", {"a": 1e-4, "ph": ph}, table_rate=rate,
+                       lipschitz=lip), {"kind": "psi_harmonic", "k": m}
+    return build
+
+
+def _quadratic(rng, runs):
+    def chan(xs, xc, A, p):
+        return xs + p["k2"] * xs * xs / A, xc + p["k2"] * xc * xc / A
+    return _effect("quadratic_pickoff", {"k2": 1e-3}, channel_signals=chan), \
+        {"kind": "theta_harmonic", "k": None}
+
+
+def _rate_sf(rng, runs):
+    def drift(t, theta, K, W, pd, p):
+        return -K * p["c"] * W * abs(W) + 0 * theta
+    return _effect("rate_dependent_scale_factor", {"c": 1e-5}, wave_drift=drift,
+                   lipschitz=_zero), {"kind": "rate_power"}
+
+
+def _warmup(rng, runs):
+    tau = float(rng.uniform(20, 60))
+
+    def drift(t, theta, K, W, pd, p):
+        return -K * p["b"] * (1 - np.exp(-np.asarray(t) / p["tau"])) + 0 * theta
+    return _effect("bias_warm_up", {"b": 1e-6, "tau": tau}, wave_drift=drift,
+                   lipschitz=_zero), {"kind": "time_polynomial"}
+
+
+def _post_noise(rng, runs):
+    return None, {"kind": "excess_noise"}
+
+
+KINDS = {
+    "table_wobble": _wobble, "bias_step": _bias_step, "wave_drift_2theta": _drift_k(1),
+    "wave_drift_6theta": _drift_k(3), "ripple_2psi": _ripple_psi(2), "ripple_3psi": _ripple_psi(3),
+    "quadratic_pickoff": _quadratic, "rate_dependent_scale_factor": _rate_sf,
+    "bias_warm_up": _warmup, "post_tracker_noise": _post_noise,
+}
+SIZE = {"table_wobble": "a", "bias_step": "s", "wave_drift_2theta": "b", "wave_drift_6theta": "b",
+        "ripple_2psi": "a", "ripple_3psi": "a", "quadratic_pickoff": "k2",
+        "rate_dependent_scale_factor": "c", "bias_warm_up": "b"}
+
+
+def _lambda(instr, runs, eff):
+    """Noncentrality of what the base model cannot absorb (noise-free, in noise variances)."""
+    from hrg_symbolic.fit import fit_runs, runs_from_recordings
+    clean = replace(instr, noise=0.0, adc_lsb=0.0)
+    recs = [simulate_run(clean, r, [eff], record_channels=True)[0] for r in runs]
+    data = runs_from_recordings(recs)
+    sig = instr.noise / 2.0
+    for r in data:
+        r.extra["radius_weight"] = 1.0 / max(instr.A_avg, 1e-30)
+        r.extra["theta_sigma"] = sig
+    fit = fit_runs(data)
+    return fit.rss / sig ** 2
+
+
+def _make(job):
+    outdir, name, seed, kind = job
+    rng = np.random.default_rng(seed)
+    plan = bench.plan_case(np.random.SeedSequence(seed), "control", (), channels=True)
+    eff, expect = KINDS[kind](rng, plan.runs)
+    target = math.exp(rng.uniform(math.log(200.0), math.log(5000.0)))
+    post = None
+    if kind == "rate_dependent_scale_factor":
+        # the runs' wave rates are free in the fit: size against a run's rate error
+        instr = plan.instrument
+        z = math.sqrt(target) / 2
+        errs = [instr.noise / 2 * math.sqrt(12.0 / (r.n * r.duration ** 2)) for r in plan.runs]
+        wmax = max(abs(r.table_rate) for r in plan.runs)
+        c = z * max(errs) / (instr.K * wmax * wmax)
+        eff = replace(eff, values={"c": c})
+        effects, size = [eff], c
+    elif eff is not None:
+        key = SIZE[kind]
+        lam = _lambda(plan.instrument, plan.runs, eff)
+        if not (lam > 0 and math.isfinite(lam)):
+            return None
+        scale = math.sqrt(target / lam)
+        vals = dict(eff.values)
+        vals[key] = vals[key] * scale
+        eff = replace(eff, values=vals)
+        effects = [eff]
+        size = vals[key]
+    else:
+        effects = []
+        n = sum(r.n for r in plan.runs)
+        # white noise after the tracker, in psi: chi2 excess ~ n (s/sigma_psi)^2 ~ target
+        sig_psi = plan.instrument.noise / 2.0 / plan.instrument.K
+        size = sig_psi * math.sqrt(max(target / n, 0.0) + 0.25)
+        post = size
+    path = os.path.join(outdir, name)
+    extra = {"out_of_registry": {"kind": kind, "size": size, "lambda_target": target,
+                                 "expect": expect}}
+    simulate_campaign(plan.instrument, plan.runs, effects, path, record_channels=True,
+                      truth_extra=extra)
+    if post is not None:
+        _add_post_tracker_noise(path, post, seed)
+    return name
+
+
+def _add_post_tracker_noise(path, s, seed):
+    """White noise on psi_meas after the tracker: dpsi gets its first difference."""
+    from hrg_symbolic.recording import load_recording, write_recording
+    rng = np.random.default_rng(seed + 1)
+    for f in sorted(os.listdir(path)):
+        if not f.endswith(".csv"):
+            continue
+        p = os.path.join(path, f)
+        rec = load_recording(p)
+        n = rng.normal(0.0, s, len(rec.dpsi) + 1)
+        dpsi = rec.dpsi + np.diff(n)
+        new = p + ".new"
+        write_recording(new, {"t": rec.t, "dpsi": dpsi, "omega": dpsi / rec.sample_period,
+                              "As": rec.As, "Ac": rec.Ac}, _meta(rec))
+        os.replace(new, p)
+
+
+def _meta(rec):
+    meta = {"table_rate": rec.table_rate, "sample_period": rec.sample_period}
+    if rec.K_nominal is not None:
+        meta["K_nominal"] = rec.K_nominal
+    return meta
+
+
+def _diagnose(path):
+    paths = sorted(os.path.join(path, f) for f in os.listdir(path) if f.endswith(".csv"))
+    return bench.diagnose_files(paths)
+
+
+def _score(truth, doc):
+    exp = truth["out_of_registry"]["expect"]
+    terms = doc.get("proposed_terms") or []
+    first = terms[0] if terms else None
+    ok_kind = first is not None and first["kind"] == exp["kind"]
+    ok_where = ok_kind
+    if ok_kind and exp.get("k") is not None:
+        ok_where = first.get("k") == exp["k"]
+    if ok_kind and exp.get("freq_hz") is not None:
+        ok_where = first.get("freq_hz") is not None and abs(first["freq_hz"] / exp["freq_hz"] - 1) < 0.02
+    if ok_kind and exp.get("t_s") is not None:
+        ok_where = first.get("t_s") is not None and abs(first["t_s"] - exp["t_s"]) < 1.0
+    after = doc.get("fit_with_proposed_terms") or {}
+    lik = doc.get("likelihood_noise_model") or {}
+    K = doc["final_fit"]["params"]["K"]
+    white = (lik.get("white_angle_rad") or 0.0) * abs(K)
+    close = bool(after) and white > 0 and after.get("rms", 1.0) <= 1.1 * white
+    return {"no_registry": not doc.get("left_out"), "not_explained": doc["verdict"] != "explained",
+            "first_right": bool(ok_where), "first_kind": first["kind"] if first else None,
+            "within_10pct": close, "verdict": doc["verdict"],
+            "named": [x["effect"] for x in doc.get("left_out", [])]}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--per-kind", type=int, default=15)
+    ap.add_argument("--seed", type=int, default=None)
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--json", default=None)
+    ap.add_argument("--workdir", default=None)
+    ap.add_argument("--kinds", default=",".join(KINDS))
+    a = ap.parse_args(argv)
+    seed = a.seed if a.seed is not None else int.from_bytes(os.urandom(4), "little")
+    work = a.workdir or tempfile.mkdtemp(prefix="hrg-oor-")
+    rng = np.random.default_rng(seed)
+    jobs = [(work, f"{k}-{i:02d}", int(rng.integers(2 ** 31)), k)
+            for k in a.kinds.split(",") for i in range(a.per_kind)]
+    jobs = [jobs[i] for i in rng.permutation(len(jobs))]
+    t0 = time.perf_counter()
+    with ProcessPoolExecutor(a.jobs) as pool:
+        made = [m for m in pool.map(_make, jobs) if m]
+    dirs = [os.path.join(work, m) for m in made]
+    with ProcessPoolExecutor(a.jobs) as pool:
+        diags = list(pool.map(_diagnose, dirs))
+    records = []
+    for d, (doc, secs) in zip(dirs, diags):
+        with open(os.path.join(d, "truth.json")) as fh:
+            truth = json.load(fh)
+        rec = _score(truth, doc)
+        rec.update({"case": os.path.basename(d), "kind": truth["out_of_registry"]["kind"],
+                    "seconds": secs})
+        records.append(rec)
+    n = len(records)
+    tot = {k: sum(r[k] for r in records) for k in ("no_registry", "not_explained", "first_right",
+                                                   "within_10pct")}
+    print(f"seed {seed}; {n} campaigns in {work}")
+    print(f"no registry effect named: {tot['no_registry']}/{n}; never explained: "
+          f"{tot['not_explained']}/{n}; first term right: {tot['first_right']}/{n}; "
+          f"fit with the terms within 10 % of the noise: {tot['within_10pct']}/{n}")
+    for k in KINDS:
+        rs = [r for r in records if r["kind"] == k]
+        if rs:
+            print(f"  {k:30s} first right {sum(r['first_right'] for r in rs)}/{len(rs)}, "
+                  f"no registry {sum(r['no_registry'] for r in rs)}/{len(rs)}, "
+                  f"within 10 % {sum(r['within_10pct'] for r in rs)}/{len(rs)}; first kinds "
+                  f"{sorted(set(str(r['first_kind']) for r in rs))}; named "
+                  f"{sorted(set(x for r in rs for x in r['named']))}")
+    print(f"time {time.perf_counter() - t0:.0f} s")
+    if a.json:
+        with open(a.json, "w") as fh:
+            json.dump(records, fh, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
