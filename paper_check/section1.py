@@ -1,6 +1,6 @@
 """Checks of the abstract and section 1: the problem, (1.1)-(1.3) and the measured data.
 
->>> from paper_check.claims import get
+>>> from hrg_symbolic.paper_check.claims import get
 >>> get("1.2").run().label
 'exact'
 """
