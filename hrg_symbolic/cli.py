@@ -24,6 +24,7 @@ COMMANDS = {
     "diagnose": "find, name and fit physics the article leaves out",
     "noise": "the gyro noise model (IEEE 952) of a campaign, by Allan variance",
     "bench": "blind benchmark of the mismatch finder",
+    "fleet": "diagnose every campaign of a fleet on Dask, with a fleet summary",
 }
 
 
@@ -71,6 +72,7 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    # run the package's own module, so that UsageError raised by cli_* is the class caught here
+    # run the package's own module, so that UsageError raised by cli_* modules
+    # (imported from hrg_symbolic.cli) is the class caught in main()
     from hrg_symbolic.cli import main as _package_main
     sys.exit(_package_main())
