@@ -64,6 +64,7 @@ class Diagnosis:
     rejected: list = field(default_factory=list)
     proposed: list = field(default_factory=list)
     after_terms: dict | None = None
+    terms_residuals: list | None = None   # the final residual with the proposed terms removed
 
     def to_dict(self):
         base = self.base.to_dict()
@@ -203,7 +204,12 @@ def diagnose_runs(runs, progress=False):
     model = base_noise.with_terms(arw=0.0, flicker=0.0, rrw=0.0)
     for _ in range(MAX_NOISE_PASSES):
         result = _diagnose_under(runs, white_base, model, progress, t0)
-        new = _noise_model(result.final) if result.left_out else base_noise
+        if result.proposed:      # the noise is what the found terms leave
+            new = noise_of_fit(result.final, result.terms_residuals)
+        elif result.left_out:
+            new = _noise_model(result.final)
+        else:
+            new = base_noise
         if not _noise_changed(model, new):
             break
         _progress(f"noise model: {', '.join(new.detected)}; selection made again", progress)
@@ -326,12 +332,12 @@ def _diagnose_under(runs, white_base, noise, progress, t0):
         verdict = "unexplained" if significant or not base_gof["passes"] else "consistent"
     else:
         verdict = "unexplained" if remaining or not final_gof["passes"] else "explained"
-    proposed, after_terms = [], None
+    proposed, after_terms, terms_residuals = [], None, None
     if verdict != "explained":
         # a structured term the registry lacks can hide under a passing chi2 test
         # (its excess is small against sqrt(2n)): the term library is searched
         # whenever the registry does not account for the data
-        proposed, after_terms = _discover(current, noise, final_gof)
+        proposed, after_terms, terms_residuals = _discover(current, noise, final_gof)
         if proposed and after_terms["passes"]:
             verdict = "discovered"
     allan = _allan_estimate(current)
@@ -341,7 +347,8 @@ def _diagnose_under(runs, white_base, noise, progress, t0):
                      candidates=candidates, noise_sigma=sigma, timings=timings, noise=noise,
                      allan=allan, goodness_of_fit=final_gof,
                      base_goodness_of_fit=base_gof, rejected=rejected,
-                     proposed=proposed, after_terms=after_terms)
+                     proposed=proposed, after_terms=after_terms,
+                     terms_residuals=terms_residuals)
 
 
 def _discover(fit, noise, gof):
@@ -356,7 +363,7 @@ def _discover(fit, noise, gof):
     clear = 3 * math.sqrt(2 * dof + (u * dof) ** 2)
     terms, remaining = propose_terms(fit, chi2 - dof, clear, noise, channel_sigma, amplitude)
     if not terms:
-        return [], None
+        return [], None, None
     whiten = Whitener(fit, fit.residuals())
     chi2_after = float(sum(float(np.sum(whiten(j, r) ** 2)) for j, r in enumerate(remaining)))
     if fit.noise is None:
@@ -369,7 +376,7 @@ def _discover(fit, noise, gof):
     return terms, {"statistic": round(chi2_after, 3), "dof": int(dof_after),
                    "p_value": float(stats.norm.sf(z)), "z": round(float(z), 3),
                    "passes": bool(stats.norm.sf(z) > GOF_P_MIN) or bool(only_noise),
-                   "rms": rms_after}
+                   "rms": rms_after}, remaining
 
 
 def _noise_model(fit):

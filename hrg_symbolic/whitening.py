@@ -290,6 +290,10 @@ def estimate_noise(residuals, runs, terms=TERMS):
     spectra = [_spectrum(r, T, dur) for r, (T, dur) in zip(residuals, geometry) if len(r) > 16]
     if not spectra:
         raise ValueError("runs too short to estimate a noise model")
+    return _estimate(spectra, terms)
+
+
+def _estimate(spectra, terms):
     G = np.vstack([_psd_basis(sp.nu, sp.T, sp.duration) for sp in spectra])
     level = np.concatenate([sp.level for sp in spectra])
     count = np.concatenate([sp.count for sp in spectra]).astype(float)
@@ -351,11 +355,12 @@ def estimate_noise(residuals, runs, terms=TERMS):
                       white_var_rel_err=rel), white_only
 
 
-def structure_free_residuals(fit):
-    """A fit's angle residuals with each run's curvature (Legendre P2, P3)
-    removed, so that a slow drift the model lacks is not taken for rate noise."""
+def structure_free_residuals(fit, residuals=None):
+    """A fit's angle residuals (or ``residuals`` of its runs) with each run's
+    curvature (Legendre P2, P3) removed, so that a slow drift the model lacks is
+    not taken for rate noise."""
     out = []
-    for r, run in zip(fit.residuals(), fit.runs):
+    for r, run in zip(fit.residuals() if residuals is None else residuals, fit.runs):
         x = 2 * (run.t - run.t[0]) / max(run.t[-1] - run.t[0], 1e-300) - 1
         X = np.column_stack([np.ones_like(x), x, (3 * x ** 2 - 1) / 2, (5 * x ** 3 - 3 * x) / 2])
         c, *_ = np.linalg.lstsq(X, r, rcond=None)
@@ -363,6 +368,7 @@ def structure_free_residuals(fit):
     return out
 
 
-def noise_of_fit(fit):
-    """The campaign's AngleNoise, estimated from a fit's residual (``estimate_noise``)."""
-    return estimate_noise(structure_free_residuals(fit), fit.runs)[0]
+def noise_of_fit(fit, residuals=None):
+    """The campaign's AngleNoise, estimated from a fit's residual (or from
+    ``residuals`` of its runs) by ``estimate_noise``."""
+    return estimate_noise(structure_free_residuals(fit, residuals), fit.runs)[0]
