@@ -13,6 +13,8 @@ gyroscope with differentiation"):
 * ``verification``   - the closed form and the tables against the brute-force tracker;
 * ``recording``, ``simulator`` - recordings and the instrument simulator;
 * ``effects`` - the physics the article leaves out, one plug-in module per effect;
+* ``gyro_noise``, ``allan`` - gyro noise (IEEE 952): simulated, and estimated by Allan variance;
+* ``whitening``, ``discover`` - the likelihood under that noise; terms outside the registry;
 * ``fit``, ``diagnose`` - the article's model fitted to recordings, and the mismatch finder;
 * ``stats`` - noise level, significance, information criteria, BLAS thread limit;
 * ``derivations``, ``paper_check`` - the article's route done exactly, and the audit
@@ -51,6 +53,8 @@ _LAZY = {
     "load_campaign": "recording", "write_recording": "recording",
     "InstrumentParams": "simulator", "RunSpec": "simulator", "simulate_run": "simulator",
     "simulate_campaign": "simulator",
+    "NoiseModel": "gyro_noise", "parse_noise_spec": "gyro_noise",
+    "estimate_noise_model": "allan", "plot_allan": "allan",
     "EFFECTS": "effects", "make_effect": ("effects", "make"),
     "FitResult": "fit", "fit_campaign": "fit", "fit_runs": "fit",
     # not "diagnose": that name is the submodule hrg_symbolic.diagnose

@@ -22,6 +22,7 @@ COMMANDS = {
     "simulate": "simulate instrument recordings",
     "fit": "fit the article's model to recordings",
     "diagnose": "find, name and fit physics the article leaves out",
+    "noise": "the gyro noise model (IEEE 952) of a campaign, by Allan variance",
     "bench": "blind benchmark of the mismatch finder",
     "compensate": "numeric compensation (inverse readout series, rate terms) from a diagnosis",
     "apply": "correct recordings with a compensation; ripple before and after",
