@@ -180,10 +180,11 @@ def _make(job):
         size = vals[key]
     else:
         effects = []
-        n = sum(r.n for r in plan.runs)
-        # white noise after the tracker, in psi: chi2 excess ~ n (s/sigma_psi)^2 ~ target
+        # white noise after the tracker raising the angle noise 1.3-2x over what the
+        # channels imply (sigma_theta = channel noise / 2), in psi units
+        ratio = float(rng.uniform(1.3, 2.0))
         sig_psi = plan.instrument.noise / 2.0 / plan.instrument.K
-        size = sig_psi * math.sqrt(max(target / n, 0.0) + 0.25)
+        size = sig_psi * math.sqrt(ratio ** 2 - 1)
         post = size
     path = os.path.join(outdir, name)
     extra = {"out_of_registry": {"kind": kind, "size": size, "lambda_target": target,
