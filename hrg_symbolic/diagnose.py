@@ -340,24 +340,7 @@ def _diagnose_under(runs, white_base, noise, progress, t0):
     else:
         verdict = "unexplained" if remaining or not final_gof["passes"] else "explained"
     proposed, after_terms, terms_residuals = [], None, None
-    if selected:
-        # the registry's effects against the data-driven terms on the same base fit: a
-        # registry effect that does what a structured term does worse is not named
-        alt, alt_after, alt_res = _discover(base, noise, base_gof)
-        reg_dbic = base.bic_total - current.bic_total
-        alt_dbic = sum(t.delta_bic for t in alt)
-        if alt and alt_after["passes"] and alt_dbic > reg_dbic + max(10.0, 0.1 * abs(reg_dbic)):
-            for item in left_out:
-                rejected.append({"effect": item["effect"], "delta_bic": round(item["delta_bic"], 2),
-                                 "explains_fraction": item.get("explains_fraction"),
-                                 "why": f"data-driven terms ({', '.join(t.kind for t in alt)}) "
-                                        f"explain more (delta BIC {alt_dbic:.1f} against "
-                                        f"{reg_dbic:.1f})"})
-            selected, left_out, current = [], [], base
-            final_findings, final_gof = findings, base_gof
-            proposed, after_terms, terms_residuals = alt, alt_after, alt_res
-            verdict = "discovered"
-    if verdict not in ("explained", "discovered"):
+    if verdict != "explained":
         # a structured term the registry lacks can hide under a passing chi2 test
         # (its excess is small against sqrt(2n)): the term library is searched
         # whenever the registry does not account for the data
