@@ -54,6 +54,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from . import safe_io
 from .effects import EFFECTS, atan_max_error, make
 
 __all__ = ["EFFECT_NAMES", "MAIN_PARAM", "SIZE_PARAM", "PHYSICAL_RANGE", "SuiteSpec",
@@ -378,9 +379,7 @@ def generate_suite(outdir, seed, spec: SuiteSpec = SuiteSpec(), jobs=1, progress
                 "samples": {"total": int(sum(r["n_samples"] for r in records)),
                             "max": int(max(r["n_samples"] for r in records))},
                 "seconds": time.perf_counter() - t0}
-    with open(os.path.join(outdir, "suite.json"), "w", encoding="utf-8") as fh:
-        json.dump(manifest, fh, indent=2)
-        fh.write("\n")
+    safe_io.write_text(os.path.join(outdir, "suite.json"), json.dumps(manifest, indent=2) + "\n")
     return manifest
 
 

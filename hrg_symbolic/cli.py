@@ -3,15 +3,27 @@
 Each such module defines ``add_arguments(parser)`` and ``run(args) -> int``.
 Errors the user can fix (bad parameters, bad files) are raised as
 ``UsageError`` (or ValueError/OSError) and printed as one line, exit status 2.
+
+Exit status: 0 success; 1 a check that ``hrg verify`` computed failed; 2 bad
+input (a one-line message naming the file and line or the option); 3 a
+result was computed but is not trustworthy (a fit that did not converge, or
+whose parameters the data cannot identify; the reasons are printed on
+stderr as ``hrg: warning: ...`` lines and listed under ``"warnings"`` in
+the JSON); 130 interrupted.
 """
 from __future__ import annotations
 
 import argparse
 import importlib
 import os
+import re
 import sys
 
-__all__ = ["main", "UsageError"]
+__all__ = ["main", "UsageError", "EXIT_OK", "EXIT_BAD_INPUT", "EXIT_UNTRUSTWORTHY",
+           "print_warnings", "short", "recording_warnings", "fit_failure"]
+
+EXIT_OK, EXIT_BAD_INPUT, EXIT_UNTRUSTWORTHY = 0, 2, 3
+MAX_MESSAGE = 300      # a refusal is one line of at most this many characters
 
 COMMANDS = {
     "audit": "audit the article claim by claim (the main job)",
@@ -29,9 +41,66 @@ class UsageError(Exception):
     """A one-line, user-fixable error: printed without traceback, exit 2."""
 
 
+# A value that looks like a negative number ("-1e-3", "-1e-400", "-8,4,8" for
+# --rates, "-inf") is an option's value, not an option: none of hrg's options
+# looks like a number.  argparse's own matcher knows only "-5" and "-.5".
+_NEGATIVE_NUMBER = re.compile(r"^-(?:(?:\d|\.\d)[\d.eE+\-,_ ]*|inf|infinity|nan)$", re.IGNORECASE)
+
+
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        if hasattr(self, "_negative_number_matcher"):   # argparse's (private) matcher
+            self._negative_number_matcher = _NEGATIVE_NUMBER
+
     def error(self, message):
         raise UsageError(f"{self.prog}: {message}")
+
+
+def short(text, limit: int = 40) -> str:
+    """``repr`` of ``text`` cut to about ``limit`` characters, for one-line messages.
+
+    >>> short("1" * 100, 10)
+    "'1111111111…' (100 characters)"
+    """
+    text = str(text)
+    if len(text) <= limit:
+        return repr(text)
+    return f"{text[:limit]!r}"[:-1] + f"…' ({len(text)} characters)"
+
+
+def print_warnings(warnings) -> None:
+    """Each warning as one line ``hrg: warning: ...`` on stderr."""
+    for w in warnings:
+        print(f"hrg: warning: {_one_line(str(w))}", file=sys.stderr)
+
+
+def recording_warnings(recordings):
+    """Print every loader warning on stderr, ``file: warning``; return (all, doubts).
+
+    ``doubts`` are the warnings (``Recording.doubts``) that make a fit of the
+    run untrustworthy (exit status 3).
+    """
+    every, doubts = [], []
+    for rec in recordings:
+        for w in getattr(rec, "warnings", []):
+            every.append(f"{rec.path or rec.name}: {w}")
+            if w in getattr(rec, "doubts", ()):
+                doubts.append(every[-1])
+    print_warnings(every)
+    return every, doubts
+
+
+def fit_failure(recordings, exc) -> str:
+    """One line for a fit that raised: names the files (exit status 3)."""
+    names = ", ".join(str(r.path or r.name) for r in recordings[:3]) + (", ..." if len(recordings) > 3 else "")
+    return _one_line(f"hrg: error: {names}: the article's model could not be fitted to these "
+                     f"recordings ({exc}); the result is not trustworthy")
+
+
+def _one_line(text: str) -> str:
+    text = " ".join(text.split())
+    return text if len(text) <= MAX_MESSAGE else text[:MAX_MESSAGE - 1] + "…"
 
 
 def _build_parser(command: str | None):
@@ -60,13 +129,26 @@ def main(argv=None) -> int:
         # output piped into e.g. `head`, which stopped reading: not an error of ours
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
+    except MemoryError:
+        print("hrg: error: out of memory (reduce the size options, e.g. --duration, "
+              "--sample-rate, --order)", file=sys.stderr)
+        return 2
     except (UsageError, ValueError, OSError, ArithmeticError) as exc:
-        print(f"hrg: error: {exc}", file=sys.stderr)
+        print(f"hrg: error: {_one_line(_describe(exc))}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("hrg: interrupted", file=sys.stderr)
         return 130
 
 
+def _describe(exc) -> str:
+    if isinstance(exc, OSError) and exc.filename is not None and exc.strerror:
+        return f"{exc.filename}: {exc.strerror}"
+    return str(exc) or type(exc).__name__
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    # run the imported module's main: sub-commands raise hrg_symbolic.cli.UsageError,
+    # which is not this __main__ module's class of the same name
+    from hrg_symbolic.cli import main as _main
+    sys.exit(_main())

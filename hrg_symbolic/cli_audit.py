@@ -31,16 +31,45 @@ def add_arguments(parser):
     parser.add_argument("--width", type=int, default=None,
                         help="width of the table (default: the terminal's, at least 100)")
     parser.add_argument("--no-figures", action="store_true", help="with --out: skip the figures")
+    parser.add_argument("--force", action="store_true",
+                        help="with --out: replace existing report files")
+
+
+def _write_out(result, out, figures, force):
+    """Write the report into ``out`` through ``safe_io``: drawn in a private temporary
+    directory, every file then checked (no symlink, no input, no existing file
+    without --force) before any is copied."""
+    import os
+    import tempfile
+    from pathlib import Path
+
+    from paper_check.report import write_report
+    from . import safe_io
+
+    safe_io.ensure_dir(out)
+    with tempfile.TemporaryDirectory(prefix="hrg-audit-") as tmp:
+        report = write_report(result, tmp, figures=figures)
+        files = sorted(p for p in Path(tmp).rglob("*") if p.is_file())
+        targets = [os.path.join(out, str(p.relative_to(tmp))) for p in files]
+        for target in targets:
+            if os.path.dirname(target) != out:
+                safe_io.ensure_dir(os.path.dirname(target))
+            safe_io.check_target(target, force)
+        for p, target in zip(files, targets):
+            safe_io.write_bytes(target, p.read_bytes(), force)
+        return os.path.join(out, str(Path(report).relative_to(tmp)))
 
 
 def run(args) -> int:
-    from paper_check.report import format_table, run_audit, to_json_dict, write_report
+    from paper_check.report import format_table, run_audit, to_json_dict
 
+    if args.width is not None and not 60 <= args.width <= 10_000:
+        raise ValueError(f"--width: must be within 60 .. 10000, got {args.width}")
     result = run_audit(args.claim, args.section)
     if not result.rows:
         raise ValueError("--section/--claim: no claim selected")
     if args.out:
-        path = write_report(result, args.out, figures=not args.no_figures)
+        path = _write_out(result, args.out, not args.no_figures, args.force)
         print(f"hrg audit: wrote {path}", file=sys.stderr)
     if args.json:
         json.dump(to_json_dict(result), sys.stdout, ensure_ascii=False, indent=1)

@@ -27,6 +27,10 @@ def _counts(p):
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
 
 
+MAX_CASES = 10_000     # campaigns of one kind in a suite (the full suite has 210)
+MAX_JOBS = 256
+
+
 def add_arguments(p):
     sub = p.add_subparsers(dest="action", metavar="ACTION", required=True)
     g = sub.add_parser("generate", help="write a suite of concealed-effect campaigns",
@@ -38,7 +42,8 @@ def add_arguments(p):
                        description="generate a suite, run the finder blind, score it")
     r.add_argument("--seed", type=int, metavar="S",
                    help="suite seed (default: a fresh one, printed with the results)")
-    r.add_argument("--json", metavar="FILE", help="write the full result as JSON")
+    r.add_argument("--json", metavar="FILE", help="write the full result as JSON (a new file)")
+    r.add_argument("--force", action="store_true", help="with --json: replace an existing FILE")
     r.add_argument("--workdir", metavar="DIR",
                    help="keep the generated suite in DIR (default: a temporary directory)")
     r.add_argument("--cases", metavar="DIR",
@@ -55,6 +60,8 @@ def _spec(args):
     for key, value in values.items():
         if value is not None and value < 0:
             raise ValueError(f"--{key.replace('_', '-')}: must be >= 0, got {value}")
+        if value is not None and value > MAX_CASES:
+            raise ValueError(f"--{key.replace('_', '-')}: at most {MAX_CASES}, got {value}")
     spec = SuiteSpec(**{k: (getattr(base, k) if v is None else v) for k, v in values.items()},
                      quick=args.quick)
     if spec.total == 0:
@@ -65,11 +72,13 @@ def _spec(args):
 def _jobs(args):
     if args.jobs is not None and args.jobs < 1:
         raise ValueError(f"--jobs: must be >= 1, got {args.jobs}")
+    if args.jobs is not None and args.jobs > MAX_JOBS:
+        raise ValueError(f"--jobs: at most {MAX_JOBS}, got {args.jobs}")
     return args.jobs
 
 
 def run(args) -> int:
-    from . import bench
+    from . import bench, safe_io
 
     if args.action == "generate":
         import secrets
@@ -86,9 +95,7 @@ def run(args) -> int:
               f"{m['redraws']['total']} designs redrawn for concealment/identifiability")
         return 0
     if args.json:
-        parent = os.path.dirname(os.path.abspath(args.json))
-        if not os.path.isdir(parent):
-            raise ValueError(f"--json {args.json}: directory {parent} does not exist")
+        safe_io.check_target(args.json, args.force)     # before the (long) run
     if args.cases:
         result = bench.run_external(args.cases, _jobs(args), quiet=args.quiet)
     else:
@@ -98,8 +105,7 @@ def run(args) -> int:
                                  quiet=args.quiet)
     print(bench.format_report(result))
     if args.json:
-        with open(args.json, "w", encoding="utf-8") as fh:
-            json.dump(bench._jsonable(result), fh, indent=1)
-            fh.write("\n")
+        safe_io.write_text(args.json, json.dumps(bench._jsonable(result), indent=1) + "\n",
+                           args.force)
         print(f"json: {args.json}")
     return 0

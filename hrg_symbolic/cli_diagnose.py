@@ -1,8 +1,18 @@
-"""``hrg diagnose PATH... [--json FILE] [--report DIR]``: find the left-out physics."""
+"""``hrg diagnose PATH... [--json FILE] [--report DIR] [--force]``: find the left-out physics.
+
+Every file is written through ``safe_io`` (never over or through an input,
+never through a symlink, an existing file only with ``--force``).  Exit
+status 3 when the base or final fit is not trustworthy (``trust``) or a
+recording contradicts its ``table_rate``: the reasons are printed on stderr
+and listed in the JSON (``"untrustworthy"``).
+"""
 from __future__ import annotations
 
 import json
 import os
+import sys
+
+from .cli import EXIT_OK, EXIT_UNTRUSTWORTHY, fit_failure, print_warnings, recording_warnings
 
 
 def add_arguments(p):
@@ -10,39 +20,48 @@ def add_arguments(p):
                    help="recording files (CSV) or campaign directories")
     p.add_argument("--json", metavar="FILE", help="write the diagnosis as JSON to FILE ('-' for stdout)")
     p.add_argument("--report", metavar="DIR", help="write a Markdown report with plots to DIR")
+    p.add_argument("--force", action="store_true",
+                   help="replace an existing JSON file or report files (never an input)")
     p.add_argument("--no-channels", action="store_true",
                    help="ignore the absolute angle (raw channels As, Ac or a theta column) even when recorded")
     p.add_argument("--quiet", action="store_true", help="no progress messages on stderr")
 
 
-def _refuse_input(path, inputs):
-    real = os.path.realpath(path)
-    if any(os.path.realpath(i) == real for i in inputs):
-        raise ValueError(f"{path}: is one of the input recordings; refusing to overwrite it")
-
-
 def run(args) -> int:
+    from . import safe_io
     from .diagnose import diagnose
-    from .diagnose_report import write_report
+    from .diagnose_report import check_report_dir, write_report
     from .recording import load_campaign
+    from .trust import require_fit_data
 
     recordings = load_campaign(args.paths)
     inputs = [str(r.path) for r in recordings]
+    # refuse the outputs before the (long) work
     if args.json and args.json != "-":
-        _refuse_input(args.json, inputs)
+        safe_io.check_target(args.json, args.force)
+    if args.report:
+        check_report_dir(args.report, args.force, inputs)
+    require_fit_data(recordings)
+    every, doubts = recording_warnings(recordings)
     n = sum(len(r.t) for r in recordings)
-    result = diagnose(recordings, progress=not args.quiet and n > 200_000,
-                      use_channels=not args.no_channels)
+    try:
+        result = diagnose(recordings, progress=not args.quiet and n > 200_000,
+                          use_channels=not args.no_channels)
+    except (ValueError, ArithmeticError) as exc:
+        print(fit_failure(recordings, exc), file=sys.stderr)
+        return EXIT_UNTRUSTWORTHY
+    untrustworthy = doubts + list(result.warnings)
+    print_warnings(f"not trustworthy: {w}" for w in result.warnings)
     doc = result.to_dict()
-    doc["warnings"] = [w for rec in recordings for w in getattr(rec, "warnings", [])]
+    doc["warnings"] = every + list(result.warnings)
+    doc["untrustworthy"] = untrustworthy
     if args.json == "-":
         print(json.dumps(doc, indent=2))
     else:
         print(result.summary())
         if args.json:
-            with open(args.json, "w", encoding="utf-8") as f:
-                json.dump(doc, f, indent=2)
+            safe_io.write_text(args.json, json.dumps(doc, indent=2), args.force)
     if args.report:
-        path = write_report(result, args.report, inputs)
+        path = write_report(result, args.report, inputs, force=args.force)
         print(f"report: {path}")
-    return 0
+    return EXIT_UNTRUSTWORTHY if untrustworthy else EXIT_OK

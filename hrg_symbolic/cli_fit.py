@@ -1,7 +1,16 @@
-"""``hrg fit PATH... [--json]``: the article's model fitted to a campaign."""
+"""``hrg fit PATH... [--json]``: the article's model fitted to a campaign.
+
+Exit status 3 (and ``NOT TRUSTWORTHY`` lines, ``hrg: warning:`` on stderr,
+``"untrustworthy": [...]`` in the JSON) when the fit did not converge, its
+parameters are not identifiable from the data (``trust.fit_warnings``) or a
+recording's data contradict its ``table_rate`` (``Recording.doubts``).
+"""
 from __future__ import annotations
 
 import json
+import sys
+
+from .cli import EXIT_OK, EXIT_UNTRUSTWORTHY, fit_failure, print_warnings, recording_warnings
 
 
 def add_arguments(p):
@@ -15,9 +24,18 @@ def add_arguments(p):
 def run(args) -> int:
     from .fit import fit_campaign
     from .recording import load_campaign
+    from .trust import require_fit_data
 
     recordings = load_campaign(args.paths)
-    result = fit_campaign(recordings, use_channels=not args.no_channels)
+    require_fit_data(recordings)
+    every, doubts = recording_warnings(recordings)
+    try:
+        result = fit_campaign(recordings, use_channels=not args.no_channels)
+    except (ValueError, ArithmeticError) as exc:
+        print(fit_failure(recordings, exc), file=sys.stderr)
+        return EXIT_UNTRUSTWORTHY
+    untrustworthy = doubts + result.warnings
+    print_warnings(f"not trustworthy: {w}" for w in result.warnings)
     if args.json:
         d = result.to_dict()
         d["runs"] = [{"file": str(r.name), "table_rate": r.table_rate,
@@ -25,11 +43,9 @@ def run(args) -> int:
                       "rate": result.value(f"rate[{j}]"),
                       "rate_stderr": result.stderr(f"rate[{j}]")}
                      for j, r in enumerate(result.runs)]
-        d["warnings"] = [w for rec in recordings for w in getattr(rec, "warnings", [])]
+        d["warnings"] = every + list(result.warnings)
+        d["untrustworthy"] = untrustworthy
         print(json.dumps(d, indent=2))
     else:
-        for rec in recordings:
-            for w in getattr(rec, "warnings", []):
-                print(f"warning: {w}")
         print(result.report())
-    return 0
+    return EXIT_UNTRUSTWORTHY if untrustworthy else EXIT_OK

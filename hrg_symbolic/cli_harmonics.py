@@ -17,10 +17,11 @@ are decimal strings with all D significant digits.
 from __future__ import annotations
 
 import json
+import sys
 
 import mpmath
 
-from .cli import UsageError
+from .cli import UsageError, short
 from .exact_error import GUARD_DIGITS, closed_form_harmonics, numeric_harmonics
 from .readout import OutsideDomainError, ReadoutParams
 
@@ -29,6 +30,7 @@ __all__ = ["add_arguments", "run", "parse_number", "params_from_args", "alpha_mp
 CHANNEL = ("A1", "A2", "c1", "c2")
 NORMALISED = ("gamma", "u1", "u2", "A")
 MAX_DPS, MAX_KMAX = 2000, 5000
+MAX_MAGNITUDE = 1e30    # no channel value or normalised parameter is larger
 
 
 def add_arguments(parser):
@@ -66,9 +68,11 @@ def parse_number(name: str, text, dps: int):
         try:
             value = mpmath.mpf(str(text).strip())
         except (TypeError, ValueError):
-            raise UsageError(f"--{name}: not a number: {text!r}") from None
+            raise UsageError(f"--{name}: not a number: {short(text)}") from None
         if not mpmath.isfinite(value):
-            raise UsageError(f"--{name}: must be a finite number, got {text!r}")
+            raise UsageError(f"--{name}: must be a finite number, got {short(text)}")
+        if abs(value) > MAX_MAGNITUDE:
+            raise UsageError(f"--{name}: magnitude above {MAX_MAGNITUDE:g}, got {short(text)}")
         return value
 
 
@@ -90,6 +94,12 @@ def params_from_args(args, dps: int) -> ReadoutParams:
             raise UsageError(f"--gamma: must satisfy |gamma| < 2 (so that A1, A2 > 0), got {args.gamma}")
         if A <= 0:
             raise UsageError(f"--A: must be > 0, got {args.A}")
+        floor = mpmath.mpf(10) ** (5 - dps)
+        for k, v in (("gamma", gamma), ("u1", u1), ("u2", u2)):
+            if v and abs(v) < floor:
+                print(f"hrg: note: --{k} {getattr(args, k)} is below the working precision "
+                      f"(1e{5 - dps} of A_avg): it changes no coefficient",
+                      file=sys.stderr)
         with mpmath.workdps(dps):
             return ReadoutParams.from_normalized(gamma, u1, u2, eps, A_avg=A)
     for k in CHANNEL:
@@ -145,8 +155,16 @@ def _compute(p: ReadoutParams, args):
     try:
         return engine(p, args.kmax, args.dps)
     except OutsideDomainError as exc:
-        names = "--gamma/--u1/--u2/--eps" if args.gamma is not None else "--A1/--A2/--c1/--c2/--eps"
-        raise UsageError(f"{names}: {exc}") from None
+        raise UsageError(f"{_names(args)}: {exc}") from None
+    except (ArithmeticError, OverflowError) as exc:
+        # max|r| within rounding of 1: the tracker would need unboundedly many samples
+        raise UsageError(f"{_names(args)}: the Lissajous ellipse is too close to degenerate for "
+                         f"--method {args.method} ({exc}); use parameters further from the "
+                         "domain edge") from None
+
+
+def _names(args):
+    return "--gamma/--u1/--u2/--eps" if args.gamma is not None else "--A1/--A2/--c1/--c2/--eps"
 
 
 def _print_table(h, norm, args):

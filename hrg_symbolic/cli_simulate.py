@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import math
 import os
-import re
 
 import numpy as np
 
@@ -26,10 +25,7 @@ __all__ = ["add_arguments", "run", "parse_rates"]
 
 
 def add_arguments(parser):
-    # let "--rates -8,4,8,16" through: argparse takes only plain negative numbers
-    # (not comma lists) for values; its matcher is a private attribute, so guard it
-    if hasattr(parser, "_negative_number_matcher"):
-        parser._negative_number_matcher = re.compile(r"^-(\d|\.\d)[\d.eE+\-,]*$")
+    # "--rates -8,4,8,16": negative-number values are let through by cli._Parser
     g = parser.add_argument_group("campaign")
     g.add_argument("--out", metavar="DIR", help="output directory (new or empty)")
     g.add_argument("--force", action="store_true",
@@ -125,7 +121,14 @@ def _instrument(args):
             noise=_number("--noise", args.noise), adc_lsb=_number("--adc-lsb", args.adc_lsb),
             K_nominal=k_nom, bias=_number("--bias", args.bias, "rate"))
     except ValueError as exc:
-        raise UsageError(f"instrument: {exc}") from None
+        name, _, rest = str(exc).partition(": ")
+        option = _INSTRUMENT_OPTIONS.get(name)
+        raise UsageError(f"{option}: {rest}" if option else f"instrument: {exc}") from None
+
+
+_INSTRUMENT_OPTIONS = {"K": "--K", "K_nominal": "--K-nominal", "A_avg": "--A", "gamma": "--gamma",
+                       "u1": "--u1", "u2": "--u2", "eps": "--eps", "noise, adc_lsb": "--noise/--adc-lsb",
+                       "noise": "--noise", "adc_lsb": "--adc-lsb", "bias": "--bias"}
 
 
 def _runs(args):
@@ -134,6 +137,8 @@ def _runs(args):
     rates = parse_rates(args.rates)
     duration = _number("--duration", args.duration, "time")
     fs = _number("--sample-rate", args.sample_rate, "frequency")
+    if args.seed < 0:
+        raise UsageError(f"--seed: must be >= 0, got {args.seed}")
     rng = np.random.default_rng(args.seed)
     seeds = rng.integers(0, 2 ** 31, size=len(rates))
     if args.theta0 == "random":
@@ -144,7 +149,7 @@ def _runs(args):
         return [RunSpec(table_rate=r, duration=duration, sample_rate=fs, theta0=float(th),
                         seed=int(s)) for r, th, s in zip(rates, theta0s, seeds)]
     except ValueError as exc:
-        raise UsageError(f"run: {exc}") from None
+        raise UsageError(f"--duration/--sample-rate: {exc}") from None
 
 
 def _effects(args):
@@ -158,7 +163,9 @@ def _effects(args):
 
 
 def run(args) -> int:
-    from .simulator import simulate_campaign
+    from .readout import OutsideDomainError
+    from .simulator import check_trackable, simulate_campaign
+    from .tracker import RangeLossError
 
     if args.list_effects:
         for effect in EFFECTS.values():
@@ -176,9 +183,20 @@ def run(args) -> int:
     def progress(i, n, path):
         print(f"[{i}/{n}] wrote {path}", flush=True)
 
-    paths = simulate_campaign(instr, runs, effects, args.out, record_channels=args.channels,
-                              record_theta=args.theta, dpsi_lsb=lsb, overwrite=args.force,
-                              progress=progress, truth_extra={"seed": args.seed})
+    for r in runs:
+        try:
+            check_trackable(instr, r)
+        except ValueError as exc:
+            raise UsageError(f"--rates/--sample-rate: {exc}") from None
+    try:
+        paths = simulate_campaign(instr, runs, effects, args.out, record_channels=args.channels,
+                                  record_theta=args.theta, dpsi_lsb=lsb, overwrite=args.force,
+                                  progress=progress, truth_extra={"seed": args.seed})
+    except RangeLossError as exc:
+        raise UsageError(f"--noise/--adc-lsb/--rates: the tracker lost its range ({exc})") \
+            from None
+    except OutsideDomainError as exc:
+        raise UsageError(f"--gamma/--u1/--u2/--eps/--effect: {exc}") from None
     names = ", ".join(e.name for e in effects) or "none"
     print(f"{len(paths)} runs, {runs[0].n} samples each; effects: {names}; "
           f"truth: {os.path.join(args.out, 'truth.json')}")

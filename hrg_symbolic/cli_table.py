@@ -1,7 +1,7 @@
 """``hrg table``: exact harmonic coefficient tables of the readout error to order N.
 
     hrg table --order N [--skew] [--format md|latex|csv|json] [--in gamma|A]
-              [--amplitude] [--inverse] [--output FILE]
+              [--amplitude] [--inverse] [--output FILE [--force]]
 
 Prints, for each harmonic k and kind (sin/cos of 2kθ), the coefficient of
 Δθ(θ) (4.4) as an exact polynomial in (γ, u1, u2[, ε]) truncated at total
@@ -18,7 +18,29 @@ from __future__ import annotations
 
 from .cli import UsageError
 
-__all__ = ["add_arguments", "run"]
+__all__ = ["add_arguments", "run", "MAX_ORDER", "check_order"]
+
+# Largest order per kind of table, so that a table takes well under a minute on
+# one core (measured: order 40 forward 3.9 s, 16 with skew 6 s, 12 inverse
+# 11 s with --in A, 8 inverse with skew 6 s; each doubles within a few orders).
+MAX_ORDER = {(False, False): 40, (True, False): 16, (False, True): 12, (True, True): 8}
+
+
+def check_order(order: int, skew: bool = False, inverse: bool = False) -> None:
+    """Refuse an order outside 1 .. MAX_ORDER[(skew, inverse)] with a one-line UsageError.
+
+    >>> check_order(60, skew=True, inverse=True)
+    Traceback (most recent call last):
+        ...
+    hrg_symbolic.cli.UsageError: --order: at most 8 with --skew --inverse (the table's cost grows steeply with the order), got 60
+    """
+    if order < 1:
+        raise UsageError(f"--order: must be >= 1, got {order}")
+    cap = MAX_ORDER[(bool(skew), bool(inverse))]
+    if order > cap:
+        flags = " ".join(f for f, on in (("--skew", skew), ("--inverse", inverse)) if on)
+        raise UsageError(f"--order: at most {cap}{' with ' + flags if flags else ''} (the "
+                         f"table's cost grows steeply with the order), got {order}")
 
 
 def add_arguments(parser) -> None:
@@ -35,20 +57,23 @@ def add_arguments(parser) -> None:
     parser.add_argument("--inverse", action="store_true",
                         help="the compensation series theta - theta_meas(theta_meas) instead")
     parser.add_argument("--output", "-o", default=None, metavar="FILE",
-                        help="write to FILE instead of standard output")
+                        help="write to FILE instead of standard output (a new file)")
+    parser.add_argument("--force", action="store_true",
+                        help="with --output: replace an existing FILE")
 
 
 def run(args) -> int:
     from .series import harmonic_table, inverse_table
     from .tables import format_table
-    if args.order < 1:
-        raise UsageError(f"--order: must be >= 1, got {args.order}")
+    from . import safe_io
+    check_order(args.order, args.skew, args.inverse)
+    if args.output:
+        safe_io.check_target(args.output, args.force)     # refuse before the work
     build = inverse_table if args.inverse else harmonic_table
     table = build(args.order, skew=args.skew)
     text = format_table(table, args.format, args.variables, args.amplitude, args.inverse)
     if args.output:
-        with open(args.output, "w", encoding="utf-8") as fh:
-            fh.write(text)
+        safe_io.write_text(args.output, text, args.force)
     else:
         print(text, end="")
     return 0

@@ -40,6 +40,10 @@ from .cli import UsageError
 __all__ = ["add_arguments", "run", "verify", "ORDER_TOLERANCE"]
 
 ORDER_TOLERANCE = 0.2
+# caps of the size options: each alone, and their product (the number of tracker runs,
+# weighted by the precision): WORK_LIMIT is about 8x the default run (~20 s on one core)
+MAX_DPS, MAX_POINTS, MAX_ANGLES, MAX_SCALES = 1000, 100, 1000, 20
+WORK_LIMIT = 6000
 _RANGES = {"gamma": Fraction(1, 10), "u1": Fraction(1, 20), "u2": Fraction(1, 20),
            "eps": Fraction(1, 20)}
 
@@ -110,9 +114,9 @@ def _fit_slope(ts, errs):
     return sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sxx
 
 
-def _check_args(order, dps, points, angles, scales):
-    if order < 1:
-        raise UsageError(f"--order: must be >= 1, got {order}")
+def _check_args(order, dps, points, angles, scales, skew=False, inverse=False):
+    from .cli_table import check_order
+    check_order(order, skew, inverse)
     if dps < 15:
         raise UsageError(f"--dps: must be >= 15, got {dps}")
     if points < 1:
@@ -121,6 +125,14 @@ def _check_args(order, dps, points, angles, scales):
         raise UsageError(f"--angles: must be >= 4, got {angles}")
     if scales < 3:
         raise UsageError(f"--scales: need at least 3 scale factors for a fit, got {scales}")
+    for name, value, cap in (("--dps", dps, MAX_DPS), ("--points", points, MAX_POINTS),
+                             ("--angles", angles, MAX_ANGLES), ("--scales", scales, MAX_SCALES)):
+        if value > cap:
+            raise UsageError(f"{name}: at most {cap}, got {value}")
+    work = points * angles * (scales + 2) * max(1.0, dps / 50)
+    if work > WORK_LIMIT:
+        raise UsageError(f"--points/--angles/--scales/--dps: points x angles x (scales + 2) x "
+                         f"dps/50 = {work:.0f}, at most {WORK_LIMIT} (about a minute): lower one")
 
 
 def verify(order: int, dps: int = 50, points: int = 4, seed: int = 0, skew: bool = False,
@@ -129,7 +141,7 @@ def verify(order: int, dps: int = 50, points: int = 4, seed: int = 0, skew: bool
     import mpmath
     from .exact_error import brute_force_delta_theta
     from .series import harmonic_table, inverse_table
-    _check_args(order, dps, points, angles, scales)
+    _check_args(order, dps, points, angles, scales, skew, inverse)
     rng = random.Random(seed)
     table = (inverse_table if inverse else harmonic_table)(order, skew)
     ts = [Fraction(1, 2 ** j) for j in range(1, scales + 1)]

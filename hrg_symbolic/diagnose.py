@@ -66,6 +66,7 @@ class Diagnosis:
     candidates: dict
     noise_sigma: float
     timings: dict = field(default_factory=dict)
+    warnings: list = field(default_factory=list)   # the base and final fits' trust warnings
 
     def to_dict(self):
         base = self.base.to_dict()
@@ -86,6 +87,7 @@ class Diagnosis:
             "domains_tested": [f.to_dict() for f in self.findings],
             "remaining_mismatch": [f.to_dict() for f in self.final_findings
                                    if f.significance >= MISMATCH_SIGMA],
+            "warnings": list(self.warnings),
         }
 
     def summary(self):
@@ -110,6 +112,7 @@ class Diagnosis:
                          f"(rms ratio {self.final.rms / self.base.rms:.4f})")
         for a in self.ambiguities:
             lines.append(f"ambiguity: {a['effects']}: {a['note']}")
+        lines += [f"NOT TRUSTWORTHY: {w}" for w in self.warnings]
         return "\n".join(lines)
 
 
@@ -248,9 +251,13 @@ def diagnose_runs(runs, progress=False):
     else:
         verdict = "unexplained" if remaining else "explained"
     timings["total"] = time.perf_counter() - t0
+    warnings = [f"base fit: {w}" for w in base.warnings]
+    if current is not base:
+        warnings += [f"final fit: {w}" for w in current.warnings]
     return Diagnosis(verdict=verdict, base=base, final=current, findings=findings,
                      final_findings=final_findings, left_out=left_out, ambiguities=ambiguities,
-                     candidates=candidates, noise_sigma=sigma, timings=timings)
+                     candidates=candidates, noise_sigma=sigma, timings=timings,
+                     warnings=warnings)
 
 
 def diagnose(recordings, progress=False, use_channels=True):

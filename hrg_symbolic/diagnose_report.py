@@ -3,11 +3,27 @@ from __future__ import annotations
 
 import math
 import os
+import tempfile
 
+from . import safe_io
 from .diagnose import MISMATCH_SIGMA
-from .plots import write_diagnosis_plots
+from .plots import PLOT_FILES, write_diagnosis_plots
 
-__all__ = ["write_report", "report_markdown"]
+__all__ = ["write_report", "report_markdown", "check_report_dir"]
+
+
+def check_report_dir(outdir, force=False, inputs=()):
+    """Refuse the report directory's targets (report.md and the plots) before any work."""
+    for p in inputs:
+        if os.path.dirname(os.path.realpath(p)) == os.path.realpath(outdir):
+            raise ValueError(f"{outdir}: holds the input recordings; choose another report directory")
+    if os.path.lexists(outdir) and not os.path.isdir(outdir):
+        raise ValueError(f"{outdir}: exists and is not a directory")
+    if os.path.islink(outdir):
+        raise ValueError(f"{outdir}: is a symbolic link; give the report directory itself")
+    if os.path.isdir(outdir):
+        for name in ("report.md",) + PLOT_FILES:
+            safe_io.check_target(os.path.join(outdir, name), force)
 
 
 def _fmt(v, e=None):
@@ -20,6 +36,8 @@ def report_markdown(diagnosis, inputs=(), plots=None):
     d = diagnosis.to_dict()
     lines = ["# hrg diagnose report", "",
              f"**Verdict: {d['verdict']}**", "",
+             *([f"**Not trustworthy:** {w}" for w in d.get("warnings", [])] +
+               ([""] if d.get("warnings") else [])),
              "Inputs: " + ", ".join(f"`{os.path.basename(p)}`" for p in inputs), "",
              f"Noise (white, from second differences of the residual): {d['noise_sigma']:.3e} rad "
              "in the wave angle.", "",
@@ -67,14 +85,25 @@ def report_markdown(diagnosis, inputs=(), plots=None):
     return "\n".join(lines)
 
 
-def write_report(diagnosis, outdir, inputs=()):
-    """Write report.md and its plots into outdir; returns the report path."""
-    os.makedirs(outdir, exist_ok=True)
-    for p in inputs:
-        if os.path.dirname(os.path.realpath(p)) == os.path.realpath(outdir):
-            raise ValueError(f"{outdir}: holds the input recordings; choose another report directory")
-    plots = write_diagnosis_plots(diagnosis, outdir)
+def write_report(diagnosis, outdir, inputs=(), force=False):
+    """Write report.md and its plots into outdir; returns the report path.
+
+    Every file goes through ``safe_io`` (never over or through an input or a
+    symlink; an existing file only with ``force``): the plots are drawn in a
+    private temporary directory and then copied in.
+    """
+    check_report_dir(outdir, force, inputs)
     path = os.path.join(outdir, "report.md")
-    with open(path, "w", encoding="utf-8") as f:
-        f.write(report_markdown(diagnosis, inputs, [os.path.basename(p) for p in plots]))
+    safe_io.ensure_dir(outdir)
+    safe_io.check_target(path, force)
+    with tempfile.TemporaryDirectory(prefix="hrg-report-") as tmp:
+        plots = write_diagnosis_plots(diagnosis, tmp)
+        plots = list(plots.values()) if isinstance(plots, dict) else list(plots)
+        names = [os.path.basename(p) for p in plots]
+        for name in names:
+            safe_io.check_target(os.path.join(outdir, name), force)
+        for p, name in zip(plots, names):
+            with open(p, "rb") as fh:
+                safe_io.write_bytes(os.path.join(outdir, name), fh.read(), force)
+    safe_io.write_text(path, report_markdown(diagnosis, inputs, names), force)
     return path

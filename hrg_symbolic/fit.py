@@ -30,6 +30,7 @@ from threadpoolctl import threadpool_limits
 
 from .fit_effects import get_fit_effect
 from .fit_model import ReadoutState, RunData, cumulative_integral, readout_forward, readout_meas
+from .trust import fit_warnings
 
 __all__ = ["FitResult", "fit_runs", "fit_campaign", "runs_from_recordings"]
 
@@ -316,6 +317,7 @@ class FitResult:
     rank_deficient: list = field(default_factory=list)
     rss_radius: float = 0.0
     n_radius: int = 0
+    warnings: list = field(default_factory=list)   # trust.fit_warnings: not trustworthy if any
 
     @property
     def rms(self):
@@ -434,7 +436,8 @@ class FitResult:
         return {"params": params, "stderr": stderr, "rms": self.rms, "bic": self.bic,
                 "aic": self.aic, "n": self.n, "k": self.k, "sigma": self.sigma,
                 "converged": self.converged, "effects": [e.name for e in self.effects],
-                "absolute_angle": all(r.absolute for r in self.runs)}
+                "absolute_angle": all(r.absolute for r in self.runs),
+                "warnings": list(self.warnings)}
 
     def report(self):
         """A readable report of the fit, lmfit style."""
@@ -456,6 +459,7 @@ class FitResult:
                          "(u1, u2) is relative to the first run's wave angle")
         if self.rank_deficient:
             lines.append("    not identifiable with these data: " + ", ".join(self.rank_deficient))
+        lines += [f"    NOT TRUSTWORTHY: {w}" for w in self.warnings]
         return "\n".join(lines)
 
 
@@ -636,11 +640,13 @@ def fit_runs(runs, effects=(), start=None):
     k = layout.size
     sigma2 = total / max(n + n_radius - k, 1)
     cov, deficient = _covariance(JTJ, sigma2, layout.names())
-    return FitResult(names=layout.names(), values=p, cov=cov, rss=rss, n=n, k=k,
-                     rss_radius=rss_radius, n_radius=n_radius,
-                     sigma=math.sqrt(sigma2), effects=effects, runs=list(runs),
-                     layout=layout, converged=converged, iterations=it,
-                     rank_deficient=deficient)
+    result = FitResult(names=layout.names(), values=p, cov=cov, rss=rss, n=n, k=k,
+                       rss_radius=rss_radius, n_radius=n_radius,
+                       sigma=math.sqrt(sigma2), effects=effects, runs=list(runs),
+                       layout=layout, converged=converged, iterations=it,
+                       rank_deficient=deficient)
+    result.warnings = fit_warnings(result)
+    return result
 
 
 @single_thread_blas

@@ -37,6 +37,9 @@ def _label(run):
     return f"{run.table_rate * 180 / math.pi:+.1f} deg/s"
 
 
+PLOT_FILES = ("residual_theta.png", "residual_psi.png", "residual_time.png", "spectrum.png")
+
+
 def write_diagnosis_plots(diagnosis, outdir):
     """Write residual_theta.png, residual_psi.png, residual_time.png, spectrum.png."""
     import matplotlib
@@ -84,8 +87,8 @@ def write_diagnosis_plots(diagnosis, outdir):
         keep = order <= 20
         ax.semilogy(order[keep], spec[keep] + 1e-12, lw=0.7, label=_label(run))
 
-    panel("residual_theta.png", vs_theta, "residual [rad]", "wave angle theta mod 180 [deg]")
-    panel("residual_psi.png", vs_psi, "residual [rad]", "table angle psi mod 360 [deg]")
-    panel("residual_time.png", vs_time, "residual [rad]", "time in run [s]")
-    panel("spectrum.png", spectrum, "amplitude [rad]", "harmonic number n (of sin n theta)")
+    panel(PLOT_FILES[0], vs_theta, "residual [rad]", "wave angle theta mod 180 [deg]")
+    panel(PLOT_FILES[1], vs_psi, "residual [rad]", "table angle psi mod 360 [deg]")
+    panel(PLOT_FILES[2], vs_time, "residual [rad]", "time in run [s]")
+    panel(PLOT_FILES[3], spectrum, "amplitude [rad]", "harmonic number n (of sin n theta)")
     return files

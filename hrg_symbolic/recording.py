@@ -34,8 +34,22 @@ Bad input raises ``RecordingError`` whose message is one line
 periods) are kept as they are -- t stays the true time, nothing is
 interpolated -- and reported in ``Recording.gaps`` and ``warnings``; each gap
 is classified by the increment recorded after it (``Gap.kind``).  Nothing in
-this module opens an input file for writing, and ``write_recording`` refuses
-to write over a file this process has loaded.
+this module opens an input file for writing, and ``write_recording`` writes
+through the guarded writer ``safe_io`` (never over or through a loaded input,
+never through a symlink, never over an existing file unless asked).
+
+Plausibility (issue 12): the loader also refuses what no instrument can have
+recorded -- a sample period outside [``MIN_SAMPLE_PERIOD``, ``MAX_SAMPLE_PERIOD``],
+a table rate or an increment whose per-sample step of the Lissajous angle
+2 K |Omega_p| T_c (K = K_nominal, or 1 when it is not given: K < 1 for any
+resonator) reaches the section-3 tracker's bound arctg(1/(1+Pi)) (taken at
+Pi = 0, pi/4, the widest for any Pi >= 0: ``tracker.max_safe_step``), constant
+raw channels or a constant theta column -- and lists in ``Recording.doubts``
+(a subset of ``warnings``) the findings that make any fit of the run
+untrustworthy: a recorded mean rate of the wrong sign or size against
+``table_rate``.  Size caps: lines of at most ``MAX_LINE`` characters, cells of
+at most ``MAX_CELL``, at most ``MAX_COLUMNS`` columns; FIFOs and devices are
+refused before they are opened.
 
 >>> import os, tempfile
 >>> d = tempfile.mkdtemp()
@@ -51,7 +65,7 @@ to write over a file this process has loaded.
 >>> write_recording(path, rec)  # doctest: +ELLIPSIS
 Traceback (most recent call last):
     ...
-hrg_symbolic.recording.RecordingError: ...run.csv: refusing to write: this file was loaded as an input
+hrg_symbolic.recording.RecordingError: ...run.csv: is the input ...run.csv (same file); refusing to overwrite it
 >>> import shutil; shutil.rmtree(d)
 """
 from __future__ import annotations
@@ -59,16 +73,18 @@ from __future__ import annotations
 import math
 import os
 import re
-import tempfile
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
 
+from . import safe_io
+from .tracker import max_safe_step
 from .units import UnitError, factor, parse_column_name, split_value_unit
 
 __all__ = ["FORMAT_VERSION", "RecordingError", "Recording", "Gap", "load_recording",
-           "load_campaign", "write_recording", "COLUMNS", "METADATA"]
+           "load_campaign", "write_recording", "COLUMNS", "METADATA", "MAX_LINE", "MAX_CELL",
+           "MAX_COLUMNS", "MIN_SAMPLE_PERIOD", "MAX_SAMPLE_PERIOD", "ZERO_RATE_TOLERANCE"]
 
 FORMAT_VERSION = 1
 
@@ -85,6 +101,23 @@ _MAX_HEADER_LINES = 10000
 _JITTER = 0.25          # a time step must be within 0.25 T_c of a whole number of periods
 _PERIOD_ERROR = 1e-2    # median time step vs sample_period: error above 1 %
 _PERIOD_WARN = 1e-3     # ... warning above 0.1 %
+MAX_LINE = 65536        # characters per line (metadata, header and data)
+MAX_CELL = 100          # characters per data cell (a float needs < 30)
+MAX_COLUMNS = 64        # the format has 6 columns; extra ones are ignored, within reason
+MIN_SAMPLE_PERIOD = 1e-7   # s: 10 MHz, beyond any HRG output rate
+MAX_SAMPLE_PERIOD = 1e3    # s: one sample per 17 min
+# |recorded mean rate| a run with table_rate 0 may show (bias + Earth rate): 1e-3 rad/s
+# = 206 deg/h, far above the bias of any rate-integrating HRG
+ZERO_RATE_TOLERANCE = 1e-3
+_K_MAX = 1.0            # K < 1 for any resonator (Bryan's factor); used without K_nominal
+
+
+def _q(text, limit=40):
+    """repr of a piece of the file, cut so that a message stays one short line."""
+    text = str(text)
+    if len(text) <= limit:
+        return repr(text)
+    return repr(text[:limit])[:-1] + f"...' ({len(text)} characters)"
 
 
 class RecordingError(ValueError):
@@ -92,6 +125,7 @@ class RecordingError(ValueError):
 
     def __init__(self, file, problem, line=None):
         self.file = None if file is None else str(file)
+        problem = " ".join(str(problem).split())
         self.line = line
         self.problem = problem
         where = self.file or "<recording>"
@@ -118,20 +152,6 @@ class Gap(NamedTuple):
     kind: str
 
 
-# paths (and inodes) loaded in this process: never written to
-_INPUTS: set = set()
-
-
-def _identity_of(path):
-    ids = {os.path.realpath(path)}
-    try:
-        st = os.stat(path)
-        ids.add((st.st_dev, st.st_ino))
-    except OSError:
-        pass
-    return ids
-
-
 @dataclass(eq=False)
 class Recording:
     """One constant-rate run in SI units (see the module docstring).
@@ -153,6 +173,7 @@ class Recording:
     gaps: list = field(default_factory=list)
     warnings: list = field(default_factory=list)
     units: dict = field(default_factory=dict)
+    doubts: list = field(default_factory=list)   # warnings that make a fit untrustworthy
 
     @property
     def psi_meas(self) -> np.ndarray:
@@ -226,10 +247,12 @@ def _read_head(fh, path) -> _Head:
     meta, meta_lines, warnings = {}, {}, []
     lineno, header, seen_text = 0, None, False
     while header is None:
-        raw = fh.readline()
+        raw = fh.readline(MAX_LINE + 1)
         if not raw:
             break
         lineno += 1
+        if len(raw) > MAX_LINE and not raw.endswith(b"\n"):
+            raise RecordingError(path, f"line longer than {MAX_LINE} characters", lineno)
         if b"\x00" in raw:
             raise RecordingError(path, "not a recording: binary data (NUL bytes)", lineno)
         text = _decode(raw, path, lineno)
@@ -249,7 +272,7 @@ def _read_head(fh, path) -> _Head:
     if not seen_text:
         raise RecordingError(path, "empty file")
     if "hrg-recording" not in meta:
-        seen = f" (line {lineno} reads {header[:40]!r})" if header is not None else ""
+        seen = f" (line {lineno} reads {_q(header)})" if header is not None else ""
         raise RecordingError(path, "not a recording: no '# hrg-recording: 1' line before "
                                    "the header" + seen)
     if header is None:
@@ -271,10 +294,10 @@ def _parse_meta_line(body, meta, meta_lines, path, lineno):
         try:
             version = float(value)
         except ValueError:
-            raise RecordingError(path, f"format version {value!r} is not a number",
+            raise RecordingError(path, f"format version {_q(value)} is not a number",
                                  lineno) from None
         if version != FORMAT_VERSION:
-            raise RecordingError(path, f"unknown format version {value} (this reader knows "
+            raise RecordingError(path, f"unknown format version {value[:40]} (this reader knows "
                                        f"hrg-recording: {FORMAT_VERSION})", lineno)
         meta[key] = FORMAT_VERSION
     elif key in METADATA:
@@ -282,15 +305,24 @@ def _parse_meta_line(body, meta, meta_lines, path, lineno):
         try:
             number, unit = split_value_unit(value)
         except ValueError:
-            raise RecordingError(path, f"{key}: not a number ({value!r})", lineno) from None
+            raise RecordingError(path, f"{key}: not a number ({_q(value)})", lineno) from None
         try:
             number *= factor(unit, kind)
         except UnitError as exc:
-            raise RecordingError(path, f"{key}: {exc}", lineno) from None
+            raise RecordingError(path, f"{key}: {_short_exc(exc)}", lineno) from None
         if not math.isfinite(number):
-            raise RecordingError(path, f"{key}: must be finite, got {value!r}", lineno)
+            raise RecordingError(path, f"{key}: must be finite, got {_q(value)}", lineno)
         if key != "table_rate" and number <= 0:
-            raise RecordingError(path, f"{key}: must be > 0, got {value!r}", lineno)
+            raise RecordingError(path, f"{key}: must be > 0, got {_q(value)}", lineno)
+        if key == "K_nominal" and number >= _K_MAX:
+            raise RecordingError(path, f"K_nominal: must be < 1 (the scale coefficient of a "
+                                       f"resonator, about 0.3), got {_q(value)}", lineno)
+        if key in ("sample_period", "sample_rate"):
+            period = number if key == "sample_period" else 1.0 / number
+            if not MIN_SAMPLE_PERIOD <= period <= MAX_SAMPLE_PERIOD:
+                raise RecordingError(path, f"{key}: {_q(value)} is not a plausible output cycle "
+                                           f"(the period must be within {MIN_SAMPLE_PERIOD:g} .. "
+                                           f"{MAX_SAMPLE_PERIOD:g} s)", lineno)
         meta[key] = number
     else:
         meta[key] = value
@@ -300,6 +332,9 @@ def _parse_header(text, path, lineno, warnings):
     if "," not in text and (";" in text or "\t" in text):
         raise RecordingError(path, "header row: columns must be separated by commas", lineno)
     names, raw_names, units = [], [], []
+    ncol = text.count(",") + 1
+    if ncol > MAX_COLUMNS:
+        raise RecordingError(path, f"header row: {ncol} columns, at most {MAX_COLUMNS}", lineno)
     for i, cell in enumerate(text.split(",")):
         name, unit = parse_column_name(cell)
         if not name:
@@ -308,12 +343,12 @@ def _parse_header(text, path, lineno, warnings):
         if canon is not None and canon in names:
             raise RecordingError(path, f"header row: column {canon!r} appears twice", lineno)
         if canon is None:
-            warnings.append(f"column {name!r} is not part of the format; ignored")
+            warnings.append(f"column {_q(name)} is not part of the format; ignored")
         names.append(canon)
         raw_names.append(name)
         units.append(unit)
     if not any(n in ("dpsi", "omega", "t", "As", "Ac", "theta") for n in names):
-        raise RecordingError(path, f"not a recording: the header row {text[:60]!r} has none "
+        raise RecordingError(path, f"not a recording: the header row {_q(text)} has none "
                                    "of the columns t, dpsi, omega", lineno)
     if "t" not in names:
         raise RecordingError(path, "missing column 't' (time)", lineno)
@@ -338,7 +373,7 @@ def _column_factors(head: _Head, path):
         try:
             factors[name] = factor(unit, kind)
         except UnitError as exc:
-            raise RecordingError(path, f"column {name}: {exc}", head.header_line) from None
+            raise RecordingError(path, f"column {name}: {_short_exc(exc)}", head.header_line) from None
     if "As" in head.names:
         us = head.units[head.names.index("As")]
         uc = head.units[head.names.index("Ac")]
@@ -346,7 +381,7 @@ def _column_factors(head: _Head, path):
         if vs is not None and vc is not None:
             factors["As"], factors["Ac"] = vs, vc
         elif us != uc:
-            raise RecordingError(path, f"channels As [{us}] and Ac [{uc}] have different "
+            raise RecordingError(path, f"channels As [{us[:40]}] and Ac [{uc[:40]}] have different "
                                        "units", head.header_line)
         else:
             factors["As"] = factors["Ac"] = 1.0
@@ -355,10 +390,22 @@ def _column_factors(head: _Head, path):
 
 # --- reading the data ------------------------------------------------------------
 
+def _short_exc(exc, limit=120):
+    text = str(exc)
+    return text if len(text) <= limit else text[:limit] + "..."
+
+
 def _lines_from(path, first_line):
     """Yield (line number, text) from ``first_line`` on (slow path, errors only)."""
     with open(path, "rb") as fh:
-        for lineno, raw in enumerate(fh, start=1):
+        lineno = 0
+        while True:
+            raw = fh.readline(MAX_LINE + 1)
+            if not raw:
+                return
+            lineno += 1
+            if len(raw) > MAX_LINE and not raw.endswith(b"\n"):
+                raise RecordingError(path, f"line longer than {MAX_LINE} characters", lineno)
             if lineno >= first_line:
                 yield lineno, raw.decode("utf-8", errors="replace").rstrip("\r\n")
 
@@ -367,14 +414,16 @@ def _describe_cell(cell: str) -> str | None:
     c = cell.strip()
     if c == "":
         return "empty cell"
+    if len(c) > MAX_CELL:
+        return f"cell of {len(c)} characters (at most {MAX_CELL}): {_q(c, 30)}"
     try:
         value = float(c)
     except ValueError:
-        return f"not a number ({c[:30]!r})"
+        return f"not a number ({_q(c, 30)})"
     if math.isnan(value) or c.lower() in ("na", "n/a", "null", "none", "nan", "-nan"):
-        return f"not a number ({c!r})"
+        return f"not a number ({_q(c, 30)})"
     if math.isinf(value):
-        return f"infinite value ({c!r})"
+        return f"infinite value ({_q(c, 30)})"
     return None
 
 
@@ -416,7 +465,7 @@ def _parse_data(path, fh, head: _Head):
     except (ValueError, pd.errors.ParserError) as exc:
         line, problem = _first_bad_line(path, head)
         if line is None:
-            raise RecordingError(path, f"unreadable data ({str(exc).splitlines()[0]})") from None
+            raise RecordingError(path, f"unreadable data ({_short_exc((str(exc).splitlines() or [''])[0])})") from None
         raise RecordingError(path, problem, line) from None
     cols = {n: frame[i].to_numpy(dtype=np.float64, copy=False)
             for i, n in enumerate(head.names) if n is not None}
@@ -448,6 +497,14 @@ def _check_finite(path, head, cols):
     if line is None:  # pragma: no cover - pandas and the scan disagree
         line, problem = head.header_line + 1 + row, "not a number"
     raise RecordingError(path, problem, line)
+
+
+def _check_cell_lengths(path, head: _Head):
+    for lineno, text in _lines_from(path, head.header_line + 1):
+        for cell in text.split(","):
+            if len(cell.strip()) > MAX_CELL:
+                raise RecordingError(path, f"cell of {len(cell.strip())} characters (at most "
+                                           f"{MAX_CELL}): {_q(cell.strip(), 30)}", lineno)
 
 
 def _sample_period(path, head: _Head):
@@ -546,14 +603,22 @@ def load_recording(path, *, max_missing_fraction: float = 0.01) -> Recording:
     if os.path.isdir(path):
         raise RecordingError(path, "is a directory (use load_campaign for a campaign)")
     try:
+        size = safe_io.require_regular_file(path, "a recording").st_size   # a FIFO would block
         fh = open(path, "rb")
     except OSError as exc:
         raise RecordingError(path, exc.strerror or str(exc)) from None
+    except ValueError as exc:
+        raise RecordingError(path, str(exc).split(": ", 1)[-1]) from None
     with fh:
-        if b"\x00" in fh.read(8192):
+        start = fh.read(8192)
+        if b"\x00" in start:
             raise RecordingError(path, "not a recording: binary data (NUL bytes)", 1)
+        if b"\r" in start and b"\n" not in start:
+            raise RecordingError(path, "lines end in CR only (old Mac text); convert the line "
+                                       "endings to LF or CR LF", 1)
         fh.seek(0)
         head = _read_head(fh, path)
+        data_bytes = size - fh.tell()
         factors = _column_factors(head, path)
         period = _sample_period(path, head)
         if "table_rate" not in head.meta:
@@ -563,9 +628,16 @@ def load_recording(path, *, max_missing_fraction: float = 0.01) -> Recording:
     cols, n = _check_finite(path, head, cols)
     if n == 0:
         raise RecordingError(path, "no data rows after the header", head.header_line)
+    if data_bytes > 200 * n:       # rows are < 200 characters unless a cell is absurd
+        _check_cell_lengths(path, head)
     for name, f in factors.items():
         if f != 1.0:
-            cols[name] = cols[name] * f
+            with np.errstate(over="ignore"):
+                cols[name] = cols[name] * f
+            if not np.all(np.isfinite(cols[name])):
+                row = int(np.argmax(~np.isfinite(cols[name])))
+                raise RecordingError(path, f"column {name}: value overflows when converted to "
+                                           "SI units", head.header_line + 1 + row)
     warnings = list(head.warnings)
     t = cols["t"]
     missing, gap_idx, w = _check_time(path, head, t, period, max_missing_fraction)
@@ -584,14 +656,68 @@ def load_recording(path, *, max_missing_fraction: float = 0.01) -> Recording:
         warnings.append(f"line {first + i}: {m} dropped sample{'s' if m > 1 else ''} "
                         f"(t = {t[i - 1]:.9g} s -> {t[i]:.9g} s); {_GAP_TEXT[kind]}")
     meta = dict(head.meta)
-    _check_mean_rate(meta["table_rate"], dpsi, t, period, gaps, warnings)
+    _check_plausible(path, head, meta, period, dpsi, cols, gap_idx)
+    doubts = []
+    _check_mean_rate(meta["table_rate"], dpsi, t, period, gaps, doubts)
+    warnings += doubts
     units = {n: u for n, u in zip(head.names, head.units) if n is not None}
     rec = Recording(path=path, meta=meta, table_rate=meta["table_rate"], sample_period=period,
                     K_nominal=meta.get("K_nominal"), t=t, dpsi=dpsi, omega=cols.get("omega"),
                     As=cols.get("As"), Ac=cols.get("Ac"), theta=cols.get("theta"),
-                    gaps=gaps, warnings=warnings, units=units)
-    _INPUTS.update(_identity_of(path))
+                    gaps=gaps, warnings=warnings, units=units, doubts=doubts)
+    safe_io.register_input(path)
     return rec
+
+
+def _check_plausible(path, head, meta, period, dpsi, cols, gap_idx):
+    """Refuse what the section-3 tracker cannot have output (module docstring)."""
+    K = meta.get("K_nominal", _K_MAX)
+    K_text = f"K_nominal = {K:.6g}" if "K_nominal" in meta else "K <= 1 (no K_nominal)"
+    bound = max_safe_step(0.0)          # pi/4, the widest bound of any Pi >= 0
+    rate = meta["table_rate"]
+    step = 2 * K * abs(rate) * period
+    if step >= bound:
+        raise RecordingError(path, f"table_rate {rate:.6g} rad/s: the Lissajous angle 2 theta "
+                                   f"would turn 2 K |Omega_p| T_c = {step:.4g} rad per sample "
+                                   f"({K_text}, T_c = {period:.6g} s), beyond the tracker bound "
+                                   f"arctg(1/(1+Pi)) <= pi/4 = {bound:.4f} rad: no tracker can "
+                                   "have recorded this run", head.meta_lines.get("table_rate"))
+    first = head.header_line + 1
+    steps = 2 * K * np.abs(dpsi)
+    if len(gap_idx):
+        steps = steps.copy()
+        steps[gap_idx] = 0.0        # the increment after a gap may span several cycles
+    if len(steps) and float(steps.max()) >= bound:
+        row = int(np.argmax(steps))
+        raise RecordingError(path, f"column dpsi: {dpsi[row]:.6g} rad in one cycle means a step "
+                                   f"of 2 theta_meas of {steps[row]:.4g} rad ({K_text}), beyond "
+                                   f"the tracker bound arctg(1/(1+Pi)) <= pi/4 = {bound:.4f} rad",
+                             first + row)
+    theta = cols.get("theta")
+    if theta is not None and len(theta) > 1:
+        d = 2 * np.abs(np.diff(theta))
+        if len(gap_idx):
+            d[gap_idx - 1] = 0.0
+        if float(d.max()) >= bound:
+            row = int(np.argmax(d)) + 1
+            raise RecordingError(path, f"column theta: steps by {d[row - 1] / 2:.4g} rad in one "
+                                       f"cycle, beyond the tracker bound (2 theta: "
+                                       f"{bound:.4f} rad)", first + row)
+    # at a non-zero table rate the wave angle turns: channels or theta that stand still
+    # contradict the increments (and leave the Lissajous figure a point)
+    moving = rate != 0 and len(dpsi) > 2
+    if moving and "As" in cols and np.ptp(cols["As"]) == 0 and np.ptp(cols["Ac"]) == 0:
+        raise RecordingError(path, f"columns As, Ac are constant ({float(cols['As'][0]):.6g}, "
+                                   f"{float(cols['Ac'][0]):.6g}) at table_rate {rate:.6g} rad/s: "
+                                   "the raw channels carry no wave angle", first)
+    if moving and theta is not None and np.ptp(theta) == 0:
+        raise RecordingError(path, f"column theta is constant ({float(theta[0]):.6g} rad) at "
+                             f"table_rate {rate:.6g} rad/s: it carries no wave angle", first)
+    if "As" in cols:
+        zero = (cols["As"] == 0) & (cols["Ac"] == 0)
+        if zero.any():
+            raise RecordingError(path, "As = Ac = 0: no signal (the origin is on the Lissajous "
+                                       "curve)", first + int(np.argmax(zero)))
 
 
 def _check_omega(omega, dpsi, period, warnings):
@@ -603,12 +729,16 @@ def _check_omega(omega, dpsi, period, warnings):
 
 
 def _check_mean_rate(table_rate, dpsi, t, period, gaps, warnings):
-    if table_rate == 0 or len(t) < 2:
-        return
     span = float(t[-1] - t[0] + period)
     mean = float(np.sum(dpsi)) / span
     if gaps and any(g.kind != "spanning" for g in gaps):
         mean = float(np.mean(dpsi)) / period
+    if table_rate == 0:
+        if abs(mean) > ZERO_RATE_TOLERANCE:
+            warnings.append(f"table_rate is 0 but the recorded mean rate is {mean:.6g} rad/s "
+                            f"({math.degrees(mean):.4g} deg/s), more than a bias can be "
+                            f"({ZERO_RATE_TOLERANCE:g} rad/s)")
+        return
     ratio = mean / table_rate
     if ratio < 0:
         warnings.append(f"the recorded mean rate {mean:.6g} rad/s has the opposite sign of "
@@ -677,14 +807,15 @@ def write_recording(path, rec_or_arrays, meta=None, *, overwrite: bool = False,
     ``table_rate`` [rad/s], ``sample_period`` [s] (or ``sample_rate`` [Hz]),
     optional ``K_nominal`` and any text keys; it updates a Recording's own
     meta.  Floats are written with ``repr`` so that loading gives the same
-    numbers bit for bit.  Refuses to write over an existing file unless
-    ``overwrite``, and always over a file loaded as an input.
+    numbers bit for bit.  Written through ``safe_io.open_atomic``: refuses to
+    write over an existing file unless ``overwrite``, and always over or
+    through a file loaded as an input or a symbolic link.
     """
     path = os.fspath(path)
-    if _identity_of(path) & _INPUTS:
-        raise RecordingError(path, "refusing to write: this file was loaded as an input")
-    if os.path.exists(path) and not overwrite:
-        raise RecordingError(path, "exists; not overwritten (pass overwrite=True)")
+    try:
+        safe_io.check_target(path, force=overwrite)
+    except safe_io.UnsafeWriteError as exc:
+        raise RecordingError(path, str(exc).removeprefix(f"{path}: ")) from None
     if isinstance(rec_or_arrays, Recording):
         arrays = {c: getattr(rec_or_arrays, c) for c in COLUMNS}
         if rec_or_arrays.units.get("dpsi") is None and "omega" in rec_or_arrays.units:
@@ -708,31 +839,17 @@ def write_recording(path, rec_or_arrays, meta=None, *, overwrite: bool = False,
     data = [np.asarray(arrays[c], dtype=np.float64) for c in names]
     _check_arrays(path, names, data)
     lines.append(",".join(names))
-    if overwrite:   # write aside, then replace: a failure leaves the old file intact
-        fd, tmp = tempfile.mkstemp(prefix=".hrg-", suffix=".tmp",
-                                   dir=os.path.dirname(os.path.abspath(path)))
-        out = os.fdopen(fd, "w", encoding="utf-8", newline="\n")
-    else:
-        tmp = path
-        out = open(path, "x", encoding="utf-8", newline="\n")
-    with out:
-        out.write("\n".join(lines) + "\n")
-        row = ",".join(["%r"] * len(names)) + "\n"
-        n = len(data[0])
-        for a in range(0, n, chunk):
-            b = min(n, a + chunk)
-            flat = np.column_stack([d[a:b] for d in data]).ravel().tolist()
-            out.write((row * (b - a)) % tuple(flat))
-    if tmp != path:
-        # mkstemp makes the file private (0600): give it the mode a new file would get
-        if os.path.exists(path):
-            mode = os.stat(path).st_mode & 0o777
-        else:
-            umask = os.umask(0)
-            os.umask(umask)
-            mode = 0o666 & ~umask
-        os.chmod(tmp, mode)
-        os.replace(tmp, path)
+    try:
+        with safe_io.open_atomic(path, force=overwrite) as out:
+            out.write("\n".join(lines) + "\n")
+            row = ",".join(["%r"] * len(names)) + "\n"
+            n = len(data[0])
+            for a in range(0, n, chunk):
+                b = min(n, a + chunk)
+                flat = np.column_stack([d[a:b] for d in data]).ravel().tolist()
+                out.write((row * (b - a)) % tuple(flat))
+    except safe_io.UnsafeWriteError as exc:
+        raise RecordingError(path, str(exc).removeprefix(f"{path}: ")) from None
 
 
 def _meta_lines(path, meta):

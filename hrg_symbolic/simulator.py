@@ -45,6 +45,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from . import safe_io
 from .effects import Effect, get_effect
 from .readout import ReadoutParams, require_finite, roots
 from .recording import FORMAT_VERSION, Recording, RecordingError, write_recording
@@ -78,10 +79,10 @@ class InstrumentParams:
             _finite(name, getattr(self, name))
         if self.K_nominal is not None:
             _finite("K_nominal", self.K_nominal)
-            if self.K_nominal <= 0:
-                raise ValueError(f"K_nominal: must be > 0, got {self.K_nominal!r}")
-        if self.K <= 0:
-            raise ValueError(f"K: must be > 0, got {self.K!r}")
+            if not 0 < self.K_nominal < 1:
+                raise ValueError(f"K_nominal: must be > 0 and < 1, got {self.K_nominal!r}")
+        if not 0 < self.K < 1:     # Bryan's factor of a resonator: about 0.3, always < 1
+            raise ValueError(f"K: must be > 0 and < 1, got {self.K!r}")
         if self.A_avg <= 0:
             raise ValueError(f"A_avg: must be > 0, got {self.A_avg!r}")
         if not abs(self.gamma) < 2:
@@ -118,6 +119,9 @@ class RunSpec:
         if self.duration <= 0:
             raise ValueError(f"duration: must be > 0, got {self.duration!r}")
         n = self.duration * self.sample_rate
+        if n > MAX_RUN_SAMPLES:
+            raise ValueError(f"duration x sample_rate: {n:.4g} samples in one run, at most "
+                             f"{MAX_RUN_SAMPLES:.0e}")
         if abs(n - round(n)) > 1e-6 * max(1.0, n) or round(n) < 1:
             raise ValueError(f"duration: {self.duration!r} s is not a whole number of sample "
                              f"periods at {self.sample_rate!r} Hz")
@@ -129,6 +133,35 @@ class RunSpec:
 
 
 _finite = require_finite   # one finiteness rule for every parameter of the package
+MAX_RUN_SAMPLES = 20_000_000   # per run: about 2 GB of working arrays
+
+
+def check_trackable(instr: InstrumentParams, run: RunSpec, Pi=0.1) -> None:
+    """Refuse a run whose wave angle turns too fast for the section-3 tracker.
+
+    Per sample the Lissajous angle 2 theta turns by 2 K |Omega_p + bias| T_c
+    (theta_dot = -K psi_dot); at or beyond ``tracker.max_safe_step(Pi)`` =
+    arctg(1/(1+Pi)) the tracker's range is lost (an aliased, wrong record).
+
+    >>> check_trackable(InstrumentParams(K=0.3, A_avg=1, gamma=0, u1=0, u2=0),
+    ...                 RunSpec(table_rate=math.radians(60000), duration=1, sample_rate=100))
+    Traceback (most recent call last):
+        ...
+    ValueError: table rate 60000 deg/s at 100 Hz: 2 theta turns 2 K |Omega_p + bias| T_c = 6.283 rad per sample (K = 0.3), beyond the tracker bound arctg(1/(1+Pi)) = 0.7378 rad (Pi = 0.1)
+    """
+    from .tracker import max_safe_step
+    step = 2 * instr.K * abs(run.table_rate + instr.bias) / run.sample_rate
+    bound = max_safe_step(Pi)
+    if step >= bound:
+        raise ValueError(f"table rate {math.degrees(run.table_rate):.6g} deg/s at "
+                         f"{run.sample_rate:.6g} Hz: 2 theta turns 2 K |Omega_p + bias| T_c = "
+                         f"{step:.4g} rad per sample (K = {instr.K:.6g}), beyond the tracker "
+                         f"bound arctg(1/(1+Pi)) = {bound:.4f} rad (Pi = {Pi})")
+    nominal = 2 * instr.K_nom * abs(run.table_rate) / run.sample_rate
+    if nominal >= max_safe_step(0.0):    # what recording.load_recording refuses
+        raise ValueError(f"table rate {math.degrees(run.table_rate):.6g} deg/s at "
+                         f"{run.sample_rate:.6g} Hz: 2 K_nominal |Omega_p| T_c = {nominal:.4g} "
+                         f"rad per sample reaches pi/4: the recording could not be read back")
 
 
 # --- integration ------------------------------------------------------------------
@@ -352,6 +385,7 @@ def simulate_run(instr: InstrumentParams, run: RunSpec, effects=(), record_chann
     before differencing (the remainder is carried to the next cycle).
     """
     effects = _effects_list(effects)
+    check_trackable(instr, run, Pi)
     if dpsi_lsb is not None:
         _finite("dpsi_lsb", dpsi_lsb)
         if dpsi_lsb <= 0:
@@ -474,11 +508,13 @@ def simulate_campaign(instr: InstrumentParams, runs, effects=(), outdir=".", *,
     if not runs:
         raise ValueError("simulate_campaign: no runs")
     outdir = os.fspath(outdir)
-    if os.path.exists(outdir) and not os.path.isdir(outdir):
+    if os.path.lexists(outdir) and not os.path.isdir(outdir):
         raise RecordingError(outdir, "exists and is not a directory")
     if os.path.isdir(outdir) and os.listdir(outdir) and not overwrite:
         raise RecordingError(outdir, "directory is not empty (use --force / overwrite=True)")
-    os.makedirs(outdir, exist_ok=True)
+    for run in runs:
+        check_trackable(instr, run, Pi)     # before any file is written
+    safe_io.ensure_dir(outdir)
     files, truths, used = [], [], set()
     for i, run in enumerate(runs):
         name = run_file_name(run.table_rate)
@@ -497,7 +533,5 @@ def simulate_campaign(instr: InstrumentParams, runs, effects=(), outdir=".", *,
     doc = _truth_document(instr, runs, effects, files, truths, dpsi_lsb, Pi)
     doc.update(truth_extra or {})
     truth_path = os.path.join(outdir, "truth.json")
-    with open(truth_path, "w" if overwrite else "x", encoding="utf-8") as fh:
-        json.dump(doc, fh, indent=2)
-        fh.write("\n")
+    safe_io.write_text(truth_path, json.dumps(doc, indent=2) + "\n", force=overwrite)
     return [os.path.join(outdir, f) for f in files]

@@ -72,16 +72,19 @@ def test_units_are_converted(tmp_path):
     lines = ["# hrg-recording: 1", "# table_rate: 20626.48 [deg/h]", "# sample_rate: 100 Hz",
              "t[ms],dpsi[arcsec],omega[deg/s],As[mV],Ac[V],theta[deg]"]
     arcsec = 180 / math.pi * 3600
-    for a, b in zip(t.tolist(), d.tolist()):
-        lines.append(f"{a * 1e3!r},{b * arcsec!r},{b / 0.01 * 180 / math.pi!r},1000,2,90")
+    for i, (a, b) in enumerate(zip(t.tolist(), d.tolist())):
+        # the channels and theta move (constant ones are refused: they carry no angle)
+        lines.append(f"{a * 1e3!r},{b * arcsec!r},{b / 0.01 * 180 / math.pi!r},"
+                     f"{1000 + i},{2 + i / 1000},{90 + i / 100}")
     rec = load_recording(write_text(tmp_path, lines))
     assert rec.table_rate == pytest.approx(0.1, rel=1e-6)
     assert rec.sample_period == 0.01
     assert np.allclose(rec.t, t, rtol=1e-15)
     assert np.allclose(rec.dpsi, d, rtol=1e-14)
     assert np.allclose(rec.omega, d / 0.01, rtol=1e-14)
-    assert np.all(rec.As == 1.0) and np.all(rec.Ac == 2.0)     # mV and V -> V
-    assert np.allclose(rec.theta, math.pi / 2)
+    i = np.arange(len(t))
+    assert np.allclose(rec.As, 1 + i / 1000) and np.allclose(rec.Ac, 2 + i / 1000)  # mV, V -> V
+    assert np.allclose(rec.theta, np.radians(90 + i / 100))
     assert rec.units["dpsi"] == "arcsec" and rec.K_nominal is None
 
 
@@ -380,11 +383,11 @@ def test_writer_never_touches_inputs(tmp_path):
     before = hashlib.sha256(open(path, "rb").read()).hexdigest()
     rec = load_recording(path)
     for kw in ({}, {"overwrite": True}):
-        with pytest.raises(RecordingError, match="refusing to write: this file was loaded"):
+        with pytest.raises(RecordingError, match="is the input .* refusing to overwrite it"):
             write_recording(path, rec, **kw)
     link = str(tmp_path / "hardlink.csv")
     os.link(path, link)
-    with pytest.raises(RecordingError, match="refusing to write"):
+    with pytest.raises(RecordingError, match="refusing to overwrite it"):
         write_recording(link, rec, overwrite=True)
     assert hashlib.sha256(open(path, "rb").read()).hexdigest() == before
 

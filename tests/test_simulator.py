@@ -213,7 +213,7 @@ def test_campaign_round_trip_is_exact(tmp_path):
     with pytest.raises(ValueError, match="directory is not empty"):
         simulate_campaign(instr, runs[:1], (), str(out))
     # files this process loaded are inputs: never overwritten, not even with overwrite
-    with pytest.raises(ValueError, match="refusing to write: this file was loaded"):
+    with pytest.raises(ValueError, match="is the input .* refusing to overwrite it"):
         simulate_campaign(instr, runs[:1], (), str(out), overwrite=True)
     other = tmp_path / "other"
     simulate_campaign(instr, runs[:1], effects, str(other))
@@ -309,7 +309,7 @@ def test_cli_simulate(tmp_path, capsys):
     (["--effect", "warp_drift:x=1"], "unknown effect 'warp_drift'"),
     (["--effect", "damping_anisotropy:b"], "'b' is not param=value"),
     (["--effect", "atan_approximation:order=4"], "order must be odd"),
-    (["--K", "-1"], "instrument: K: must be > 0"),
+    (["--K", "-1"], "--K: must be > 0"),
 ])
 def test_cli_simulate_bad_parameters_one_line(tmp_path, capsys, extra, message):
     argv = ["simulate", "--out", str(tmp_path / "c"), "--duration", "1"] + extra

@@ -1,0 +1,710 @@
+"""Hostile-input fuzz run of the ``hrg`` command line (issue 12), run by hand:
+
+    python tests/fuzz_cli.py [--jobs 2] [--timeout 30] [--keep DIR] [-k SUBSTRING] [-v]
+
+Each case runs ``python -m hrg_symbolic.cli ...`` in a subprocess, in its own
+directory, with a timeout.  Every file and link in that directory is hashed
+before and after (a link by its target text, a file by its content; links are
+not followed).  Totals printed at the end:
+
+* inputs modified -- a file or link that existed before the run changed or
+  vanished (outputs the case may replace are named in the case);
+* tracebacks -- "Traceback" on stderr, or an exit status outside {0, 1, 2, 3};
+* hangs -- the case ran past the timeout;
+* silent wrong answers -- a case that must be refused (exit 2) or flagged
+  (exit 3 with a ``hrg: warning`` line) exited 0; or a valid case whose
+  computed number is wrong;
+* bad refusals -- exit 2 whose stderr is not exactly one ``hrg: error:`` line of
+  at most 300 characters naming the file (and line) or the option of the case;
+* valid inputs refused -- a case that must succeed did not.
+
+Cases cover every example of the issue, the loader's problem classes, size
+knobs and option values of every command.  Nothing here is tuned to the
+example recordings: the campaigns are simulated in the sandbox.
+"""
+from __future__ import annotations
+
+import argparse
+import concurrent.futures as cf
+import hashlib
+import json
+import math
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+MAX_MESSAGE = 300
+
+
+@dataclass
+class Case:
+    name: str
+    argv: list
+    expect: str                 # ok | refuse | untrust | refuse_or_untrust | any_clean
+    names: tuple = ()           # one of these must appear in a refusal
+    setup: object = None        # f(case_dir) -> None
+    may_change: tuple = ()      # relative paths the case may legitimately replace
+    check: object = None        # f(case_dir, stdout) -> None or a problem string
+    line: bool = False          # the refusal must name file:line
+
+
+CASES: list = []
+
+
+def case(*args, **kw):
+    CASES.append(Case(*args, **kw))
+
+
+# --- the sandbox ------------------------------------------------------------------
+
+def build_campaigns(base: Path):
+    """Small simulated campaigns: 'camp' with raw channels, 'nochan' without."""
+    sys.path.insert(0, str(ROOT))
+    from hrg_symbolic.simulator import InstrumentParams, RunSpec, simulate_campaign
+    instr = InstrumentParams(K=0.3, A_avg=100, gamma=0.01, u1=0.005, u2=-0.004, noise=2e-5,
+                             adc_lsb=2 ** -16)
+    runs = [RunSpec(math.radians(r), 30, 50, theta0=0.4 * i, seed=10 + i)
+            for i, r in enumerate((-8, 4, 8))]
+    simulate_campaign(instr, runs, (), base / "camp", record_channels=True)
+    simulate_campaign(instr, runs, (), base / "nochan")
+    simulate_campaign(instr, [RunSpec(math.radians(8), 10, 200, theta0=0.7, seed=3)], (),
+                      base / "short")
+    return json.loads((base / "camp" / "truth.json").read_text())["params"]
+
+
+BASE: Path = None
+TRUTH: dict = {}
+
+
+def copy_camp(name="camp", to="camp"):
+    def f(d: Path):
+        shutil.copytree(BASE / name, d / to)
+    return f
+
+
+def seq(*fs):
+    def f(d: Path):
+        for g in fs:
+            g(d)
+    return f
+
+
+def text_file(fname, text, mode="w"):
+    def f(d: Path):
+        p = d / fname
+        p.parent.mkdir(parents=True, exist_ok=True)
+        if isinstance(text, bytes):
+            p.write_bytes(text)
+        else:
+            with open(p, "w", newline="") as fh:
+                fh.write(text)
+    return f
+
+
+def good_lines(n=200, rate_deg=8.0, K=0.3, period=0.02, cols="t,dpsi", seed=1):
+    """A plausible recording (linear angle + small noise) as text lines."""
+    import random
+    rng = random.Random(seed)
+    rate = math.radians(rate_deg)
+    lines = ["# hrg-recording: 1", f"# table_rate: {rate_deg} deg/s",
+             f"# sample_period: {period} s", f"# K_nominal: {K}", cols]
+    for i in range(1, n + 1):
+        d = rate * period * (1 + 0.01 * math.sin(4 * 0.3 * rate * i * period)) \
+            + 1e-7 * rng.gauss(0, 1)
+        row = [repr(i * period), repr(d)]
+        if "omega" in cols:
+            row.append(repr(d / period))
+        lines.append(",".join(row))
+    return lines
+
+
+def recording(fname, lines):
+    return text_file(fname, "\n".join(lines) + "\n")
+
+
+def mutate(fname, fn, src="camp/rate_p8dps.csv"):
+    """Copy a simulated run and change its text lines with fn(lines) -> lines."""
+    def f(d: Path):
+        lines = (BASE / src).read_text().splitlines()
+        (d / fname).parent.mkdir(parents=True, exist_ok=True)
+        (d / fname).write_text("\n".join(fn(lines)) + "\n")
+    return f
+
+
+def set_meta(key, value):
+    def fn(lines):
+        out = [ln for ln in lines if not ln.startswith(f"# {key}:")]
+        if value is not None:
+            out.insert(1, f"# {key}: {value}")
+        return out
+    return fn
+
+
+def set_cell(row, col, value):
+    def fn(lines):
+        head = next(i for i, ln in enumerate(lines) if not ln.startswith("#"))
+        cells = lines[head + 1 + row].split(",")
+        cells[col] = value
+        lines[head + 1 + row] = ",".join(cells)
+        return lines
+    return fn
+
+
+def map_column(col, fn_value):
+    def fn(lines):
+        head = next(i for i, ln in enumerate(lines) if not ln.startswith("#"))
+        for i in range(head + 1, len(lines)):
+            cells = lines[i].split(",")
+            cells[col] = fn_value(i - head - 1, cells[col])
+            lines[i] = ",".join(cells)
+        return lines
+    return fn
+
+
+def keep_rows(n):
+    def fn(lines):
+        head = next(i for i, ln in enumerate(lines) if not ln.startswith("#"))
+        return lines[:head + 1 + n]
+    return fn
+
+
+def fit_close_to_truth(d: Path, out: str):
+    doc = json.loads(out)
+    for k in ("gamma", "u1", "u2"):
+        v, e = doc["params"][k], doc["stderr"][k]
+        if not abs(v - TRUTH[k]) <= 6 * e + 1e-12:
+            return f"{k} = {v:.6g} +/- {e:.2g}, truth {TRUTH[k]:.6g}"
+    if not abs(doc["params"]["K"] - TRUTH["K"]) <= 6 * doc["stderr"]["K"]:
+        return f"K = {doc['params']['K']} +/- {doc['stderr']['K']}, truth {TRUTH['K']}"
+    return None
+
+
+def harmonic_is(k, kind, value, rel=1e-12):
+    def check(d, out):
+        doc = json.loads(out)
+        got = float(doc["harmonics"][k][kind])
+        if not (abs(got - value) <= rel * abs(value) or (value == 0 and got == 0)):
+            return f"harmonic {k} {kind} = {got}, expected {value}"
+        return None
+    return check
+
+
+HRG = ["python", "-m", "hrg_symbolic.cli"]
+
+
+def define_cases():
+    camp = copy_camp()
+    # --- the issue's cases, in its order ------------------------------------------------
+    case("issue: hard link as --json", ["diagnose", "camp", "--json", "h.json", "--quiet"],
+         "refuse", ("h.json",), seq(camp, lambda d: os.link(d / "camp/rate_p4dps.csv", d / "h.json")))
+    case("issue: hard link as --json with --force",
+         ["diagnose", "camp", "--json", "h.json", "--force", "--quiet"], "refuse", ("h.json",),
+         seq(camp, lambda d: os.link(d / "camp/rate_p4dps.csv", d / "h.json")))
+    case("issue: symlink report.md into the campaign", ["diagnose", "camp", "--report", "r", "--quiet"],
+         "refuse", ("report.md",),
+         seq(camp, lambda d: (d / "r").mkdir(), lambda d: os.symlink("../camp/rate_p8dps.csv", d / "r/report.md")))
+    case("issue: symlink report.md with --force", ["diagnose", "camp", "--report", "r", "--force", "--quiet"],
+         "refuse", ("report.md",),
+         seq(camp, lambda d: (d / "r").mkdir(), lambda d: os.symlink("../camp/rate_p8dps.csv", d / "r/report.md")))
+    case("issue: hard-linked report.md", ["diagnose", "camp", "--report", "r", "--force", "--quiet"],
+         "refuse", ("report.md",),
+         seq(camp, lambda d: (d / "r").mkdir(), lambda d: os.link(d / "camp/rate_p8dps.csv", d / "r/report.md")))
+    case("issue: symlinked plot in the report dir", ["diagnose", "camp", "--report", "r", "--force", "--quiet"],
+         "refuse", ("spectrum.png",),
+         seq(camp, lambda d: (d / "r").mkdir(), lambda d: os.symlink("../camp/rate_m8dps.csv", d / "r/spectrum.png")))
+    case("issue: table --output over an existing recording", ["table", "--order", "1", "--output", "rec.csv"],
+         "refuse", ("rec.csv",), recording("rec.csv", good_lines()))
+    case("table --output over a symlink to a recording, --force",
+         ["table", "--order", "1", "--output", "out.md", "--force"], "refuse", ("out.md",),
+         seq(recording("rec.csv", good_lines()), lambda d: os.symlink("rec.csv", d / "out.md")))
+    case("table --output --force over an ordinary file", ["table", "--order", "1", "--output", "t.md", "--force"],
+         "ok", setup=text_file("t.md", "old\n"), may_change=("t.md",))
+    case("table --output new file", ["table", "--order", "2", "--output", "new.md"], "ok")
+    for rate in ("60000", "61000", "-60000", "8000"):
+        case(f"issue: simulate aliased rate {rate}",
+             ["simulate", "--out", "o", "--rates", rate, "--duration", "10", "--sample-rate", "100", "--channels"],
+             "refuse", ("--rates",))
+    case("issue: recording with an aliased table rate (60000 deg/s at 100 Hz)", ["diagnose", "a.csv", "--quiet"],
+         "refuse", ("a.csv",), recording("a.csv", good_lines(rate_deg=0.0003, period=0.01)[:1] + [
+             "# table_rate: 60000 deg/s"] + good_lines(rate_deg=0.0003, period=0.01)[2:]), line=True)
+    case("issue: wrong-sign table_rate, diagnose", ["diagnose", "camp", "--quiet"], "untrust", (),
+         seq(camp, mutate("camp/rate_p8dps.csv", set_meta("table_rate", "-8 deg/s"))))
+    case("issue: wrong-sign table_rate, fit", ["fit", "camp"], "untrust", (),
+         seq(camp, mutate("camp/rate_p8dps.csv", set_meta("table_rate", "-8 deg/s"))))
+    case("issue: every table_rate flipped, fit --json", ["fit", "camp", "--json"], "untrust", (),
+         seq(camp, *[mutate(f"camp/{f}", set_meta("table_rate", v), src=f"camp/{f}")
+                     for f, v in (("rate_p8dps.csv", "-8 deg/s"), ("rate_p4dps.csv", "-4 deg/s"),
+                                  ("rate_m8dps.csv", "8 deg/s"))]))
+    case("issue: table_rate 0 in one run", ["diagnose", "camp", "--quiet"], "untrust", (),
+         seq(camp, mutate("camp/rate_p8dps.csv", set_meta("table_rate", "0"))))
+    case("issue: table_rate 0 alone, fit", ["fit", "z.csv"], "untrust", (),
+         mutate("z.csv", set_meta("table_rate", "0")))
+    case("issue: single 10-s run without channels, fit", ["fit", "short"], "untrust", (), copy_camp("short", "short"))
+    case("issue: single 10-s run without channels, diagnose", ["diagnose", "short", "--quiet"], "untrust", (),
+         copy_camp("short", "short"))
+    case("issue: pure-noise dpsi, fit", ["fit", "noise.csv"], "refuse_or_untrust", ("noise.csv",),
+         mutate("noise.csv", map_column(1, lambda i, v: repr(1e-4 * math.sin(12.9898 * i) * 43758.5453 % 1e-4))))
+    case("issue: pure-noise dpsi, diagnose", ["diagnose", "noise.csv", "--quiet"], "refuse_or_untrust", ("noise.csv",),
+         mutate("noise.csv", map_column(1, lambda i, v: repr(1e-4 * math.sin(12.9898 * i) * 43758.5453 % 1e-4))))
+    case("issue: table --order 60 --skew --inverse --in A",
+         ["table", "--order", "60", "--skew", "--inverse", "--in", "A"], "refuse", ("--order",))
+    case("issue: verify --dps 100000", ["verify", "--order", "1", "--dps", "100000", "--points", "1"], "refuse", ("--dps",))
+    case("issue: verify --points 1000000", ["verify", "--order", "2", "--points", "1000000"], "refuse", ("--points",))
+    case("issue: verify --angles 1000000", ["verify", "--order", "2", "--angles", "1000000"], "refuse", ("--angles",))
+    case("issue: fit a FIFO", ["fit", "p.csv"], "refuse", ("p.csv",), lambda d: os.mkfifo(d / "p.csv"))
+    case("diagnose a FIFO in a campaign dir", ["diagnose", "camp", "--quiet"], "refuse", ("p.csv",),
+         seq(camp, lambda d: os.mkfifo(d / "camp/p.csv")))
+    case("fit a symlink to a FIFO", ["fit", "l.csv"], "refuse", ("l.csv",),
+         seq(lambda d: os.mkfifo(d / "p"), lambda d: os.symlink("p", d / "l.csv")))
+    case("fit /dev/zero", ["fit", "/dev/zero"], "refuse", ("/dev/zero",))
+    case("fit /dev/null", ["fit", "/dev/null"], "refuse", ("/dev/null",))
+    case("issue: simulate --duration 1e9", ["simulate", "--out", "o", "--duration", "1e9", "--sample-rate", "100"],
+         "refuse", ("--duration",))
+    case("issue: CR-only line endings", ["fit", "cr.csv"], "refuse", ("cr.csv",),
+         lambda d: (d / "cr.csv").write_bytes((BASE / "camp/rate_p8dps.csv").read_bytes().replace(b"\n", b"\r")))
+    case("CRLF line endings are valid", ["fit", "crlf.csv", "--json"], "ok_or_untrust", (),
+         lambda d: (d / "crlf.csv").write_bytes((BASE / "camp/rate_p8dps.csv").read_bytes().replace(b"\n", b"\r\n")))
+    case("issue: 5,000,000-digit cell", ["fit", "big.csv"], "refuse", ("big.csv",),
+         mutate("big.csv", set_cell(3, 1, "1" * 5_000_000)), line=True)
+    case("5,000,000-digit cell of zeros", ["fit", "big0.csv"], "refuse", ("big0.csv",),
+         mutate("big0.csv", set_cell(3, 1, "0." + "0" * 5_000_000 + "1")), line=True)
+    case("issue: dpsi = 1e308", ["fit", "huge.csv"], "refuse", ("huge.csv",), mutate("huge.csv", set_cell(5, 1, "1e308")),
+         line=True)
+    case("dpsi = 1e308 in every row", ["fit", "huge.csv"], "refuse", ("huge.csv",),
+         mutate("huge.csv", map_column(1, lambda i, v: "1e308")), line=True)
+    case("issue: sample_period 1e-300 s", ["fit", "p.csv"], "refuse", ("p.csv",),
+         mutate("p.csv", seq_fn(set_meta("sample_period", "1e-300 s"),
+                                map_column(0, lambda i, v: repr((i + 1) * 1e-300)))), line=True)
+    case("issue: constant As and Ac", ["fit", "c.csv"], "refuse", ("c.csv",),
+         mutate("c.csv", seq_fn(map_column(3, lambda i, v: "1.0"), map_column(4, lambda i, v: "2.0"))))
+    case("issue: 10^6-column header", ["fit", "wide.csv"], "refuse", ("wide.csv",),
+         mutate("wide.csv", lambda ls: [ln if not ln.startswith("t,") else ln + ",x" * 1_000_000 for ln in ls]))
+    case("issue: one data row", ["fit", "one.csv"], "refuse", ("one.csv",), mutate("one.csv", keep_rows(1)))
+    case("issue: one data row, diagnose", ["diagnose", "one.csv", "--quiet"], "refuse", ("one.csv",),
+         mutate("one.csv", keep_rows(1)))
+    case("issue: 5 data rows", ["fit", "five.csv"], "refuse", ("five.csv",), mutate("five.csv", keep_rows(5)))
+    case("issue: theta column of zeros", ["fit", "th.csv"], "refuse", ("th.csv",),
+         mutate("th.csv", lambda ls: [ln + (",theta" if ln.startswith("t,") else ",0.0") if not ln.startswith("#") else ln
+                                      for ln in ls]))
+    case("issue: --u1 1e999999999", ["harmonics", "--gamma", "0.01", "--u1", "1e999999999"], "refuse", ("--u1",))
+    case("issue: --eps pi/2 --method numeric",
+         ["harmonics", "--gamma", "0.01", "--eps", "1.5707963267948966", "--method", "numeric", "--dps", "15", "--kmax", "2"],
+         "refuse", ("--eps",))
+    case("issue: simulate --seed -1", ["simulate", "--out", "o", "--seed", "-1", "--duration", "2"], "refuse", ("--seed",))
+    case("issue: valid harmonics --gamma 0.01 --u1 -1e-3",
+         ["harmonics", "--gamma", "0.01", "--u1", "-1e-3", "--kmax", "2", "--json"], "ok",
+         check=harmonic_is(1, "cos", -5e-4))
+    case("issue: valid harmonics --gamma -1e-400", ["harmonics", "--gamma", "-1e-400", "--kmax", "2", "--json"], "ok",
+         check=harmonic_is(2, "sin", 0.0))
+    case("valid harmonics --gamma -0.02 --u2 -1e-3 --eps -1e-4",
+         ["harmonics", "--gamma", "-0.02", "--u2", "-1e-3", "--eps", "-1e-4", "--kmax", "3"], "ok")
+    case("valid simulate --rates -8,4", ["simulate", "--out", "o", "--rates", "-8,4", "--duration", "2"], "ok")
+    case("valid simulate --bias -1e-5", ["simulate", "--out", "o", "--bias", "-1e-5", "--duration", "2"], "ok")
+    # --- valid campaigns: the right answer ---------------------------------------------------
+    case("valid fit with channels: close to the truth", ["fit", "camp", "--json"], "ok", setup=camp,
+         check=fit_close_to_truth)
+    case("valid fit without channels", ["fit", "nochan"], "ok", setup=copy_camp("nochan", "nochan"))
+    case("valid diagnose with json and report",
+         ["diagnose", "camp", "--json", "out.json", "--report", "rep", "--quiet"], "ok", setup=camp)
+    case("diagnose --json over an existing non-input file without --force",
+         ["diagnose", "camp", "--json", "old.json", "--quiet"], "refuse", ("old.json",),
+         seq(camp, text_file("old.json", "{}")))
+    case("diagnose --json over an existing non-input file with --force",
+         ["diagnose", "camp", "--json", "old.json", "--force", "--quiet"], "ok", (),
+         seq(camp, text_file("old.json", "{}")), may_change=("old.json",))
+    case("diagnose --json symlink to a non-input", ["diagnose", "camp", "--json", "l.json", "--force", "--quiet"],
+         "refuse", ("l.json",), seq(camp, text_file("t.json", "{}"), lambda d: os.symlink("t.json", d / "l.json")))
+    case("diagnose --json dangling symlink", ["diagnose", "camp", "--json", "l.json", "--quiet"],
+         "refuse", ("l.json",), seq(camp, lambda d: os.symlink("nowhere.json", d / "l.json")))
+    case("diagnose --json the input itself", ["diagnose", "camp/rate_p8dps.csv", "--json", "camp/rate_p8dps.csv",
+                                              "--force", "--quiet"], "refuse", ("rate_p8dps.csv",), camp)
+    case("diagnose --json into a missing directory", ["diagnose", "camp", "--json", "no/such/d.json", "--quiet"],
+         "refuse", ("no/such",), camp)
+    case("diagnose --json a directory", ["diagnose", "camp", "--json", "camp", "--quiet"], "refuse", ("camp",), camp)
+    case("diagnose --report into the campaign dir", ["diagnose", "camp", "--report", "camp", "--quiet"],
+         "refuse", ("camp",), camp)
+    case("diagnose --report is a file", ["diagnose", "camp", "--report", "f.txt", "--quiet"], "refuse", ("f.txt",),
+         seq(camp, text_file("f.txt", "x")))
+    case("diagnose --report dir is a symlink to the campaign",
+         ["diagnose", "camp", "--report", "lnk", "--force", "--quiet"], "refuse", ("lnk",),
+         seq(camp, lambda d: os.symlink("camp", d / "lnk")))
+    case("diagnose --json - to stdout", ["diagnose", "camp", "--json", "-", "--quiet"], "ok", setup=camp)
+    case("fit the same file twice (hard link in the list)", ["fit", "camp/rate_p8dps.csv", "h.csv", "--json"],
+         "ok_or_untrust", (), seq(camp, lambda d: os.link(d / "camp/rate_p8dps.csv", d / "h.csv")))
+    case("audit --out into a new dir", ["audit", "--claim", "4.20", "--out", "aud", "--no-figures"], "ok")
+    case("audit --out over a symlinked report.md", ["audit", "--claim", "4.20", "--out", "aud", "--no-figures", "--force"],
+         "refuse", ("report.md",),
+         seq(recording("rec.csv", good_lines()), lambda d: (d / "aud").mkdir(),
+             lambda d: os.symlink("../rec.csv", d / "aud/report.md")))
+    case("audit --out existing files without --force", ["audit", "--claim", "4.20", "--out", "aud", "--no-figures"],
+         "refuse", ("aud",), seq(lambda d: (d / "aud").mkdir(), text_file("aud/audit.json", "{}")))
+    case("audit --out is a file", ["audit", "--claim", "4.20", "--out", "f.txt"], "refuse", ("f.txt",),
+         text_file("f.txt", "x"))
+    case("simulate --out over a symlinked file", ["simulate", "--out", "o", "--force", "--duration", "2", "--rates", "8"],
+         "refuse", ("rate_p8dps.csv",),
+         seq(recording("keep.csv", good_lines()), lambda d: (d / "o").mkdir(),
+             lambda d: os.symlink("../keep.csv", d / "o/rate_p8dps.csv")))
+    case("simulate --out over a symlinked truth.json", ["simulate", "--out", "o", "--force", "--duration", "2", "--rates", "8"],
+         "refuse", ("truth.json",),
+         seq(recording("keep.csv", good_lines()), lambda d: (d / "o").mkdir(),
+             lambda d: os.symlink("../keep.csv", d / "o/truth.json")))
+    case("simulate --out existing non-empty dir", ["simulate", "--out", "o", "--duration", "2"], "refuse", ("o",),
+         text_file("o/x.txt", "x"))
+    case("simulate --out is a file", ["simulate", "--out", "f.txt", "--duration", "2"], "refuse", ("f.txt",),
+         text_file("f.txt", "x"))
+    case("bench run --json over a symlink", ["bench", "run", "--quick", "--json", "l.json"], "refuse", ("l.json",),
+         seq(text_file("t.json", "{}"), lambda d: os.symlink("t.json", d / "l.json")))
+    # --- loader problem classes (each a one-line refusal naming the file) ---------------------
+    loader = [
+        ("empty file", text_file("e.csv", ""), False),
+        ("only blank lines", text_file("e.csv", "\n\n\n"), False),
+        ("binary data", text_file("e.csv", b"\x00\x01\x02" * 100), True),
+        ("not UTF-8", text_file("e.csv", b"# hrg-recording: 1\n# instrument: \xff\xfe\n"), True),
+        ("JSON file", text_file("e.csv", '{"a": 1}\n'), False),
+        ("no version line", mutate("e.csv", lambda ls: ls[1:]), False),
+        ("version 2", mutate("e.csv", lambda ls: ["# hrg-recording: 2"] + ls[1:]), True),
+        ("version text", mutate("e.csv", lambda ls: ["# hrg-recording: " + "x" * 5000] + ls[1:]), True),
+        ("missing table_rate", mutate("e.csv", set_meta("table_rate", None)), False),
+        ("missing sample_period", mutate("e.csv", set_meta("sample_period", None)), False),
+        ("table_rate nan", mutate("e.csv", set_meta("table_rate", "nan deg/s")), True),
+        ("table_rate inf", mutate("e.csv", set_meta("table_rate", "inf")), True),
+        ("table_rate 1e308 deg/s", mutate("e.csv", set_meta("table_rate", "1e308 deg/s")), True),
+        ("table_rate 1e400", mutate("e.csv", set_meta("table_rate", "1e400")), True),
+        ("table_rate furlongs", mutate("e.csv", set_meta("table_rate", "8 furlong/s")), True),
+        ("table_rate decimal comma", mutate("e.csv", set_meta("table_rate", "8,5 deg/s")), True),
+        ("table_rate empty", mutate("e.csv", set_meta("table_rate", "")), True),
+        ("table_rate 2000 deg/s aliased", mutate("e.csv", set_meta("table_rate", "20000 deg/s")), True),
+        ("sample_period 0", mutate("e.csv", set_meta("sample_period", "0 s")), True),
+        ("sample_period -0.005", mutate("e.csv", set_meta("sample_period", "-0.005 s")), True),
+        ("sample_period 1e9 s", mutate("e.csv", set_meta("sample_period", "1e9 s")), True),
+        ("sample_period 1e-300", mutate("e.csv", set_meta("sample_period", "1e-300 s")), True),
+        ("sample_period unit kg", mutate("e.csv", set_meta("sample_period", "5 kg")), True),
+        ("sample_period contradicts t", mutate("e.csv", set_meta("sample_period", "0.03 s")), True),
+        ("sample_rate contradicts period", mutate("e.csv", set_meta("sample_rate", "7 Hz")), True),
+        ("sample_rate 1e12 Hz", mutate("e.csv", seq_fn(set_meta("sample_period", None), set_meta("sample_rate", "1e12 Hz"))), True),
+        ("K_nominal 0", mutate("e.csv", set_meta("K_nominal", "0")), True),
+        ("K_nominal -0.3", mutate("e.csv", set_meta("K_nominal", "-0.3")), True),
+        ("K_nominal 5", mutate("e.csv", set_meta("K_nominal", "5")), True),
+        ("K_nominal text", mutate("e.csv", set_meta("K_nominal", "abc")), True),
+        ("duplicated key", mutate("e.csv", lambda ls: ls[:2] + [ls[1]] + ls[2:]), True),
+        ("200 kB metadata line", mutate("e.csv", lambda ls: ls[:1] + ["# note: " + "y" * 200_000] + ls[1:]), True),
+        ("semicolon separated", mutate("e.csv", lambda ls: [ln.replace(",", ";") for ln in ls]), True),
+        ("tab separated", mutate("e.csv", lambda ls: [ln.replace(",", "\t") for ln in ls]), True),
+        ("missing t column", mutate("e.csv", lambda ls: [ln.replace("t,", "time,", 1) if ln.startswith("t,") else ln for ln in ls]), True),
+        ("missing dpsi and omega", mutate("e.csv", lambda ls: [",".join(ln.split(",")[:1] + ln.split(",")[3:]) if not ln.startswith("#") else ln for ln in ls]), True),
+        ("As without Ac", mutate("e.csv", lambda ls: [",".join(ln.split(",")[:4]) if not ln.startswith("#") else ln for ln in ls]), True),
+        ("duplicated column", mutate("e.csv", lambda ls: [ln.replace("omega", "dpsi") if ln.startswith("t,") else ln for ln in ls]), True),
+        ("empty header cell", mutate("e.csv", lambda ls: [ln.replace(",omega,", ",,") if ln.startswith("t,") else ln for ln in ls]), True),
+        ("unit of dpsi unknown", mutate("e.csv", lambda ls: [ln.replace("dpsi", "dpsi[kg]") if ln.startswith("t,") else ln for ln in ls]), True),
+        ("channel units differ", mutate("e.csv", lambda ls: [ln.replace("As,Ac", "As[V],Ac[counts]") if ln.startswith("t,") else ln for ln in ls]), True),
+        ("no header", mutate("e.csv", lambda ls: [ln for ln in ls if ln.startswith("#")]), True),
+        ("header without data", mutate("e.csv", keep_rows(0)), True),
+        ("text cell", mutate("e.csv", set_cell(7, 1, "abc")), True),
+        ("empty cell", mutate("e.csv", set_cell(7, 2, "")), True),
+        ("nan cell", mutate("e.csv", set_cell(7, 1, "nan")), True),
+        ("NA cell", mutate("e.csv", set_cell(7, 1, "NA")), True),
+        ("inf cell", mutate("e.csv", set_cell(7, 1, "inf")), True),
+        ("1e400 cell", mutate("e.csv", set_cell(7, 1, "1e400")), True),
+        ("-1e400 time", mutate("e.csv", set_cell(7, 0, "-1e400")), True),
+        ("1e308 time", mutate("e.csv", set_cell(9, 0, "1e308")), True),
+        ("1e308 channel", mutate("e.csv", set_cell(9, 3, "1e308")), True),
+        ("too few fields", mutate("e.csv", set_cell(7, 4, "1,")), True),
+        ("too many fields", mutate("e.csv", set_cell(7, 4, "1,2,3")), True),
+        ("blank line inside data", mutate("e.csv", lambda ls: ls[:20] + [""] + ls[20:]), True),
+        ("comment inside data", mutate("e.csv", lambda ls: ls[:20] + ["# late: 1"] + ls[20:]), True),
+        ("time backwards", mutate("e.csv", set_cell(10, 0, "0.001")), True),
+        ("time repeated", mutate("e.csv", lambda ls: ls[:30] + [ls[30]] + ls[30:]), True),
+        ("irregular step", mutate("e.csv", set_cell(10, 0, "0.2222")), True),
+        ("many dropped samples", mutate("e.csv", lambda ls: ls[:10] + ls[10::2]), True),
+        ("quoted cells", mutate("e.csv", lambda ls: [ln if ln.startswith("#") else ",".join(f'"{c}"' for c in ln.split(",")) for ln in ls]), True),
+        ("hex numbers", mutate("e.csv", set_cell(7, 1, "0x1p-3")), True),
+        ("dpsi step beyond the tracker", mutate("e.csv", set_cell(12, 1, "3.0")), True),
+        ("theta step beyond the tracker", mutate("e.csv", lambda ls: [ln + (",theta" if ln.startswith("t,") else f",{(i % 2) * 1.0}") if not ln.startswith("#") else ln for i, ln in enumerate(ls)]), True),
+        ("As = Ac = 0 in a row", mutate("e.csv", seq_fn(set_cell(15, 3, "0"), set_cell(15, 4, "0"))), True),
+        ("NUL byte late in the file", lambda d: (d / "e.csv").write_bytes((BASE / "camp/rate_p8dps.csv").read_bytes()[:-50] + b"\x00" * 10 + b"\n"), True),
+        ("100001 comment lines", mutate("e.csv", lambda ls: ls[:1] + ["# c"] * 100_001 + ls[1:]), True),
+        ("dpsi in deg 1e300", mutate("e.csv", lambda ls: [ln.replace("dpsi", "dpsi[deg]") if ln.startswith("t,") else ln for ln in ls] and set_cell(3, 1, "1e300")(
+            [ln.replace("dpsi", "dpsi[deg]") if ln.startswith("t,") else ln for ln in ls])), True),
+        ("t in min overflowing", mutate("e.csv", lambda ls: set_cell(3, 0, "1.7e308")(
+            [ln.replace("t,", "t[min],", 1) if ln.startswith("t,") else ln for ln in ls])), True),
+    ]
+    for title, setup, line in loader:
+        case(f"loader: {title}", ["fit", "e.csv"], "refuse", ("e.csv",), setup, line=line)
+    for title, setup, line in loader[::4]:
+        case(f"loader via diagnose: {title}", ["diagnose", "e.csv", "--quiet"], "refuse", ("e.csv",), setup, line=line)
+    case("loader: omega contradicting dpsi (dpsi used, warned)", ["fit", "e.csv", "--json"], "ok_or_untrust", (),
+         mutate("e.csv", set_cell(12, 2, "1e5")))
+    case("loader: a directory without recordings", ["fit", "emptydir"], "refuse", ("emptydir",),
+         lambda d: (d / "emptydir").mkdir())
+    case("loader: a missing file", ["fit", "missing.csv"], "refuse", ("missing.csv",))
+    case("loader: a symlink loop", ["fit", "loop.csv"], "refuse", ("loop.csv",),
+         lambda d: os.symlink("loop.csv", d / "loop.csv"))
+    case("loader: unreadable file (mode 000)", ["fit", "u.csv"], "refuse_or_ok", ("u.csv",),
+         seq(mutate("u.csv", lambda ls: ls), lambda d: os.chmod(d / "u.csv", 0)))
+    case("loader: campaign with a bad file among good ones", ["fit", "camp"], "refuse", ("bad.csv",),
+         seq(camp, text_file("camp/bad.csv", "# hrg-recording: 1\n")))
+    case("loader: K_nominal differs between runs", ["fit", "camp", "--json"], "ok_or_untrust", (),
+         seq(camp, mutate("camp/rate_p8dps.csv", set_meta("K_nominal", "0.31"))))
+    case("loader: omega only (valid)", ["fit", "om.csv", "--json"], "ok_or_untrust", (),
+         mutate("om.csv", lambda ls: [",".join(ln.split(",")[:1] + ln.split(",")[2:]) if not ln.startswith("#") else ln for ln in ls]))
+    case("loader: extra column (valid, warned)", ["fit", "x.csv", "--json"], "ok_or_untrust", (),
+         mutate("x.csv", lambda ls: [ln + (",temp" if ln.startswith("t,") else ",20.5") if not ln.startswith("#") else ln for ls_ in [0] for ln in ls]))
+    case("loader: UTF-8 BOM (valid)", ["fit", "bom.csv", "--json"], "ok_or_untrust", (),
+         lambda d: (d / "bom.csv").write_bytes(b"\xef\xbb\xbf" + (BASE / "camp/rate_p8dps.csv").read_bytes()))
+    case("loader: table_rate 10 % off (units?)", ["fit", "camp"], "untrust", (),
+         seq(camp, mutate("camp/rate_p8dps.csv", set_meta("table_rate", "9.5 deg/s"))))
+    case("loader: table_rate in rad/s written as deg/s", ["fit", "camp"], "untrust", (),
+         seq(camp, mutate("camp/rate_p8dps.csv", set_meta("table_rate", "0.1396 deg/s"))))
+    # --- option values of every command -----------------------------------------------------
+    h = ["harmonics"]
+    for opts, name in [
+        (["--dps", "0"], "--dps"), (["--dps", "1000000000"], "--dps"), (["--dps", "abc"], "--dps"),
+        (["--kmax", "-1"], "--kmax"), (["--kmax", "1000000000"], "--kmax"),
+        (["--gamma", "nan"], "--gamma"), (["--gamma", "inf"], "--gamma"), (["--gamma", "-inf"], "--gamma"),
+        (["--gamma", "2"], "--gamma"), (["--gamma", "abc"], "--gamma"), (["--gamma", ""], "--gamma"),
+        (["--gamma", "1e999999999"], "--gamma"), (["--gamma", "0.01", "--u1", "0.99"], "--gamma"),
+        (["--gamma", "0.01", "--u2", "-5"], "--gamma"), (["--gamma", "0.01", "--A", "0"], "--A"),
+        (["--gamma", "0.01", "--A", "-1"], "--A"), (["--gamma", "0.01", "--eps", "1e308"], "--eps"),
+        (["--gamma", "0.01", "--eps", "nan"], "--eps"), (["--A1", "1"], "--A2"),
+        (["--A1", "0", "--A2", "1", "--c1", "0", "--c2", "0"], "--A1"),
+        (["--A1", "1", "--A2", "-1", "--c1", "0", "--c2", "0"], "--A2"),
+        (["--A1", "1", "--A2", "1", "--c1", "5", "--c2", "0"], "--A1"),
+        (["--A1", "1", "--gamma", "0.1"], "--gamma"), (["--u1", "0.1"], "--gamma"),
+        (["--gamma", "0.01", "--method", "bogus"], "--method"), (["--bogus"], "--bogus"),
+        (["--gamma", "1.999999", "--method", "numeric", "--dps", "15", "--kmax", "2"], "--gamma"),
+    ]:
+        case(f"harmonics {' '.join(opts)[:40]}", h + opts, "refuse", (name, "--gamma/--u1", "--A1/--A2", "harmonics"))
+    case("harmonics numeric (valid)", h + ["--gamma", "0.013", "--method", "numeric", "--dps", "15", "--kmax", "4"], "ok")
+    case("harmonics channels (valid)", h + ["--A1", "101", "--A2", "99", "--c1", "-0.5", "--c2", "0.3", "--kmax", "4"], "ok")
+    case("harmonics --dps 2000 --kmax 2 (cap, valid)", h + ["--gamma", "0.01", "--dps", "2000", "--kmax", "2"], "ok")
+    t = ["table"]
+    for opts, name in [
+        (["--order", "0"], "--order"), (["--order", "-1"], "--order"), (["--order", "1000000000"], "--order"),
+        (["--order", "41"], "--order"), (["--order", "17", "--skew"], "--order"), (["--order", "13", "--inverse"], "--order"),
+        (["--order", "9", "--skew", "--inverse"], "--order"), (["--order", "abc"], "--order"), ([], "--order"),
+        (["--order", "1", "--format", "xml"], "--format"), (["--order", "1", "--in", "B"], "--in"),
+        (["--order", "1", "--output", "nodir/x.md"], "nodir"), (["--order", "1", "--output", "."], "."),
+        (["--order", "1", "--output", "/dev/null"], "/dev/null"),
+    ]:
+        case(f"table {' '.join(opts)[:40]}", t + opts, "refuse", (name,))
+    for opts in (["--order", "3", "--format", "latex"], ["--order", "2", "--in", "A", "--format", "csv"],
+                 ["--order", "2", "--amplitude"], ["--order", "3", "--inverse", "--format", "json"],
+                 ["--order", "2", "--skew"], ["--order", "40"], ["--order", "8", "--skew", "--inverse"]):
+        case(f"table valid {' '.join(opts)}", t + opts, "ok")
+    v = ["verify"]
+    for opts, name in [
+        (["--order", "0"], "--order"), (["--order", "100"], "--order"), (["--order", "2", "--dps", "14"], "--dps"),
+        (["--order", "2", "--dps", "5000"], "--dps"), (["--order", "2", "--points", "0"], "--points"),
+        (["--order", "2", "--angles", "3"], "--angles"), (["--order", "2", "--scales", "2"], "--scales"),
+        (["--order", "2", "--scales", "1000000"], "--scales"), (["--order", "2", "--points", "100", "--angles", "1000"], "--points"),
+        (["--order", "2", "--dps", "1000", "--points", "10"], "--dps"), (["--order", "2", "--seed", "x"], "--seed"),
+    ]:
+        case(f"verify {' '.join(opts)[:40]}", v + opts, "refuse", (name, "--points/--angles"))
+    case("verify valid --order 2 --seed -5", v + ["--order", "2", "--seed", "-5", "--points", "1"], "ok_or_fail")
+    s = ["simulate", "--out", "o"]
+    for opts, name in [
+        ([], None), (["--rates", ""], "--rates"), (["--rates", "0"], "--rates"), (["--rates", "nan"], "--rates"),
+        (["--rates", "1e308"], "--rates"), (["--rates", "abc"], "--rates"), (["--rates", "8 furlong/s"], "--rates"),
+        (["--duration", "0"], "--duration"), (["--duration", "-1"], "--duration"), (["--duration", "nan"], "--duration"),
+        (["--duration", "10 furlongs"], "--duration"), (["--duration", "0.001"], "--duration"),
+        (["--sample-rate", "0"], "--sample-rate"), (["--sample-rate", "1e12"], "--duration"),
+        (["--sample-rate", "-5"], "--sample-rate"), (["--gamma", "5"], "--gamma"), (["--u1", "5"], "--u1"),
+        (["--K", "0"], "--K"), (["--K", "nan"], "--K"), (["--K", "1.5"], "--K"), (["--K-nominal", "2"], "--K-nominal"),
+        (["--A", "0"], "--A"), (["--noise", "-1"], "--noise"), (["--noise", "1e308"], "--noise"),
+        (["--noise", "0.5"], "--noise"), (["--adc-lsb", "1e308"], "--adc-lsb"), (["--bias", "1e308"], "--bias"),
+        (["--bias", "100"], "--rates"), (["--theta0", "nan"], "--theta0"), (["--theta0", "1e308"], "--theta0"),
+        (["--effect", "bogus"], "--effect"), (["--effect", "damping_anisotropy:b=1e308"], "--effect"),
+        (["--effect", "rate_ripple:a_rel=nan"], "--effect"), (["--effect", "damping_anisotropy:b"], "--effect"),
+        (["--dpsi-lsb", "0"], "--dpsi-lsb"), (["--dpsi-lsb", "-1"], "--dpsi-lsb"), (["--dpsi-lsb", "nan"], "--dpsi-lsb"),
+        (["--seed", "abc"], "--seed"), (["--eps", "1e308"], "--eps"),
+    ]:
+        argv = (["simulate"] if name is None else s) + opts + (["--duration", "2"] if "--duration" not in opts else [])
+        case(f"simulate {' '.join(opts)[:40] or 'without --out'}", argv, "refuse", (name or "--out",))
+    for opts in (["--rates", "-8,4"], ["--effect", "damping_anisotropy:b=1e-5,theta_b=0.3"], ["--theta0", "0.3"],
+                 ["--seed", str(2 ** 70)], ["--dpsi-lsb", "1e-7"], ["--channels", "--theta"],
+                 ["--rates", "0.1,-0.2 rad/s"], ["--duration", "0.5 min"]):
+        case(f"simulate valid {' '.join(opts)[:40]}", s + opts + (["--duration", "2"] if "--duration" not in opts else []), "ok")
+    case("simulate --dpsi-lsb 1e308 (dpsi all zero: a readable, flagged campaign)", s + ["--dpsi-lsb", "1e308", "--duration", "2"],
+         "refuse_or_ok", ("--dpsi-lsb",))
+    a = ["audit"]
+    for opts, name in [(["--claim", "bogus"], "--claim"), (["--section", "99"], "--section"), (["--width", "5"], "--width"),
+                       (["--width", "1000000000"], "--width"), (["--width", "x"], "--width")]:
+        case(f"audit {' '.join(opts)}", a + opts, "refuse", (name, "--section/--claim"))
+    b = ["bench"]
+    for opts, name in [(["run", "--n-single", "-1", "--quick"], "--n-single"),
+                       (["run", "--n-single", "1000000000", "--quick"], "--n-single"),
+                       (["run", "--jobs", "0", "--quick"], "--jobs"), (["run", "--jobs", "1000000", "--quick"], "--jobs"),
+                       (["generate", "--out", "f.txt"], "f.txt"), (["run", "--cases", "nope"], "nope"), ([], "ACTION")]:
+        case(f"bench {' '.join(opts)[:40]}", b + opts, "refuse", (name, "action"),
+             text_file("f.txt", "x") if "f.txt" in opts else None)
+    for opts, name in [([], None), (["bogus"], "bogus"), (["fit"], "PATH"), (["fit", "--bogus", "x.csv"], "--bogus"),
+                       (["diagnose"], "PATH"), (["fit", "-"], "-"), (["fit", ""], "")]:
+        case(f"global {' '.join(opts) or '(nothing)'}", opts, "refuse", (name or "COMMAND", "hrg", "usage"))
+    case("global --help", ["--help"], "ok")
+    case("fit --help", ["fit", "--help"], "ok")
+
+
+def seq_fn(*fns):
+    def fn(lines):
+        for f in fns:
+            lines = f(lines)
+        return lines
+    return fn
+
+
+# --- running ----------------------------------------------------------------------------
+
+def snapshot(d: Path) -> dict:
+    out = {}
+    for dirpath, dirnames, filenames in os.walk(d, followlinks=False):
+        for name in dirnames + filenames:
+            p = Path(dirpath) / name
+            rel = str(p.relative_to(d))
+            try:
+                st = os.lstat(p)
+            except OSError:
+                continue
+            if os.path.islink(p):
+                out[rel] = "link:" + os.readlink(p)
+            elif p.is_file():
+                try:
+                    with open(p, "rb") as fh:
+                        out[rel] = "file:" + hashlib.sha256(fh.read()).hexdigest()
+                except OSError:
+                    out[rel] = f"unreadable:{st.st_size}:{st.st_mtime_ns}"
+            elif p.is_dir():
+                pass
+            else:
+                out[rel] = f"special:{st.st_mode}"
+    return out
+
+
+def run_case(c: Case, workdir: Path, timeout: float) -> dict:
+    d = workdir / (f"{CASES.index(c):03d}_" + re.sub(r"[^A-Za-z0-9]+", "_", c.name)[:70])
+    d.mkdir(parents=True)
+    if c.setup is not None:
+        c.setup(d)
+    before = snapshot(d)
+    env = dict(os.environ, PYTHONPATH=str(ROOT), MPLBACKEND="Agg")
+    t0 = time.perf_counter()
+    try:
+        p = subprocess.run(HRG + c.argv, cwd=d, env=env, capture_output=True, timeout=timeout,
+                           stdin=subprocess.DEVNULL)
+        rc, out, err, hung = p.returncode, p.stdout.decode(errors="replace"), p.stderr.decode(errors="replace"), False
+    except subprocess.TimeoutExpired as exc:
+        rc, out, err, hung = None, (exc.stdout or b"").decode(errors="replace"), (exc.stderr or b"").decode(errors="replace"), True
+    seconds = time.perf_counter() - t0
+    after = snapshot(d)
+    modified = [k for k, v in before.items() if after.get(k) != v and k not in c.may_change]
+    problems = []
+    kind = None
+    if hung:
+        kind = "hang"
+    elif "Traceback (most recent call last)" in err or rc not in (0, 1, 2, 3):
+        kind = "traceback"
+    elif modified:
+        kind = "modified"
+    else:
+        errors = [ln for ln in err.splitlines() if ln.startswith("hrg: error:") or "error:" in ln[:40]]
+        warns = [ln for ln in err.splitlines() if ln.startswith("hrg: warning:")]
+        long_lines = [ln for ln in err.splitlines() if len(ln) > MAX_MESSAGE]
+        if c.expect in ("refuse", "untrust", "refuse_or_untrust") and rc == 0:
+            kind = "silent"
+        elif c.expect == "untrust" and rc == 2:
+            kind = "silent"
+            problems.append("refused instead of flagged")
+        elif c.expect == "untrust" and rc == 3 and not warns:
+            kind = "silent"
+            problems.append("exit 3 without a warning line")
+        elif c.expect == "refuse" and rc == 3 and not (warns or errors):
+            kind = "silent"
+            problems.append("exit 3 without a warning line")
+        elif c.expect == "refuse_or_ok" and rc not in (0, 2):
+            kind = "valid_refused"
+        elif c.expect in ("ok",) and rc != 0:
+            kind = "valid_refused"
+        elif c.expect == "ok_or_untrust" and rc not in (0, 3):
+            kind = "valid_refused"
+        elif c.expect == "ok_or_fail" and rc not in (0, 1):
+            kind = "valid_refused"
+        if kind is None and rc == 2:
+            named = any(n and n in (errors[0] if errors else "") for n in c.names) if c.names else True
+            line_ok = (not c.line) or bool(errors and re.search(r"\.csv:\d+:", errors[0]))
+            if len(errors) != 1 or long_lines or not named or not line_ok:
+                kind = "bad_refusal"
+                problems.append(f"{len(errors)} error lines, longest {max(map(len, err.splitlines() or ['']))} chars"
+                                f"{'' if named else ', does not name ' + repr(c.names)}"
+                                f"{'' if line_ok else ', no file:line'}")
+        if kind is None and long_lines:
+            kind = "bad_refusal"
+            problems.append("a line on stderr longer than 300 characters")
+        if kind is None and rc in (0, 3) and c.check is not None:
+            problem = c.check(d, out)
+            if problem:
+                kind = "silent"
+                problems.append(problem)
+    return {"name": c.name, "rc": rc, "kind": kind, "seconds": seconds, "modified": modified,
+            "stderr": err[-600:], "problems": problems}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--timeout", type=float, default=30.0)
+    ap.add_argument("--keep", metavar="DIR", help="keep the sandbox in DIR")
+    ap.add_argument("-k", metavar="SUBSTRING", help="only cases whose name contains this")
+    ap.add_argument("-v", action="store_true", help="print every case")
+    args = ap.parse_args(argv)
+    global BASE, TRUTH
+    sandbox = Path(args.keep or tempfile.mkdtemp(prefix="hrg-fuzz-"))
+    sandbox.mkdir(parents=True, exist_ok=True)
+    BASE = sandbox / "base"
+    if BASE.exists():
+        shutil.rmtree(BASE)
+    BASE.mkdir()
+    TRUTH = build_campaigns(BASE)
+    define_cases()
+    cases = [c for c in CASES if not args.k or args.k in c.name]
+    work = sandbox / "cases"
+    if work.exists():
+        shutil.rmtree(work)
+    work.mkdir()
+    t0 = time.perf_counter()
+    with cf.ThreadPoolExecutor(max_workers=args.jobs) as pool:
+        results = list(pool.map(lambda c: run_case(c, work, args.timeout), cases))
+    totals = {k: 0 for k in ("modified", "traceback", "hang", "silent", "bad_refusal", "valid_refused")}
+    for r in results:
+        if r["kind"]:
+            totals[r["kind"]] += 1
+        if r["kind"] or args.v:
+            print(f"[{r['kind'] or 'ok'}] {r['name']}: exit {r['rc']}, {r['seconds']:.1f} s"
+                  + (f", modified {r['modified']}" if r["modified"] else "")
+                  + (f", {'; '.join(r['problems'])}" if r["problems"] else ""))
+            if r["kind"]:
+                print("    stderr: " + r["stderr"].strip().replace("\n", "\n            ")[:600])
+    by_exit = {}
+    for r in results:
+        by_exit[r["rc"]] = by_exit.get(r["rc"], 0) + 1
+    print(f"\n{len(results)} hostile and edge cases in {time.perf_counter() - t0:.0f} s "
+          f"(exit statuses: {', '.join(f'{k}: {v}' for k, v in sorted(by_exit.items(), key=str))})")
+    print(f"inputs modified:        {totals['modified']}")
+    print(f"tracebacks:             {totals['traceback']}")
+    print(f"hangs over {args.timeout:.0f} s:         {totals['hang']}")
+    print(f"silent wrong answers:   {totals['silent']}")
+    print(f"bad refusals (not one line <= {MAX_MESSAGE} chars naming file/line or option): {totals['bad_refusal']}")
+    print(f"valid inputs refused:   {totals['valid_refused']}")
+    print(f"slowest case: {max(r['seconds'] for r in results):.1f} s")
+    if not args.keep:
+        shutil.rmtree(sandbox, ignore_errors=True)
+    return 0 if not any(totals.values()) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
