@@ -18,6 +18,7 @@ import importlib
 import os
 import re
 import sys
+import warnings
 
 __all__ = ["main", "UsageError", "EXIT_OK", "EXIT_BAD_INPUT", "EXIT_UNTRUSTWORTHY",
            "print_warnings", "short", "recording_warnings", "fit_failure"]
@@ -122,9 +123,14 @@ def main(argv=None) -> int:
         args = parser.parse_args(argv)
         if not args.command:
             parser.print_help()
+            print(f"hrg: error: no COMMAND given (one of {', '.join(COMMANDS)})", file=sys.stderr)
             return 2
         module = importlib.import_module(f"hrg_symbolic.cli_{args.command}")
-        return int(module.run(args) or 0)
+        with warnings.catch_warnings():
+            # numpy's overflow/invalid warnings are multi-line noise: every number that
+            # matters is checked for finiteness and refused in one line where it enters
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return int(module.run(args) or 0)
     except BrokenPipeError:
         # output piped into e.g. `head`, which stopped reading: not an error of ours
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())

@@ -65,7 +65,12 @@ def run(args) -> int:
 
     if args.width is not None and not 60 <= args.width <= 10_000:
         raise ValueError(f"--width: must be within 60 .. 10000, got {args.width}")
-    result = run_audit(args.claim, args.section)
+    try:
+        result = run_audit(args.claim, args.section)
+    except (KeyError, ValueError) as exc:
+        text = str(exc).strip("'\"")
+        raise ValueError(f"--{text}" if text.startswith(("claim:", "section:"))
+                         else f"--claim/--section: {text}") from None
     if not result.rows:
         raise ValueError("--section/--claim: no claim selected")
     if args.out:

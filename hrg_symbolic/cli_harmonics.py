@@ -22,7 +22,8 @@ import sys
 import mpmath
 
 from .cli import UsageError, short
-from .exact_error import GUARD_DIGITS, closed_form_harmonics, numeric_harmonics
+from .exact_error import (GUARD_DIGITS, auto_samples, closed_form_harmonics, mp_coefficients,
+                          numeric_harmonics)
 from .readout import OutsideDomainError, ReadoutParams
 
 __all__ = ["add_arguments", "run", "parse_number", "params_from_args", "alpha_mp"]
@@ -31,6 +32,7 @@ CHANNEL = ("A1", "A2", "c1", "c2")
 NORMALISED = ("gamma", "u1", "u2", "A")
 MAX_DPS, MAX_KMAX = 2000, 5000
 MAX_MAGNITUDE = 1e30    # no channel value or normalised parameter is larger
+MAX_NUMERIC_COST = 200_000   # samples x (kmax + 10) x dps/30: about 6 s
 
 
 def add_arguments(parser):
@@ -150,8 +152,31 @@ def _check_options(args):
         raise UsageError(f"--kmax: at most {MAX_KMAX}, got {args.kmax}")
 
 
+def _check_numeric_cost(p: ReadoutParams, args):
+    """Refuse a --method numeric run that would take minutes: its cost is the number of
+    tracker samples M (``auto_samples``, which grows as max|r| -> 1) times the harmonics,
+    times the precision (measured: M = 1002, kmax 500, 30 digits: 14 s)."""
+    with mpmath.workdps(args.dps + GUARD_DIGITS):
+        r = mp_coefficients(p).rmax
+    if not r < 1:
+        return                      # outside the domain: the engine says so
+    M = auto_samples(r, args.kmax, args.dps)
+    cost = M * (args.kmax + 10) * max(1.0, args.dps / 30)
+    if cost > MAX_NUMERIC_COST:
+        raise UsageError(f"{_names(args)}/--kmax/--dps: --method numeric would need {M} tracker "
+                         f"samples per period for {args.kmax} harmonics at {args.dps} digits "
+                         f"(max|r| = {mpmath.nstr(r, 12)}), beyond the cap; use --method closed")
+
+
 def _compute(p: ReadoutParams, args):
     engine = closed_form_harmonics if args.method == "closed" else numeric_harmonics
+    if args.method == "numeric":
+        try:
+            _check_numeric_cost(p, args)
+        except OutsideDomainError as exc:
+            raise UsageError(f"{_names(args)}: {exc}") from None
+        except (ArithmeticError, OverflowError, ValueError):
+            pass                    # left to the engine, which reports it below
     try:
         return engine(p, args.kmax, args.dps)
     except OutsideDomainError as exc:

@@ -23,6 +23,8 @@ from .units import UnitError, factor, split_value_unit
 
 __all__ = ["add_arguments", "run", "parse_rates"]
 
+MAX_ANGLE = 1e6     # rad: beyond it 2 theta0 in float keeps no digit of the angle
+
 
 def add_arguments(parser):
     # "--rates -8,4,8,16": negative-number values are let through by cli._Parser
@@ -145,6 +147,8 @@ def _runs(args):
         theta0s = rng.uniform(0.0, math.pi, size=len(rates))
     else:
         theta0s = [_number("--theta0", args.theta0, "angle")] * len(rates)
+        if abs(theta0s[0]) > MAX_ANGLE:
+            raise UsageError(f"--theta0: at most {MAX_ANGLE:g} rad in size, got {args.theta0!r}")
     try:
         return [RunSpec(table_rate=r, duration=duration, sample_rate=fs, theta0=float(th),
                         seed=int(s)) for r, th, s in zip(rates, theta0s, seeds)]
@@ -177,6 +181,8 @@ def run(args) -> int:
     runs = _runs(args)
     effects = _effects(args)
     lsb = None if args.dpsi_lsb is None else _number("--dpsi-lsb", args.dpsi_lsb, "angle")
+    if lsb is not None and lsb <= 0:
+        raise UsageError(f"--dpsi-lsb: must be > 0, got {args.dpsi_lsb!r}")
     if os.path.isdir(args.out) and os.listdir(args.out) and not args.force:
         raise UsageError(f"{args.out}: directory is not empty (use --force to write into it)")
 
@@ -187,7 +193,7 @@ def run(args) -> int:
         try:
             check_trackable(instr, r)
         except ValueError as exc:
-            raise UsageError(f"--rates/--sample-rate: {exc}") from None
+            raise UsageError(f"--rates/--sample-rate/--bias: {exc}") from None
     try:
         paths = simulate_campaign(instr, runs, effects, args.out, record_channels=args.channels,
                                   record_theta=args.theta, dpsi_lsb=lsb, overwrite=args.force,
@@ -197,6 +203,8 @@ def run(args) -> int:
             from None
     except OutsideDomainError as exc:
         raise UsageError(f"--gamma/--u1/--u2/--eps/--effect: {exc}") from None
+    except ArithmeticError as exc:
+        raise UsageError(f"--effect/--rates/--bias: {exc}") from None
     names = ", ".join(e.name for e in effects) or "none"
     print(f"{len(paths)} runs, {runs[0].n} samples each; effects: {names}; "
           f"truth: {os.path.join(args.out, 'truth.json')}")

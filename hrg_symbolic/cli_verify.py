@@ -37,7 +37,7 @@ from fractions import Fraction
 
 from .cli import UsageError
 
-__all__ = ["add_arguments", "run", "verify", "ORDER_TOLERANCE"]
+__all__ = ["add_arguments", "run", "verify", "check_size_options", "ORDER_TOLERANCE", "WORK_LIMIT"]
 
 ORDER_TOLERANCE = 0.2
 # caps of the size options: each alone, and their product (the number of tracker runs,
@@ -114,7 +114,7 @@ def _fit_slope(ts, errs):
     return sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sxx
 
 
-def _check_args(order, dps, points, angles, scales, skew=False, inverse=False):
+def check_size_options(order, dps, points, angles, scales, skew=False, inverse=False):
     from .cli_table import check_order
     check_order(order, skew, inverse)
     if dps < 15:
@@ -141,7 +141,7 @@ def verify(order: int, dps: int = 50, points: int = 4, seed: int = 0, skew: bool
     import mpmath
     from .exact_error import brute_force_delta_theta
     from .series import harmonic_table, inverse_table
-    _check_args(order, dps, points, angles, scales, skew, inverse)
+    check_size_options(order, dps, points, angles, scales, skew, inverse)
     rng = random.Random(seed)
     table = (inverse_table if inverse else harmonic_table)(order, skew)
     ts = [Fraction(1, 2 ** j) for j in range(1, scales + 1)]

@@ -766,7 +766,7 @@ def load_campaign(paths_or_dir, **kwargs) -> list:
         if os.path.isdir(item):
             found = sorted(os.path.join(item, f) for f in os.listdir(item)
                            if f.lower().endswith(".csv") and
-                           os.path.isfile(os.path.join(item, f)))
+                           not os.path.isdir(os.path.join(item, f)))   # FIFOs are refused
             if not found:
                 raise RecordingError(item, "no *.csv recordings in this directory")
             files += found

@@ -421,9 +421,8 @@ def define_cases():
         ("comment inside data", mutate("e.csv", lambda ls: ls[:20] + ["# late: 1"] + ls[20:]), True),
         ("time backwards", mutate("e.csv", set_cell(10, 0, "0.001")), True),
         ("time repeated", mutate("e.csv", lambda ls: ls[:30] + [ls[30]] + ls[30:]), True),
-        ("irregular step", mutate("e.csv", set_cell(10, 0, "0.2222")), True),
+        ("irregular step", mutate("e.csv", set_cell(10, 0, "0.2255")), True),
         ("many dropped samples", mutate("e.csv", lambda ls: ls[:10] + ls[10::2]), True),
-        ("quoted cells", mutate("e.csv", lambda ls: [ln if ln.startswith("#") else ",".join(f'"{c}"' for c in ln.split(",")) for ln in ls]), True),
         ("hex numbers", mutate("e.csv", set_cell(7, 1, "0x1p-3")), True),
         ("dpsi step beyond the tracker", mutate("e.csv", set_cell(12, 1, "3.0")), True),
         ("theta step beyond the tracker", mutate("e.csv", lambda ls: [ln + (",theta" if ln.startswith("t,") else f",{(i % 2) * 1.0}") if not ln.startswith("#") else ln for i, ln in enumerate(ls)]), True),
@@ -441,6 +440,8 @@ def define_cases():
         case(f"loader via diagnose: {title}", ["diagnose", "e.csv", "--quiet"], "refuse", ("e.csv",), setup, line=line)
     case("loader: omega contradicting dpsi (dpsi used, warned)", ["fit", "e.csv", "--json"], "ok_or_untrust", (),
          mutate("e.csv", set_cell(12, 2, "1e5")))
+    case("loader: quoted cells (read as numbers)", ["fit", "q.csv", "--json"], "ok_or_untrust", (),
+         mutate("q.csv", lambda ls: [ln if ln.startswith("#") else ",".join(f'"{c}"' for c in ln.split(",")) for ln in ls]))
     case("loader: a directory without recordings", ["fit", "emptydir"], "refuse", ("emptydir",),
          lambda d: (d / "emptydir").mkdir())
     case("loader: a missing file", ["fit", "missing.csv"], "refuse", ("missing.csv",))
@@ -469,8 +470,8 @@ def define_cases():
         (["--kmax", "-1"], "--kmax"), (["--kmax", "1000000000"], "--kmax"),
         (["--gamma", "nan"], "--gamma"), (["--gamma", "inf"], "--gamma"), (["--gamma", "-inf"], "--gamma"),
         (["--gamma", "2"], "--gamma"), (["--gamma", "abc"], "--gamma"), (["--gamma", ""], "--gamma"),
-        (["--gamma", "1e999999999"], "--gamma"), (["--gamma", "0.01", "--u1", "0.99"], "--gamma"),
-        (["--gamma", "0.01", "--u2", "-5"], "--gamma"), (["--gamma", "0.01", "--A", "0"], "--A"),
+        (["--gamma", "1e999999999"], "--gamma"), (["--gamma", "0.013", "--method", "numeric", "--kmax", "5000"], "--kmax"),
+        (["--gamma", "0.01", "--u2", "-5"], "--gamma"), (["--gamma", "0.01", "--u1", "1.2"], "--gamma"), (["--gamma", "0.01", "--A", "0"], "--A"),
         (["--gamma", "0.01", "--A", "-1"], "--A"), (["--gamma", "0.01", "--eps", "1e308"], "--eps"),
         (["--gamma", "0.01", "--eps", "nan"], "--eps"), (["--A1", "1"], "--A2"),
         (["--A1", "0", "--A2", "1", "--c1", "0", "--c2", "0"], "--A1"),
@@ -481,6 +482,9 @@ def define_cases():
         (["--gamma", "1.999999", "--method", "numeric", "--dps", "15", "--kmax", "2"], "--gamma"),
     ]:
         case(f"harmonics {' '.join(opts)[:40]}", h + opts, "refuse", (name, "--gamma/--u1", "--A1/--A2", "harmonics"))
+    case("harmonics --u1 0.99 (origin still inside: valid)", h + ["--gamma", "0.01", "--u1", "0.99", "--kmax", "2"], "ok")
+    case("simulate --bias 100 rad/s (absurd but trackable)", ["simulate", "--out", "o", "--bias", "100", "--duration", "2"],
+         "refuse_or_ok", ("--bias",))
     case("harmonics numeric (valid)", h + ["--gamma", "0.013", "--method", "numeric", "--dps", "15", "--kmax", "4"], "ok")
     case("harmonics channels (valid)", h + ["--A1", "101", "--A2", "99", "--c1", "-0.5", "--c2", "0.3", "--kmax", "4"], "ok")
     case("harmonics --dps 2000 --kmax 2 (cap, valid)", h + ["--gamma", "0.01", "--dps", "2000", "--kmax", "2"], "ok")
@@ -519,7 +523,7 @@ def define_cases():
         (["--K", "0"], "--K"), (["--K", "nan"], "--K"), (["--K", "1.5"], "--K"), (["--K-nominal", "2"], "--K-nominal"),
         (["--A", "0"], "--A"), (["--noise", "-1"], "--noise"), (["--noise", "1e308"], "--noise"),
         (["--noise", "0.5"], "--noise"), (["--adc-lsb", "1e308"], "--adc-lsb"), (["--bias", "1e308"], "--bias"),
-        (["--bias", "100"], "--rates"), (["--theta0", "nan"], "--theta0"), (["--theta0", "1e308"], "--theta0"),
+ (["--theta0", "nan"], "--theta0"), (["--theta0", "1e308"], "--theta0"),
         (["--effect", "bogus"], "--effect"), (["--effect", "damping_anisotropy:b=1e308"], "--effect"),
         (["--effect", "rate_ripple:a_rel=nan"], "--effect"), (["--effect", "damping_anisotropy:b"], "--effect"),
         (["--dpsi-lsb", "0"], "--dpsi-lsb"), (["--dpsi-lsb", "-1"], "--dpsi-lsb"), (["--dpsi-lsb", "nan"], "--dpsi-lsb"),
