@@ -89,7 +89,7 @@ def run(args) -> int:
             raise ValueError(f"--out {out}: exists and is not an empty directory")
         spec = _spec(args)
         jobs = bench.default_jobs() if _jobs(args) is None else args.jobs
-        m = bench.generate_suite(out, seed, spec, jobs, bench._stderr_progress(args.quiet))
+        m = bench.generate_suite(out, seed, spec, jobs, bench.stderr_progress(args.quiet))
         print(f"wrote {len(m['cases'])} campaigns to {out} (seed {seed}) in {m['seconds']:.1f} s; "
               f"{m['samples']['total']} samples, at most {m['samples']['max']} per campaign; "
               f"{m['redraws']['total']} designs redrawn for concealment/identifiability")
@@ -105,7 +105,7 @@ def run(args) -> int:
                                  quiet=args.quiet)
     print(bench.format_report(result))
     if args.json:
-        safe_io.write_text(args.json, json.dumps(bench._jsonable(result), indent=1) + "\n",
+        safe_io.write_text(args.json, json.dumps(bench.jsonable(result), indent=1) + "\n",
                            args.force)
         print(f"json: {args.json}")
     return 0

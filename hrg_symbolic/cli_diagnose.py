@@ -43,6 +43,8 @@ def run(args) -> int:
         check_report_dir(args.report, args.force, inputs)
     require_fit_data(recordings)
     every, doubts = recording_warnings(recordings)
+    from .cli_fit import K_from_ripple_or_note
+    ripple, ripple_line = K_from_ripple_or_note(recordings)
     n = sum(len(r.t) for r in recordings)
     try:
         result = diagnose(recordings, progress=not args.quiet and n > 200_000,
@@ -55,10 +57,12 @@ def run(args) -> int:
     doc = result.to_dict()
     doc["warnings"] = every + list(result.warnings)
     doc["untrustworthy"] = untrustworthy
+    doc["K_from_ripple"] = ripple
     if args.json == "-":
         print(json.dumps(doc, indent=2))
     else:
         print(result.summary())
+        print(ripple_line)
         if args.json:
             safe_io.write_text(args.json, json.dumps(doc, indent=2), args.force)
     if args.report:

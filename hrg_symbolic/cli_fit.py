@@ -29,6 +29,7 @@ def run(args) -> int:
     recordings = load_campaign(args.paths)
     require_fit_data(recordings)
     every, doubts = recording_warnings(recordings)
+    ripple, ripple_line = K_from_ripple_or_note(recordings)
     try:
         result = fit_campaign(recordings, use_channels=not args.no_channels)
     except (ValueError, ArithmeticError) as exc:
@@ -45,7 +46,28 @@ def run(args) -> int:
                      for j, r in enumerate(result.runs)]
         d["warnings"] = every + list(result.warnings)
         d["untrustworthy"] = untrustworthy
+        d["K_from_ripple"] = ripple
         print(json.dumps(d, indent=2))
     else:
         print(result.report())
+        print(ripple_line)
     return EXIT_UNTRUSTWORTHY if untrustworthy else EXIT_OK
+
+
+def K_from_ripple_or_note(recordings):
+    """(the JSON ``K_from_ripple`` {"value", "stderr", "method", ...}, one line of text).  Without K_nominal a failure is an error (the fit needs the
+    divisor); with it, the failure is reported in ``method`` and the fit goes on."""
+    from .ripple import K_from_ripple
+
+    noms = {r.K_nominal for r in recordings}
+    K_nominal = noms.pop() if len(noms) == 1 else None
+    try:
+        est = K_from_ripple(recordings)
+    except ValueError as exc:
+        if None in {r.K_nominal for r in recordings}:
+            names = ", ".join(str(r.path or r.name) for r in recordings if r.K_nominal is None)
+            raise ValueError(f"{names}: K_nominal is missing and the ripple does not give it "
+                             f"({exc})") from None
+        return ({"value": None, "stderr": None, "method": f"not estimable: {exc}"},
+                f"K from the ripple frequency: not estimable ({exc})")
+    return est.to_dict(K_nominal), est.comparison(K_nominal)

@@ -683,7 +683,8 @@ def _check_plausible(path, head, meta, period, dpsi, cols, gap_idx):
                                    f"arctg(1/(1+Pi)) <= pi/4 = {bound:.4f} rad: no tracker can "
                                    "have recorded this run", head.meta_lines.get("table_rate"))
     first = head.header_line + 1
-    steps = 2 * K * np.abs(dpsi)
+    with np.errstate(over="ignore"):        # an overflow is inf: beyond the bound, refused
+        steps = 2 * K * np.abs(dpsi)
     if len(gap_idx):
         steps = steps.copy()
         steps[gap_idx] = 0.0        # the increment after a gap may span several cycles

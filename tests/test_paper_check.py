@@ -6,9 +6,9 @@ from pathlib import Path
 import pytest
 import sympy
 
-from paper_check import report
-from paper_check._common import G, U1, U2, compare_fourier, graded_parts, printed_matches
-from paper_check.claims import (ARTICLE_EQUATIONS, VERDICT_KINDS, Verdict, get, registry,
+from hrg_symbolic.paper_check import report
+from hrg_symbolic.paper_check._common import G, U1, U2, compare_fourier, graded_parts, printed_matches
+from hrg_symbolic.paper_check.claims import (ARTICLE_EQUATIONS, VERDICT_KINDS, Verdict, get, registry,
                                 verdict_of)
 
 # the shared/ folder beside the repository (CI lays a copy there)
@@ -145,7 +145,8 @@ def test_printed_matches_half_unit():
     ("sec4.inequality", {"amp_even": "1/a2**2"}, "wrong"),
     ("abstract.sin4", {"proportional_to": "(A1 - A2)**2/(A1 + A2)"}, "wrong"),
     ("sec3.cos2_bound", {"printed": "0.462"}, "wrong"),
-    ("sec3.0.673sq", {"printed": "0.453"}, "exact"),
+    ("sec3.0.673sq", {"base": "0.6726"}, "exact"),     # the chain with the step rounding right
+    ("sec3.0.673sq", {"printed": "0.453"}, "wrong"),   # the step right, the bound (0.4525) not
     ("sec3.sin2_arctg", {"function": "arcctg"}, "exact"),
     ("sec3.47.7", {"printed": "47.2"}, "wrong"),
     ("sec3.range_formula", {"hi": "(2*n)*pi/4"}, "wrong"),
@@ -198,7 +199,7 @@ def test_the_audit_settles_the_listed_questions():
 def test_printed_rules_agree_with_the_tracker_on_a_random_walk():
     import numpy as np
     from hrg_symbolic.tracker import switching_tracker
-    from paper_check.section3 import rules_track
+    from hrg_symbolic.paper_check.section3 import rules_track
 
     rng = np.random.default_rng(3)
     phi = np.concatenate([[0.0], np.cumsum(rng.uniform(-0.6, 0.6, 400) + 0.05)])  # < bound 0.7378
