@@ -136,7 +136,7 @@ _finite = require_finite   # one finiteness rule for every parameter of the pack
 MAX_RUN_SAMPLES = 20_000_000   # per run: about 2 GB of working arrays
 
 
-def check_trackable(instr: InstrumentParams, run: RunSpec, Pi=0.1) -> None:
+def check_trackable(instr: InstrumentParams, run: RunSpec, Pi=SWITCH_MARGIN) -> None:
     """Refuse a run whose wave angle turns too fast for the section-3 tracker.
 
     Per sample the Lissajous angle 2 theta turns by 2 K |Omega_p + bias| T_c

@@ -24,7 +24,7 @@ errors are not trustworthy (empty when there is none):
   (K 0.3, gamma 0.01, |u| ~ 0.005, noise 2e-5 of A_avg, 200 Hz) runs covering
   0.39-0.47 rad gave gamma, u or K off by 6-37 standard errors, runs covering
   0.84 rad or more stayed within 2.6; with raw channels every run from 0.1 rad
-  on stayed within 3.
+  on stayed within 3 (``python tests/bench_trust_coverage.py`` repeats it).
 
 ``require_fit_data`` refuses (one line naming the file) recordings too short
 to fit at all.
@@ -61,11 +61,14 @@ def require_fit_data(recordings) -> None:
                              f"needs at least {MIN_SAMPLES} per run")
 
 
-def _coverage(run) -> float:
-    """Wave angle turned during the run, rad: K_nominal |Omega_p| duration (or the fitted)."""
+def _coverage(run, K_fit) -> float:
+    """Wave angle turned during the run, rad: K |Omega_p| duration, K = K_nominal (else the fit's).
+
+    From the table rate, not the fitted rate: in the cases this guards against the
+    fitted rate itself is what cannot be trusted."""
     span = float(run.t[-1] - run.t[0]) if len(run.t) > 1 else 0.0
-    K = run.K_nominal if math.isfinite(run.K_nominal) else 0.3
-    return K * abs(run.table_rate) * span
+    K = run.K_nominal if math.isfinite(run.K_nominal) else K_fit
+    return abs(K * run.table_rate) * span
 
 
 def fit_warnings(fit) -> list:
@@ -114,7 +117,8 @@ def fit_warnings(fit) -> list:
         out.append(f"near-singular covariance: {pair[0]} and {pair[1]} correlate at "
                    f"{worst:.7f}; the standard errors are not trustworthy")
     if not all(r.absolute for r in fit.runs):
-        longest = max(_coverage(r) for r in fit.runs)
+        K_fit = K["K"] if math.isfinite(K["K"]) else 0.0
+        longest = max(_coverage(r, K_fit) for r in fit.runs)
         if longest < MIN_COVERAGE:
             out.append(f"runs too short: the longest turns the wave angle by {longest:.3g} rad, "
                        f"less than pi/4 (half a period of the 4 theta term), and no absolute "
