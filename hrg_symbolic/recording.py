@@ -73,6 +73,7 @@ from __future__ import annotations
 import math
 import os
 import re
+import warnings
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -458,8 +459,10 @@ def _parse_data(path, fh, head: _Head):
     ncol = len(head.names)
     dtype = {i: (np.float64 if n is not None else object) for i, n in enumerate(head.names)}
     try:
-        frame = pd.read_csv(fh, header=None, names=list(range(ncol)), dtype=dtype,
-                            skip_blank_lines=False, engine="c", index_col=False)
+        with warnings.catch_warnings():    # pandas' parser warnings: every row is checked below
+            warnings.simplefilter("ignore")
+            frame = pd.read_csv(fh, header=None, names=list(range(ncol)), dtype=dtype,
+                                skip_blank_lines=False, engine="c", index_col=False)
     except pd.errors.EmptyDataError:
         raise RecordingError(path, "no data rows after the header", head.header_line) from None
     except (ValueError, pd.errors.ParserError) as exc:
