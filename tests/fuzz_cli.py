@@ -359,6 +359,12 @@ def define_cases():
          text_file("o/x.txt", "x"))
     case("simulate --out is a file", ["simulate", "--out", "f.txt", "--duration", "2"], "refuse", ("f.txt",),
          text_file("f.txt", "x"))
+    case("bench run --cases with a FIFO truth.json", ["bench", "run", "--cases", "cases"], "refuse", ("cases",),
+         seq(lambda d: (d / "cases").mkdir(), copy_camp("camp", "cases/c1"),
+             lambda d: os.remove(d / "cases/c1/truth.json"), lambda d: os.mkfifo(d / "cases/c1/truth.json")))
+    case("fit a directory symlinked to itself", ["fit", "loopdir"], "refuse", ("loopdir",),
+         lambda d: os.symlink("loopdir", d / "loopdir"))
+    case("diagnose --report nested new dir", ["diagnose", "camp", "--report", "a/b/c", "--quiet"], "ok", (), camp)
     case("bench run --json over a symlink", ["bench", "run", "--quick", "--json", "l.json"], "refuse", ("l.json",),
          seq(text_file("t.json", "{}"), lambda d: os.symlink("t.json", d / "l.json")))
     # --- loader problem classes (each a one-line refusal naming the file) ---------------------
@@ -704,7 +710,7 @@ def main(argv=None) -> int:
     print(f"silent wrong answers:   {totals['silent']}")
     print(f"bad refusals (not one line <= {MAX_MESSAGE} chars naming file/line or option): {totals['bad_refusal']}")
     print(f"valid inputs refused:   {totals['valid_refused']}")
-    print(f"slowest case: {max(r['seconds'] for r in results):.1f} s")
+    print(f"slowest case: {max((r['seconds'] for r in results), default=0.0):.1f} s")
     if not args.keep:
         shutil.rmtree(sandbox, ignore_errors=True)
     return 0 if not any(totals.values()) else 1
