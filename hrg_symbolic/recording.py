@@ -44,7 +44,8 @@ a table rate or an increment whose per-sample step of the Lissajous angle
 2 K |Omega_p| T_c (K = K_nominal, or 1 when it is not given: K < 1 for any
 resonator) reaches the section-3 tracker's bound arctg(1/(1+Pi)) (taken at
 Pi = 0, pi/4, the widest for any Pi >= 0: ``tracker.max_safe_step``), constant
-raw channels or a constant theta column -- and lists in ``Recording.doubts``
+raw channels, a constant theta column or a channel sample whose Lissajous radius is
+more than 100 times the median -- and lists in ``Recording.doubts``
 (a subset of ``warnings``) the findings that make any fit of the run
 untrustworthy: a recorded mean rate of the wrong sign or size against
 ``table_rate``.  Size caps: lines of at most ``MAX_LINE`` characters, cells of
@@ -110,6 +111,9 @@ MAX_SAMPLE_PERIOD = 1e3    # s: one sample per 17 min
 # |recorded mean rate| a run with table_rate 0 may show (bias + Earth rate): 1e-3 rad/s
 # = 206 deg/h, far above the bias of any rate-integrating HRG
 ZERO_RATE_TOLERANCE = 1e-3
+# the Lissajous radius A_avg |Z(2 theta)| varies by the ratio a1/a2 = (2 + gamma)/(2 - gamma)
+# at most: a ratio of 100 would need |gamma| > 1.96
+_MAX_RADIUS_RATIO = 100.0
 _K_MAX = 1.0            # K < 1 for any resonator (Bryan's factor); used without K_nominal
 
 
@@ -717,6 +721,16 @@ def _check_plausible(path, head, meta, period, dpsi, cols, gap_idx):
     if moving and theta is not None and np.ptp(theta) == 0:
         raise RecordingError(path, f"column theta is constant ({float(theta[0]):.6g} rad) at "
                              f"table_rate {rate:.6g} rad/s: it carries no wave angle", first)
+    if "As" in cols and len(cols["As"]) > 2:
+        with np.errstate(over="ignore"):
+            radius = np.hypot(cols["As"], cols["Ac"])
+        typical = float(np.median(radius))
+        worst = int(np.argmax(radius))
+        if not radius[worst] <= _MAX_RADIUS_RATIO * typical:
+            raise RecordingError(path, f"columns As, Ac: a sample of radius {radius[worst]:.4g}, "
+                                       f"more than {_MAX_RADIUS_RATIO:g} times the median Lissajous "
+                                       f"radius {typical:.4g} (a spike, or a unit mistake)",
+                                 first + worst)
     if "As" in cols:
         zero = (cols["As"] == 0) & (cols["Ac"] == 0)
         if zero.any():

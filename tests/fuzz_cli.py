@@ -9,7 +9,8 @@ not followed).  Totals printed at the end:
 
 * inputs modified -- a file or link that existed before the run changed or
   vanished (outputs the case may replace are named in the case);
-* tracebacks -- "Traceback" on stderr, or an exit status outside {0, 1, 2, 3};
+* tracebacks -- "Traceback" on stderr, LAPACK's "On entry to" messages, or an exit
+  status outside {0, 1, 2, 3};
 * hangs -- the case ran past the timeout;
 * silent wrong answers -- a case that must be refused (exit 2) or flagged
   (exit 3 with a ``hrg: warning`` line) exited 0; or a valid case whose
@@ -617,7 +618,8 @@ def run_case(c: Case, workdir: Path, timeout: float) -> dict:
     kind = None
     if hung:
         kind = "hang"
-    elif "Traceback (most recent call last)" in err or rc not in (0, 1, 2, 3):
+    elif "Traceback (most recent call last)" in err or rc not in (0, 1, 2, 3) or \
+            "On entry to" in out + err:          # LAPACK's own complaint: a crash by another name
         kind = "traceback"
     elif modified:
         kind = "modified"

@@ -151,6 +151,9 @@ def test_loader_refuses_fifo_without_opening_it(tmp_path):
     (lambda ls: ls[:4] + [ls[4] + ",x" * (MAX_COLUMNS + 5)] + ls[5:], "columns, at most"),
     (lambda ls: ls[:5] + ["0.02," + "1" * 5000] + ls[6:], "cell of 5000 characters"),
     (lambda ls: ls[:3] + ["# K_nominal: 5"] + ls[4:], "K_nominal: must be < 1"),
+    (lambda ls: ls[:4] + [ls[4] + ",As,Ac"] + [ln + ",60.0,80.0" for ln in ls[5:9]]
+     + [ls[9] + ",1e308,1.0"] + [ln + f",{80.0 - i},60.0" for i, ln in enumerate(ls[10:])],
+     "columns As, Ac: a sample of radius 1e\\+308"),
 ])
 def test_loader_refuses_implausible_numbers(tmp_path, mutate, message):
     path = write(tmp_path, mutate(lines_of()))
