@@ -54,11 +54,14 @@ def format_certificate(cert) -> str:
 
 
 def run(args) -> int:
-    from .certify import Box, certify
-    if args.order < 1:      # ValueError, not UsageError: also one line under `python -m hrg_symbolic.cli`
-        raise ValueError(f"--order: must be >= 1, got {args.order}")
+    from .certify import Box, BoxOutsideDomain, certify
+    from .cli_table import check_order
+    check_order(args.order, args.skew, args.inverse)     # the tables' caps: certify builds them
     box = Box.parse(args.box, skew=args.skew)
-    cert = certify(args.order, box, inverse=args.inverse)
+    try:
+        cert = certify(args.order, box, inverse=args.inverse)
+    except BoxOutsideDomain as exc:
+        raise ValueError(f"--box: {exc}") from None
     if args.json:
         print(json.dumps(cert.to_json_dict()))
     else:

@@ -509,6 +509,15 @@ def define_cases():
                  ["--order", "2", "--amplitude"], ["--order", "3", "--inverse", "--format", "json"],
                  ["--order", "2", "--skew"], ["--order", "40"], ["--order", "8", "--skew", "--inverse"]):
         case(f"table valid {' '.join(opts)}", t + opts, "ok")
+    c = ["certify", "--box", "gamma=0.01,u1=0.005,u2=0.005"]
+    for opts, name in [(["--order", "0"], "--order"), (["--order", "100"], "--order"),
+                       (["--order", "30", "--inverse"], "--order"), (["--order", "1000000000"], "--order")]:
+        case(f"certify {' '.join(opts)}", c + opts, "refuse", (name,))
+    for box in ("gamma=nan,u1=0,u2=0", "gamma=1e308,u1=0,u2=0", "gamma=0.01,u1=0.9,u2=0.9", "gamma=abc",
+                "gamma=1:0,u1=0,u2=0", "", "gamma=0.01,u1=0.005,u2=0.005,eps=0.01", "gamma=-1e-400,u1=0,u2=0"):
+        case(f"certify --box {box[:40]!r}", ["certify", "--order", "2", "--box", box], "refuse_or_ok", ("--box",))
+    case("certify valid", c + ["--order", "4", "--json"], "ok")
+    case("table --certify valid", ["table", "--order", "2", "--certify", "--box", "gamma=0.01,u1=0.005,u2=0.005"], "ok")
     v = ["verify"]
     for opts, name in [
         (["--order", "0"], "--order"), (["--order", "100"], "--order"), (["--order", "2", "--dps", "14"], "--dps"),
