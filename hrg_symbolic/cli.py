@@ -36,6 +36,7 @@ COMMANDS = {
     "fit": "fit the article's model to recordings",
     "diagnose": "find, name and fit physics the article leaves out",
     "bench": "blind benchmark of the mismatch finder",
+    "fleet": "diagnose every campaign of a fleet on Dask, with a fleet summary",
 }
 
 
@@ -155,7 +156,7 @@ def _describe(exc) -> str:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    # run the imported module's main: sub-commands raise hrg_symbolic.cli.UsageError,
-    # which is not this __main__ module's class of the same name
-    from hrg_symbolic.cli import main as _main
-    sys.exit(_main())
+    # run the package's own module, so that UsageError raised by cli_* modules
+    # (imported from hrg_symbolic.cli) is the class caught in main()
+    from hrg_symbolic.cli import main as _package_main
+    sys.exit(_package_main())

@@ -4,7 +4,7 @@
 ``section1`` … ``section6`` and ``conclusions`` and are loaded on first use;
 ``report`` formats the verdicts; ``figures`` draws the report's figures.
 
->>> from paper_check import get
+>>> from hrg_symbolic.paper_check import get
 >>> get("sec6.ref_5_15").run().kind
 'misprint'
 """
