@@ -182,22 +182,10 @@ def diagnose_campaign(files, use_channels=True) -> dict:
 # --- results on disk ----------------------------------------------------------------------------
 
 def _atomic_write(path, data: bytes):
-    """Write ``data`` to ``path`` through a temporary file in the same folder and a rename."""
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.", suffix=".tmp", dir=folder)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    """Write ``data`` to ``path`` through the guarded writer (``safe_io``: a temporary file in
+    the same folder and a rename; never through a symlink or over an input)."""
+    from . import safe_io
+    safe_io.write_bytes(path, data, force=True)
 
 
 def _paths(out, campaign):

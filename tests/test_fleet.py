@@ -45,7 +45,8 @@ def reference(fleet_root, tmp_path_factory):
     out = {}
     for c in find_campaigns([fleet_root]):
         path = d / (c.key + ".json")
-        assert cli.main(["diagnose", c.path, "--json", str(path), "--quiet"]) == 0
+        # 3: the small test campaigns' runs are too short to trust (issue 12); the JSON is written
+        assert cli.main(["diagnose", c.path, "--json", str(path), "--quiet"]) in (0, 3)
         out[c.label] = path.read_bytes()
     return out
 
