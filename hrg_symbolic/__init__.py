@@ -13,10 +13,13 @@ gyroscope with differentiation"):
 * ``verification``   - the closed form and the tables against the brute-force tracker;
 * ``recording``, ``simulator`` - recordings and the instrument simulator;
 * ``effects`` - the physics the article leaves out, one plug-in module per effect;
+* ``gyro_noise``, ``allan`` - gyro noise (IEEE 952): simulated, and estimated by Allan variance;
+* ``whitening``, ``discover`` - the likelihood under that noise; terms outside the registry;
 * ``fit``, ``diagnose`` - the article's model fitted to recordings, and the mismatch finder;
 * ``stats`` - noise level, significance, information criteria, BLAS thread limit;
 * ``derivations``, ``paper_check`` - the article's route done exactly, and the audit
-  claim by claim (folders at the repository's top level, installed here).
+  claim by claim (folders at the repository's top level, installed here);
+* ``compensation``, ``harmonic_ripple`` - the numeric compensation, and the ripple in harmonics of θ.
 
 Heavy modules (sympy, scipy) load on first use, so ``import hrg_symbolic`` is cheap.
 """
@@ -50,10 +53,14 @@ _LAZY = {
     "load_campaign": "recording", "write_recording": "recording",
     "InstrumentParams": "simulator", "RunSpec": "simulator", "simulate_run": "simulator",
     "simulate_campaign": "simulator",
+    "NoiseModel": "gyro_noise", "parse_noise_spec": "gyro_noise",
+    "estimate_noise_model": "allan", "plot_allan": "allan",
     "EFFECTS": "effects", "make_effect": ("effects", "make"),
     "FitResult": "fit", "fit_campaign": "fit", "fit_runs": "fit",
     # not "diagnose": that name is the submodule hrg_symbolic.diagnose
     "Diagnosis": "diagnose", "diagnose_recordings": ("diagnose", "diagnose"),
+    "Compensation": "compensation", "load_compensation": "compensation",
+    "measure_ripple": "harmonic_ripple",
 }
 
 __all__ = ["ReadoutParams", "OutsideDomainError", "channels", "delta_theta",

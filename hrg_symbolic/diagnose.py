@@ -14,8 +14,8 @@ tried and the ambiguity is reported with the measurement that would separate
 them (``FitEffect.degenerate_without_channels``).  Look-alike pairs are
 reported with what separates them (``Effect.separates``).
 
->>> DELTA_BIC_MIN > 0
-True
+>>> accept(10.5, 6.0), accept(9.5, 6.0), accept(10.5, 4.9)
+(True, False, False)
 """
 from __future__ import annotations
 
@@ -24,19 +24,33 @@ import sys
 import time
 from dataclasses import dataclass, field
 
+import numpy as np
+from scipy import stats
+
 
 from .fit import fit_runs, predicted_rss_drop, runs_from_recordings
 from .effects import EFFECTS, separation
-from .locate import locate
-from .stats import sigma_from_chi2, single_thread_blas
+from .locate import Whitener, locate
+from .stats import noise_sigma, sigma_from_chi2, single_thread_blas
+from .whitening import noise_of_fit, structure_free_residuals
 
-__all__ = ["Diagnosis", "diagnose", "diagnose_runs", "DELTA_BIC_MIN", "MISMATCH_SIGMA"]
+__all__ = ["Diagnosis", "diagnose", "diagnose_runs", "accept", "DELTA_BIC_MIN", "MISMATCH_SIGMA"]
 
 DELTA_BIC_MIN = 10.0       # accept an effect when BIC drops by more than this
 MISMATCH_SIGMA = 5.0       # a domain test above this many sigmas is a mismatch
 MAX_EFFECTS = 3
+MAX_NOISE_PASSES = 3       # selections under successively re-estimated noise models
+ADEQUACY = 0.25            # an effect must remove this share of the clear excess chi2 it is chosen for
+GOF_P_MIN = 1e-3           # the goodness-of-fit test of the whole model passes above this p-value
 SCREEN_POINTS = 400_000    # candidates are screened on at most this many samples
 FULL_FITS_PER_STEP = 3     # candidates ranked by the score test that are fitted in full
+
+
+def accept(delta_bic: float, lr_sigma: float) -> bool:
+    """The acceptance rule of a candidate effect, on its full joint refit: the BIC drops by
+    more than ``DELTA_BIC_MIN`` and the likelihood-ratio test reaches ``MISMATCH_SIGMA``."""
+    return delta_bic > DELTA_BIC_MIN and lr_sigma >= MISMATCH_SIGMA
+
 
 @dataclass
 class Diagnosis:
@@ -51,6 +65,14 @@ class Diagnosis:
     noise_sigma: float
     timings: dict = field(default_factory=dict)
     warnings: list = field(default_factory=list)   # the base and final fits' trust warnings
+    noise: object = None          # whitening.AngleNoise: what the likelihood used
+    allan: object = None          # allan.NoiseModelEstimate of the final residual
+    goodness_of_fit: dict = field(default_factory=dict)
+    base_goodness_of_fit: dict = field(default_factory=dict)
+    rejected: list = field(default_factory=list)
+    proposed: list = field(default_factory=list)
+    after_terms: dict | None = None
+    terms_residuals: list | None = None   # the final residual with the proposed terms removed
 
     def to_dict(self):
         base = self.base.to_dict()
@@ -68,16 +90,45 @@ class Diagnosis:
             "ambiguities": self.ambiguities,
             "candidates": self.candidates,
             "noise_sigma": self.noise_sigma,
+            "noise_model": self.allan.to_dict() if self.allan is not None else None,
+            "noise_model_runs": ([dict(run=run.name, **d) for run, d in
+                                  zip(self.final.runs, self.allan.runs_to_dicts())]
+                                 if self.allan is not None else []),
+            "likelihood_noise_model": self.noise_model_dict(self.noise),
+            "goodness_of_fit": self.goodness_of_fit,
+            "base_goodness_of_fit": self.base_goodness_of_fit,
+            "rejected_candidates": self.rejected,
+            "proposed_terms": [t.to_dict() for t in self.proposed],
+            "fit_with_proposed_terms": self.after_terms,
             "domains_tested": [f.to_dict() for f in self.findings],
             "remaining_mismatch": [f.to_dict() for f in self.final_findings
                                    if f.significance >= MISMATCH_SIGMA],
             "warnings": list(self.warnings),
         }
 
+    def noise_model_dict(self, model):
+        if model is None:
+            return None
+        return model.field(self.final.scale_coefficient()["K"])
+
     def summary(self):
         lines = [f"verdict: {self.verdict}",
                  f"base fit: rms {self.base.rms:.4e} rad, BIC {self.base.bic_total:.1f}, "
                  f"noise sigma (from second differences) {self.noise_sigma:.4e} rad"]
+        if self.noise is not None:
+            nm = self.noise_model_dict(self.noise)
+            terms = [f"{k} = {v:.3g}" for k, v in nm.items() if v is not None]
+            lines.append("noise model of the likelihood (output rate, IEEE 952 terms, Whittle "
+                         "estimate): " + ", ".join(terms)
+                         + ("; the likelihood is whitened by it" if self.noise.colored else
+                            "; white"))
+        if self.allan is not None:
+            terms = [f"{k} = {v:.3g}" for k, v in self.allan.to_dict().items() if v is not None]
+            lines.append("noise model read off the Allan deviation: " + ", ".join(terms))
+        g = self.goodness_of_fit
+        if g:
+            lines.append(f"goodness of fit: chi2 {g['statistic']:.1f} on {g['dof']} dof, "
+                         f"p = {g['p_value']:.3g} ({'passes' if g['passes'] else 'fails'})")
         mism = [f for f in self.findings if f.significance >= MISMATCH_SIGMA]
         if mism:
             lines.append("mismatch located:")
@@ -94,6 +145,19 @@ class Diagnosis:
         if self.left_out:
             lines.append(f"final fit: rms {self.final.rms:.4e} rad, BIC {self.final.bic_total:.1f} "
                          f"(rms ratio {self.final.rms / self.base.rms:.4f})")
+        for t in self.proposed:
+            d = t.to_dict()
+            where = ", ".join(f"{k} {d[k]:.6g}" if isinstance(d[k], float) else f"{k} {d[k]}"
+                              for k in ("k", "modulation", "freq_hz", "t_s", "run")
+                              if d[k] is not None)
+            lines.append(f"proposed term: {d['kind']} ({where}): amplitude {d['amplitude']:.3e} "
+                         f"+/- {d['stderr']:.1e}, {d['significance']:.1f} sigma, explains "
+                         f"{d['explains_fraction']:.0%} of the excess")
+            lines.append(f"  made by: {'; '.join(d['mechanisms'])}; separate by {d['separate_by']}")
+        if self.after_terms:
+            a = self.after_terms
+            lines.append(f"fit with the proposed terms: rms {a['rms']:.4e} rad, chi2 "
+                         f"{a['statistic']:.1f} on {a['dof']} dof (p = {a['p_value']:.3g})")
         for a in self.ambiguities:
             lines.append(f"ambiguity: {a['effects']}: {a['note']}")
         lines += [f"NOT TRUSTWORTHY: {w}" for w in self.warnings]
@@ -135,20 +199,60 @@ def _progress(msg, enabled):
 
 @single_thread_blas
 def diagnose_runs(runs, progress=False):
-    """Diagnose RunData (see ``fit.runs_from_recordings``); returns Diagnosis."""
+    """Diagnose RunData (see ``fit.runs_from_recordings``); returns Diagnosis.
+
+    The noise model is estimated from the base fit's residual; when effects are
+    found, it is estimated again from what they leave (an effect the base model
+    lacks can pass in part for rate noise) and, if it changed, the selection is
+    made again under the new model.
+    """
     t0 = time.perf_counter()
+    white_base = fit_runs(runs)
+    base_noise = _noise_model(white_base)
+    # first pass under white noise: an effect the base model lacks would otherwise
+    # pass in part for rate noise; then again under the noise that is left
+    model = base_noise.with_terms(arw=0.0, flicker=0.0, rrw=0.0)
+    for _ in range(MAX_NOISE_PASSES):
+        result = _diagnose_under(runs, white_base, model, progress, t0)
+        if result.proposed:      # the noise is what the found terms leave
+            new = noise_of_fit(result.final, result.terms_residuals)
+        elif result.left_out:
+            new = _noise_model(result.final)
+        else:
+            new = base_noise
+        if not _noise_changed(model, new):
+            break
+        _progress(f"noise model: {', '.join(new.detected)}; selection made again", progress)
+        model = new
+    return result
+
+
+def _noise_changed(a, b, tol=0.25):
+    if set(a.detected) != set(b.detected):
+        return True
+    for name in a.detected:
+        x, y = getattr(a, name), getattr(b, name)
+        if abs(math.log(max(x, 1e-300) / max(y, 1e-300))) > tol:
+            return True
+    return False
+
+
+def _diagnose_under(runs, white_base, noise, progress, t0):
     timings = {}
-    base = fit_runs(runs)
+    base = fit_runs(runs, start=white_base, noise=noise) if noise.colored else white_base
     timings["base_fit"] = time.perf_counter() - t0
-    _progress(f"base fit: rms {base.rms:.3e} rad ({timings['base_fit']:.1f} s)", progress)
+    _progress(f"base fit: rms {base.rms:.3e} rad ({timings['base_fit']:.1f} s); noise "
+              f"terms {', '.join(noise.detected)}", progress)
     findings, sigma = locate(base)
+    base_gof = goodness_of_fit(base, noise)
     screen_runs = _decimated(runs, SCREEN_POINTS)
-    screen_base = fit_runs(screen_runs, start=base) if screen_runs is not runs else base
+    screen_base = fit_runs(screen_runs, start=base, noise=noise) if screen_runs is not runs else base
     selected = []          # FitEffect objects, in the order found
     current, current_screen = base, screen_base
     candidates = {}
     variants = _candidates(runs)
     ambiguities = []
+    rejected = []
     for step in range(MAX_EFFECTS):
         trial = {}
         chosen = {e.name for e in selected}
@@ -170,7 +274,7 @@ def diagnose_runs(runs, progress=False):
         # puts below zero cannot pass the threshold: only the promising ones are refitted
         promising = [e for e in ranked_by_score if e[0] > 0][:FULL_FITS_PER_STEP]
         for est, name, eff in promising:
-            fit = fit_runs(screen_runs, selected + [eff], start=current_screen)
+            fit = fit_runs(screen_runs, selected + [eff], start=current_screen, noise=noise)
             trial[name] = (current_screen.bic_total - fit.bic_total, fit, eff)
             _progress(f"  step {step + 1}: {name:<22s} delta BIC {trial[name][0]:12.1f} "
                       f"(score test {est:.1f})", progress)
@@ -185,9 +289,16 @@ def diagnose_runs(runs, progress=False):
         best, (dbic, _, best_eff) = ranked[0]
         if dbic <= DELTA_BIC_MIN:
             break
-        full = fit_runs(runs, selected + [best_eff], start=current)
+        full = fit_runs(runs, selected + [best_eff], start=current, noise=noise)
         full_dbic = current.bic_total - full.bic_total
-        if full_dbic <= DELTA_BIC_MIN or _lr_sigma(current, full) < MISMATCH_SIGMA:
+        if not accept(full_dbic, _lr_sigma(current, full)):
+            break
+        share = explained_share(current, full, noise)
+        if share is not None and share < ADEQUACY:
+            rejected.append({"effect": best, "delta_bic": round(float(full_dbic), 2),
+                             "explains_fraction": round(float(share), 4),
+                             "why": f"removes {share:.1%} of the excess over the noise model "
+                                    f"(needs {ADEQUACY:.0%})"})
             break
         if len(ranked) > 1 and ranked[1][1][0] > DELTA_BIC_MIN and \
                 ranked[1][1][0] > dbic - max(10.0, 0.01 * dbic):
@@ -200,7 +311,8 @@ def diagnose_runs(runs, progress=False):
                             or "a campaign with more rates and directions separates them"))})
         selected.append(best_eff)
         current = full
-        current_screen = fit_runs(screen_runs, selected, start=full) if screen_runs is not runs else full
+        current_screen = (fit_runs(screen_runs, selected, start=full, noise=noise)
+                          if screen_runs is not runs else full)
     timings["selection"] = time.perf_counter() - t0 - timings["base_fit"]
     final_findings, _ = locate(current) if selected else (findings, sigma)
     left_out = []
@@ -208,8 +320,11 @@ def diagnose_runs(runs, progress=False):
     for i, eff in enumerate(selected):
         name = eff.name
         params, stderr = current.effect_params(name)
-        nested = fit_runs(runs, selected[:i + 1], start=current) if i + 1 < len(selected) else current
+        nested = (fit_runs(runs, selected[:i + 1], start=current, noise=noise)
+                  if i + 1 < len(selected) else current)
+        share = explained_share(previous, nested, noise)
         left_out.append({"effect": name, "physics": EFFECTS[name].physics,
+                         "explains_fraction": None if share is None else float(share),
                          "params": {k: float(v) for k, v in params.items()},
                          "stderr": {k: float(v) for k, v in stderr.items()},
                          "delta_bic": float(previous.bic_total - nested.bic_total),
@@ -222,18 +337,109 @@ def diagnose_runs(runs, progress=False):
                                     "note": e.fit.degenerate_without_channels})
     significant = [f for f in findings if f.significance >= MISMATCH_SIGMA]
     remaining = [f for f in final_findings if f.significance >= MISMATCH_SIGMA]
+    final_gof = goodness_of_fit(current, noise) if selected else base_gof
     if not selected:
-        verdict = "unexplained" if significant else "consistent"
+        verdict = "unexplained" if significant or not base_gof["passes"] else "consistent"
     else:
-        verdict = "unexplained" if remaining else "explained"
+        verdict = "unexplained" if remaining or not final_gof["passes"] else "explained"
+    proposed, after_terms, terms_residuals = [], None, None
+    if verdict != "explained":
+        # a structured term the registry lacks can hide under a passing chi2 test
+        # (its excess is small against sqrt(2n)): the term library is searched
+        # whenever the registry does not account for the data
+        proposed, after_terms, terms_residuals = _discover(current, noise, final_gof)
+        if proposed and after_terms["passes"]:
+            verdict = "discovered"
+    allan = _allan_estimate(current)
     timings["total"] = time.perf_counter() - t0
     warnings = [f"base fit: {w}" for w in base.warnings]
     if current is not base:
         warnings += [f"final fit: {w}" for w in current.warnings]
     return Diagnosis(verdict=verdict, base=base, final=current, findings=findings,
                      final_findings=final_findings, left_out=left_out, ambiguities=ambiguities,
-                     candidates=candidates, noise_sigma=sigma, timings=timings,
-                     warnings=warnings)
+                     candidates=candidates, noise_sigma=sigma, timings=timings, noise=noise,
+                     allan=allan, goodness_of_fit=final_gof,
+                     base_goodness_of_fit=base_gof, rejected=rejected,
+                     proposed=proposed, after_terms=after_terms,
+                     terms_residuals=terms_residuals, warnings=warnings)
+
+
+def _discover(fit, noise, gof):
+    """Data-driven terms for the excess the registry leaves (``discover``)."""
+    from .discover import propose_terms
+    chi2, dof = _chi2(fit, noise)
+    channel_sigma = amplitude = None
+    if fit.layout.radius:
+        channel_sigma = noise_sigma([r.As for r in fit.runs] + [r.Ac for r in fit.runs])
+        amplitude = abs(fit.value("A_ch"))
+    u = 2 * noise.white_var_rel_err
+    clear = 3 * math.sqrt(2 * dof + (u * dof) ** 2)
+    terms, remaining = propose_terms(fit, chi2 - dof, clear, noise, channel_sigma, amplitude)
+    if not terms:
+        return [], None, None
+    whiten = Whitener(fit, fit.residuals())
+    chi2_after = float(sum(float(np.sum(whiten(j, r) ** 2)) for j, r in enumerate(remaining)))
+    if fit.noise is None:
+        chi2_after *= (whiten.sigma / noise.white) ** 2
+    k_terms = sum(np.vstack(t.columns).shape[1] for t in terms if t.columns)
+    dof_after = max(dof - k_terms, 1)
+    z = (chi2_after - dof_after) / math.sqrt(2 * dof_after + (u * dof_after) ** 2)
+    rms_after = math.sqrt(sum(float(r @ r) for r in remaining) / fit.n)
+    only_noise = [t for t in terms if t.kind == "excess_noise"]
+    return terms, {"statistic": round(chi2_after, 3), "dof": int(dof_after),
+                   "p_value": float(stats.norm.sf(z)), "z": round(float(z), 3),
+                   "passes": bool(stats.norm.sf(z) > GOF_P_MIN) or bool(only_noise),
+                   "rms": rms_after}, remaining
+
+
+def _noise_model(fit):
+    return noise_of_fit(fit)
+
+
+def _allan_estimate(fit):
+    """The IEEE 952 terms read off the Allan deviation of the final residual
+    (``allan.estimate_noise_model``), campaign and run by run, in psi units."""
+    from .allan import estimate_noise_model
+    res = structure_free_residuals(fit)
+    dts = [float(np.median(np.diff(r.t))) for r in fit.runs]
+    K = abs(fit.scale_coefficient()["K"]) or 1.0
+    try:
+        return estimate_noise_model(res, dts, K, t=[r.t for r in fit.runs])
+    except (ValueError, NotImplementedError) as exc:   # runs too short for an Allan fit
+        print(f"hrg: warning: no Allan-deviation noise model: {exc}", file=sys.stderr)
+        return None
+
+
+def _chi2(fit, noise):
+    """Chi-square of a fit's angle residual against the noise model, and its dof."""
+    chi2 = fit.rss if fit.noise is not None else fit.rss / noise.white ** 2
+    return float(chi2), max(fit.n - fit.k, 1)
+
+
+def goodness_of_fit(fit, noise):
+    """Test of the whole model against the noise model: the angle residual's
+    chi-square (whitened under a colored noise model) against its degrees of
+    freedom, the variance of the statistic widened by the noise model's own
+    uncertainty (its white level is estimated from the same data)."""
+    chi2, dof = _chi2(fit, noise)
+    u = 2 * noise.white_var_rel_err
+    z = (chi2 - dof) / math.sqrt(2 * dof + (u * dof) ** 2)
+    p = float(stats.norm.sf(z))
+    return {"statistic": round(chi2, 3), "dof": int(dof), "p_value": p,
+            "z": round(float(z), 3), "passes": bool(p > GOF_P_MIN)}
+
+
+def explained_share(before, after, noise):
+    """Share of the clear excess chi2 of ``before`` (over the noise model) that
+    ``after`` removes; None when there is no clear excess to share."""
+    c0, dof = _chi2(before, noise)
+    c1, _ = _chi2(after, noise)
+    u = 2 * noise.white_var_rel_err
+    spread = math.sqrt(2 * dof + (u * dof) ** 2)
+    excess = c0 - dof
+    if excess <= 3 * spread:
+        return None
+    return (c0 - c1) / excess
 
 
 def diagnose(recordings, progress=False, use_channels=True):

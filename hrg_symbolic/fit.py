@@ -85,6 +85,7 @@ def runs_from_recordings(recordings, use_channels=True):
             # weight of the radius rows: the ratio of the two white-noise levels
             extra["radius_weight"] = (noise_sigma([theta_obs])
                                       / max(noise_sigma([np.hypot(As, Ac)]), 1e-300))
+            extra["theta_sigma"] = noise_sigma([theta_obs])
         name = str(getattr(rec, "name", rec.path))
         for k, seg in enumerate(segments):
             # a dropped-sample gap that breaks psi_meas = sum(dpsi) starts a new
@@ -107,8 +108,14 @@ class Layout:
     runs: list
     shared: list = field(default_factory=list)
     readout: list = field(default_factory=list)
+    noise: object = None          # whitening.AngleNoise, or None for white angle noise
 
     def __post_init__(self):
+        self.filters = [None] * len(self.runs)
+        if self.noise is not None:
+            for j, run in enumerate(self.runs):
+                T = float(np.median(np.diff(run.t))) if run.n > 1 else 1.0
+                self.filters[j] = self.noise.filter(T, float(run.t[-1] - run.t[0]) + T)
         self.readout = list(BASE_READOUT)
         self.motion, self.tracker = [], []
         for eff in self.effects:
@@ -260,6 +267,12 @@ def run_residuals(run, layout, p, j, with_jacobian=True):
     (of the model, so the least-squares step is J^+ r)."""
     pred, J = evaluate_run(run, layout, p, j, with_jacobian=with_jacobian)
     r = run.theta_obs - pred
+    r_angle = r
+    f = layout.filters[j]
+    if f is not None:            # generalised least squares under the gyro noise model
+        r = f.whiten(r)
+        if J is not None:
+            J = f.whiten(J)
     if not layout.radius:
         return r, J, None
     values = dict(zip(layout.shared, p[:len(layout.shared)]))
@@ -268,7 +281,16 @@ def run_residuals(run, layout, p, j, with_jacobian=True):
     theta, mcols = _theta_true(run, layout, values, local["theta0"], local["rate"])
     S = _sensitivities(run, layout, values, theta, mcols) if with_jacobian else None
     state = ReadoutState(**{k: values.get(k, 0.0) for k in ("gamma", "u1", "u2", "eps", "kappa")})
+    if f is not None:
+        # Under rate noise the wave wanders about the fitted smooth motion: the radius
+        # is taken at the angle the wave has (fitted motion + its wander), and
+        # it informs the readout only - the motion is the angle rows' to tell.
+        theta = theta + layout.noise.wander(r_angle, float(np.median(np.diff(run.t))))
+        S = None if S is None else np.zeros_like(S)
     rr, Jr = _radius_block(run, layout, values, theta, S, state, with_jacobian)
+    if f is not None:            # angle rows are in units of their noise: so are the radius rows
+        rr = rr / run.extra["theta_sigma"]
+        Jr = None if Jr is None else Jr / run.extra["theta_sigma"]
     if with_jacobian:
         # evaluate_run's columns lack A_ch: insert a zero column at its place
         i = layout.shared.index("A_ch")
@@ -298,10 +320,15 @@ class FitResult:
     rss_radius: float = 0.0
     n_radius: int = 0
     warnings: list = field(default_factory=list)   # trust.fit_warnings: not trustworthy if any
+    noise: object = None          # the AngleNoise the likelihood used (None: white)
+    rss_raw: float = float("nan")  # angle RSS in rad^2 (``rss`` is whitened under a noise model)
+    noise_model: object = None    # the AngleNoise estimated by ``fit_campaign`` (also when white)
 
     @property
     def rms(self):
-        return math.sqrt(self.rss / self.n)
+        """RMS of the angle residual, rad."""
+        raw = self.rss if self.noise is None else self.rss_raw
+        return math.sqrt(raw / self.n)
 
     @property
     def bic(self):
@@ -439,6 +466,14 @@ class FitResult:
                          "(u1, u2) is relative to the first run's wave angle")
         if self.rank_deficient:
             lines.append("    not identifiable with these data: " + ", ".join(self.rank_deficient))
+        model = self.noise if self.noise is not None else self.noise_model
+        if model is not None:
+            terms = [f"{k} = {v:.3g}" for k, v in model.field(d["params"]["K"]).items()
+                     if v is not None]
+            lines.append("[[Noise]] (output rate, IEEE 952 terms; "
+                         + ("the fit is generalised least squares under it)" if self.noise is not None
+                            else "white: ordinary least squares)"))
+            lines.append("    " + ", ".join(terms))
         lines += [f"    NOT TRUSTWORTHY: {w}" for w in self.warnings]
         return "\n".join(lines)
 
@@ -545,6 +580,8 @@ def _rss(layout, p, split=False):
             ra = r[:-nr]
             angle += float(ra @ ra)
             rr = r[-nr:] / run.extra["radius_weight"]
+            if layout.filters[j] is not None:
+                rr = rr * run.extra["theta_sigma"]
             radius += float(rr @ rr)
             n_radius += nr
         else:
@@ -596,13 +633,19 @@ def _covariance(JTJ, sigma2, names):
 
 
 @single_thread_blas
-def fit_runs(runs, effects=(), start=None):
+def fit_runs(runs, effects=(), start=None, noise=None):
     """Fit the base model plus the named effects to RunData; returns FitResult.
 
     ``start`` (a previous FitResult) seeds the shared and per-run values.
+    ``noise`` (a ``whitening.AngleNoise`` with colored terms) makes the fit
+    generalised least squares under that noise: residuals and Jacobian of the
+    angle are whitened run by run, so the standard errors, the BIC and every
+    test built on the fit hold under angle random walk and bias instability.
     """
     effects = tuple(get_fit_effect(e) if isinstance(e, str) else e for e in effects)
-    layout = Layout(effects=effects, runs=list(runs))
+    if noise is not None and not noise.colored:
+        noise = None
+    layout = Layout(effects=effects, runs=list(runs), noise=noise)
     if start is not None:
         p = _initial_values(layout) if not effects else np.zeros(layout.size)
         if layout.radius:
@@ -624,7 +667,10 @@ def fit_runs(runs, effects=(), start=None):
                        rss_radius=rss_radius, n_radius=n_radius,
                        sigma=math.sqrt(sigma2), effects=effects, runs=list(runs),
                        layout=layout, converged=converged, iterations=it,
-                       rank_deficient=deficient)
+                       rank_deficient=deficient, noise=noise)
+    if noise is not None:
+        result.rss_raw = float(sum(float(r @ r) for r in result.residuals()))
+        result.sigma = noise.white * math.sqrt(sigma2)
     result.warnings = fit_warnings(result)
     return result
 
@@ -639,7 +685,7 @@ def predicted_rss_drop(fit, extra_effects):
     """
     effects = tuple(fit.effects) + tuple(get_fit_effect(e) if isinstance(e, str) else e
                                          for e in extra_effects)
-    layout = Layout(effects=effects, runs=fit.runs)
+    layout = Layout(effects=effects, runs=fit.runs, noise=fit.noise)
     p = np.zeros(layout.size)
     for i, name in enumerate(layout.names()):
         if name in fit.names:
@@ -706,6 +752,22 @@ def _canonical(layout, p):
     return p
 
 
-def fit_campaign(recordings, effects=(), use_channels=True):
-    """Load-and-fit convenience: recordings (from ``recording.load_campaign``)."""
-    return fit_runs(runs_from_recordings(recordings, use_channels=use_channels), effects)
+def fit_campaign(recordings, effects=(), use_channels=True, noise="auto"):
+    """Load-and-fit convenience: recordings (from ``recording.load_campaign``).
+
+    ``noise="auto"``: the noise model is estimated from the white fit's residual
+    (``whitening.noise_of_fit``) and, when it has colored terms (angle random
+    walk, bias instability, rate random walk), the fit is made again under it,
+    so its standard errors hold; ``None``: white noise; or an ``AngleNoise``.
+    """
+    runs = runs_from_recordings(recordings, use_channels=use_channels)
+    white = fit_runs(runs, effects)
+    if noise == "auto":
+        from .whitening import noise_of_fit
+        noise = noise_of_fit(white)
+    if noise is None or not noise.colored:
+        white.noise_model = noise
+        return white
+    result = fit_runs(runs, effects, start=white, noise=noise)
+    result.noise_model = noise
+    return result
