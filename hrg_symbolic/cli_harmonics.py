@@ -17,11 +17,13 @@ are decimal strings with all D significant digits.
 from __future__ import annotations
 
 import json
+import sys
 
 import mpmath
 
-from .cli import UsageError
-from .exact_error import GUARD_DIGITS, closed_form_harmonics, numeric_harmonics
+from .cli import UsageError, short
+from .exact_error import (GUARD_DIGITS, auto_samples, closed_form_harmonics, mp_coefficients,
+                          numeric_harmonics)
 from .readout import OutsideDomainError, ReadoutParams
 
 __all__ = ["add_arguments", "run", "parse_number", "params_from_args", "alpha_mp"]
@@ -29,6 +31,8 @@ __all__ = ["add_arguments", "run", "parse_number", "params_from_args", "alpha_mp
 CHANNEL = ("A1", "A2", "c1", "c2")
 NORMALISED = ("gamma", "u1", "u2", "A")
 MAX_DPS, MAX_KMAX = 2000, 5000
+MAX_MAGNITUDE = 1e30    # no channel value or normalised parameter is larger
+MAX_NUMERIC_COST = 200_000   # samples x (kmax + 10) x dps/30: about 6 s
 
 
 def add_arguments(parser):
@@ -66,9 +70,11 @@ def parse_number(name: str, text, dps: int):
         try:
             value = mpmath.mpf(str(text).strip())
         except (TypeError, ValueError):
-            raise UsageError(f"--{name}: not a number: {text!r}") from None
+            raise UsageError(f"--{name}: not a number: {short(text)}") from None
         if not mpmath.isfinite(value):
-            raise UsageError(f"--{name}: must be a finite number, got {text!r}")
+            raise UsageError(f"--{name}: must be a finite number, got {short(text)}")
+        if abs(value) > MAX_MAGNITUDE:
+            raise UsageError(f"--{name}: magnitude above {MAX_MAGNITUDE:g}, got {short(text)}")
         return value
 
 
@@ -90,6 +96,12 @@ def params_from_args(args, dps: int) -> ReadoutParams:
             raise UsageError(f"--gamma: must satisfy |gamma| < 2 (so that A1, A2 > 0), got {args.gamma}")
         if A <= 0:
             raise UsageError(f"--A: must be > 0, got {args.A}")
+        floor = mpmath.mpf(10) ** (5 - dps)
+        for k, v in (("gamma", gamma), ("u1", u1), ("u2", u2)):
+            if v and abs(v) < floor:
+                print(f"hrg: note: --{k} {getattr(args, k)} is below the working precision "
+                      f"(1e{5 - dps} of A_avg): it changes no coefficient",
+                      file=sys.stderr)
         with mpmath.workdps(dps):
             return ReadoutParams.from_normalized(gamma, u1, u2, eps, A_avg=A)
     for k in CHANNEL:
@@ -140,13 +152,44 @@ def _check_options(args):
         raise UsageError(f"--kmax: at most {MAX_KMAX}, got {args.kmax}")
 
 
+def _check_numeric_cost(p: ReadoutParams, args):
+    """Refuse a --method numeric run that would take minutes: its cost is the number of
+    tracker samples M (``auto_samples``, which grows as max|r| -> 1) times the harmonics,
+    times the precision (measured: M = 1002, kmax 500, 30 digits: 14 s)."""
+    with mpmath.workdps(args.dps + GUARD_DIGITS):
+        r = mp_coefficients(p).rmax
+    if not r < 1:
+        return                      # outside the domain: the engine says so
+    M = auto_samples(r, args.kmax, args.dps)
+    cost = M * (args.kmax + 10) * max(1.0, args.dps / 30)
+    if cost > MAX_NUMERIC_COST:
+        raise UsageError(f"{_names(args)}/--kmax/--dps: --method numeric would need {M} tracker "
+                         f"samples per period for {args.kmax} harmonics at {args.dps} digits "
+                         f"(max|r| = {mpmath.nstr(r, 12)}), beyond the cap; use --method closed")
+
+
 def _compute(p: ReadoutParams, args):
     engine = closed_form_harmonics if args.method == "closed" else numeric_harmonics
+    if args.method == "numeric":
+        try:
+            _check_numeric_cost(p, args)
+        except OutsideDomainError as exc:
+            raise UsageError(f"{_names(args)}: {exc}") from None
+        except (ArithmeticError, OverflowError, ValueError):
+            pass                    # left to the engine, which reports it below
     try:
         return engine(p, args.kmax, args.dps)
     except OutsideDomainError as exc:
-        names = "--gamma/--u1/--u2/--eps" if args.gamma is not None else "--A1/--A2/--c1/--c2/--eps"
-        raise UsageError(f"{names}: {exc}") from None
+        raise UsageError(f"{_names(args)}: {exc}") from None
+    except (ArithmeticError, OverflowError) as exc:
+        # max|r| within rounding of 1: the tracker would need unboundedly many samples
+        raise UsageError(f"{_names(args)}: the Lissajous ellipse is too close to degenerate for "
+                         f"--method {args.method} ({exc}); use parameters further from the "
+                         "domain edge") from None
+
+
+def _names(args):
+    return "--gamma/--u1/--u2/--eps" if args.gamma is not None else "--A1/--A2/--c1/--c2/--eps"
 
 
 def _print_table(h, norm, args):

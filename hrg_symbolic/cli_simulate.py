@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import math
 import os
-import re
 
 import numpy as np
 
@@ -30,12 +29,11 @@ from .units import UnitError, factor, split_value_unit
 
 __all__ = ["add_arguments", "run", "parse_rates", "parse_noise_option"]
 
+MAX_ANGLE = 1e6     # rad: beyond it 2 theta0 in float keeps no digit of the angle
+
 
 def add_arguments(parser):
-    # let "--rates -8,4,8,16" through: argparse takes only plain negative numbers
-    # (not comma lists) for values; its matcher is a private attribute, so guard it
-    if hasattr(parser, "_negative_number_matcher"):
-        parser._negative_number_matcher = re.compile(r"^-(\d|\.\d)[\d.eE+\-,]*$")
+    # "--rates -8,4,8,16": negative-number values are let through by cli._Parser
     g = parser.add_argument_group("campaign")
     g.add_argument("--out", metavar="DIR", help="output directory (new or empty)")
     g.add_argument("--force", action="store_true",
@@ -180,7 +178,14 @@ def _instrument(args):
             noise=parse_noise_option(args.noise)[0], adc_lsb=_number("--adc-lsb", args.adc_lsb),
             K_nominal=k_nom, bias=_number("--bias", args.bias, "rate"))
     except ValueError as exc:
-        raise UsageError(f"instrument: {exc}") from None
+        name, _, rest = str(exc).partition(": ")
+        option = _INSTRUMENT_OPTIONS.get(name)
+        raise UsageError(f"{option}: {rest}" if option else f"instrument: {exc}") from None
+
+
+_INSTRUMENT_OPTIONS = {"K": "--K", "K_nominal": "--K-nominal", "A_avg": "--A", "gamma": "--gamma",
+                       "u1": "--u1", "u2": "--u2", "eps": "--eps", "noise, adc_lsb": "--noise/--adc-lsb",
+                       "noise": "--noise", "adc_lsb": "--adc-lsb", "bias": "--bias"}
 
 
 def _runs(args):
@@ -189,17 +194,21 @@ def _runs(args):
     rates = parse_rates(args.rates)
     duration = _number("--duration", args.duration, "time")
     fs = _number("--sample-rate", args.sample_rate, "frequency")
+    if args.seed < 0:
+        raise UsageError(f"--seed: must be >= 0, got {args.seed}")
     rng = np.random.default_rng(args.seed)
     seeds = rng.integers(0, 2 ** 31, size=len(rates))
     if args.theta0 == "random":
         theta0s = rng.uniform(0.0, math.pi, size=len(rates))
     else:
         theta0s = [_number("--theta0", args.theta0, "angle")] * len(rates)
+        if abs(theta0s[0]) > MAX_ANGLE:
+            raise UsageError(f"--theta0: at most {MAX_ANGLE:g} rad in size, got {args.theta0!r}")
     try:
         return [RunSpec(table_rate=r, duration=duration, sample_rate=fs, theta0=float(th),
                         seed=int(s)) for r, th, s in zip(rates, theta0s, seeds)]
     except ValueError as exc:
-        raise UsageError(f"run: {exc}") from None
+        raise UsageError(f"--duration/--sample-rate: {exc}") from None
 
 
 def _effects(args):
@@ -213,7 +222,9 @@ def _effects(args):
 
 
 def run(args) -> int:
-    from .simulator import simulate_campaign
+    from .readout import OutsideDomainError
+    from .simulator import check_trackable, simulate_campaign
+    from .tracker import RangeLossError
 
     if args.list_effects:
         for effect in EFFECTS.values():
@@ -225,6 +236,8 @@ def run(args) -> int:
     runs = _runs(args)
     effects = _effects(args)
     lsb = None if args.dpsi_lsb is None else _number("--dpsi-lsb", args.dpsi_lsb, "angle")
+    if lsb is not None and lsb <= 0:
+        raise UsageError(f"--dpsi-lsb: must be > 0, got {args.dpsi_lsb!r}")
     _, noise = parse_noise_option(args.noise)
     gap = _number("--gap", args.gap, "time")
     if gap < 0:
@@ -238,11 +251,24 @@ def run(args) -> int:
     def progress(i, n, path):
         print(f"[{i}/{n}] wrote {path}", flush=True)
 
-    paths = simulate_campaign(instr, runs, effects, args.out, record_channels=args.channels,
-                              record_theta=args.theta, dpsi_lsb=lsb, overwrite=args.force,
-                              progress=progress, truth_extra={"seed": args.seed},
-                              noise=noise, gap=gap,
-                              noise_seed=None if noise is None else [args.seed, 0x6E6F697365])
+    for r in runs:
+        try:
+            check_trackable(instr, r)
+        except ValueError as exc:
+            raise UsageError(f"--rates/--sample-rate/--bias: {exc}") from None
+    try:
+        paths = simulate_campaign(instr, runs, effects, args.out, record_channels=args.channels,
+                                  record_theta=args.theta, dpsi_lsb=lsb, overwrite=args.force,
+                                  progress=progress, truth_extra={"seed": args.seed},
+                                  noise=noise, gap=gap,
+                                  noise_seed=None if noise is None else [args.seed, 0x6E6F697365])
+    except RangeLossError as exc:
+        raise UsageError(f"--noise/--adc-lsb/--rates: the tracker lost its range ({exc})") \
+            from None
+    except OutsideDomainError as exc:
+        raise UsageError(f"--gamma/--u1/--u2/--eps/--effect: {exc}") from None
+    except ArithmeticError as exc:
+        raise UsageError(f"--effect/--rates/--bias: {exc}") from None
     names = ", ".join(e.name for e in effects) or "none"
     if noise is not None:
         terms = ", ".join(f"{k}={v:g}" for k, v in noise.to_dict().items() if v)

@@ -34,9 +34,40 @@ from __future__ import annotations
 
 import json
 
+from .cli import UsageError
 from .verification import ORDER_TOLERANCE, verify
 
-__all__ = ["add_arguments", "run", "verify", "ORDER_TOLERANCE"]
+__all__ = ["add_arguments", "run", "verify", "check_size_options", "ORDER_TOLERANCE",
+           "WORK_LIMIT"]
+
+# caps of the size options: each alone, and their product (the number of tracker runs,
+# weighted by the precision): WORK_LIMIT is about 8x the default run (~20 s on one core)
+MAX_DPS, MAX_POINTS, MAX_ANGLES, MAX_SCALES = 1000, 100, 1000, 20
+WORK_LIMIT = 6000
+
+
+def check_size_options(order, dps, points, angles, scales, skew=False, inverse=False):
+    """Refuse, in one line naming the option, sizes out of range or whose run would take minutes.
+
+    >>> check_size_options(2, 50, 1000000, 24, 6)
+    Traceback (most recent call last):
+        ...
+    hrg_symbolic.cli.UsageError: --points: at most 100, got 1000000
+    """
+    from .cli_table import check_order
+    check_order(order, skew, inverse)
+    for name, value, low in (("--dps", dps, 15), ("--points", points, 1), ("--angles", angles, 4),
+                             ("--scales", scales, 3)):
+        if value < low:
+            raise UsageError(f"{name}: must be >= {low}, got {value}")
+    for name, value, cap in (("--dps", dps, MAX_DPS), ("--points", points, MAX_POINTS),
+                             ("--angles", angles, MAX_ANGLES), ("--scales", scales, MAX_SCALES)):
+        if value > cap:
+            raise UsageError(f"{name}: at most {cap}, got {value}")
+    work = points * angles * (scales + 2) * max(1.0, dps / 50)
+    if work > WORK_LIMIT:
+        raise UsageError(f"--points/--angles/--scales/--dps: points x angles x (scales + 2) x "
+                         f"dps/50 = {work:.0f}, at most {WORK_LIMIT} (about a minute): lower one")
 
 
 def add_arguments(parser) -> None:
@@ -76,6 +107,8 @@ def _text(rep) -> str:
 
 
 def run(args) -> int:
+    check_size_options(args.order, args.dps, args.points, args.angles, args.scales, args.skew,
+                       args.inverse)
     rep = verify(args.order, args.dps, args.points, args.seed, args.skew, args.inverse,
                  args.angles, args.scales)
     print(json.dumps(rep, indent=1) if args.json else _text(rep))

@@ -64,6 +64,7 @@ class Diagnosis:
     candidates: dict
     noise_sigma: float
     timings: dict = field(default_factory=dict)
+    warnings: list = field(default_factory=list)   # the base and final fits' trust warnings
     noise: object = None          # whitening.AngleNoise: what the likelihood used
     allan: object = None          # allan.NoiseModelEstimate of the final residual
     goodness_of_fit: dict = field(default_factory=dict)
@@ -102,6 +103,7 @@ class Diagnosis:
             "domains_tested": [f.to_dict() for f in self.findings],
             "remaining_mismatch": [f.to_dict() for f in self.final_findings
                                    if f.significance >= MISMATCH_SIGMA],
+            "warnings": list(self.warnings),
         }
 
     def noise_model_dict(self, model):
@@ -158,6 +160,7 @@ class Diagnosis:
                          f"{a['statistic']:.1f} on {a['dof']} dof (p = {a['p_value']:.3g})")
         for a in self.ambiguities:
             lines.append(f"ambiguity: {a['effects']}: {a['note']}")
+        lines += [f"NOT TRUSTWORTHY: {w}" for w in self.warnings]
         return "\n".join(lines)
 
 
@@ -349,13 +352,16 @@ def _diagnose_under(runs, white_base, noise, progress, t0):
             verdict = "discovered"
     allan = _allan_estimate(current)
     timings["total"] = time.perf_counter() - t0
+    warnings = [f"base fit: {w}" for w in base.warnings]
+    if current is not base:
+        warnings += [f"final fit: {w}" for w in current.warnings]
     return Diagnosis(verdict=verdict, base=base, final=current, findings=findings,
                      final_findings=final_findings, left_out=left_out, ambiguities=ambiguities,
                      candidates=candidates, noise_sigma=sigma, timings=timings, noise=noise,
                      allan=allan, goodness_of_fit=final_gof,
                      base_goodness_of_fit=base_gof, rejected=rejected,
                      proposed=proposed, after_terms=after_terms,
-                     terms_residuals=terms_residuals)
+                     terms_residuals=terms_residuals, warnings=warnings)
 
 
 def _discover(fit, noise, gof):

@@ -30,6 +30,7 @@ from .effects import get_fit_effect
 from .fit_model import ReadoutState, RunData, cumulative_integral, readout_forward, readout_meas
 from .readout import channel_phasor, component_times
 from .stats import gaussian_aic, gaussian_bic, noise_sigma, single_thread_blas
+from .trust import fit_warnings
 
 __all__ = ["FitResult", "fit_runs", "fit_campaign", "runs_from_recordings"]
 
@@ -318,6 +319,7 @@ class FitResult:
     rank_deficient: list = field(default_factory=list)
     rss_radius: float = 0.0
     n_radius: int = 0
+    warnings: list = field(default_factory=list)   # trust.fit_warnings: not trustworthy if any
     noise: object = None          # the AngleNoise the likelihood used (None: white)
     rss_raw: float = float("nan")  # angle RSS in rad^2 (``rss`` is whitened under a noise model)
     noise_model: object = None    # the AngleNoise estimated by ``fit_campaign`` (also when white)
@@ -441,7 +443,8 @@ class FitResult:
         return {"params": params, "stderr": stderr, "rms": self.rms, "bic": self.bic,
                 "aic": self.aic, "n": self.n, "k": self.k, "sigma": self.sigma,
                 "converged": self.converged, "effects": [e.name for e in self.effects],
-                "absolute_angle": all(r.absolute for r in self.runs)}
+                "absolute_angle": all(r.absolute for r in self.runs),
+                "warnings": list(self.warnings)}
 
     def report(self):
         """A readable report of the fit, lmfit style."""
@@ -471,6 +474,7 @@ class FitResult:
                          + ("the fit is generalised least squares under it)" if self.noise is not None
                             else "white: ordinary least squares)"))
             lines.append("    " + ", ".join(terms))
+        lines += [f"    NOT TRUSTWORTHY: {w}" for w in self.warnings]
         return "\n".join(lines)
 
 
@@ -667,6 +671,7 @@ def fit_runs(runs, effects=(), start=None, noise=None):
     if noise is not None:
         result.rss_raw = float(sum(float(r @ r) for r in result.residuals()))
         result.sigma = noise.white * math.sqrt(sigma2)
+    result.warnings = fit_warnings(result)
     return result
 
 
