@@ -132,8 +132,10 @@ def _theta_candidates(fit, thetas, max_k=8):
         for mod in ("constant", "sign_rate", "inv_rate", "time", "per_run"):
             if mod == "constant" and k <= 2:
                 continue          # 2theta, 4theta fixed in theta: the base model's own lines
-            if mod in ("sign_rate", "inv_rate") and len(set(np.sign(omega))) < 2 and mod == "sign_rate":
+            if mod == "sign_rate" and len(set(np.sign(omega))) < 2:
                 continue
+            if mod == "inv_rate" and not np.all(np.abs(omega) > 0):
+                continue          # a run at rest has no 1/Omega_p
             blocks = []
             for j, (run, th) in enumerate(zip(runs, thetas)):
                 c = np.column_stack([np.sin(2 * k * th), np.cos(2 * k * th)])
