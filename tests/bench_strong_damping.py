@@ -5,7 +5,8 @@
 b of 100-120 deg/h of case rate (b = K x that, theta units), theta_b uniform in
 [0, pi/2), rates -10, -5, +5, +10 deg/s, 90 s at 200 Hz, white noise, no raw
 channels.  Counts the seeds where damping_anisotropy is named with b within 3
-standard errors and theta_b right (within 3 standard errors, modulo pi/2).
+standard errors and theta_b right (within 3 standard errors, modulo pi/2, in
+the fit's gamma >= 0 convention).
 """
 import argparse
 import math
@@ -38,7 +39,10 @@ def one(seed):
         return seed, False, d["verdict"], None
     fb, sb = item["params"]["b"], item["stderr"]["b"]
     ft, st = item["params"]["theta_b"], item["stderr"]["theta_b"]
-    dt = (ft - theta_b + math.pi / 4) % (math.pi / 2) - math.pi / 4
+    # without raw channels the fit reports gamma >= 0 (README): when that flips the
+    # true sign, every wave angle - theta_b with it - is shifted by pi/4
+    ref = theta_b + (math.pi / 4 if d["final_fit"]["params"]["gamma"] * instr.gamma < 0 else 0.0)
+    dt = (ft - ref + math.pi / 4) % (math.pi / 2) - math.pi / 4
     ok = abs(fb - b) <= 3 * sb and abs(dt) <= max(3 * st, 1e-9)
     return seed, ok, d["verdict"], (fb / b, dt)
 
