@@ -29,6 +29,7 @@ from scipy import stats
 
 
 from .fit import fit_runs, predicted_rss_drop, runs_from_recordings
+from .discover import term_location
 from .effects import EFFECTS, separation
 from .locate import Whitener, locate
 from .stats import noise_sigma, sigma_from_chi2, single_thread_blas
@@ -147,9 +148,7 @@ class Diagnosis:
                          f"(rms ratio {self.final.rms / self.base.rms:.4f})")
         for t in self.proposed:
             d = t.to_dict()
-            where = ", ".join(f"{k} {d[k]:.6g}" if isinstance(d[k], float) else f"{k} {d[k]}"
-                              for k in ("k", "modulation", "freq_hz", "t_s", "run")
-                              if d[k] is not None)
+            where = term_location(d)
             lines.append(f"proposed term: {d['kind']} ({where}): amplitude {d['amplitude']:.3e} "
                          f"+/- {d['stderr']:.1e}, {d['significance']:.1f} sigma, explains "
                          f"{d['explains_fraction']:.0%} of the excess")
@@ -366,7 +365,7 @@ def _diagnose_under(runs, white_base, noise, progress, t0):
 
 def _discover(fit, noise, gof):
     """Data-driven terms for the excess the registry leaves (``discover``)."""
-    from .discover import propose_terms
+    from .discover import propose_terms  # noqa: local, the term library is large
     chi2, dof = _chi2(fit, noise)
     channel_sigma = amplitude = None
     if fit.layout.radius:

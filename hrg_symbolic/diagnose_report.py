@@ -7,6 +7,7 @@ import tempfile
 
 from . import safe_io
 from .diagnose import MISMATCH_SIGMA
+from .discover import term_location
 from .plots import PLOT_FILES, write_diagnosis_plots
 
 __all__ = ["write_report", "report_markdown", "check_report_dir"]
@@ -87,9 +88,7 @@ def report_markdown(diagnosis, inputs=(), plots=None):
                   "| kind | where | amplitude | σ | share of the excess | made by | separate by |",
                   "|---|---|---|---|---|---|---|"]
         for t in d["proposed_terms"]:
-            where = ", ".join(f"{k} = {t[k]:.6g}" if isinstance(t[k], float) else f"{k} = {t[k]}"
-                              for k in ("k", "modulation", "freq_hz", "t_s", "run")
-                              if t[k] is not None)
+            where = term_location(t, " = ")
             lines.append(f"| {t['kind']} | {where} | {t['amplitude']:.3e} ± {t['stderr']:.1e} | "
                          f"{t['significance']:.1f} | {t['explains_fraction']:.0%} | "
                          f"{'; '.join(t['mechanisms'])} | {t['separate_by']} |")

@@ -27,7 +27,7 @@ import numpy as np
 from .locate import Whitener
 from .stats import sigma_from_chi2
 
-__all__ = ["ProposedTerm", "propose_terms", "MECHANISMS"]
+__all__ = ["ProposedTerm", "propose_terms", "term_location", "MECHANISMS"]
 
 # term kind (and modulation) -> (mechanisms, what separates them)
 MECHANISMS = {
@@ -107,6 +107,16 @@ class ProposedTerm:
                 "explains_fraction": round(float(self.explains_fraction), 4),
                 "significance": round(float(self.significance), 2),
                 "mechanisms": mech, "separate_by": sep}
+
+
+def term_location(d, sep=" "):
+    """Where a proposed term (its ``to_dict()``) sits: k, modulation, frequency, time, run.
+
+    >>> term_location({"k": 2, "modulation": "time", "freq_hz": None, "t_s": None, "run": None})
+    'k 2, modulation time'
+    """
+    return ", ".join(f"{k}{sep}{d[k]:.6g}" if isinstance(d[k], float) else f"{k}{sep}{d[k]}"
+                     for k in ("k", "modulation", "freq_hz", "t_s", "run") if d[k] is not None)
 
 
 def _zero_blocks(runs, width):
