@@ -93,7 +93,8 @@ class KFromRipple:
              "skipped": list(self.skipped)}
         if K_nominal is not None:
             d["K_nominal"] = K_nominal
-            d["K_nominal_minus_value_sigma"] = (K_nominal - self.value) / self.stderr
+            d["K_nominal_minus_value_sigma"] = ((K_nominal - self.value) / self.stderr
+                                                if math.isfinite(self.drift_stderr) else None)
         return d
 
     def comparison(self, K_nominal: float | None) -> str:
@@ -104,6 +105,10 @@ class KFromRipple:
             return line + (f"; K_nominal absent: the divisor K_s = {self.divisor:.8g} "
                            f"+/- {self.divisor_stderr:.2g} from the trends is used (the fit's K "
                            f"and rates carry its relative error {self.divisor_stderr / self.divisor:.1e})")
+        if not math.isfinite(self.drift_stderr):
+            # one rate: the ripple gives K - d/Omega_p, and its error does not hold d
+            return line + (f"; K_nominal = {K_nominal:.8g}: not comparable in sigma (a wave "
+                           "drift d is not separable with one rate)")
         z = (K_nominal - self.value) / self.stderr
         return line + f"; K_nominal = {K_nominal:.8g} differs by {z:+.1f} sigma"
 
