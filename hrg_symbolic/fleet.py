@@ -535,7 +535,7 @@ def simulate_fleet(outdir, instruments=4, campaigns=2, seed=0, *, rates=(-8.0, 1
 
     Layout ``outdir/HRG-<i>/campaign-<j>/rate_*.csv``; each instrument has its
     own gamma, u1, u2, K drawn from ``seed``; every ``effect_every``-th campaign
-    carries a damping anisotropy; every ``metadata_every``-th instrument names
+    carries a drift of the wave fixed in theta (``_drift_of_the_wave``); every ``metadata_every``-th instrument names
     itself in ``# instrument:`` (``SN-<i>``), the others carry no instrument
     metadata (their folder names them).  Returns the campaign folders.
     """
@@ -555,13 +555,13 @@ def simulate_fleet(outdir, instruments=4, campaigns=2, seed=0, *, rates=(-8.0, 1
             folder = os.path.join(outdir, f"HRG-{i:03d}", f"campaign-{j}")
             os.makedirs(folder, exist_ok=True)
             n = i * campaigns + j
-            effects = [("damping_anisotropy", {"b": 2e-4, "theta_b": 0.3})] \
+            effects = [_drift_of_the_wave()] \
                 if effect_every and n % effect_every == effect_every - 1 else []
             for k, rate in enumerate(rates):
                 run = RunSpec(table_rate=math.radians(rate), duration=duration,
                               sample_rate=sample_rate, theta0=float(rng.uniform(0, math.pi)),
                               seed=int(rng.integers(2 ** 31)))
-                rec, _ = simulate_run(instr, run, [_effect(*e) for e in effects])
+                rec, _ = simulate_run(instr, run, effects)
                 rec.meta.pop("instrument", None)
                 meta = {"instrument": f"SN-{i:03d}"} if named else {}
                 write_recording(os.path.join(folder, f"run-{k}.csv"), rec, meta)
@@ -569,6 +569,11 @@ def simulate_fleet(outdir, instruments=4, campaigns=2, seed=0, *, rates=(-8.0, 1
     return folders
 
 
-def _effect(name, params):
-    from .effects import make
-    return make(name, **params)
+def _drift_of_the_wave():
+    """The registry's first effect that makes the wave drift with the angle, at twice
+    its default size (a damping anisotropy in the registry as it stands)."""
+    from .effects import EFFECTS, make
+    eff = next(e for e in EFFECTS.values()
+               if e.wave_drift is not None and e.fit is not None and e.fit.depends_on_theta)
+    size = eff.bench.size_param
+    return make(eff.name, **{size: 2 * eff.values[size]})

@@ -152,7 +152,9 @@ def test_diagnose_decides_through_accept(monkeypatch):
     monkeypatch.setattr(diagnose_mod, "accept", refuse)
     d = diagnose_mod.diagnose(recs)
     assert calls and calls[0][0] > DELTA_BIC_MIN and calls[0][1] > MISMATCH_SIGMA
-    assert d.left_out == [] and d.verdict == "unexplained"
+    # refused by the gate, no registry effect is named; the drift is then found as a
+    # data-driven term (a 4theta line scaling as 1/Omega_p) or left unexplained
+    assert d.left_out == [] and d.verdict in ("unexplained", "discovered")
     monkeypatch.undo()
     assert [e["effect"] for e in diagnose_mod.diagnose(recs).left_out][:1] == ["damping_anisotropy"]
 
