@@ -4,13 +4,34 @@ candidates tried, target < 60 s.  Run: ``python tests/bench_diagnose.py``.
 The campaign carries a concealed damping anisotropy so that the selection goes
 through two steps (find it, then try every other candidate on top of it).
 The baseline printed beside it is the base fit alone, run in the same process.
+``--baseline-tree DIR`` (a checkout of an earlier commit, e.g. ``git worktree add
+/tmp/old edfce88``) also diagnoses the same files with that tree's finder in a
+subprocess, one after the other, and prints the ratio of the two run times.
 """
+import argparse
 import math
+import os
+import subprocess
+import sys
 import tempfile
 import time
 
+_TIMED = ("import sys, time; from hrg_symbolic.recording import load_campaign; "
+          "from hrg_symbolic.diagnose import diagnose; r = load_campaign(sys.argv[1]); "
+          "t = time.perf_counter(); d = diagnose(r); print(time.perf_counter() - t, d.verdict)")
+
+
+def _timed_in(tree, folder):
+    env = dict(os.environ, PYTHONPATH=tree, MPLBACKEND="Agg")
+    out = subprocess.run([sys.executable, "-c", _TIMED, folder], env=env, capture_output=True,
+                         text=True, check=True).stdout.split()
+    return float(out[0]), out[1]
+
 
 def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--baseline-tree", default=None)
+    args = ap.parse_args()
     from hrg_symbolic.diagnose import diagnose
     from hrg_symbolic.effects import make
     from hrg_symbolic.fit import fit_campaign
@@ -32,6 +53,12 @@ def main():
         t0 = time.perf_counter()
         d = diagnose(recs, progress=True)
         t_diag = time.perf_counter() - t0
+        if args.baseline_tree:
+            here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+            t_new, v_new = _timed_in(here, tmp)
+            t_old, v_old = _timed_in(args.baseline_tree, tmp)
+            print(f"same files, fresh processes: this tree {t_new:.2f} s ({v_new}), baseline "
+                  f"{args.baseline_tree} {t_old:.2f} s ({v_old}): ratio {t_new / t_old:.2f}")
     n = sum(len(r.t) for r in recs)
     print(f"samples: {n}; load {t_load:.2f} s; base fit alone {t_base:.2f} s")
     print(f"diagnose (all candidates): {t_diag:.2f} s = {t_diag / t_base:.1f} x the base fit; "
