@@ -28,10 +28,11 @@ poles exp(-T/tau)), known exactly; its poles are those of the filter.  With no
 colored term the filter is the identity and everything reduces to the white
 case exactly.
 
-The noise parameters are estimated by restricted maximum likelihood from the
-base fit's residual (each run's offset and slope profiled out), and each
-colored term is kept only when it raises the likelihood by more than its BIC
-penalty.
+The noise parameters are estimated from the base fit's residual by a Whittle
+likelihood of its differenced spectrum (``estimate_noise``), and each colored
+term is kept only when it raises that likelihood by more than its BIC penalty.
+The IEEE 952 figures reported to the user are read off the Allan deviation
+(``allan``); this estimate is the one the likelihood uses.
 
 >>> import numpy as np
 >>> m = AngleNoise(white=1e-5, arw=2e-6)
@@ -54,7 +55,6 @@ __all__ = ["AngleNoise", "InnovationFilter", "estimate_noise", "noise_of_fit",
            "structure_free_residuals", "FLICKER_PER_DECADE"]
 
 FLICKER_PER_DECADE = 1        # OU processes per decade of correlation time
-FLICKER_ADEV_FACTOR = math.sqrt(2 * math.log(2) / math.pi)   # IEEE 952: ADEV floor = 0.664 B
 
 
 @dataclass(frozen=True)
@@ -178,15 +178,6 @@ class AngleNoise:
                 d[FIELD_UNITS[theirs][0]] = None
         return d
 
-    def allan_deviation(self, tau, T):
-        """Theoretical Allan deviation of the *rate* (theta units, rad/s) at tau (s)."""
-        tau = np.asarray(tau, dtype=float)
-        var = (3 * self.white ** 2 / tau ** 2              # white angle (phase) noise
-               + self.arw ** 2 / tau
-               + (FLICKER_ADEV_FACTOR * self.flicker) ** 2 * np.ones_like(tau)
-               + self.rrw ** 2 * tau / 3)
-        return np.sqrt(var)
-
 
 def flicker_time_constants(T, duration):
     """Correlation times of the OU processes that make the flicker: one per decade
@@ -281,8 +272,8 @@ def estimate_noise(residuals, runs, terms=TERMS):
     Whittle likelihood of the differenced residual's spectrum, in log-spaced
     bands whose level is the *median* periodogram (so the lines of an
     unmodelled effect do not pass for noise).  The spectral density is linear in
-    the four variances (white, N^2, B^2, K^2), which are found by bounded
-    quasi-Newton (L-BFGS-B, analytic gradient); then backward elimination: a
+    the four variances (white, N^2, B^2, K^2), which are found by Fisher
+    scoring projected on non-negative values; then backward elimination: a
     colored term stays only when dropping it lowers 2 log L by more than
     ln n_bands (BIC).  Returns (AngleNoise, log L of the white-only model).
     """
