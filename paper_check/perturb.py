@@ -47,9 +47,6 @@ _TRACKER_PI = ("the relation holds for every hysteresis width Π: the tracker is
 _RANGE = ("the printed range of K is the context, not the figure judged: one unit at either end "
           "moves no candidate K into or out of it that decides the verdict")
 
-_K_UNUSED = ("the verdict takes K from the printed frequency ratio (K = ratio/4, as an interval); "
-             "the printed K enters only the point values quoted in the evidence")
-
 #: (claim id, input) -> why no one-unit change of that printed value changes the verdict.
 #: (Claims whose verdict is "not checkable" -- assumptions, definitions -- are not judged on
 #: their printed values at all and are left out.)
@@ -59,8 +56,6 @@ INSENSITIVE = {
     ("3.4", "Pi"): _TRACKER_PI,
     ("sec3.algorithm", "Pi"): _TRACKER_PI + " (the limit arctg(1/(1+Π)) is computed at that Π)",
     ("sec3.bounded", "Pi"): _TRACKER_PI,
-    ("5.7", "omega_factor"): "the check of (5.7) compares the ψ phasors Z_1, Z_2, which do not "
-                             "contain ω; the frequency of (5.7) is judged by the check of (5.9)",
     ("sec6.K_q1_dev1", "K_range"): _RANGE,
     ("sec6.K_q2_dev1", "K_range"): _RANGE,
     ("sec6.K_q2_dev1", "freq_ratio"): "1.08/4 = 0.270 and 1.10/4 = 0.275 both round to the printed "
@@ -72,14 +67,10 @@ INSENSITIVE = {
     ("sec6.K_dev2", "K_range"): _RANGE,
     ("sec6.q_dev2", "freq_ratio"): "at 1.18 and 1.20 q = 2 is still the only q with K in the range",
     ("sec6.q_dev2", "K_range"): _RANGE,
-    ("sec6.dpsi_dev1", "K"): _K_UNUSED,
-    ("sec6.dpsi_dev2", "K"): _K_UNUSED,
     ("sec6.dpsi_dev1", "freq_ratio"): "1.08 and 1.10 move the interval of Δψ_им2 by ~1 %; the printed "
                                       "0.0061 rad and 0.35° stay inside it",
     ("sec6.dpsi_dev2", "freq_ratio"): "1.18 and 1.20 move the interval of Δψ_им2 by ~1 %; the printed "
                                       "0.011 rad and 0.62° stay inside it",
-    ("sec6.dpsi_dev2", "printed_deg"): "the printed inputs' rounding leaves Δψ_им2 in [0.599°, 0.653°]: "
-                                       "0.61° and 0.63° lie in it as well as 0.62°",
     ("sec6.scale_factor", "K_setting_error"): "the conclusion holds for any error of the stored "
                                               "coefficient: the ripple frequency depends on the "
                                               "physical K only (1 % and 3 % give the same verdict)",

@@ -30,7 +30,7 @@ from hrg_symbolic.differentiation import (estimate_frequency, fit_harmonics,
                                           predicted_phasors, simulate_constant_rate, sinc, transfer)
 from hrg_symbolic.readout import ReadoutParams
 
-from ._common import REFERENCE, fmt_num, identity_holds, reference_params, cached_table
+from ._common import REFERENCE, fmt_expr, fmt_num, identity_holds, reference_params, cached_table
 from .claims import Verdict, claim, verdict_of
 
 PSI0 = 0.3
@@ -244,8 +244,10 @@ def check_5_7(h1, sin4, phi1_shift, omega_factor):
     psi0, Op, t, K, A, Bc, al = sympy.symbols("psi0 Omega_p t K A B alpha", positive=True)
     ps = psi0 + Op * t
     lhs = ps + A * sympy.sin(2 * ps * K + al - sympy.pi) + Bc * sympy.sin(4 * ps * K)
-    rhs = ps + A * sympy.sin(2 * Op * K * t + 2 * psi0 * K - sympy.pi + al) + Bc * sympy.sin(4 * Op * K * t + 4 * psi0 * K)
+    w = sympy.sympify(omega_factor, rational=True) * Op * K          # the article's ω, (5.9)
+    rhs = ps + A * sympy.sin(w * t + 2 * psi0 * K - sympy.pi + al) + Bc * sympy.sin(2 * w * t + 4 * psi0 * K)
     ok = identity_holds(lhs - rhs, [psi0, Op, t, K, A, Bc, al])[0]
+    w_true = sympy.diff(2 * ps * K + al, t)                         # the frequency of (5.4)'s line 1
     art = dict(h1=h1, sin4=sin4, phi1_shift=phi1_shift, omega_factor=omega_factor)
     obs, e = scaling_order(lambda td: _psi_phasor_error(td, **art))
     fn = (f"ψ_изм − (5.7) = −(1/K)·[{verdict_of('4.22').first_neglected}] at θ = −K(ψ0 + Ω_п t), "
@@ -253,7 +255,11 @@ def check_5_7(h1, sin4, phi1_shift, omega_factor):
     v = _order_verdict("(5.7)", obs, e, "ψ_meas(t) fitted with ψ0 + Ω_p t + Σ harmonics kω",
                        "(5.5) in (5.4) gives (5.7) identically (mpmath)." if ok else
                        "(5.5) in (5.4) does NOT give (5.7).", first_neglected=fn)
-    return v if ok else Verdict.wrong("substitution fails", "(5.4) with ψ = ψ0 + Ω_p t", v.evidence)
+    if ok:
+        return v
+    return Verdict.wrong(f"with ω = {omega_factor}·Ω_п·K, (5.5) in (5.4) does not give (5.7): the "
+                         f"lines of (5.4) at ψ = ψ0 + Ω_п t have the frequencies {fmt_expr(w_true)}, {fmt_expr(2 * w_true)}",
+                         f"(5.7) with ω = {fmt_expr(w_true)}", v.evidence)
 
 
 @claim("5.8", "5", "φ_1 = 2ψ_0 K − π + α, φ_2 = 4ψ_0 K", kind="definition", phi1_shift="-pi")

@@ -320,10 +320,23 @@ def _dpsi_claim(gamma, K, printed_rad, printed_deg, freq_ratio, sin4="0.25"):
           f"(rounds to {round(deg_K, 2):.2f}°)")
     if printed_matches(deg_K, printed_deg) and not printed_matches(deg_mid, printed_deg):
         ev += f" — the printed {printed_deg}° comes from rounding K to {K} first"
+    # The printed chain itself: its K must be the frequency ratio's K(q = 2) to its digits, and
+    # its own arithmetic sin4·γ/K (printed γ, K) must round to each printed result.
+    ok_K = overlaps(*K_interval(freq_ratio, 2), K)
+    ok_chain = printed_matches(v_K, printed_rad) and printed_matches(deg_K, printed_deg)
+    ev += (f". The printed chain: K = {K} {'is' if ok_K else 'is NOT'} {freq_ratio}/4 to its digits; "
+           f"{sin4}·{gamma}/{K} = {v_K:.5g} rad = {deg_K:.4g}° "
+           f"{'rounds' if ok_chain else 'does NOT round'} to the printed {printed_rad} rad, {printed_deg}°")
     brief = (f"Δψ_им2 ∈ {_iv_text(lo, hi, 3)} rad = [{d_lo:.3f}°, {d_hi:.3f}°]; printed {printed_rad} rad, "
              f"{printed_deg}° {'inside' if ok_rad and ok_deg else 'outside'}; unrounded K gives {deg_mid:.3f}°")
-    if ok_rad and ok_deg:
+    if ok_rad and ok_deg and ok_K and ok_chain:
         return Verdict.exact(ev, brief=brief, interval=(float(lo), float(hi)), degrees=(d_lo, d_hi))
+    if ok_rad and ok_deg:       # the results stand; the printed intermediate step does not
+        return Verdict.misprint(f"K = {float(Fraction(freq_ratio) / 4):.2f} (= {freq_ratio}/4) and "
+                                f"{sin4}·{gamma}/K = {v_mid:.2g} rad = {deg_mid:.2f}°", ev,
+                                brief=brief + f"; the printed chain ({sin4}·{gamma}/{K} = "
+                                f"{printed_rad} rad = {printed_deg}°) does not hold",
+                                interval=(float(lo), float(hi)), degrees=(d_lo, d_hi))
     return Verdict.wrong(ev, f"Δψ_им2 ∈ {_iv_text(lo, hi, 3)} rad = [{d_lo:.3f}°, {d_hi:.3f}°]",
                          "exact interval arithmetic", brief=brief)
 

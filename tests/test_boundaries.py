@@ -196,6 +196,33 @@ def ps_of(cid, name, perturbed):
     return next(p.override for p in perturbations(get(cid)) if (p.name, p.perturbed) == (name, perturbed))
 
 
+@pytest.mark.parametrize("cid, name, perturbed, kind", [
+    ("sec6.dpsi_dev1", "K", "0.26", "misprint"),           # 1.09/4 = 0.2725 is not 0.26 ...
+    ("sec6.dpsi_dev1", "K", "0.28", "misprint"),           # ... nor 0.28, and 0.25·0.0066/0.28 = 0.0059
+    ("sec6.dpsi_dev2", "K", "0.29", "misprint"),
+    ("sec6.dpsi_dev2", "K", "0.31", "misprint"),
+    ("sec6.dpsi_dev2", "printed_deg", "0.61", "misprint"),  # inside the interval, but the chain's
+    ("sec6.dpsi_dev2", "printed_deg", "0.63", "misprint"),  # own 0.25·0.013/0.30 rad = 0.6207°
+    ("5.7", "omega_factor", "1", "wrong"),
+    ("5.7", "omega_factor", "3", "wrong"),
+])
+def test_printed_chain_values_decide_the_verdict(cid, name, perturbed, kind):
+    """sec6.dpsi_dev1/2 judge the printed K and the chain's own arithmetic, (5.7) its ω."""
+    base = get(cid).run()
+    assert base.kind in ("exact", "correct to order")
+    v = get(cid).run(**ps_of(cid, name, perturbed))
+    assert v.kind == kind
+    if cid == "5.7":
+        assert v.correct_form == "(5.7) with ω = 2·K·Omega_p"
+    else:
+        assert "does NOT" in v.evidence and "does NOT" not in base.evidence
+
+
+def test_5_7_omega_just_off_two_is_wrong():
+    assert get("5.7").run(omega_factor="2.0000001").kind == "wrong"
+    assert get("5.7").run(omega_factor="4/2").label == get("5.7").run().label
+
+
 # ---------------------------------------------------------------------------------------------
 # readout: the domain guard |r| < 1 at its edge, A2 > 0, from_normalized's defaults, and the
 # documented "floats or mpmath numbers" (mutation survivors of tests/mutation.py)
