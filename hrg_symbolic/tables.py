@@ -59,8 +59,7 @@ def harmonic_label(k: int, kind: str, style: str = "md") -> str:
     """'sin 4θ' (md) or '\\sin 4\\theta' (latex); k = 0 is the constant."""
     if k == 0:
         return "const" if style == "md" else r"\mathrm{const}"
-    n = "" if 2 * k == 1 else str(2 * k)
-    return f"{kind} {n}θ" if style == "md" else rf"\{kind} {n}\theta"
+    return f"{kind} {2 * k}θ" if style == "md" else rf"\{kind} {2 * k}\theta"
 
 
 def _monomial(powers, variables, style):
@@ -74,7 +73,7 @@ def _monomial(powers, variables, style):
         else:
             name = _TEX_NAMES.get(v, v)
             parts.append(name + (f"^{{{e}}}" if e > 1 else ""))
-    return (" " if style == "md" else " ").join(parts)
+    return " ".join(parts)
 
 
 def _coefficient(c: Fraction, style, has_monomial):

@@ -28,6 +28,8 @@ counted as a survivor).  Timeouts count as killed (the mutant changed behaviour 
 from __future__ import annotations
 
 import argparse
+import ast
+import difflib
 import fnmatch
 import os
 import re
@@ -78,11 +80,17 @@ TARGETS = {
     "fit_model": Target(["hrg_symbolic/fit_model.py"],
                         ["tests/test_fit_model.py", "hrg_symbolic/fit_model.py"]
                         + _b("test_cumulative_integral_defaults_integers_and_columns")),
-    "tables": Target(["hrg_symbolic/tables.py"], ["tests/test_tables.py", "hrg_symbolic/tables.py"]),
+    "tables": Target(["hrg_symbolic/tables.py"], ["tests/test_tables.py", "tests/test_tables_mutants.py",
+                                                   "hrg_symbolic/tables.py"]),
     "series": Target(["hrg_symbolic/series.py"],
                      ["tests/test_series.py", "tests/test_regression.py", "hrg_symbolic/series.py"]),
+    # the loader's validation and parse functions (the whole module has 1591 mutants: ~1.5 h)
     "recording": Target(["hrg_symbolic/recording.py"],
-                        ["tests/test_recording.py", "hrg_symbolic/recording.py"]),
+                        ["tests/test_recording.py", "hrg_symbolic/recording.py"],
+                        functions=[f"hrg_symbolic.recording.x_{f}__mutmut_*" for f in (
+                            "_parse_meta_line", "_parse_header", "_column_factors",
+                            "_sample_period", "_classify_gap", "_check_cell_lengths",
+                            "_describe_cell", "_check_omega")]),
     "decision_rules": Target(
         ["hrg_symbolic/diagnose.py", "hrg_symbolic/stats.py", "hrg_symbolic/concealment.py"],
         _b("test_peak_under_the_noise_guard", "test_absorbed_guard_at_the_3_sigma_edge",
@@ -108,18 +116,30 @@ TARGETS = {
                    "hrg_symbolic.concealment.x__single_runs__mutmut_*"]),
     "verdicts": Target(
         ["paper_check/_common.py", "paper_check/claims.py", "paper_check/perturb.py",
-         "paper_check/section3.py", "paper_check/section5.py"],
-        ["tests/test_boundaries.py", "tests/test_paper_check.py::test_printed_matches_half_unit",
-         "tests/test_paper_check.py::test_verdict_requires_its_parts", "paper_check/_common.py",
-         "paper_check/claims.py", "paper_check/perturb.py"],
-        functions=["paper_check._common.x_printed_interval__mutmut_*",
+         "paper_check/section3.py", "paper_check/section5.py", "paper_check/section6.py"],
+        ["tests/test_verdict_mutants.py"]
+        + _b("test_tg_ctg_bound_compare_the_printed_number", "test_tg_ctg_bound_rounding_edges",
+             "test_5_9_true_value_is_far_inside_the_precision", "test_5_9_tolerance_edges",
+             "test_perturbation_neighbours", "test_printed_chain_values_decide_the_verdict",
+             "test_5_7_omega_just_off_two_is_wrong")
+        + [f"tests/test_paper_check_measurement.py::{n}" for n in (
+            "test_perturbed_printed_value_changes_the_verdict",
+            "test_section6_intervals_are_exact_and_every_number_states_its_interval",
+            "test_the_unrounded_K_gives_0_63_degrees_and_the_printed_0_62_comes_from_K_0_30")]
+        + ["tests/test_paper_check.py::test_printed_matches_half_unit",
+           "tests/test_paper_check.py::test_verdict_requires_its_parts", "paper_check/_common.py",
+           "paper_check/claims.py", "paper_check/perturb.py"],
+        functions=["paper_check._common.x_printed_bounds__mutmut_*",
+                   "paper_check._common.x_printed_interval__mutmut_*",
                    "paper_check._common.x_printed_matches__mutmut_*",
                    "paper_check.claims.xǁVerdictǁ*", "paper_check.claims.xǁClaimǁrun__mutmut_*",
                    "paper_check.perturb.x_*",
                    "paper_check.section3.x__bound_verdict__mutmut_*",
                    "paper_check.section3.x_check_tg_bound__mutmut_*",
                    "paper_check.section3.x_check_ctg_bound__mutmut_*",
-                   "paper_check.section5.x_check_5_9__mutmut_*"]),
+                   "paper_check.section5.x_check_5_7__mutmut_*",
+                   "paper_check.section5.x_check_5_9__mutmut_*",
+                   "paper_check.section6.x__dpsi_claim__mutmut_*"]),
 }
 
 
@@ -176,10 +196,34 @@ def _results(work: Path):
     return rows
 
 
+_FUNCS = {}
+
+
+def _functions(path: Path) -> dict:
+    """{function name: source lines} of a mutated module (mutmut's x_*__mutmut_* copies)."""
+    if path not in _FUNCS:
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        lines = path.read_text(encoding="utf-8").splitlines()
+        _FUNCS[path] = {n.name: [lines[n.lineno - 1].replace(n.name, "FUNCTION", 1)]
+                        + lines[n.lineno:n.end_lineno] for n in ast.walk(tree)
+                        if isinstance(n, ast.FunctionDef) and "__mutmut_" in n.name}
+    return _FUNCS[path]
+
+
 def _diff(work: Path, mutant: str) -> str:
-    out = subprocess.run([sys.executable, "-m", "mutmut", "show", mutant], cwd=work, env=_env(),
-                         capture_output=True, text=True)
-    return "\n".join(line for line in out.stdout.splitlines()
+    """The changed lines of a mutant against its original (what ``mutmut show`` prints, read
+    from the mutated module in one pass instead of one ``mutmut show`` process per mutant)."""
+    module, _, func = mutant.rpartition(".")
+    path = work / "mutants" / (module.replace(".", "/") + ".py")
+    funcs = _functions(path) if path.exists() else {}
+    orig = funcs.get(func.rsplit("__mutmut_", 1)[0] + "__mutmut_orig")
+    if func not in funcs or orig is None:
+        out = subprocess.run([sys.executable, "-m", "mutmut", "show", mutant], cwd=work,
+                             env=_env(), capture_output=True, text=True)
+        text = out.stdout.splitlines()
+    else:
+        text = list(difflib.unified_diff(orig, funcs[func], lineterm="", n=0))
+    return "\n".join(line for line in text
                      if line[:1] in "+-" and not line.startswith(("+++", "---")))
 
 
