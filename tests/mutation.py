@@ -75,22 +75,36 @@ TARGETS = {
                            "test_first_sample_on_an_axis_with_a_given_range",
                            "test_vectorised_tracker_on_the_axes_without_warnings",
                            "test_vectorised_tracker_first_range_and_loss_reasons")),
+    # the closed form, its coefficients and the brute-force reference (339 of the module's
+    # 1010 mutants; the symbolic checks and the sampled-harmonics route are left out for time)
     "exact_error": Target(["hrg_symbolic/exact_error.py"],
-                          ["tests/test_exact_error.py", "hrg_symbolic/exact_error.py"]),
+                          ["tests/test_exact_error.py", "hrg_symbolic/exact_error.py"],
+                          functions=[f"hrg_symbolic.exact_error.{f}__mutmut_*" for f in (
+                              "x_mp_coefficients", "xǁHarmonicSeriesǁ*", "x__check_args",
+                              "x__round", "x__closed", "x_closed_form_harmonics", "x__as_thetas",
+                              "x_brute_force_delta_theta", "x_exact_delta_theta",
+                              "x_power_sum_symbolic")]),
     "fit_model": Target(["hrg_symbolic/fit_model.py"],
                         ["tests/test_fit_model.py", "hrg_symbolic/fit_model.py"]
                         + _b("test_cumulative_integral_defaults_integers_and_columns")),
     "tables": Target(["hrg_symbolic/tables.py"], ["tests/test_tables.py", "tests/test_tables_mutants.py",
                                                    "hrg_symbolic/tables.py"]),
+    # the Laurent-series engine of the tables (330 of the module's 1267 mutants)
     "series": Target(["hrg_symbolic/series.py"],
-                     ["tests/test_series.py", "tests/test_regression.py", "hrg_symbolic/series.py"]),
+                     ["tests/test_series.py", "tests/test_regression.py", "hrg_symbolic/series.py"],
+                     functions=[f"hrg_symbolic.series.x_{f}__mutmut_*" for f in (
+                         "_lmul", "_ladd", "_lget", "_lscale", "_lderivative", "_log_one_plus",
+                         "_reciprocal_one_plus", "_power_sums", "forward_laurent",
+                         "_inverse_laurent", "laurent_to_table", "harmonic_table",
+                         "inverse_table", "_check_order")]),
     # the loader's validation and parse functions (the whole module has 1591 mutants: ~1.5 h)
     "recording": Target(["hrg_symbolic/recording.py"],
-                        ["tests/test_recording.py", "hrg_symbolic/recording.py"],
+                        ["tests/test_recording.py", "tests/test_recording_mutants.py",
+                         "hrg_symbolic/recording.py"],
                         functions=[f"hrg_symbolic.recording.x_{f}__mutmut_*" for f in (
                             "_parse_meta_line", "_parse_header", "_column_factors",
                             "_sample_period", "_classify_gap", "_check_cell_lengths",
-                            "_describe_cell", "_check_omega")]),
+                            "_describe_cell", "_check_omega", "_q", "_short_exc")]),
     "decision_rules": Target(
         ["hrg_symbolic/diagnose.py", "hrg_symbolic/stats.py", "hrg_symbolic/concealment.py"],
         _b("test_peak_under_the_noise_guard", "test_absorbed_guard_at_the_3_sigma_edge",

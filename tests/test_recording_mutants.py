@@ -1,0 +1,142 @@
+"""The recording loader's decision rules at their edges (issue 19: the loader's mutants).
+
+``_classify_gap`` decides what the increment recorded after a gap of k − 1 dropped samples
+covers, from the 20 increments on each side: the median ``one``, the spread 1.4826·MAD, the
+separation |one|·(k − 1) of the two hypotheses.  The cases below sit just inside and just
+outside each of its gates, and on each end of its window.  The cell and message helpers are
+checked for their exact text.
+"""
+import math
+
+import numpy as np
+import pytest
+
+from hrg_symbolic.recording import MAX_CELL, RecordingError, load_recording
+from hrg_symbolic import recording as rec
+
+classify = rec._classify_gap          # the loader's private rule, tested where it decides
+
+
+def _window(before, after, outside, x, pad=5):
+    """dpsi with ``pad`` values ``outside`` on each end around the 20 + 1 + 20 window."""
+    d = [outside] * pad + list(before) + [x] + list(after) + [outside] * pad
+    return np.array(d, dtype=float), pad + len(before)
+
+
+# 20 values each side, balanced 1 ± 0.1 overall (median 1, MAD 0.1: spread 0.148 > 0.1 · sep,
+# "unknown" for k = 2) but not on either side alone; and removing or adding any one value of
+# 1 ± 0.1 makes the median 0.9 or 1.1 and the MAD 0 ("spanning" for x = 2).
+LO, HI = 0.9, 1.1
+BEFORE = [LO] * 12 + [HI] * 8
+AFTER = [LO] + [HI] * 12 + [LO] * 7
+
+
+def test_gap_window_is_20_each_side_without_the_sample_itself():
+    d, i = _window(BEFORE, AFTER, HI, 2.0)
+    assert classify(d, i, 2) == "unknown"
+    d2 = d.copy()
+    d2[[i - 21, i + 21]] = 1e6                  # outside the window: no effect
+    assert classify(d2, i, 2) == "unknown"
+    for j in (i - 20, i - 1, i + 1, i + 20):    # the window's ends: each one counts
+        d3 = d.copy()
+        d3[j] = HI if d[j] == LO else LO
+        assert classify(d3, i, 2) == "spanning", j
+    # the before side alone (12 × 0.9) or the after side alone (12 × 1.1) would decide
+    assert classify(np.array(BEFORE + [2.0]), 20, 2) == "spanning"
+
+
+def test_gap_window_at_the_start_of_the_record():
+    before = [LO] * 5 + [HI] * 5                # i = 10: the window starts at index 0
+    after = [LO] * 10 + [HI] * 10
+    d = np.array(before + [2.0] + after + [HI] * 5)
+    assert classify(d, 10, 2) == "unknown"
+    d[0] = HI
+    assert classify(d, 10, 2) == "spanning"
+
+
+def test_gap_needs_four_neighbours():
+    assert classify(np.array([1.0, 1.0, 2.0, 1.0, 1.0]), 2, 2) == "spanning"      # 4 around
+    assert classify(np.array([1.0, 1.0, 2.0, 1.0]), 2, 2) == "unknown"           # 3 around
+    assert classify(np.array([1.0, 1.0, 1.0, 1.0, 2.0]), 4, 2) == "spanning"
+
+
+@pytest.mark.parametrize("k, x, kind", [
+    (2, 2.0, "spanning"), (2, 1.0, "own_cycle"),
+    (2, 2.25, "unknown"),      # |x − k·one| = 0.25·sep exactly: outside (strict)
+    (2, 2.2499, "spanning"),
+    (2, 1.25, "unknown"),      # |x − one| = 0.25·sep exactly
+    (2, 1.2499, "own_cycle"), (2, 1.5, "unknown"),
+    (3, 3.3, "spanning"),      # sep = 2: 0.3 < 0.5
+    (3, 3.6, "unknown"),
+    (3, 1.4, "own_cycle"), (3, 1.6, "unknown"),
+    (4, 4.7, "spanning"), (4, 1.7, "own_cycle"), (4, 2.5, "unknown"),
+])
+def test_gap_hypotheses_at_a_quarter_of_the_separation(k, x, kind):
+    d = np.array([1.0] * 20 + [x] + [1.0] * 20)        # one = 1, spread 0, sep = k − 1
+    assert classify(d, 20, k) == kind
+
+
+def test_gap_without_separation_is_unknown():
+    d = np.array([0.0] * 20 + [0.0] + [0.0] * 20)      # one = 0: sep = 0
+    assert classify(d, 20, 2) == "unknown"
+    d = np.array([-1.0] * 20 + [-2.0] + [-1.0] * 20)   # negative rates: |one|
+    assert classify(d, 20, 2) == "spanning"
+
+
+@pytest.mark.parametrize("h, kind", [(0.067, "spanning"), (0.068, "unknown")])
+def test_gap_spread_gate_at_a_tenth_of_the_separation(h, kind):
+    # 1.4826 · 0.067 = 0.0993 < 0.1 < 1.4826 · 0.068 = 0.1008 (sep = 1)
+    d = np.array([1 - h, 1 + h] * 10 + [2.0] + [1 + h, 1 - h] * 10)
+    assert classify(d, 20, 2) == kind
+
+
+def _at_the_spread_gate(one, h):
+    """39 neighbours (19 before, 20 after): 19 at ``one``, 10 at one ± h: median one, MAD h."""
+    before = [one] * 9 + [one + h] * 5 + [one - h] * 5
+    after = [one] * 10 + [one + h] * 5 + [one - h] * 5
+    return np.array(before + [2 * one] + after), len(before)
+
+
+def test_gap_spread_gate_is_strict():
+    """spread = 0.1·sep to the last bit is not above the gate: the gap is classified."""
+    h = 0.5
+    one = 1.4826 * h / 0.1
+    assert 0.1 * one == 1.4826 * h and (one + h) - one == h and one - (one - h) == h
+    d, i = _at_the_spread_gate(one, h)
+    assert classify(d, i, 2) == "spanning"
+    less = math.nextafter(one, 0.0)          # one ulp less: the spread is now above 0.1·sep
+    assert 0.1 * less < 1.4826 * h and (less + h) - less == h and less - (less - h) == h
+    d, i = _at_the_spread_gate(less, h)
+    assert classify(d, i, 2) == "unknown"
+
+
+# --- cells and messages -----------------------------------------------------------------
+
+def test_describe_cell_messages():
+    describe = rec._describe_cell
+    assert describe(" 1.5 ") is None and describe("-2e-3") is None
+    assert describe("") == "empty cell" and describe("  ") == "empty cell"
+    assert describe("1" * MAX_CELL) is None                       # at the limit: a number
+    long = "1" * (MAX_CELL + 1)
+    assert describe(long) == (f"cell of {MAX_CELL + 1} characters (at most {MAX_CELL}): "
+                              f"'{'1' * 30}...' ({MAX_CELL + 1} characters)")
+    assert describe("x" * 30) == f"not a number ('{'x' * 30}')"
+    assert describe("x" * 31) == f"not a number ('{'x' * 30}...' (31 characters))"
+    for nan in ("nan", "NaN", "-nan", "+nan", "+NaN"):
+        assert describe(nan) == f"not a number ({nan!r})", nan
+    for word in ("NA", "n/a", "null", "None"):
+        assert describe(word) == f"not a number ({word!r})"
+    assert describe("-inf") == "infinite value ('-inf')"
+    assert describe("Infinity") == "infinite value ('Infinity')"
+
+
+def test_quote_and_short_exception_cut_at_their_limits():
+    q = rec._q
+    assert q("a" * 40) == repr("a" * 40)
+    assert q("a" * 41) == "'" + "a" * 40 + "...' (41 characters)"
+    assert q("ab'c" * 3, 5) == repr("ab'ca")[:-1] + "...' (12 characters)"
+    assert q(12345, 3) == "'123...' (5 characters)"
+    short = rec._short_exc
+    assert short(ValueError("e" * 120)) == "e" * 120
+    assert short(ValueError("e" * 121)) == "e" * 120 + "..."
+    assert short("abc", 2) == "ab..."
