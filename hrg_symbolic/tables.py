@@ -190,7 +190,7 @@ def in_amplitudes(table: HarmonicTable) -> AmplitudeTable:
 
 # -- renderers ----------------------------------------------------------------------
 
-def _header(table, inverse):
+def _header(inverse):
     what = ("θ − θ_meas = Σ_k S'_k sin 2kθ_meas + C'_k cos 2kθ_meas (compensation series)"
             if inverse else "Δθ(θ) = θ_meas − θ = Σ_k S_k sin 2kθ + C_k cos 2kθ (4.4)")
     return what
@@ -199,7 +199,7 @@ def _header(table, inverse):
 def _md(table, atab, inverse):
     names = ", ".join(_MD_NAMES.get(v, v) for v in (atab.variables if atab else table.variables))
     lines = [f"# Harmonic coefficients, exact to total degree {table.order}", "",
-             f"{_header(table, inverse)}; variables {names}.", "",
+             f"{_header(inverse)}; variables {names}.", "",
              "| harmonic | coefficient |", "|---|---|"]
     keys = atab.harmonics() if atab else table.harmonics()
     for key in sorted(keys, key=_row_order):

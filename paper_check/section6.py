@@ -299,7 +299,7 @@ def check_ref_5_15(cited):
                             brief=f"({cited}) does not exist: the unnumbered Ω_им2/Ω_п = γ after ({last5}), i.e. (5.12)")
 
 
-def _dpsi_claim(gamma, K, printed_rad, printed_deg, freq_ratio, sin4="0.25"):
+def _dpsi_claim(gamma, K, printed_rad, printed_deg, freq_ratio, sin4):
     lo, hi = dpsi_interval(gamma, freq_ratio, sin4)
     deg = degrees(lo, hi)
     d_lo, d_hi = float(mpmath.mpf(deg.a.a)), float(mpmath.mpf(deg.b.b))     # outward ends
@@ -342,9 +342,9 @@ def _dpsi_claim(gamma, K, printed_rad, printed_deg, freq_ratio, sin4="0.25"):
 
 
 @claim("sec6.dpsi_dev1", "6", "instrument 1: Δψ_им2 = 0,25·0,0066/0,27 = 0,0061 рад = 0,35°", kind="number",
-       gamma="0.0066", K="0.27", printed_rad="0.0061", printed_deg="0.35", freq_ratio="1.09")
-def check_dpsi_dev1(gamma, K, printed_rad, printed_deg, freq_ratio):
-    return _dpsi_claim(gamma, K, printed_rad, printed_deg, freq_ratio)
+       gamma="0.0066", K="0.27", printed_rad="0.0061", printed_deg="0.35", freq_ratio="1.09", sin4="0.25")
+def check_dpsi_dev1(gamma, K, printed_rad, printed_deg, freq_ratio, sin4):
+    return _dpsi_claim(gamma, K, printed_rad, printed_deg, freq_ratio, sin4)
 
 
 @claim("sec6.K_dev2", "6", "instrument 2: K = K(q=2) ≈ 1,19Ω_п/(4Ω_п) = 0,30", kind="number",
@@ -366,9 +366,9 @@ def check_gamma_dev2(ratio, printed):
 
 
 @claim("sec6.dpsi_dev2", "6", "instrument 2: Δψ_им2 = 0,25·0,013/0,30 = 0,011 рад = 0,62°", kind="number",
-       gamma="0.013", K="0.30", printed_rad="0.011", printed_deg="0.62", freq_ratio="1.19")
-def check_dpsi_dev2(gamma, K, printed_rad, printed_deg, freq_ratio):
-    return _dpsi_claim(gamma, K, printed_rad, printed_deg, freq_ratio)
+       gamma="0.013", K="0.30", printed_rad="0.011", printed_deg="0.62", freq_ratio="1.19", sin4="0.25")
+def check_dpsi_dev2(gamma, K, printed_rad, printed_deg, freq_ratio, sin4):
+    return _dpsi_claim(gamma, K, printed_rad, printed_deg, freq_ratio, sin4)
 
 
 @claim("sec6.dominant", "6", "in the tested instruments the 2ω harmonic dominates", kind="assumption",

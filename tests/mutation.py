@@ -63,7 +63,8 @@ def _b(*names):
 #: The core modules (issue 19) and the narrowest tests that cover each.
 TARGETS = {
     "readout": Target(["hrg_symbolic/readout.py"],
-                      ["tests/test_readout.py", "hrg_symbolic/readout.py",
+                      ["tests/test_readout.py", "tests/test_readout_mutants.py",
+                       "hrg_symbolic/readout.py",
                        "tests/test_fit_model.py"]          # channel_phasor's derivatives
                       + _b("test_readout_domain_edge", "test_readout_gains_must_be_positive",
                            "test_from_normalized_defaults_and_skew",
@@ -299,11 +300,36 @@ def report(r):
         print("    mutmut: " + r["log"].strip().replace("\n", "\n    "))
 
 
+def peek(name: str, target: Target):
+    """Survivors so far of a run under way, from mutmut's result files (no mutmut process)."""
+    import json
+    work = SCRATCH / name
+    codes = {}
+    for meta in (work / "mutants").rglob("*.meta"):
+        try:
+            codes.update(json.loads(meta.read_text(encoding="utf-8")).get("exit_code_by_key", {}))
+        except ValueError:          # being written
+            continue
+    if target.functions:
+        codes = {k: v for k, v in codes.items()
+                 if any(fnmatch.fnmatch(k, p) for p in target.functions)}
+    done = {k: v for k, v in codes.items() if v is not None}
+    eq = _equivalents()
+    alive = sorted(k for k, v in done.items() if v == 0 and k not in eq)
+    print(f"{name}: {len(done)} of {len(codes)} mutants run, {len(alive)} survived so far "
+          f"(+ {sum(1 for k, v in done.items() if v == 0 and k in eq)} listed equivalent)")
+    for m in alive:
+        print(f"    survived: {m}\n" + "\n".join("        " + line
+                                                 for line in _diff(work, m).splitlines()))
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("targets", nargs="*", help=f"some of: {', '.join(TARGETS)} (default: all)")
     ap.add_argument("--jobs", type=int, default=1, help="mutmut --max-children (default 1)")
     ap.add_argument("--list", action="store_true", help="print the targets and their tests")
+    ap.add_argument("--peek", action="store_true",
+                    help="print the survivors so far of a run under way (reads build/mutation/NAME)")
     ap.add_argument("--only", action="append", default=[], metavar="PATTERN",
                     help="run only the mutants matching this name pattern (repeatable)")
     args = ap.parse_args(argv)
@@ -317,6 +343,10 @@ def main(argv=None):
             print(f"{n}: mutate {', '.join(t.files)}"
                   + (f" (functions {', '.join(t.functions)})" if t.functions else "")
                   + f"; tests {' '.join(t.tests)}")
+        return 0
+    if args.peek:
+        for n in names:
+            peek(n, TARGETS[n])
         return 0
     results = []
     for n in names:

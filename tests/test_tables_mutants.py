@@ -145,3 +145,19 @@ def test_labels_and_polynomial_text_edges():
     assert polynomial_text({(1, 0): Fraction(0), (0, 2): Fraction(0)}, ("x", "y")) == "0 x + 0 y²"
     assert polynomial_text({(0, 0): Fraction(-2)}, ("x", "y"), "latex") == "-2"
     assert polynomial_text({}, ("x",)) == "0"
+
+
+def test_csv_rows_of_a_harmonic_go_by_degree():
+    rows = list(csv.reader(io.StringIO(format_table(harmonic_table(3), "csv"))))[1:]
+    by_harmonic = {}
+    for k, kind, degree, g, u1, u2, c in rows:
+        assert int(degree) == int(g) + int(u1) + int(u2)
+        by_harmonic.setdefault((k, kind), []).append((int(degree), -int(g), -int(u1), -int(u2)))
+    assert any(len(v) > 2 for v in by_harmonic.values())
+    assert all(v == sorted(v) for v in by_harmonic.values())   # degree first, then γ's power down
+
+
+def test_an_absent_harmonic_prints_as_zero():
+    a = in_amplitudes(harmonic_table(1))
+    assert a.text(2, "cos") == "0" and a.text(2, "cos", "latex") == "0"
+    assert a.coefficient(2, "cos") == {}

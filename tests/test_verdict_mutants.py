@@ -217,3 +217,29 @@ def test_perturbation_listing(monkeypatch, capsys):
         f"{'f.1':<20s} {'b[0]':<14s} {'exact':<20s} 0.27 -> exact, 0.29 -> exact   (unchanged)",
         f"{'f.1':<20s} {'b[2]':<14s} {'exact':<20s} 0.30 -> wrong, 0.32 -> wrong",
         f"{'f.2':<20s} {'x':<14s} {'exact':<20s} 1.0 -> exact, 1.2 -> exact   (unchanged)"]
+
+
+# ---------------------------------------------------------------------------------------------
+# section 6's Δψ_им2 chain: the evidence states the intervals and both point values
+
+
+def test_dpsi_evidence_states_intervals_and_point_values():
+    from paper_check.claims import get
+    v = get("sec6.dpsi_dev2").run()
+    ev = v.evidence
+    K_mid = 1.19 / 4
+    v_mid = 0.25 * 0.013 / K_mid
+    v_K = 0.25 * 0.013 / 0.30
+    assert f"K = 1.19/4 → [{1.185 / 4:.4g}, {1.195 / 4:.4g}]" in ev
+    assert f"with the unrounded K = {K_mid:.5g}, {v_mid:.5f} rad = " in ev
+    assert f"with the rounded K = 0.30, {v_K:.5f} rad = " in ev
+    assert f"0.25·0.013/0.30 = {v_K:.5g} rad" in ev
+    lo, hi = v.data["interval"]                           # exact rationals, as floats
+    assert abs(lo - 0.25 * 0.0125 / (1.195 / 4)) < 1e-17 and abs(hi - 0.25 * 0.0135 / (1.185 / 4)) < 1e-17
+    # four printed digits of γ: its interval is shown to four significant digits
+    v = get("sec6.dpsi_dev2").run(gamma="0.01301")
+    assert v.kind == "exact"
+    assert f"γ = 0.01301 → [{0.013005:.4g}, {0.013015:.4g}]" in v.evidence
+    m = get("sec6.dpsi_dev2").run(K="0.29")
+    assert m.kind == "misprint"
+    assert m.correct_form == f"K = 0.30 (= 1.19/4) and 0.25·0.013/K = {v_mid:.2g} rad = 0.63°"
