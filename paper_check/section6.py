@@ -316,8 +316,8 @@ def _dpsi_claim(gamma, K, printed_rad, printed_deg, freq_ratio, sin4):
           f"printed {printed_rad} rad {'lies in' if ok_rad else 'is outside'} it and the printed "
           f"{printed_deg}° {'lies in' if ok_deg else 'is outside'} it. Point values: with the "
           f"unrounded K = {K_mid:.5g}, {v_mid:.5f} rad = {deg_mid:.4f}° (rounds to "
-          f"{round(deg_mid, 2):.2f}°); with the rounded K = {K}, {v_K:.5f} rad = {deg_K:.4f}° "
-          f"(rounds to {round(deg_K, 2):.2f}°)")
+          f"{deg_mid:.2f}°); with the rounded K = {K}, {v_K:.5f} rad = {deg_K:.4f}° "
+          f"(rounds to {deg_K:.2f}°)")
     if printed_matches(deg_K, printed_deg) and not printed_matches(deg_mid, printed_deg):
         ev += f" — the printed {printed_deg}° comes from rounding K to {K} first"
     # The printed chain itself: its K must be the frequency ratio's K(q = 2) to its digits, and

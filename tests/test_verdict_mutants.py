@@ -243,3 +243,23 @@ def test_dpsi_evidence_states_intervals_and_point_values():
     m = get("sec6.dpsi_dev2").run(K="0.29")
     assert m.kind == "misprint"
     assert m.correct_form == f"K = 0.30 (= 1.19/4) and 0.25·0.013/K = {v_mid:.2g} rad = 0.63°"
+
+
+def test_dpsi_evidence_says_which_printed_value_lies_in_the_interval():
+    import math
+    from paper_check.claims import get
+    lo, hi = 0.25 * 0.0125 / (1.195 / 4), 0.25 * 0.0135 / (1.185 / 4)
+    ev = get("sec6.dpsi_dev2").run().evidence
+    assert (f"∈ [{lo:.4g}, {hi:.4g}] rad = [{math.degrees(lo):.4f}°, {math.degrees(hi):.4f}°]"
+            in ev)
+    assert "the printed 0.011 rad lies in it and the printed 0.62° lies in it" in ev
+    assert "(rounds to 0.63°); with the rounded K = 0.30" in ev
+    assert ev.count("(rounds to 0.62°) — the printed 0.62° comes from rounding K to 0.30 first") == 1
+    assert ev.startswith("(5.3) with the printed inputs as intervals of rounding")
+    assert "comes from rounding" not in get("sec6.dpsi_dev1").run().evidence    # 0.35° either way
+    v = get("sec6.dpsi_dev2").run(printed_rad="0.013")
+    assert v.kind == "wrong" and "the printed 0.013 rad is outside it and the printed 0.62° lies in it" in v.counterexample
+    v = get("sec6.dpsi_dev2").run(printed_deg="0.70")
+    assert v.kind == "wrong" and "the printed 0.011 rad lies in it and the printed 0.70° is outside it" in v.counterexample
+    v = get("sec6.dpsi_dev2").run(sin4="0.26")               # the printed coefficient of (5.3)
+    assert v.kind == "misprint" and f"∈ [{0.26 * 0.0125 / (1.195 / 4):.4g}, " in v.evidence
