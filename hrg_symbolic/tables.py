@@ -210,7 +210,8 @@ def _md(table, atab, inverse):
 
 def _latex(table, atab, inverse):
     lines = [r"\begin{tabular}{ll}",
-             rf"\multicolumn{{2}}{{l}}{{Exact to total degree {table.order}}} \\",
+             rf"\multicolumn{{2}}{{l}}{{Exact to total degree {table.order}"
+             + (r" (compensation series $\theta - \theta_{\mathrm{meas}}$)" if inverse else "") + r"} \\",
              r"harmonic & coefficient \\ \hline"]
     keys = atab.harmonics() if atab else table.harmonics()
     for key in sorted(keys, key=_row_order):

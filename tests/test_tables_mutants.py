@@ -67,7 +67,10 @@ def test_inverse_series_is_labelled():
     d = json.loads(format_table(t, "json", inverse=True))
     assert d.pop("series") == "inverse" and d == json.loads(format_table(t, "json"))
     assert "series" not in json.loads(format_table(t, "json", "A"))
-    assert format_table(t, "latex", inverse=True) == format_table(t, "latex")
+    tex = format_table(t, "latex", inverse=True).splitlines()
+    assert tex[1] == (r"\multicolumn{2}{l}{Exact to total degree 1 (compensation series "
+                      r"$\theta - \theta_{\mathrm{meas}}$)} \\")
+    assert tex[2:] == format_table(t, "latex").splitlines()[2:]
 
 
 def test_csv_and_json_in_A_round_trip_to_the_coefficients():
