@@ -59,7 +59,7 @@ from .gyro_noise import (FIELD_UNITS, FLOOR_FACTOR, AngleNoiseParameters, NoiseM
                          angle_noise_parameters, noise_unit_factor)
 
 __all__ = ["AllanDeviation", "NoiseModelEstimate", "estimate_noise_model", "allan_deviation",
-           "quantization_step", "plot_allan", "DETECT_CHI2", "TERMS"]
+           "quantization_step", "plot_allan", "residual_pieces", "DETECT_CHI2", "TERMS"]
 
 #: deviance (2 x log-likelihood ratio) a term must bring to count as detected (3 sigma)
 DETECT_CHI2 = 9.0
@@ -678,3 +678,14 @@ def plot_allan(result: NoiseModelEstimate, path_or_ax, title: str | None = None)
         plt.close(fig)
         return path_or_ax
     return ax
+
+
+def residual_pieces(fit, recordings):
+    """Per recording: its (t, residual) pieces among the fit's runs (theta units)."""
+    pairs = list(zip(fit.runs, fit.residuals()))
+    out = []
+    for rec in recordings:
+        name = str(getattr(rec, "name", rec.path))
+        out.append([(run.t, r) for run, r in pairs
+                    if run.name == name or run.name.startswith(f"{name}[segment ")])
+    return out

@@ -10,7 +10,7 @@ from .diagnose import MISMATCH_SIGMA
 from .discover import term_location
 from .plots import PLOT_FILES, write_diagnosis_plots
 
-__all__ = ["write_report", "report_markdown", "check_report_dir"]
+__all__ = ["write_report", "report_markdown", "check_report_dir", "diagnosis_document"]
 
 
 def check_report_dir(outdir, force=False, inputs=()):
@@ -156,3 +156,25 @@ def write_report(diagnosis, outdir, inputs=(), force=False):
                 safe_io.write_bytes(os.path.join(outdir, name), fh.read(), force)
     safe_io.write_text(path, report_markdown(diagnosis, inputs, names), force)
     return path
+
+
+def diagnosis_document(recordings, use_channels=True, progress=False, ripple=None):
+    """Diagnose loaded recordings: (Diagnosis, the document ``--json`` writes, the ripple line).
+
+    The one place that builds the ``hrg diagnose --json`` document (``hrg fleet`` writes it too):
+    ``"warnings"`` has every loader warning (``file: warning``) and the fits' trust warnings,
+    ``"untrustworthy"`` the ones that make the result not trustworthy (exit status 3).
+    ``ripple``: the (JSON, line) of ``ripple.K_from_ripple_or_note`` if already computed.
+    """
+    from .diagnose import diagnose
+    from .ripple import K_from_ripple_or_note
+
+    every = [f"{rec.path or rec.name}: {w}" for rec in recordings for w in getattr(rec, "warnings", [])]
+    doubts = [f"{rec.path or rec.name}: {w}" for rec in recordings for w in getattr(rec, "doubts", [])]
+    ripple, ripple_line = K_from_ripple_or_note(recordings) if ripple is None else ripple
+    result = diagnose(recordings, progress=progress, use_channels=use_channels)
+    doc = result.to_dict()
+    doc["warnings"] = every + list(result.warnings)
+    doc["untrustworthy"] = doubts + list(result.warnings)
+    doc["K_from_ripple"] = ripple
+    return result, doc, ripple_line

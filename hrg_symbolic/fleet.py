@@ -143,7 +143,7 @@ def find_campaigns(roots, exclude=()) -> list:
 
 def diagnosis_json(recordings, use_channels=True) -> str:
     """The text ``hrg diagnose --json FILE`` writes for these recordings."""
-    from .cli_diagnose import diagnosis_document
+    from .diagnose_report import diagnosis_document
 
     _, doc, _ = diagnosis_document(recordings, use_channels=use_channels)
     return json.dumps(doc, indent=2)

@@ -40,8 +40,8 @@ from scipy.optimize import least_squares, minimize_scalar
 
 from .stats import single_thread_blas
 
-__all__ = ["RunRipple", "KFromRipple", "run_ripple", "K_from_ripple", "DEFAULT_K_RANGE",
-           "MIN_PERIODS"]
+__all__ = ["RunRipple", "KFromRipple", "run_ripple", "K_from_ripple", "K_from_ripple_or_note",
+           "DEFAULT_K_RANGE", "MIN_PERIODS"]
 
 #: Plausible range of K for the n = 2 mode (ring 0.4, hemispheres ≈ 0.28–0.31), used only
 #: to pick the harmonic order q when the data leave a choice (the article's argument).
@@ -297,3 +297,24 @@ def K_from_ripple(recordings, kmax: int = 4, K_range=DEFAULT_K_RANGE) -> KFromRi
                        divisor=divisor, divisor_stderr=float(1 / math.sqrt(np.sum(wKs))),
                        chi2_red=chi2 / dof if dof > 0 else float("nan"), method=method,
                        runs=tuple(runs), skipped=tuple(skipped))
+
+
+def K_from_ripple_or_note(recordings):
+    """K from the ripple of a campaign for ``hrg fit`` / ``hrg diagnose``: (the JSON
+    ``K_from_ripple`` {"value", "stderr", "method", ...}, one line of text).
+
+    Without K_nominal a failure is an error (the fit needs the divisor); with it,
+    the failure is reported in ``method`` and the fit goes on.
+    """
+    noms = {r.K_nominal for r in recordings}
+    K_nominal = noms.pop() if len(noms) == 1 else None
+    try:
+        est = K_from_ripple(recordings)
+    except ValueError as exc:
+        if None in {r.K_nominal for r in recordings}:
+            names = ", ".join(str(r.path or r.name) for r in recordings if r.K_nominal is None)
+            raise ValueError(f"{names}: K_nominal is missing and the ripple does not give it "
+                             f"({exc})") from None
+        return ({"value": None, "stderr": None, "method": f"not estimable: {exc}"},
+                f"K from the ripple frequency: not estimable ({exc})")
+    return est.to_dict(K_nominal), est.comparison(K_nominal)

@@ -1,6 +1,6 @@
 """Verification of the closed form and the order-N tables against the brute-force tracker.
 
-The library side of ``hrg verify`` (``cli_verify`` parses and prints).
+The library side of ``hrg verify`` (``cli.verify`` parses and prints).
 At P (``points``) random parameter points (γ ∈ ±0.1, u1, u2 ∈ ±0.05, with ``skew``
 ε ∈ ±0.05; exact decimals drawn from ``seed``) and M (``angles``) angles θ per point:
 

@@ -116,8 +116,7 @@ def _make(job):
 
 def _diagnose(path):
     paths = sorted(os.path.join(path, f) for f in os.listdir(path) if f.endswith(".csv"))
-    return bench._diagnose_job(paths) if hasattr(bench, "_diagnose_job") else \
-        bench.diagnose_files(paths)
+    return bench.diagnose_job(paths)
 
 
 def main(argv=None):
@@ -161,7 +160,7 @@ def main(argv=None):
     par = sum(any(c.get("within") for c in r["params"].values()) for r in single)
     print(f"seed {seed}; cases in {work}")
     print(f"colored-noise controls: false alarms {fa}/{len(ctrl)} "
-          f"({bench._rate(fa, len(ctrl)) if hasattr(bench, '_rate') else fa / max(len(ctrl), 1)})")
+          f"({bench.rate_ci(fa, len(ctrl))})")
     print(f"single effects in colored noise: exactly named {ex}/{len(single)}, "
           f"main parameter within 10 % or 3 sigma {par}/{len(single)}")
     for name in bench.EFFECT_NAMES:

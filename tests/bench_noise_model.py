@@ -94,7 +94,7 @@ def pipeline(seeds=3):
     import tempfile
 
     from hrg_symbolic.allan import estimate_noise_model as est_fn
-    from hrg_symbolic.cli_noise import residual_pieces
+    from hrg_symbolic.allan import residual_pieces
     from hrg_symbolic.fit import fit_campaign
     from hrg_symbolic.recording import load_campaign
     from hrg_symbolic.simulator import InstrumentParams, RunSpec, simulate_campaign

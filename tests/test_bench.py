@@ -257,7 +257,7 @@ def test_finder_sees_only_csv_paths_and_truth_changes_nothing(tiny_suite, monkey
         calls.append(list(paths))
         return real(paths)
 
-    monkeypatch.setattr(bench, "diagnose_files", spy)
+    monkeypatch.setattr(bench.score, "diagnose_files", spy)   # the scorer's own lookup
     case = manifest["cases"][0]
     records, _ = bench.score_cases(root / "a", jobs=1)
     assert len(calls) == 4 and all(p.endswith(".csv") for c in calls for p in c)

@@ -14,7 +14,8 @@ from hrg_symbolic.effects import EFFECTS, IncompleteEffectError, discover
 from hrg_symbolic.effects.base import BenchSpec, Effect, FitEffect, Param, check_effect
 
 ROOT = Path(__file__).resolve().parent.parent
-LIBRARY = [p for p in sorted((ROOT / "hrg_symbolic").glob("*.py"))]
+LIBRARY = [p for p in sorted((ROOT / "hrg_symbolic").rglob("*.py"))
+           if "effects" not in p.relative_to(ROOT / "hrg_symbolic").parts[:1]]
 
 
 # --- completeness -------------------------------------------------------------------------
@@ -126,7 +127,7 @@ _KNOWN = {"compensation.py": "compensation's motion-effect table is not yet in t
 
 @pytest.mark.parametrize("path", [pytest.param(p, marks=pytest.mark.xfail(
     reason=_KNOWN[p.name], strict=True)) if p.name in _KNOWN else p for p in LIBRARY],
-    ids=lambda p: p.name)
+    ids=lambda p: str(p.relative_to(ROOT)))
 def test_no_module_outside_effects_names_an_effect(path):
     named = sorted(set(_string_literals(path)) & set(EFFECTS))
     assert not named, f"{path.name} names {named}: loop over the registry (hrg_symbolic.effects)"

@@ -15,8 +15,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-LIBRARY = [p for d in ("hrg_symbolic", "hrg_symbolic/effects", "derivations", "paper_check")
-           for p in sorted((ROOT / d).glob("*.py"))]
+LIBRARY = sorted((ROOT / "hrg_symbolic").rglob("*.py")) + [
+    p for d in ("derivations", "paper_check") for p in sorted((ROOT / d).glob("*.py"))]
 HOME = ROOT / "hrg_symbolic" / "readout.py"
 EXACT_ENGINE = ROOT / "hrg_symbolic" / "exact_error.py"
 

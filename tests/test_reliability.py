@@ -366,8 +366,8 @@ def test_trust_warnings_on_absurd_and_clean_fits():
 def test_verify_size_options_fuzz(order, dps, points, angles, scales, skew, inverse):
     """Every combination is refused in one line naming an option, or its work is bounded."""
     from hrg_symbolic.cli import UsageError
-    from hrg_symbolic.cli_table import MAX_ORDER
-    from hrg_symbolic.cli_verify import WORK_LIMIT, check_size_options
+    from hrg_symbolic.cli.table import MAX_ORDER
+    from hrg_symbolic.cli.verify import WORK_LIMIT, check_size_options
     try:
         check_size_options(order, dps, points, angles, scales, skew, inverse)
     except UsageError as exc:

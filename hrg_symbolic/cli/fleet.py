@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import os
 
-from .cli import UsageError
+from . import UsageError
 
 
 def add_arguments(p):
@@ -32,7 +32,7 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    from .fleet import run_fleet
+    from ..fleet import run_fleet
 
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers: must be >= 1, got {args.workers}")

@@ -16,7 +16,7 @@ JSON form: {"order": N, "variables": ["gamma","u1","u2"], "harmonics":
 """
 from __future__ import annotations
 
-from .cli import UsageError
+from . import UsageError
 
 __all__ = ["add_arguments", "run", "MAX_ORDER", "check_order"]
 
@@ -68,9 +68,9 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    from .series import harmonic_table, inverse_table
-    from .tables import format_table
-    from . import safe_io
+    from ..series import harmonic_table, inverse_table
+    from ..tables import format_table
+    from .. import safe_io
     check_order(args.order, args.skew, args.inverse)
     if args.certify and (args.box is None or args.format == "csv"):
         raise ValueError("--certify: needs --box" if args.box is None else
@@ -94,7 +94,7 @@ def run(args) -> int:
 def _with_certificate(text, args):
     """The table with its certified bound (hrg_symbolic.certify) after it (md, latex) or inside (json)."""
     import json
-    from .certify import Box, certify
+    from ..certify import Box, certify
     cert = certify(args.order, Box.parse(args.box, skew=args.skew), inverse=args.inverse)
     line = (f"certified: |exact − table| <= {cert.bound_float:.4g} rad at every θ and every point of the "
             f"box {cert.box.text()} (hrg certify; validity domain certified)")

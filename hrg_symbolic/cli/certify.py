@@ -54,8 +54,8 @@ def format_certificate(cert) -> str:
 
 
 def run(args) -> int:
-    from .certify import Box, BoxOutsideDomain, certify
-    from .cli_table import check_order
+    from ..certify import Box, BoxOutsideDomain, certify
+    from .table import check_order
     check_order(args.order, args.skew, args.inverse)     # the tables' caps: certify builds them
     box = Box.parse(args.box, skew=args.skew)
     try:

@@ -12,7 +12,7 @@ import importlib.util
 import math
 import os
 
-from .cli import UsageError
+from . import UsageError
 
 __all__ = ["add_arguments", "run", "check_output_path", "write_output"]
 
@@ -58,7 +58,7 @@ def check_output_path(path, inputs, force):
     if any(os.path.realpath(i) == real for i in inputs):
         raise UsageError(f"--out {path}: is one of the inputs; refusing to write over it")
     try:
-        from .safe_io import check_target
+        from ..safe_io import check_target
     except ImportError:
         check_target = None
     if check_target is not None:
@@ -75,7 +75,7 @@ def check_output_path(path, inputs, force):
 def write_output(path, text, force):
     """Through the guarded writer ``safe_io`` when it is there; else write aside and rename."""
     try:
-        from .safe_io import write_text
+        from ..safe_io import write_text
     except ImportError:
         write_text = _write_aside
     write_text(path, text, force=force)
@@ -101,10 +101,10 @@ def _write_aside(path, text, force=False):
 
 
 def run(args) -> int:
-    from .compensation import Compensation, certified_order_chooser, table_order_chooser
-    from .fit import fit_campaign
-    from .effects import EFFECTS
-    from .recording import load_campaign
+    from ..compensation import Compensation, certified_order_chooser, table_order_chooser
+    from ..fit import fit_campaign
+    from ..effects import EFFECTS
+    from ..recording import load_campaign
 
     residual = _residual(args.residual)
     if args.fit_only and args.effect:
@@ -126,7 +126,7 @@ def run(args) -> int:
                                     order_chooser=chooser)
         verdict = None
     else:
-        from .diagnose import diagnose
+        from ..diagnose import diagnose
         n = sum(len(r.t) for r in recordings)
         diag = diagnose(recordings, progress=not args.quiet and n > 200_000,
                         use_channels=use_channels)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 import sys
 
-from .cli import EXIT_OK, EXIT_UNTRUSTWORTHY, fit_failure, print_warnings, recording_warnings
+from . import EXIT_OK, EXIT_UNTRUSTWORTHY, fit_failure, print_warnings, recording_warnings
 
 
 def add_arguments(p):
@@ -22,9 +22,10 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    from .fit import fit_campaign
-    from .recording import load_campaign
-    from .trust import require_fit_data
+    from ..fit import fit_campaign
+    from ..ripple import K_from_ripple_or_note
+    from ..recording import load_campaign
+    from ..trust import require_fit_data
 
     recordings = load_campaign(args.paths)
     require_fit_data(recordings)
@@ -52,22 +53,3 @@ def run(args) -> int:
         print(result.report())
         print(ripple_line)
     return EXIT_UNTRUSTWORTHY if untrustworthy else EXIT_OK
-
-
-def K_from_ripple_or_note(recordings):
-    """(the JSON ``K_from_ripple`` {"value", "stderr", "method", ...}, one line of text).  Without K_nominal a failure is an error (the fit needs the
-    divisor); with it, the failure is reported in ``method`` and the fit goes on."""
-    from .ripple import K_from_ripple
-
-    noms = {r.K_nominal for r in recordings}
-    K_nominal = noms.pop() if len(noms) == 1 else None
-    try:
-        est = K_from_ripple(recordings)
-    except ValueError as exc:
-        if None in {r.K_nominal for r in recordings}:
-            names = ", ".join(str(r.path or r.name) for r in recordings if r.K_nominal is None)
-            raise ValueError(f"{names}: K_nominal is missing and the ripple does not give it "
-                             f"({exc})") from None
-        return ({"value": None, "stderr": None, "method": f"not estimable: {exc}"},
-                f"K from the ripple frequency: not estimable ({exc})")
-    return est.to_dict(K_nominal), est.comparison(K_nominal)

@@ -52,7 +52,7 @@ def add_arguments(p):
 
 
 def _spec(args):
-    from .bench import SuiteSpec
+    from ..bench import SuiteSpec
 
     base = SuiteSpec.quick_spec() if args.quick else SuiteSpec()
     values = {"n_single": args.n_single, "n_controls": args.n_controls,
@@ -78,7 +78,7 @@ def _jobs(args):
 
 
 def run(args) -> int:
-    from . import bench, safe_io
+    from .. import bench, safe_io
 
     if args.action == "generate":
         import secrets

@@ -23,9 +23,9 @@ import os
 
 import numpy as np
 
-from .cli import UsageError
-from .effects import EFFECTS, parse_effect_spec
-from .units import UnitError, factor, split_value_unit
+from . import UsageError
+from ..effects import EFFECTS, parse_effect_spec
+from ..units import UnitError, factor, split_value_unit
 
 __all__ = ["add_arguments", "run", "parse_rates", "parse_noise_option"]
 
@@ -134,7 +134,7 @@ def parse_noise_option(values):
     >>> ch, round(m.arw, 12)
     (1e-05, 2.908882e-06)
     """
-    from .gyro_noise import NoiseModel, parse_noise_spec
+    from ..gyro_noise import NoiseModel, parse_noise_spec
 
     channel, terms = None, []
     for text in values:
@@ -167,7 +167,7 @@ def parse_noise_option(values):
 
 
 def _instrument(args):
-    from .simulator import InstrumentParams
+    from ..simulator import InstrumentParams
 
     k_nom = None if args.K_nominal is None else _number("--K-nominal", args.K_nominal)
     try:
@@ -189,7 +189,7 @@ _INSTRUMENT_OPTIONS = {"K": "--K", "K_nominal": "--K-nominal", "A_avg": "--A", "
 
 
 def _runs(args):
-    from .simulator import RunSpec
+    from ..simulator import RunSpec
 
     rates = parse_rates(args.rates)
     duration = _number("--duration", args.duration, "time")
@@ -222,9 +222,9 @@ def _effects(args):
 
 
 def run(args) -> int:
-    from .readout import OutsideDomainError
-    from .simulator import check_trackable, simulate_campaign
-    from .tracker import RangeLossError
+    from ..readout import OutsideDomainError
+    from ..simulator import check_trackable, simulate_campaign
+    from ..tracker import RangeLossError
 
     if args.list_effects:
         for effect in EFFECTS.values():

@@ -13,7 +13,7 @@ import json
 import math
 import os
 
-from .cli import UsageError
+from . import UsageError
 
 
 def add_arguments(p):
@@ -30,8 +30,8 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    from .compensation import load_compensation
-    from .recording import load_campaign, write_recording
+    from ..compensation import load_compensation
+    from ..recording import load_campaign, write_recording
 
     if args.kmax < 1 or args.kmax > 32:
         raise UsageError(f"--kmax: must be 1..32, got {args.kmax}")
@@ -43,7 +43,7 @@ def run(args) -> int:
         raise UsageError(f"--out {out}: exists and is not a directory")
     if os.path.realpath(out) in inputs:
         raise UsageError(f"--out {out}: is an input; refusing to write into it")
-    from .cli_compensate import check_output_path
+    from .compensate import check_output_path
     targets = []
     for rec in recordings:
         path = os.path.join(out, rec.name)
@@ -65,7 +65,7 @@ def run(args) -> int:
         doc = {"compensation": os.path.basename(args.comp),
                "runs": [_run_doc(r, p) for r, p in zip(results, targets)]}
         text = json.dumps(doc, indent=1, allow_nan=False) + "\n"
-        from .cli_compensate import write_output
+        from .compensate import write_output
         write_output(args.json, text, args.force)
     return 0
 

@@ -31,21 +31,12 @@ def _is_input(path, inputs) -> bool:
     return False
 
 
-def residual_pieces(fit, recordings):
-    """Per recording: its (t, residual) pieces among the fit's runs (theta units)."""
-    pairs = list(zip(fit.runs, fit.residuals()))
-    out = []
-    for rec in recordings:
-        name = str(getattr(rec, "name", rec.path))
-        out.append([(run.t, r) for run, r in pairs
-                    if run.name == name or run.name.startswith(f"{name}[segment ")])
-    return out
 
 
 def run(args) -> int:
-    from .allan import estimate_noise_model, plot_allan, quantization_step
-    from .fit import fit_campaign
-    from .recording import load_campaign
+    from ..allan import estimate_noise_model, plot_allan, quantization_step, residual_pieces
+    from ..fit import fit_campaign
+    from ..recording import load_campaign
 
     recordings = load_campaign(args.paths)
     inputs = [str(r.path) for r in recordings]

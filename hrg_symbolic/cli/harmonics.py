@@ -21,10 +21,10 @@ import sys
 
 import mpmath
 
-from .cli import UsageError, short
-from .exact_error import (GUARD_DIGITS, auto_samples, closed_form_harmonics, mp_coefficients,
+from . import UsageError, short
+from ..exact_error import (GUARD_DIGITS, auto_samples, closed_form_harmonics, mp_coefficients,
                           numeric_harmonics)
-from .readout import OutsideDomainError, ReadoutParams
+from ..readout import OutsideDomainError, ReadoutParams
 
 __all__ = ["add_arguments", "run", "parse_number", "params_from_args", "alpha_mp"]
 

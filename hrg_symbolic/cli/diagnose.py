@@ -9,10 +9,9 @@ and listed in the JSON (``"untrustworthy"``).
 from __future__ import annotations
 
 import json
-import os
 import sys
 
-from .cli import EXIT_OK, EXIT_UNTRUSTWORTHY, fit_failure, print_warnings, recording_warnings
+from . import EXIT_OK, EXIT_UNTRUSTWORTHY, fit_failure, print_warnings, recording_warnings
 
 
 def add_arguments(p):
@@ -27,33 +26,14 @@ def add_arguments(p):
     p.add_argument("--quiet", action="store_true", help="no progress messages on stderr")
 
 
-def diagnosis_document(recordings, use_channels=True, progress=False, ripple=None):
-    """Diagnose loaded recordings: (Diagnosis, the document ``--json`` writes, the ripple line).
-
-    The one place that builds the ``hrg diagnose --json`` document (``hrg fleet`` writes it too):
-    ``"warnings"`` has every loader warning (``file: warning``) and the fits' trust warnings,
-    ``"untrustworthy"`` the ones that make the result not trustworthy (exit status 3).
-    ``ripple``: the (JSON, line) of ``cli_fit.K_from_ripple_or_note`` if already computed.
-    """
-    from .cli_fit import K_from_ripple_or_note
-    from .diagnose import diagnose
-
-    every = [f"{rec.path or rec.name}: {w}" for rec in recordings for w in getattr(rec, "warnings", [])]
-    doubts = [f"{rec.path or rec.name}: {w}" for rec in recordings for w in getattr(rec, "doubts", [])]
-    ripple, ripple_line = K_from_ripple_or_note(recordings) if ripple is None else ripple
-    result = diagnose(recordings, progress=progress, use_channels=use_channels)
-    doc = result.to_dict()
-    doc["warnings"] = every + list(result.warnings)
-    doc["untrustworthy"] = doubts + list(result.warnings)
-    doc["K_from_ripple"] = ripple
-    return result, doc, ripple_line
 
 
 def run(args) -> int:
-    from . import safe_io
-    from .diagnose_report import check_report_dir, write_report
-    from .recording import load_campaign
-    from .trust import require_fit_data
+    from .. import safe_io
+    from ..diagnose_report import check_report_dir, diagnosis_document, write_report
+    from ..ripple import K_from_ripple_or_note
+    from ..recording import load_campaign
+    from ..trust import require_fit_data
 
     recordings = load_campaign(args.paths)
     inputs = [str(r.path) for r in recordings]
@@ -64,7 +44,6 @@ def run(args) -> int:
         check_report_dir(args.report, args.force, inputs)
     require_fit_data(recordings)
     recording_warnings(recordings)
-    from .cli_fit import K_from_ripple_or_note
     ripple = K_from_ripple_or_note(recordings)      # K_nominal missing and no ripple: exit 2
     n = sum(len(r.t) for r in recordings)
     try:

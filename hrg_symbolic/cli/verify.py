@@ -34,8 +34,8 @@ from __future__ import annotations
 
 import json
 
-from .cli import UsageError
-from .verification import ORDER_TOLERANCE, verify
+from . import UsageError
+from ..verification import ORDER_TOLERANCE, verify
 
 __all__ = ["add_arguments", "run", "verify", "check_size_options", "ORDER_TOLERANCE",
            "WORK_LIMIT"]
@@ -54,7 +54,7 @@ def check_size_options(order, dps, points, angles, scales, skew=False, inverse=F
         ...
     hrg_symbolic.cli.UsageError: --points: at most 100, got 1000000
     """
-    from .cli_table import check_order
+    from .table import check_order
     check_order(order, skew, inverse)
     for name, value, low in (("--dps", dps, 15), ("--points", points, 1), ("--angles", angles, 4),
                              ("--scales", scales, 3)):

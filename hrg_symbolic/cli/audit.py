@@ -43,8 +43,8 @@ def _write_out(result, out, figures, force):
     import tempfile
     from pathlib import Path
 
-    from .paper_check.report import write_report
-    from . import safe_io
+    from ..paper_check.report import write_report
+    from .. import safe_io
 
     safe_io.ensure_dir(out)
     with tempfile.TemporaryDirectory(prefix="hrg-audit-") as tmp:
@@ -61,7 +61,7 @@ def _write_out(result, out, figures, force):
 
 
 def run(args) -> int:
-    from .paper_check.report import format_table, run_audit, to_json_dict
+    from ..paper_check.report import format_table, run_audit, to_json_dict
 
     if args.width is not None and not 60 <= args.width <= 10_000:
         raise ValueError(f"--width: must be within 60 .. 10000, got {args.width}")

@@ -1,6 +1,7 @@
-"""Command line ``hrg``: one sub-command per module ``hrg_symbolic.cli_<name>``.
+"""Command line ``hrg``: one thin sub-command module per command, ``hrg_symbolic.cli.<name>``.
 
-Each such module defines ``add_arguments(parser)`` and ``run(args) -> int``.
+Each such module parses and prints only (the work is done by library modules)
+and defines ``add_arguments(parser)`` and ``run(args) -> int``.
 Errors the user can fix (bad parameters, bad files) are raised as
 ``UsageError`` (or ValueError/OSError) and printed as one line, exit status 2.
 
@@ -116,7 +117,7 @@ def _build_parser(command: str | None):
     for name, help_text in COMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
         if name == command:  # import only the module that will run
-            importlib.import_module(f"hrg_symbolic.cli_{name}").add_arguments(p)
+            importlib.import_module(f"hrg_symbolic.cli.{name}").add_arguments(p)
     return parser
 
 
@@ -130,7 +131,7 @@ def main(argv=None) -> int:
             parser.print_help()
             print(f"hrg: error: no COMMAND given (one of {', '.join(COMMANDS)})", file=sys.stderr)
             return 2
-        module = importlib.import_module(f"hrg_symbolic.cli_{args.command}")
+        module = importlib.import_module(f"hrg_symbolic.cli.{args.command}")
         with warnings.catch_warnings():
             # numpy's overflow/invalid warnings are multi-line noise: every number that
             # matters is checked for finiteness and refused in one line where it enters
@@ -156,10 +157,3 @@ def _describe(exc) -> str:
     if isinstance(exc, OSError) and exc.filename is not None and exc.strerror:
         return f"{exc.filename}: {exc.strerror}"
     return str(exc) or type(exc).__name__
-
-
-if __name__ == "__main__":  # pragma: no cover
-    # run the package's own module, so that UsageError raised by cli_* modules
-    # (imported from hrg_symbolic.cli) is the class caught in main()
-    from hrg_symbolic.cli import main as _package_main
-    sys.exit(_package_main())
