@@ -25,10 +25,15 @@ compensated wave angle θ_c as
            − (bias + bias_rate·t̄_i)(t_i − t_{i−1}),
 
 t̄_i the middle of the cycle: the damping anisotropy enters as a rate term, the
-scale factor and bias as a gain and an offset.  A rate ripple is motion of the
-table (the gyro measures it rightly) and is not corrected; a pick-off
-nonlinearity or an approximate arctangent has no exact inverse table and is
-listed as not compensated.
+scale factor and bias as a gain and an offset.  Each effect's terms are its
+plug-in's ``compensation`` (``effects.base.CompensationSpec``: wave rate, gain,
+case rate, C-header constants, residual ripple); this module loops over the
+registry and names no effect.  An effect without rate terms is listed as not
+compensated with the reason its plug-in gives (a rate ripple is motion of the
+table, which the gyro measures rightly; a pick-off nonlinearity or an
+approximate arctangent has no exact inverse table), unless its fitted readout
+parameters are all variables of the inverse series (a channel skew's eps),
+which compensates it.
 
 The predicted residual ripple propagates the fit's covariance through the
 coefficients, c(p + δp) − c(p) ≈ J δp, plus the truncation actually left at the
@@ -55,6 +60,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .effects import EFFECTS
 from .fit_model import ReadoutState, readout_meas
 from .readout import ReadoutParams, theta_from_meas
 from .harmonic_ripple import DEFAULT_KMAX, RippleMeasure, measure_ripple, omega_factor
@@ -62,24 +68,58 @@ from .series import SKEW_VARIABLES, VARIABLES, HarmonicTable, inverse_table
 
 __all__ = ["SCHEMA_VERSION", "UNITS", "OrderChoice", "table_order_chooser",
            "certified_order_chooser", "Compensation",
-           "CorrectedRun", "load_compensation", "residual_harmonics", "MOTION_EFFECTS",
-           "NOT_COMPENSATED"]
+           "CorrectedRun", "load_compensation", "residual_harmonics", "treatment",
+           "rate_term_effects"]
 
 SCHEMA_VERSION = 1
-UNITS = {"angle": "rad", "time": "s", "rate": "rad/s", "gamma": "1", "u1": "1", "u2": "1",
-         "eps": "rad", "K": "1", "bias": "rad/s", "b": "rad/s", "theta_b": "rad",
-         "dlnK_dt": "1/s", "bias_rate": "rad/s^2", "psi_ripple": "rad", "omega_ripple": "rad/s"}
 MAX_ORDER = 10
 BOX_SIGMAS = 5.0            # the parameter box of the order choice: value ± 5 standard errors
-MOTION_EFFECTS = {"damping_anisotropy": ("b", "theta_b"), "scale_factor_drift": ("dlnK_dt",),
-                  "bias_drift": ("bias_rate",)}
-NOT_COMPENSATED = {
-    "rate_ripple": "motion of the table itself: the gyro measures it rightly, nothing to correct",
-    "pickoff_nonlinearity": "no exact inverse table includes the pick-off nonlinearity kappa; "
-                            "the series compensates gamma, u1, u2 (eps) only",
-    "atan_approximation": "an approximate arctangent is a tracker error; the series "
-                          "compensates the channels' readout error only",
-}
+_NO_SPEC = "no compensation is defined for it (its plug-in has no CompensationSpec)"
+
+
+def treatment(effect) -> tuple:
+    """How the compensation treats a registered effect: ("rate terms", ""), ("series", "")
+    or ("not compensated", reason), from its plug-in (``Effect.compensation``).
+
+    >>> [treatment(e)[0] for e in EFFECTS.values()]  # doctest: +NORMALIZE_WHITESPACE
+    ['series', 'rate terms', 'not compensated', 'rate terms', 'not compensated',
+     'rate terms', 'not compensated']
+    """
+    spec = effect.compensation
+    if spec is not None and spec.corrects:
+        return ("rate terms", "")
+    if spec is None and effect.fit.readout and not (effect.fit.motion or effect.fit.tracker) \
+            and set(effect.fit.readout) <= set(SKEW_VARIABLES):
+        return ("series", "")
+    return ("not compensated", spec.not_compensated if spec is not None else _NO_SPEC)
+
+
+def rate_term_effects() -> dict:
+    """The registered effects corrected by rate terms -> their parameters (``motion``)."""
+    return {name: tuple(e.params) for name, e in EFFECTS.items()
+            if treatment(e)[0] == "rate terms"}
+
+
+UNITS = {"angle": "rad", "time": "s", "rate": "rad/s", "gamma": "1", "u1": "1", "u2": "1",
+         "eps": "rad", "K": "1", "bias": "rad/s",
+         **{p: EFFECTS[name].params[p].unit for name, ps in rate_term_effects().items() for p in ps},
+         "psi_ripple": "rad", "omega_ripple": "rad/s"}
+
+
+def _rate_spec(name):
+    return EFFECTS[name].compensation
+
+
+def _rate_formula(integral, t):
+    """(wave terms, gain, case terms) of the increments' formula, as text, over every
+    effect with rate terms (the plug-ins' ``*_term``)."""
+    specs = [_rate_spec(name) for name in rate_term_effects()]
+    wave = "".join(f" - {integral}{c.wave_term} dt" for c in specs if c.wave_term)
+    gain = "".join(f" + {c.gain_term.format(t=t)}" for c in specs if c.gain_term)
+    case = "".join(f" + {c.case_term.format(t=t)}" for c in specs if c.case_term)
+    return wave, f"(K (1{gain}))", f"(bias{case})"
+
+
 _GRID = 512                 # angles over one period pi for the harmonics of a residual
 
 
@@ -237,6 +277,11 @@ class Compensation:
         if residual < 1e-14:
             raise ValueError(f"--residual: {residual:g} rad is below what double precision "
                              "evaluation of the series can hold (use >= 1e-14)")
+        known = rate_term_effects()
+        for eff in motion or {}:
+            if eff not in known:
+                raise ValueError(f"motion.{eff}: not an effect with rate terms "
+                                 f"(known: {', '.join(known)})")
         skew = abs(float(readout.get("eps", 0.0))) > 0
         names = SKEW_VARIABLES if skew else VARIABLES
         values = {n: float(readout.get(n, 0.0)) for n in names}
@@ -277,15 +322,16 @@ class Compensation:
         names = [n for n in SKEW_VARIABLES if n in fit.names]
         values = {n: fit.value(n) for n in names}
         cov = fit.cov_dict(names)
-        motion, skipped = {}, []
+        motion, skipped, known = {}, [], rate_term_effects()
         for eff in d["effects"]:
-            if eff in MOTION_EFFECTS:
+            how, reason = treatment(EFFECTS[eff]) if eff in EFFECTS else ("", "")
+            if how == "rate terms":
                 motion[eff] = {"params": {p: float(d["params"][f"{eff}.{p}"])
-                                          for p in MOTION_EFFECTS[eff]},
+                                          for p in known[eff]},
                                "stderr": {p: _finite_or_none(d["stderr"].get(f"{eff}.{p}"))
-                                          for p in MOTION_EFFECTS[eff]}}
-            elif eff in NOT_COMPENSATED:
-                skipped.append({"effect": eff, "reason": NOT_COMPENSATED[eff]})
+                                          for p in known[eff]}}
+            elif how == "not compensated":
+                skipped.append({"effect": eff, "reason": reason})
         src = {"method": "fit", "effects": list(d["effects"]), "rms": d["rms"],
                "sigma": d["sigma"], "converged": d["converged"]}
         src.update(source or {})
@@ -366,13 +412,21 @@ class Compensation:
                "bias_stderr": self.bias_stderr,
                "note": "rms over the fit's parameter errors (first order) and the truncation "
                        "left at the fitted values; the harmonics are of theta (2k theta)"}
-        dmp = self.motion.get("damping_anisotropy")
-        if dmp:
-            b, sb = dmp["params"]["b"], dmp["stderr"]["b"] or 0.0
-            sth = dmp["stderr"]["theta_b"] or 0.0
-            out["damping_rate_ripple"] = math.hypot(sb, 4 * b * sth)
-            out["damping_note"] = ("wave-rate ripple at 4 theta left by the errors of b and "
-                                   "theta_b, rad/s; in Omega divided by K, in theta by 4|theta_dot|")
+        for eff, block in self.motion.items():
+            spec = _rate_spec(eff)
+            if spec.residual_ripple is not None:
+                out[spec.ripple_key] = float(spec.residual_ripple(block["params"], block["stderr"]))
+                out[f"{spec.ripple_key}_note"] = spec.ripple_note
+        return out
+
+    def predicted_rate_ripples(self):
+        """[(effect, k, amplitude)]: the wave-rate ripple [rad/s] at 2k theta that the
+        standard errors of each rate-term effect leave (its ``residual_ripple``)."""
+        out = []
+        for eff in self.motion:
+            spec = _rate_spec(eff)
+            if spec.residual_ripple is not None and spec.ripple_key in self.predicted:
+                out.append((eff, spec.ripple_k, self.predicted[spec.ripple_key]))
         return out
 
     def predicted_ripple(self, theta_rate, kmax=DEFAULT_KMAX):
@@ -383,9 +437,11 @@ class Compensation:
         for h in harm:
             if h["k"] <= kmax:
                 out[h["k"] - 1] = h["rms"] / self.K
-        if "damping_rate_ripple" in self.predicted and kmax >= 2 and theta_rate:
-            d = self.predicted["damping_rate_ripple"] / (4 * abs(theta_rate)) / self.K
-            out[1] = math.hypot(out[1], d)
+        for _, k, rate_ripple in self.predicted_rate_ripples():
+            if kmax >= k and theta_rate:
+                # a wave-rate ripple r sin 2k theta moves theta by r / (2k |theta_dot|)
+                d = rate_ripple / (2 * k * abs(theta_rate)) / self.K
+                out[k - 1] = math.hypot(out[k - 1], d)
         return out
 
     # -- correcting a recording -------------------------------------------------------------
@@ -395,13 +451,17 @@ class Compensation:
         dt = np.diff(t_ext)
         tmid = 0.5 * (t_ext[1:] + t_ext[:-1])
         dth = np.diff(th)
-        dmp = self.motion.get("damping_anisotropy")
-        if dmp:
-            f = dmp["params"]["b"] * np.sin(4 * (th - dmp["params"]["theta_b"]))
-            dth = dth - 0.5 * (f[1:] + f[:-1]) * dt
-        d = self.motion.get("scale_factor_drift", {}).get("params", {}).get("dlnK_dt", 0.0)
-        br = self.motion.get("bias_drift", {}).get("params", {}).get("bias_rate", 0.0)
-        return -dth / (self.K * (1 + d * tmid)) - (self.bias + br * tmid) * dt, th
+        gain, offset = 1.0, self.bias
+        for eff, block in self.motion.items():
+            spec, p = _rate_spec(eff), block["params"]
+            if spec.wave_rate is not None:          # the trapezoid rule over the cycle
+                f = spec.wave_rate(th, p)
+                dth = dth - 0.5 * (f[1:] + f[:-1]) * dt
+            if spec.gain is not None:
+                gain = gain + spec.gain(tmid, p)
+            if spec.case_rate is not None:
+                offset = offset + spec.case_rate(tmid, p)
+        return -dth / (self.K * gain) - offset * dt, th
 
     def _segment_offset(self, theta_obs, t_ext, max_points=20000, grid_points=2000):
         """Offset c making θ_obs + c the instrument's measured angle: the c in [0, π) whose
@@ -503,8 +563,8 @@ class Compensation:
         return {
             "schema_version": SCHEMA_VERSION, "kind": "hrg-compensation", "units": dict(UNITS),
             "formula": ("theta = theta_meas + sum_k S_k sin(2k theta_meas) + C_k cos(2k theta_meas) "
-                        "(+ C_0); dpsi_i = -(theta(t_i) - theta(t_i-1) - int b sin 4(theta - "
-                        "theta_b) dt) / (K (1 + dlnK_dt t_mid)) - (bias + bias_rate t_mid) dt"),
+                        "(+ C_0); dpsi_i = -(theta(t_i) - theta(t_i-1){}) / {} - {} dt"
+                        .format(*_rate_formula("int ", "t_mid"))),
             "source": self.source,
             "readout": {"params": self.readout, "stderr": self.readout_stderr,
                         "cov": self.readout_cov},
@@ -559,11 +619,12 @@ class Compensation:
         motion = d.get("motion") or {}
         if not isinstance(motion, dict):
             raise ValueError(f"{where}: field motion must be an object")
+        known = rate_term_effects()
         for eff, block in motion.items():
-            if eff not in MOTION_EFFECTS:
+            if eff not in known:
                 raise ValueError(f"{where}: motion.{eff}: not a compensated effect "
-                                 f"(known: {', '.join(MOTION_EFFECTS)})")
-            for p in MOTION_EFFECTS[eff]:
+                                 f"(known: {', '.join(known)})")
+            for p in known[eff]:
                 num(need(need(block, "params", f"motion.{eff}."), p, f"motion.{eff}.params."),
                     f"motion.{eff}.params.{p}")
         K = num(need(scale, "K", "scale."), "scale.K")
@@ -618,13 +679,13 @@ class Compensation:
                  " * " + ", ".join(f"{n} = {v!r}" for n, v in self.readout.items()) + ";",
                  f" * truncation below {self.truncation_bound:.3g} rad (estimate: {self.order_method}).",
                  " * Rate terms (apply to the table-angle increment, see the JSON output):",
-                 " * dpsi = -(dtheta - b sin 4(theta - theta_b) dt) / (K (1 + dlnK_dt t)) - (bias + bias_rate t) dt. */",
+                 " * dpsi = -(dtheta{}) / {} - {} dt. */".format(*_rate_formula("", "t")),
                  "#include <math.h>", ""]
-        d = self.motion.get("damping_anisotropy", {}).get("params", {})
-        consts = {"K": self.K, "BIAS": self.bias, "DAMPING_B": d.get("b", 0.0),
-                  "DAMPING_THETA_B": d.get("theta_b", 0.0),
-                  "DLNK_DT": self.motion.get("scale_factor_drift", {}).get("params", {}).get("dlnK_dt", 0.0),
-                  "BIAS_RATE": self.motion.get("bias_drift", {}).get("params", {}).get("bias_rate", 0.0)}
+        # every rate-term constant, 0 for an effect not diagnosed
+        consts = {"K": self.K, "BIAS": self.bias}
+        for eff, params in rate_term_effects().items():
+            values = self.motion.get(eff, {}).get("params", {})
+            consts.update({_rate_spec(eff).c_name(p): values.get(p, 0.0) for p in params})
         for n, v in consts.items():
             lines.append(f"static const double HRG_COMP_{n} = {_c_literal(v)};")
         lines += ["", "static inline double hrg_compensate(double theta_meas)", "{",

@@ -170,6 +170,6 @@ def _summary(comp, verdict):
         lines.append(f"not compensated: {item['effect']}: {item['reason']}")
     lines.append(f"predicted residual readout ripple: {pred['readout_ripple_theta']:.3g} rad of theta "
                  f"(90% of draws {lo:.2g} .. {hi:.2g})"
-                 + (f"; damping: {pred['damping_rate_ripple']:.3g} rad/s of wave rate at 4theta"
-                    if "damping_rate_ripple" in pred else ""))
+                 + "".join(f"; {eff}: {r:.3g} rad/s of wave rate at {2 * k}theta"
+                           for eff, k, r in comp.predicted_rate_ripples()))
     return "\n".join(lines)

@@ -30,9 +30,11 @@ import pkgutil
 
 from ..readout import SWITCH_MARGIN
 from .atan_approximation import atan_approx, atan_coefficients, atan_max_error
-from .base import (BenchSpec, Effect, FitEffect, IncompleteEffectError, Param, check_effect)
+from .base import (BenchSpec, CompensationSpec, Effect, FitEffect, IncompleteEffectError, Param,
+                   check_effect)
 
-__all__ = ["Param", "Effect", "FitEffect", "BenchSpec", "IncompleteEffectError", "EFFECTS",
+__all__ = ["Param", "Effect", "FitEffect", "BenchSpec", "CompensationSpec", "IncompleteEffectError",
+           "EFFECTS",
            "get_effect", "get_fit_effect", "make", "parse_effect_spec", "check_registry",
            "discover", "separation", "atan_coefficients", "atan_approx", "atan_max_error",
            "SWITCH_MARGIN"]

@@ -19,7 +19,7 @@ import math
 import numpy as np
 
 from ..readout import SWITCH_MARGIN
-from .base import BenchSpec, Effect, FitEffect, Param
+from .base import BenchSpec, CompensationSpec, Effect, FitEffect, Param
 
 __all__ = ["EFFECT", "atan_coefficients", "atan_approx", "atan_max_error", "atan_ranges"]
 
@@ -239,4 +239,7 @@ EFFECT = Effect(
                     main_param="max_error", signed=False, size_param="scale", reference=1e-2,
                     short="atan", family=_family, other_params=_other_params,
                     main_value=atan_max_error, main_derived="atan_max_error"),
+    compensation=CompensationSpec(not_compensated=(
+        "an approximate arctangent is a tracker error; the series "
+        "compensates the channels' readout error only")),
 )

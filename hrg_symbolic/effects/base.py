@@ -37,6 +37,12 @@ that defines ``EFFECT``, an ``Effect`` holding
 * the **benchmark spec** (``BenchSpec``): how it is concealed at one run
   (``mechanism``), its candidate family for the certificates, the scored main
   parameter, the size parameter and its physical range, ...;
+* the **compensation** (``CompensationSpec``, optional): the rate terms by which
+  ``compensation`` corrects a motion of the wave or the case, their C-header
+  constants and the residual ripple their standard errors leave; or why the
+  effect is not compensated.  Default (None): an effect whose fitted readout
+  parameters are all variables of the inverse readout series is compensated by
+  the series, any other is listed as not compensated;
 * ``separates``: for look-alike effects, what measurement tells them apart;
 * ``rank``: its place in the registry (the benchmark's suites cycle through the
   effects in this order, so a seed always draws the same suite).
@@ -52,7 +58,8 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 
-__all__ = ["Param", "Effect", "FitEffect", "BenchSpec", "IncompleteEffectError", "check_effect",
+__all__ = ["Param", "Effect", "FitEffect", "BenchSpec", "CompensationSpec", "IncompleteEffectError",
+           "check_effect",
            "MECHANISMS", "SIMULATOR_HOOKS", "identity_physical", "polar_physical", "run_scale",
            "no_state_dependence"]
 
@@ -190,6 +197,67 @@ class BenchSpec:
     slow_rates: bool = False
 
 
+# --- compensation ----------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class CompensationSpec:
+    """How ``compensation`` (``hrg compensate``) treats the effect.
+
+    A motion of the wave or of the case is corrected in the compensated table-angle
+    increment over a cycle [t_{i-1}, t_i] (t_mid its middle, theta_c the compensated
+    wave angle, ``compensation``'s module docstring):
+
+        dpsi_i = -(dtheta_c - int sum wave_rate dt) / (K (1 + sum gain(t_mid)))
+                 - (bias + sum case_rate(t_mid)) dt,
+
+    by any of three terms, each a function of the effect's parameter dict ``p``:
+    ``wave_rate(theta, p)`` a drift of the wave [rad/s] (integrated over the cycle
+    by the trapezoid rule); ``gain(t, p)`` the relative change of K at time t;
+    ``case_rate(t, p)`` a case-rate offset [rad/s] added to the bias.  ``*_term``
+    writes the same term as text for the printed formula (``{t}`` the time).
+    ``c_names``: {parameter: its constant in the C header, ``HRG_COMP_<name>``}
+    (default: the parameter's name upper-cased).  ``residual_ripple(params,
+    stderr)``: the wave-rate ripple [rad/s] at the harmonic 2k theta,
+    k = ``ripple_k``, that the parameters' standard errors leave, reported as
+    ``predicted[ripple_key]`` with ``ripple_note``.
+
+    Without rate terms, ``not_compensated`` says why the effect is not compensated.
+    """
+    wave_rate: Callable | None = None      # (theta, p) -> rad/s
+    wave_term: str = ""
+    gain: Callable | None = None           # (t, p) -> relative change of K
+    gain_term: str = ""
+    case_rate: Callable | None = None      # (t, p) -> rad/s
+    case_term: str = ""
+    c_names: dict = field(default_factory=dict)
+    residual_ripple: Callable | None = None   # (params, stderr) -> rad/s
+    ripple_k: int = 2
+    ripple_key: str = ""
+    ripple_note: str = ""
+    not_compensated: str = ""
+
+    @property
+    def corrects(self) -> bool:
+        """Whether it has a rate term (else it is not compensated)."""
+        return any(f is not None for f in (self.wave_rate, self.gain, self.case_rate))
+
+    def c_name(self, param: str) -> str:
+        return self.c_names.get(param, param.upper())
+
+
+def _compensation_ok(e) -> bool:
+    c = e.compensation
+    if c is None:
+        return True
+    if not isinstance(c, CompensationSpec):
+        return False
+    terms = ((c.wave_rate, c.wave_term), (c.gain, c.gain_term), (c.case_rate, c.case_term))
+    return (c.corrects != bool(c.not_compensated.strip())
+            and all((f is None) == (not text) for f, text in terms)
+            and set(c.c_names) <= set(e.params)
+            and (c.residual_ripple is None or (bool(c.ripple_key) and c.ripple_k >= 1)))
+
+
 # --- the effect ------------------------------------------------------------------------
 
 @dataclass(frozen=True, eq=False)
@@ -216,6 +284,7 @@ class Effect:
     fit: FitEffect | None = None
     fit_variants: tuple = ()
     bench: BenchSpec | None = None
+    compensation: CompensationSpec | None = None
     separates: dict = field(default_factory=dict)
     rank: int | None = None
     values: dict = field(default_factory=dict)
@@ -349,6 +418,9 @@ _PARTS = (
     ("bench.short", lambda e: _text(1)(e.bench.short), "the label in report tables"),
     ("bench.main_param", lambda e: e.bench.main_param in _physical_names(e.fit),
      "the scored parameter, a name that fit.physical() returns"),
+    ("compensation", _compensation_ok,
+     "None, or a CompensationSpec with rate terms (each with its text) or the reason it is "
+     "not compensated, not both"),
     ("rank", lambda e: isinstance(e.rank, int) and not isinstance(e.rank, bool) and e.rank >= 0,
      "its place in the registry (the next free number for a new effect)"),
 )

@@ -5,7 +5,8 @@
 """
 from __future__ import annotations
 
-from .base import BenchSpec, Effect, FitEffect, Param, identity_physical, no_state_dependence, run_scale
+from .base import (BenchSpec, CompensationSpec, Effect, FitEffect, Param, identity_physical,
+                   no_state_dependence, run_scale)
 
 
 def _drift(t, theta, K, Omega_p, psi_dot, p):
@@ -37,4 +38,7 @@ EFFECT = Effect(
                   physical=identity_physical(("bias_rate",))),
     bench=BenchSpec(mechanism="not attributable at one run", n_params=1, family_size=1e-11,
                     main_param="bias_rate", signed=True, size_param="bias_rate", reference=1e-10, short="bias drift"),
+    # b(t) = bias_rate t: subtracted with the constant bias
+    compensation=CompensationSpec(case_rate=lambda t, p: p["bias_rate"] * t,
+                                  case_term="bias_rate {t}"),
 )

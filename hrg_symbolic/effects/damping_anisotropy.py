@@ -10,7 +10,7 @@ import math
 import numpy as np
 
 from ..fit_model import cumulative_integral
-from .base import BenchSpec, Effect, FitEffect, Param, polar_physical
+from .base import BenchSpec, CompensationSpec, Effect, FitEffect, Param, polar_physical
 
 
 def _drift(t, theta, K, Omega_p, psi_dot, p):
@@ -30,6 +30,17 @@ def _columns(run, theta_true, rate):
 
 def _theta_derivative(theta_true, values):
     return 4 * (values["b_s"] * np.cos(4 * theta_true) - values["b_c"] * np.sin(4 * theta_true))
+
+
+def _wave_rate(theta, p):
+    return _drift(None, theta, None, None, None, p)
+
+
+def _residual_ripple(params, stderr):
+    # b sin 4(theta - theta_b) with errors (sb, s_theta_b): a 4 theta ripple of rms
+    # amplitude hypot(sb, 4 b s_theta_b)
+    sb, sth = stderr["b"] or 0.0, stderr["theta_b"] or 0.0
+    return math.hypot(sb, 4 * params["b"] * sth)
 
 
 def _family(effect, h):
@@ -67,5 +78,12 @@ EFFECT = Effect(
     bench=BenchSpec(mechanism="absorbed", n_params=2, family_size=1e-8, main_param="b",
                     signed=False, size_param="b", reference=1e-7,
                     short="damping", family=_family, other_params=_other_params),
+    # the wave's drift is subtracted from the compensated wave angle's increments
+    compensation=CompensationSpec(
+        wave_rate=_wave_rate, wave_term="b sin 4(theta - theta_b)",
+        c_names={"b": "DAMPING_B", "theta_b": "DAMPING_THETA_B"},
+        residual_ripple=_residual_ripple, ripple_k=2, ripple_key="damping_rate_ripple",
+        ripple_note=("wave-rate ripple at 4 theta left by the errors of b and theta_b, rad/s; "
+                     "in Omega divided by K, in theta by 4|theta_dot|")),
     separates={"pickoff_nonlinearity": _BY_RATE, "atan_approximation": _BY_RATE},
 )

@@ -5,7 +5,7 @@
 """
 from __future__ import annotations
 
-from .base import BenchSpec, Effect, FitEffect, Param, identity_physical
+from .base import BenchSpec, CompensationSpec, Effect, FitEffect, Param, identity_physical
 
 
 def _channels(xs, xc, A_avg, p):
@@ -32,6 +32,9 @@ EFFECT = Effect(
     bench=BenchSpec(mechanism="on the article's lines", n_params=1, family_size=1e-6,
                     main_param="kappa", signed=True, size_param="kappa", reference=1e-5, short="pickoff",
                     needs_channels=True),
+    compensation=CompensationSpec(not_compensated=(
+        "no exact inverse table includes the pick-off nonlinearity kappa; "
+        "the series compensates gamma, u1, u2 (eps) only")),
     separates={"atan_approximation":
                "raw channels As, Ac (a pick-off nonlinearity bends the Lissajous ellipse, an "
                "approximate arctangent does not), or the 16theta and 24theta harmonics"},

@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from .base import BenchSpec, Effect, FitEffect, Param, polar_physical, run_scale
+from .base import BenchSpec, CompensationSpec, Effect, FitEffect, Param, polar_physical, run_scale
 
 
 def _rate(t, psi, Omega_p, p):
@@ -63,5 +63,7 @@ EFFECT = Effect(
     bench=BenchSpec(mechanism="on the article's lines", n_params=2, family_size=1e-6,
                     main_param="a_rel", signed=False, size_param="a_rel", reference=1e-5, short="ripple",
                     family=_family, other_params=_other_params, slow_rates=True),
+    compensation=CompensationSpec(not_compensated=(
+        "motion of the table itself: the gyro measures it rightly, nothing to correct")),
     separates={"bias_drift": _LONGER, "scale_factor_drift": _LONGER},
 )

@@ -5,7 +5,7 @@
 """
 from __future__ import annotations
 
-from .base import BenchSpec, Effect, FitEffect, Param, identity_physical, no_state_dependence
+from .base import BenchSpec, CompensationSpec, Effect, FitEffect, Param, identity_physical, no_state_dependence
 
 
 def _drift(t, theta, K, Omega_p, psi_dot, p):
@@ -37,6 +37,8 @@ EFFECT = Effect(
                   physical=identity_physical(("dlnK_dt",))),
     bench=BenchSpec(mechanism="not attributable at one run", n_params=1, family_size=1e-9,
                     main_param="dlnK_dt", signed=True, size_param="dlnK_dt", reference=1e-8, short="K drift"),
+    # K(t) = K (1 + dlnK_dt t): the compensation divides by the drifted K
+    compensation=CompensationSpec(gain=lambda t, p: p["dlnK_dt"] * t, gain_term="dlnK_dt {t}"),
     separates={"bias_drift": "runs at several rates of both signs (a bias drift is independent "
                              "of Omega_p, a scale-factor drift is proportional to it)"},
 )
