@@ -188,17 +188,22 @@ def _sensitivities(run, layout, values, theta, mcols, picard_tol=1e-12, max_iter
     return S
 
 
-def evaluate_run(run, layout, p, j, with_jacobian=True):
-    """Model prediction of theta_obs for run j (and its Jacobian columns)."""
+def evaluate_run(run, layout, p, j, with_jacobian=True, slope=False):
+    """Model prediction of theta_obs for run j (and its Jacobian columns).
+
+    ``slope=True`` also returns d theta_meas / d theta_true along the run (the
+    readout's local slope, 1 + O(gamma, u)): ``(pred, J, slope)``.
+    """
     values = dict(zip(layout.shared, p[:len(layout.shared)]))
     o = layout.offsets[j]
     local = dict(zip(layout.per_run[j], p[o:o + len(layout.per_run[j])]))
     theta, mcols = _theta_true(run, layout, values, local["theta0"], local["rate"])
     state = ReadoutState(**{k: values.get(k, 0.0) for k in ("gamma", "u1", "u2", "eps", "kappa")})
-    if not with_jacobian and not layout.tracker:
+    if not with_jacobian and not layout.tracker and not slope:
         pred = readout_meas(theta, state)
         return (pred if run.absolute else pred - local["offset"]), None
-    theta_m, dtheta, rderiv = readout_forward(theta, state, want=layout.readout)
+    theta_m, dtheta, rderiv = readout_forward(
+        theta, state, want=layout.readout if with_jacobian else ())
     tcols = {}
     for eff in layout.effects:
         if eff.tracker_columns is not None:
@@ -207,7 +212,7 @@ def evaluate_run(run, layout, p, j, with_jacobian=True):
     if not run.absolute:
         pred = pred - local["offset"]
     if not with_jacobian:
-        return pred, None
+        return (pred, None, dtheta) if slope else (pred, None)
     S = _sensitivities(run, layout, values, theta, mcols)
     nm = len(layout.motion)
     cols = [rderiv[n] for n in layout.readout]
@@ -216,7 +221,8 @@ def evaluate_run(run, layout, p, j, with_jacobian=True):
     cols += [dtheta * S[:, nm], dtheta * S[:, nm + 1]]
     if not run.absolute:
         cols.append(-np.ones_like(pred))
-    return pred, np.column_stack(cols)
+    J = np.column_stack(cols)
+    return (pred, J, dtheta) if slope else (pred, J)
 
 
 def radius_forward(theta_true, s: ReadoutState, want=(), with_angle=True):
@@ -265,14 +271,27 @@ def _radius_block(run, layout, values, theta, S, state, with_jacobian):
 def run_residuals(run, layout, p, j, with_jacobian=True):
     """Residual rows of run j (angle, then weighted radius) and their Jacobian
     (of the model, so the least-squares step is J^+ r)."""
-    pred, J = evaluate_run(run, layout, p, j, with_jacobian=with_jacobian)
-    r = run.theta_obs - pred
-    r_angle = r
     f = layout.filters[j]
-    if f is not None:            # generalised least squares under the gyro noise model
-        r = f.whiten(r)
+    if f is None:
+        pred, J = evaluate_run(run, layout, p, j, with_jacobian=with_jacobian)
+        r = r_angle = run.theta_obs - pred
+    else:
+        # Generalised least squares under the gyro noise model.  The wander of
+        # the wave (angle random walk, bias instability) is a motion of theta_true,
+        # so it reaches theta_meas through the readout, multiplied by its local
+        # slope g' = d theta_meas / d theta_true (1 + O(gamma, u)).  Rows divided
+        # by g' carry the wander itself, which the filter whitens; without this
+        # the 2k-theta ripple's phase, which follows the whole motion, would be
+        # read as an exact clock of the fitted smooth motion, and slow motion
+        # terms (a drift over a long run, t^2 times the ripple) would get
+        # standard errors several times too small.  The Jacobian of the change
+        # of variables, sum ln|g'|, is the same for every candidate to
+        # O(n gamma dgamma) and is left out of the BIC.
+        pred, J, g = evaluate_run(run, layout, p, j, with_jacobian=with_jacobian, slope=True)
+        r_angle = run.theta_obs - pred
+        r = f.whiten(r_angle / g)
         if J is not None:
-            J = f.whiten(J)
+            J = f.whiten(J / g[:, None])
     if not layout.radius:
         return r, J, None
     values = dict(zip(layout.shared, p[:len(layout.shared)]))

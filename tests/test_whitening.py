@@ -133,3 +133,31 @@ def test_goodness_of_fit_fails_on_excess_and_adequacy_rejects_slivers():
     quiet = noise.with_terms(white=noise.white / 1.1)
     assert not goodness_of_fit(fit, quiet)["passes"]
     assert explained_share(fit, fit, noise) is None       # no clear excess: nothing to share
+
+
+def test_slow_motion_stderr_is_the_random_walk_bound():
+    """Under angle random walk the wave's wander goes through the readout like
+    the fitted motion: the 2k-theta ripple's phase is no clock of the smooth
+    motion.  A bias drift's standard error is then the generalised-least-squares
+    bound of the dense covariance (random walk plus white angle noise, free
+    angle and rate per run), not several times smaller (as when the ripple's
+    phase was read as an exact clock: 1.46x smaller here)."""
+    from hrg_symbolic.fit import fit_runs, runs_from_recordings
+    from hrg_symbolic.whitening import noise_of_fit
+    noise = NoiseModel(arw=math.radians(0.05) / 60)
+    recs = _campaign(3, noise, rates=(-20.0, 25.0), duration=3000.0, fs=1.0, channels=False)
+    runs = runs_from_recordings(recs)
+    white = fit_runs(runs)
+    est = noise_of_fit(white)
+    assert "arw" in est.detected
+    fit = fit_runs(runs, ("bias_drift",), start=white, noise=est)
+    info = 0.0
+    for r in runs:
+        t = r.t - r.t[0]
+        T = float(np.median(np.diff(t)))
+        cov = est.arw ** 2 * T * np.minimum.outer(np.arange(1, len(t) + 1), np.arange(1, len(t) + 1))
+        cov += est.white ** 2 * np.eye(len(t))
+        X = np.column_stack([np.ones_like(t), t, -INSTR.K * r.t ** 2 / 2])
+        F = X.T @ np.linalg.solve(cov, X)
+        info += 1 / np.linalg.inv(F)[2, 2]
+    assert fit.stderr("bias_rate") == pytest.approx(1 / math.sqrt(info), rel=0.05)
