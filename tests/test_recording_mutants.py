@@ -140,3 +140,56 @@ def test_quote_and_short_exception_cut_at_their_limits():
     assert short(ValueError("e" * 120)) == "e" * 120
     assert short(ValueError("e" * 121)) == "e" * 120 + "..."
     assert short("abc", 2) == "ab..."
+
+
+def test_infinite_cell_message_is_cut_at_30_characters():
+    cell = "0" * 26 + "1e999"                     # 31 characters that overflow to inf
+    assert rec._describe_cell(cell) == f"infinite value ('{cell[:30]}...' (31 characters))"
+    assert rec._describe_cell(cell[1:]) == f"infinite value ({cell[1:]!r})"
+
+
+# --- omega against dpsi: a warning above 1e-6 of the rms increment -----------------------
+
+def _omega_warnings(omega, dpsi, period):
+    w = []
+    rec._check_omega(np.asarray(omega, dtype=float), np.asarray(dpsi, dtype=float), period, w)
+    return w
+
+
+def test_omega_consistency_gate_relative_to_the_rms_increment():
+    dpsi = np.full(10, 1e-3)                       # rms increment 1e-3 rad
+    omega = dpsi / 0.01
+    assert _omega_warnings(omega, dpsi, 0.01) == []
+    off = omega.copy()
+    off[3] += 0.9e-9 / 0.01                        # 0.9e-6 of the rms increment: inside
+    assert _omega_warnings(off, dpsi, 0.01) == []
+    off[3] = omega[3] + 1.1e-9 / 0.01              # 1.1e-6: outside
+    (w,) = _omega_warnings(off, dpsi, 0.01)
+    assert w == ("omega is not dpsi/T_c (max |omega T_c - dpsi| = 1.1e-09 rad, 1.1e-06 of the "
+                 "rms increment); dpsi is used")
+
+
+def test_omega_gate_with_zero_increments_uses_an_absolute_1e_6():
+    zero = np.zeros(5)
+    assert _omega_warnings(np.full(5, 1e-6), zero, 1.0) == []          # exactly at the gate
+    (w,) = _omega_warnings(np.full(5, 1.5e-6), zero, 1.0)
+    assert w == ("omega is not dpsi/T_c (max |omega T_c - dpsi| = 1.5e-06 rad, 1.5e-06 of the "
+                 "rms increment); dpsi is used")
+
+
+# --- sample_period and sample_rate together ------------------------------------------------
+
+def _head(**meta):
+    return type("Head", (), {"meta": meta, "meta_lines": {"sample_rate": 4, "sample_period": 3}})()
+
+
+def test_sample_period_and_rate_must_agree_to_1e_6():
+    assert rec._sample_period("f.csv", _head(sample_period=0.01, sample_rate=100.0)) == 0.01
+    assert rec._sample_period("f.csv", _head(sample_period=0.01, sample_rate=100.00009)) == 0.01
+    with pytest.raises(RecordingError, match=r"^f\.csv:4: sample_rate 100.00011 Hz contradicts "
+                       r"sample_period 0.01 s$"):
+        rec._sample_period("f.csv", _head(sample_period=0.01, sample_rate=100.00011))
+    assert rec._sample_period("f.csv", _head(sample_rate=200.0)) == 0.005
+    assert rec._sample_period("f.csv", _head(sample_period=0.02)) == 0.02
+    with pytest.raises(RecordingError, match=r"^f\.csv: missing metadata 'sample_period'"):
+        rec._sample_period("f.csv", _head())
