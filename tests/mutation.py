@@ -249,7 +249,31 @@ def _equivalents():
     return {e["mutant"]: e for e in data.get("equivalent", [])}
 
 
-def run_target(name: str, target: Target, jobs: int, only=()):
+def _sources_hash(target: Target) -> str:
+    import hashlib
+    h = hashlib.sha256()
+    for f in target.files:
+        h.update(f.encode() + b"\0" + (ROOT / f).read_bytes())
+    return h.hexdigest()
+
+
+def _saved(name: str) -> Path:
+    return SCRATCH / f"{name}.results.json"
+
+
+def run_target(name: str, target: Target, jobs: int, only=(), rerun=False):
+    import json
+    full = target
+    previous = None
+    if rerun:     # only the mutants the last full run did not kill, with today's tests
+        saved = json.loads(_saved(name).read_text(encoding="utf-8"))
+        if saved["sources"] != _sources_hash(target):
+            raise SystemExit(f"--rerun {name}: the mutated module changed since the saved run; "
+                             "run it whole")
+        previous = saved["rows"]
+        only = sorted(k for k, v in previous.items() if v not in ("killed", "timeout"))
+        if not only:
+            only = ["-none-"]
     if only:      # some mutants only (fnmatch patterns), e.g. the survivors of a previous run
         target = Target(target.files, target.tests, list(only), target.timeout)
     work = _prepare(name, target)
@@ -264,8 +288,13 @@ def run_target(name: str, target: Target, jobs: int, only=()):
         failed, log = True, f"timed out after {target.timeout:.0f} s"
     wall = time.perf_counter() - t0
     rows = _results(work)
-    if target.functions:
+    if previous is not None:
+        rows = dict(previous, **{k: v for k, v in rows.items() if k in previous and k in only})
+    elif target.functions:
         rows = {k: v for k, v in rows.items() if any(fnmatch.fnmatch(k, p) for p in target.functions)}
+    if not only or rerun:         # a whole target's result: the base of a later --rerun
+        _saved(name).write_text(json.dumps({"sources": _sources_hash(full), "rows": rows}),
+                                encoding="utf-8")
     eq_listed = _equivalents()
     counts = {}
     for status in rows.values():
@@ -328,6 +357,10 @@ def main(argv=None):
     ap.add_argument("targets", nargs="*", help=f"some of: {', '.join(TARGETS)} (default: all)")
     ap.add_argument("--jobs", type=int, default=1, help="mutmut --max-children (default 1)")
     ap.add_argument("--list", action="store_true", help="print the targets and their tests")
+    ap.add_argument("--rerun", action="store_true",
+                    help="re-run only the mutants the last whole run left alive (survived, not "
+                         "reached), with the tests as they are now; the module must be unchanged")
+    ap.add_argument("--adopt", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--peek", action="store_true",
                     help="print the survivors so far of a run under way (reads build/mutation/NAME)")
     ap.add_argument("--only", action="append", default=[], metavar="PATTERN",
@@ -344,13 +377,24 @@ def main(argv=None):
                   + (f" (functions {', '.join(t.functions)})" if t.functions else "")
                   + f"; tests {' '.join(t.tests)}")
         return 0
+    if args.adopt:                # a finished run started by an older copy of this script
+        import json
+        for n in names:
+            t = TARGETS[n]
+            rows = _results(SCRATCH / n)
+            if t.functions:
+                rows = {k: v for k, v in rows.items() if any(fnmatch.fnmatch(k, p) for p in t.functions)}
+            _saved(n).write_text(json.dumps({"sources": _sources_hash(t), "rows": rows}),
+                                 encoding="utf-8")
+            print(f"{n}: {len(rows)} results saved for --rerun")
+        return 0
     if args.peek:
         for n in names:
             peek(n, TARGETS[n])
         return 0
     results = []
     for n in names:
-        results.append(run_target(n, TARGETS[n], args.jobs, args.only))
+        results.append(run_target(n, TARGETS[n], args.jobs, args.only, args.rerun))
         report(results[-1])
     judged = sum(r["mutants"] - r["equivalent"] for r in results)
     killed = sum(r["killed"] for r in results)
