@@ -193,3 +193,45 @@ def test_sample_period_and_rate_must_agree_to_1e_6():
     assert rec._sample_period("f.csv", _head(sample_period=0.02)) == 0.02
     with pytest.raises(RecordingError, match=r"^f\.csv: missing metadata 'sample_period'"):
         rec._sample_period("f.csv", _head())
+
+
+# --- the header row and the column units ---------------------------------------------------
+
+def _header_error(text):
+    with pytest.raises(RecordingError) as info:
+        rec._parse_header(text, "f.csv", 7, [])
+    return str(info.value)
+
+
+def test_header_separator_and_column_count_edges():
+    assert _header_error("t;dpsi") == "f.csv:7: header row: columns must be separated by commas"
+    assert _header_error("t\tdpsi") == "f.csv:7: header row: columns must be separated by commas"
+    assert _header_error("dpsi") == "f.csv:7: missing column 't' (time)"     # one column, no separator
+    assert _header_error("t") == "f.csv:7: missing column: need 'dpsi' or 'omega'"
+    names, _, _ = rec._parse_header("t,dpsi,a;b", "f.csv", 7, [])          # a comma: not refused
+    assert names == ["t", "dpsi", None]
+    extra = [f"x{i}" for i in range(rec.MAX_COLUMNS - 2)]
+    w = []
+    names, _, _ = rec._parse_header(",".join(["t", "dpsi"] + extra), "f.csv", 7, w)
+    assert len(names) == rec.MAX_COLUMNS and len(w) == rec.MAX_COLUMNS - 2
+    assert _header_error(",".join(["t", "dpsi"] + extra + ["y"])) == \
+        f"f.csv:7: header row: {rec.MAX_COLUMNS + 1} columns, at most {rec.MAX_COLUMNS}"
+
+
+def _units_head(names, units):
+    return type("Head", (), {"names": names, "units": units, "header_line": 3})()
+
+
+def test_column_factors_skip_the_channels_and_go_on():
+    f = rec._column_factors(_units_head(["t", "As", "Ac", "dpsi", None, "theta"],
+                                        ["ms", "mV", "V", "mrad", "", "deg"]), "f.csv")
+    assert f == pytest.approx({"t": 1e-3, "As": 1e-3, "Ac": 1.0, "dpsi": 1e-3,
+                               "theta": np.pi / 180}, rel=1e-15)
+    assert rec._column_factors(_units_head(["t", "dpsi", "As", "Ac"], ["s", "rad", "counts", "counts"]),
+                               "f.csv") == {"t": 1.0, "dpsi": 1.0, "As": 1.0, "Ac": 1.0}
+    long = "c" * 45
+    with pytest.raises(RecordingError) as info:
+        rec._column_factors(_units_head(["t", "dpsi", "As", "Ac"], ["s", "rad", long, long + "x"]),
+                            "f.csv")
+    assert str(info.value) == (f"f.csv:3: channels As [{'c' * 40}] and Ac [{'c' * 40}] have "
+                               "different units")
