@@ -235,3 +235,29 @@ def test_column_factors_skip_the_channels_and_go_on():
                             "f.csv")
     assert str(info.value) == (f"f.csv:3: channels As [{'c' * 40}] and Ac [{'c' * 40}] have "
                                "different units")
+
+
+def _meta(*lines):
+    meta, where = {}, {}
+    for i, body in enumerate(lines, start=1):
+        rec._parse_meta_line(body, meta, where, "f.csv", i)
+    return meta, where
+
+
+def test_format_version_line():
+    meta, where = _meta("hrg-recording: 1.0", "table_rate: 0.1 rad/s")
+    assert meta == {"hrg-recording": rec.FORMAT_VERSION, "table_rate": 0.1}
+    assert type(meta["hrg-recording"]) is int and where == {"hrg-recording": 1, "table_rate": 2}
+    with pytest.raises(RecordingError) as info:
+        _meta("hrg-recording: one")
+    assert str(info.value) == "f.csv:1: format version 'one' is not a number"
+    with pytest.raises(RecordingError) as info:
+        _meta("hrg-recording: 2" + "0" * 45)
+    assert str(info.value) == (f"f.csv:1: unknown format version {'2' + '0' * 39} (this reader "
+                               f"knows hrg-recording: {rec.FORMAT_VERSION})")
+
+
+def test_a_lone_channel_names_the_one_missing():
+    for header, have, lack in (("t,dpsi,As", "As", "Ac"), ("t,dpsi,Ac", "Ac", "As")):
+        assert _header_error(header) == (f"f.csv:7: column '{have}' without '{lack}': both raw "
+                                         "channels are needed")
