@@ -92,3 +92,13 @@ def test_component_times():
     assert np.array_equal(component_times(2.0, a), 2 * a)
     assert np.array_equal(component_times(1.0, a), a)
     assert np.array_equal(component_times(np.array([1.0, 3.0]), a), np.array([1.5, -6.0]))
+
+
+def test_theta_meas_of_exact_angles_is_a_float_array():
+    from fractions import Fraction
+    import mpmath
+    p = ReadoutParams.from_normalized(0.01, 0.002, -0.003)
+    for theta in ([Fraction(1, 3), Fraction(-2, 7)], [mpmath.mpf("0.25")]):
+        got = theta_meas(theta, p)
+        assert got.dtype == np.float64
+        assert np.array_equal(got, theta_meas(np.array([float(x) for x in theta]), p))
