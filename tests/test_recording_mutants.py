@@ -261,3 +261,37 @@ def test_a_lone_channel_names_the_one_missing():
     for header, have, lack in (("t,dpsi,As", "As", "Ac"), ("t,dpsi,Ac", "Ac", "As")):
         assert _header_error(header) == (f"f.csv:7: column '{have}' without '{lack}': both raw "
                                          "channels are needed")
+
+
+_CYCLE = "is not a plausible output cycle (the period must be within 1e-07 .. 1000 s)"
+
+
+@pytest.mark.parametrize("body, result", [
+    ("sample_period: 0 s", "sample_period: must be > 0, got '0 s'"),
+    ("sample_period: -0.01 s", "sample_period: must be > 0, got '-0.01 s'"),
+    ("sample_period: inf s", "sample_period: must be finite, got 'inf s'"),
+    ("table_rate: 0 rad/s", {"table_rate": 0.0}),               # a rate may be 0 or negative
+    ("table_rate: -0.1 rad/s", {"table_rate": -0.1}),
+    ("K_nominal: 0.999", {"K_nominal": 0.999}),
+    ("K_nominal: 1", "K_nominal: must be < 1 (the scale coefficient of a resonator, about 0.3), "
+                     "got '1'"),
+    ("sample_period: 1e-7 s", {"sample_period": 1e-7}),         # both ends of the range belong to it
+    ("sample_period: 1000 s", {"sample_period": 1000.0}),
+    ("sample_period: 9.9e-8 s", f"sample_period: '9.9e-8 s' {_CYCLE}"),
+    ("sample_period: 1000.001 s", f"sample_period: '1000.001 s' {_CYCLE}"),
+    ("sample_period: 1e-4 s", {"sample_period": 1e-4}),
+    ("sample_rate: 1e7 Hz", {"sample_rate": 1e7}),              # the range is on 1/rate
+    ("sample_rate: 0.001 Hz", {"sample_rate": 0.001}),
+    ("sample_rate: 1e4 Hz", {"sample_rate": 1e4}),
+    ("sample_rate: 1.0001e7 Hz", f"sample_rate: '1.0001e7 Hz' {_CYCLE}"),
+    ("sample_rate: 0.000999 Hz", f"sample_rate: '0.000999 Hz' {_CYCLE}"),
+])
+def test_metadata_values_at_their_limits(body, result):
+    meta, where = {}, {}
+    if isinstance(result, dict):
+        rec._parse_meta_line(body, meta, where, "f.csv", 3)
+        assert meta == result and where == {next(iter(result)): 3}
+    else:
+        with pytest.raises(RecordingError) as info:
+            rec._parse_meta_line(body, meta, where, "f.csv", 3)
+        assert str(info.value) == f"f.csv:3: {result}"
