@@ -263,3 +263,36 @@ def test_dpsi_evidence_says_which_printed_value_lies_in_the_interval():
     assert v.kind == "wrong" and "the printed 0.011 rad lies in it and the printed 0.70° is outside it" in v.counterexample
     v = get("sec6.dpsi_dev2").run(sin4="0.26")               # the printed coefficient of (5.3)
     assert v.kind == "misprint" and f"∈ [{0.26 * 0.0125 / (1.195 / 4):.4g}, " in v.evidence
+
+
+# ---------------------------------------------------------------------------------------------
+# section 3's printed bounds: the ends, and the tracker's largest |B| against 1 + Π to 1e-12
+
+
+def test_bound_verdict_texts():
+    from paper_check.claims import get
+    v = get("sec3.tg_bound").run()
+    assert v.kind == "exact"
+    assert v.evidence.startswith("|tg 2θ_meas| = |B| ≤ 1 + Π = 1.1 in odd ranges (tracker: max ")
+    assert v.evidence.endswith("); the printed ends -1.1 … 1.1 against ∓(1 + Π) = ∓1.1 agree to the "
+                               "printed digits; for the true θ only ≈ (Δθ is small)")
+    w = get("sec3.ctg_bound").run(printed="1.2")
+    assert (w.kind, w.counterexample, w.correct_form) == ("wrong", "printed -1.1 … 1.2", "-1.1 … 1.1")
+    assert w.evidence == ("the printed ends -1.1 … 1.2 against ∓(1 + Π) = ∓1.1: they do not round "
+                          "to each other (arithmetic)")
+
+
+@pytest.mark.parametrize("excess, kind", [(0.0, "exact"), (0.9e-12, "exact"), (1.1e-12, "wrong"),
+                                          (1e-6, "wrong")])
+def test_bound_verdict_follows_the_trackers_largest_ratio(monkeypatch, excess, kind):
+    """The tracker keeps |B| ≤ 1 + Π (max 1.099 at Π = 0.1); a tracker reaching past it by more
+    than 1e-12 makes the bound wrong -- shown with the tracker's figure replaced."""
+    from paper_check import section3
+    from paper_check.claims import get
+    monkeypatch.setattr(section3, "_zone_check", lambda parity, Pi: (1 + Pi + excess, 0.0))
+    v = get("sec3.ctg_bound").run()
+    assert v.kind == kind
+    if kind == "wrong":
+        assert v.counterexample == f"the tracker reaches |1/B| = {1.1 + excess:.6f}"
+        assert v.correct_form == "|1/B| ≤ 1 + Π"
+        assert v.evidence == "tracker in even ranges: |1/B| exceeds 1 + Π = 1.1"
