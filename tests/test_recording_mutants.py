@@ -295,3 +295,25 @@ def test_metadata_values_at_their_limits(body, result):
         with pytest.raises(RecordingError) as info:
             rec._parse_meta_line(body, meta, where, "f.csv", 3)
         assert str(info.value) == f"f.csv:3: {result}"
+
+
+def test_an_overlong_numeric_cell_is_refused_on_its_line(tmp_path):
+    """A cell pandas reads as a number but longer than MAX_CELL (the row-size screen: the data
+    are > 200 bytes per row) is named with its line; cells of exactly MAX_CELL pass."""
+    head = ["# hrg-recording: 1", "# table_rate: 0.1 rad/s", "# sample_period: 0.01 s",
+            "t,dpsi"]
+    def write(cell, n=20):
+        rows = [f"{0.01 * (i + 1)!r},0.001" for i in range(n)]
+        rows[7] = f"{0.01 * 8!r},{cell}"
+        path = tmp_path / "run.csv"
+        path.write_text("\n".join(head + rows) + "\n", encoding="utf-8")
+        return str(path)
+    long = "0.001" + "0" * (MAX_CELL - 4)                     # MAX_CELL + 1 characters
+    path = write(long + " " * 4000)                            # padding: > 200 bytes per row
+    with pytest.raises(RecordingError) as info:
+        load_recording(path)
+    assert str(info.value) == (f"{path}:12: cell of {MAX_CELL + 1} characters (at most {MAX_CELL}): "
+                               f"'{long[:30]}...' ({MAX_CELL + 1} characters)")
+    ok = long[:MAX_CELL]
+    rec_ = load_recording(write(ok + " " * 4000))
+    assert rec_.n == 20 and rec_.dpsi[7] == pytest.approx(0.001)
