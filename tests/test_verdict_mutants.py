@@ -296,3 +296,26 @@ def test_bound_verdict_follows_the_trackers_largest_ratio(monkeypatch, excess, k
         assert v.counterexample == f"the tracker reaches |1/B| = {1.1 + excess:.6f}"
         assert v.correct_form == "|1/B| ≤ 1 + Π"
         assert v.evidence == "tracker in even ranges: |1/B| exceeds 1 + Π = 1.1"
+
+
+def test_dpsi_one_line_and_data_for_each_verdict():
+    import math
+    from paper_check.claims import get
+    c = get("sec6.dpsi_dev2")
+    lo, hi = 0.25 * 0.0125 / (1.195 / 4), 0.25 * 0.0135 / (1.185 / 4)
+    deg_mid = math.degrees(0.25 * 0.013 * 4 / 1.19)
+    base = (f"Δψ_им2 ∈ [{lo:.3g}, {hi:.3g}] rad = [{math.degrees(lo):.3f}°, {math.degrees(hi):.3f}°]; "
+            "printed 0.011 rad, 0.62° inside; unrounded K gives " f"{deg_mid:.3f}°")
+    v = c.run()
+    assert v.kind == "exact" and v.one_line == base        # the line the audit table shows
+    assert "K = 0.30 is 1.19/4 to its digits" in v.evidence
+    d_lo, d_hi = v.data["degrees"]                          # outward: π enclosed
+    assert d_lo <= math.degrees(lo) < d_lo + 1e-12 and d_hi - 1e-12 < math.degrees(hi) <= d_hi
+    assert v.data["interval"] == pytest.approx((lo, hi), rel=1e-15)
+    m = c.run(K="0.29")
+    assert m.kind == "misprint" and "K = 0.29 is NOT 1.19/4 to its digits" in m.evidence
+    assert m.one_line == base + "; the printed chain (0.25·0.013/0.29 = 0.011 rad = 0.62°) does not hold"
+    assert m.data["interval"] == v.data["interval"] and m.data["degrees"] == v.data["degrees"]
+    w = c.run(printed_deg="0.70")
+    assert w.kind == "wrong"
+    assert w.one_line == base.replace("0.62° inside", "0.70° outside")
