@@ -317,3 +317,20 @@ def test_an_overlong_numeric_cell_is_refused_on_its_line(tmp_path):
     ok = long[:MAX_CELL]
     rec_ = load_recording(write(ok + " " * 4000))
     assert rec_.n == 20 and rec_.dpsi[7] == pytest.approx(0.001)
+
+
+def test_overlong_cell_screen_covers_the_first_data_row_only_after_the_header(tmp_path):
+    note = "# operator: " + "n" * 150                      # a long metadata line is not data
+    head = ["# hrg-recording: 1", "# table_rate: 0.1 rad/s", "# sample_period: 0.01 s", note,
+            "t,dpsi"]                                   # the note just before the header row
+    long = "0.001" + "0" * (MAX_CELL - 4)
+    rows = [f"{0.01 * (i + 1)!r},0.001" for i in range(20)]
+    rows[0] = f"0.01,{long}" + " " * 4000                   # the first data row (line 6)
+    path = tmp_path / "run.csv"
+    path.write_text("\n".join(head + rows) + "\n", encoding="utf-8")
+    with pytest.raises(RecordingError) as info:
+        load_recording(str(path))
+    assert str(info.value).startswith(f"{path}:6: cell of {MAX_CELL + 1} characters")
+    rows[0] = "0.01,0.001" + " " * 4000                     # the same file without it loads
+    path.write_text("\n".join(head + rows) + "\n", encoding="utf-8")
+    assert load_recording(str(path)).meta["operator"] == "n" * 150
