@@ -79,7 +79,8 @@ TARGETS = {
     # the closed form, its coefficients and the brute-force reference (339 of the module's
     # 1010 mutants; the symbolic checks and the sampled-harmonics route are left out for time)
     "exact_error": Target(["hrg_symbolic/exact_error.py"],
-                          ["tests/test_exact_error.py", "hrg_symbolic/exact_error.py"],
+                          ["tests/test_exact_error.py", "tests/test_exact_error_mutants.py",
+                           "hrg_symbolic/exact_error.py"],
                           functions=[f"hrg_symbolic.exact_error.{f}__mutmut_*" for f in (
                               "x_mp_coefficients", "xǁHarmonicSeriesǁ*", "x__check_args",
                               "x__round", "x__closed", "x_closed_form_harmonics", "x__as_thetas",

@@ -1,0 +1,45 @@
+"""exact_error's argument rules and series evaluation at their edges (issue 19)."""
+import mpmath
+import pytest
+
+from hrg_symbolic.exact_error import (HarmonicSeries, brute_force_delta_theta,
+                                      closed_form_harmonics, exact_delta_theta)
+from hrg_symbolic.readout import ReadoutParams
+
+P = ReadoutParams(A1=103, A2=97, c1=2.5, c2=-1.7, eps=0.02)
+
+
+def test_sweeps_may_repeat_a_value_but_not_turn():
+    for sweep in ([0, 0, 1], [1, 1, 0], [2, 2, 2]):              # non-decreasing / non-increasing
+        bf = brute_force_delta_theta(sweep, P, dps=20)
+        assert bf[0] == bf[1] and len(bf) == 3
+    for sweep in ([0, 1, 0.5], [1, 0, 0.5]):
+        with pytest.raises(ValueError, match=r"^theta_values: must be a monotone sweep "
+                           r"\(non-decreasing or non-increasing\)$"):
+            brute_force_delta_theta(sweep, P, dps=20)
+    with pytest.raises(ValueError, match=r"^theta_values: empty$"):
+        brute_force_delta_theta([], P, dps=20)
+    with pytest.raises(ValueError, match=r"^theta_values: must be finite$"):
+        brute_force_delta_theta([0, float("nan")], P, dps=20)
+
+
+def test_series_sums_every_harmonic_up_to_kmax():
+    s = HarmonicSeries(P, 30, "test", S=[0, 0, mpmath.mpf(1)], C=[mpmath.mpf(2), 0, 0])
+    with mpmath.workdps(30):
+        th = mpmath.mpf("0.3")
+        assert s(th) == mpmath.fsum([2, mpmath.sin(4 * th)])
+    assert s.kmax == 2 and s.amplitude(2) == 1 and s.phase(0) == mpmath.pi / 2
+
+
+def test_closed_form_series_matches_the_summed_closed_form():
+    """The harmonics to kmax = 10 reproduce dtheta within their tail: with
+    arg(1 - r x) = -Im sum r^k x^k / k, the omitted k > 10 add at most
+    sum_{k>10} r^k/k <= r^11 / (11 (1 - r)), r = max(|r1|, |r2|) = 0.19 here (1.2e-9)."""
+    kmax = 10
+    cf = closed_form_harmonics(P, kmax, dps=40)
+    ex = exact_delta_theta([0.1, 0.7, 2.0], P, dps=40)
+    with mpmath.workdps(40):
+        r = cf.max_root
+        tail = r ** (kmax + 1) / ((kmax + 1) * (1 - r))
+        for t, e in zip((0.1, 0.7, 2.0), ex):
+            assert abs(cf(t) - e) <= tail
