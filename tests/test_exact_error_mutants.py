@@ -43,3 +43,14 @@ def test_closed_form_series_matches_the_summed_closed_form():
         tail = r ** (kmax + 1) / ((kmax + 1) * (1 - r))
         for t, e in zip((0.1, 0.7, 2.0), ex):
             assert abs(cf(t) - e) <= tail
+
+
+def test_default_precision_is_50_digits():
+    """Results are rounded to dps digits: at the default, every mantissa fits the 50-digit
+    precision, and at 51 digits some do not."""
+    from mpmath.libmp import dps_to_prec
+    thetas = [0.3, 0.7, 1.1, 2.3, 2.9]
+    bits = dps_to_prec(50)
+    for f in (exact_delta_theta, brute_force_delta_theta):
+        assert all(v._mpf_[1].bit_length() <= bits for v in f(thetas, P))
+        assert any(v._mpf_[1].bit_length() > bits for v in f(thetas, P, dps=51))

@@ -134,6 +134,9 @@ def test_printed_interval_and_matches_at_half_a_unit():
     assert printed_matches(1000.5 + 5e-10, "1000") and not printed_matches(1000.5 + 2e-9, "1000")
     assert printed_matches(-1000.5 - 5e-10, "-1000") and not printed_matches(-1000.5 - 2e-9, "-1000")
     assert not printed_matches(0.1, "0.3")
+    # below 1 the tolerance is an absolute 1e-12, and its ends belong to the interval
+    assert not printed_matches(0.55 + 1.5e-12, "0.5") and not printed_matches(0.45 - 1.5e-12, "0.5")
+    assert printed_matches(0.55 + 1e-12, "0.5") and printed_matches(0.45 - 1e-12, "0.5")
 
 
 # ---------------------------------------------------------------------------------------------
