@@ -54,3 +54,12 @@ def test_default_precision_is_50_digits():
     for f in (exact_delta_theta, brute_force_delta_theta):
         assert all(v._mpf_[1].bit_length() <= bits for v in f(thetas, P))
         assert any(v._mpf_[1].bit_length() > bits for v in f(thetas, P, dps=51))
+
+
+def test_max_difference_compares_the_common_harmonics_only():
+    m = mpmath.mpf
+    a = HarmonicSeries(P, 30, "a", S=[m(0), m(0), m("1e-3")], C=[m(0), m("2e-4"), m(0)])
+    b = HarmonicSeries(P, 30, "b", S=[m(0), m(0), m(0), m(5)], C=[m(0), m(0), m(0), m(7)])
+    assert a.max_difference(b) == m("1e-3") and b.max_difference(a) == m("1e-3")
+    c = HarmonicSeries(P, 30, "c", S=[m(0), m(0), m("1e-3")], C=[m(0), m("2e-4"), m("3e-3")])
+    assert a.max_difference(c) == m("3e-3")          # the last common harmonic counts

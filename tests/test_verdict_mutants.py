@@ -285,7 +285,8 @@ def test_bound_verdict_texts():
                           "to each other (arithmetic)")
 
 
-@pytest.mark.parametrize("excess, kind", [(0.0, "exact"), (0.9e-12, "exact"), (1.1e-12, "wrong"),
+@pytest.mark.parametrize("excess, kind", [(0.0, "exact"), (0.9e-12, "exact"), (1e-12, "exact"),
+                                          (1.1e-12, "wrong"),
                                           (1e-6, "wrong")])
 def test_bound_verdict_follows_the_trackers_largest_ratio(monkeypatch, excess, kind):
     """The tracker keeps |B| ≤ 1 + Π (max 1.099 at Π = 0.1); a tracker reaching past it by more
@@ -322,3 +323,5 @@ def test_dpsi_one_line_and_data_for_each_verdict():
     w = c.run(printed_deg="0.70")
     assert w.kind == "wrong"
     assert w.one_line == base.replace("0.62° inside", "0.70° outside")
+    assert w.correct_form == (f"Δψ_им2 ∈ [{lo:.3g}, {hi:.3g}] rad = [{math.degrees(lo):.3f}°, "
+                              f"{math.degrees(hi):.3f}°]")
