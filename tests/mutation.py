@@ -110,6 +110,7 @@ TARGETS = {
     "decision_rules": Target(
         ["hrg_symbolic/diagnose.py", "hrg_symbolic/stats.py", "hrg_symbolic/concealment.py"],
         _b("test_peak_under_the_noise_guard", "test_absorbed_guard_at_the_3_sigma_edge",
+           "test_on_the_lines_guard_at_the_3_sigma_edge",
            "test_not_attributable_names_the_closest_look_alike",
            "test_noise_sigma_scale_under_a_smooth_signal", "test_noise_sigma_ignores_a_few_glitches",
            "test_noise_sigma_segment_length_guard", "test_sigma_from_chi2_against_high_precision",

@@ -336,6 +336,26 @@ def test_absorbed_guard_at_the_3_sigma_edge(two_run_grid, b, lam, concealed):
     assert c["runs"][0]["concealed"] and c["concealed"] is concealed
 
 
+def test_on_the_lines_guard_at_the_3_sigma_edge(two_run_grid):
+    """An arctangent scaled by (1 + a) is concealed "on the article's lines" while the part of
+    each run's residual off the 2kθ lines stays within lambda_conceal; that noncentrality is
+    quadratic in a, so the edge of the +8 deg/s run (the larger one) is computed from a = 1e-6
+    and tested 2 % either side of it -- the -20 deg/s run stays concealed at both."""
+    def cert(a):
+        return certify(two_run_grid, [make("atan_approximation", coeffs=(0.0,), scale=-a)],
+                       ["atan_approximation", "pickoff_nonlinearity"])["atan_approximation"]
+    ref = cert(1e-6)["runs"]
+    lam_c = ref[1]["lambda_conceal"]
+    assert ref[0]["lambda_off_lines"] < ref[1]["lambda_off_lines"] < 0.1 * lam_c
+    edge = 1e-6 * math.sqrt(lam_c / ref[1]["lambda_off_lines"])
+    for factor, concealed in ((0.98, True), (1.02, False)):
+        runs = cert(factor * edge)["runs"]
+        for r, r0 in zip(runs, ref):
+            assert r["lambda_off_lines"] == pytest.approx(r0["lambda_off_lines"] * (factor * edge / 1e-6) ** 2,
+                                                          rel=1e-3)
+        assert runs[1]["concealed"] is concealed and runs[0]["concealed"]
+
+
 def test_vectorised_tracker_on_the_axes_without_warnings():
     import warnings
 
