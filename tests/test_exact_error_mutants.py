@@ -54,6 +54,9 @@ def test_default_precision_is_50_digits():
     for f in (exact_delta_theta, brute_force_delta_theta):
         assert all(v._mpf_[1].bit_length() <= bits for v in f(thetas, P))
         assert any(v._mpf_[1].bit_length() > bits for v in f(thetas, P, dps=51))
+    h = closed_form_harmonics(P, 6)
+    assert h.dps == 50 and all(v._mpf_[1].bit_length() <= bits for v in h.S[1:] + h.C)
+    assert any(v._mpf_[1].bit_length() > bits for v in closed_form_harmonics(P, 6, dps=51).S[1:])
 
 
 def test_max_difference_compares_the_common_harmonics_only():
