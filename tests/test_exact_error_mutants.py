@@ -66,3 +66,13 @@ def test_max_difference_compares_the_common_harmonics_only():
     assert a.max_difference(b) == m("1e-3") and b.max_difference(a) == m("1e-3")
     c = HarmonicSeries(P, 30, "c", S=[m(0), m(0), m("1e-3")], C=[m(0), m("2e-4"), m("3e-3")])
     assert a.max_difference(c) == m("3e-3")          # the last common harmonic counts
+
+
+def test_closed_form_result_carries_its_statistics():
+    h = closed_form_harmonics(P, 6, dps=30)
+    assert (h.params, h.dps, h.method, h.samples, h.kmax) == (P, 30, "closed", None, 6)
+    # two evaluations with 10 and 20 guard digits agree to ~1e-40; the root rate is |r|max
+    assert 0 <= h.error_estimate < mpmath.mpf(10) ** -35
+    from hrg_symbolic.exact_error import mp_coefficients
+    with mpmath.workdps(40):
+        assert abs(h.max_root - mp_coefficients(P).rmax) < mpmath.mpf(10) ** -29
