@@ -76,3 +76,21 @@ def test_closed_form_result_carries_its_statistics():
     from hrg_symbolic.exact_error import mp_coefficients
     with mpmath.workdps(40):
         assert abs(h.max_root - mp_coefficients(P).rmax) < mpmath.mpf(10) ** -29
+
+
+@pytest.mark.parametrize("kmax, dps, message", [
+    (True, 30, "kmax: must be an integer >= 0, got True"),
+    (2.0, 30, "kmax: must be an integer >= 0, got 2.0"),
+    (-1, 30, "kmax: must be an integer >= 0, got -1"),
+    (2, 0, "dps: must be an integer >= 1, got 0"),
+    (2, True, "dps: must be an integer >= 1, got True"),
+    (2, 20.0, "dps: must be an integer >= 1, got 20.0"),
+])
+def test_kmax_and_dps_must_be_plain_integers(kmax, dps, message):
+    with pytest.raises(ValueError, match="^" + message.replace("(", r"\(") + "$"):
+        closed_form_harmonics(P, kmax, dps=dps)
+
+
+def test_the_smallest_arguments_are_accepted():
+    h = closed_form_harmonics(P, 0, dps=1)
+    assert h.kmax == 0 and h.dps == 1
