@@ -278,7 +278,8 @@ def run_target(name: str, target: Target, jobs: int, only=(), rerun=False):
             only = ["-none-"]
     if only:      # some mutants only (fnmatch patterns), e.g. the survivors of a previous run
         target = Target(target.files, target.tests, list(only), target.timeout)
-    work = _prepare(name, target)
+    # --only runs in a scratch copy of their own, so a whole run of the target may go on
+    work = _prepare(name + ("-only" if only and not rerun else ""), target)
     t0 = time.perf_counter()
     cmd = [sys.executable, "-m", "mutmut", "run", "--max-children", str(jobs), *target.functions]
     try:
