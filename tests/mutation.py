@@ -93,7 +93,8 @@ TARGETS = {
                                                    "hrg_symbolic/tables.py"]),
     # the Laurent-series engine of the tables (330 of the module's 1267 mutants)
     "series": Target(["hrg_symbolic/series.py"],
-                     ["tests/test_series.py", "tests/test_regression.py", "hrg_symbolic/series.py"],
+                     ["tests/test_series.py", "tests/test_series_mutants.py", "tests/test_regression.py",
+                      "hrg_symbolic/series.py"],
                      functions=[f"hrg_symbolic.series.x_{f}__mutmut_*" for f in (
                          "_lmul", "_ladd", "_lget", "_lscale", "_lderivative", "_log_one_plus",
                          "_reciprocal_one_plus", "_power_sums", "forward_laurent",
