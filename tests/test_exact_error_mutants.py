@@ -94,3 +94,13 @@ def test_kmax_and_dps_must_be_plain_integers(kmax, dps, message):
 def test_the_smallest_arguments_are_accepted():
     h = closed_form_harmonics(P, 0, dps=1)
     assert h.kmax == 0 and h.dps == 1
+
+
+def test_coefficients_use_the_normalised_amplitudes():
+    """(4.5)-(4.7): a_i = A_i/A_avg with A_avg = (A1 + A2)/2, so P = (a2 + a1 e^{i eps})/2 is
+    near 1 (its argument alone enters the error; its modulus says the normalisation)."""
+    from hrg_symbolic.exact_error import mp_coefficients
+    with mpmath.workdps(30):
+        c = mp_coefficients(P)
+        a1, a2 = mpmath.mpf(103) / 100, mpmath.mpf(97) / 100
+        assert abs(c.P - (a2 + a1 * mpmath.expj(mpmath.mpf("0.02"))) / 2) < mpmath.mpf(10) ** -25
