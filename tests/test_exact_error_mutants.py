@@ -103,4 +103,4 @@ def test_coefficients_use_the_normalised_amplitudes():
     with mpmath.workdps(30):
         c = mp_coefficients(P)
         a1, a2 = mpmath.mpf(103) / 100, mpmath.mpf(97) / 100
-        assert abs(c.P - (a2 + a1 * mpmath.expj(mpmath.mpf("0.02"))) / 2) < mpmath.mpf(10) ** -25
+        assert abs(c.P - (a2 + a1 * mpmath.expj(mpmath.mpf(P.eps))) / 2) < mpmath.mpf(10) ** -25
