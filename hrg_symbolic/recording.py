@@ -85,7 +85,8 @@ from .tracker import max_safe_step
 from .units import UnitError, factor, parse_column_name, split_value_unit
 
 __all__ = ["FORMAT_VERSION", "RecordingError", "Recording", "Gap", "load_recording",
-           "load_campaign", "write_recording", "COLUMNS", "METADATA", "MAX_LINE", "MAX_CELL",
+           "load_campaign", "write_recording", "recording_from_columns", "RECORDING_SUFFIXES",
+           "SI_UNITS", "COLUMNS", "METADATA", "MAX_LINE", "MAX_CELL",
            "MAX_COLUMNS", "MIN_SAMPLE_PERIOD", "MAX_SAMPLE_PERIOD", "ZERO_RATE_TOLERANCE"]
 
 FORMAT_VERSION = 1
@@ -93,6 +94,8 @@ FORMAT_VERSION = 1
 # column name -> kind of quantity (units.KINDS), in the order they are written
 COLUMNS = {"t": "time", "dpsi": "angle", "omega": "rate", "As": "signal", "Ac": "signal",
            "theta": "angle"}
+#: the unit each kind of column has once loaded (SI; the raw channels keep theirs)
+SI_UNITS = {"time": "s", "angle": "rad", "rate": "rad/s", "signal": "as recorded"}
 # metadata keys with a numeric value -> kind
 METADATA = {"table_rate": "rate", "sample_period": "time", "sample_rate": "frequency",
             "K_nominal": "dimensionless"}
@@ -217,6 +220,74 @@ class Recording:
         edges = [0] + cuts + [len(self.t)]
         return [slice(a, b) for a, b in zip(edges[:-1], edges[1:])]
 
+    @classmethod
+    def from_arrays(cls, t, dpsi=None, omega=None, As=None, Ac=None, theta=None, *,
+                    table_rate, sample_period=None, sample_rate=None, K_nominal=None,
+                    units=None, max_missing_fraction: float = 0.01, **meta) -> "Recording":
+        """A recording built in memory, validated exactly as ``load_recording`` validates
+        a file (same checks, same one-line ``RecordingError`` messages; the number after
+        ``<recording>:`` is the 1-based data row).
+
+        Arrays in SI units unless ``units`` maps a column to its unit
+        (``{"dpsi": "arcsec"}``); ``table_rate``, ``sample_period`` (or ``sample_rate``)
+        and ``K_nominal`` are numbers in SI or text with a unit (``"8 deg/s"``); other
+        keyword arguments are text metadata (``instrument="HRG-17"``).
+
+        >>> rec = Recording.from_arrays(np.arange(1, 5) * 0.01, dpsi=[1e-3] * 4,
+        ...                             table_rate="5.73 deg/s", sample_period="10 ms")
+        >>> round(rec.table_rate, 4), rec.sample_period, rec.n
+        (0.1, 0.01, 4)
+        >>> Recording.from_arrays([0.01, 0.02, 0.03], dpsi=[1e-3, float("nan"), 1e-3],
+        ...                       table_rate=0.1, sample_period=0.01)
+        Traceback (most recent call last):
+            ...
+        hrg_symbolic.recording.RecordingError: <recording>:2: column dpsi: not a number ('nan')
+        """
+        columns = {"t": t, "dpsi": dpsi, "omega": omega, "As": As, "Ac": Ac, "theta": theta}
+        units = dict(units or {})
+        unknown = set(units) - set(COLUMNS)
+        if unknown:
+            raise RecordingError(None, f"units given for unknown columns {sorted(unknown)} "
+                                       f"(the format has {', '.join(COLUMNS)})")
+        cols = {k: (v, units.get(k, "")) for k, v in columns.items() if v is not None}
+        full = {"hrg-recording": FORMAT_VERSION, "table_rate": table_rate}
+        for key, value in (("sample_period", sample_period), ("sample_rate", sample_rate),
+                           ("K_nominal", K_nominal)):
+            if value is not None:
+                full[key] = value
+        full.update(meta)
+        return recording_from_columns(None, full, cols,
+                                      max_missing_fraction=max_missing_fraction)
+
+    def si_unit(self, column: str) -> str:
+        """The unit ``column``'s array is in: SI, or the raw channels' own unit (a voltage
+        is converted to V, any other channel unit kept as recorded)."""
+        kind = COLUMNS[column]
+        if kind != "signal":
+            return SI_UNITS[kind]
+        unit = self.units.get(column, "")
+        return "V" if unit.lower() in _VOLTAGE else unit
+
+    def to_pandas(self):
+        """The recorded columns as a ``pandas.DataFrame`` (SI units).
+
+        ``DataFrame.attrs`` carries ``meta`` (the metadata), ``units`` (each
+        column's SI unit) and ``name``.
+
+        >>> rec = Recording.from_arrays([0.01, 0.02], dpsi=[1e-3, 1e-3], table_rate=0.1,
+        ...                             sample_period=0.01, instrument="HRG-17")
+        >>> df = rec.to_pandas()
+        >>> list(df.columns), df.attrs["units"]["dpsi"], df.attrs["meta"]["instrument"]
+        (['t', 'dpsi'], 'rad', 'HRG-17')
+        """
+        import pandas as pd
+
+        names = [c for c in COLUMNS if getattr(self, c) is not None]
+        df = pd.DataFrame({c: getattr(self, c) for c in names})
+        df.attrs = {"meta": dict(self.meta), "name": self.name,
+                    "units": {c: self.si_unit(c) for c in names}}
+        return df
+
     def __repr__(self):
         cols = ", ".join(c for c in COLUMNS if getattr(self, c) is not None)
         return (f"Recording({self.name!r}, table_rate={self.table_rate:.6g} rad/s, "
@@ -235,6 +306,7 @@ class _Head:
     raw_names: list
     units: list
     warnings: list
+    row_word: str = "line"    # what the number after the file names: a text line or a data row
 
 
 _CANONICAL = {name.lower(): name for name in COLUMNS}
@@ -618,6 +690,13 @@ def load_recording(path, *, max_missing_fraction: float = 0.01) -> Recording:
         raise RecordingError(path, str(exc).split(": ", 1)[-1]) from None
     with fh:
         start = fh.read(8192)
+        binary = _binary_format(start)
+        if binary is not None:
+            fh.close()
+            from .formats import read_binary   # HDF5 / MAT / Parquet: same checks from here on
+            rec = read_binary(path, binary, max_missing_fraction=max_missing_fraction)
+            safe_io.register_input(path)
+            return rec
         if b"\x00" in start:
             raise RecordingError(path, "not a recording: binary data (NUL bytes)", 1)
         if b"\r" in start and b"\n" not in start:
@@ -637,6 +716,13 @@ def load_recording(path, *, max_missing_fraction: float = 0.01) -> Recording:
         raise RecordingError(path, "no data rows after the header", head.header_line)
     if data_bytes > 200 * n:       # rows are < 200 characters unless a cell is absurd
         _check_cell_lengths(path, head)
+    rec = _finish(path, head, cols, factors, period, max_missing_fraction)
+    safe_io.register_input(path)
+    return rec
+
+
+def _finish(path, head, cols, factors, period, max_missing_fraction):
+    """The checks every recording passes once its columns are numbers (any format)."""
     for name, f in factors.items():
         if f != 1.0:
             with np.errstate(over="ignore"):
@@ -660,7 +746,7 @@ def load_recording(path, *, max_missing_fraction: float = 0.01) -> Recording:
     for i, m in zip(gap_idx.tolist(), missing.tolist()):
         kind = _classify_gap(dpsi, i, m + 1)
         gaps.append(Gap(i, first + i, float(t[i - 1]), float(t[i]), m, kind))
-        warnings.append(f"line {first + i}: {m} dropped sample{'s' if m > 1 else ''} "
+        warnings.append(f"{head.row_word} {first + i}: {m} dropped sample{'s' if m > 1 else ''} "
                         f"(t = {t[i - 1]:.9g} s -> {t[i]:.9g} s); {_GAP_TEXT[kind]}")
     meta = dict(head.meta)
     _check_plausible(path, head, meta, period, dpsi, cols, gap_idx)
@@ -672,8 +758,107 @@ def load_recording(path, *, max_missing_fraction: float = 0.01) -> Recording:
                     K_nominal=meta.get("K_nominal"), t=t, dpsi=dpsi, omega=cols.get("omega"),
                     As=cols.get("As"), Ac=cols.get("Ac"), theta=cols.get("theta"),
                     gaps=gaps, warnings=warnings, units=units, doubts=doubts)
-    safe_io.register_input(path)
     return rec
+
+
+#: file name endings ``load_campaign`` takes from a directory (the formats of ``formats``)
+RECORDING_SUFFIXES = (".csv", ".h5", ".hdf5", ".mat", ".parquet", ".pq")
+
+
+def _binary_format(start: bytes):
+    """The binary format a file's first bytes announce ('hdf5', 'mat5', 'parquet'), or None."""
+    if start.startswith(b"\x89HDF\r\n\x1a\n") or start[512:520] == b"\x89HDF\r\n\x1a\n":
+        return "hdf5"                 # HDF5, or MATLAB v7.3 (a 512-byte header, then HDF5)
+    if start.startswith(b"MATLAB 5.0 MAT-file"):
+        return "mat5"
+    if start.startswith(b"PAR1"):
+        return "parquet"
+    return None
+
+
+def _meta_text(path, key, value):
+    """A metadata value as the text after ``key:`` in a CSV file (numbers: SI, exact)."""
+    if isinstance(value, np.ndarray) and value.size == 1:
+        value = value.reshape(()).item()
+    if isinstance(value, (bytes, np.bytes_)):
+        try:
+            value = bytes(value).decode("utf-8")
+        except UnicodeDecodeError:
+            raise RecordingError(path, f"metadata {key!r}: not UTF-8 text") from None
+    if isinstance(value, (bool, np.bool_)):
+        return str(bool(value))
+    if isinstance(value, (int, float, np.integer, np.floating)):
+        return repr(float(value))
+    if not isinstance(value, str):
+        raise RecordingError(path, f"metadata {key!r}: a number or text, got "
+                                   f"{type(value).__name__}")
+    if "\n" in value or "\r" in value:
+        raise RecordingError(path, f"metadata {key!r}: must be one line")
+    return value.strip()
+
+
+def recording_from_columns(path, meta, columns, *, max_missing_fraction: float = 0.01
+                           ) -> Recording:
+    """A Recording from metadata and columns held in memory (the binary formats,
+    ``Recording.from_arrays``), validated by the same checks as a CSV file.
+
+    ``meta``: key -> number (SI) or text (as after ``key:`` in a CSV file, a unit
+    allowed); it must hold ``hrg-recording``.  ``columns``: name -> array or
+    (array, unit).  A message's number after the file name is the 1-based data row.
+    """
+    parsed, lines = {}, {}
+    for key, value in meta.items():
+        if not isinstance(key, str) or not _KEY.fullmatch(f"{key}: x"):
+            raise RecordingError(path, f"metadata key {_q(key)} is not a plain word")
+        _parse_meta_line(f"{key}: {_meta_text(path, key, value)}", parsed, lines, path, None)
+    if "hrg-recording" not in parsed:
+        raise RecordingError(path, "not a recording: no 'hrg-recording: 1' metadata")
+    cells, arrays = [], []
+    for name, value in columns.items():
+        array, unit = value if isinstance(value, tuple) else (value, "")
+        if not isinstance(name, str) or any(c in name for c in ",[]\n") or \
+                any(c in (unit or "") for c in ",[]\n"):
+            raise RecordingError(path, f"column name {_q(name)}: no commas, brackets or line "
+                                       "breaks")
+        cells.append(f"{name}[{unit}]" if unit else name)
+        arrays.append(array)
+    warnings = []
+    names, raw_names, units = _parse_header(",".join(cells), path, None, warnings)
+    head = _Head(parsed, lines, 0, names, raw_names, units, warnings, row_word="row")
+    factors = _column_factors(head, path)
+    period = _sample_period(path, head)
+    if "table_rate" not in parsed:
+        raise RecordingError(path, "missing metadata 'table_rate' (the commanded rate, "
+                                   "e.g. '# table_rate: 8 deg/s')")
+    cols, n = {}, None
+    for name, raw, array in zip(names, raw_names, arrays):
+        if name is None:
+            continue
+        a = np.asarray(array)
+        if a.ndim == 2 and 1 in a.shape:
+            a = a.reshape(-1)                  # a MATLAB column or row vector
+        if a.dtype.kind not in "biuf":
+            raise RecordingError(path, f"column {raw}: not numbers (data type {a.dtype})")
+        if a.ndim != 1:
+            raise RecordingError(path, f"column {raw}: shape {a.shape}, expected one "
+                                       "dimension")
+        if n is None:
+            n = len(a)
+        elif len(a) != n:
+            raise RecordingError(path, f"column {raw}: {len(a)} rows, column "
+                                       f"{raw_names[0]} has {n}")
+        cols[name] = np.array(a, dtype=np.float64)
+    if not n:
+        raise RecordingError(path, "no data rows after the header")
+    bad_rows = [int(np.argmax(~np.isfinite(a))) for a in cols.values()
+                if not np.all(np.isfinite(a))]
+    if bad_rows:
+        row = min(bad_rows)
+        for name, raw in zip(names, raw_names):
+            if name is not None and not math.isfinite(cols[name][row]):
+                raise RecordingError(path, f"column {raw}: "
+                                           f"{_describe_cell(str(cols[name][row]))}", row + 1)
+    return _finish(path, head, cols, factors, period, max_missing_fraction)
 
 
 def _check_plausible(path, head, meta, period, dpsi, cols, gap_idx):
@@ -767,7 +952,8 @@ def _check_mean_rate(table_rate, dpsi, t, period, gaps, warnings):
 
 
 def load_campaign(paths_or_dir, **kwargs) -> list:
-    """Load a campaign: a directory (all ``*.csv`` in it, sorted) or a list of paths.
+    """Load a campaign: a directory (every recording in it, sorted: ``*.csv`` and the
+    binary formats of ``formats``, ``RECORDING_SUFFIXES``) or a list of paths.
 
     Directories inside the list are expanded the same way; other files in a
     directory (``truth.json``, notes) are ignored.  Keyword arguments go to
@@ -783,10 +969,11 @@ def load_campaign(paths_or_dir, **kwargs) -> list:
         item = os.fspath(item)
         if os.path.isdir(item):
             found = sorted(os.path.join(item, f) for f in os.listdir(item)
-                           if f.lower().endswith(".csv") and
+                           if f.lower().endswith(RECORDING_SUFFIXES) and
                            not os.path.isdir(os.path.join(item, f)))   # FIFOs are refused
             if not found:
-                raise RecordingError(item, "no *.csv recordings in this directory")
+                raise RecordingError(item, "no *.csv recordings in this directory (nor *.h5, "
+                                           "*.hdf5, *.mat, *.parquet, *.pq)")
             files += found
         else:
             files.append(item)
