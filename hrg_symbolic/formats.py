@@ -37,12 +37,12 @@ asked.
 ...                             instrument="HRG-17")
 >>> d = tempfile.mkdtemp()
 >>> for name in ("run.h5", "run.mat", "run.parquet"):
-...     write_recording_as(os.path.join(d, name), rec)
+...     fmt = write_recording_as(os.path.join(d, name), rec)
 ...     back = load_recording(os.path.join(d, name))
-...     print(name, same_recording(rec, back), back.meta["instrument"])
-run.h5 True HRG-17
-run.mat True HRG-17
-run.parquet True HRG-17
+...     print(name, fmt, same_recording(rec, back), back.meta["instrument"])
+run.h5 hdf5 True HRG-17
+run.mat mat5 True HRG-17
+run.parquet parquet True HRG-17
 >>> import shutil; shutil.rmtree(d)
 """
 from __future__ import annotations
