@@ -31,7 +31,8 @@ import math
 import re
 
 __all__ = ["UnitError", "KINDS", "to_si", "factor", "split_value_unit",
-           "parse_column_name", "known_units"]
+           "parse_column_name", "known_units", "parse_quantity", "parse_quantities",
+           "FIELD_UNITS", "to_field", "format_field", "SI_UNIT"]
 
 
 class UnitError(ValueError):
@@ -181,3 +182,129 @@ def parse_column_name(text: str):
 def known_units(kind: str) -> str:
     """Human-readable list of typical units for ``kind`` (used in messages)."""
     return _EXAMPLES[kind]
+
+
+# --- command-line quantities --------------------------------------------------------
+
+def parse_quantity(text, kind: str, default_unit: str = "", option: str = "value") -> float:
+    """``'10deg/s'``, ``'5 deg/h'``, ``'0.2 [arcsec]'`` -> SI; a bare number is in
+    ``default_unit`` (SI when empty).  The one parser of every command-line rate,
+    angle, time and frequency; errors are one line naming ``option``.
+
+    >>> round(parse_quantity("5deg/h", "rate", option="--bias"), 12)
+    2.4240684e-05
+    >>> parse_quantity("2", "rate", default_unit="deg/s") == parse_quantity("2 deg/s", "rate")
+    True
+    >>> parse_quantity("3 m/s", "rate", option="--bias")
+    Traceback (most recent call last):
+        ...
+    hrg_symbolic.units.UnitError: --bias: unknown unit 'm/s' for a rate (known: rad/s, deg/s, deg/h, ...)
+    """
+    try:
+        value, unit = split_value_unit(str(text))
+    except ValueError:
+        raise UnitError(f"{option}: not a number ({str(text).strip()[:40]!r})") from None
+    try:
+        value *= factor(unit or default_unit, kind)
+    except UnitError as exc:
+        raise UnitError(f"{option}: {exc}") from None
+    if not math.isfinite(value):
+        raise UnitError(f"{option}: must be finite, got {str(text).strip()[:40]!r}")
+    return value
+
+
+def parse_quantities(text, kind: str, default_unit: str = "", option: str = "value") -> list:
+    """A comma-separated list: ``'-8,4,8 deg/s'`` (one unit for all, after the
+    last number), ``'-8deg/s,0.1rad/s'`` (one unit each) or bare numbers
+    (``default_unit``).
+
+    >>> [round(v, 6) for v in parse_quantities("-8, 4", "rate", "deg/s")]
+    [-0.139626, 0.069813]
+    >>> parse_quantities("0.1,-0.2 rad/s", "rate", "deg/s")
+    [0.1, -0.2]
+    >>> [round(v, 6) for v in parse_quantities("10deg/s,-0.1rad/s", "rate", "deg/s")]
+    [0.174533, -0.1]
+    """
+    items = [s.strip() for s in str(text).split(",")]
+    if not any(items):
+        raise UnitError(f"{option}: no values given")
+    if "" in items:
+        raise UnitError(f"{option}: an empty item in {str(text).strip()[:40]!r}")
+    last = split_value_unit(items[-1])[1] if _NUMBER.fullmatch(items[-1]) else ""
+    bare = [split_value_unit(i)[1] == "" for i in items[:-1] if _NUMBER.fullmatch(i)]
+    common = last if last and all(bare) and len(items) > 1 else default_unit
+    return [parse_quantity(i, kind, common, option) for i in items]
+
+
+# --- the field's units for output ------------------------------------------------------
+
+#: SI unit of each quantity kind reported (JSON stays in these)
+SI_UNIT = {"rate": "rad/s", "table_rate": "rad/s", "angle": "rad", "ratio": "1",
+           "frequency": "Hz", "time": "s", "arw": "rad/sqrt(s)", "rrw": "rad/s/sqrt(s)",
+           "bias_instability": "rad/s"}
+#: kind -> (the field's unit as printed, the same unit as ``factor``/noise units parse it)
+FIELD_UNITS = {"rate": ("°/h", "deg/h"), "table_rate": ("°/s", "deg/s"),
+               "angle": ("″", "arcsec"), "ratio": ("ppm", "ppm"), "frequency": ("Hz", "Hz"),
+               "time": ("s", "s"), "arw": ("°/√h", "deg/sqrt(h)"),
+               "bias_instability": ("°/h", "deg/h"), "rrw": ("°/h/√h", "deg/h/sqrt(h)")}
+_NOISE_POWER = {"arw": 0.5, "bias_instability": 1.0, "rrw": 1.5}
+
+
+def _field_factor(kind: str) -> float:
+    unit = FIELD_UNITS[kind][1]
+    if kind in _NOISE_POWER:
+        from .gyro_noise import noise_unit_factor   # the one place noise units are converted
+        return noise_unit_factor(unit, _NOISE_POWER[kind])
+    return factor(unit, {"table_rate": "rate", "ratio": "dimensionless"}.get(kind, kind))
+
+
+def to_field(value, kind: str):
+    """An SI value in the field's unit of ``kind`` (``FIELD_UNITS``); None stays None.
+
+    >>> round(to_field(-3.19e-05, "rate"), 2)          # rad/s -> deg/h
+    -6.58
+    >>> round(to_field(1e-6, "angle"), 4), round(to_field(2.5e-6, "ratio"), 9)
+    (0.2063, 2.5)
+    """
+    if value is None:
+        return None
+    return float(value) / _field_factor(kind)
+
+
+def format_field(value, kind: str, stderr=None, digits: int = 4, si: bool = True) -> str:
+    """``'-6.580 ± 0.021 °/h (-3.190e-05 ± 1.0e-07 rad/s)'``: field unit first, SI beside.
+
+    A missing (None or NaN) standard error is written ``(no standard error)``
+    only when one was expected (``stderr`` given as NaN); None means none asked.
+
+    >>> format_field(-3.19e-05, "rate", 1e-07)
+    '-6.580 ± 0.021 °/h (-3.190e-05 ± 1.0e-07 rad/s)'
+    >>> format_field(None, "rate")
+    'not estimable'
+    """
+    if value is None or not math.isfinite(value):
+        return "not estimable"
+    label = FIELD_UNITS[kind][0]
+    f = _field_factor(kind)
+    sig = "{:.2g}"
+    field_value = value / f
+    text = _fixed(field_value, digits)
+    if stderr is not None:
+        text += (f" ± {sig.format(stderr / f)}" if math.isfinite(stderr)
+                 else " (no standard error)")
+    text += f" {label}" if label not in ("″",) else label
+    if si and SI_UNIT[kind] != FIELD_UNITS[kind][1]:
+        si_text = f"{value:.{digits - 1}e}"
+        if stderr is not None and math.isfinite(stderr):
+            si_text += f" ± {stderr:.1e}"
+        unit = SI_UNIT[kind]
+        text += f" ({si_text}{'' if unit == '1' else ' ' + unit})"
+    return text
+
+
+def _fixed(x: float, digits: int) -> str:
+    """``digits`` significant digits without an exponent for everyday magnitudes."""
+    if x == 0 or 1e-3 <= abs(x) < 1e6:
+        decimals = max(digits - 1 - int(math.floor(math.log10(abs(x)))), 0) if x else digits - 1
+        return f"{x:.{decimals}f}"
+    return f"{x:.{digits - 1}e}"
