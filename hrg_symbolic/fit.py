@@ -323,6 +323,33 @@ class FitResult:
     noise: object = None          # the AngleNoise the likelihood used (None: white)
     rss_raw: float = float("nan")  # angle RSS in rad^2 (``rss`` is whitened under a noise model)
     noise_model: object = None    # the AngleNoise estimated by ``fit_campaign`` (also when white)
+    constraints: dict = field(default_factory=dict)   # name -> "fixed" / "at its lower bound" ...
+
+    # --- notebook API (short repr, HTML, plot, lmfit Parameters) -------------------------
+    def __repr__(self):
+        K = self.scale_coefficient()
+        from .units import format_field
+        return (f"<FitResult: {len(self.runs)} runs, {self.n} points, {self.k} variables, "
+                f"effects [{', '.join(e.name for e in self.effects)}], K = {K['K']:.6f}, "
+                f"bias {format_field(K['bias'], 'rate', si=False)}, "
+                f"rms {self.rms:.3e} rad, converged {self.converged}"
+                + (f", NOT TRUSTWORTHY ({len(self.warnings)})" if self.warnings else "") + ">")
+
+    def _repr_html_(self):
+        from .fit_parameters import fit_html
+        return fit_html(self)
+
+    def plot(self, ax=None):
+        """Each run's residual (table angle, arcsec) against time; returns the Axes."""
+        from .fit_parameters import plot_fit
+        return plot_fit(self, ax)
+
+    @property
+    def params(self):
+        """The fitted values as ``lmfit.Parameters`` (stderr, correlations, fixed/bounds):
+        edit ``vary``, ``min``, ``max`` and pass them to ``fit_campaign(..., params=)``."""
+        from .fit_parameters import to_parameters
+        return to_parameters(self)
 
     @property
     def rms(self):
@@ -589,7 +616,13 @@ def _rss(layout, p, split=False):
     return (angle, radius, n_radius) if split else total
 
 
-def _solve(layout, p, max_iter=40, tol=1e-9):
+def _solve(layout, p, max_iter=40, tol=1e-9, bounds=None):
+    """Levenberg-Marquardt on the accumulated normal equations.
+
+    ``bounds`` = (lower, upper, fixed): fixed parameters do not move; a step is
+    projected onto the box and a parameter on a bound whose gradient points out
+    of the box is held for that step (an active-set projected LM).
+    """
     lam = 1e-6
     JTJ, JTr, rss = _normal_equations(layout, p)
     converged = False
@@ -598,9 +631,17 @@ def _solve(layout, p, max_iter=40, tol=1e-9):
         scale = np.sqrt(np.maximum(np.diag(JTJ), 1e-300))
         A = JTJ / np.outer(scale, scale)
         g = JTr / scale
+        if bounds is not None:
+            held = _held(p, JTr, bounds)
+            A[held, :] = 0.0
+            A[:, held] = 0.0
+            A[held, held] = 1.0
+            g = np.where(held, 0.0, g)
         accepted = False
         for _ in range(12):
             step = np.linalg.lstsq(A + lam * np.eye(len(p)), g, rcond=1e-14)[0] / scale
+            if bounds is not None:
+                step = np.clip(p + step, bounds[0], bounds[1]) - p
             new_rss = _rss(layout, p + step)
             if new_rss <= rss:
                 accepted = True
@@ -619,6 +660,12 @@ def _solve(layout, p, max_iter=40, tol=1e-9):
     return p, JTJ, rss, converged, it
 
 
+def _held(p, JTr, bounds):
+    """Parameters that do not move: fixed, or on a bound with the descent pointing out."""
+    lower, upper, fixed = bounds
+    return fixed | ((p <= lower) & (JTr < 0)) | ((p >= upper) & (JTr > 0))
+
+
 def _covariance(JTJ, sigma2, names):
     scale = np.sqrt(np.maximum(np.diag(JTJ), 1e-300))
     A = JTJ / np.outer(scale, scale)
@@ -633,7 +680,7 @@ def _covariance(JTJ, sigma2, names):
 
 
 @single_thread_blas
-def fit_runs(runs, effects=(), start=None, noise=None):
+def fit_runs(runs, effects=(), start=None, noise=None, params=None):
     """Fit the base model plus the named effects to RunData; returns FitResult.
 
     ``start`` (a previous FitResult) seeds the shared and per-run values.
@@ -641,6 +688,8 @@ def fit_runs(runs, effects=(), start=None, noise=None):
     generalised least squares under that noise: residuals and Jacobian of the
     angle are whitened run by run, so the standard errors, the BIC and every
     test built on the fit hold under angle random walk and bias instability.
+    ``params`` (an ``lmfit.Parameters``, see ``fit_parameters``) fixes parameters
+    (``vary=False``: held at ``value``) and bounds them (``min``, ``max``).
     """
     effects = tuple(get_fit_effect(e) if isinstance(e, str) else e for e in effects)
     if noise is not None and not noise.colored:
@@ -655,19 +704,39 @@ def fit_runs(runs, effects=(), start=None, noise=None):
                 p[i] = start.value(name)
     else:
         p = _multistart(layout)
-    p, JTJ, rss, converged, it = _solve(layout, p)
-    p = _canonical(layout, p)
-    JTJ, _, total = _normal_equations(layout, p)
+    bounds = None
+    if params is not None:
+        from .fit_parameters import constraint_arrays
+        bounds = constraint_arrays(params, layout.names(), p)
+        p = np.where(bounds[2], bounds[3], np.clip(p, bounds[0], bounds[1]))
+        bounds = bounds[:3]
+    p, JTJ, rss, converged, it = _solve(layout, p, bounds=bounds)
+    if bounds is None:
+        p = _canonical(layout, p)
+    JTJ, JTr, total = _normal_equations(layout, p)
     rss, rss_radius, n_radius = _rss(layout, p, split=True)
     n = sum(r.n for r in runs)
     k = layout.size
     sigma2 = total / max(n + n_radius - k, 1)
-    cov, deficient = _covariance(JTJ, sigma2, layout.names())
+    constraints = {}
+    if bounds is not None:
+        held = _held(p, JTr, bounds) | (p <= bounds[0]) | (p >= bounds[1])
+        names = layout.names()
+        constraints = {names[i]: ("fixed" if bounds[2][i] else
+                                  "at its lower bound" if p[i] <= bounds[0][i] else
+                                  "at its upper bound") for i in np.flatnonzero(held)}
+        free = ~held
+        cov = np.zeros((k, k))
+        sub, deficient = _covariance(JTJ[np.ix_(free, free)], sigma2,
+                                     [n for n, f in zip(names, free) if f])
+        cov[np.ix_(free, free)] = sub
+    else:
+        cov, deficient = _covariance(JTJ, sigma2, layout.names())
     result = FitResult(names=layout.names(), values=p, cov=cov, rss=rss, n=n, k=k,
                        rss_radius=rss_radius, n_radius=n_radius,
                        sigma=math.sqrt(sigma2), effects=effects, runs=list(runs),
                        layout=layout, converged=converged, iterations=it,
-                       rank_deficient=deficient, noise=noise)
+                       rank_deficient=deficient, noise=noise, constraints=constraints)
     if noise is not None:
         result.rss_raw = float(sum(float(r @ r) for r in result.residuals()))
         result.sigma = noise.white * math.sqrt(sigma2)
@@ -752,22 +821,23 @@ def _canonical(layout, p):
     return p
 
 
-def fit_campaign(recordings, effects=(), use_channels=True, noise="auto"):
+def fit_campaign(recordings, effects=(), use_channels=True, noise="auto", params=None):
     """Load-and-fit convenience: recordings (from ``recording.load_campaign``).
 
     ``noise="auto"``: the noise model is estimated from the white fit's residual
     (``whitening.noise_of_fit``) and, when it has colored terms (angle random
     walk, bias instability, rate random walk), the fit is made again under it,
     so its standard errors hold; ``None``: white noise; or an ``AngleNoise``.
+    ``params``: named parameters fixed or bounded (``fit_parameters``).
     """
     runs = runs_from_recordings(recordings, use_channels=use_channels)
-    white = fit_runs(runs, effects)
+    white = fit_runs(runs, effects, params=params)
     if noise == "auto":
         from .whitening import noise_of_fit
         noise = noise_of_fit(white)
     if noise is None or not noise.colored:
         white.noise_model = noise
         return white
-    result = fit_runs(runs, effects, start=white, noise=noise)
+    result = fit_runs(runs, effects, start=white, noise=noise, params=params)
     result.noise_model = noise
     return result

@@ -46,6 +46,13 @@ class RunData:
         return len(self.t)
 
     @property
+    def sample_period(self) -> float:
+        """T_c [s]: the median time step (one sample has none: ValueError)."""
+        if self.n < 2:
+            raise ValueError(f"{self.name}: one sample has no sample period")
+        return float(np.median(np.diff(self.t)))
+
+    @property
     def rho(self) -> np.ndarray:
         """Radius of the Lissajous figure, sqrt(As^2 + Ac^2) (raw channels only)."""
         return np.hypot(self.As, self.Ac)
