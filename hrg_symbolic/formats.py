@@ -406,12 +406,12 @@ def convert(recordings, out, fmt: str | None = None, *, overwrite: bool = False,
         targets.append(os.path.join(out, stem + ending))
     if len(set(targets)) != len(targets):
         raise ValueError(f"{out}: two inputs have the same name stem; convert them apart")
+    safe_io.ensure_dir(out)
     for target in targets:                  # refuse before writing anything
         try:
             safe_io.check_target(target, force=overwrite)
         except safe_io.UnsafeWriteError as exc:
             raise ValueError(str(exc)) from None
-    safe_io.ensure_dir(out)
     for rec, target in zip(recordings, targets):
         write_recording_as(target, rec, fmt, overwrite=overwrite)
     return targets

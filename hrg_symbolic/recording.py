@@ -609,7 +609,7 @@ def _check_time(path, head, t, period, max_missing_fraction):
     if nonpos.any():
         i = int(np.argmax(nonpos)) + 1
         if dt[i - 1] == 0:
-            raise RecordingError(path, f"duplicated time stamp t = {t[i]:.9g} s (also on line "
+            raise RecordingError(path, f"duplicated time stamp t = {t[i]:.9g} s (also on {head.row_word} "
                                        f"{first + i - 1})", first + i)
         raise RecordingError(path, f"time goes backwards: t = {t[i]:.9g} s after "
                                    f"{t[i - 1]:.9g} s (time stamps must increase)", first + i)
