@@ -5,10 +5,13 @@ import math
 import os
 import tempfile
 
+import numpy as np
+
 from . import safe_io
 from .diagnose import MISMATCH_SIGMA
 from .discover import term_location
 from .plots import PLOT_FILES, write_diagnosis_plots
+from .units import format_field
 
 __all__ = ["write_report", "report_markdown", "check_report_dir"]
 
@@ -40,13 +43,13 @@ def report_markdown(diagnosis, inputs=(), plots=None):
              *([f"**Not trustworthy:** {w}" for w in d.get("warnings", [])] +
                ([""] if d.get("warnings") else [])),
              "Inputs: " + ", ".join(f"`{os.path.basename(p)}`" for p in inputs), "",
-             f"Noise (white, from second differences of the residual): {d['noise_sigma']:.3e} rad "
-             "in the wave angle.", "",
+             f"Noise (white, from second differences of the residual): "
+             f"{format_field(d['noise_sigma'], 'angle')} in the wave angle.", "",
              *_noise_section(d, plots),
              "## Base fit: the article's model (exact all-order readout error)", "",
              "| parameter | value |", "|---|---|"]
     for k, v in d["base_fit"]["params"].items():
-        lines.append(f"| {k} | {_fmt(v, d['base_fit']['stderr'].get(k))} |")
+        lines.append(f"| {k} | {_param(k, v, d['base_fit']['stderr'].get(k))} |")
     lines += ["", f"Residual RMS {d['base_fit']['rms']:.4e} rad, BIC {d['base_fit']['bic']:.1f}.", "",
               "## Where the mismatch is", "",
               f"Every domain test, largest first (a mismatch is ≥ {MISMATCH_SIGMA:.0f} σ):", "",
@@ -97,6 +100,7 @@ def report_markdown(diagnosis, inputs=(), plots=None):
             lines += ["", f"With these terms the residual RMS is {a['rms']:.4e} rad and its χ² "
                       f"{a['statistic']:.1f} on {a['dof']} degrees of freedom (p = {a['p_value']:.3g}); "
                       "the time plot and the spectrum show the structure these terms describe.", ""]
+    lines += _rate_test_section(diagnosis)
     if d["ambiguities"]:
         lines += ["## Ambiguities", ""]
         lines += [f"- {', '.join(a['effects'])}: {a['note']}" for a in d["ambiguities"]]
@@ -107,6 +111,25 @@ def report_markdown(diagnosis, inputs=(), plots=None):
             if name != "allan.png":
                 lines += [f"![{name}]({name})", ""]
     return "\n".join(lines)
+
+
+def _param(name, value, err):
+    """A fit parameter; the bias in the field's unit beside SI."""
+    if name == "bias":
+        return format_field(value, "rate", err)
+    return _fmt(value, err)
+
+
+def _rate_test_section(diagnosis):
+    """The final fit as a rate-integrating gyro test (``ieee1431``), field units beside SI."""
+    from .ieee1431 import rate_test_report
+
+    try:
+        text = rate_test_report(diagnosis.final).markdown()
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        return ["## Rate test (IEEE Std 1431 form)", "", f"Not computable: {exc}", ""]
+    return ["The final fit, in the form of a rate-integrating gyro test:", "",
+            text.replace("## Rate test", "## Rate test of the final fit", 1), ""]
 
 
 def _noise_section(d, plots):

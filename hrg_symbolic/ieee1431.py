@@ -42,7 +42,7 @@ from .fit_model import ReadoutState, readout_meas
 from .harmonic_ripple import omega_factor
 from .units import SI_UNIT, format_field, to_field
 
-__all__ = ["RateTestReport", "rate_test_report", "SCHEMA_VERSION", "HARMONICS"]
+__all__ = ["RateTestReport", "rate_test_report", "scale_factor_asymmetry", "SCHEMA_VERSION", "HARMONICS"]
 
 SCHEMA_VERSION = "1.0"
 HARMONICS = 4            # 2 theta ... 8 theta
@@ -201,7 +201,7 @@ def _harmonic_amplitudes(fit, kmax):
     return amp, se
 
 
-def _asymmetry(w_in, w_out, sig):
+def scale_factor_asymmetry(w_in, w_out, sig):
     """(A, stderr) from Omega_out = S w + (A S/2)|w| + c, weighted; None when not estimable."""
     if not (np.any(w_in > 0) and np.any(w_in < 0)) or len(set(np.round(w_in, 12))) < 3:
         return None, None
@@ -244,7 +244,7 @@ def rate_test_report(fit, harmonics: int = HARMONICS) -> RateTestReport:
     else:
         nonlin = float(np.max(np.abs(dev)) / np.max(np.abs(w_out)))
         nonlin_sigma = float(np.max(np.abs(dev) / sig))
-    A, A_se = _asymmetry(w_in, w_out, sig)
+    A, A_se = scale_factor_asymmetry(w_in, w_out, sig)
     if A is None:
         notes.append("asymmetry needs input rates of both signs and three distinct rates")
     amp, amp_se = _harmonic_amplitudes(fit, harmonics)
