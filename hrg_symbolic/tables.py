@@ -17,10 +17,10 @@ nothing else is dropped or approximated.
 
 >>> from hrg_symbolic.series import harmonic_table
 >>> print(format_table(harmonic_table(1), "csv"))
-k,kind,degree,gamma,u1,u2,coeff
-1,sin,1,0,0,1,-1/2
-1,cos,1,0,1,0,1/2
-2,sin,1,1,0,0,1/4
+k,kind,degree,gamma,u1,u2,coeff,series
+1,sin,1,0,0,1,-1/2,forward
+1,cos,1,0,1,0,1/2,forward
+2,sin,1,1,0,0,1/4,forward
 <BLANKLINE>
 >>> a = in_amplitudes(harmonic_table(1))
 >>> a.as_sympy(2, "sin")
@@ -191,6 +191,37 @@ def in_amplitudes(table: HarmonicTable) -> AmplitudeTable:
 
 # -- renderers ----------------------------------------------------------------------
 
+#: what each table is, said in every format (firmware must not apply a series with the wrong sign)
+SERIES = {False: "forward: the readout error Δθ(θ) = θ_meas − θ in terms of the true angle θ (4.4)",
+          True: "inverse: the compensation θ − θ_meas in terms of the measured angle θ_meas "
+                "(add it to θ_meas)"}
+LATEX_PACKAGES = r"% needs \usepackage{amsmath} (\tfrac, \operatorname)"
+
+
+def _sstr(expr, md: bool = False) -> str:
+    """SymPy text with |x| for Abs(x) (``md``: the bars escaped for a Markdown table cell)."""
+    from sympy.printing.str import StrPrinter
+
+    class _Printer(StrPrinter):
+        def _print_Abs(self, e):
+            return f"|{self._print(e.args[0])}|"
+
+    text = _Printer().doprint(expr)
+    return text.replace("|", "\\|") if md else text
+
+
+def _latex_expr(expr) -> str:
+    r"""SymPy LaTeX with atan2 written \operatorname{atan2}(y, x), not atan_2."""
+    from sympy.printing.latex import LatexPrinter
+
+    class _Printer(LatexPrinter):
+        def _print_atan2(self, e, exp=None):
+            y, x = (self._print(a) for a in e.args)
+            return rf"\operatorname{{atan2}}\left({y}, {x}\right)"
+
+    return _Printer().doprint(expr)
+
+
 def _header(table, inverse):
     what = ("θ − θ_meas = Σ_k S'_k sin 2kθ_meas + C'_k cos 2kθ_meas (compensation series)"
             if inverse else "Δθ(θ) = θ_meas − θ = Σ_k S_k sin 2kθ + C_k cos 2kθ (4.4)")
@@ -200,6 +231,7 @@ def _header(table, inverse):
 def _md(table, atab, inverse):
     names = ", ".join(_MD_NAMES.get(v, v) for v in (atab.variables if atab else table.variables))
     lines = [f"# Harmonic coefficients, exact to total degree {table.order}", "",
+             f"Series: {SERIES[bool(inverse)]}.", "",
              f"{_header(table, inverse)}; variables {names}.", "",
              "| harmonic | coefficient |", "|---|---|"]
     keys = atab.harmonics() if atab else table.harmonics()
@@ -210,8 +242,10 @@ def _md(table, atab, inverse):
 
 
 def _latex(table, atab, inverse):
-    lines = [r"\begin{tabular}{ll}",
-             rf"\multicolumn{{2}}{{l}}{{Exact to total degree {table.order}}} \\",
+    series = ("inverse series $\\theta - \\theta_{meas}$ in $\\theta_{meas}$ (compensation)"
+              if inverse else "forward series $\\Delta\\theta = \\theta_{meas} - \\theta$ in $\\theta$")
+    lines = [r"\begin{tabular}{ll}", LATEX_PACKAGES,
+             rf"\multicolumn{{2}}{{l}}{{Exact to total degree {table.order}; {series}}} \\",
              r"harmonic & coefficient \\ \hline"]
     keys = atab.harmonics() if atab else table.harmonics()
     for key in sorted(keys, key=_row_order):
@@ -222,21 +256,22 @@ def _latex(table, atab, inverse):
     return "\n".join(lines) + "\n"
 
 
-def _csv(table, atab):
+def _csv(table, atab, inverse=False):
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
+    series = "inverse" if inverse else "forward"      # a column: any CSV reader keeps it
     if atab:
-        w.writerow(["k", "kind", "den_power", *atab.variables, "coeff"])
+        w.writerow(["k", "kind", "den_power", *atab.variables, "coeff", "series"])
         for key in sorted(atab.harmonics(), key=_row_order):
             for d, terms in sorted(atab.coefficient(*key).items()):
                 for p in sorted(terms, key=_term_order):
-                    w.writerow([key[0], key[1], d, *p, str(terms[p])])
+                    w.writerow([key[0], key[1], d, *p, str(terms[p]), series])
     else:
-        w.writerow(["k", "kind", "degree", *table.variables, "coeff"])
+        w.writerow(["k", "kind", "degree", *table.variables, "coeff", "series"])
         for key in sorted(table.harmonics(), key=_row_order):
             terms = table.coefficient(*key)
             for p in sorted(terms, key=_term_order):
-                w.writerow([key[0], key[1], sum(p), *p, str(terms[p])])
+                w.writerow([key[0], key[1], sum(p), *p, str(terms[p]), series])
     return buf.getvalue()
 
 
@@ -277,35 +312,39 @@ def _amplitude_in_A(table, ap):
     return amp, ph
 
 
-def _amplitude(table, atab, fmt):
+def _amplitude(table, atab, fmt, inverse=False):
     import sympy
     rows = _amplitude_rows(table, atab)
+    series = SERIES[bool(inverse)]
     conv = "a_k sin(2kθ + φ_k), a_k ≥ 0, leading order"
     if fmt == "md":
-        lines = [f"# Amplitude and phase per harmonic ({conv})", "",
+        lines = [f"# Amplitude and phase per harmonic ({conv})", "", f"Series: {series}.", "",
                  "| k | harmonic | leading degree | amplitude a_k | phase φ_k |", "|---|---|---|---|---|"]
         for k, ap, amp, ph in rows:
-            lines.append(f"| {k} | {2 * k}θ | {ap.degree} | {sympy.sstr(amp)} | {sympy.sstr(ph)} |")
+            lines.append(f"| {k} | {2 * k}θ | {ap.degree} | {_sstr(amp, md=True)} | {_sstr(ph, md=True)} |")
         return "\n".join(lines) + "\n"
     if fmt == "latex":
-        lines = [r"\begin{tabular}{llll}",
+        lines = [r"\begin{tabular}{llll}", LATEX_PACKAGES,
+                 r"\multicolumn{4}{l}{" + ("inverse (compensation) series" if inverse
+                                           else "forward series") + r"} \\",
                  r"$k$ & degree & $a_k$ & $\varphi_k$ \\ \hline"]
         for k, ap, amp, ph in rows:
-            lines.append(rf"{k} & {ap.degree} & ${sympy.latex(amp)}$ & ${sympy.latex(ph)}$ \\")
+            lines.append(rf"{k} & {ap.degree} & ${_latex_expr(amp)}$ & ${_latex_expr(ph)}$ \\")
         lines.append(r"\end{tabular}")
         return "\n".join(lines) + "\n"
     if fmt == "csv":
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
-        w.writerow(["k", "degree", "amplitude", "phase"])
+        w.writerow(["k", "degree", "amplitude", "phase", "series"])
         for k, ap, amp, ph in rows:
-            w.writerow([k, ap.degree, sympy.sstr(amp), sympy.sstr(ph)])
+            w.writerow([k, ap.degree, _sstr(amp), _sstr(ph), "inverse" if inverse else "forward"])
         return buf.getvalue()
     return json.dumps({"order": table.order, "variables": list(atab.variables if atab else table.variables),
                        "convention": "S sin 2k theta + C cos 2k theta = a sin(2k theta + phi), "
                                      "a = sqrt(S0^2 + C0^2), phi = atan2(C0, S0), leading degree",
-                       "harmonics": [{"k": k, "degree": ap.degree, "amplitude": sympy.sstr(amp),
-                                      "phase": sympy.sstr(ph)} for k, ap, amp, ph in rows]},
+                       "series": "inverse" if inverse else "forward", "series_meaning": series,
+                       "harmonics": [{"k": k, "degree": ap.degree, "amplitude": _sstr(amp),
+                                      "phase": _sstr(ph)} for k, ap, amp, ph in rows]},
                       indent=1) + "\n"
 
 
@@ -318,14 +357,14 @@ def format_table(table: HarmonicTable, fmt: str = "md", variables: str = "gamma"
         raise ValueError(f"in: must be 'gamma' or 'A', got {variables!r}")
     atab = in_amplitudes(table) if variables == "A" else None
     if amplitude:
-        return _amplitude(table, atab, fmt)
+        return _amplitude(table, atab, fmt, inverse)
     if fmt == "md":
         return _md(table, atab, inverse)
     if fmt == "latex":
         return _latex(table, atab, inverse)
     if fmt == "csv":
-        return _csv(table, atab)
+        return _csv(table, atab, inverse)
     d = atab.to_json_dict() if atab else table.to_json_dict()
-    if inverse:
-        d["series"] = "inverse"
+    d["series"] = "inverse" if inverse else "forward"
+    d["series_meaning"] = SERIES[bool(inverse)]
     return json.dumps(d) + "\n"

@@ -41,7 +41,7 @@ def test_output_file(capsys, tmp_path):
     path = tmp_path / "t.csv"
     rc, out, _ = _run(capsys, "--order", "3", "--format", "csv", "--output", str(path))
     assert rc == 0 and out == ""
-    assert path.read_text().startswith("k,kind,degree,gamma,u1,u2,coeff\n")
+    assert path.read_text().startswith("k,kind,degree,gamma,u1,u2,coeff,series\n")
 
 
 def test_user_errors_are_one_line(capsys):
@@ -57,4 +57,4 @@ def test_installed_command_runs():
     """The console script (start-up included) prints the order-1 table."""
     r = subprocess.run([sys.executable, "-m", "hrg_symbolic.cli", "table", "--order", "1",
                         "--format", "csv"], capture_output=True, text=True, timeout=120)
-    assert r.returncode == 0 and r.stdout.splitlines()[0] == "k,kind,degree,gamma,u1,u2,coeff"
+    assert r.returncode == 0 and r.stdout.splitlines()[0] == "k,kind,degree,gamma,u1,u2,coeff,series"

@@ -36,7 +36,8 @@ def test_csv_round_trips_to_the_same_exact_table():
 
 def test_json_is_the_documented_form():
     d = json.loads(format_table(harmonic_table(2), "json"))
-    assert set(d) == {"order", "variables", "harmonics"}
+    assert set(d) == {"order", "variables", "harmonics", "series", "series_meaning"}
+    assert d["series"] == "forward"
     assert d["order"] == 2 and d["variables"] == ["gamma", "u1", "u2"]
     h = {(x["k"], x["kind"]): x["terms"] for x in d["harmonics"]}
     assert {"powers": [1, 0, 0], "coeff": "1/4"} in h[(2, "sin")]
@@ -91,7 +92,7 @@ def test_A_form_as_sympy_matches_substitution():
 def test_amplitude_view_leading_order():
     md = format_table(harmonic_table(3), "md", amplitude=True)
     assert "| 1 | 2θ | 1 | sqrt(u1**2 + u2**2)/2 | atan2(u1, -u2) |" in md
-    assert "| 2 | 4θ | 1 | Abs(gamma)/4 | atan2(0, gamma) |" in md
+    assert "| 2 | 4θ | 1 | \\|gamma\\|/4 | atan2(0, gamma) |" in md and "Abs(" not in md
     js = json.loads(format_table(harmonic_table(3), "json", amplitude=True))
     assert [h["degree"] for h in js["harmonics"]] == [1, 1, 2, 2, 3, 3]
     a = format_table(harmonic_table(2), "md", "A", amplitude=True)
