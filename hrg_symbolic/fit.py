@@ -503,10 +503,15 @@ class FitResult:
                  f"    residual RMS: {self.rms:.4e} rad   noise sigma: {self.sigma:.4e} rad",
                  f"    BIC: {self.bic:.2f}   AIC: {self.aic:.2f}   converged: {self.converged}",
                  "[[Variables]]"]
+        from .units import format_field
         for name, value in d["params"].items():
             err = d["stderr"].get(name, float("nan"))
-            rel = f"({abs(err / value) * 100:.2f}%)" if value not in (0.0,) and np.isfinite(err) else ""
-            lines.append(f"    {name:<28s} {value: .8e} +/- {err:.2e} {rel}")
+            rel = f"({abs(err / value) * 100:.3g}%)" if value not in (0.0,) and np.isfinite(err) else ""
+            field_text = f"   = {format_field(value, 'rate', err, si=False)}" if name == "bias" else ""
+            lines.append(f"    {name:<28s} {value: .8e} +/- {err:.2e} {rel}{field_text}")
+        if len({round(r.table_rate, 12) for r in self.runs}) < 2:
+            lines.append("    note: one table rate: the bias cannot be separated from the scale "
+                         "coefficient (set to 0, no standard error); fit two rates or more")
         if not d["absolute_angle"]:
             lines.append("    note: no raw channels: gamma >= 0 by convention and the sign of "
                          "(u1, u2) is relative to the first run's wave angle")

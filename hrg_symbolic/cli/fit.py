@@ -1,4 +1,10 @@
-"""``hrg fit PATH... [--json]``: the article's model fitted to a campaign.
+"""``hrg fit PATH... [--json [FILE]] [--report DIR]``: the article's model fitted to a campaign.
+
+The text output gives the fit and the rate test (``ieee1431``: scale factor,
+asymmetry, nonlinearity, bias, the 2kθ terms, noise terms, reduced χ²,
+correlations) in the field's units beside SI; ``--json`` the same in SI with a
+``"units"`` map; ``--report DIR`` writes ``report.md`` with the residual plot
+and the Allan deviation plot of the residual.
 
 Exit status 3 (and ``NOT TRUSTWORTHY`` lines, ``hrg: warning:`` on stderr,
 ``"untrustworthy": [...]`` in the JSON) when the fit did not converge, its
@@ -7,49 +13,152 @@ recording's data contradict its ``table_rate`` (``Recording.doubts``).
 """
 from __future__ import annotations
 
-import json
+import os
 import sys
+import tempfile
 
 from . import EXIT_OK, EXIT_UNTRUSTWORTHY, fit_failure, print_warnings, recording_warnings
+from .jsonout import add_json_option, check_json_target, emit_json
+from .progress import Stages, add_quiet_option
+
+__all__ = ["add_arguments", "run", "UNITS", "REPORT_FILES"]
+
+#: the SI unit of each quantity of the JSON document
+UNITS = {"params.gamma": "1", "params.u1": "1", "params.u2": "1", "params.K": "1",
+         "params.bias": "rad/s", "rms": "rad (wave angle)", "sigma": "rad (wave angle)",
+         "runs[].table_rate": "rad/s", "runs[].theta0": "rad", "runs[].rate": "rad/s (wave angle)",
+         "K_from_ripple.value": "1",
+         **{f"rate_test.{k}": v for k, v in {
+             "K": "1", "scale_factor": "1", "bias": "rad/s", "asymmetry": "1",
+             "nonlinearity": "1 (of the full-scale output)", "runs[].input_rate": "rad/s",
+             "runs[].output_rate": "rad/s", "runs[].deviation": "rad/s",
+             "harmonics[].angle_amplitude": "rad (table angle)",
+             "harmonics[].rate_amplitude": "rad/s", "noise.white_angle": "rad",
+             "noise.arw": "rad/sqrt(s)", "noise.bias_instability": "rad/s",
+             "noise.rate_random_walk": "rad/s/sqrt(s)"}.items()}}
+REPORT_FILES = ("report.md", "residual.png", "allan.png")
 
 
 def add_arguments(p):
     p.add_argument("paths", nargs="+", metavar="PATH",
-                   help="recording files (CSV) or campaign directories")
-    p.add_argument("--json", action="store_true", help="print the fit as one JSON object")
+                   help="recording files (CSV, HDF5, MAT, Parquet) or campaign directories")
+    add_json_option(p, "the fit and the rate test")
+    p.add_argument("--report", metavar="DIR",
+                   help="write report.md (rate test in field units) with the residual and Allan plots")
+    p.add_argument("--force", action="store_true",
+                   help="replace an existing JSON file or report files (never an input)")
     p.add_argument("--no-channels", action="store_true",
                    help="ignore the absolute angle (raw channels As, Ac or a theta column) even when recorded")
+    add_quiet_option(p)
 
 
 def run(args) -> int:
     from ..fit import fit_campaign
+    from ..ieee1431 import rate_test_report
     from ..ripple import K_from_ripple_or_note
     from ..recording import load_campaign
     from ..trust import require_fit_data
 
-    recordings = load_campaign(args.paths)
-    require_fit_data(recordings)
-    every, doubts = recording_warnings(recordings)
-    ripple, ripple_line = K_from_ripple_or_note(recordings)
-    try:
-        result = fit_campaign(recordings, use_channels=not args.no_channels)
-    except (ValueError, ArithmeticError) as exc:
-        print(fit_failure(recordings, exc), file=sys.stderr)
-        return EXIT_UNTRUSTWORTHY
-    untrustworthy = doubts + result.warnings
-    print_warnings(f"not trustworthy: {w}" for w in result.warnings)
-    if args.json:
-        d = result.to_dict()
-        d["runs"] = [{"file": str(r.name), "table_rate": r.table_rate,
-                      "theta0": result.value(f"theta0[{j}]"),
-                      "rate": result.value(f"rate[{j}]"),
-                      "rate_stderr": result.stderr(f"rate[{j}]")}
-                     for j, r in enumerate(result.runs)]
-        d["warnings"] = every + list(result.warnings)
-        d["untrustworthy"] = untrustworthy
-        d["K_from_ripple"] = ripple
-        print(json.dumps(d, indent=2))
-    else:
-        print(result.report())
-        print(ripple_line)
+    stages = ["load", "fit", "rate test"] + (["report"] if args.report else [])
+    with Stages(stages, args.quiet, "hrg fit") as st:
+        recordings = load_campaign(args.paths)
+        inputs = [str(r.path) for r in recordings]
+        check_json_target(args.json, args.force)
+        if args.report:
+            _check_report_dir(args.report, args.force, inputs)
+        require_fit_data(recordings)
+        every, doubts = recording_warnings(recordings)
+        ripple, ripple_line = K_from_ripple_or_note(recordings)
+        st.next()
+        try:
+            result = fit_campaign(recordings, use_channels=not args.no_channels)
+        except (ValueError, ArithmeticError) as exc:
+            print(fit_failure(recordings, exc), file=sys.stderr)
+            return EXIT_UNTRUSTWORTHY
+        st.next()
+        test = rate_test_report(result)
+        untrustworthy = doubts + result.warnings
+        print_warnings(f"not trustworthy: {w}" for w in result.warnings)
+        if args.json:
+            d = result.to_dict()
+            d["runs"] = [{"file": str(r.name), "table_rate": r.table_rate,
+                          "theta0": result.value(f"theta0[{j}]"),
+                          "rate": result.value(f"rate[{j}]"),
+                          "rate_stderr": result.stderr(f"rate[{j}]")}
+                         for j, r in enumerate(result.runs)]
+            d["warnings"] = every + list(result.warnings)
+            d["untrustworthy"] = untrustworthy
+            d["K_from_ripple"] = ripple
+            d["rate_test"] = {k: v for k, v in test.to_dict().items() if k != "units"}
+            emit_json(args.json, d, "fit", UNITS, args.force)
+        if args.json != "-":
+            print(result.report())
+            print(ripple_line)
+            print()
+            print(test.markdown(), end="")
+        if args.report:
+            st.next()
+            path = _write_report(args.report, result, test, recordings, args.force)
+            if args.json != "-":
+                print(f"report: {path}")
     return EXIT_UNTRUSTWORTHY if untrustworthy else EXIT_OK
+
+
+def _check_report_dir(outdir, force, inputs):
+    from .. import safe_io
+
+    for p in inputs:
+        if os.path.dirname(os.path.realpath(p)) == os.path.realpath(outdir):
+            raise ValueError(f"{outdir}: holds the input recordings; choose another report directory")
+    if os.path.islink(outdir):
+        raise ValueError(f"{outdir}: is a symbolic link; give the report directory itself")
+    if os.path.lexists(outdir) and not os.path.isdir(outdir):
+        raise ValueError(f"{outdir}: exists and is not a directory")
+    if os.path.isdir(outdir):
+        for name in REPORT_FILES:
+            safe_io.check_target(os.path.join(outdir, name), force)
+
+
+def _write_report(outdir, fit, test, recordings, force):
+    """report.md: the fit, the rate test, the residual and Allan plots (all through safe_io)."""
+    import matplotlib
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    from .. import safe_io
+    from ..allan import estimate_noise_model, plot_allan, quantization_step, residual_pieces
+
+    safe_io.ensure_dir(outdir)
+    names = ", ".join(os.path.basename(str(r.path or r.name)) for r in recordings)
+    allan_note = ""
+    with tempfile.TemporaryDirectory(prefix="hrg-fit-report-") as tmp:
+        files = {}
+        ax = fit.plot()
+        ax.figure.tight_layout()
+        ax.figure.savefig(os.path.join(tmp, "residual.png"), dpi=100)
+        plt.close(ax.figure)
+        files["residual.png"] = os.path.join(tmp, "residual.png")
+        try:
+            pieces = residual_pieces(fit, recordings)
+            steps = {quantization_step(r.dpsi) for r in recordings}
+            est = estimate_noise_model([[r for _, r in p] for p in pieces],
+                                       [r.sample_period for r in recordings],
+                                       K=fit.scale_coefficient()["K"],
+                                       t=[[t for t, _ in p] for p in pieces],
+                                       quantization_step=steps.pop() if len(steps) == 1 else None)
+            files["allan.png"] = plot_allan(est, os.path.join(tmp, "allan.png"),
+                                            title=f"Allan deviation of the fit residual: {names}")
+            allan_note = "\n".join(["", "## Noise read off the Allan deviation (IEEE Std 952)", "",
+                                    "```", est.report(), "```", "",
+                                    "![Allan deviation of the residual](allan.png)", ""])
+        except (ValueError, NotImplementedError) as exc:    # runs too short for an Allan fit
+            allan_note = f"\nNo Allan deviation: {exc}\n"
+        text = "\n".join(["# hrg fit report", "", "Inputs: " + names, "",
+                          "```", fit.report(), "```", "", test.markdown(),
+                          "![Residual of the fit](residual.png)", "", allan_note])
+        for name, path in files.items():
+            with open(path, "rb") as fh:
+                safe_io.write_bytes(os.path.join(outdir, name), fh.read(), force)
+    path = os.path.join(outdir, "report.md")
+    safe_io.write_text(path, text, force)
+    return path
