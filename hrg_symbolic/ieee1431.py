@@ -42,9 +42,8 @@ from .fit_model import ReadoutState, readout_meas
 from .harmonic_ripple import omega_factor
 from .units import SI_UNIT, format_field, to_field
 
-__all__ = ["RateTestReport", "rate_test_report", "scale_factor_asymmetry", "SCHEMA_VERSION", "HARMONICS"]
+__all__ = ["RateTestReport", "rate_test_report", "scale_factor_asymmetry", "HARMONICS"]
 
-SCHEMA_VERSION = "1.0"
 HARMONICS = 4            # 2 theta ... 8 theta
 _GRID = 256              # points over one period (pi) of the readout error
 _READOUT = ("gamma", "u1", "u2", "eps", "kappa")

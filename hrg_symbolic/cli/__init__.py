@@ -41,6 +41,7 @@ COMMANDS = {
     "compensate": "numeric compensation (inverse readout series, rate terms) from a diagnosis",
     "apply": "correct recordings with a compensation; ripple before and after",
     "fleet": "diagnose every campaign of a fleet on Dask, with a fleet summary",
+    "convert": "convert recordings between CSV, HDF5, MATLAB and Parquet (bit-exact)",
 }
 
 
@@ -113,6 +114,8 @@ def _one_line(text: str) -> str:
 def _build_parser(command: str | None):
     parser = _Parser(prog="hrg", description="hrg-symbolic: audit the article, derive and tabulate the "
                      "exact readout error, simulate, fit and diagnose recordings")
+    from .. import __version__
+    parser.add_argument("--version", action="version", version=f"hrg {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name, help_text in COMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)

@@ -24,7 +24,8 @@ def add_arguments(p):
     p.add_argument("--force", action="store_true",
                    help="overwrite earlier outputs of the same names in DIR (never an input)")
     p.add_argument("--kmax", type=int, default=6, help="harmonics 2theta .. 2*kmax theta (default 6)")
-    p.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
+    from .jsonout import add_json_option
+    add_json_option(p, "the figures")
     p.add_argument("--no-channels", action="store_true",
                    help="ignore the absolute angle of the recordings (estimate each run's offset)")
 
@@ -50,7 +51,7 @@ def run(args) -> int:
         if os.path.isdir(out):          # (a new DIR has nothing in it to check)
             check_output_path(path, inputs, args.force)
         targets.append(path)
-    if args.json:
+    if args.json and args.json != "-":
         check_output_path(args.json, list(inputs), args.force)
     if len(set(targets)) != len(targets):
         raise UsageError("recordings of the same file name would be written to one output; "
@@ -60,13 +61,17 @@ def run(args) -> int:
     os.makedirs(out, exist_ok=True)
     for res, path in zip(results, targets):
         write_recording(path, res.recording, overwrite=args.force)
-    print(_table(comp, results, targets))
+    if args.json != "-":
+        print(_table(comp, results, targets))
     if args.json:
         doc = {"compensation": os.path.basename(args.comp),
                "runs": [_run_doc(r, p) for r, p in zip(results, targets)]}
-        text = json.dumps(doc, indent=1, allow_nan=False) + "\n"
-        from .compensate import write_output
-        write_output(args.json, text, args.force)
+        from .jsonout import emit_json
+        emit_json(args.json, doc, "apply", {"runs[].table_rate": "rad/s",
+                                            "runs[].predicted_psi": "rad",
+                                            "runs[].predicted_psi_total": "rad",
+                                            "runs[].predicted_omega_total": "rad/s"},
+                  args.force, indent=1)
     return 0
 
 

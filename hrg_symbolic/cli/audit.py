@@ -22,7 +22,8 @@ __all__ = ["add_arguments", "run"]
 
 
 def add_arguments(parser):
-    parser.add_argument("--json", action="store_true", help="print the verdicts as JSON")
+    from .jsonout import add_json_option
+    add_json_option(parser, "the verdicts")
     parser.add_argument("--out", metavar="DIR", help="also write report.md, audit.json and figures into DIR")
     parser.add_argument("--claim", action="append", metavar="ID",
                         help="check only this claim (repeatable), e.g. --claim 4.20")
@@ -77,9 +78,11 @@ def run(args) -> int:
         path = _write_out(result, args.out, not args.no_figures, args.force)
         print(f"hrg audit: wrote {path}", file=sys.stderr)
     if args.json:
-        json.dump(to_json_dict(result), sys.stdout, ensure_ascii=False, indent=1)
-        sys.stdout.write("\n")
-    else:
+        from .jsonout import check_json_target, emit_json
+        check_json_target(args.json, getattr(args, "force", False))
+        emit_json(args.json, to_json_dict(result), "audit", {}, getattr(args, "force", False),
+                  indent=1)
+    if args.json != "-":
         width = args.width or max(shutil.get_terminal_size((140, 24)).columns, 100)
         if width < 60:
             raise ValueError(f"--width: must be >= 60, got {width}")

@@ -42,7 +42,8 @@ def add_arguments(p):
                        description="generate a suite, run the finder blind, score it")
     r.add_argument("--seed", type=int, metavar="S",
                    help="suite seed (default: a fresh one, printed with the results)")
-    r.add_argument("--json", metavar="FILE", help="write the full result as JSON (a new file)")
+    from .jsonout import add_json_option
+    add_json_option(r, "the full result")
     r.add_argument("--force", action="store_true", help="with --json: replace an existing FILE")
     r.add_argument("--workdir", metavar="DIR",
                    help="keep the generated suite in DIR (default: a temporary directory)")
@@ -94,7 +95,7 @@ def run(args) -> int:
               f"{m['samples']['total']} samples, at most {m['samples']['max']} per campaign; "
               f"{m['redraws']['total']} designs redrawn for concealment/identifiability")
         return 0
-    if args.json:
+    if args.json and args.json != "-":
         safe_io.check_target(args.json, args.force)     # before the (long) run
     if args.cases:
         result = bench.run_external(args.cases, _jobs(args), quiet=args.quiet)
@@ -103,9 +104,11 @@ def run(args) -> int:
             raise ValueError(f"--workdir {args.workdir}: exists and is not empty")
         result = bench.run_bench(args.seed, _spec(args), args.workdir, _jobs(args),
                                  quiet=args.quiet)
-    print(bench.format_report(result))
+    if args.json != "-":
+        print(bench.format_report(result))
     if args.json:
-        safe_io.write_text(args.json, json.dumps(bench.jsonable(result), indent=1) + "\n",
-                           args.force)
-        print(f"json: {args.json}")
+        from .jsonout import emit_json
+        emit_json(args.json, bench.jsonable(result), "bench", {}, args.force, indent=1)
+        if args.json != "-":
+            print(f"json: {args.json}")
     return 0

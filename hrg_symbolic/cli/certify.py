@@ -30,7 +30,8 @@ def add_arguments(parser) -> None:
                         help="the tables with the channel skew eps (give eps=E in --box; default 0)")
     parser.add_argument("--box", required=True, metavar="gamma=G,u1=U1,u2=U2[,eps=E]",
                         help="parameter box: X means |x| <= X, lo:hi an interval (eps in rad)")
-    parser.add_argument("--json", action="store_true", help="print the certificate as JSON")
+    from .jsonout import add_json_option
+    add_json_option(parser, "the certificate")
 
 
 def format_certificate(cert) -> str:
@@ -63,7 +64,8 @@ def run(args) -> int:
     except BoxOutsideDomain as exc:
         raise ValueError(f"--box: {exc}") from None
     if args.json:
-        print(json.dumps(cert.to_json_dict()))
-    else:
+        from .jsonout import emit_json
+        emit_json(args.json, cert.to_json_dict(), "certify", {"bound": "rad"}, indent=None)
+    if args.json != "-":
         print(format_certificate(cert), end="")
     return 0

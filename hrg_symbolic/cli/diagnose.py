@@ -17,13 +17,14 @@ from . import EXIT_OK, EXIT_UNTRUSTWORTHY, fit_failure, print_warnings, recordin
 def add_arguments(p):
     p.add_argument("paths", nargs="+", metavar="PATH",
                    help="recording files (CSV) or campaign directories")
-    p.add_argument("--json", metavar="FILE", help="write the diagnosis as JSON to FILE ('-' for stdout)")
+    from .jsonout import add_json_option
+    add_json_option(p, "the diagnosis")
     p.add_argument("--report", metavar="DIR", help="write a Markdown report with plots to DIR")
     p.add_argument("--force", action="store_true",
                    help="replace an existing JSON file or report files (never an input)")
     p.add_argument("--no-channels", action="store_true",
                    help="ignore the absolute angle (raw channels As, Ac or a theta column) even when recorded")
-    p.add_argument("--quiet", action="store_true", help="no progress messages on stderr")
+    p.add_argument("--quiet", action="store_true", help="no progress bar or messages on stderr")
 
 
 
@@ -39,29 +40,36 @@ def run(args) -> int:
     inputs = [str(r.path) for r in recordings]
     # refuse the outputs before the (long) work
     if args.json and args.json != "-":
-        safe_io.check_target(args.json, args.force)
+        safe_io.check_target(args.json, args.force)   # (jsonout.check_json_target)
     if args.report:
         check_report_dir(args.report, args.force, inputs)
     require_fit_data(recordings)
     recording_warnings(recordings)
     ripple = K_from_ripple_or_note(recordings)      # K_nominal missing and no ripple: exit 2
     n = sum(len(r.t) for r in recordings)
+    from .progress import Stages
     try:
-        result, doc, ripple_line = diagnosis_document(
-            recordings, use_channels=not args.no_channels, progress=not args.quiet and n > 200_000,
-            ripple=ripple)
+        with Stages(["diagnose"] + (["report"] if args.report else []), args.quiet,
+                    "hrg diagnose") as st:
+            result, doc, ripple_line = diagnosis_document(
+                recordings, use_channels=not args.no_channels,
+                progress=not args.quiet and not st.enabled and n > 200_000, ripple=ripple)
     except (ValueError, ArithmeticError) as exc:
         print(fit_failure(recordings, exc), file=sys.stderr)
         return EXIT_UNTRUSTWORTHY
     untrustworthy = doc["untrustworthy"]
     print_warnings(f"not trustworthy: {w}" for w in result.warnings)
-    if args.json == "-":
-        print(json.dumps(doc, indent=2))
-    else:
+    if args.json:
+        from .fit import UNITS as FIT_UNITS
+        from .jsonout import emit_json
+        units = {"noise_sigma": "rad (wave angle)"}
+        for block in ("base_fit", "final_fit"):
+            units.update({f"{block}.{k}": v for k, v in FIT_UNITS.items()
+                          if k.startswith(("params.", "rms"))})
+        emit_json(args.json, doc, "diagnose", units, args.force)
+    if args.json != "-":
         print(result.summary())
         print(ripple_line)
-        if args.json:
-            safe_io.write_text(args.json, json.dumps(doc, indent=2), args.force)
     if args.report:
         path = write_report(result, args.report, inputs, force=args.force)
         print(f"report: {path}")

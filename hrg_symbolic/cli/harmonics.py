@@ -53,7 +53,8 @@ def add_arguments(parser):
     parser.add_argument("--method", choices=("closed", "numeric"), default="closed",
                         help="closed: all-order closed form; numeric: brute-force tracker "
                              "+ Fourier sums (default closed)")
-    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    from .jsonout import add_json_option
+    add_json_option(parser, "the coefficients")
 
 
 def parse_number(name: str, text, dps: int):
@@ -219,8 +220,9 @@ def run(args) -> int:
     p = params_from_args(args, work)
     h = _compute(p, args)
     norm = _normalised(p, args.dps)
-    if not args.json:
+    if args.json != "-":
         _print_table(h, norm, args)
+    if not args.json:
         return 0
     out = {"params": {k: _digits(v, args.dps) for k, v in norm.items()},
            "dps": args.dps, "method": h.method,
@@ -229,5 +231,8 @@ def run(args) -> int:
            "samples": h.samples,
            "harmonics": [{"k": k, "sin": _digits(h.S[k], args.dps), "cos": _digits(h.C[k], args.dps)}
                          for k in range(h.kmax + 1)]}
-    print(json.dumps(out))
+    from .jsonout import emit_json
+    emit_json(args.json, out, "harmonics",
+              {"harmonics[].sin": "rad", "harmonics[].cos": "rad", "params": "1 (normalised)"},
+              indent=None)
     return 0

@@ -17,7 +17,7 @@ import os
 __all__ = ["SCHEMA_VERSION", "add_json_option", "check_json_target", "emit_json", "envelope",
            "schema_path", "plain"]
 
-SCHEMA_VERSION = "1.0"
+SCHEMA_VERSION = 1       # an integer, as the compensation and certificate documents have
 
 
 def add_json_option(parser, what: str) -> None:
@@ -50,10 +50,11 @@ def plain(x):
 
 
 def envelope(doc: dict, command: str, units: dict) -> dict:
-    """``doc`` with ``schema_version``, ``command`` first and ``units`` last."""
-    out = {"schema_version": SCHEMA_VERSION, "command": command}
+    """``doc`` with ``schema_version``, ``command`` first and ``units`` last (a document
+    that has its own schema version and units map keeps them, ``units`` merged)."""
+    out = {"schema_version": doc.get("schema_version", SCHEMA_VERSION), "command": command}
     out.update({k: v for k, v in doc.items() if k not in ("schema_version", "command", "units")})
-    out["units"] = dict(units)
+    out["units"] = {**dict(units), **dict(doc.get("units") or {})}
     return plain(out)
 
 

@@ -12,13 +12,25 @@ import json
 import os
 
 
+#: the unit of each figure of the JSON (the noise terms keep the field units their keys name)
+NOISE_UNITS = {"noise_model.white_angle_rad": "rad", "noise_model.quantization_rad": "rad",
+               "noise_model.arw_deg_per_sqrt_h": "deg/sqrt(h)",
+               "noise_model.bias_instability_deg_per_h": "deg/h",
+               "noise_model.rate_random_walk_deg_per_h_per_sqrt_h": "deg/h/sqrt(h)",
+               "K": "1", "allan.tau_s": "s", "allan.adev_deg_per_h": "deg/h",
+               "allan.lo_deg_per_h": "deg/h", "allan.hi_deg_per_h": "deg/h"}
+
+
 def add_arguments(p):
     p.add_argument("paths", nargs="+", metavar="PATH",
                    help="recording files (CSV) or campaign directories")
     p.add_argument("--plot", metavar="PNG", help="write the Allan deviation plot to PNG")
-    p.add_argument("--json", metavar="FILE",
-                   help="write noise_model, noise_model_runs and the Allan deviation as JSON "
-                        "to FILE ('-' for stdout)")
+    from .jsonout import add_json_option
+    add_json_option(p, "noise_model, noise_model_runs and the Allan deviation")
+    p.add_argument("--force", action="store_true",
+                   help="replace an existing --json or --plot file (never an input)")
+    from .progress import add_quiet_option
+    add_quiet_option(p)
     p.add_argument("--no-channels", action="store_true",
                    help="ignore the absolute angle (raw channels As, Ac or a theta column)")
 
@@ -44,31 +56,34 @@ def run(args) -> int:
         if path and path != "-" and _is_input(path, inputs):
             raise ValueError(f"{option} {path}: is one of the input recordings; refusing to "
                              "overwrite it")
-    fit = fit_campaign(recordings, use_channels=not args.no_channels)
-    K = fit.scale_coefficient()["K"]
-    pieces = residual_pieces(fit, recordings)
-    dts = [rec.sample_period for rec in recordings]
-    steps = {quantization_step(rec.dpsi) for rec in recordings}
-    step = steps.pop() if len(steps) == 1 else None
-    est = estimate_noise_model([[r for _, r in p] for p in pieces], dts, K=K,
-                               t=[[t for t, _ in p] for p in pieces], quantization_step=step)
+    from .jsonout import check_json_target
+    from .progress import Stages
+    check_json_target(args.json, args.force)
+    with Stages(["fit", "Allan deviation"], args.quiet, "hrg noise") as st:
+        fit = fit_campaign(recordings, use_channels=not args.no_channels)
+        st.next()
+        K = fit.scale_coefficient()["K"]
+        pieces = residual_pieces(fit, recordings)
+        dts = [rec.sample_period for rec in recordings]
+        steps = {quantization_step(rec.dpsi) for rec in recordings}
+        step = steps.pop() if len(steps) == 1 else None
+        est = estimate_noise_model([[r for _, r in p] for p in pieces], dts, K=K,
+                                   t=[[t for t, _ in p] for p in pieces], quantization_step=step)
     doc = {"noise_model": est.to_dict(),
            "noise_model_runs": est.runs_to_dicts() if est.runs else [est.to_dict()],
            "stderr": est.stderr_dict(), "delta_deviance": est.delta_deviance,
            "K": K, "allan": est.allan.to_dict(),
            "runs": [str(getattr(r, "name", r.path)) for r in recordings]}
-    if args.json == "-":
-        print(json.dumps(doc, indent=2))
-    else:
+    if args.json:
+        from .jsonout import emit_json
+        emit_json(args.json, doc, "noise", NOISE_UNITS, args.force)
+    if args.json != "-":
         print(est.report())
         runs = est.runs or [est]
         for rec, r in zip(recordings, runs):
             d = {} if r is None else r.to_dict()
             terms = ", ".join(f"{k}={v:.3g}" for k, v in d.items() if v is not None) or "none"
             print(f"  run {getattr(rec, 'name', rec.path)}: {terms}")
-        if args.json:
-            with open(args.json, "w", encoding="utf-8") as fh:
-                json.dump(doc, fh, indent=2)
     if args.plot:
         names = ", ".join(os.path.basename(os.path.normpath(p)) for p in args.paths)
         plot_allan(est, args.plot, title=f"Allan deviation of the base-fit residual: {names}")

@@ -76,7 +76,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--points", type=int, default=4, metavar="P",
                         help="random parameter points (default 4)")
     parser.add_argument("--seed", type=int, default=0, metavar="S", help="random seed (default 0)")
-    parser.add_argument("--json", action="store_true", help="print the JSON report")
+    from .jsonout import add_json_option
+    add_json_option(parser, "the report")
     parser.add_argument("--skew", action="store_true", help="include the channel skew eps")
     parser.add_argument("--inverse", action="store_true",
                         help="verify the compensation (inverse) series instead")
@@ -111,5 +112,10 @@ def run(args) -> int:
                        args.inverse)
     rep = verify(args.order, args.dps, args.points, args.seed, args.skew, args.inverse,
                  args.angles, args.scales)
-    print(json.dumps(rep, indent=1) if args.json else _text(rep))
+    if args.json:
+        from .jsonout import emit_json
+        emit_json(args.json, rep, "verify", {"closed_form_max_abs_err": "rad",
+                                             "reference_precision": "rad"}, indent=1)
+    if args.json != "-":
+        print(_text(rep))
     return 0 if rep["passed"] else 1

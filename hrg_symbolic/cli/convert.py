@@ -1,0 +1,64 @@
+"""``hrg convert IN... OUT [--to FORMAT] [--force]``: recordings in another file format.
+
+IN: recording files or campaign directories, in any format the loader reads
+(CSV, HDF5, MATLAB v5/v7.3, Parquet: the file's first bytes decide).  OUT: a
+file (one recording; the format from its ending, or ``--to``) or a directory
+(a campaign: one file per recording, ``<stem>.<ending>``, ``--to`` needed
+when OUT has no format ending).  Every input is validated as a recording
+first; the copy holds the same float64 values and metadata bit for bit
+(``formats.same_recording``, checked on the written files unless
+``--no-check``).  Never writes into or through an input, over a symbolic link, or
+over an existing file without ``--force``.
+"""
+from __future__ import annotations
+
+from . import UsageError
+from .progress import Stages, add_quiet_option
+
+__all__ = ["add_arguments", "run"]
+
+
+def add_arguments(p):
+    from ..formats import FORMATS
+    p.add_argument("paths", nargs="+", metavar="PATH",
+                   help="input recordings or campaign directories, then OUT (file or directory)")
+    p.add_argument("--to", choices=list(FORMATS), default=None,
+                   help="output format (default: from OUT's ending; .mat is MATLAB v5, "
+                        "mat7.3 the HDF5-based MATLAB format)")
+    p.add_argument("--force", action="store_true", help="replace existing output files (never an input)")
+    p.add_argument("--no-check", action="store_true",
+                   help="do not read the written files back to check they are bit-exact")
+    add_quiet_option(p)
+
+
+def run(args) -> int:
+    import os
+
+    from ..formats import convert, same_recording
+    from ..recording import RecordingError, load_campaign, load_recording
+
+    if len(args.paths) < 2:
+        raise UsageError("hrg convert: give the inputs and then OUT (a file or a directory)")
+    *inputs, out = args.paths
+    if out in inputs:
+        raise UsageError(f"hrg convert: OUT {out} is also an input")
+    with Stages(["load", "write", "check"], args.quiet, "hrg convert") as st:
+        recordings = load_campaign(inputs)
+        st.next()
+        written = convert(recordings, out, args.to, overwrite=args.force,
+                          inputs=inputs + [str(r.path) for r in recordings])
+        st.next()
+        if not args.no_check:
+            for rec, path in zip(recordings, written):
+                try:
+                    same = same_recording(rec, load_recording(path))
+                except RecordingError as exc:
+                    raise ValueError(f"{path}: written, but does not read back ({exc})") from None
+                if not same:
+                    raise ValueError(f"{path}: written, but does not read back bit for bit")
+    for rec, path in zip(recordings, written):
+        print(f"{rec.path} -> {path}")
+    print(f"{len(written)} recording{'s' if len(written) != 1 else ''} converted"
+          + ("" if args.no_check else "; each read back bit for bit identical")
+          + f" ({os.path.dirname(os.path.abspath(written[0])) if written else out})")
+    return 0
