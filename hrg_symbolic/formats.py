@@ -376,7 +376,8 @@ def convert(recordings, out, fmt: str | None = None, *, overwrite: bool = False,
     campaign: ``<stem>.<ending>`` per recording, the ending of ``fmt``).
 
     Refuses an ``out`` that is, or is a link to, an input file or a directory
-    holding one (``inputs``: the input paths).  Returns the paths written.
+    holding one, and a file ``out`` beside an input (``inputs``: the input paths):
+    a campaign directory would then hold the run twice.  Returns the paths written.
     """
     out = os.fspath(out)
     real_out = os.path.realpath(out)
@@ -392,6 +393,13 @@ def convert(recordings, out, fmt: str | None = None, *, overwrite: bool = False,
     as_dir = os.path.isdir(out) or out.endswith(os.sep) or len(recordings) > 1 or \
         os.path.splitext(out)[1].lower() not in SUFFIXES
     if not as_dir:
+        # a copy beside its input would be loaded as a second run of the campaign
+        home = os.path.dirname(os.path.realpath(out))
+        for p in inputs:
+            if not os.path.isdir(p) and os.path.dirname(os.path.realpath(p)) == home:
+                raise ValueError(f"{out}: is in the directory of the input "
+                                 f"{os.path.basename(p)} (a campaign would load it twice); "
+                                 "refusing to write into it")
         write_recording_as(out, recordings[0], fmt, overwrite=overwrite)
         return [out]
     if fmt is None:

@@ -26,7 +26,8 @@ def add_arguments(p):
     p.add_argument("--format", default="json", choices=FORMATS,
                    help="json (for hrg apply; default), c (a self-contained C header), csv")
     p.add_argument("--residual", default="1e-7", metavar="RAD",
-                   help="truncation error allowed to the inverse series [rad] (default 1e-7)")
+                   help="truncation error allowed to the inverse series, a unit allowed "
+                        "('0.02arcsec'; a bare number is rad) (default 1e-7)")
     p.add_argument("--force", action="store_true", help="overwrite FILE if it exists")
     p.add_argument("--certified", action="store_true",
                    help="choose the order by a certified bound of the truncation over the box "
@@ -42,10 +43,11 @@ def add_arguments(p):
 
 
 def _residual(text):
+    from ..units import UnitError, parse_quantity
     try:
-        value = float(text)
-    except ValueError:
-        raise UsageError(f"--residual: not a number: {text!r}") from None
+        value = parse_quantity(text, "angle", option="--residual")    # '0.02 arcsec' too
+    except UnitError as exc:
+        raise UsageError(str(exc)) from None
     if not (math.isfinite(value) and value > 0):
         raise UsageError(f"--residual: must be a positive number of rad, got {text!r}")
     return value

@@ -25,7 +25,7 @@ import numpy as np
 
 from . import UsageError
 from ..effects import EFFECTS, parse_effect_spec
-from ..units import UnitError, factor, split_value_unit
+from ..units import UnitError, parse_quantities, parse_quantity, split_value_unit
 
 __all__ = ["add_arguments", "run", "parse_rates", "parse_noise_option"]
 
@@ -72,7 +72,7 @@ def add_arguments(parser):
                         "[s] (default 30)")
     i.add_argument("--adc-lsb", default=str(2.0 ** -16),
                    help="ADC step relative to A_avg (default 2^-16; 0 = none)")
-    i.add_argument("--bias", default="0", help="constant case-rate bias [rad/s] (default 0)")
+    i.add_argument("--bias", default="0", help="constant case-rate bias, a unit allowed ('5deg/h'; a bare number is rad/s) (default 0)")
     e = parser.add_argument_group("effects")
     e.add_argument("--effect", action="extend", nargs="+", default=[], metavar="NAME:p=v,...",
                    help="add an effect (repeatable); names: " + ", ".join(EFFECTS))
@@ -81,47 +81,30 @@ def add_arguments(parser):
 
 
 def _number(option, text, kind="dimensionless"):
+    """One option's value: a number with an optional unit (``units.parse_quantity``)."""
     try:
-        value, unit = split_value_unit(str(text))
-    except ValueError:
-        raise UsageError(f"{option}: not a number ({text!r})") from None
-    try:
-        value *= factor(unit, kind) if unit else 1.0
+        return parse_quantity(text, kind, option=option)
     except UnitError as exc:
-        raise UsageError(f"{option}: {exc}") from None
-    if not math.isfinite(value):
-        raise UsageError(f"{option}: must be finite, got {text!r}")
-    return value
+        raise UsageError(str(exc)) from None
 
 
 def parse_rates(text: str) -> list:
-    """``'-8,4,8,16'`` (deg/s) or ``'0.1,0.2 rad/s'`` -> list of rad/s.
+    """``'-8,4,8,16'`` (deg/s), ``'0.1,0.2 rad/s'`` or ``'10deg/s,-0.1rad/s'`` -> list of rad/s.
 
     >>> [round(r, 6) for r in parse_rates("-8, 4")]
     [-0.139626, 0.069813]
     >>> parse_rates("0.1,-0.2 rad/s")
     [0.1, -0.2]
+    >>> [round(r, 6) for r in parse_rates("10deg/s,-0.1rad/s")]
+    [0.174533, -0.1]
     """
-    text = text.strip()
-    m = text.rsplit(None, 1)
-    unit = "deg/s"
-    if len(m) == 2 and not m[1][-1:].isdigit():
-        text, unit = m[0], m[1]
     try:
-        f = factor(unit, "rate")
+        rates = parse_quantities(text, "rate", default_unit="deg/s", option="--rates")
     except UnitError as exc:
-        raise UsageError(f"--rates: {exc}") from None
-    rates = []
-    for item in filter(None, (s.strip() for s in text.split(","))):
-        try:
-            value = float(item)
-        except ValueError:
-            raise UsageError(f"--rates: not a number ({item!r})") from None
-        if not math.isfinite(value) or value == 0:
-            raise UsageError(f"--rates: rates must be finite and non-zero, got {item!r}")
-        rates.append(value * f)
-    if not rates:
-        raise UsageError("--rates: no rates given")
+        raise UsageError(str(exc)) from None
+    for item, value in zip(text.split(","), rates):
+        if value == 0:
+            raise UsageError(f"--rates: rates must be finite and non-zero, got {item.strip()!r}")
     return rates
 
 
