@@ -126,12 +126,16 @@ def test_noise_and_diagnose_json_follow_their_schemas(tmp_path, capsys, campaign
     doc = json.loads(text)
     validate(doc, "noise")
     assert doc["units"]["noise_model.arw_deg_per_sqrt_h"] == "deg/sqrt(h)"
-    out = tmp_path / "d.json"
-    rc, text, err = run_cli(capsys, "diagnose", campaign, "--json", out, "--quiet")
+    out, rep = tmp_path / "d.json", tmp_path / "report"
+    rc, text, err = run_cli(capsys, "diagnose", campaign, "--json", out, "--report", rep,
+                            "--quiet")
     doc = json.loads(out.read_text())
     validate(doc, "diagnose")
     assert doc["units"]["base_fit.params.bias"] == "rad/s"
     assert "verdict:" in text               # the summary still goes to stdout
+    md = (rep / "report.md").read_text()
+    assert "## Rate test of the final fit (IEEE Std 1431 form)" in md
+    assert "| bias | " in md and "°/h" in md and "″" in md and "ppm" in md
 
 
 def test_a_schema_rejects_a_document_without_its_version_or_units():

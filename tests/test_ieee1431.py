@@ -90,13 +90,13 @@ def test_notebook_api(fit):
 def test_fixed_and_bounded_parameters_are_honoured(fit):
     p = fit.params
     p["gamma"].set(value=0.0085, vary=False)
-    f1 = fit_runs(fit.runs, params=p)
+    f1 = fit_runs(fit.runs, start=fit, params=p)
     assert f1.value("gamma") == 0.0085 and f1.stderr("gamma") == 0.0
     assert f1.constraints == {"gamma": "fixed"} and f1.rss > fit.rss and f1.converged
     p = f1.params
     bound = f1.value("u1") - 5 * f1.stderr("u1")      # excludes the free optimum
     p["u1"].set(max=bound)
-    f2 = fit_runs(fit.runs, params=p)
+    f2 = fit_runs(fit.runs, start=f1, params=p)
     assert f2.value("u1") == bound and f2.constraints == {"gamma": "fixed",
                                                           "u1": "at its upper bound"}
     assert f2.rss > f1.rss and f2.converged
