@@ -111,8 +111,8 @@ def read_binary(path, fmt: str, *, max_missing_fraction: float = 0.01) -> Record
         raise
     except (OSError, ValueError, KeyError, TypeError) as exc:
         text = " ".join(str(exc).split()) or type(exc).__name__
-        raise RecordingError(path, f"unreadable {FORMATS['mat5' if fmt == 'mat5' else fmt]} "
-                                   f"file ({text[:120]})") from None
+        kind = {"hdf5": "HDF5 (or MATLAB v7.3)", "mat5": "MATLAB v5", "parquet": "Parquet"}[fmt]
+        raise RecordingError(path, f"unreadable {kind} file ({text[:120]})") from None
     return recording_from_columns(path, meta, columns, max_missing_fraction=max_missing_fraction)
 
 

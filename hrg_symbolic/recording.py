@@ -813,6 +813,8 @@ def recording_from_columns(path, meta, columns, *, max_missing_fraction: float =
         _parse_meta_line(f"{key}: {_meta_text(path, key, value)}", parsed, lines, path, None)
     if "hrg-recording" not in parsed:
         raise RecordingError(path, "not a recording: no 'hrg-recording: 1' metadata")
+    if not columns:
+        raise RecordingError(path, "not a recording: none of the columns t, dpsi, omega")
     cells, arrays = [], []
     for name, value in columns.items():
         array, unit = value if isinstance(value, tuple) else (value, "")

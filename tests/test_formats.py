@@ -232,3 +232,30 @@ def test_a_campaign_directory_may_mix_formats(tmp_path):
     recs = load_campaign(str(tmp_path))
     assert [r.name for r in recs] == ["a.csv", "b.h5", "c.parquet"]
     assert all(same_recording(recs[0], r) for r in recs[1:])
+
+
+def test_more_bad_binary_files_are_one_line_errors(tmp_path):
+    import h5py
+    from scipy.io import savemat
+
+    (tmp_path / "trunc.mat").write_bytes(b"MATLAB 5.0 MAT-file" + b" " * 200)
+    savemat(tmp_path / "struct.mat", {"hrg_recording": 1.0, "table_rate": 0.1,
+                                      "sample_period": 0.01, "t": np.array([0.01, 0.02]),
+                                      "dpsi": {"a": 1}})
+    with h5py.File(tmp_path / "group.h5", "w") as f:
+        f.attrs["hrg-recording"] = 1
+        f.create_group("t")
+    with h5py.File(tmp_path / "matrix.h5", "w") as f:
+        f.attrs.update({"hrg-recording": 1, "table_rate": 0.1, "sample_period": 0.01})
+        f["t"] = np.ones((3, 3))
+        f["dpsi"] = [1e-3, 1e-3]
+    (tmp_path / "cut.h5").write_bytes((tmp_path / "group.h5").read_bytes()[:300])
+    expected = {"trunc.mat": "unreadable MATLAB v5 file",
+                "struct.mat": "column dpsi: not numbers",
+                "group.h5": "not a recording: none of the columns",
+                "matrix.h5": r"column t: shape \(3, 3\), expected one dimension",
+                "cut.h5": "unreadable HDF5"}
+    for name, message in expected.items():
+        with pytest.raises(RecordingError, match=rf"^{tmp_path / name}: {message}") as exc:
+            load_recording(tmp_path / name)
+        assert "\n" not in str(exc.value)

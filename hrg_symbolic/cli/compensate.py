@@ -122,19 +122,24 @@ def run(args) -> int:
     if args.certified and importlib.util.find_spec("hrg_symbolic.certify") is None:
         raise UsageError("--certified: hrg_symbolic.certify is not part of this installation")
     source = {"files": [r.name for r in recordings]}
-    if args.fit_only or args.effect:
-        fit = fit_campaign(recordings, effects=tuple(args.effect), use_channels=use_channels)
-        comp = Compensation.from_fit(fit, residual=residual, source=source,
-                                    order_chooser=chooser)
-        verdict = None
-    else:
-        from ..diagnose import diagnose
-        n = sum(len(r.t) for r in recordings)
-        diag = diagnose(recordings, progress=not args.quiet and n > 200_000,
-                        use_channels=use_channels)
-        comp = Compensation.from_diagnosis(diag, residual=residual, source=source,
-                                         order_chooser=chooser)
-        verdict = diag.verdict
+    from .progress import Stages
+    with Stages(["fit" if (args.fit_only or args.effect) else "diagnose", "compensation"],
+                args.quiet, "hrg compensate") as st:
+        if args.fit_only or args.effect:
+            fit = fit_campaign(recordings, effects=tuple(args.effect), use_channels=use_channels)
+            st.next()
+            comp = Compensation.from_fit(fit, residual=residual, source=source,
+                                        order_chooser=chooser)
+            verdict = None
+        else:
+            from ..diagnose import diagnose
+            n = sum(len(r.t) for r in recordings)
+            diag = diagnose(recordings, progress=not args.quiet and not st.enabled and n > 200_000,
+                            use_channels=use_channels)
+            st.next()
+            comp = Compensation.from_diagnosis(diag, residual=residual, source=source,
+                                             order_chooser=chooser)
+            verdict = diag.verdict
     text = {"json": comp.to_json, "c": comp.to_c_header, "csv": comp.to_csv}[args.format]()
     write_output(args.out, text, args.force)
     for rec in recordings:
