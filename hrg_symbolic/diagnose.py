@@ -55,6 +55,20 @@ def accept(delta_bic: float, lr_sigma: float) -> bool:
 
 @dataclass
 class Diagnosis:
+    # notebook face (short repr, HTML, plot): hrg_symbolic.diagnose_report
+    def __repr__(self):
+        from .diagnose_report import diagnosis_repr
+        return diagnosis_repr(self)
+
+    def _repr_html_(self):
+        from .diagnose_report import diagnosis_html
+        return diagnosis_html(self)
+
+    def plot(self, ax=None):
+        """The base and final fits' residuals (table angle, ″) against time."""
+        from .diagnose_report import plot_diagnosis
+        return plot_diagnosis(self, ax)
+
     verdict: str
     base: object
     final: object

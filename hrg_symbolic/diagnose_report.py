@@ -13,7 +13,8 @@ from .discover import term_location
 from .plots import PLOT_FILES, write_diagnosis_plots
 from .units import format_field
 
-__all__ = ["write_report", "report_markdown", "check_report_dir", "diagnosis_document"]
+__all__ = ["write_report", "report_markdown", "check_report_dir", "diagnosis_repr", "diagnosis_html",
+           "plot_diagnosis", "diagnosis_document"]
 
 
 def check_report_dir(outdir, force=False, inputs=()):
@@ -201,3 +202,52 @@ def diagnosis_document(recordings, use_channels=True, progress=False, ripple=Non
     doc["untrustworthy"] = doubts + list(result.warnings)
     doc["K_from_ripple"] = ripple
     return result, doc, ripple_line
+
+
+# --- the notebook face of a Diagnosis ---------------------------------------------------
+
+def diagnosis_repr(diagnosis) -> str:
+    """One line: verdict, named effects, base and final RMS (``Diagnosis.__repr__``)."""
+    named = ", ".join(x["effect"] for x in diagnosis.left_out) or "none"
+    return (f"<Diagnosis: {diagnosis.verdict}; named: {named}; {len(diagnosis.base.runs)} runs; "
+            f"rms {diagnosis.base.rms:.3e} -> {diagnosis.final.rms:.3e} rad"
+            + (f"; NOT TRUSTWORTHY ({len(diagnosis.warnings)})" if diagnosis.warnings else "")
+            + ">")
+
+
+def diagnosis_html(diagnosis) -> str:
+    """The verdict, the named effects and the rate test of the final fit, as HTML."""
+    import html
+
+    from .ieee1431 import rate_test_report
+
+    rep = rate_test_report(diagnosis.final)
+    rows = "".join(f"<tr><td>{html.escape(x['effect'])}</td><td>{x['delta_bic']:.1f}</td>"
+                   f"<td>{x['lr_sigma']:.1f}</td></tr>" for x in diagnosis.left_out)
+    warn = "".join(f"<p><b>Not trustworthy:</b> {html.escape(w)}</p>" for w in diagnosis.warnings)
+    return (f"<div><p><b>Verdict: {html.escape(diagnosis.verdict)}</b>; residual RMS "
+            f"{diagnosis.base.rms:.4e} rad (base) → {diagnosis.final.rms:.4e} rad (final); "
+            f"bias {html.escape(format_field(rep.bias, 'rate', rep.bias_stderr))}</p>{warn}"
+            "<table><tr><th>named effect</th><th>ΔBIC</th><th>LR test σ</th></tr>"
+            + (rows or "<tr><td colspan=3>none</td></tr>") + "</table></div>")
+
+
+def plot_diagnosis(diagnosis, ax=None):
+    """Residual of the base and the final fit (table angle, ″) against time; returns the Axes."""
+    import matplotlib.pyplot as plt
+
+    from .units import to_field
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7.5, 4))
+    for label, fit, style in (("base", diagnosis.base, ":"), ("final", diagnosis.final, "-")):
+        for j, (run, r) in enumerate(zip(fit.runs, fit.residuals())):
+            ax.plot(run.t, to_field(1.0, "angle") * (-r / run.K_nominal), style, lw=0.6,
+                    color=f"C{j}", label=f"{label}: {run.name}")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("residual of the table angle [″]")
+    ax.set_title(f"diagnosis: {diagnosis.verdict} (dotted: base fit, solid: final fit)",
+                 fontsize=10)
+    ax.legend(fontsize=6, loc="upper right", ncol=2)
+    ax.grid(True, alpha=0.3)
+    return ax

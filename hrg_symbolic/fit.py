@@ -494,13 +494,15 @@ class FitResult:
 
     def report(self):
         """A readable report of the fit, lmfit style."""
+        from .units import to_field
         d = self.to_dict()
         lines = ["[[Fit]] model: article's exact readout error"
                  + (" + " + ", ".join(d["effects"]) if d["effects"] else ""),
                  f"    runs: {len(self.runs)}   data points: {self.n}"
                  + (f" angles + {self.n_radius} Lissajous radii" if self.n_radius else "")
                  + f"   variables: {self.k}",
-                 f"    residual RMS: {self.rms:.4e} rad   noise sigma: {self.sigma:.4e} rad",
+                 f"    residual RMS: {self.rms:.4e} rad ({to_field(self.rms, 'angle'):.3g}″)   noise "
+                 f"sigma: {self.sigma:.4e} rad ({to_field(self.sigma, 'angle'):.3g}″) of wave angle",
                  f"    BIC: {self.bic:.2f}   AIC: {self.aic:.2f}   converged: {self.converged}",
                  "[[Variables]]"]
         from .units import format_field

@@ -105,3 +105,14 @@ def test_fixed_and_bounded_parameters_are_honoured(fit):
     bad.add("nonsense", value=1.0)
     with pytest.raises(ValueError, match="unknown parameter"):
         fit_runs(fit.runs, params=bad)
+
+
+def test_diagnosis_notebook_api(fit):
+    from hrg_symbolic.diagnose import diagnose_runs
+    d = diagnose_runs(fit.runs)
+    text = repr(d)
+    assert text.startswith(f"<Diagnosis: {d.verdict}") and "\n" not in text and len(text) < 300
+    html = d._repr_html_()
+    assert "Verdict" in html and "°/h" in html
+    ax = d.plot()
+    assert len(ax.lines) == 2 * len(fit.runs) and ax.get_ylabel().endswith("[″]")
