@@ -144,9 +144,10 @@ def find_campaigns(roots, exclude=()) -> list:
 def diagnosis_json(recordings, use_channels=True) -> str:
     """The text ``hrg diagnose --json FILE`` writes for these recordings."""
     from .diagnose_report import diagnosis_document
+    from .json_document import document_text
 
     _, doc, _ = diagnosis_document(recordings, use_channels=use_channels)
-    return json.dumps(doc, indent=2)
+    return document_text(doc, "diagnose")
 
 
 def instrument_of(recordings):

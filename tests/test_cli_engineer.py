@@ -16,7 +16,7 @@ import pytest
 import hrg_symbolic
 from hrg_symbolic import safe_io
 from hrg_symbolic.cli import main
-from hrg_symbolic.cli.jsonout import SCHEMA_VERSION, schema_path
+from hrg_symbolic.json_document import SCHEMA_VERSION, schema_path
 from hrg_symbolic.cli.progress import Stages
 from hrg_symbolic.formats import FORMATS, same_recording
 from hrg_symbolic.recording import load_campaign

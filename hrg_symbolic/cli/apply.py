@@ -67,11 +67,7 @@ def run(args) -> int:
         doc = {"compensation": os.path.basename(args.comp),
                "runs": [_run_doc(r, p) for r, p in zip(results, targets)]}
         from .jsonout import emit_json
-        emit_json(args.json, doc, "apply", {"runs[].table_rate": "rad/s",
-                                            "runs[].predicted_psi": "rad",
-                                            "runs[].predicted_psi_total": "rad",
-                                            "runs[].predicted_omega_total": "rad/s"},
-                  args.force, indent=1)
+        emit_json(args.json, doc, "apply", force=args.force, indent=1)
     return 0
 
 

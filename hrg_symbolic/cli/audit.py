@@ -80,7 +80,7 @@ def run(args) -> int:
     if args.json:
         from .jsonout import check_json_target, emit_json
         check_json_target(args.json, getattr(args, "force", False))
-        emit_json(args.json, to_json_dict(result), "audit", {}, getattr(args, "force", False),
+        emit_json(args.json, to_json_dict(result), "audit", force=getattr(args, "force", False),
                   indent=1)
     if args.json != "-":
         width = args.width or max(shutil.get_terminal_size((140, 24)).columns, 100)

@@ -108,7 +108,7 @@ def run(args) -> int:
         print(bench.format_report(result))
     if args.json:
         from .jsonout import emit_json
-        emit_json(args.json, bench.jsonable(result), "bench", {}, args.force, indent=1)
+        emit_json(args.json, bench.jsonable(result), "bench", force=args.force, indent=1)
         if args.json != "-":
             print(f"json: {args.json}")
     return 0

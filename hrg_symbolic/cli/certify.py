@@ -65,7 +65,7 @@ def run(args) -> int:
         raise ValueError(f"--box: {exc}") from None
     if args.json:
         from .jsonout import emit_json
-        emit_json(args.json, cert.to_json_dict(), "certify", {"bound": "rad"}, indent=None)
+        emit_json(args.json, cert.to_json_dict(), "certify", indent=None)
     if args.json != "-":
         print(format_certificate(cert), end="")
     return 0

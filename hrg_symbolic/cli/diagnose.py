@@ -60,13 +60,8 @@ def run(args) -> int:
     untrustworthy = doc["untrustworthy"]
     print_warnings(f"not trustworthy: {w}" for w in result.warnings)
     if args.json:
-        from .fit import UNITS as FIT_UNITS
         from .jsonout import emit_json
-        units = {"noise_sigma": "rad (wave angle)"}
-        for block in ("base_fit", "final_fit"):
-            units.update({f"{block}.{k}": v for k, v in FIT_UNITS.items()
-                          if k.startswith(("params.", "rms"))})
-        emit_json(args.json, doc, "diagnose", units, args.force)
+        emit_json(args.json, doc, "diagnose", force=args.force)   # = fleet.diagnosis_json
     if args.json != "-":
         print(result.summary())
         print(ripple_line)

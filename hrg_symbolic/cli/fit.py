@@ -21,21 +21,8 @@ from . import EXIT_OK, EXIT_UNTRUSTWORTHY, fit_failure, print_warnings, recordin
 from .jsonout import add_json_option, check_json_target, emit_json
 from .progress import Stages, add_quiet_option
 
-__all__ = ["add_arguments", "run", "UNITS", "REPORT_FILES"]
+__all__ = ["add_arguments", "run", "REPORT_FILES"]
 
-#: the SI unit of each quantity of the JSON document
-UNITS = {"params.gamma": "1", "params.u1": "1", "params.u2": "1", "params.K": "1",
-         "params.bias": "rad/s", "rms": "rad (wave angle)", "sigma": "rad (wave angle)",
-         "runs[].table_rate": "rad/s", "runs[].theta0": "rad", "runs[].rate": "rad/s (wave angle)",
-         "K_from_ripple.value": "1",
-         **{f"rate_test.{k}": v for k, v in {
-             "K": "1", "scale_factor": "1", "bias": "rad/s", "asymmetry": "1",
-             "nonlinearity": "1 (of the full-scale output)", "runs[].input_rate": "rad/s",
-             "runs[].output_rate": "rad/s", "runs[].deviation": "rad/s",
-             "harmonics[].angle_amplitude": "rad (table angle)",
-             "harmonics[].rate_amplitude": "rad/s", "noise.white_angle": "rad",
-             "noise.arw": "rad/sqrt(s)", "noise.bias_instability": "rad/s",
-             "noise.rate_random_walk": "rad/s/sqrt(s)"}.items()}}
 REPORT_FILES = ("report.md", "residual.png", "allan.png")
 
 
@@ -90,7 +77,7 @@ def run(args) -> int:
             d["untrustworthy"] = untrustworthy
             d["K_from_ripple"] = ripple
             d["rate_test"] = {k: v for k, v in test.to_dict().items() if k != "units"}
-            emit_json(args.json, d, "fit", UNITS, args.force)
+            emit_json(args.json, d, "fit", force=args.force)
         if args.json != "-":
             print(result.report())
             print(ripple_line)

@@ -232,7 +232,5 @@ def run(args) -> int:
            "harmonics": [{"k": k, "sin": _digits(h.S[k], args.dps), "cos": _digits(h.C[k], args.dps)}
                          for k in range(h.kmax + 1)]}
     from .jsonout import emit_json
-    emit_json(args.json, out, "harmonics",
-              {"harmonics[].sin": "rad", "harmonics[].cos": "rad", "params": "1 (normalised)"},
-              indent=None)
+    emit_json(args.json, out, "harmonics", indent=None)
     return 0

@@ -12,15 +12,6 @@ import json
 import os
 
 
-#: the unit of each figure of the JSON (the noise terms keep the field units their keys name)
-NOISE_UNITS = {"noise_model.white_angle_rad": "rad", "noise_model.quantization_rad": "rad",
-               "noise_model.arw_deg_per_sqrt_h": "deg/sqrt(h)",
-               "noise_model.bias_instability_deg_per_h": "deg/h",
-               "noise_model.rate_random_walk_deg_per_h_per_sqrt_h": "deg/h/sqrt(h)",
-               "K": "1", "allan.tau_s": "s", "allan.adev_deg_per_h": "deg/h",
-               "allan.lo_deg_per_h": "deg/h", "allan.hi_deg_per_h": "deg/h"}
-
-
 def add_arguments(p):
     p.add_argument("paths", nargs="+", metavar="PATH",
                    help="recording files (CSV) or campaign directories")
@@ -76,7 +67,7 @@ def run(args) -> int:
            "runs": [str(getattr(r, "name", r.path)) for r in recordings]}
     if args.json:
         from .jsonout import emit_json
-        emit_json(args.json, doc, "noise", NOISE_UNITS, args.force)
+        emit_json(args.json, doc, "noise", force=args.force)
     if args.json != "-":
         print(est.report())
         runs = est.runs or [est]

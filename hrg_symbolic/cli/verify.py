@@ -114,8 +114,7 @@ def run(args) -> int:
                  args.angles, args.scales)
     if args.json:
         from .jsonout import emit_json
-        emit_json(args.json, rep, "verify", {"closed_form_max_abs_err": "rad",
-                                             "reference_precision": "rad"}, indent=1)
+        emit_json(args.json, rep, "verify", indent=1)
     if args.json != "-":
         print(_text(rep))
     return 0 if rep["passed"] else 1
