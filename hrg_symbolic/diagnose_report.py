@@ -69,7 +69,7 @@ def report_markdown(diagnosis, inputs=(), plots=None):
         lines += [f"### {item['effect']}", "", item["physics"], "",
                   "| parameter | value |", "|---|---|"]
         for k, v in item["params"].items():
-            lines.append(f"| {k} | {_fmt(v, item['stderr'].get(k))} |")
+            lines.append(f"| {k} | {_effect_param(item['effect'], k, v, item['stderr'].get(k))} |")
         lines += ["", f"ΔBIC {item['delta_bic']:.1f}; likelihood-ratio test {item['lr_sigma']:.1f} σ.", ""]
     if d["left_out"]:
         ratio = d["final_fit"]["rms"] / d["base_fit"]["rms"]
@@ -119,6 +119,23 @@ def _param(name, value, err):
     if name == "bias":
         return format_field(value, "rate", err)
     return _fmt(value, err)
+
+
+def _effect_param(effect, key, value, err):
+    """An effect's parameter with its unit (the effect's ``Param.unit``); a rate in °/h beside
+    rad/s, an angle in degrees beside rad."""
+    from .effects import EFFECTS
+    from .units import factor
+
+    spec = EFFECTS.get(effect)
+    unit = spec.params[key].unit if spec is not None and key in spec.params else ""
+    if unit == "rad/s":
+        return format_field(value, "rate", err)
+    if unit == "rad":
+        deg = factor("deg", "angle")
+        e = "" if err is None or not math.isfinite(err) else f" ± {err / deg:.2g}"
+        return f"{value / deg:.4g}{e}° ({_fmt(value, err)} rad)"
+    return _fmt(value, err) + (f" {unit}" if unit else "")
 
 
 def _rate_test_section(diagnosis):

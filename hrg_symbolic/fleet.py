@@ -47,6 +47,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .recording import RECORDING_SUFFIXES, binary_format
+
 __all__ = ["Campaign", "FleetResult", "find_campaigns", "diagnose_campaign", "run_fleet",
            "is_done", "write_summary", "instrument_of", "robust_z", "simulate_fleet", "OUTLIER_Z",
            "FLEET_PARAMS"]
@@ -66,6 +68,8 @@ def _is_recording(path):
             head = fh.read(8192)
     except OSError:
         return False
+    if binary_format(head) is not None:       # HDF5, MATLAB, Parquet: the loader checks them
+        return True
     for line in head.splitlines()[:64]:
         line = line.strip()
         if not line:
@@ -124,7 +128,8 @@ def find_campaigns(roots, exclude=()) -> list:
                 dirs[:] = []
                 continue
             dirs.sort()
-            csvs = sorted(os.path.join(folder, f) for f in files if f.lower().endswith(".csv")
+            csvs = sorted(os.path.join(folder, f) for f in files
+                          if f.lower().endswith(RECORDING_SUFFIXES)
                           and os.path.isfile(os.path.join(folder, f)))
             if not csvs or real in seen or not any(_is_recording(f) for f in csvs):
                 continue

@@ -85,7 +85,7 @@ from .tracker import max_safe_step
 from .units import UnitError, factor, parse_column_name, split_value_unit
 
 __all__ = ["FORMAT_VERSION", "RecordingError", "Recording", "Gap", "load_recording",
-           "load_campaign", "write_recording", "recording_from_columns", "RECORDING_SUFFIXES",
+           "load_campaign", "write_recording", "recording_from_columns", "RECORDING_SUFFIXES", "binary_format",
            "SI_UNITS", "COLUMNS", "METADATA", "MAX_LINE", "MAX_CELL",
            "MAX_COLUMNS", "MIN_SAMPLE_PERIOD", "MAX_SAMPLE_PERIOD", "ZERO_RATE_TOLERANCE"]
 
@@ -690,7 +690,7 @@ def load_recording(path, *, max_missing_fraction: float = 0.01) -> Recording:
         raise RecordingError(path, str(exc).split(": ", 1)[-1]) from None
     with fh:
         start = fh.read(8192)
-        binary = _binary_format(start)
+        binary = binary_format(start)
         if binary is not None:
             fh.close()
             from .formats import read_binary   # HDF5 / MAT / Parquet: same checks from here on
@@ -765,7 +765,7 @@ def _finish(path, head, cols, factors, period, max_missing_fraction):
 RECORDING_SUFFIXES = (".csv", ".h5", ".hdf5", ".mat", ".parquet", ".pq")
 
 
-def _binary_format(start: bytes):
+def binary_format(start: bytes):
     """The binary format a file's first bytes announce ('hdf5', 'mat5', 'parquet'), or None."""
     if start.startswith(b"\x89HDF\r\n\x1a\n") or start[512:520] == b"\x89HDF\r\n\x1a\n":
         return "hdf5"                 # HDF5, or MATLAB v7.3 (a 512-byte header, then HDF5)

@@ -275,3 +275,12 @@ def test_progress_bar_only_on_a_terminal_and_not_with_quiet(monkeypatch):
     with Stages(["load"], quiet=False) as st:
         st.next()
     assert pipe.getvalue() == "" and not st.enabled
+
+
+def test_fleet_and_bench_find_campaigns_in_every_format(tmp_path, capsys, campaign):
+    from hrg_symbolic.fleet import find_campaigns
+    for fmt in ("hdf5", "parquet"):
+        assert run_cli(capsys, "convert", campaign, tmp_path / "fleet" / fmt, "--to", fmt)[0] == 0
+    found = find_campaigns([str(tmp_path / "fleet")])
+    assert sorted(c.label.split("/")[-1] for c in found) == ["hdf5", "parquet"]
+    assert all(len(c.files) == 3 for c in found)

@@ -58,8 +58,9 @@ def case_dirs(root):
 
 
 def _csvs(d):
+    from ..recording import RECORDING_SUFFIXES      # CSV and the binary formats
     return sorted(os.path.join(d, f) for f in os.listdir(d)
-                  if f.lower().endswith(".csv") and os.path.isfile(os.path.join(d, f)))
+                  if f.lower().endswith(RECORDING_SUFFIXES) and os.path.isfile(os.path.join(d, f)))
 
 
 # --- scoring -------------------------------------------------------------------------------------

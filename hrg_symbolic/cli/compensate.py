@@ -31,7 +31,7 @@ def add_arguments(p):
     p.add_argument("--force", action="store_true", help="overwrite FILE if it exists")
     p.add_argument("--certified", action="store_true",
                    help="choose the order by a certified bound of the truncation over the box "
-                        "fitted value +/- 5 standard errors (hrg_symbolic.certify) instead of "
+                        "fitted value +/- 5 standard errors (as hrg certify proves it) instead of "
                         "the estimate from the exact tables")
     p.add_argument("--fit-only", action="store_true",
                    help="fit the article's model only (no search for left-out physics)")
@@ -120,7 +120,8 @@ def run(args) -> int:
     use_channels = not args.no_channels
     chooser = certified_order_chooser if args.certified else table_order_chooser
     if args.certified and importlib.util.find_spec("hrg_symbolic.certify") is None:
-        raise UsageError("--certified: hrg_symbolic.certify is not part of this installation")
+        raise UsageError("--certified: the certified bounds (hrg certify) are not part of this "
+                         "installation")
     source = {"files": [r.name for r in recordings]}
     from .progress import Stages
     with Stages(["fit" if (args.fit_only or args.effect) else "diagnose", "compensation"],
