@@ -15,8 +15,8 @@ from . import EXIT_OK, EXIT_UNTRUSTWORTHY, fit_failure, print_warnings, recordin
 
 
 def add_arguments(p):
-    p.add_argument("paths", nargs="+", metavar="PATH",
-                   help="recording files (CSV) or campaign directories")
+    from .jsonout import add_paths_argument
+    add_paths_argument(p, "recording files (CSV) or campaign directories")
     from .jsonout import add_json_option
     add_json_option(p, "the diagnosis")
     p.add_argument("--report", metavar="DIR", help="write a Markdown report with plots to DIR")
@@ -30,6 +30,8 @@ def add_arguments(p):
 
 
 def run(args) -> int:
+    from .jsonout import resolve_paths
+    resolve_paths(args, "diagnose")
     from .. import safe_io
     from ..diagnose_report import check_report_dir, diagnosis_document, write_report
     from ..ripple import K_from_ripple_or_note

@@ -27,8 +27,8 @@ REPORT_FILES = ("report.md", "residual.png", "allan.png")
 
 
 def add_arguments(p):
-    p.add_argument("paths", nargs="+", metavar="PATH",
-                   help="recording files (CSV, HDF5, MAT, Parquet) or campaign directories")
+    from .jsonout import add_paths_argument
+    add_paths_argument(p, "recording files (CSV, HDF5, MAT, Parquet) or campaign directories")
     add_json_option(p, "the fit and the rate test")
     p.add_argument("--report", metavar="DIR",
                    help="write report.md (rate test in field units) with the residual and Allan plots")
@@ -40,6 +40,8 @@ def add_arguments(p):
 
 
 def run(args) -> int:
+    from .jsonout import resolve_paths
+    resolve_paths(args, "fit")
     from ..fit import fit_campaign
     from ..ieee1431 import rate_test_report
     from ..ripple import K_from_ripple_or_note

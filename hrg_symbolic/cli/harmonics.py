@@ -11,7 +11,7 @@ are decimal strings with all D significant digits.
 
 >>> from hrg_symbolic.cli import main
 >>> main(["harmonics", "--gamma", "0.013", "--kmax", "2", "--dps", "15", "--json"])  # doctest: +ELLIPSIS
-{"params": {...}, "dps": 15, "method": "closed", ..."harmonics": [{"k": 0, "sin": "0.0", "cos": "0.0"}, {"k": 1, "sin": "0.0", "cos": "0.0"}, {"k": 2, "sin": "0.00325000000000000", "cos": "0.0"}]}
+{"schema_version": 1, "command": "harmonics", "params": {...}, "dps": 15, "method": "closed", ..."harmonics": [{"k": 0, "sin": "0.0", "cos": "0.0"}, {"k": 1, "sin": "0.0", "cos": "0.0"}, {"k": 2, "sin": "0.00325000000000000", "cos": "0.0"}], "units": {...}}
 0
 """
 from __future__ import annotations

@@ -13,8 +13,8 @@ import os
 
 
 def add_arguments(p):
-    p.add_argument("paths", nargs="+", metavar="PATH",
-                   help="recording files (CSV) or campaign directories")
+    from .jsonout import add_paths_argument
+    add_paths_argument(p, "recording files (CSV) or campaign directories")
     p.add_argument("--plot", metavar="PNG", help="write the Allan deviation plot to PNG")
     from .jsonout import add_json_option
     add_json_option(p, "noise_model, noise_model_runs and the Allan deviation")
@@ -37,6 +37,8 @@ def _is_input(path, inputs) -> bool:
 
 
 def run(args) -> int:
+    from .jsonout import resolve_paths
+    resolve_paths(args, "noise")
     from ..allan import estimate_noise_model, plot_allan, quantization_step, residual_pieces
     from ..fit import fit_campaign
     from ..recording import load_campaign
