@@ -284,3 +284,15 @@ def test_fleet_and_bench_find_campaigns_in_every_format(tmp_path, capsys, campai
     found = find_campaigns([str(tmp_path / "fleet")])
     assert sorted(c.label.split("/")[-1] for c in found) == ["hdf5", "parquet"]
     assert all(len(c.files) == 3 for c in found)
+
+
+def test_harmonics_eps_takes_an_angle_unit_at_full_precision(capsys):
+    import mpmath
+    with mpmath.workdps(60):
+        rad = mpmath.nstr(mpmath.pi / 1800, 55)          # 0.1 deg in rad, 55 digits
+    docs = []
+    for eps in ("0.1deg", rad):
+        rc, text, _ = run_cli(capsys, "harmonics", "--gamma", "0.01", "--eps", eps, "--kmax", "3",
+                              "--dps", "40", "--json")
+        docs.append(json.loads(text)["harmonics"])
+    assert rc == 0 and docs[0] == docs[1]

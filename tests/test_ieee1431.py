@@ -108,11 +108,13 @@ def test_fixed_and_bounded_parameters_are_honoured(fit):
 
 
 def test_diagnosis_notebook_api(fit):
+    from dataclasses import replace
+
     from hrg_symbolic.diagnose import diagnose_runs
-    d = diagnose_runs(fit.runs)
+    d = diagnose_runs([replace(r, t=r.t[:1500], theta_obs=r.theta_obs[:1500]) for r in fit.runs])
     text = repr(d)
     assert text.startswith(f"<Diagnosis: {d.verdict}") and "\n" not in text and len(text) < 300
     html = d._repr_html_()
     assert "Verdict" in html and "°/h" in html
     ax = d.plot()
-    assert len(ax.lines) == 2 * len(fit.runs) and ax.get_ylabel().endswith("[″]")
+    assert len(ax.lines) == 2 * len(d.base.runs) and ax.get_ylabel().endswith("[″]")

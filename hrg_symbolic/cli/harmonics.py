@@ -47,7 +47,8 @@ def add_arguments(parser):
     n.add_argument("--u2", metavar="V", help="u2 = c2/A_avg (default 0)")
     n.add_argument("--A", metavar="V", help="A_avg > 0 (default 1; scales nothing in dtheta)")
     parser.add_argument("--eps", metavar="V", default="0",
-                        help="channel skew eps [rad]: As = A1 sin(2 theta + eps) + c1 (default 0)")
+                        help="channel skew eps, a unit allowed ('0.1deg'; a bare number is rad): "
+                             "As = A1 sin(2 theta + eps) + c1 (default 0)")
     parser.add_argument("--kmax", type=int, default=8, help="highest harmonic k (default 8)")
     parser.add_argument("--dps", type=int, default=30, help="decimal digits, >= 15 (default 30)")
     parser.add_argument("--method", choices=("closed", "numeric"), default="closed",
@@ -79,6 +80,34 @@ def parse_number(name: str, text, dps: int):
         return value
 
 
+def parse_angle(name: str, text, dps: int):
+    """An angle option at ``dps`` digits: a bare number is rad; ``'0.1 deg'``, ``'20arcsec'``
+    are converted with pi at the same precision (the unit's factor from ``units.factor``
+    only names the unit: deg, arcmin, arcsec, mrad, urad, rad).
+
+    >>> mpmath.nstr(parse_angle("eps", "180 deg", 20), 20)
+    '3.1415926535897932385'
+    """
+    from ..units import split_value_unit
+    text = str(text).strip()
+    try:
+        _, unit = split_value_unit(text)
+    except ValueError:
+        unit = ""
+    if not unit:
+        return parse_number(name, text, dps)
+    exact = {"rad": (1, 1), "mrad": (1, 10 ** 3), "urad": (1, 10 ** 6), "µrad": (1, 10 ** 6),
+             "deg": (None, 180), "°": (None, 180), "arcmin": (None, 10800),
+             "arcsec": (None, 648000), "″": (None, 648000)}
+    if unit not in exact:
+        raise UsageError(f"--{name}: not a number or an angle with a unit ({unit!r} is no "
+                         f"angle unit; known: {', '.join(exact)})")
+    value = parse_number(name, text[: len(text) - len(unit)].strip().rstrip("[").strip(), dps)
+    num, den = exact[unit]
+    with mpmath.workdps(dps):
+        return value * (mpmath.pi if num is None else num) / den
+
+
 def params_from_args(args, dps: int) -> ReadoutParams:
     """ReadoutParams from either the four channel options or the normalised ones."""
     given_channel = [k for k in CHANNEL if getattr(args, k) is not None]
@@ -86,7 +115,7 @@ def params_from_args(args, dps: int) -> ReadoutParams:
     if given_channel and given_norm:
         raise UsageError(f"--{given_norm[0]}: give either --A1 --A2 --c1 --c2 or "
                          "--gamma [--u1 --u2 --A], not both")
-    eps = parse_number("eps", args.eps, dps)
+    eps = parse_angle("eps", args.eps, dps)
     if given_norm:
         if args.gamma is None:
             raise UsageError("--gamma: required with --u1/--u2/--A")
