@@ -284,7 +284,7 @@ def estimate_noise(residuals, runs, terms=TERMS):
     return _estimate(spectra, terms)
 
 
-def _estimate(spectra, terms):
+def _estimate(spectra, terms, eliminate=True):
     G = np.vstack([_psd_basis(sp.nu, sp.T, sp.duration) for sp in spectra])
     level = np.concatenate([sp.level for sp in spectra])
     count = np.concatenate([sp.count for sp in spectra]).astype(float)
@@ -328,7 +328,7 @@ def _estimate(spectra, terms):
 
     active = list(terms)
     var, ll, rel = fit(active)
-    while active:
+    while active and eliminate:
         trials = []
         for term in active:
             rest = [a for a in active if a != term]

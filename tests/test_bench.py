@@ -317,3 +317,31 @@ def test_cli_run_writes_table_and_json(tmp_path, capsys):
     assert sorted(os.listdir(tmp_path / "suite")) == ["case-000", "case-001", "suite.json"]
     # the stored diagnoses score to the same summary again
     assert bench.rescore(doc, tmp_path / "suite")["summary"] == doc["summary"]
+
+
+def test_colored_suite_adds_gyro_noise_and_certifies_under_it(tmp_path):
+    """``--noise colored``: one noise path per campaign (truth has its block), a
+    control gets long runs, a single effect is certified identifiable under the
+    colored noise actually simulated; an unknown noise kind is refused."""
+    import json
+
+    from hrg_symbolic.bench import SuiteSpec, generate_suite
+    from hrg_symbolic.bench.colored import ARW_RANGE, BIAS_INSTABILITY_RANGE
+
+    spec = SuiteSpec(n_single=1, n_controls=1, n_double=0, quick=True, noise="colored")
+    generate_suite(tmp_path / "s", 3, spec)
+    truths = [json.loads(p.read_text()) for p in sorted((tmp_path / "s").glob("*/truth.json"))]
+    assert len(truths) == 2
+    for t in truths:
+        c = t["colored_noise"]
+        assert t["noise"]["arw_deg_per_sqrt_h"] == pytest.approx(c["arw_deg_sqrt_h"], rel=1e-9)
+        assert t["bench"]["noise"] == "colored"
+        if t["bench"]["kind"] == "control":
+            assert ARW_RANGE[0] <= c["arw_deg_sqrt_h"] <= ARW_RANGE[1]
+            assert BIAS_INSTABILITY_RANGE[0] <= c["bias_instability_deg_h"] <= BIAS_INSTABILITY_RANGE[1]
+            assert c["lambda_colored"] is None
+        else:
+            assert c["lambda_colored"] >= c["lambda_needed"] > 0
+    with pytest.raises(ValueError, match="noise"):
+        generate_suite(tmp_path / "t", 3, SuiteSpec(n_single=0, n_controls=1, n_double=0,
+                                                     quick=True, noise="pink"))

@@ -49,6 +49,7 @@ is re-exported here: ``from hrg_symbolic import bench; bench.plan_case(...)``.
 from __future__ import annotations
 from __future__ import annotations
 
+from .colored import NOISE_KINDS
 from .plan import (EDGE_MARGIN, MAX_REDRAWS, MAX_SAMPLES, QUICK_MAX_SAMPLES, SPAN, CasePlan,
                    SuiteSpec, jsonable, main_value, plan_case)
 from .registry import EFFECT_NAMES, MAIN_PARAM, SHORT
@@ -65,4 +66,4 @@ __all__ = ["EFFECT_NAMES", "MAIN_PARAM", "SHORT", "SuiteSpec", "CasePlan", "plan
            "MAX_REDRAWS", "generate_suite", "diagnose_files", "diagnose_job", "case_dirs",
            "truth_effects", "truth_main", "score_case", "score_cases", "TARGETS", "MARGIN_BINS",
            "wilson", "rate_ci", "summarize", "targets", "format_report", "run_bench",
-           "run_external", "rescore", "pool_map", "stderr_progress", "default_jobs"]
+           "run_external", "rescore", "pool_map", "stderr_progress", "default_jobs", "NOISE_KINDS"]

@@ -31,6 +31,7 @@ class SuiteSpec:
     n_controls: int = 100
     n_double: int = 42
     quick: bool = False
+    noise: str = "white"        # "colored": gyro noise added (``bench.colored``)
 
     @classmethod
     def quick_spec(cls):

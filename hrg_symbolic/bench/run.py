@@ -49,7 +49,8 @@ def run_bench(seed=None, spec: SuiteSpec = SuiteSpec(), workdir=None, jobs=None,
             shutil.rmtree(tmp, ignore_errors=True)
     summary = summarize(records)
     n = len(records)
-    result = {"title": "concealed-effect suite" + (" (quick)" if spec.quick else ""),
+    result = {"title": "concealed-effect suite" + (" (quick)" if spec.quick else "")
+              + (f", {spec.noise} noise" if spec.noise != "white" else ""),
               "seed": int(seed), "seed_drawn": drawn, "spec": asdict(spec), "jobs": jobs, "workdir": None if tmp else workdir,
               "summary": summary,
               "timing": {"generation": t1 - t0, "finder": t2 - t1, "total": t2 - t0,

@@ -12,7 +12,8 @@ import numpy as np
 
 from .. import safe_io
 from ..stats import single_thread_blas
-from .plan import SuiteSpec, plan_case
+from .colored import NOISE_KINDS, colored_design
+from .plan import MAX_REDRAWS, SuiteSpec, plan_case
 from .registry import EFFECT_NAMES
 from .workers import pool_map
 
@@ -37,15 +38,32 @@ def _make_case(job):
     """Worker: plan one case and write its campaign; returns a small record."""
     from ..simulator import simulate_campaign
 
-    outdir, name, seed_words, kind, effects, quick, suite_seed = job
+    outdir, name, seed_words, kind, effects, quick, suite_seed, noise_kind = job
     t0 = time.perf_counter()
-    plan = plan_case(np.random.SeedSequence(seed_words), kind, effects, quick)
+    for attempt in range(MAX_REDRAWS):
+        words = list(seed_words) + ([attempt] if attempt else [])
+        plan = plan_case(np.random.SeedSequence(words), kind, effects, quick)
+        runs, noise, colored_block = plan.runs, None, None
+        if noise_kind == "colored":
+            design = colored_design(plan, np.random.default_rng(words + [7]))
+            if design is None:
+                continue
+            runs, noise, colored_block = design
+        break
+    else:
+        raise RuntimeError(f"{name}: no design identifiable under colored noise "
+                           f"in {MAX_REDRAWS} draws")
+    redraws = plan.redraws + attempt
     extra = plan.truth_extra()
-    extra["bench"].update({"case": name, "suite_seed": suite_seed})
-    simulate_campaign(plan.instrument, plan.runs, plan.effects, os.path.join(outdir, name),
-                      record_channels=plan.record_channels, truth_extra=extra)
-    return {"case": name, "kind": kind, "effects": list(effects), "redraws": plan.redraws,
-            "n_samples": int(sum(r.n for r in plan.runs)), "seconds": time.perf_counter() - t0}
+    extra["bench"].update({"case": name, "suite_seed": suite_seed, "noise": noise_kind})
+    if colored_block is not None:
+        extra["colored_noise"] = colored_block
+    simulate_campaign(plan.instrument, runs, plan.effects, os.path.join(outdir, name),
+                      record_channels=plan.record_channels, truth_extra=extra,
+                      noise=noise, noise_seed=None if noise is None else
+                      int(np.random.SeedSequence(words + [11]).generate_state(1)[0]))
+    return {"case": name, "kind": kind, "effects": list(effects), "redraws": redraws,
+            "n_samples": int(sum(r.n for r in runs)), "seconds": time.perf_counter() - t0}
 
 
 def generate_suite(outdir, seed, spec: SuiteSpec = SuiteSpec(), jobs=1, progress=None):
@@ -64,8 +82,10 @@ def generate_suite(outdir, seed, spec: SuiteSpec = SuiteSpec(), jobs=1, progress
     rng = np.random.default_rng([int(seed), 0])
     kinds = _suite_kinds(spec, rng)
     width = max(3, len(str(len(kinds) - 1)))
+    if spec.noise not in NOISE_KINDS:
+        raise ValueError(f"noise: one of {', '.join(NOISE_KINDS)}, got {spec.noise!r}")
     jobs_list = [(outdir, f"case-{i:0{width}d}", [int(seed), 1, i], kind, effects, spec.quick,
-                  int(seed)) for i, (kind, effects) in enumerate(kinds)]
+                  int(seed), spec.noise) for i, (kind, effects) in enumerate(kinds)]
     t0 = time.perf_counter()
     records = pool_map(_make_case, jobs_list, jobs, progress, "generate")
     manifest = {"generator": "hrg_symbolic.bench", "seed": int(seed), "spec": asdict(spec),

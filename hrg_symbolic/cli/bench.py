@@ -24,6 +24,9 @@ def _counts(p):
                    help="short runs and few campaigns (CI: under a minute)")
     p.add_argument("--jobs", type=int, metavar="J",
                    help="worker processes (default: 2, or the number of cores if fewer)")
+    p.add_argument("--noise", choices=("white", "colored"), default="white",
+                   help="white channel noise only (default), or gyro noise added: angle random "
+                        "walk and bias instability, controls of 60-3600 s runs")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
 
 
@@ -63,7 +66,7 @@ def _spec(args):
         if value is not None and value > MAX_CASES:
             raise ValueError(f"--{key.replace('_', '-')}: at most {MAX_CASES}, got {value}")
     spec = SuiteSpec(**{k: (getattr(base, k) if v is None else v) for k, v in values.items()},
-                     quick=args.quick)
+                     quick=args.quick, noise=args.noise)
     if spec.total == 0:
         raise ValueError("--n-single, --n-controls, --n-double: the suite would be empty")
     return spec
