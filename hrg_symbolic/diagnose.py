@@ -221,15 +221,15 @@ def diagnose_runs(runs, progress=False):
             new = base_noise
         if not _noise_changed(model, new):
             break
-        _progress(f"noise model: {', '.join(new.detected)}; selection made again", progress)
+        _progress(f"noise model: {', '.join(new.used)}; selection made again", progress)
         model = new
     return result
 
 
 def _noise_changed(a, b, tol=0.25):
-    if set(a.detected) != set(b.detected):
+    if set(a.used) != set(b.used):
         return True
-    for name in a.detected:
+    for name in a.used:
         x, y = getattr(a, name), getattr(b, name)
         if abs(math.log(max(x, 1e-300) / max(y, 1e-300))) > tol:
             return True
@@ -241,7 +241,7 @@ def _diagnose_under(runs, white_base, noise, progress, t0):
     base = fit_runs(runs, start=white_base, noise=noise) if noise.colored else white_base
     timings["base_fit"] = time.perf_counter() - t0
     _progress(f"base fit: rms {base.rms:.3e} rad ({timings['base_fit']:.1f} s); noise "
-              f"terms {', '.join(noise.detected)}", progress)
+              f"terms {', '.join(noise.used)}", progress)
     findings, sigma = locate(base)
     base_gof = goodness_of_fit(base, noise)
     screen_runs = _decimated(runs, SCREEN_POINTS)

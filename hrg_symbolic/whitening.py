@@ -55,6 +55,7 @@ __all__ = ["AngleNoise", "InnovationFilter", "estimate_noise", "noise_of_fit",
            "structure_free_residuals", "FLICKER_PER_DECADE"]
 
 FLICKER_PER_DECADE = 1        # OU processes per decade of correlation time
+KEEP_PENALTY = 2.0            # a colored term stays in the likelihood when it raises 2 log L by more (AIC)
 
 
 @dataclass(frozen=True)
@@ -96,6 +97,12 @@ class AngleNoise:
     @property
     def colored(self):
         return self.arw > 0 or self.flicker > 0 or self.rrw > 0
+
+    @property
+    def used(self):
+        """The terms the likelihood uses (white and every colored term > 0); the
+        ones in ``detected`` also pass the BIC threshold of ``estimate_noise``."""
+        return ("white",) + tuple(t for t in TERMS if getattr(self, t) > 0)
 
     def with_terms(self, **kw):
         """A copy with some terms changed (a term set to 0 is no longer detected)."""
@@ -165,7 +172,7 @@ class AngleNoise:
     # --- the field's units -------------------------------------------------------
     def field(self, K: float) -> dict:
         """The IEEE 952 terms of the output rate (psi = -theta/K) in the field's
-        units (``gyro_noise.FIELD_UNITS``), null where not detected."""
+        units (``gyro_noise.FIELD_UNITS``), null where the model has no such term."""
         from .gyro_noise import FIELD_UNITS, NoiseModel
         K = abs(K) if K else 1.0
         spec = NoiseModel(white_angle=self.white / K, arw=self.arw / K,
@@ -174,7 +181,7 @@ class AngleNoise:
         d[FIELD_UNITS["quantization"][0]] = None      # not separated from white here
         for ours, theirs in (("arw", "arw"), ("flicker", "bias_instability"),
                              ("rrw", "rate_random_walk")):
-            if ours not in self.detected:
+            if ours not in self.used:
                 d[FIELD_UNITS[theirs][0]] = None
         return d
 
@@ -326,8 +333,14 @@ def _estimate(spectra, terms, eliminate=True):
         rel = float(math.sqrt(max(cov[0, 0], 0.0)) / max(x[0], 1e-300))
         return var, -val, rel
 
+    # Backward elimination by AIC: the likelihood's noise model exists to make the
+    # error bars right, a prediction, and a low-frequency term left out (bias
+    # instability a little below its BIC threshold) understates the errors of
+    # every slow term -- which is how drifts were named in pure noise.  A term
+    # kept by AIC but below the BIC penalty is used, not called detected.
     active = list(terms)
     var, ll, rel = fit(active)
+    gains = {}
     while active and eliminate:
         trials = []
         for term in active:
@@ -335,14 +348,16 @@ def _estimate(spectra, terms, eliminate=True):
             v, l, e = fit(rest)
             trials.append((ll - l, term, v, l, e))
         gain, term, v, l, e = min(trials, key=lambda e: e[0])
-        if 2 * gain > math.log(n_eff):
+        if 2 * gain > KEEP_PENALTY:
+            gains = {t[1]: t[0] for t in trials}
             break
         active.remove(term)
         var, ll, rel = v, l, e
     white_only = fit([])[1] if active else ll
     sd = np.sqrt(np.maximum(var, 0.0))
+    detected = tuple(t for t in active if not eliminate or 2 * gains.get(t, 0.0) > math.log(n_eff))
     return AngleNoise(white=float(sd[0]), arw=float(sd[1]), flicker=float(sd[2]),
-                      rrw=float(sd[3]), detected=("white",) + tuple(active), loglik=ll,
+                      rrw=float(sd[3]), detected=("white",) + detected, loglik=ll,
                       white_var_rel_err=rel), white_only
 
 

@@ -60,7 +60,10 @@ def test_estimate_recovers_arw_and_detects_nothing_on_white():
     for seed in range(5):
         r = np.random.default_rng(seed)
         est, _ = estimate_noise([1e-5 * r.standard_normal(n) for _ in runs], runs)
-        false += est.colored
+        false += len(est.detected) > 1
+        # a term kept by AIC on white noise is used by the likelihood but is tiny:
+        # the innovations' variance stays that of the white noise
+        assert est.filter(T, n * T).S == pytest.approx(est.white ** 2, rel=0.02)
     assert false == 0
 
 
