@@ -25,6 +25,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy import linalg
 
 from .effects import get_fit_effect
 from .fit_model import ReadoutState, RunData, cumulative_integral, readout_forward, readout_meas
@@ -412,9 +413,21 @@ class FitResult:
             K = -rates / omega
             return {"K": float(np.mean(K)), "K_stderr": float(np.mean(errs / np.abs(omega))),
                     "bias": 0.0, "bias_stderr": float("nan"), "chi2_red": float("nan")}
-        A = np.column_stack([-omega, -np.ones_like(omega)]) / errs[:, None]
-        coef, *_ = np.linalg.lstsq(A, rates / errs, rcond=None)
-        resid = rates / errs - A @ coef
+        # Generalised least squares with the rates' full covariance: a shared
+        # parameter (a bias drift, a damping) moves every run's rate together, and
+        # that common part goes into the bias, not into K.
+        idx = [self.names.index(f"rate[{j}]") for j in range(len(self.runs))]
+        C = self.cov[np.ix_(idx, idx)]
+        if not np.all(np.isfinite(C)):
+            C = np.diag(errs ** 2)
+        try:
+            L = np.linalg.cholesky(C)
+        except np.linalg.LinAlgError:
+            L = np.diag(errs)
+        A = linalg.solve_triangular(L, np.column_stack([-omega, -np.ones_like(omega)]), lower=True)
+        y = linalg.solve_triangular(L, rates, lower=True)
+        coef, *_ = np.linalg.lstsq(A, y, rcond=None)
+        resid = y - A @ coef
         dof = max(len(rates) - 2, 1)
         chi2_red = float(resid @ resid / dof) if len(rates) > 2 else float("nan")
         # Not rescaled by chi2_red: the model says the bias is common to all runs; a

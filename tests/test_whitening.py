@@ -97,12 +97,14 @@ def test_colored_noise_controls_are_consistent():
 
 
 def test_standard_errors_honest_under_colored_noise():
-    """Spread over seeds against the mean reported standard error: the GLS fit
-    under the estimated noise model is honest, the white fit is not."""
+    """Spread over seeds against the mean reported standard error (gamma, u1, u2,
+    K and an effect parameter, a bias drift fitted where there is none): the GLS
+    fit under the estimated noise model is honest, the white fit is not.  The
+    full figure (60 seeds, bias instability too): tests/bench_stderr_colored.py."""
     from hrg_symbolic.diagnose import _noise_model
     from hrg_symbolic.fit import fit_runs, runs_from_recordings
     noise = NoiseModel(arw=math.radians(0.05) / 60)
-    names = ("gamma", "u1", "u2", "K")
+    names = ("gamma", "u1", "u2", "K", "bias_rate")
     vals = {n: [] for n in names}
     errs = {n: [] for n in names}
     white_gamma, white_err = [], []
@@ -110,9 +112,11 @@ def test_standard_errors_honest_under_colored_noise():
         runs = runs_from_recordings(_campaign(100 + seed, noise, rates=(-15.0, 25.0),
                                               duration=60.0, fs=50.0))
         white = fit_runs(runs)
-        fit = fit_runs(runs, start=white, noise=_noise_model(white))
+        fit = fit_runs(runs, ("bias_drift",), start=white, noise=_noise_model(white))
         assert fit.noise is not None and "arw" in fit.noise.detected
         K = fit.scale_coefficient()
+        vals["bias_rate"].append(fit.value("bias_rate"))
+        errs["bias_rate"].append(fit.stderr("bias_rate"))
         for name in names[:3]:
             vals[name].append(fit.value(name))
             errs[name].append(fit.stderr(name))
