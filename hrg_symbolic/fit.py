@@ -448,6 +448,15 @@ class FitResult:
             out.append(run.theta_obs - pred)
         return out
 
+    def readout_slopes(self):
+        """Per run, d theta_meas / d theta_true at the fitted motion (1 + O(gamma, u)):
+        what the wave's wander is multiplied by on its way through the readout
+        (``run_residuals``)."""
+        if getattr(self, "_slopes", None) is None:
+            self._slopes = [evaluate_run(run, self.layout, self.values, j, with_jacobian=False,
+                                         slope=True)[2] for j, run in enumerate(self.runs)]
+        return self._slopes
+
     def theta_true(self):
         out = []
         values = dict(zip(self.layout.shared, self.values[:len(self.layout.shared)]))

@@ -41,18 +41,25 @@ class Finding:
 
 class Whitener:
     """Rows in units of their noise, run by run: white noise divides by sigma
-    (from second differences); under a gyro noise model (``fit.noise``) the run's
+    (from second differences); under a gyro noise model (``fit.noise``) the rows
+    are divided by the readout's local slope (the wander of the wave reaches
+    the recorded angle multiplied by it, ``fit.run_residuals``) and the run's
     innovation filter is applied, so every test below is generalised least
-    squares under that noise."""
+    squares under that noise -- and the wander times the 4-theta slope of the
+    readout is not read as a 4-theta harmonic."""
 
     def __init__(self, fit, residuals):
-        self.filters = fit.layout.filters if getattr(fit, "noise", None) is not None else None
+        colored = getattr(fit, "noise", None) is not None
+        self.filters = fit.layout.filters if colored else None
+        self.slopes = fit.readout_slopes() if colored else None
         self.sigma = noise_sigma(residuals) if self.filters is None else 1.0
 
     def __call__(self, j, x):
         if self.filters is None:
             return np.asarray(x, dtype=float) / self.sigma
-        return self.filters[j].whiten(x)
+        x = np.asarray(x, dtype=float)
+        g = self.slopes[j]
+        return self.filters[j].whiten(x / g if x.ndim == 1 else x / g[:, None])
 
 
 def _gls(ys, Xs, whiten):
