@@ -155,8 +155,11 @@ class Diagnosis:
             lines.append(f"  made by: {'; '.join(d['mechanisms'])}; separate by {d['separate_by']}")
         if self.after_terms:
             a = self.after_terms
-            lines.append(f"fit with the proposed terms: rms {a['rms']:.4e} rad, chi2 "
-                         f"{a['statistic']:.1f} on {a['dof']} dof (p = {a['p_value']:.3g})")
+            ratio = a.get("rms_ratio_to_noise")
+            lines.append(f"fit with the proposed terms (joint): rms {a['rms']:.4e} rad"
+                         + (f" = {ratio:.3f} x the noise model's white level" if ratio else "")
+                         + f" (before {a['rms_before']:.4e}), chi2 {a['statistic']:.1f} on "
+                         f"{a['dof']} dof (p = {a['p_value']:.3g})")
         for a in self.ambiguities:
             lines.append(f"ambiguity: {a['effects']}: {a['note']}")
         lines += [f"NOT TRUSTWORTHY: {w}" for w in self.warnings]
@@ -299,6 +302,15 @@ def _diagnose_under(runs, white_base, noise, progress, t0):
                              "why": f"removes {share:.1%} of the excess over the noise model "
                                     f"(needs {ADEQUACY:.0%})"})
             break
+        # discovery call site: a data-driven term that explains the excess clearly better
+        # (same likelihood, parameters counted) refuses the registry effect
+        from .discover import compare_with_effect  # noqa: local, the term library is large
+        better = compare_with_effect(current, full, noise)
+        if better is not None:
+            rejected.append({"effect": best, "delta_bic": round(float(full_dbic), 2),
+                             "explains_fraction": None if share is None else round(float(share), 4),
+                             "why": better["why"]})
+            break
         if len(ranked) > 1 and ranked[1][1][0] > DELTA_BIC_MIN and \
                 ranked[1][1][0] > dbic - max(10.0, 0.01 * dbic):
             other = ranked[1][0]
@@ -364,8 +376,9 @@ def _diagnose_under(runs, white_base, noise, progress, t0):
 
 
 def _discover(fit, noise, gof):
-    """Data-driven terms for the excess the registry leaves (``discover``)."""
-    from .discover import propose_terms  # noqa: local, the term library is large
+    """Data-driven terms for the excess the registry leaves (``discover``), fitted
+    jointly with the model; returns (terms, the joint fit's statistics, its residual)."""
+    from .discover import fit_with_terms, propose_terms  # noqa: local, the term library is large
     chi2, dof = _chi2(fit, noise)
     channel_sigma = amplitude = None
     if fit.layout.radius:
@@ -373,22 +386,17 @@ def _discover(fit, noise, gof):
         amplitude = abs(fit.value("A_ch"))
     u = 2 * noise.white_var_rel_err
     clear = 3 * math.sqrt(2 * dof + (u * dof) ** 2)
-    terms, remaining = propose_terms(fit, chi2 - dof, clear, noise, channel_sigma, amplitude)
+    terms = propose_terms(fit, chi2 - dof, clear, noise, channel_sigma, amplitude)
     if not terms:
         return [], None, None
-    whiten = Whitener(fit, fit.residuals())
-    chi2_after = float(sum(float(np.sum(whiten(j, r) ** 2)) for j, r in enumerate(remaining)))
-    if fit.noise is None:
-        chi2_after *= (whiten.sigma / noise.white) ** 2
-    k_terms = sum(np.vstack(t.columns).shape[1] for t in terms if t.columns)
-    dof_after = max(dof - k_terms, 1)
-    z = (chi2_after - dof_after) / math.sqrt(2 * dof_after + (u * dof_after) ** 2)
-    rms_after = math.sqrt(sum(float(r @ r) for r in remaining) / fit.n)
-    only_noise = [t for t in terms if t.kind == "excess_noise"]
-    return terms, {"statistic": round(chi2_after, 3), "dof": int(dof_after),
-                   "p_value": float(stats.norm.sf(z)), "z": round(float(z), 3),
-                   "passes": bool(stats.norm.sf(z) > GOF_P_MIN) or bool(only_noise),
-                   "rms": rms_after}, remaining
+    joint = fit_with_terms(fit, terms, noise) or fit
+    g = goodness_of_fit(joint, noise)
+    only_noise = all(t.kind in ("excess_noise", "rate_power") for t in terms)
+    white = noise.white
+    return terms, {**g, "passes": g["passes"] or only_noise, "rms": joint.rms,
+                   "rms_before": fit.rms, "noise_white_rad": white,
+                   "rms_ratio_to_noise": joint.rms / white if white > 0 else None,
+                   "joint": joint is not fit}, joint.residuals()
 
 
 def _noise_model(fit):

@@ -7,7 +7,7 @@ import tempfile
 
 from . import safe_io
 from .diagnose import MISMATCH_SIGMA
-from .discover import term_location
+from .discover import TERMS_PLOT, plot_terms, term_location, terms_caption
 from .plots import PLOT_FILES, write_diagnosis_plots
 
 __all__ = ["write_report", "report_markdown", "check_report_dir"]
@@ -23,7 +23,7 @@ def check_report_dir(outdir, force=False, inputs=()):
     if os.path.islink(outdir):
         raise ValueError(f"{outdir}: is a symbolic link; give the report directory itself")
     if os.path.isdir(outdir):
-        for name in ("report.md", "allan.png") + PLOT_FILES:
+        for name in ("report.md", "allan.png", TERMS_PLOT) + PLOT_FILES:
             safe_io.check_target(os.path.join(outdir, name), force)
 
 
@@ -94,9 +94,19 @@ def report_markdown(diagnosis, inputs=(), plots=None):
                          f"{'; '.join(t['mechanisms'])} | {t['separate_by']} |")
         a = d.get("fit_with_proposed_terms")
         if a:
-            lines += ["", f"With these terms the residual RMS is {a['rms']:.4e} rad and its χ² "
-                      f"{a['statistic']:.1f} on {a['dof']} degrees of freedom (p = {a['p_value']:.3g}); "
-                      "the time plot and the spectrum show the structure these terms describe.", ""]
+            ratio = a.get("rms_ratio_to_noise")
+            lines += ["", f"Fitted jointly with the model, these terms bring the residual RMS from "
+                      f"{a['rms_before']:.4e} to {a['rms']:.4e} rad"
+                      + (f" ({ratio:.3f} × the noise model's white level {a['noise_white_rad']:.3e} rad)"
+                         if ratio is not None else "")
+                      + f"; its χ² is {a['statistic']:.1f} on {a['dof']} degrees of freedom "
+                      f"(p = {a['p_value']:.3g}).", ""]
+        if plots and TERMS_PLOT in plots:
+            lines += [f"`{TERMS_PLOT}`: the residual before the terms (left) and with them fitted "
+                      "jointly (right), against time (top), as a spectrum in Hz (middle) and "
+                      "against the wave angle θ (bottom). It shows:", ""]
+            lines += [f"- {c}" for c in terms_caption(diagnosis.proposed)]
+            lines += ["", f"![residual before and after the proposed terms]({TERMS_PLOT})", ""]
     if d["ambiguities"]:
         lines += ["## Ambiguities", ""]
         lines += [f"- {', '.join(a['effects'])}: {a['note']}" for a in d["ambiguities"]]
@@ -104,7 +114,7 @@ def report_markdown(diagnosis, inputs=(), plots=None):
     if plots:
         lines += ["## Plots (base fit left, final fit right)", ""]
         for name in plots:
-            if name != "allan.png":
+            if name not in ("allan.png", TERMS_PLOT):
                 lines += [f"![{name}]({name})", ""]
     return "\n".join(lines)
 
@@ -147,6 +157,10 @@ def write_report(diagnosis, outdir, inputs=(), force=False):
             from .allan import plot_allan
             plots["allan"] = plot_allan(diagnosis.allan, os.path.join(tmp, "allan.png"),
                                         title="Allan deviation of the final residual")
+        if diagnosis.proposed and diagnosis.terms_residuals is not None:
+            plots["terms"] = plot_terms(diagnosis.final, diagnosis.terms_residuals,
+                                        os.path.join(tmp, TERMS_PLOT),
+                                        "Physics outside the registry: the proposed terms")
         plots = list(plots.values()) if isinstance(plots, dict) else list(plots)
         names = [os.path.basename(p) for p in plots]
         for name in names:

@@ -1,18 +1,42 @@
 """Physics outside the registry: data-driven terms, and the mechanisms that make them.
 
 When no registry effect accounts for the mismatch, the residual of the final
-fit is searched over a library of physically structured terms - lines fixed in
-Hz (``time_line``), a change of the rate at one instant (``change_point``,
-located with ``ruptures``), 2k theta harmonics modulated run by run
-(``theta_harmonic`` x {sign of the rate, 1/rate, time, per run}), multiples of
-the table angle (``psi_harmonic``), a curvature common to all runs
-(``time_polynomial``) and white angle noise in excess of what the channels
-imply (``excess_noise``).  Each candidate is tested by generalised least
-squares under the campaign's noise model (``locate.Whitener``); terms are
-selected greedily by BIC, each only when it removes a real share of the excess
-(the same adequacy rule as the registry's effects), and each kind is mapped to
-the mechanisms known to produce it with the measurement that separates them
-(``MECHANISMS``).
+fit is searched over a library of physically structured terms of the angle -
+lines fixed in Hz (``time_line``), a change of the rate at one instant
+(``change_point``, located with ``ruptures``), 2k theta harmonics modulated run
+by run (``theta_harmonic`` x {constant, sign of the rate, 1/rate, time, per
+run}), multiples of the table angle (``psi_harmonic``), a curvature or a
+warm-up common to all runs (``time_polynomial``: t^2, t^3, or the angle of a
+rate decaying as exp(-t/tau) from the start of each run) - and, outside the
+angle, a scale factor that depends on the rate (``rate_power``, from the runs'
+wave rates) and white angle noise in excess of what the channels imply
+(``excess_noise``).
+
+**Likelihood.** Every term is scored under the campaign's noise model: its
+columns are whitened like the fit's rows (``fit.likelihood_jacobians``) and
+projected on the complement of the fit's own Jacobian, so the chi-square drop
+of a set S of columns is the score statistic b_S' G_SS^-1 b_S of extending the
+model by them (G the projected Gram matrix, b the projected correlation with
+the residual) - what a joint refit gains, to first order.
+
+**Selection.** Orthogonal matching pursuit on that Gram matrix
+(``sklearn.linear_model.orthogonal_mp_gram``, columns normalised) orders the
+columns; the terms enter in the order of their first column, and a term is
+kept when it lowers the BIC of the extension (chi2 - k ln n - 2 ln(trials),
+trials = the positions or frequencies searched) by more than ``DELTA_BIC_MIN``,
+reaches ``SIGMA_MIN`` and removes at least ``ADEQUACY`` of the clear excess
+(the same adequacy rule as the registry's effects).  The kept terms are then
+ranked by what each adds to the others (backward: its own Delta BIC given the
+rest), best first, and one whose share vanishes given the others is dropped.
+
+**Registry or data?** ``compare_with_effect(before, after, noise)`` says whether
+a single data-driven term explains the excess of ``before`` clearly better
+(Delta BIC larger by more than ``DELTA_BIC_MIN``, parameters and trials
+counted, the same likelihood) than the registry effect that made ``after`` -
+so a bias step or a warm-up is not named ``bias_drift``.
+
+Each kind maps to the mechanisms known to produce it and the measurement that
+separates them (``MECHANISMS``).
 
 >>> sorted(MECHANISMS)[:3]
 ['change_point', 'excess_noise', 'psi_harmonic']
@@ -20,14 +44,15 @@ the mechanisms known to produce it with the measurement that separates them
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+import warnings
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from .locate import Whitener
 from .stats import sigma_from_chi2
 
-__all__ = ["ProposedTerm", "propose_terms", "term_location", "MECHANISMS"]
+__all__ = ["ProposedTerm", "propose_terms", "fit_with_terms", "compare_with_effect",
+           "term_location", "MECHANISMS"]
 
 # term kind (and modulation) -> (mechanisms, what separates them)
 MECHANISMS = {
@@ -63,8 +88,8 @@ MECHANISMS = {
                      "with the rate in Hz"),
     "time_polynomial": (["a rate bias changing in time (warm-up)",
                          "a scale factor changing in time"],
-                        "runs at several rates of both signs: a bias drift is independent of "
-                        "Omega_p"),
+                        "runs at several rates of both signs (a bias drift is independent of "
+                        "Omega_p) and a run repeated after the warm-up"),
     "rate_power": (["a scale factor that depends on the rate (nonlinearity of the scale "
                     "coefficient, amplitude control against rate)"],
                    "more rates, both directions: the term grows as Omega_p |Omega_p|"),
@@ -75,8 +100,15 @@ MECHANISMS = {
 }
 
 MAX_TERMS = 3
-ADEQUACY = 0.25
-SIGMA_MIN = 5.0
+ADEQUACY = 0.25            # a term must remove this share of the clear excess
+SIGMA_MIN = 5.0            # and reach this significance
+DELTA_BIC_MIN = 10.0       # and lower the BIC by more than this (the registry's threshold)
+MAX_HARMONIC = 8           # theta harmonics 2k theta, k = 1..MAX_HARMONIC
+PER_RUN_MAX_K = 4          # per-run harmonics only up to 8 theta (2 columns per run each)
+MAX_PSI = 4                # psi harmonics k psi, k = 1..MAX_PSI
+WARMUP_TAUS = 12           # warm-up time constants searched, log-spaced
+LINES = 2                  # lines in Hz put in the library (strongest separated peaks)
+OMP_COLUMNS = 24           # length of the matching-pursuit path
 
 
 @dataclass
@@ -93,6 +125,8 @@ class ProposedTerm:
     explains_fraction: float
     significance: float
     columns: list          # per-run column blocks (not serialised)
+    tau_s: float | None = None
+    coef: np.ndarray | None = field(default=None, repr=False)
 
     def mechanisms(self):
         key = self.kind if self.kind != "theta_harmonic" else f"theta_harmonic/{self.modulation}"
@@ -101,7 +135,7 @@ class ProposedTerm:
     def to_dict(self):
         mech, sep = self.mechanisms()
         return {"kind": self.kind, "k": self.k, "modulation": self.modulation,
-                "freq_hz": self.freq_hz, "t_s": self.t_s, "run": self.run,
+                "freq_hz": self.freq_hz, "t_s": self.t_s, "run": self.run, "tau_s": self.tau_s,
                 "amplitude": float(self.amplitude), "stderr": float(self.stderr),
                 "delta_bic": round(float(self.delta_bic), 2),
                 "explains_fraction": round(float(self.explains_fraction), 4),
@@ -116,71 +150,108 @@ def term_location(d, sep=" "):
     'k 2, modulation time'
     """
     return ", ".join(f"{k}{sep}{d[k]:.6g}" if isinstance(d[k], float) else f"{k}{sep}{d[k]}"
-                     for k in ("k", "modulation", "freq_hz", "t_s", "run") if d[k] is not None)
+                     for k in ("k", "modulation", "freq_hz", "t_s", "tau_s", "run")
+                     if d.get(k) is not None)
 
 
-def _zero_blocks(runs, width):
-    return [np.zeros((r.n, width)) for r in runs]
+# --- the term library ----------------------------------------------------------------
+
+@dataclass
+class _Group:
+    """One library term: per run a list of (column name, column) (empty: zero in that run)."""
+    kind: str
+    k: int | None = None
+    modulation: str | None = None
+    freq_hz: float | None = None
+    t_s: float | None = None
+    run: str | None = None
+    tau_s: float | None = None
+    trials: int = 1
+    cols: list = field(default_factory=list)    # per run: [(local index, array)]
+    width: int = 0
 
 
-def _chi2_and_coef(res, blocks, whiten):
-    Y = np.concatenate([whiten(j, y) for j, y in enumerate(res)])
-    X = np.vstack([whiten(j, x) for j, x in enumerate(blocks)])
-    good = np.any(X != 0, axis=0)
-    X = X[:, good]
-    coef, *_ = np.linalg.lstsq(X, Y, rcond=None)
-    fitted = X @ coef
-    cov = np.linalg.pinv(X.T @ X)
-    return float(fitted @ fitted), coef, cov, int(good.sum())
+def _group(kind, runs, per_run_cols, **kw):
+    """per_run_cols: per run a list of arrays (its nonzero columns) or None; columns of
+    the same position across runs share a coefficient unless ``own`` blocks are given."""
+    g = _Group(kind, **kw)
+    width = 0
+    for cols in per_run_cols:
+        if cols is None:
+            g.cols.append([])
+            continue
+        g.cols.append(cols)
+        if cols:
+            width = max(width, max(i for i, _ in cols) + 1)
+    g.width = width
+    return g
 
 
-def _theta_candidates(fit, thetas, max_k=8):
-    runs = fit.runs
+def _theta_groups(runs, thetas):
     omega = np.array([r.table_rate for r in runs])
+    wmax = float(np.max(np.abs(omega)))
     out = []
-    for k in range(1, max_k + 1):
-        for mod in ("constant", "sign_rate", "inv_rate", "time", "per_run"):
+    both = len(set(np.sign(omega))) > 1
+    moving = bool(np.all(np.abs(omega) > 0))
+    for k in range(1, MAX_HARMONIC + 1):
+        harm = [(np.sin(2 * k * th), np.cos(2 * k * th)) for th in thetas]
+        mods = ["constant", "sign_rate", "inv_rate", "time", "per_run"]
+        for mod in mods:
             if mod == "constant" and k <= 2:
                 continue          # 2theta, 4theta fixed in theta: the base model's own lines
-            if mod == "sign_rate" and len(set(np.sign(omega))) < 2:
+            if mod == "sign_rate" and not both:
                 continue
-            if mod == "inv_rate" and not np.all(np.abs(omega) > 0):
+            if mod == "inv_rate" and not moving:
                 continue          # a run at rest has no 1/Omega_p
-            blocks = []
-            for j, (run, th) in enumerate(zip(runs, thetas)):
-                c = np.column_stack([np.sin(2 * k * th), np.cos(2 * k * th)])
+            if mod == "per_run" and (len(runs) < 2 or k > PER_RUN_MAX_K):
+                continue
+            cols = []
+            for j, (run, (s, c)) in enumerate(zip(runs, harm)):
                 if mod == "constant":
-                    blocks.append(c)
+                    f = 1.0
                 elif mod == "sign_rate":
-                    blocks.append(c * np.sign(run.table_rate))
+                    f = float(np.sign(run.table_rate))
                 elif mod == "inv_rate":
-                    blocks.append(c / run.table_rate * np.max(np.abs(omega)))
+                    f = wmax / run.table_rate
                 elif mod == "time":
-                    tt = (run.t - run.t[0])
-                    blocks.append(c * tt[:, None])
+                    f = run.t - run.t[0]
                 else:
-                    b = np.zeros((run.n, 2 * len(runs)))
-                    b[:, 2 * j:2 * j + 2] = c
-                    blocks.append(b)
-            out.append(("theta_harmonic", k, mod, None, None, None, blocks))
+                    cols.append([(2 * j, s), (2 * j + 1, c)])
+                    continue
+                cols.append([(0, s * f), (1, c * f)])
+            out.append(_group("theta_harmonic", runs, cols, k=k, modulation=mod))
     return out
 
 
-def _psi_candidates(fit, max_k=4):
+def _psi_groups(runs):
     out = []
-    for k in range(1, max_k + 1):
-        blocks = []
-        for run in fit.runs:
+    for k in range(1, MAX_PSI + 1):
+        cols = []
+        for run in runs:
             psi = run.table_rate * (run.t - run.t[0])
-            s = np.sign(run.table_rate)
-            blocks.append(np.column_stack([s * np.sin(k * psi), s * np.cos(k * psi)]))
-        out.append(("psi_harmonic", k, None, None, None, None, blocks))
+            s = float(np.sign(run.table_rate))
+            cols.append([(0, s * np.sin(k * psi)), (1, s * np.cos(k * psi))])
+        out.append(_group("psi_harmonic", runs, cols, k=k))
     return out
 
 
-def _line_candidate(fit, res, whiten):
-    """The strongest line fixed in Hz, summed over runs (each with its own phase)."""
-    runs = fit.runs
+def _time_groups(runs):
+    """A curvature common to all runs (t^2, t^3 from each run's start), and the angle of
+    a rate decaying from each run's start, tau (1 - exp(-t/tau)) (a warm-up)."""
+    out = [_group("time_polynomial", runs,
+                  [[(0, (r.t - r.t[0]) ** 2), (1, (r.t - r.t[0]) ** 3)] for r in runs], k=3)]
+    T = [float(np.median(np.diff(r.t))) for r in runs]
+    longest = max(r.t[-1] - r.t[0] for r in runs)
+    taus = np.logspace(math.log10(max(20 * max(T), 1.0)), math.log10(longest), WARMUP_TAUS)
+    for tau in taus:
+        cols = [[(0, tau * -np.expm1(-(r.t - r.t[0]) / tau))] for r in runs]
+        out.append(_group("time_polynomial", runs, cols, tau_s=float(round(tau, 3)),
+                          trials=WARMUP_TAUS))
+    return out
+
+
+def _line_groups(runs, res, whiten):
+    """The strongest lines fixed in Hz, power summed over runs (each run with its own phase)."""
     T = [float(np.median(np.diff(r.t))) for r in runs]
     dur = [r.t[-1] - r.t[0] for r in runs]
     df = 1.0 / (4 * max(dur))
@@ -190,38 +261,43 @@ def _line_candidate(fit, res, whiten):
     if len(freqs) < 4:
         return []
     power = np.zeros_like(freqs)
-    for j, (r, run, Tj) in enumerate(zip(res, runs, T)):
+    for j, (r, Tj) in enumerate(zip(res, T)):
         y = whiten(j, r)
-        n_pad = int(round(1.0 / (df * Tj)))
-        X = np.fft.rfft(y - y.mean(), n=max(n_pad, len(y)))
-        fj = np.fft.rfftfreq(max(n_pad, len(y)), Tj)
+        n_pad = max(int(round(1.0 / (df * Tj))), len(y))
+        X = np.fft.rfft(y - y.mean(), n=n_pad)
+        fj = np.fft.rfftfreq(n_pad, Tj)
         power += np.interp(freqs, fj, np.abs(X) ** 2) * 2 / len(y)
-    i = int(np.argmax(power))
-    f0 = float(freqs[i])
-    # refine on a fine grid around the peak by the joint chi2
-    best = None
-    for f in np.linspace(f0 - df, f0 + df, 21):
-        blocks = [np.column_stack([np.sin(2 * np.pi * f * r.t), np.cos(2 * np.pi * f * r.t)])
-                  for r in runs]
-        blocks = [_own_block(b, j, len(runs)) for j, b in enumerate(blocks)]
-        chi2, *_ = _chi2_and_coef(res, blocks, whiten)
-        if best is None or chi2 > best[0]:
-            best = (chi2, f, blocks)
-    trials = len(freqs)
-    return [("time_line", None, None, float(best[1]), None, None, best[2], trials)]
-
-
-def _own_block(b, j, nruns):
-    out = np.zeros((b.shape[0], b.shape[1] * nruns))
-    out[:, b.shape[1] * j:b.shape[1] * (j + 1)] = b
+    out = []
+    taken = []
+    for i in np.argsort(power)[::-1]:
+        f0 = float(freqs[i])
+        if any(abs(f0 - f) < 4 * df for f in taken):
+            continue
+        taken.append(f0)
+        best = None
+        for f in np.linspace(f0 - df, f0 + df, 21):
+            chi2 = 0.0
+            for j, (r, run) in enumerate(zip(res, runs)):
+                X = np.column_stack([np.sin(2 * np.pi * f * run.t), np.cos(2 * np.pi * f * run.t)])
+                Xw, yw = whiten(j, X), whiten(j, r)
+                c, *_ = np.linalg.lstsq(Xw, yw, rcond=None)
+                chi2 += float((Xw @ c) @ (Xw @ c))
+            if best is None or chi2 > best[0]:
+                best = (chi2, f)
+        f = best[1]
+        cols = [[(2 * j, np.sin(2 * np.pi * f * run.t)), (2 * j + 1, np.cos(2 * np.pi * f * run.t))]
+                for j, run in enumerate(runs)]
+        out.append(_group("time_line", runs, cols, freq_hz=float(f), trials=len(freqs)))
+        if len(out) >= LINES:
+            break
     return out
 
 
-def _change_candidates(fit, res, whiten):
-    """A change of the rate inside a run: ruptures on the block-averaged rate."""
+def _change_groups(runs, res, whiten):
+    """A change of the rate inside a run: ruptures on the block-averaged rate, the instant
+    refined by the GLS chi2 of the ramp max(t - tau, 0) on a fine grid."""
     import ruptures
     out = []
-    runs = fit.runs
     for j, (r, run) in enumerate(zip(res, runs)):
         n = run.n
         if n < 200:
@@ -237,83 +313,314 @@ def _change_candidates(fit, res, whiten):
             continue
         if not bkps or bkps[0] >= len(rate):
             continue
-        idx = min(n - 2, (bkps[0] + 1) * m)
-        tau = float(run.t[idx])
-        blocks = _zero_blocks(runs, 1)
-        blocks[j] = np.maximum(run.t - tau, 0.0)[:, None]
-        out.append(("change_point", None, None, None, tau, run.name, blocks, len(rate)))
+        centre = min(n - 2, (bkps[0] + 1) * m)
+        yw = whiten(j, r)
+        best = None
+        lo, hi = max(1, centre - 2 * m), min(n - 2, centre + 2 * m)
+        for idx in np.unique(np.linspace(lo, hi, 41).astype(int)):
+            x = np.maximum(run.t - run.t[idx], 0.0)
+            xw = whiten(j, x)
+            d = float(xw @ xw)
+            if d <= 0:
+                continue
+            chi2 = float(xw @ yw) ** 2 / d
+            if best is None or chi2 > best[0]:
+                best = (chi2, idx)
+        if best is None:
+            continue
+        tau = float(run.t[best[1]])
+        cols = [[] for _ in runs]
+        cols[j] = [(0, np.maximum(run.t - tau, 0.0))]
+        out.append(_group("change_point", runs, cols, t_s=tau, run=run.name, trials=len(rate)))
     return out
 
 
-def _polynomial_candidates(fit):
-    blocks = []
-    for run in fit.runs:
-        tt = run.t - run.t[0]
-        blocks.append(np.column_stack([tt ** 2, tt ** 3]))
-    return [("time_polynomial", 2, None, None, None, None, blocks)]
+def _library(fit, res, whiten):
+    runs = fit.runs
+    return (_theta_groups(runs, fit.theta_true()) + _psi_groups(runs) + _time_groups(runs)
+            + _line_groups(runs, res, whiten) + _change_groups(runs, res, whiten))
+
+
+# --- the likelihood: whitened, projected Gram matrix ----------------------------------------
+
+def _whitener(fit, noise):
+    """Rows in units of their noise, as the fit's likelihood has them: the fit's innovation
+    filters under a colored noise model, else 1/white (the noise model's white level)."""
+    filters = fit.layout.filters if fit.noise is not None else None
+    sigma = float(noise.white) if noise is not None else float(fit.sigma)
+
+    def whiten(j, x):
+        if filters is not None and filters[j] is not None:
+            return filters[j].whiten(x)
+        return np.asarray(x, dtype=float) / sigma
+    whiten.scale = 1.0 if filters is not None else 1.0 / sigma   # of the fit's own rows
+    return whiten
+
+
+def angle_chi2(fit, noise):
+    """The chi-square of a fit's angle residual under the noise model (whitened)."""
+    whiten = _whitener(fit, noise)
+    return float(sum(float(np.sum(whiten(j, r) ** 2)) for j, r in enumerate(fit.residuals())))
+
+
+@dataclass
+class _Scored:
+    groups: list
+    col_group: np.ndarray      # library column -> group index
+    G: np.ndarray              # projected Gram matrix of the whitened library columns
+    b: np.ndarray              # projected correlation with the whitened residual
+    n: int
+
+    def chi2(self, gids):
+        idx = np.flatnonzero(np.isin(self.col_group, list(gids)))
+        if len(idx) == 0:
+            return 0.0, idx, np.zeros(0), np.zeros((0, 0))
+        Gs = self.G[np.ix_(idx, idx)]
+        cov = np.linalg.pinv(Gs, rcond=1e-10, hermitian=True)
+        c = cov @ self.b[idx]
+        return float(self.b[idx] @ c), idx, c, cov
+
+    def penalty(self, gids):
+        return sum(self.groups[g].width * math.log(self.n) + 2 * math.log(self.groups[g].trials)
+                   for g in gids)
+
+
+def _score(fit, noise, groups):
+    """Projected Gram matrix of the library under the fit's likelihood."""
+    from .fit import likelihood_jacobians
+    whiten = _whitener(fit, noise)
+    offsets = np.cumsum([0] + [g.width for g in groups])
+    M = int(offsets[-1])
+    col_group = np.repeat(np.arange(len(groups)), [g.width for g in groups])
+    P = fit.layout.size
+    G = np.zeros((M, M))
+    b = np.zeros(M)
+    C = np.zeros((P, M))
+    JTJ = np.zeros((P, P))
+    JTr = np.zeros(P)
+    for j, ((idx, r, J, nr), run) in enumerate(zip(likelihood_jacobians(fit), fit.runs)):
+        cols, vecs = [], []
+        for gi, g in enumerate(groups):
+            for li, x in g.cols[j]:
+                cols.append(offsets[gi] + li)
+                vecs.append(x)
+        r, J = r * whiten.scale, J * whiten.scale
+        JTJ[np.ix_(idx, idx)] += J.T @ J
+        JTr[idx] += J.T @ r
+        na = len(r) - nr
+        rw, Ja = r[:na], J[:na]
+        if not cols:
+            continue
+        Xw = whiten(j, np.column_stack(vecs))
+        cols = np.array(cols)
+        G[np.ix_(cols, cols)] += Xw.T @ Xw
+        b[cols] += Xw.T @ rw
+        C[np.ix_(idx, cols)] += Ja.T @ Xw
+    scale = np.sqrt(np.maximum(np.diag(JTJ), 1e-300))
+    inv = np.linalg.pinv(JTJ / np.outer(scale, scale), rcond=1e-12, hermitian=True) \
+        / np.outer(scale, scale)
+    G = G - C.T @ inv @ C
+    b = b - C.T @ inv @ JTr
+    G = 0.5 * (G + G.T)
+    return _Scored(groups, col_group, G, b, fit.n)
+
+
+def _omp_order(sc):
+    """Groups in the order orthogonal matching pursuit brings in their first column."""
+    from sklearn.linear_model import orthogonal_mp_gram
+    d = np.sqrt(np.maximum(np.diag(sc.G), 0.0))
+    live = np.flatnonzero(d > 1e-9 * max(float(d.max()), 1e-300))
+    if len(live) == 0:
+        return []
+    Gn = sc.G[np.ix_(live, live)] / np.outer(d[live], d[live])
+    bn = sc.b[live] / d[live]
+    steps = min(OMP_COLUMNS, len(live))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")        # "orthogonal_mp_gram: linear dependence"
+        path = orthogonal_mp_gram(Gn, bn, n_nonzero_coefs=steps, return_path=True)
+    path = np.asarray(path)
+    if path.ndim == 1:
+        path = path[:, None]
+    order = []
+    for s in range(path.shape[1]):
+        for i in np.flatnonzero(path[:, s]):
+            g = int(sc.col_group[live[i]])
+            if g not in order:
+                order.append(g)
+    return order
+
+
+def _group_stats(sc, chosen, g):
+    """What group g adds to the groups ``chosen``: chi2 drop, Delta BIC, sigma."""
+    c0 = sc.chi2(chosen)[0] if chosen else 0.0
+    c1 = sc.chi2(list(chosen) + [g])[0]
+    drop = max(c1 - c0, 0.0)
+    return drop, drop - sc.penalty([g]), sigma_from_chi2(drop, sc.groups[g].width)
+
+
+def _passes(drop, dbic, sig, excess, clear_excess):
+    share = drop / excess if excess > clear_excess else None
+    return dbic > DELTA_BIC_MIN and sig >= SIGMA_MIN and (share is None or share >= ADEQUACY)
+
+
+def _select(sc, excess, clear_excess):
+    chosen = []
+    left = excess
+    for g in _omp_order(sc):
+        if len(chosen) >= MAX_TERMS:
+            break
+        drop, dbic, sig = _group_stats(sc, chosen, g)
+        if _passes(drop, dbic, sig, left, clear_excess):
+            chosen.append(g)
+            left -= drop
+    # backward: each kept term judged given the others; the weakest goes while it fails
+    while chosen:
+        stats = [(_group_stats(sc, [h for h in chosen if h != g], g), g) for g in chosen]
+        (drop, dbic, sig), g = min(stats, key=lambda e: e[0][1])
+        if _passes(drop, dbic, sig, excess, clear_excess):
+            break
+        chosen.remove(g)
+    return chosen
+
+
+def _amplitude(group, coef, cov):
+    c = np.asarray(coef, dtype=float)
+    if group.width == 1 or group.kind in ("change_point", "time_polynomial"):
+        return float(c[0]), float(math.sqrt(max(cov[0, 0], 0.0)))
+    pairs = c.reshape(-1, 2)
+    amps = np.hypot(pairs[:, 0], pairs[:, 1])
+    # stderr of the mean amplitude, from the covariance along each pair's direction
+    var = 0.0
+    for i, (a, (x, y)) in enumerate(zip(amps, pairs)):
+        u = np.array([x, y]) / a if a > 0 else np.array([1.0, 0.0])
+        var += float(u @ cov[2 * i:2 * i + 2, 2 * i:2 * i + 2] @ u)
+    return float(np.mean(amps)), float(math.sqrt(max(var, 0.0)) / len(amps))
+
+
+def _blocks(group, runs):
+    out = []
+    for j, run in enumerate(runs):
+        b = np.zeros((run.n, group.width))
+        for li, x in group.cols[j]:
+            b[:, li] = x
+        out.append(b)
+    return out
+
+
+def _terms(sc, chosen, runs, excess):
+    total, idx, coef, cov = sc.chi2(chosen)
+    out = []
+    pos = {i: p for p, i in enumerate(idx)}
+    for g in chosen:
+        drop, dbic, sig = _group_stats(sc, [h for h in chosen if h != g], g)
+        grp = sc.groups[g]
+        mine = [pos[i] for i in np.flatnonzero(sc.col_group == g)]
+        amp, err = _amplitude(grp, coef[mine], cov[np.ix_(mine, mine)])
+        share = min(drop / excess, 1.0) if excess > 0 else 0.0
+        out.append(ProposedTerm(grp.kind, grp.k, grp.modulation, grp.freq_hz, grp.t_s, grp.run,
+                                amp, err, dbic, share, sig, _blocks(grp, runs), tau_s=grp.tau_s,
+                                coef=coef[mine]))
+    out.sort(key=lambda t: -t.delta_bic)
+    return out
 
 
 def propose_terms(fit, excess_chi2, clear_excess, noise, channel_sigma=None, amplitude=None):
-    """Data-driven terms for what the final fit leaves, best first.
+    """Data-driven terms for what the fit leaves, best first.
 
     ``excess_chi2``: the chi2 excess of the fit over its dof; ``clear_excess``:
     the excess above which it is clearly there (3 standard deviations of the
-    statistic), so that the adequacy rule applies.  Returns (list of
-    ProposedTerm, empty when nothing passes; the residual with them removed).
+    statistic), so that the adequacy rule applies.  Returns a list of
+    ProposedTerm (empty when nothing passes): the angle terms (with their
+    per-run columns, for ``fit_with_terms``), a rate-dependent scale factor and
+    excess white noise.
     """
     res = fit.residuals()
-    thetas = fit.theta_true()
-    whiten = Whitener(fit, res)
-    n = fit.n
-    proposals = []
-    remaining = [r.copy() for r in res]
-    excess = excess_chi2
-    for _ in range(MAX_TERMS):
-        cands = (_theta_candidates(fit, thetas) + _psi_candidates(fit) + _polynomial_candidates(fit)
-                 + _line_candidate(fit, remaining, whiten) + _change_candidates(fit, remaining, whiten))
-        best = None
-        for cand in cands:
-            kind, k, mod, f, tau, run, blocks = cand[:7]
-            trials = cand[7] if len(cand) > 7 else 1
-            chi2, coef, cov, dof = _chi2_and_coef(remaining, blocks, whiten)
-            dbic = chi2 - dof * math.log(n) - 2 * math.log(max(trials, 1))
-            if best is None or dbic > best[0]:
-                best = (dbic, chi2, coef, cov, dof, cand)
-        if best is None:
-            break
-        dbic, chi2, coef, cov, dof, cand = best
-        sig = sigma_from_chi2(chi2, dof)
-        # the adequacy rule applies where there is a clear excess to take a share of
-        share = chi2 / excess if excess > clear_excess else None
-        if dbic <= 10 or sig < SIGMA_MIN or (share is not None and share < ADEQUACY):
-            break
-        kind, k, mod, f, tau, run, blocks = cand[:7]
-        amp, err = _amplitude(coef, cov, kind)
-        # remove the term from the residual (its coefficients by GLS)
-        X_all = blocks
-        good = np.any(np.vstack(X_all) != 0, axis=0)
-        for j in range(len(remaining)):
-            remaining[j] = remaining[j] - X_all[j][:, good] @ coef
-        proposals.append(ProposedTerm(kind, k, mod, f, tau, run, amp, err, dbic,
-                                      min(share if share is not None else chi2 / max(
-                                          excess, chi2), 1.0), sig, blocks))
-        excess = excess - chi2
-        if excess <= 0:
-            break
-    extra = _excess_noise(noise, channel_sigma, amplitude, n)
-    if extra is not None:
-        proposals.append(extra)
+    whiten = _whitener(fit, noise)
+    sc = _score(fit, noise, _library(fit, res, whiten))
+    chosen = _select(sc, excess_chi2, clear_excess)
+    proposals = _terms(sc, chosen, fit.runs, excess_chi2)
     power = _rate_power(fit)
     if power is not None:
         proposals.append(power)
-    return proposals, remaining
+    extra = _excess_noise(noise, channel_sigma, amplitude, fit.n)
+    if extra is not None:
+        proposals.append(extra)
+    proposals.sort(key=lambda t: -t.delta_bic)
+    return proposals
 
+
+def fit_with_terms(fit, terms, noise):
+    """The fit refitted jointly with the proposed angle terms (``fit.Design``), or None
+    when no term has angle columns.  Each term's amplitude and standard error are
+    updated from the joint fit."""
+    from .fit import Design, fit_runs
+    angle = [t for t in terms if t.columns]
+    if not angle:
+        return None
+    names, blocks, start = [], [[] for _ in fit.runs], []
+    spans = []
+    for i, t in enumerate(angle):
+        w = t.columns[0].shape[1]
+        spans.append((len(names), len(names) + w))
+        names += [f"term{i}.c{m}" for m in range(w)]
+        start += list(t.coef) if t.coef is not None else [0.0] * w
+        for j in range(len(fit.runs)):
+            blocks[j].append(t.columns[j])
+    design = Design(tuple(names), tuple(np.hstack(b) for b in blocks), tuple(start))
+    joint = fit_runs(fit.runs, fit.effects, start=fit, noise=noise if fit.noise is not None
+                     else None, design=design)
+    for t, (a, b) in zip(angle, spans):
+        idx = [joint.names.index(n) for n in names[a:b]]
+        grp = _Group(t.kind, width=b - a)
+        t.coef = joint.values[idx]
+        t.amplitude, t.stderr = _amplitude(grp, t.coef, joint.cov[np.ix_(idx, idx)])
+    return joint
+
+
+def compare_with_effect(before, after, noise):
+    """Is a data-driven term clearly better than the registry effect that took ``before``
+    to ``after``?  The same likelihood for both: the chi2 drop of the angle under the
+    noise model (plus the Lissajous radius' likelihood-ratio gain when recorded) against
+    each one's parameters (k ln n) and, for the term, its trials (2 ln trials).
+
+    Returns None when the registry effect holds, else a dict with the term
+    (``ProposedTerm.to_dict()``), both Delta BICs and a sentence for the report.
+    """
+    chi_before = angle_chi2(before, noise)
+    gain = chi_before - angle_chi2(after, noise)
+    if before.has_channels and after.has_channels:
+        (r0, nr), (r1, _) = before.radius_rss(), after.radius_rss()
+        if r0 > 0 and r1 > 0:
+            gain += nr * math.log(r0 / r1)
+    dk = after.k - before.k
+    effect_dbic = gain - dk * math.log(before.n)
+    res = before.residuals()
+    whiten = _whitener(before, noise)
+    sc = _score(before, noise, _library(before, res, whiten))
+    best = None
+    for g in _omp_order(sc)[:8]:
+        drop, dbic, sig = _group_stats(sc, [], g)
+        if best is None or dbic > best[1]:
+            best = (drop, dbic, sig, g)
+    if best is None or best[1] <= effect_dbic + DELTA_BIC_MIN or best[2] < SIGMA_MIN:
+        return None
+    drop, dbic, sig, g = best
+    term = _terms(sc, [g], before.runs, max(chi_before - before.n, drop))[0]
+    d = term.to_dict()
+    return {"term": d, "term_delta_bic": round(float(dbic), 2),
+            "effect_delta_bic": round(float(effect_dbic), 2),
+            "why": (f"a data-driven {d['kind']} term ({term_location(d)}) explains the excess "
+                    f"better: delta BIC {dbic:.1f} against {effect_dbic:.1f} for the effect "
+                    "(the same likelihood, parameters and trials counted)")}
+
+
+# --- outside the angle ------------------------------------------------------------------
 
 def _rate_power(fit):
     """A scale factor that depends on the rate: the runs' wave rates against
     -K (Omega + bias) + c Omega |Omega| (each run's rate error from the fit)."""
     runs = fit.runs
-    if len(runs) < 4 or len(set(np.round([abs(r.table_rate) for r in runs], 9))) < 2:
+    if len(runs) < 3 or len(set(np.round([abs(r.table_rate) for r in runs], 9))) < 2:
         return None
     rates = fit.run_values("rate")
     errs = np.maximum(fit.run_stderrs("rate"), 1e-300)
@@ -326,26 +633,15 @@ def _rate_power(fit):
     r1 = y - ext @ c
     chi0, chi1 = float(r0 @ r0), float(r1 @ r1)
     dof0 = len(runs) - 2
-    sig0 = sigma_from_chi2(chi0, dof0)
     drop = chi0 - chi1
     sig = sigma_from_chi2(drop, 1)
-    if sig0 < SIGMA_MIN or sig < SIGMA_MIN or drop < ADEQUACY * max(chi0 - dof0, 0.0):
+    dbic = drop - math.log(fit.n)
+    if sig < SIGMA_MIN or dbic <= DELTA_BIC_MIN or drop < ADEQUACY * max(chi0 - dof0, 0.0):
         return None
     cov = np.linalg.pinv(ext.T @ ext)
     return ProposedTerm("rate_power", 2, None, None, None, None, float(c[2]),
-                        float(math.sqrt(max(cov[2, 2], 0.0))), float(drop - math.log(len(runs))),
+                        float(math.sqrt(max(cov[2, 2], 0.0))), float(dbic),
                         float(min(drop / max(chi0 - dof0, 1e-300), 1.0)), float(sig), [])
-
-
-def _amplitude(coef, cov, kind):
-    if kind in ("change_point",):
-        return float(coef[0]), float(math.sqrt(max(cov[0, 0], 0.0)))
-    c = np.asarray(coef)
-    pairs = c.reshape(-1, 2) if len(c) % 2 == 0 else c[:, None]
-    amps = np.sqrt(np.sum(pairs ** 2, axis=1)) if pairs.shape[1] == 2 else np.abs(pairs[:, 0])
-    amp = float(np.mean(amps))
-    err = float(math.sqrt(max(np.mean(np.diag(cov)), 0.0)))
-    return amp, err
 
 
 def _excess_noise(noise, channel_sigma, amplitude, n):
@@ -361,3 +657,77 @@ def _excess_noise(noise, channel_sigma, amplitude, n):
     return ProposedTerm("excess_noise", None, None, None, None, None,
                         float(noise.white), float(noise.white * rel), float(z * z), 0.0,
                         float(z), [])
+
+
+# --- before/after figure of the terms ---------------------------------------------------
+
+TERMS_PLOT = "proposed_terms.png"
+
+_SHOWS = {
+    "time_line": "the line at {freq_hz:.4g} Hz in the spectrum (middle row) before, gone after",
+    "change_point": "the kink of the angle at t = {t_s:.2f} s in run {run} (top row) before, "
+                    "gone after",
+    "time_polynomial": "the curvature common to the runs' starts (top row) before, flat after",
+    "theta_harmonic": "the {twok}theta pattern against the wave angle (bottom row) before, flat "
+                      "after",
+    "psi_harmonic": "a {k}psi pattern: against time it repeats at {k} times the table rate "
+                    "(top row); the spectrum shows it at k |Omega_p| / 2 pi in Hz",
+    "rate_power": "nothing in the angle: the term is in the runs' wave rates, not in these plots",
+    "excess_noise": "a white floor above the channels' noise in the spectrum (middle row), the "
+                    "same before and after (noise is not fitted away)",
+}
+
+
+def terms_caption(terms):
+    """What the before/after figure of the proposed terms shows, term by term."""
+    out = []
+    for t in terms:
+        d = t.to_dict()
+        d["twok"] = 2 * d["k"] if d.get("k") else ""
+        out.append(f"{d['kind']}: " + _SHOWS[d["kind"]].format(**{k: (v if v is not None else "?")
+                                                                 for k, v in d.items()}))
+    return out
+
+
+def plot_terms(fit, after_residuals, path, title=""):
+    """Residual of ``fit`` (left) and of the joint fit with the proposed terms (right):
+    against time (binned to 2000 points per run), its amplitude spectrum in Hz, and
+    against the wave angle theta mod pi (binned)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    before = fit.residuals()
+    thetas = fit.theta_true()
+    fig, axes = plt.subplots(3, 2, figsize=(12, 10), sharey="row")
+    for col, (name, res) in enumerate((("before the terms", before),
+                                       ("with the terms (joint fit)", after_residuals))):
+        for run, r, th in zip(fit.runs, res, thetas):
+            label = f"{math.degrees(run.table_rate):+.1f} deg/s"
+            step = max(1, len(r) // 2000)
+            axes[0, col].plot(run.t[::step], r[::step], lw=0.6, label=label)
+            T = float(np.median(np.diff(run.t)))
+            win = np.hanning(len(r))
+            spec = np.abs(np.fft.rfft((r - r.mean()) * win)) * 2 / win.sum()
+            axes[1, col].semilogy(np.fft.rfftfreq(len(r), T)[1:], spec[1:] + 1e-12, lw=0.5,
+                                  label=label)
+            bins = 120
+            idx = np.floor((th % math.pi) / math.pi * bins).astype(int).clip(0, bins - 1)
+            cnt = np.bincount(idx, minlength=bins)
+            mean = np.bincount(idx, weights=r, minlength=bins) / np.maximum(cnt, 1)
+            axes[2, col].plot((np.arange(bins) + 0.5) * 180 / bins, mean, lw=1, label=label)
+        rms = math.sqrt(sum(float(x @ x) for x in res) / sum(len(x) for x in res))
+        axes[0, col].set_title(f"{name}: rms {rms:.3e} rad")
+        axes[0, col].set_xlabel("time in run [s]")
+        axes[1, col].set_xlabel("frequency [Hz]")
+        axes[2, col].set_xlabel("wave angle theta mod 180 [deg]")
+    axes[0, 0].set_ylabel("residual [rad]")
+    axes[1, 0].set_ylabel("amplitude [rad]")
+    axes[2, 0].set_ylabel("mean residual [rad]")
+    axes[0, 1].legend(fontsize=7, loc="upper right")
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path

@@ -32,7 +32,8 @@ from .readout import channel_phasor, component_times
 from .stats import gaussian_aic, gaussian_bic, noise_sigma, single_thread_blas
 from .trust import fit_warnings
 
-__all__ = ["FitResult", "fit_runs", "fit_campaign", "runs_from_recordings"]
+__all__ = ["FitResult", "Design", "fit_runs", "fit_campaign", "runs_from_recordings",
+           "likelihood_jacobians"]
 
 BASE_READOUT = ("gamma", "u1", "u2")
 
@@ -100,6 +101,27 @@ def runs_from_recordings(recordings, use_channels=True):
     return runs
 
 
+# --- extra design columns -------------------------------------------------------
+
+@dataclass(frozen=True)
+class Design:
+    """Extra linear terms of the angle, fitted jointly with the model.
+
+    ``names``: one parameter name per column (shared by all runs); ``blocks``:
+    per run an (n_j, len(names)) array of the columns, evaluated once (a data-
+    driven term of ``discover`` is linear in its coefficients, so the angle
+    gets ``blocks[j] @ c``).  Columns that are zero in a run leave that run alone.
+    """
+    names: tuple
+    blocks: tuple
+    start: tuple | None = None    # initial coefficients (e.g. their GLS estimate), else 0
+
+    def __post_init__(self):
+        for b in self.blocks:
+            if np.ndim(b) != 2 or np.shape(b)[1] != len(self.names):
+                raise ValueError("Design: each block needs one column per name")
+
+
 # --- parameter layout -----------------------------------------------------------
 
 @dataclass
@@ -109,6 +131,7 @@ class Layout:
     shared: list = field(default_factory=list)
     readout: list = field(default_factory=list)
     noise: object = None          # whitening.AngleNoise, or None for white angle noise
+    design: Design | None = None  # extra linear columns of the angle (``Design``)
 
     def __post_init__(self):
         self.filters = [None] * len(self.runs)
@@ -125,6 +148,8 @@ class Layout:
         # with raw channels in every run, the Lissajous radius is fitted too (amplitude A_ch)
         self.radius = all(r.As is not None and r.Ac is not None for r in self.runs)
         self.shared = self.readout + self.motion + self.tracker + (["A_ch"] if self.radius else [])
+        self.design_names = list(self.design.names) if self.design is not None else []
+        self.shared += self.design_names
         self.per_run = []
         for run in self.runs:
             names = ["theta0", "rate"] + ([] if run.absolute else ["offset"])
@@ -195,7 +220,7 @@ def evaluate_run(run, layout, p, j, with_jacobian=True):
     local = dict(zip(layout.per_run[j], p[o:o + len(layout.per_run[j])]))
     theta, mcols = _theta_true(run, layout, values, local["theta0"], local["rate"])
     state = ReadoutState(**{k: values.get(k, 0.0) for k in ("gamma", "u1", "u2", "eps", "kappa")})
-    if not with_jacobian and not layout.tracker:
+    if not with_jacobian and not layout.tracker and not layout.design_names:
         pred = readout_meas(theta, state)
         return (pred if run.absolute else pred - local["offset"]), None
     theta_m, dtheta, rderiv = readout_forward(theta, state, want=layout.readout)
@@ -204,6 +229,9 @@ def evaluate_run(run, layout, p, j, with_jacobian=True):
         if eff.tracker_columns is not None:
             tcols.update(eff.tracker_columns(run, theta_m))
     pred = theta_m + sum((values[n] * tcols[n] for n in layout.tracker), np.zeros_like(theta_m))
+    if layout.design_names:
+        D = layout.design.blocks[j]
+        pred = pred + D @ np.array([values[n] for n in layout.design_names])
     if not run.absolute:
         pred = pred - local["offset"]
     if not with_jacobian:
@@ -213,6 +241,8 @@ def evaluate_run(run, layout, p, j, with_jacobian=True):
     cols = [rderiv[n] for n in layout.readout]
     cols += [dtheta * S[:, i] for i in range(nm)]
     cols += [tcols[n] for n in layout.tracker]
+    if layout.design_names:
+        cols += list(np.asarray(layout.design.blocks[j], dtype=float).T)
     cols += [dtheta * S[:, nm], dtheta * S[:, nm + 1]]
     if not run.absolute:
         cols.append(-np.ones_like(pred))
@@ -256,6 +286,7 @@ def _radius_block(run, layout, values, theta, S, state, with_jacobian):
     cols += [w * A * dmod_dth * S[:, i] for i in range(nm)]
     cols += [np.zeros_like(mod) for _ in layout.tracker]
     cols.append(w * mod)                                  # A_ch
+    cols += [np.zeros_like(mod) for _ in layout.design_names]
     cols += [w * A * dmod_dth * S[:, nm], w * A * dmod_dth * S[:, nm + 1]]
     if not run.absolute:
         cols.append(np.zeros_like(mod))
@@ -633,7 +664,7 @@ def _covariance(JTJ, sigma2, names):
 
 
 @single_thread_blas
-def fit_runs(runs, effects=(), start=None, noise=None):
+def fit_runs(runs, effects=(), start=None, noise=None, design=None):
     """Fit the base model plus the named effects to RunData; returns FitResult.
 
     ``start`` (a previous FitResult) seeds the shared and per-run values.
@@ -641,11 +672,12 @@ def fit_runs(runs, effects=(), start=None, noise=None):
     generalised least squares under that noise: residuals and Jacobian of the
     angle are whitened run by run, so the standard errors, the BIC and every
     test built on the fit hold under angle random walk and bias instability.
+    ``design`` (a ``Design``) adds linear columns to the angle, fitted jointly.
     """
     effects = tuple(get_fit_effect(e) if isinstance(e, str) else e for e in effects)
     if noise is not None and not noise.colored:
         noise = None
-    layout = Layout(effects=effects, runs=list(runs), noise=noise)
+    layout = Layout(effects=effects, runs=list(runs), noise=noise, design=design)
     if start is not None:
         p = _initial_values(layout) if not effects else np.zeros(layout.size)
         if layout.radius:
@@ -655,6 +687,9 @@ def fit_runs(runs, effects=(), start=None, noise=None):
                 p[i] = start.value(name)
     else:
         p = _multistart(layout)
+    if design is not None and design.start is not None:
+        for name, v in zip(design.names, design.start):
+            p[layout.shared.index(name)] = v
     p, JTJ, rss, converged, it = _solve(layout, p)
     p = _canonical(layout, p)
     JTJ, _, total = _normal_equations(layout, p)
@@ -695,6 +730,19 @@ def predicted_rss_drop(fit, extra_effects):
     step = np.linalg.lstsq(JTJ / np.outer(scale, scale), JTr / scale, rcond=1e-12)[0]
     drop = float(np.clip((JTr / scale) @ step, 0.0, rss))
     return drop, layout.size - fit.layout.size
+
+
+def likelihood_jacobians(fit):
+    """The fit's Jacobian in the metric of its likelihood, run by run.
+
+    Yields (indices of the run's parameters, residual rows, Jacobian rows, number of
+    radius rows at the end): rows whitened under the fit's noise model (or raw under
+    white noise, where the radius rows carry their weight), i.e. the rows the fit's
+    normal equations sum.  For score tests of extra angle columns.
+    """
+    for j, run in enumerate(fit.runs):
+        r, J, nr = run_residuals(run, fit.layout, fit.values, j)
+        yield fit.layout.run_indices(j), r, J, nr or 0
 
 
 def _multistart(layout, max_points=20000, max_refs=4):

@@ -137,8 +137,7 @@ SIZE = {"table_wobble": "a", "bias_step": "s", "wave_drift_2theta": "b", "wave_d
         "rate_dependent_scale_factor": "c", "bias_warm_up": "b"}
 
 
-def _lambda(instr, runs, eff):
-    """Noncentrality of what the base model cannot absorb (noise-free, in noise variances)."""
+def _clean_fit(instr, runs, eff):
     from hrg_symbolic.fit import fit_runs, runs_from_recordings
     clean = replace(instr, noise=0.0, adc_lsb=0.0)
     recs = [simulate_run(clean, r, [eff], record_channels=True)[0] for r in runs]
@@ -147,30 +146,54 @@ def _lambda(instr, runs, eff):
     for r in data:
         r.extra["radius_weight"] = 1.0 / max(instr.A_avg, 1e-30)
         r.extra["theta_sigma"] = sig
-    fit = fit_runs(data)
+    return fit_runs(data), sig
+
+
+def _lambda(instr, runs, eff):
+    """Noncentrality of what the base model cannot absorb (noise-free, in noise variances)."""
+    fit, sig = _clean_fit(instr, runs, eff)
     return fit.rss / sig ** 2
 
 
+def _lambda_rates(instr, runs, eff):
+    """Noncentrality of a rate-dependent scale factor: the runs' rates are free in the
+    fit, so what is left is the part of the rate shifts that -K (Omega + bias) cannot
+    absorb, in units of the rates' standard errors at the instrument's noise."""
+    fit, sig = _clean_fit(instr, runs, eff)
+    if not fit.sigma > 0:
+        return float("nan")
+    errs = np.maximum(fit.run_stderrs("rate") / fit.sigma * sig, 1e-300)
+    om = np.array([r.table_rate for r in fit.runs])
+    A = np.column_stack([-om, -np.ones_like(om)]) / errs[:, None]
+    y = fit.run_values("rate") / errs
+    resid = y - A @ np.linalg.lstsq(A, y, rcond=None)[0]
+    return float(resid @ resid)
+
+
 def _make(job):
+    """Draw a campaign of the kind (a new design when this one cannot show the physics)."""
     outdir, name, seed, kind = job
+    for attempt in range(10):
+        made = _make_one(outdir, name, seed + 7919 * attempt, kind)
+        if made:
+            return made
+    return None
+
+
+def _make_one(outdir, name, seed, kind):
     rng = np.random.default_rng(seed)
     plan = bench.plan_case(np.random.SeedSequence(seed), "control", (), channels=True)
     eff, expect = KINDS[kind](rng, plan.runs)
     target = math.exp(rng.uniform(math.log(200.0), math.log(5000.0)))
     post = None
-    if kind == "rate_dependent_scale_factor":
-        # the runs' wave rates are free in the fit: size against a run's rate error
-        instr = plan.instrument
-        z = math.sqrt(target) / 2
-        errs = [instr.noise / 2 * math.sqrt(12.0 / (r.n * r.duration ** 2)) for r in plan.runs]
-        wmax = max(abs(r.table_rate) for r in plan.runs)
-        c = z * max(errs) / (instr.K * wmax * wmax)
-        eff = replace(eff, values={"c": c})
-        effects, size = [eff], c
-    elif eff is not None:
+    if eff is not None:
         key = SIZE[kind]
-        lam = _lambda(plan.instrument, plan.runs, eff)
-        if not (lam > 0 and math.isfinite(lam)):
+        if kind == "rate_dependent_scale_factor":
+            # two runs give K and the bias and nothing else: three or more are needed
+            lam = _lambda_rates(plan.instrument, plan.runs, eff) if len(plan.runs) >= 3 else 0.0
+        else:
+            lam = _lambda(plan.instrument, plan.runs, eff)
+        if not (lam > 1e-6 and math.isfinite(lam)):
             return None
         scale = math.sqrt(target / lam)
         vals = dict(eff.values)
