@@ -378,7 +378,7 @@ def _diagnose_under(runs, white_base, noise, progress, t0):
 def _discover(fit, noise, gof):
     """Data-driven terms for the excess the registry leaves (``discover``), fitted
     jointly with the model; returns (terms, the joint fit's statistics, its residual)."""
-    from .discover import fit_with_terms, propose_terms  # noqa: local, the term library is large
+    from .discover import propose_terms  # noqa: local, the term library is large
     chi2, dof = _chi2(fit, noise)
     channel_sigma = amplitude = None
     if fit.layout.radius:
@@ -386,10 +386,10 @@ def _discover(fit, noise, gof):
         amplitude = abs(fit.value("A_ch"))
     u = 2 * noise.white_var_rel_err
     clear = 3 * math.sqrt(2 * dof + (u * dof) ** 2)
-    terms = propose_terms(fit, chi2 - dof, clear, noise, channel_sigma, amplitude)
+    terms, joint = propose_terms(fit, chi2 - dof, clear, noise, channel_sigma, amplitude)
     if not terms:
         return [], None, None
-    joint = fit_with_terms(fit, terms, noise) or fit
+    joint = joint or fit
     g = goodness_of_fit(joint, noise)
     only_noise = all(t.kind in ("excess_noise", "rate_power") for t in terms)
     white = noise.white

@@ -109,6 +109,7 @@ MAX_PSI = 4                # psi harmonics k psi, k = 1..MAX_PSI
 WARMUP_TAUS = 12           # warm-up time constants searched, log-spaced
 LINES = 2                  # lines in Hz put in the library (strongest separated peaks)
 OMP_COLUMNS = 24           # length of the matching-pursuit path
+COARSE_POSITIONS = 120     # change-point instants of the coarse likelihood profile per run
 
 
 @dataclass
@@ -294,8 +295,12 @@ def _line_groups(runs, res, whiten):
 
 
 def _change_groups(runs, res, whiten):
-    """A change of the rate inside a run: ruptures on the block-averaged rate, the instant
-    refined by the GLS chi2 of the ramp max(t - tau, 0) on a fine grid."""
+    """A change of the rate inside a run: a kink of the angle.  ``ruptures`` (continuous
+    piecewise-linear cost, binary segmentation) proposes an instant on the block-averaged
+    angle residual; the instant is then the maximum of the GLS likelihood profile of the
+    ramp max(t - tau, 0) (beyond the run's own trend) over that instant and a coarse grid
+    over the run, refined on a fine grid around the best: the likelihood, not the blocks,
+    decides where the kink is.  The trials (look-elsewhere) are the blocks searched."""
     import ruptures
     out = []
     for j, (r, run) in enumerate(zip(res, runs)):
@@ -303,35 +308,39 @@ def _change_groups(runs, res, whiten):
         if n < 200:
             continue
         m = max(1, n // 400)
-        ang = r[: (n // m) * m].reshape(-1, m).mean(axis=1)
-        rate = np.diff(ang)
-        if len(rate) < 20:
+        nb = n // m
+        if nb < 20:
             continue
+        ang = r[: nb * m].reshape(-1, m).mean(axis=1)
         try:
-            bkps = ruptures.Binseg(model="l2", min_size=10).fit(rate).predict(n_bkps=1)
+            bkps = ruptures.Binseg(model="clinear", min_size=5, jump=1).fit(ang).predict(n_bkps=1)
         except Exception:       # ruptures refuses degenerate signals
             continue
-        if not bkps or bkps[0] >= len(rate):
+        if not bkps or bkps[0] >= nb:
             continue
-        centre = min(n - 2, (bkps[0] + 1) * m)
         yw = whiten(j, r)
-        best = None
-        lo, hi = max(1, centre - 2 * m), min(n - 2, centre + 2 * m)
-        for idx in np.unique(np.linspace(lo, hi, 41).astype(int)):
-            x = np.maximum(run.t - run.t[idx], 0.0)
-            xw = whiten(j, x)
-            d = float(xw @ xw)
-            if d <= 0:
-                continue
-            chi2 = float(xw @ yw) ** 2 / d
-            if best is None or chi2 > best[0]:
-                best = (chi2, idx)
-        if best is None:
-            continue
+        Q, _ = np.linalg.qr(whiten(j, np.column_stack([np.ones(n), run.t - run.t[0]])))
+        yp = yw - Q @ (Q.T @ yw)
+
+        def profile(idx):
+            """GLS chi2 of the ramp at each sample index, beyond the run's own trend."""
+            X = whiten(j, np.maximum(run.t[:, None] - run.t[idx][None, :], 0.0))
+            X = X - Q @ (Q.T @ X)
+            return (X.T @ yp) ** 2 / np.maximum(np.sum(X * X, axis=0), 1e-300)
+        # ruptures' instant and a coarse profile over the run, then a fine one around the best
+        coarse = np.unique(np.concatenate([[min(n - 2, bkps[0] * m)],
+                                           np.linspace(m, n - m, COARSE_POSITIONS).astype(int)]))
+        c = profile(coarse)
+        step = max(1, (n - 2 * m) // COARSE_POSITIONS)
+        centre = int(coarse[int(np.argmax(c))])
+        fine = np.unique(np.linspace(max(1, centre - step), min(n - 2, centre + step),
+                                     61).astype(int))
+        f = profile(fine)
+        best = (float(f.max()), int(fine[int(np.argmax(f))]))
         tau = float(run.t[best[1]])
         cols = [[] for _ in runs]
         cols[j] = [(0, np.maximum(run.t - tau, 0.0))]
-        out.append(_group("change_point", runs, cols, t_s=tau, run=run.name, trials=len(rate)))
+        out.append(_group("change_point", runs, cols, t_s=tau, run=run.name, trials=nb))
     return out
 
 
@@ -529,24 +538,27 @@ def propose_terms(fit, excess_chi2, clear_excess, noise, channel_sigma=None, amp
 
     ``excess_chi2``: the chi2 excess of the fit over its dof; ``clear_excess``:
     the excess above which it is clearly there (3 standard deviations of the
-    statistic), so that the adequacy rule applies.  Returns a list of
-    ProposedTerm (empty when nothing passes): the angle terms (with their
-    per-run columns, for ``fit_with_terms``), a rate-dependent scale factor and
-    excess white noise.
+    statistic), so that the adequacy rule applies.  Returns (list of
+    ProposedTerm, empty when nothing passes: the angle terms, a rate-dependent
+    scale factor, excess white noise; the joint fit with the angle terms, or
+    None when there are none).
     """
     res = fit.residuals()
     whiten = _whitener(fit, noise)
     sc = _score(fit, noise, _library(fit, res, whiten))
     chosen = _select(sc, excess_chi2, clear_excess)
     proposals = _terms(sc, chosen, fit.runs, excess_chi2)
-    power = _rate_power(fit)
+    joint = fit_with_terms(fit, proposals, noise) if proposals else None
+    # the runs' rates are judged with the angle terms in the model (a rate step in one
+    # run moves that run's mean rate)
+    power = _rate_power(joint if joint is not None else fit)
     if power is not None:
         proposals.append(power)
     extra = _excess_noise(noise, channel_sigma, amplitude, fit.n)
     if extra is not None:
         proposals.append(extra)
     proposals.sort(key=lambda t: -t.delta_bic)
-    return proposals
+    return proposals, joint
 
 
 def fit_with_terms(fit, terms, noise):
