@@ -357,10 +357,18 @@ def _whitener(fit, noise):
     filters under a colored noise model, else 1/white (the noise model's white level)."""
     filters = fit.layout.filters if fit.noise is not None else None
     sigma = float(noise.white) if noise is not None else float(fit.sigma)
+    slopes = None
+    if filters is not None:
+        # the fit divides the angle rows by the readout's local slope before whitening
+        from .fit import evaluate_run
+        slopes = [evaluate_run(run, fit.layout, fit.values, j, with_jacobian=False,
+                               slope=True)[2] for j, run in enumerate(fit.runs)]
 
     def whiten(j, x):
         if filters is not None and filters[j] is not None:
-            return filters[j].whiten(x)
+            x = np.asarray(x, dtype=float)
+            g = slopes[j] if x.ndim == 1 else slopes[j][:, None]
+            return filters[j].whiten(x / g)
         return np.asarray(x, dtype=float) / sigma
     whiten.scale = 1.0 if filters is not None else 1.0 / sigma   # of the fit's own rows
     return whiten
