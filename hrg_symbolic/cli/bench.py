@@ -49,6 +49,41 @@ def add_arguments(p):
     r.add_argument("--cases", metavar="DIR",
                    help="score the case folders in DIR (each with truth.json) instead")
     _counts(r)
+    o = sub.add_parser("oor", help="the out-of-registry suite (issue 11): physics no registry "
+                       "effect describes, scored blind",
+                       description="generate the out-of-registry suite, run the finder blind, "
+                       "score its proposed terms")
+    o.add_argument("--per-kind", type=int, default=15, metavar="N",
+                   help="campaigns per kind of physics (default 15: 150 campaigns)")
+    o.add_argument("--seed", type=int, metavar="S", help="suite seed (default: fresh)")
+    o.add_argument("--jobs", type=int, metavar="J", help="worker processes (default 2)")
+    o.add_argument("--json", metavar="FILE", help="write the scored records as JSON (a new file)")
+    o.add_argument("--force", action="store_true", help="with --json: replace an existing FILE")
+    o.add_argument("--workdir", metavar="DIR", help="keep the generated suite in DIR")
+    o.add_argument("--kinds", metavar="K,K", help="only these kinds (comma-separated)")
+    o.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+
+
+def _oor(args):
+    from .. import safe_io
+    from ..bench import default_jobs, stderr_progress
+    from ..bench.out_of_registry import format_oor_report, run_out_of_registry
+
+    if not 1 <= args.per_kind <= MAX_CASES:
+        raise ValueError(f"--per-kind: must be in 1..{MAX_CASES}, got {args.per_kind}")
+    if args.json:
+        safe_io.check_target(args.json, args.force)
+    if args.workdir and os.path.exists(args.workdir) and os.listdir(args.workdir):
+        raise ValueError(f"--workdir {args.workdir}: exists and is not empty")
+    jobs = default_jobs() if _jobs(args) is None else args.jobs
+    kinds = [k for k in args.kinds.split(",") if k] if args.kinds else None
+    result = run_out_of_registry(args.per_kind, args.seed, jobs, args.workdir, kinds,
+                                 stderr_progress(args.quiet))
+    print(format_oor_report(result))
+    if args.json:
+        safe_io.write_text(args.json, json.dumps(result, indent=1) + "\n", args.force)
+        print(f"json: {args.json}")
+    return 0
 
 
 def _spec(args):
@@ -80,6 +115,8 @@ def _jobs(args):
 def run(args) -> int:
     from .. import bench, safe_io
 
+    if args.action == "oor":
+        return _oor(args)
     if args.action == "generate":
         import secrets
 
