@@ -638,7 +638,8 @@ def compare_with_effect(before, after, noise):
 
 def _rate_power(fit):
     """A scale factor that depends on the rate: the runs' wave rates against
-    -K (Omega + bias) + c Omega |Omega| (each run's rate error from the fit)."""
+    -K (Omega + bias + a Omega |Omega|) (each run's rate error from the fit); the
+    amplitude is a, rad/s per (rad/s)^2 of case rate."""
     runs = fit.runs
     if len(runs) < 3 or len(set(np.round([abs(r.table_rate) for r in runs], 9))) < 2:
         return None
@@ -659,8 +660,11 @@ def _rate_power(fit):
     if sig < SIGMA_MIN or dbic <= DELTA_BIC_MIN or drop < ADEQUACY * max(chi0 - dof0, 0.0):
         return None
     cov = np.linalg.pinv(ext.T @ ext)
-    return ProposedTerm("rate_power", 2, None, None, None, None, float(c[2]),
-                        float(math.sqrt(max(cov[2, 2], 0.0))), float(dbic),
+    # in case-rate units: Omega_meas carries + amplitude * Omega_p |Omega_p| (the wave rate
+    # -K times it)
+    K = abs(float(c[0])) or 1.0
+    return ProposedTerm("rate_power", 2, None, None, None, None, float(-c[2] / K),
+                        float(math.sqrt(max(cov[2, 2], 0.0)) / K), float(dbic),
                         float(min(drop / max(chi0 - dof0, 1e-300), 1.0)), float(sig), [])
 
 

@@ -169,6 +169,10 @@ def main(argv=None):
             print(f"  {name:22s} {sum(r['exact'] for r in rs)}/{len(rs)} named, "
                   f"{sum(any(c.get('within') for c in r['params'].values()) for r in rs)}/{len(rs)} "
                   f"parameter; verdicts {sorted(set(r['verdict'] for r in rs))}")
+    terms = [r for r in ctrl if (r.get("diagnosis") or {}).get("proposed_terms")]
+    print(f"colored-noise controls with proposed_terms: {len(terms)}/{len(ctrl)} "
+          f"({bench.rate_ci(len(terms), len(ctrl))}); kinds "
+          f"{sorted(set(t['kind'] for r in terms for t in r['diagnosis']['proposed_terms']))}")
     bad = [r for r in ctrl if r["false_alarm"]]
     for r in bad[:10]:
         print(f"  false alarm {r['case']}: {r['verdict']} {r['found']} noise {r['colored_noise']}")

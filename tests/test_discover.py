@@ -58,8 +58,48 @@ def test_a_rate_step_is_a_change_point():
     first = d.proposed[0].to_dict()
     assert first["kind"] == "change_point" and abs(first["t_s"] - t0) < 1.0
     assert first["run"] == runs[1].name
+    assert not d.left_out   # bias_drift takes part of a step, the change point far more
 
 
 def test_controls_propose_nothing():
     d = diagnose_runs(_runs(5))
     assert d.verdict == "consistent" and d.proposed == []
+
+
+def test_a_warm_up_is_a_time_term_not_bias_drift():
+    # a bias decaying from each run's start, -K b (1 - exp(-t/tau)): bias_drift (t^2 common
+    # to all runs) takes part of it, the warm-up term explains it clearly better
+    warm = _outside("bias_warm_up", {"b": 4e-6, "tau": 15.0},
+                    wave_drift=lambda t, th, K, W, pd, p: -K * p["b"]
+                    * (1 - np.exp(-np.asarray(t) / p["tau"])) + 0 * th)
+    d = diagnose_runs(_runs(6, effects=[warm]))
+    assert not d.left_out, d.summary()
+    assert d.verdict == "discovered", d.summary()
+    first = d.proposed[0].to_dict()
+    assert first["kind"] == "time_polynomial"
+    assert d.after_terms["rms"] < d.after_terms["rms_before"]
+
+
+def test_the_joint_fit_recovers_a_known_design_column():
+    from hrg_symbolic.fit import Design, fit_runs
+    runs = _runs(8, duration=30.0)
+    amp = 3e-5
+    cols = [np.column_stack([np.sin(2 * np.pi * 1.1 * r.t)]) for r in runs]
+    for r, c in zip(runs, cols):
+        r.theta_obs = r.theta_obs + amp * c[:, 0]
+    base = fit_runs(runs)
+    joint = fit_runs(runs, start=base, design=Design(("line",), tuple(cols)))
+    z = (joint.value("line") - amp) / joint.stderr("line")
+    assert abs(z) < 4, (joint.value("line"), joint.stderr("line"))
+    assert joint.rss < base.rss and joint.k == base.k + 1
+
+
+def test_a_rate_dependent_scale_factor_is_a_rate_power():
+    # the wave rate gets -K c Omega |Omega|: only the runs' rates show it
+    sf = _outside("rate_sf", {"c": 2e-6},
+                  wave_drift=lambda t, th, K, W, pd, p: -K * p["c"] * W * abs(W) + 0 * th)
+    d = diagnose_runs(_runs(9, rates=(-30.0, -8.0, 12.0, 40.0), duration=40.0, effects=[sf]))
+    assert not d.left_out, d.summary()
+    first = d.proposed[0].to_dict()
+    assert first["kind"] == "rate_power", d.summary()
+    assert abs(first["amplitude"] - 2e-6) < 4 * first["stderr"], first

@@ -140,7 +140,8 @@ def score_case(truth, diag, seconds=None, name=None):
         return rec
     found = [item["effect"] for item in diag.get("left_out", [])]
     rec["diagnosis"] = {k: diag.get(k) for k in ("verdict", "left_out", "ambiguities",
-                                                "base_fit", "final_fit", "noise_sigma")}
+                                                "base_fit", "final_fit", "noise_sigma",
+                                                "proposed_terms")}
     rec["diagnosis"]["mismatch"] = (diag.get("mismatch") or [])[:5]
     rec["diagnosis"]["remaining_mismatch"] = (diag.get("remaining_mismatch") or [])[:5]
     rec["diagnosis"]["candidates"] = diag.get("candidates")
