@@ -79,7 +79,9 @@ def report_markdown(diagnosis, inputs=(), plots=None):
     if d.get("rejected_candidates"):
         lines += ["## Candidates not named", "",
                   "An effect is named only when it removes at least a quarter of the excess of the "
-                  "residual over the noise model that it was chosen for:", ""]
+                  "residual over the noise model that it was chosen for, and when no single "
+                  "data-driven term explains that excess clearly better (the same likelihood, "
+                  "parameters counted):", ""]
         lines += [f"- {r['effect']}: ΔBIC {r['delta_bic']:.1f}, but {r['why']}"
                   for r in d["rejected_candidates"]]
         lines.append("")
