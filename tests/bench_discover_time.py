@@ -8,7 +8,8 @@ compared with the data-driven terms and the terms are fitted jointly) and a
 control.  The baseline printed beside each is the base fit alone, run in the
 same process; ``--baseline-tree DIR`` (a checkout of an earlier commit) also
 diagnoses the same files with that tree's finder in a subprocess and prints
-the ratio of the two times.  On a shared machine the times are upper bounds.
+the ratio of the two times.  On a shared machine the wall times are upper bounds;
+the CPU time of this process is printed beside them.
 """
 import argparse
 import math
@@ -64,11 +65,11 @@ def main():
             t0 = time.perf_counter()
             fit_campaign(recs)
             t_base = time.perf_counter() - t0
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             d = diagnose(recs)
-            t_diag = time.perf_counter() - t0
+            t_diag, c_diag = time.perf_counter() - t0, time.process_time() - c0
             worst = max(worst, t_diag)
-            print(f"{label}: diagnose {t_diag:.1f} s ({d.verdict}, "
+            print(f"{label}: diagnose {t_diag:.1f} s wall, {c_diag:.1f} s CPU ({d.verdict}, "
                   f"{[t.kind for t in d.proposed]}); base fit alone {t_base:.1f} s; "
                   f"ratio {t_diag / max(t_base, 1e-9):.1f}")
             if args.baseline_tree:
