@@ -55,6 +55,10 @@ def main(argv=None):
             print(f"  {name:22s} {sum(r['exact'] for r in rs)}/{len(rs)} named, "
                   f"{sum(any(c.get('within') for c in r['params'].values()) for r in rs)}/{len(rs)} "
                   f"parameter; verdicts {sorted(set(r['verdict'] for r in rs))}")
+    terms = [r for r in ctrl if (r.get("diagnosis") or {}).get("proposed_terms")]
+    print(f"colored-noise controls with proposed_terms: {len(terms)}/{len(ctrl)} "
+          f"({bench.rate_ci(len(terms), len(ctrl))}); kinds "
+          f"{sorted(set(t['kind'] for r in terms for t in r['diagnosis']['proposed_terms']))}")
     if a.workdir:
         for r in [r for r in records if r["kind"] == "control" and r["false_alarm"]]:
             with open(os.path.join(a.workdir, r["case"], "truth.json"), encoding="utf-8") as fh:
