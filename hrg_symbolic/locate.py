@@ -100,8 +100,9 @@ def locate(fit, max_harmonic=8):
     if getattr(fit, "noise", None) is not None:
         # the wave wanders with the rate noise about the fitted smooth motion: the
         # Lissajous figure is tested at the angle the channels show
-        thetas = [th + fit.noise.wander(r, float(np.median(np.diff(run.t))))
-                  for th, r, run in zip(thetas, res, fit.runs)]
+        # (the residual carries the wander times the readout's local slope)
+        thetas = [th + fit.noise.wander(r / g, float(np.median(np.diff(run.t))))
+                  for th, r, g, run in zip(thetas, res, fit.readout_slopes(), fit.runs)]
     findings += _raw_channels(fit, thetas)
     return findings, sigma
 
