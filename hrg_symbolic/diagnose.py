@@ -55,6 +55,20 @@ def accept(delta_bic: float, lr_sigma: float) -> bool:
 
 @dataclass
 class Diagnosis:
+    # notebook face (short repr, HTML, plot): hrg_symbolic.diagnose_report
+    def __repr__(self):
+        from .diagnose_report import diagnosis_repr
+        return diagnosis_repr(self)
+
+    def _repr_html_(self):
+        from .diagnose_report import diagnosis_html
+        return diagnosis_html(self)
+
+    def plot(self, ax=None):
+        """The base and final fits' residuals (table angle, ″) against time."""
+        from .diagnose_report import plot_diagnosis
+        return plot_diagnosis(self, ax)
+
     verdict: str
     base: object
     final: object
@@ -155,8 +169,11 @@ class Diagnosis:
             lines.append(f"  made by: {'; '.join(d['mechanisms'])}; separate by {d['separate_by']}")
         if self.after_terms:
             a = self.after_terms
-            lines.append(f"fit with the proposed terms: rms {a['rms']:.4e} rad, chi2 "
-                         f"{a['statistic']:.1f} on {a['dof']} dof (p = {a['p_value']:.3g})")
+            ratio = a.get("rms_ratio_to_noise")
+            lines.append(f"fit with the proposed terms (joint): rms {a['rms']:.4e} rad"
+                         + (f" = {ratio:.3f} x the noise model's white level" if ratio else "")
+                         + f" (before {a['rms_before']:.4e}), chi2 {a['statistic']:.1f} on "
+                         f"{a['dof']} dof (p = {a['p_value']:.3g})")
         for a in self.ambiguities:
             lines.append(f"ambiguity: {a['effects']}: {a['note']}")
         lines += [f"NOT TRUSTWORTHY: {w}" for w in self.warnings]
@@ -221,15 +238,15 @@ def diagnose_runs(runs, progress=False):
             new = base_noise
         if not _noise_changed(model, new):
             break
-        _progress(f"noise model: {', '.join(new.detected)}; selection made again", progress)
+        _progress(f"noise model: {', '.join(new.used)}; selection made again", progress)
         model = new
     return result
 
 
 def _noise_changed(a, b, tol=0.25):
-    if set(a.detected) != set(b.detected):
+    if set(a.used) != set(b.used):
         return True
-    for name in a.detected:
+    for name in a.used:
         x, y = getattr(a, name), getattr(b, name)
         if abs(math.log(max(x, 1e-300) / max(y, 1e-300))) > tol:
             return True
@@ -241,7 +258,7 @@ def _diagnose_under(runs, white_base, noise, progress, t0):
     base = fit_runs(runs, start=white_base, noise=noise) if noise.colored else white_base
     timings["base_fit"] = time.perf_counter() - t0
     _progress(f"base fit: rms {base.rms:.3e} rad ({timings['base_fit']:.1f} s); noise "
-              f"terms {', '.join(noise.detected)}", progress)
+              f"terms {', '.join(noise.used)}", progress)
     findings, sigma = locate(base)
     base_gof = goodness_of_fit(base, noise)
     screen_runs = _decimated(runs, SCREEN_POINTS)
@@ -298,6 +315,15 @@ def _diagnose_under(runs, white_base, noise, progress, t0):
                              "explains_fraction": round(float(share), 4),
                              "why": f"removes {share:.1%} of the excess over the noise model "
                                     f"(needs {ADEQUACY:.0%})"})
+            break
+        # discovery call site: a data-driven term that explains the excess clearly better
+        # (same likelihood, parameters counted) refuses the registry effect
+        from .discover import compare_with_effect  # noqa: local, the term library is large
+        better = compare_with_effect(current, full, noise)
+        if better is not None:
+            rejected.append({"effect": best, "delta_bic": round(float(full_dbic), 2),
+                             "explains_fraction": None if share is None else round(float(share), 4),
+                             "why": better["why"]})
             break
         if len(ranked) > 1 and ranked[1][1][0] > DELTA_BIC_MIN and \
                 ranked[1][1][0] > dbic - max(10.0, 0.01 * dbic):
@@ -364,7 +390,8 @@ def _diagnose_under(runs, white_base, noise, progress, t0):
 
 
 def _discover(fit, noise, gof):
-    """Data-driven terms for the excess the registry leaves (``discover``)."""
+    """Data-driven terms for the excess the registry leaves (``discover``), fitted
+    jointly with the model; returns (terms, the joint fit's statistics, its residual)."""
     from .discover import propose_terms  # noqa: local, the term library is large
     chi2, dof = _chi2(fit, noise)
     channel_sigma = amplitude = None
@@ -373,22 +400,17 @@ def _discover(fit, noise, gof):
         amplitude = abs(fit.value("A_ch"))
     u = 2 * noise.white_var_rel_err
     clear = 3 * math.sqrt(2 * dof + (u * dof) ** 2)
-    terms, remaining = propose_terms(fit, chi2 - dof, clear, noise, channel_sigma, amplitude)
+    terms, joint = propose_terms(fit, chi2 - dof, clear, noise, channel_sigma, amplitude)
     if not terms:
         return [], None, None
-    whiten = Whitener(fit, fit.residuals())
-    chi2_after = float(sum(float(np.sum(whiten(j, r) ** 2)) for j, r in enumerate(remaining)))
-    if fit.noise is None:
-        chi2_after *= (whiten.sigma / noise.white) ** 2
-    k_terms = sum(np.vstack(t.columns).shape[1] for t in terms if t.columns)
-    dof_after = max(dof - k_terms, 1)
-    z = (chi2_after - dof_after) / math.sqrt(2 * dof_after + (u * dof_after) ** 2)
-    rms_after = math.sqrt(sum(float(r @ r) for r in remaining) / fit.n)
-    only_noise = [t for t in terms if t.kind == "excess_noise"]
-    return terms, {"statistic": round(chi2_after, 3), "dof": int(dof_after),
-                   "p_value": float(stats.norm.sf(z)), "z": round(float(z), 3),
-                   "passes": bool(stats.norm.sf(z) > GOF_P_MIN) or bool(only_noise),
-                   "rms": rms_after}, remaining
+    joint = joint or fit
+    g = goodness_of_fit(joint, noise)
+    only_noise = all(t.kind in ("excess_noise", "rate_power") for t in terms)
+    white = noise.white
+    return terms, {**g, "passes": g["passes"] or only_noise, "rms": joint.rms,
+                   "rms_before": fit.rms, "noise_white_rad": white,
+                   "rms_ratio_to_noise": joint.rms / white if white > 0 else None,
+                   "joint": joint is not fit}, joint.residuals()
 
 
 def _noise_model(fit):

@@ -58,8 +58,9 @@ def case_dirs(root):
 
 
 def _csvs(d):
+    from ..recording import RECORDING_SUFFIXES      # CSV and the binary formats
     return sorted(os.path.join(d, f) for f in os.listdir(d)
-                  if f.lower().endswith(".csv") and os.path.isfile(os.path.join(d, f)))
+                  if f.lower().endswith(RECORDING_SUFFIXES) and os.path.isfile(os.path.join(d, f)))
 
 
 # --- scoring -------------------------------------------------------------------------------------
@@ -140,7 +141,8 @@ def score_case(truth, diag, seconds=None, name=None):
         return rec
     found = [item["effect"] for item in diag.get("left_out", [])]
     rec["diagnosis"] = {k: diag.get(k) for k in ("verdict", "left_out", "ambiguities",
-                                                "base_fit", "final_fit", "noise_sigma")}
+                                                "base_fit", "final_fit", "noise_sigma",
+                                                "proposed_terms")}
     rec["diagnosis"]["mismatch"] = (diag.get("mismatch") or [])[:5]
     rec["diagnosis"]["remaining_mismatch"] = (diag.get("remaining_mismatch") or [])[:5]
     rec["diagnosis"]["candidates"] = diag.get("candidates")
