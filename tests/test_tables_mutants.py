@@ -19,27 +19,27 @@ from hrg_symbolic.tables import (AmplitudeTable, format_table, harmonic_label, i
                                  polynomial_text)
 
 ORDER1 = {
-    ('gamma', 'md', False): '# Harmonic coefficients, exact to total degree 1\n\nΔθ(θ) = θ_meas − θ = Σ_k S_k sin 2kθ + C_k cos 2kθ (4.4); variables γ, u1, u2.\n\n| harmonic | coefficient |\n|---|---|\n| sin 2θ | −1/2 u2 |\n| cos 2θ | 1/2 u1 |\n| sin 4θ | 1/4 γ |\n',
-    ('gamma', 'md', True): '# Amplitude and phase per harmonic (a_k sin(2kθ + φ_k), a_k ≥ 0, leading order)\n\n| k | harmonic | leading degree | amplitude a_k | phase φ_k |\n|---|---|---|---|---|\n| 1 | 2θ | 1 | sqrt(u1**2 + u2**2)/2 | atan2(u1, -u2) |\n| 2 | 4θ | 1 | Abs(gamma)/4 | atan2(0, gamma) |\n',
-    ('gamma', 'latex', False): '\\begin{tabular}{ll}\n\\multicolumn{2}{l}{Exact to total degree 1} \\\\\nharmonic & coefficient \\\\ \\hline\n$\\sin 2\\theta$ & $-\\tfrac{1}{2} u_2$ \\\\\n$\\cos 2\\theta$ & $\\tfrac{1}{2} u_1$ \\\\\n$\\sin 4\\theta$ & $\\tfrac{1}{4} \\gamma$ \\\\\n\\end{tabular}\n',
-    ('gamma', 'latex', True): '\\begin{tabular}{llll}\n$k$ & degree & $a_k$ & $\\varphi_k$ \\\\ \\hline\n1 & 1 & $\\frac{\\sqrt{u_{1}^{2} + u_{2}^{2}}}{2}$ & $\\operatorname{atan}_{2}{\\left(u_{1},- u_{2} \\right)}$ \\\\\n2 & 1 & $\\frac{\\left|{\\gamma}\\right|}{4}$ & $\\operatorname{atan}_{2}{\\left(0,\\gamma \\right)}$ \\\\\n\\end{tabular}\n',
-    ('gamma', 'csv', False): 'k,kind,degree,gamma,u1,u2,coeff\n1,sin,1,0,0,1,-1/2\n1,cos,1,0,1,0,1/2\n2,sin,1,1,0,0,1/4\n',
-    ('gamma', 'csv', True): 'k,degree,amplitude,phase\n1,1,sqrt(u1**2 + u2**2)/2,"atan2(u1, -u2)"\n2,1,Abs(gamma)/4,"atan2(0, gamma)"\n',
-    ('gamma', 'json', False): '{"order": 1, "variables": ["gamma", "u1", "u2"], "harmonics": [{"k": 1, "kind": "cos", "terms": [{"powers": [0, 1, 0], "coeff": "1/2"}]}, {"k": 1, "kind": "sin", "terms": [{"powers": [0, 0, 1], "coeff": "-1/2"}]}, {"k": 2, "kind": "sin", "terms": [{"powers": [1, 0, 0], "coeff": "1/4"}]}]}\n',
-    ('gamma', 'json', True): '{\n "order": 1,\n "variables": [\n  "gamma",\n  "u1",\n  "u2"\n ],\n "convention": "S sin 2k theta + C cos 2k theta = a sin(2k theta + phi), a = sqrt(S0^2 + C0^2), phi = atan2(C0, S0), leading degree",\n "harmonics": [\n  {\n   "k": 1,\n   "degree": 1,\n   "amplitude": "sqrt(u1**2 + u2**2)/2",\n   "phase": "atan2(u1, -u2)"\n  },\n  {\n   "k": 2,\n   "degree": 1,\n   "amplitude": "Abs(gamma)/4",\n   "phase": "atan2(0, gamma)"\n  }\n ]\n}\n',
-    ('A', 'md', False): '# Harmonic coefficients, exact to total degree 1\n\nΔθ(θ) = θ_meas − θ = Σ_k S_k sin 2kθ + C_k cos 2kθ (4.4); variables A1, A2, c1, c2.\n\n| harmonic | coefficient |\n|---|---|\n| sin 2θ | (−c2)/(A1 + A2) |\n| cos 2θ | (c1)/(A1 + A2) |\n| sin 4θ | (1/2 A1 − 1/2 A2)/(A1 + A2) |\n',
-    ('A', 'md', True): '# Amplitude and phase per harmonic (a_k sin(2kθ + φ_k), a_k ≥ 0, leading order)\n\n| k | harmonic | leading degree | amplitude a_k | phase φ_k |\n|---|---|---|---|---|\n| 1 | 2θ | 1 | sqrt(c1**2 + c2**2)/(A1 + A2) | atan2(c1, -c2) |\n| 2 | 4θ | 1 | Abs(A1 - A2)/(2*(A1 + A2)) | atan2(0, A1 - A2) |\n',
-    ('A', 'latex', False): '\\begin{tabular}{ll}\n\\multicolumn{2}{l}{Exact to total degree 1} \\\\\nharmonic & coefficient \\\\ \\hline\n$\\sin 2\\theta$ & $\\frac{-c_2}{A_1 + A_2}$ \\\\\n$\\cos 2\\theta$ & $\\frac{c_1}{A_1 + A_2}$ \\\\\n$\\sin 4\\theta$ & $\\frac{\\tfrac{1}{2} A_1 - \\tfrac{1}{2} A_2}{A_1 + A_2}$ \\\\\n\\end{tabular}\n',
-    ('A', 'latex', True): '\\begin{tabular}{llll}\n$k$ & degree & $a_k$ & $\\varphi_k$ \\\\ \\hline\n1 & 1 & $\\frac{\\sqrt{c_{1}^{2} + c_{2}^{2}}}{A_{1} + A_{2}}$ & $\\operatorname{atan}_{2}{\\left(c_{1},- c_{2} \\right)}$ \\\\\n2 & 1 & $\\frac{\\left|{A_{1} - A_{2}}\\right|}{2 \\left(A_{1} + A_{2}\\right)}$ & $\\operatorname{atan}_{2}{\\left(0,A_{1} - A_{2} \\right)}$ \\\\\n\\end{tabular}\n',
-    ('A', 'csv', False): 'k,kind,den_power,A1,A2,c1,c2,coeff\n1,sin,1,0,0,0,1,-1\n1,cos,1,0,0,1,0,1\n2,sin,1,1,0,0,0,1/2\n2,sin,1,0,1,0,0,-1/2\n',
-    ('A', 'csv', True): 'k,degree,amplitude,phase\n1,1,sqrt(c1**2 + c2**2)/(A1 + A2),"atan2(c1, -c2)"\n2,1,Abs(A1 - A2)/(2*(A1 + A2)),"atan2(0, A1 - A2)"\n',
-    ('A', 'json', False): '{"order": 1, "variables": ["A1", "A2", "c1", "c2"], "in": "A", "denominator": "(A1+A2)^den_power", "harmonics": [{"k": 1, "kind": "cos", "terms": [{"powers": [0, 0, 1, 0], "den_power": 1, "coeff": "1"}]}, {"k": 1, "kind": "sin", "terms": [{"powers": [0, 0, 0, 1], "den_power": 1, "coeff": "-1"}]}, {"k": 2, "kind": "sin", "terms": [{"powers": [1, 0, 0, 0], "den_power": 1, "coeff": "1/2"}, {"powers": [0, 1, 0, 0], "den_power": 1, "coeff": "-1/2"}]}]}\n',
-    ('A', 'json', True): '{\n "order": 1,\n "variables": [\n  "A1",\n  "A2",\n  "c1",\n  "c2"\n ],\n "convention": "S sin 2k theta + C cos 2k theta = a sin(2k theta + phi), a = sqrt(S0^2 + C0^2), phi = atan2(C0, S0), leading degree",\n "harmonics": [\n  {\n   "k": 1,\n   "degree": 1,\n   "amplitude": "sqrt(c1**2 + c2**2)/(A1 + A2)",\n   "phase": "atan2(c1, -c2)"\n  },\n  {\n   "k": 2,\n   "degree": 1,\n   "amplitude": "Abs(A1 - A2)/(2*(A1 + A2))",\n   "phase": "atan2(0, A1 - A2)"\n  }\n ]\n}\n',
+    ('gamma', 'md', False): '# Harmonic coefficients, exact to total degree 1\n\nSeries: forward: the readout error Δθ(θ) = θ_meas − θ in terms of the true angle θ (4.4).\n\nΔθ(θ) = θ_meas − θ = Σ_k S_k sin 2kθ + C_k cos 2kθ (4.4); variables γ, u1, u2.\n\n| harmonic | coefficient |\n|---|---|\n| sin 2θ | −1/2 u2 |\n| cos 2θ | 1/2 u1 |\n| sin 4θ | 1/4 γ |\n',
+    ('gamma', 'md', True): '# Amplitude and phase per harmonic (a_k sin(2kθ + φ_k), a_k ≥ 0, leading order)\n\nSeries: forward: the readout error Δθ(θ) = θ_meas − θ in terms of the true angle θ (4.4).\n\n| k | harmonic | leading degree | amplitude a_k | phase φ_k |\n|---|---|---|---|---|\n| 1 | 2θ | 1 | sqrt(u1**2 + u2**2)/2 | atan2(u1, -u2) |\n| 2 | 4θ | 1 | \\|gamma\\|/4 | atan2(0, gamma) |\n',
+    ('gamma', 'latex', False): '\\begin{tabular}{ll}\n% needs \\usepackage{amsmath} (\\tfrac, \\operatorname)\n\\multicolumn{2}{l}{Exact to total degree 1; forward series $\\Delta\\theta = \\theta_{meas} - \\theta$ in $\\theta$} \\\\\nharmonic & coefficient \\\\ \\hline\n$\\sin 2\\theta$ & $-\\tfrac{1}{2} u_2$ \\\\\n$\\cos 2\\theta$ & $\\tfrac{1}{2} u_1$ \\\\\n$\\sin 4\\theta$ & $\\tfrac{1}{4} \\gamma$ \\\\\n\\end{tabular}\n',
+    ('gamma', 'latex', True): '\\begin{tabular}{llll}\n% needs \\usepackage{amsmath} (\\tfrac, \\operatorname)\n\\multicolumn{4}{l}{forward series} \\\\\n$k$ & degree & $a_k$ & $\\varphi_k$ \\\\ \\hline\n1 & 1 & $\\frac{\\sqrt{u_{1}^{2} + u_{2}^{2}}}{2}$ & $\\operatorname{atan2}\\left(u_{1}, - u_{2}\\right)$ \\\\\n2 & 1 & $\\frac{\\left|{\\gamma}\\right|}{4}$ & $\\operatorname{atan2}\\left(0, \\gamma\\right)$ \\\\\n\\end{tabular}\n',
+    ('gamma', 'csv', False): 'k,kind,degree,gamma,u1,u2,coeff,series\n1,sin,1,0,0,1,-1/2,forward\n1,cos,1,0,1,0,1/2,forward\n2,sin,1,1,0,0,1/4,forward\n',
+    ('gamma', 'csv', True): 'k,degree,amplitude,phase,series\n1,1,sqrt(u1**2 + u2**2)/2,"atan2(u1, -u2)",forward\n2,1,|gamma|/4,"atan2(0, gamma)",forward\n',
+    ('gamma', 'json', False): '{"order": 1, "variables": ["gamma", "u1", "u2"], "harmonics": [{"k": 1, "kind": "cos", "terms": [{"powers": [0, 1, 0], "coeff": "1/2"}]}, {"k": 1, "kind": "sin", "terms": [{"powers": [0, 0, 1], "coeff": "-1/2"}]}, {"k": 2, "kind": "sin", "terms": [{"powers": [1, 0, 0], "coeff": "1/4"}]}], "series": "forward", "series_meaning": "forward: the readout error \\u0394\\u03b8(\\u03b8) = \\u03b8_meas \\u2212 \\u03b8 in terms of the true angle \\u03b8 (4.4)"}\n',
+    ('gamma', 'json', True): '{\n "order": 1,\n "variables": [\n  "gamma",\n  "u1",\n  "u2"\n ],\n "convention": "S sin 2k theta + C cos 2k theta = a sin(2k theta + phi), a = sqrt(S0^2 + C0^2), phi = atan2(C0, S0), leading degree",\n "series": "forward",\n "series_meaning": "forward: the readout error \\u0394\\u03b8(\\u03b8) = \\u03b8_meas \\u2212 \\u03b8 in terms of the true angle \\u03b8 (4.4)",\n "harmonics": [\n  {\n   "k": 1,\n   "degree": 1,\n   "amplitude": "sqrt(u1**2 + u2**2)/2",\n   "phase": "atan2(u1, -u2)"\n  },\n  {\n   "k": 2,\n   "degree": 1,\n   "amplitude": "|gamma|/4",\n   "phase": "atan2(0, gamma)"\n  }\n ]\n}\n',
+    ('A', 'md', False): '# Harmonic coefficients, exact to total degree 1\n\nSeries: forward: the readout error Δθ(θ) = θ_meas − θ in terms of the true angle θ (4.4).\n\nΔθ(θ) = θ_meas − θ = Σ_k S_k sin 2kθ + C_k cos 2kθ (4.4); variables A1, A2, c1, c2.\n\n| harmonic | coefficient |\n|---|---|\n| sin 2θ | (−c2)/(A1 + A2) |\n| cos 2θ | (c1)/(A1 + A2) |\n| sin 4θ | (1/2 A1 − 1/2 A2)/(A1 + A2) |\n',
+    ('A', 'md', True): '# Amplitude and phase per harmonic (a_k sin(2kθ + φ_k), a_k ≥ 0, leading order)\n\nSeries: forward: the readout error Δθ(θ) = θ_meas − θ in terms of the true angle θ (4.4).\n\n| k | harmonic | leading degree | amplitude a_k | phase φ_k |\n|---|---|---|---|---|\n| 1 | 2θ | 1 | sqrt(c1**2 + c2**2)/(A1 + A2) | atan2(c1, -c2) |\n| 2 | 4θ | 1 | \\|A1 - A2\\|/(2*(A1 + A2)) | atan2(0, A1 - A2) |\n',
+    ('A', 'latex', False): '\\begin{tabular}{ll}\n% needs \\usepackage{amsmath} (\\tfrac, \\operatorname)\n\\multicolumn{2}{l}{Exact to total degree 1; forward series $\\Delta\\theta = \\theta_{meas} - \\theta$ in $\\theta$} \\\\\nharmonic & coefficient \\\\ \\hline\n$\\sin 2\\theta$ & $\\frac{-c_2}{A_1 + A_2}$ \\\\\n$\\cos 2\\theta$ & $\\frac{c_1}{A_1 + A_2}$ \\\\\n$\\sin 4\\theta$ & $\\frac{\\tfrac{1}{2} A_1 - \\tfrac{1}{2} A_2}{A_1 + A_2}$ \\\\\n\\end{tabular}\n',
+    ('A', 'latex', True): '\\begin{tabular}{llll}\n% needs \\usepackage{amsmath} (\\tfrac, \\operatorname)\n\\multicolumn{4}{l}{forward series} \\\\\n$k$ & degree & $a_k$ & $\\varphi_k$ \\\\ \\hline\n1 & 1 & $\\frac{\\sqrt{c_{1}^{2} + c_{2}^{2}}}{A_{1} + A_{2}}$ & $\\operatorname{atan2}\\left(c_{1}, - c_{2}\\right)$ \\\\\n2 & 1 & $\\frac{\\left|{A_{1} - A_{2}}\\right|}{2 \\left(A_{1} + A_{2}\\right)}$ & $\\operatorname{atan2}\\left(0, A_{1} - A_{2}\\right)$ \\\\\n\\end{tabular}\n',
+    ('A', 'csv', False): 'k,kind,den_power,A1,A2,c1,c2,coeff,series\n1,sin,1,0,0,0,1,-1,forward\n1,cos,1,0,0,1,0,1,forward\n2,sin,1,1,0,0,0,1/2,forward\n2,sin,1,0,1,0,0,-1/2,forward\n',
+    ('A', 'csv', True): 'k,degree,amplitude,phase,series\n1,1,sqrt(c1**2 + c2**2)/(A1 + A2),"atan2(c1, -c2)",forward\n2,1,|A1 - A2|/(2*(A1 + A2)),"atan2(0, A1 - A2)",forward\n',
+    ('A', 'json', False): '{"order": 1, "variables": ["A1", "A2", "c1", "c2"], "in": "A", "denominator": "(A1+A2)^den_power", "harmonics": [{"k": 1, "kind": "cos", "terms": [{"powers": [0, 0, 1, 0], "den_power": 1, "coeff": "1"}]}, {"k": 1, "kind": "sin", "terms": [{"powers": [0, 0, 0, 1], "den_power": 1, "coeff": "-1"}]}, {"k": 2, "kind": "sin", "terms": [{"powers": [1, 0, 0, 0], "den_power": 1, "coeff": "1/2"}, {"powers": [0, 1, 0, 0], "den_power": 1, "coeff": "-1/2"}]}], "series": "forward", "series_meaning": "forward: the readout error \\u0394\\u03b8(\\u03b8) = \\u03b8_meas \\u2212 \\u03b8 in terms of the true angle \\u03b8 (4.4)"}\n',
+    ('A', 'json', True): '{\n "order": 1,\n "variables": [\n  "A1",\n  "A2",\n  "c1",\n  "c2"\n ],\n "convention": "S sin 2k theta + C cos 2k theta = a sin(2k theta + phi), a = sqrt(S0^2 + C0^2), phi = atan2(C0, S0), leading degree",\n "series": "forward",\n "series_meaning": "forward: the readout error \\u0394\\u03b8(\\u03b8) = \\u03b8_meas \\u2212 \\u03b8 in terms of the true angle \\u03b8 (4.4)",\n "harmonics": [\n  {\n   "k": 1,\n   "degree": 1,\n   "amplitude": "sqrt(c1**2 + c2**2)/(A1 + A2)",\n   "phase": "atan2(c1, -c2)"\n  },\n  {\n   "k": 2,\n   "degree": 1,\n   "amplitude": "|A1 - A2|/(2*(A1 + A2))",\n   "phase": "atan2(0, A1 - A2)"\n  }\n ]\n}\n',
 }
 SKEW2_A = {
-    'md': '# Harmonic coefficients, exact to total degree 2\n\nΔθ(θ) = θ_meas − θ = Σ_k S_k sin 2kθ + C_k cos 2kθ (4.4); variables A1, A2, c1, c2, ε.\n\n| harmonic | coefficient |\n|---|---|\n| const | (1/4 ε) + (1/4 A1 ε − 1/4 A2 ε)/(A1 + A2) |\n| sin 2θ | (−c2 − 1/2 c1 ε)/(A1 + A2) |\n| cos 2θ | (c1 − 1/2 c2 ε)/(A1 + A2) |\n| sin 4θ | (−1/4 ε²) + (1/2 A1 − 1/2 A2)/(A1 + A2) + (−c1² + c2²)/(A1 + A2)² |\n| cos 4θ | (1/4 ε) + (1/2 A1 ε − 1/2 A2 ε)/(A1 + A2) + (−2 c1 c2)/(A1 + A2)² |\n| sin 6θ | (−1/2 c1 ε)/(A1 + A2) + (−A1 c2 + A2 c2)/(A1 + A2)² |\n| cos 6θ | (−1/2 c2 ε)/(A1 + A2) + (A1 c1 − A2 c1)/(A1 + A2)² |\n| sin 8θ | (−1/16 ε²) + (1/4 A1² − 1/2 A1 A2 + 1/4 A2²)/(A1 + A2)² |\n| cos 8θ | (1/4 A1 ε − 1/4 A2 ε)/(A1 + A2) |\n',
-    'latex': '\\begin{tabular}{ll}\n\\multicolumn{2}{l}{Exact to total degree 2} \\\\\nharmonic & coefficient \\\\ \\hline\n$\\mathrm{const}$ & $\\tfrac{1}{4} \\varepsilon + \\frac{\\tfrac{1}{4} A_1 \\varepsilon - \\tfrac{1}{4} A_2 \\varepsilon}{A_1 + A_2}$ \\\\\n$\\sin 2\\theta$ & $\\frac{-c_2 - \\tfrac{1}{2} c_1 \\varepsilon}{A_1 + A_2}$ \\\\\n$\\cos 2\\theta$ & $\\frac{c_1 - \\tfrac{1}{2} c_2 \\varepsilon}{A_1 + A_2}$ \\\\\n$\\sin 4\\theta$ & $-\\tfrac{1}{4} \\varepsilon^{2} + \\frac{\\tfrac{1}{2} A_1 - \\tfrac{1}{2} A_2}{A_1 + A_2} + \\frac{-c_1^{2} + c_2^{2}}{(A_1 + A_2)^{2}}$ \\\\\n$\\cos 4\\theta$ & $\\tfrac{1}{4} \\varepsilon + \\frac{\\tfrac{1}{2} A_1 \\varepsilon - \\tfrac{1}{2} A_2 \\varepsilon}{A_1 + A_2} + \\frac{-2 c_1 c_2}{(A_1 + A_2)^{2}}$ \\\\\n$\\sin 6\\theta$ & $\\frac{-\\tfrac{1}{2} c_1 \\varepsilon}{A_1 + A_2} + \\frac{-A_1 c_2 + A_2 c_2}{(A_1 + A_2)^{2}}$ \\\\\n$\\cos 6\\theta$ & $\\frac{-\\tfrac{1}{2} c_2 \\varepsilon}{A_1 + A_2} + \\frac{A_1 c_1 - A_2 c_1}{(A_1 + A_2)^{2}}$ \\\\\n$\\sin 8\\theta$ & $-\\tfrac{1}{16} \\varepsilon^{2} + \\frac{\\tfrac{1}{4} A_1^{2} - \\tfrac{1}{2} A_1 A_2 + \\tfrac{1}{4} A_2^{2}}{(A_1 + A_2)^{2}}$ \\\\\n$\\cos 8\\theta$ & $\\frac{\\tfrac{1}{4} A_1 \\varepsilon - \\tfrac{1}{4} A_2 \\varepsilon}{A_1 + A_2}$ \\\\\n\\end{tabular}\n',
-    'amplitude': '# Amplitude and phase per harmonic (a_k sin(2kθ + φ_k), a_k ≥ 0, leading order)\n\n| k | harmonic | leading degree | amplitude a_k | phase φ_k |\n|---|---|---|---|---|\n| 1 | 2θ | 1 | sqrt(c1**2 + c2**2)/(A1 + A2) | atan2(c1, -c2) |\n| 2 | 4θ | 1 | sqrt(A1**2*eps**2 + 4*A1**2 + 2*A1*A2*eps**2 - 8*A1*A2 + A2**2*eps**2 + 4*A2**2)/(4*(A1 + A2)) | atan2(eps*(A1 + A2), 2*(A1 - A2)) |\n| 3 | 6θ | 2 | sqrt(c1**2 + c2**2)*sqrt(A1**2*eps**2 + 4*A1**2 + 2*A1*A2*eps**2 - 8*A1*A2 + A2**2*eps**2 + 4*A2**2)/(2*(A1 + A2)**2) | atan2(2*A1*c1 - A1*c2*eps - 2*A2*c1 - A2*c2*eps, -A1*c1*eps - 2*A1*c2 - A2*c1*eps + 2*A2*c2) |\n| 4 | 8θ | 2 | Abs(A1**2*eps**2 + 4*A1**2 + 2*A1*A2*eps**2 - 8*A1*A2 + A2**2*eps**2 + 4*A2**2)/(16*(A1 + A2)**2) | atan2(4*eps*(A1 - A2)*(A1 + A2), -(A1*eps - 2*A1 + A2*eps + 2*A2)*(A1*eps + 2*A1 + A2*eps - 2*A2)) |\n',
+    'md': '# Harmonic coefficients, exact to total degree 2\n\nSeries: forward: the readout error Δθ(θ) = θ_meas − θ in terms of the true angle θ (4.4).\n\nΔθ(θ) = θ_meas − θ = Σ_k S_k sin 2kθ + C_k cos 2kθ (4.4); variables A1, A2, c1, c2, ε.\n\n| harmonic | coefficient |\n|---|---|\n| const | (1/4 ε) + (1/4 A1 ε − 1/4 A2 ε)/(A1 + A2) |\n| sin 2θ | (−c2 − 1/2 c1 ε)/(A1 + A2) |\n| cos 2θ | (c1 − 1/2 c2 ε)/(A1 + A2) |\n| sin 4θ | (−1/4 ε²) + (1/2 A1 − 1/2 A2)/(A1 + A2) + (−c1² + c2²)/(A1 + A2)² |\n| cos 4θ | (1/4 ε) + (1/2 A1 ε − 1/2 A2 ε)/(A1 + A2) + (−2 c1 c2)/(A1 + A2)² |\n| sin 6θ | (−1/2 c1 ε)/(A1 + A2) + (−A1 c2 + A2 c2)/(A1 + A2)² |\n| cos 6θ | (−1/2 c2 ε)/(A1 + A2) + (A1 c1 − A2 c1)/(A1 + A2)² |\n| sin 8θ | (−1/16 ε²) + (1/4 A1² − 1/2 A1 A2 + 1/4 A2²)/(A1 + A2)² |\n| cos 8θ | (1/4 A1 ε − 1/4 A2 ε)/(A1 + A2) |\n',
+    'latex': '\\begin{tabular}{ll}\n% needs \\usepackage{amsmath} (\\tfrac, \\operatorname)\n\\multicolumn{2}{l}{Exact to total degree 2; forward series $\\Delta\\theta = \\theta_{meas} - \\theta$ in $\\theta$} \\\\\nharmonic & coefficient \\\\ \\hline\n$\\mathrm{const}$ & $\\tfrac{1}{4} \\varepsilon + \\frac{\\tfrac{1}{4} A_1 \\varepsilon - \\tfrac{1}{4} A_2 \\varepsilon}{A_1 + A_2}$ \\\\\n$\\sin 2\\theta$ & $\\frac{-c_2 - \\tfrac{1}{2} c_1 \\varepsilon}{A_1 + A_2}$ \\\\\n$\\cos 2\\theta$ & $\\frac{c_1 - \\tfrac{1}{2} c_2 \\varepsilon}{A_1 + A_2}$ \\\\\n$\\sin 4\\theta$ & $-\\tfrac{1}{4} \\varepsilon^{2} + \\frac{\\tfrac{1}{2} A_1 - \\tfrac{1}{2} A_2}{A_1 + A_2} + \\frac{-c_1^{2} + c_2^{2}}{(A_1 + A_2)^{2}}$ \\\\\n$\\cos 4\\theta$ & $\\tfrac{1}{4} \\varepsilon + \\frac{\\tfrac{1}{2} A_1 \\varepsilon - \\tfrac{1}{2} A_2 \\varepsilon}{A_1 + A_2} + \\frac{-2 c_1 c_2}{(A_1 + A_2)^{2}}$ \\\\\n$\\sin 6\\theta$ & $\\frac{-\\tfrac{1}{2} c_1 \\varepsilon}{A_1 + A_2} + \\frac{-A_1 c_2 + A_2 c_2}{(A_1 + A_2)^{2}}$ \\\\\n$\\cos 6\\theta$ & $\\frac{-\\tfrac{1}{2} c_2 \\varepsilon}{A_1 + A_2} + \\frac{A_1 c_1 - A_2 c_1}{(A_1 + A_2)^{2}}$ \\\\\n$\\sin 8\\theta$ & $-\\tfrac{1}{16} \\varepsilon^{2} + \\frac{\\tfrac{1}{4} A_1^{2} - \\tfrac{1}{2} A_1 A_2 + \\tfrac{1}{4} A_2^{2}}{(A_1 + A_2)^{2}}$ \\\\\n$\\cos 8\\theta$ & $\\frac{\\tfrac{1}{4} A_1 \\varepsilon - \\tfrac{1}{4} A_2 \\varepsilon}{A_1 + A_2}$ \\\\\n\\end{tabular}\n',
+    'amplitude': '# Amplitude and phase per harmonic (a_k sin(2kθ + φ_k), a_k ≥ 0, leading order)\n\nSeries: forward: the readout error Δθ(θ) = θ_meas − θ in terms of the true angle θ (4.4).\n\n| k | harmonic | leading degree | amplitude a_k | phase φ_k |\n|---|---|---|---|---|\n| 1 | 2θ | 1 | sqrt(c1**2 + c2**2)/(A1 + A2) | atan2(c1, -c2) |\n| 2 | 4θ | 1 | sqrt(A1**2*eps**2 + 4*A1**2 + 2*A1*A2*eps**2 - 8*A1*A2 + A2**2*eps**2 + 4*A2**2)/(4*(A1 + A2)) | atan2(eps*(A1 + A2), 2*(A1 - A2)) |\n| 3 | 6θ | 2 | sqrt(c1**2 + c2**2)*sqrt(A1**2*eps**2 + 4*A1**2 + 2*A1*A2*eps**2 - 8*A1*A2 + A2**2*eps**2 + 4*A2**2)/(2*(A1 + A2)**2) | atan2(2*A1*c1 - A1*c2*eps - 2*A2*c1 - A2*c2*eps, -A1*c1*eps - 2*A1*c2 - A2*c1*eps + 2*A2*c2) |\n| 4 | 8θ | 2 | \\|A1**2*eps**2 + 4*A1**2 + 2*A1*A2*eps**2 - 8*A1*A2 + A2**2*eps**2 + 4*A2**2\\|/(16*(A1 + A2)**2) | atan2(4*eps*(A1 - A2)*(A1 + A2), -(A1*eps - 2*A1 + A2*eps + 2*A2)*(A1*eps + 2*A1 + A2*eps - 2*A2)) |\n',
 }
 
 
@@ -60,26 +60,30 @@ def test_skewed_order_2_table_in_A(view):
 
 def test_inverse_series_is_labelled():
     t = harmonic_table(1)
-    md = format_table(t, "md", inverse=True)
-    assert md.splitlines()[2] == ("θ − θ_meas = Σ_k S'_k sin 2kθ_meas + C'_k cos 2kθ_meas "
-                                  "(compensation series); variables γ, u1, u2.")
-    assert md.splitlines()[3:] == format_table(t, "md").splitlines()[3:]
+    md = format_table(t, "md", inverse=True).splitlines()
+    assert md[2] == ("Series: inverse: the compensation θ − θ_meas in terms of the measured angle "
+                     "θ_meas (add it to θ_meas).")
+    assert md[4] == ("θ − θ_meas = Σ_k S'_k sin 2kθ_meas + C'_k cos 2kθ_meas "
+                     "(compensation series); variables γ, u1, u2.")
+    assert md[5:] == format_table(t, "md").splitlines()[5:]
     d = json.loads(format_table(t, "json", inverse=True))
-    assert d.pop("series") == "inverse" and d == json.loads(format_table(t, "json"))
-    assert "series" not in json.loads(format_table(t, "json", "A"))
+    assert d["series"] == "inverse" and json.loads(format_table(t, "json"))["series"] == "forward"
     tex = format_table(t, "latex", inverse=True).splitlines()
-    assert tex[1] == (r"\multicolumn{2}{l}{Exact to total degree 1 (compensation series "
-                      r"$\theta - \theta_{\mathrm{meas}}$)} \\")
-    assert tex[2:] == format_table(t, "latex").splitlines()[2:]
+    assert tex[2] == (r"\multicolumn{2}{l}{Exact to total degree 1; inverse series $\theta - "
+                      r"\theta_{meas}$ in $\theta_{meas}$ (compensation)} \\")
+    assert tex[3:] == format_table(t, "latex").splitlines()[3:]
+    rows = list(csv.reader(io.StringIO(format_table(t, "csv", inverse=True))))
+    assert rows[0][-1] == "series" and {r[-1] for r in rows[1:]} == {"inverse"}
 
 
 def test_csv_and_json_in_A_round_trip_to_the_coefficients():
     t = harmonic_table(2, skew=True)
     atab = in_amplitudes(t)
     rows = list(csv.reader(io.StringIO(format_table(t, "csv", "A"))))
-    assert rows[0] == ["k", "kind", "den_power", "A1", "A2", "c1", "c2", "eps", "coeff"]
+    assert rows[0] == ["k", "kind", "den_power", "A1", "A2", "c1", "c2", "eps", "coeff", "series"]
     back = {}
-    for k, kind, d, *p, c in rows[1:]:
+    for k, kind, d, *p, c, series in rows[1:]:
+        assert series == "forward"
         back.setdefault((int(k), kind), {}).setdefault(int(d), {})[tuple(map(int, p))] = Fraction(c)
     assert back == {key: atab.coefficient(*key) for key in atab.harmonics()}
     keys = [(int(r[0]), r[1]) for r in rows[1:]]
@@ -103,6 +107,14 @@ def test_A_table_keeps_its_source_and_order():
                                            (0, 2, 0, 0): Fraction(1, 4)}}
 
 
+def _abs(text):
+    """|x| (the tables' printed form) back to Abs(x) for SymPy."""
+    import re
+    while "|" in text:
+        text = re.sub(r"\|([^|]*)\|", r"Abs(\1)", text, count=1)
+    return text
+
+
 def test_amplitude_in_A_equals_the_gamma_form_at_a_rational_point():
     """a_k and φ_k in (A1, A2, c1, c2, ε) are the (γ, u, ε) ones at γ = 2(A1 − A2)/(A1 + A2),
     u_i = 2c_i/(A1 + A2): checked by value at one rational point, every k of the skewed
@@ -118,8 +130,8 @@ def test_amplitude_in_A_equals_the_gamma_form_at_a_rational_point():
     assert [r["k"] for r in rows_a] == [1, 2, 3, 4]          # no row for the constant k = 0
     for rg, ra in zip(rows_g, rows_a):
         for part in ("amplitude", "phase"):
-            vg = sympy.sympify(rg[part], locals={n: sympy.Symbol(n, real=True) for n in point_g})
-            va = sympy.sympify(ra[part], locals={n: sympy.Symbol(n, real=True) for n in point_a})
+            vg = sympy.sympify(_abs(rg[part]), locals={n: sympy.Symbol(n, real=True) for n in point_g})
+            va = sympy.sympify(_abs(ra[part]), locals={n: sympy.Symbol(n, real=True) for n in point_a})
             vg = vg.subs({sympy.Symbol(n, real=True): v for n, v in point_g.items()})
             va = va.subs({sympy.Symbol(n, real=True): v for n, v in point_a.items()})
             assert abs(float(vg - va)) < 1e-14 * max(1.0, abs(float(vg))), (ra["k"], part)
@@ -153,7 +165,7 @@ def test_labels_and_polynomial_text_edges():
 def test_csv_rows_of_a_harmonic_go_by_degree():
     rows = list(csv.reader(io.StringIO(format_table(harmonic_table(3), "csv"))))[1:]
     by_harmonic = {}
-    for k, kind, degree, g, u1, u2, c in rows:
+    for k, kind, degree, g, u1, u2, c, _series in rows:
         assert int(degree) == int(g) + int(u1) + int(u2)
         by_harmonic.setdefault((k, kind), []).append((int(degree), -int(g), -int(u1), -int(u2)))
     assert any(len(v) > 2 for v in by_harmonic.values())
