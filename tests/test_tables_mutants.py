@@ -176,3 +176,18 @@ def test_an_absent_harmonic_prints_as_zero():
     a = in_amplitudes(harmonic_table(1))
     assert a.text(2, "cos") == "0" and a.text(2, "cos", "latex") == "0"
     assert a.coefficient(2, "cos") == {}
+
+
+def test_amplitude_view_of_the_inverse_series_says_so():
+    t = harmonic_table(1)
+    md = format_table(t, "md", amplitude=True, inverse=True).splitlines()
+    assert md[2] == ("Series: inverse: the compensation θ − θ_meas in terms of the measured angle "
+                     "θ_meas (add it to θ_meas).")
+    assert format_table(t, "latex", amplitude=True, inverse=True).splitlines()[2] == \
+        r"\multicolumn{4}{l}{inverse (compensation) series} \\"
+    rows = list(csv.reader(io.StringIO(format_table(t, "csv", amplitude=True, inverse=True))))
+    assert rows[0][-1] == "series" and {r[-1] for r in rows[1:]} == {"inverse"}
+    d = json.loads(format_table(t, "json", "A", amplitude=True, inverse=True))
+    assert d["series"] == "inverse" and d["series_meaning"].startswith("inverse: the compensation")
+    # the view itself is the same as the forward one's
+    assert md[6:] == format_table(t, "md", amplitude=True).splitlines()[6:]
