@@ -68,6 +68,7 @@ def test_inverse_series_is_labelled():
     assert md[5:] == format_table(t, "md").splitlines()[5:]
     d = json.loads(format_table(t, "json", inverse=True))
     assert d["series"] == "inverse" and json.loads(format_table(t, "json"))["series"] == "forward"
+    assert d["series_meaning"].startswith("inverse: the compensation θ − θ_meas")
     tex = format_table(t, "latex", inverse=True).splitlines()
     assert tex[2] == (r"\multicolumn{2}{l}{Exact to total degree 1; inverse series $\theta - "
                       r"\theta_{meas}$ in $\theta_{meas}$ (compensation)} \\")
