@@ -24,7 +24,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(__file__))
 
-from hrg_symbolic.effects import make  # noqa: E402
+from hrg_symbolic.effects import EFFECTS, make  # noqa: E402
 from hrg_symbolic.simulator import InstrumentParams, RunSpec, simulate_run  # noqa: E402
 
 # the shared/ folder beside the repository (CI lays a copy there)
@@ -95,7 +95,11 @@ def bench_examples():
         doc = json.loads(open(tpath).read())
         name = doc.get("effect", "none")
         effects, eps = [], 0.0
-        if name != "none":
+        if name != "none" and name not in EFFECTS:
+            # physics outside the registry (colored noise, a table wobble): the simulator
+            # has no such effect, so the residual is taken against the base model alone
+            name = f"{name} (not simulated)"
+        elif name != "none":
             keys = list(make(name).params)
             effects = [make(name, **{k: doc["params"][k] for k in keys})]
             eps = doc["params"].get("eps", 0.0)
@@ -103,7 +107,7 @@ def bench_examples():
             if not f.endswith(".csv"):
                 continue
             r, expected = _residual_to_example(folder, f, effects, eps)
-            line = (f"  {folder}/{f:16s} with {name:20s}: ratio {r.std() / expected:.3f}, "
+            line = (f"  {folder}/{f:16s} with {name:29s}: ratio {r.std() / expected:.3f}, "
                     f"lag-1 {np.corrcoef(r[:-1], r[1:])[0, 1]:+.3f}")
             if effects:
                 r0, _ = _residual_to_example(folder, f, [])
