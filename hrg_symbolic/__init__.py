@@ -20,6 +20,8 @@ gyroscope with differentiation"):
 * ``derivations``, ``paper_check`` - the article's route done exactly, and the audit
   claim by claim (folders at the repository's top level, installed here);
 * ``compensation``, ``harmonic_ripple`` - the numeric compensation, and the ripple in harmonics of θ.
+* ``bench``, ``cli`` - packages: the blind benchmark of the finder (one module per
+  concept, public names re-exported), and the command line ``hrg`` (one thin module per subcommand).
 
 Heavy modules (sympy, scipy) load on first use, so ``import hrg_symbolic`` is cheap.
 """

@@ -77,9 +77,11 @@ def main(argv=None):
     for extra in (["--skew"], ["--in", "A"], ["--inverse"]):
         t, _ = _time_cmd([py, "-m", "hrg_symbolic.cli", "table", "--order", "12", *extra], 1)
         rows.append((f"hrg table --order 12 {' '.join(extra)}", t, None))
-    t, _ = _time_cmd([py, "-m", "hrg_symbolic.cli", "table", "--order", "20", "--skew",
+    from hrg_symbolic.cli.table import MAX_ORDER
+    n_skew = MAX_ORDER[(True, False)]          # the largest order hrg table allows with --skew
+    t, _ = _time_cmd([py, "-m", "hrg_symbolic.cli", "table", "--order", str(n_skew), "--skew",
                       "--format", "json"], 1)
-    rows.append(("hrg table --order 20 --skew --format json", t, None))
+    rows.append((f"hrg table --order {n_skew} --skew --format json", t, None))
 
     from hrg_symbolic.derivations.route import derive
     from hrg_symbolic.series import harmonic_table
