@@ -5,12 +5,16 @@ import math
 import os
 import tempfile
 
+import numpy as np
+
 from . import safe_io
 from .diagnose import MISMATCH_SIGMA
-from .discover import term_location
+from .discover import TERMS_PLOT, plot_terms, term_location, terms_caption
 from .plots import PLOT_FILES, write_diagnosis_plots
+from .units import format_field
 
-__all__ = ["write_report", "report_markdown", "check_report_dir", "diagnosis_document"]
+__all__ = ["write_report", "report_markdown", "check_report_dir", "diagnosis_repr", "diagnosis_html",
+           "plot_diagnosis", "diagnosis_document"]
 
 
 def check_report_dir(outdir, force=False, inputs=()):
@@ -23,7 +27,7 @@ def check_report_dir(outdir, force=False, inputs=()):
     if os.path.islink(outdir):
         raise ValueError(f"{outdir}: is a symbolic link; give the report directory itself")
     if os.path.isdir(outdir):
-        for name in ("report.md", "allan.png") + PLOT_FILES:
+        for name in ("report.md", "allan.png", TERMS_PLOT) + PLOT_FILES:
             safe_io.check_target(os.path.join(outdir, name), force)
 
 
@@ -40,13 +44,13 @@ def report_markdown(diagnosis, inputs=(), plots=None):
              *([f"**Not trustworthy:** {w}" for w in d.get("warnings", [])] +
                ([""] if d.get("warnings") else [])),
              "Inputs: " + ", ".join(f"`{os.path.basename(p)}`" for p in inputs), "",
-             f"Noise (white, from second differences of the residual): {d['noise_sigma']:.3e} rad "
-             "in the wave angle.", "",
+             f"Noise (white, from second differences of the residual): "
+             f"{format_field(d['noise_sigma'], 'angle')} in the wave angle.", "",
              *_noise_section(d, plots),
              "## Base fit: the article's model (exact all-order readout error)", "",
              "| parameter | value |", "|---|---|"]
     for k, v in d["base_fit"]["params"].items():
-        lines.append(f"| {k} | {_fmt(v, d['base_fit']['stderr'].get(k))} |")
+        lines.append(f"| {k} | {_param(k, v, d['base_fit']['stderr'].get(k))} |")
     lines += ["", f"Residual RMS {d['base_fit']['rms']:.4e} rad, BIC {d['base_fit']['bic']:.1f}.", "",
               "## Where the mismatch is", "",
               f"Every domain test, largest first (a mismatch is ≥ {MISMATCH_SIGMA:.0f} σ):", "",
@@ -65,7 +69,7 @@ def report_markdown(diagnosis, inputs=(), plots=None):
         lines += [f"### {item['effect']}", "", item["physics"], "",
                   "| parameter | value |", "|---|---|"]
         for k, v in item["params"].items():
-            lines.append(f"| {k} | {_fmt(v, item['stderr'].get(k))} |")
+            lines.append(f"| {k} | {_effect_param(item['effect'], k, v, item['stderr'].get(k))} |")
         lines += ["", f"ΔBIC {item['delta_bic']:.1f}; likelihood-ratio test {item['lr_sigma']:.1f} σ.", ""]
     if d["left_out"]:
         ratio = d["final_fit"]["rms"] / d["base_fit"]["rms"]
@@ -79,7 +83,9 @@ def report_markdown(diagnosis, inputs=(), plots=None):
     if d.get("rejected_candidates"):
         lines += ["## Candidates not named", "",
                   "An effect is named only when it removes at least a quarter of the excess of the "
-                  "residual over the noise model that it was chosen for:", ""]
+                  "residual over the noise model that it was chosen for, and when no single "
+                  "data-driven term explains that excess clearly better (the same likelihood, "
+                  "parameters counted):", ""]
         lines += [f"- {r['effect']}: ΔBIC {r['delta_bic']:.1f}, but {r['why']}"
                   for r in d["rejected_candidates"]]
         lines.append("")
@@ -94,9 +100,20 @@ def report_markdown(diagnosis, inputs=(), plots=None):
                          f"{'; '.join(t['mechanisms'])} | {t['separate_by']} |")
         a = d.get("fit_with_proposed_terms")
         if a:
-            lines += ["", f"With these terms the residual RMS is {a['rms']:.4e} rad and its χ² "
-                      f"{a['statistic']:.1f} on {a['dof']} degrees of freedom (p = {a['p_value']:.3g}); "
-                      "the time plot and the spectrum show the structure these terms describe.", ""]
+            ratio = a.get("rms_ratio_to_noise")
+            lines += ["", f"Fitted jointly with the model, these terms bring the residual RMS from "
+                      f"{a['rms_before']:.4e} to {a['rms']:.4e} rad"
+                      + (f" ({ratio:.3f} × the noise model's white level {a['noise_white_rad']:.3e} rad)"
+                         if ratio is not None else "")
+                      + f"; its χ² is {a['statistic']:.1f} on {a['dof']} degrees of freedom "
+                      f"(p = {a['p_value']:.3g}).", ""]
+        if plots and TERMS_PLOT in plots:
+            lines += [f"`{TERMS_PLOT}`: the residual before the terms (left) and with them fitted "
+                      "jointly (right), against time (top), as a spectrum in Hz (middle) and "
+                      "against the wave angle θ (bottom). It shows:", ""]
+            lines += [f"- {c}" for c in terms_caption(diagnosis.proposed)]
+            lines += ["", f"![residual before and after the proposed terms]({TERMS_PLOT})", ""]
+    lines += _rate_test_section(diagnosis)
     if d["ambiguities"]:
         lines += ["## Ambiguities", ""]
         lines += [f"- {', '.join(a['effects'])}: {a['note']}" for a in d["ambiguities"]]
@@ -104,9 +121,45 @@ def report_markdown(diagnosis, inputs=(), plots=None):
     if plots:
         lines += ["## Plots (base fit left, final fit right)", ""]
         for name in plots:
-            if name != "allan.png":
+            if name not in ("allan.png", TERMS_PLOT):
                 lines += [f"![{name}]({name})", ""]
     return "\n".join(lines)
+
+
+def _param(name, value, err):
+    """A fit parameter; the bias in the field's unit beside SI."""
+    if name == "bias":
+        return format_field(value, "rate", err)
+    return _fmt(value, err)
+
+
+def _effect_param(effect, key, value, err):
+    """An effect's parameter with its unit (the effect's ``Param.unit``); a rate in °/h beside
+    rad/s, an angle in degrees beside rad."""
+    from .effects import EFFECTS
+    from .units import factor
+
+    spec = EFFECTS.get(effect)
+    unit = spec.params[key].unit if spec is not None and key in spec.params else ""
+    if unit == "rad/s":
+        return format_field(value, "rate", err)
+    if unit == "rad":
+        deg = factor("deg", "angle")
+        e = "" if err is None or not math.isfinite(err) else f" ± {err / deg:.2g}"
+        return f"{value / deg:.4g}{e}° ({_fmt(value, err)} rad)"
+    return _fmt(value, err) + (f" {unit}" if unit else "")
+
+
+def _rate_test_section(diagnosis):
+    """The final fit as a rate-integrating gyro test (``ieee1431``), field units beside SI."""
+    from .ieee1431 import rate_test_report
+
+    try:
+        text = rate_test_report(diagnosis.final).markdown()
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        return ["## Rate test (IEEE Std 1431 form)", "", f"Not computable: {exc}", ""]
+    return ["The final fit, in the form of a rate-integrating gyro test:", "",
+            text.replace("## Rate test", "## Rate test of the final fit", 1), ""]
 
 
 def _noise_section(d, plots):
@@ -147,6 +200,10 @@ def write_report(diagnosis, outdir, inputs=(), force=False):
             from .allan import plot_allan
             plots["allan"] = plot_allan(diagnosis.allan, os.path.join(tmp, "allan.png"),
                                         title="Allan deviation of the final residual")
+        if diagnosis.proposed and diagnosis.terms_residuals is not None:
+            plots["terms"] = plot_terms(diagnosis.final, diagnosis.terms_residuals,
+                                        os.path.join(tmp, TERMS_PLOT),
+                                        "Physics outside the registry: the proposed terms")
         plots = list(plots.values()) if isinstance(plots, dict) else list(plots)
         names = [os.path.basename(p) for p in plots]
         for name in names:
@@ -178,3 +235,52 @@ def diagnosis_document(recordings, use_channels=True, progress=False, ripple=Non
     doc["untrustworthy"] = doubts + list(result.warnings)
     doc["K_from_ripple"] = ripple
     return result, doc, ripple_line
+
+
+# --- the notebook face of a Diagnosis ---------------------------------------------------
+
+def diagnosis_repr(diagnosis) -> str:
+    """One line: verdict, named effects, base and final RMS (``Diagnosis.__repr__``)."""
+    named = ", ".join(x["effect"] for x in diagnosis.left_out) or "none"
+    return (f"<Diagnosis: {diagnosis.verdict}; named: {named}; {len(diagnosis.base.runs)} runs; "
+            f"rms {diagnosis.base.rms:.3e} -> {diagnosis.final.rms:.3e} rad"
+            + (f"; NOT TRUSTWORTHY ({len(diagnosis.warnings)})" if diagnosis.warnings else "")
+            + ">")
+
+
+def diagnosis_html(diagnosis) -> str:
+    """The verdict, the named effects and the rate test of the final fit, as HTML."""
+    import html
+
+    from .ieee1431 import rate_test_report
+
+    rep = rate_test_report(diagnosis.final)
+    rows = "".join(f"<tr><td>{html.escape(x['effect'])}</td><td>{x['delta_bic']:.1f}</td>"
+                   f"<td>{x['lr_sigma']:.1f}</td></tr>" for x in diagnosis.left_out)
+    warn = "".join(f"<p><b>Not trustworthy:</b> {html.escape(w)}</p>" for w in diagnosis.warnings)
+    return (f"<div><p><b>Verdict: {html.escape(diagnosis.verdict)}</b>; residual RMS "
+            f"{diagnosis.base.rms:.4e} rad (base) → {diagnosis.final.rms:.4e} rad (final); "
+            f"bias {html.escape(format_field(rep.bias, 'rate', rep.bias_stderr))}</p>{warn}"
+            "<table><tr><th>named effect</th><th>ΔBIC</th><th>LR test σ</th></tr>"
+            + (rows or "<tr><td colspan=3>none</td></tr>") + "</table></div>")
+
+
+def plot_diagnosis(diagnosis, ax=None):
+    """Residual of the base and the final fit (table angle, ″) against time; returns the Axes."""
+    import matplotlib.pyplot as plt
+
+    from .units import to_field
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7.5, 4))
+    for label, fit, style in (("base", diagnosis.base, ":"), ("final", diagnosis.final, "-")):
+        for j, (run, r) in enumerate(zip(fit.runs, fit.residuals())):
+            ax.plot(run.t, to_field(1.0, "angle") * (-r / run.K_nominal), style, lw=0.6,
+                    color=f"C{j}", label=f"{label}: {run.name}")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("residual of the table angle [″]")
+    ax.set_title(f"diagnosis: {diagnosis.verdict} (dotted: base fit, solid: final fit)",
+                 fontsize=10)
+    ax.legend(fontsize=6, loc="upper right", ncol=2)
+    ax.grid(True, alpha=0.3)
+    return ax

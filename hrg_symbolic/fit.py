@@ -25,6 +25,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy import linalg
 
 from .effects import get_fit_effect
 from .fit_model import ReadoutState, RunData, cumulative_integral, readout_forward, readout_meas
@@ -32,7 +33,8 @@ from .readout import channel_phasor, component_times
 from .stats import gaussian_aic, gaussian_bic, noise_sigma, single_thread_blas
 from .trust import fit_warnings
 
-__all__ = ["FitResult", "fit_runs", "fit_campaign", "runs_from_recordings"]
+__all__ = ["FitResult", "Design", "fit_runs", "fit_campaign", "runs_from_recordings",
+           "likelihood_jacobians"]
 
 BASE_READOUT = ("gamma", "u1", "u2")
 
@@ -100,6 +102,27 @@ def runs_from_recordings(recordings, use_channels=True):
     return runs
 
 
+# --- extra design columns -------------------------------------------------------
+
+@dataclass(frozen=True)
+class Design:
+    """Extra linear terms of the angle, fitted jointly with the model.
+
+    ``names``: one parameter name per column (shared by all runs); ``blocks``:
+    per run an (n_j, len(names)) array of the columns, evaluated once (a data-
+    driven term of ``discover`` is linear in its coefficients, so the angle
+    gets ``blocks[j] @ c``).  Columns that are zero in a run leave that run alone.
+    """
+    names: tuple
+    blocks: tuple
+    start: tuple | None = None    # initial coefficients (e.g. their GLS estimate), else 0
+
+    def __post_init__(self):
+        for b in self.blocks:
+            if np.ndim(b) != 2 or np.shape(b)[1] != len(self.names):
+                raise ValueError("Design: each block needs one column per name")
+
+
 # --- parameter layout -----------------------------------------------------------
 
 @dataclass
@@ -109,6 +132,7 @@ class Layout:
     shared: list = field(default_factory=list)
     readout: list = field(default_factory=list)
     noise: object = None          # whitening.AngleNoise, or None for white angle noise
+    design: Design | None = None  # extra linear columns of the angle (``Design``)
 
     def __post_init__(self):
         self.filters = [None] * len(self.runs)
@@ -125,6 +149,8 @@ class Layout:
         # with raw channels in every run, the Lissajous radius is fitted too (amplitude A_ch)
         self.radius = all(r.As is not None and r.Ac is not None for r in self.runs)
         self.shared = self.readout + self.motion + self.tracker + (["A_ch"] if self.radius else [])
+        self.design_names = list(self.design.names) if self.design is not None else []
+        self.shared += self.design_names
         self.per_run = []
         for run in self.runs:
             names = ["theta0", "rate"] + ([] if run.absolute else ["offset"])
@@ -199,7 +225,7 @@ def evaluate_run(run, layout, p, j, with_jacobian=True, slope=False):
     local = dict(zip(layout.per_run[j], p[o:o + len(layout.per_run[j])]))
     theta, mcols = _theta_true(run, layout, values, local["theta0"], local["rate"])
     state = ReadoutState(**{k: values.get(k, 0.0) for k in ("gamma", "u1", "u2", "eps", "kappa")})
-    if not with_jacobian and not layout.tracker and not slope:
+    if not with_jacobian and not layout.tracker and not slope and not layout.design_names:
         pred = readout_meas(theta, state)
         return (pred if run.absolute else pred - local["offset"]), None
     theta_m, dtheta, rderiv = readout_forward(
@@ -209,6 +235,9 @@ def evaluate_run(run, layout, p, j, with_jacobian=True, slope=False):
         if eff.tracker_columns is not None:
             tcols.update(eff.tracker_columns(run, theta_m))
     pred = theta_m + sum((values[n] * tcols[n] for n in layout.tracker), np.zeros_like(theta_m))
+    if layout.design_names:
+        D = layout.design.blocks[j]
+        pred = pred + D @ np.array([values[n] for n in layout.design_names])
     if not run.absolute:
         pred = pred - local["offset"]
     if not with_jacobian:
@@ -218,6 +247,8 @@ def evaluate_run(run, layout, p, j, with_jacobian=True, slope=False):
     cols = [rderiv[n] for n in layout.readout]
     cols += [dtheta * S[:, i] for i in range(nm)]
     cols += [tcols[n] for n in layout.tracker]
+    if layout.design_names:
+        cols += list(np.asarray(layout.design.blocks[j], dtype=float).T)
     cols += [dtheta * S[:, nm], dtheta * S[:, nm + 1]]
     if not run.absolute:
         cols.append(-np.ones_like(pred))
@@ -262,6 +293,7 @@ def _radius_block(run, layout, values, theta, S, state, with_jacobian):
     cols += [w * A * dmod_dth * S[:, i] for i in range(nm)]
     cols += [np.zeros_like(mod) for _ in layout.tracker]
     cols.append(w * mod)                                  # A_ch
+    cols += [np.zeros_like(mod) for _ in layout.design_names]
     cols += [w * A * dmod_dth * S[:, nm], w * A * dmod_dth * S[:, nm + 1]]
     if not run.absolute:
         cols.append(np.zeros_like(mod))
@@ -304,7 +336,7 @@ def run_residuals(run, layout, p, j, with_jacobian=True):
         # Under rate noise the wave wanders about the fitted smooth motion: the radius
         # is taken at the angle the wave has (fitted motion + its wander), and
         # it informs the readout only - the motion is the angle rows' to tell.
-        theta = theta + layout.noise.wander(r_angle, float(np.median(np.diff(run.t))))
+        theta = theta + layout.noise.wander(r_angle / g, float(np.median(np.diff(run.t))))
         S = None if S is None else np.zeros_like(S)
     rr, Jr = _radius_block(run, layout, values, theta, S, state, with_jacobian)
     if f is not None:            # angle rows are in units of their noise: so are the radius rows
@@ -342,6 +374,33 @@ class FitResult:
     noise: object = None          # the AngleNoise the likelihood used (None: white)
     rss_raw: float = float("nan")  # angle RSS in rad^2 (``rss`` is whitened under a noise model)
     noise_model: object = None    # the AngleNoise estimated by ``fit_campaign`` (also when white)
+    constraints: dict = field(default_factory=dict)   # name -> "fixed" / "at its lower bound" ...
+
+    # --- notebook API (short repr, HTML, plot, lmfit Parameters) -------------------------
+    def __repr__(self):
+        K = self.scale_coefficient()
+        from .units import format_field
+        return (f"<FitResult: {len(self.runs)} runs, {self.n} points, {self.k} variables, "
+                f"effects [{', '.join(e.name for e in self.effects)}], K = {K['K']:.6f}, "
+                f"bias {format_field(K['bias'], 'rate', si=False)}, "
+                f"rms {self.rms:.3e} rad, converged {self.converged}"
+                + (f", NOT TRUSTWORTHY ({len(self.warnings)})" if self.warnings else "") + ">")
+
+    def _repr_html_(self):
+        from .fit_parameters import fit_html
+        return fit_html(self)
+
+    def plot(self, ax=None):
+        """Each run's residual (table angle, arcsec) against time; returns the Axes."""
+        from .fit_parameters import plot_fit
+        return plot_fit(self, ax)
+
+    @property
+    def params(self):
+        """The fitted values as ``lmfit.Parameters`` (stderr, correlations, fixed/bounds):
+        edit ``vary``, ``min``, ``max`` and pass them to ``fit_campaign(..., params=)``."""
+        from .fit_parameters import to_parameters
+        return to_parameters(self)
 
     @property
     def rms(self):
@@ -412,9 +471,21 @@ class FitResult:
             K = -rates / omega
             return {"K": float(np.mean(K)), "K_stderr": float(np.mean(errs / np.abs(omega))),
                     "bias": 0.0, "bias_stderr": float("nan"), "chi2_red": float("nan")}
-        A = np.column_stack([-omega, -np.ones_like(omega)]) / errs[:, None]
-        coef, *_ = np.linalg.lstsq(A, rates / errs, rcond=None)
-        resid = rates / errs - A @ coef
+        # Generalised least squares with the rates' full covariance: a shared
+        # parameter (a bias drift, a damping) moves every run's rate together, and
+        # that common part goes into the bias, not into K.
+        idx = [self.names.index(f"rate[{j}]") for j in range(len(self.runs))]
+        C = self.cov[np.ix_(idx, idx)]
+        if not np.all(np.isfinite(C)):
+            C = np.diag(errs ** 2)
+        try:
+            L = np.linalg.cholesky(C)
+        except np.linalg.LinAlgError:
+            L = np.diag(errs)
+        A = linalg.solve_triangular(L, np.column_stack([-omega, -np.ones_like(omega)]), lower=True)
+        y = linalg.solve_triangular(L, rates, lower=True)
+        coef, *_ = np.linalg.lstsq(A, y, rcond=None)
+        resid = y - A @ coef
         dof = max(len(rates) - 2, 1)
         chi2_red = float(resid @ resid / dof) if len(rates) > 2 else float("nan")
         # Not rescaled by chi2_red: the model says the bias is common to all runs; a
@@ -434,6 +505,15 @@ class FitResult:
             pred, _ = evaluate_run(run, self.layout, p, j, with_jacobian=False)
             out.append(run.theta_obs - pred)
         return out
+
+    def readout_slopes(self):
+        """Per run, d theta_meas / d theta_true at the fitted motion (1 + O(gamma, u)):
+        what the wave's wander is multiplied by on its way through the readout
+        (``run_residuals``)."""
+        if getattr(self, "_slopes", None) is None:
+            self._slopes = [evaluate_run(run, self.layout, self.values, j, with_jacobian=False,
+                                         slope=True)[2] for j, run in enumerate(self.runs)]
+        return self._slopes
 
     def theta_true(self):
         out = []
@@ -467,19 +547,26 @@ class FitResult:
 
     def report(self):
         """A readable report of the fit, lmfit style."""
+        from .units import to_field
         d = self.to_dict()
         lines = ["[[Fit]] model: article's exact readout error"
                  + (" + " + ", ".join(d["effects"]) if d["effects"] else ""),
                  f"    runs: {len(self.runs)}   data points: {self.n}"
                  + (f" angles + {self.n_radius} Lissajous radii" if self.n_radius else "")
                  + f"   variables: {self.k}",
-                 f"    residual RMS: {self.rms:.4e} rad   noise sigma: {self.sigma:.4e} rad",
+                 f"    residual RMS: {self.rms:.4e} rad ({to_field(self.rms, 'angle'):.3g}″)   noise "
+                 f"sigma: {self.sigma:.4e} rad ({to_field(self.sigma, 'angle'):.3g}″) of wave angle",
                  f"    BIC: {self.bic:.2f}   AIC: {self.aic:.2f}   converged: {self.converged}",
                  "[[Variables]]"]
+        from .units import format_field
         for name, value in d["params"].items():
             err = d["stderr"].get(name, float("nan"))
-            rel = f"({abs(err / value) * 100:.2f}%)" if value not in (0.0,) and np.isfinite(err) else ""
-            lines.append(f"    {name:<28s} {value: .8e} +/- {err:.2e} {rel}")
+            rel = f"({abs(err / value) * 100:.3g}%)" if value not in (0.0,) and np.isfinite(err) else ""
+            field_text = f"   = {format_field(value, 'rate', err, si=False)}" if name == "bias" else ""
+            lines.append(f"    {name:<28s} {value: .8e} +/- {err:.2e} {rel}{field_text}")
+        if len({round(r.table_rate, 12) for r in self.runs}) < 2:
+            lines.append("    note: one table rate: the bias cannot be separated from the scale "
+                         "coefficient (set to 0, no standard error); fit two rates or more")
         if not d["absolute_angle"]:
             lines.append("    note: no raw channels: gamma >= 0 by convention and the sign of "
                          "(u1, u2) is relative to the first run's wave angle")
@@ -608,7 +695,13 @@ def _rss(layout, p, split=False):
     return (angle, radius, n_radius) if split else total
 
 
-def _solve(layout, p, max_iter=40, tol=1e-9):
+def _solve(layout, p, max_iter=40, tol=1e-9, bounds=None):
+    """Levenberg-Marquardt on the accumulated normal equations.
+
+    ``bounds`` = (lower, upper, fixed): fixed parameters do not move; a step is
+    projected onto the box and a parameter on a bound whose gradient points out
+    of the box is held for that step (an active-set projected LM).
+    """
     lam = 1e-6
     JTJ, JTr, rss = _normal_equations(layout, p)
     converged = False
@@ -617,9 +710,17 @@ def _solve(layout, p, max_iter=40, tol=1e-9):
         scale = np.sqrt(np.maximum(np.diag(JTJ), 1e-300))
         A = JTJ / np.outer(scale, scale)
         g = JTr / scale
+        if bounds is not None:
+            held = _held(p, JTr, bounds)
+            A[held, :] = 0.0
+            A[:, held] = 0.0
+            A[held, held] = 1.0
+            g = np.where(held, 0.0, g)
         accepted = False
         for _ in range(12):
             step = np.linalg.lstsq(A + lam * np.eye(len(p)), g, rcond=1e-14)[0] / scale
+            if bounds is not None:
+                step = np.clip(p + step, bounds[0], bounds[1]) - p
             new_rss = _rss(layout, p + step)
             if new_rss <= rss:
                 accepted = True
@@ -638,6 +739,12 @@ def _solve(layout, p, max_iter=40, tol=1e-9):
     return p, JTJ, rss, converged, it
 
 
+def _held(p, JTr, bounds):
+    """Parameters that do not move: fixed, or on a bound with the descent pointing out."""
+    lower, upper, fixed = bounds
+    return fixed | ((p <= lower) & (JTr < 0)) | ((p >= upper) & (JTr > 0))
+
+
 def _covariance(JTJ, sigma2, names):
     scale = np.sqrt(np.maximum(np.diag(JTJ), 1e-300))
     A = JTJ / np.outer(scale, scale)
@@ -652,7 +759,7 @@ def _covariance(JTJ, sigma2, names):
 
 
 @single_thread_blas
-def fit_runs(runs, effects=(), start=None, noise=None):
+def fit_runs(runs, effects=(), start=None, noise=None, params=None, design=None):
     """Fit the base model plus the named effects to RunData; returns FitResult.
 
     ``start`` (a previous FitResult) seeds the shared and per-run values.
@@ -660,11 +767,14 @@ def fit_runs(runs, effects=(), start=None, noise=None):
     generalised least squares under that noise: residuals and Jacobian of the
     angle are whitened run by run, so the standard errors, the BIC and every
     test built on the fit hold under angle random walk and bias instability.
+    ``params`` (an ``lmfit.Parameters``, see ``fit_parameters``) fixes parameters
+    (``vary=False``: held at ``value``) and bounds them (``min``, ``max``).
+    ``design`` (a ``Design``) adds linear columns to the angle, fitted jointly.
     """
     effects = tuple(get_fit_effect(e) if isinstance(e, str) else e for e in effects)
     if noise is not None and not noise.colored:
         noise = None
-    layout = Layout(effects=effects, runs=list(runs), noise=noise)
+    layout = Layout(effects=effects, runs=list(runs), noise=noise, design=design)
     if start is not None:
         p = _initial_values(layout) if not effects else np.zeros(layout.size)
         if layout.radius:
@@ -674,19 +784,42 @@ def fit_runs(runs, effects=(), start=None, noise=None):
                 p[i] = start.value(name)
     else:
         p = _multistart(layout)
-    p, JTJ, rss, converged, it = _solve(layout, p)
-    p = _canonical(layout, p)
-    JTJ, _, total = _normal_equations(layout, p)
+    if design is not None and design.start is not None:
+        for name, v in zip(design.names, design.start):
+            p[layout.shared.index(name)] = v
+    bounds = None
+    if params is not None:
+        from .fit_parameters import constraint_arrays
+        bounds = constraint_arrays(params, layout.names(), p)
+        p = np.where(bounds[2], bounds[3], np.clip(p, bounds[0], bounds[1]))
+        bounds = bounds[:3]
+    p, JTJ, rss, converged, it = _solve(layout, p, bounds=bounds)
+    if bounds is None:
+        p = _canonical(layout, p)
+    JTJ, JTr, total = _normal_equations(layout, p)
     rss, rss_radius, n_radius = _rss(layout, p, split=True)
     n = sum(r.n for r in runs)
     k = layout.size
     sigma2 = total / max(n + n_radius - k, 1)
-    cov, deficient = _covariance(JTJ, sigma2, layout.names())
+    constraints = {}
+    if bounds is not None:
+        held = _held(p, JTr, bounds) | (p <= bounds[0]) | (p >= bounds[1])
+        names = layout.names()
+        constraints = {names[i]: ("fixed" if bounds[2][i] else
+                                  "at its lower bound" if p[i] <= bounds[0][i] else
+                                  "at its upper bound") for i in np.flatnonzero(held)}
+        free = ~held
+        cov = np.zeros((k, k))
+        sub, deficient = _covariance(JTJ[np.ix_(free, free)], sigma2,
+                                     [n for n, f in zip(names, free) if f])
+        cov[np.ix_(free, free)] = sub
+    else:
+        cov, deficient = _covariance(JTJ, sigma2, layout.names())
     result = FitResult(names=layout.names(), values=p, cov=cov, rss=rss, n=n, k=k,
                        rss_radius=rss_radius, n_radius=n_radius,
                        sigma=math.sqrt(sigma2), effects=effects, runs=list(runs),
                        layout=layout, converged=converged, iterations=it,
-                       rank_deficient=deficient, noise=noise)
+                       rank_deficient=deficient, noise=noise, constraints=constraints)
     if noise is not None:
         result.rss_raw = float(sum(float(r @ r) for r in result.residuals()))
         result.sigma = noise.white * math.sqrt(sigma2)
@@ -714,6 +847,19 @@ def predicted_rss_drop(fit, extra_effects):
     step = np.linalg.lstsq(JTJ / np.outer(scale, scale), JTr / scale, rcond=1e-12)[0]
     drop = float(np.clip((JTr / scale) @ step, 0.0, rss))
     return drop, layout.size - fit.layout.size
+
+
+def likelihood_jacobians(fit):
+    """The fit's Jacobian in the metric of its likelihood, run by run.
+
+    Yields (indices of the run's parameters, residual rows, Jacobian rows, number of
+    radius rows at the end): rows whitened under the fit's noise model (or raw under
+    white noise, where the radius rows carry their weight), i.e. the rows the fit's
+    normal equations sum.  For score tests of extra angle columns.
+    """
+    for j, run in enumerate(fit.runs):
+        r, J, nr = run_residuals(run, fit.layout, fit.values, j)
+        yield fit.layout.run_indices(j), r, J, nr or 0
 
 
 def _multistart(layout, max_points=20000, max_refs=4):
@@ -771,22 +917,23 @@ def _canonical(layout, p):
     return p
 
 
-def fit_campaign(recordings, effects=(), use_channels=True, noise="auto"):
+def fit_campaign(recordings, effects=(), use_channels=True, noise="auto", params=None):
     """Load-and-fit convenience: recordings (from ``recording.load_campaign``).
 
     ``noise="auto"``: the noise model is estimated from the white fit's residual
     (``whitening.noise_of_fit``) and, when it has colored terms (angle random
     walk, bias instability, rate random walk), the fit is made again under it,
     so its standard errors hold; ``None``: white noise; or an ``AngleNoise``.
+    ``params``: named parameters fixed or bounded (``fit_parameters``).
     """
     runs = runs_from_recordings(recordings, use_channels=use_channels)
-    white = fit_runs(runs, effects)
+    white = fit_runs(runs, effects, params=params)
     if noise == "auto":
         from .whitening import noise_of_fit
         noise = noise_of_fit(white)
     if noise is None or not noise.colored:
         white.noise_model = noise
         return white
-    result = fit_runs(runs, effects, start=white, noise=noise)
+    result = fit_runs(runs, effects, start=white, noise=noise, params=params)
     result.noise_model = noise
     return result

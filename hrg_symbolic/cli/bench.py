@@ -24,6 +24,9 @@ def _counts(p):
                    help="short runs and few campaigns (CI: under a minute)")
     p.add_argument("--jobs", type=int, metavar="J",
                    help="worker processes (default: 2, or the number of cores if fewer)")
+    p.add_argument("--noise", choices=("white", "colored"), default="white",
+                   help="white channel noise only (default), or gyro noise added: angle random "
+                        "walk and bias instability, controls of 60-3600 s runs")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
 
 
@@ -42,13 +45,49 @@ def add_arguments(p):
                        description="generate a suite, run the finder blind, score it")
     r.add_argument("--seed", type=int, metavar="S",
                    help="suite seed (default: a fresh one, printed with the results)")
-    r.add_argument("--json", metavar="FILE", help="write the full result as JSON (a new file)")
+    from .jsonout import add_json_option
+    add_json_option(r, "the full result")
     r.add_argument("--force", action="store_true", help="with --json: replace an existing FILE")
     r.add_argument("--workdir", metavar="DIR",
                    help="keep the generated suite in DIR (default: a temporary directory)")
     r.add_argument("--cases", metavar="DIR",
                    help="score the case folders in DIR (each with truth.json) instead")
     _counts(r)
+    o = sub.add_parser("oor", help="the out-of-registry suite (issue 11): physics no registry "
+                       "effect describes, scored blind",
+                       description="generate the out-of-registry suite, run the finder blind, "
+                       "score its proposed terms")
+    o.add_argument("--per-kind", type=int, default=15, metavar="N",
+                   help="campaigns per kind of physics (default 15: 150 campaigns)")
+    o.add_argument("--seed", type=int, metavar="S", help="suite seed (default: fresh)")
+    o.add_argument("--jobs", type=int, metavar="J", help="worker processes (default 2)")
+    o.add_argument("--json", metavar="FILE", help="write the scored records as JSON (a new file)")
+    o.add_argument("--force", action="store_true", help="with --json: replace an existing FILE")
+    o.add_argument("--workdir", metavar="DIR", help="keep the generated suite in DIR")
+    o.add_argument("--kinds", metavar="K,K", help="only these kinds (comma-separated)")
+    o.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+
+
+def _oor(args):
+    from .. import safe_io
+    from ..bench import default_jobs, stderr_progress
+    from ..bench.out_of_registry import format_oor_report, run_out_of_registry
+
+    if not 1 <= args.per_kind <= MAX_CASES:
+        raise ValueError(f"--per-kind: must be in 1..{MAX_CASES}, got {args.per_kind}")
+    if args.json:
+        safe_io.check_target(args.json, args.force)
+    if args.workdir and os.path.exists(args.workdir) and os.listdir(args.workdir):
+        raise ValueError(f"--workdir {args.workdir}: exists and is not empty")
+    jobs = default_jobs() if _jobs(args) is None else args.jobs
+    kinds = [k for k in args.kinds.split(",") if k] if args.kinds else None
+    result = run_out_of_registry(args.per_kind, args.seed, jobs, args.workdir, kinds,
+                                 stderr_progress(args.quiet))
+    print(format_oor_report(result))
+    if args.json:
+        safe_io.write_text(args.json, json.dumps(result, indent=1) + "\n", args.force)
+        print(f"json: {args.json}")
+    return 0
 
 
 def _spec(args):
@@ -63,7 +102,7 @@ def _spec(args):
         if value is not None and value > MAX_CASES:
             raise ValueError(f"--{key.replace('_', '-')}: at most {MAX_CASES}, got {value}")
     spec = SuiteSpec(**{k: (getattr(base, k) if v is None else v) for k, v in values.items()},
-                     quick=args.quick)
+                     quick=args.quick, noise=args.noise)
     if spec.total == 0:
         raise ValueError("--n-single, --n-controls, --n-double: the suite would be empty")
     return spec
@@ -80,6 +119,8 @@ def _jobs(args):
 def run(args) -> int:
     from .. import bench, safe_io
 
+    if args.action == "oor":
+        return _oor(args)
     if args.action == "generate":
         import secrets
 
@@ -94,7 +135,7 @@ def run(args) -> int:
               f"{m['samples']['total']} samples, at most {m['samples']['max']} per campaign; "
               f"{m['redraws']['total']} designs redrawn for concealment/identifiability")
         return 0
-    if args.json:
+    if args.json and args.json != "-":
         safe_io.check_target(args.json, args.force)     # before the (long) run
     if args.cases:
         result = bench.run_external(args.cases, _jobs(args), quiet=args.quiet)
@@ -103,9 +144,11 @@ def run(args) -> int:
             raise ValueError(f"--workdir {args.workdir}: exists and is not empty")
         result = bench.run_bench(args.seed, _spec(args), args.workdir, _jobs(args),
                                  quiet=args.quiet)
-    print(bench.format_report(result))
+    if args.json != "-":
+        print(bench.format_report(result))
     if args.json:
-        safe_io.write_text(args.json, json.dumps(bench.jsonable(result), indent=1) + "\n",
-                           args.force)
-        print(f"json: {args.json}")
+        from .jsonout import emit_json
+        emit_json(args.json, bench.jsonable(result), "bench", force=args.force, indent=1)
+        if args.json != "-":
+            print(f"json: {args.json}")
     return 0

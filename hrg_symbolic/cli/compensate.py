@@ -26,11 +26,12 @@ def add_arguments(p):
     p.add_argument("--format", default="json", choices=FORMATS,
                    help="json (for hrg apply; default), c (a self-contained C header), csv")
     p.add_argument("--residual", default="1e-7", metavar="RAD",
-                   help="truncation error allowed to the inverse series [rad] (default 1e-7)")
+                   help="truncation error allowed to the inverse series, a unit allowed "
+                        "('0.02arcsec'; a bare number is rad) (default 1e-7)")
     p.add_argument("--force", action="store_true", help="overwrite FILE if it exists")
     p.add_argument("--certified", action="store_true",
                    help="choose the order by a certified bound of the truncation over the box "
-                        "fitted value +/- 5 standard errors (hrg_symbolic.certify) instead of "
+                        "fitted value +/- 5 standard errors (as hrg certify proves it) instead of "
                         "the estimate from the exact tables")
     p.add_argument("--fit-only", action="store_true",
                    help="fit the article's model only (no search for left-out physics)")
@@ -42,10 +43,11 @@ def add_arguments(p):
 
 
 def _residual(text):
+    from ..units import UnitError, parse_quantity
     try:
-        value = float(text)
-    except ValueError:
-        raise UsageError(f"--residual: not a number: {text!r}") from None
+        value = parse_quantity(text, "angle", option="--residual")    # '0.02 arcsec' too
+    except UnitError as exc:
+        raise UsageError(str(exc)) from None
     if not (math.isfinite(value) and value > 0):
         raise UsageError(f"--residual: must be a positive number of rad, got {text!r}")
     return value
@@ -118,21 +120,27 @@ def run(args) -> int:
     use_channels = not args.no_channels
     chooser = certified_order_chooser if args.certified else table_order_chooser
     if args.certified and importlib.util.find_spec("hrg_symbolic.certify") is None:
-        raise UsageError("--certified: hrg_symbolic.certify is not part of this installation")
+        raise UsageError("--certified: the certified bounds (hrg certify) are not part of this "
+                         "installation")
     source = {"files": [r.name for r in recordings]}
-    if args.fit_only or args.effect:
-        fit = fit_campaign(recordings, effects=tuple(args.effect), use_channels=use_channels)
-        comp = Compensation.from_fit(fit, residual=residual, source=source,
-                                    order_chooser=chooser)
-        verdict = None
-    else:
-        from ..diagnose import diagnose
-        n = sum(len(r.t) for r in recordings)
-        diag = diagnose(recordings, progress=not args.quiet and n > 200_000,
-                        use_channels=use_channels)
-        comp = Compensation.from_diagnosis(diag, residual=residual, source=source,
-                                         order_chooser=chooser)
-        verdict = diag.verdict
+    from .progress import Stages
+    with Stages(["fit" if (args.fit_only or args.effect) else "diagnose", "compensation"],
+                args.quiet, "hrg compensate") as st:
+        if args.fit_only or args.effect:
+            fit = fit_campaign(recordings, effects=tuple(args.effect), use_channels=use_channels)
+            st.next()
+            comp = Compensation.from_fit(fit, residual=residual, source=source,
+                                        order_chooser=chooser)
+            verdict = None
+        else:
+            from ..diagnose import diagnose
+            n = sum(len(r.t) for r in recordings)
+            diag = diagnose(recordings, progress=not args.quiet and not st.enabled and n > 200_000,
+                            use_channels=use_channels)
+            st.next()
+            comp = Compensation.from_diagnosis(diag, residual=residual, source=source,
+                                             order_chooser=chooser)
+            verdict = diag.verdict
     text = {"json": comp.to_json, "c": comp.to_c_header, "csv": comp.to_csv}[args.format]()
     write_output(args.out, text, args.force)
     for rec in recordings:
