@@ -104,3 +104,14 @@ def test_coefficients_use_the_normalised_amplitudes():
         c = mp_coefficients(P)
         a1, a2 = mpmath.mpf(103) / 100, mpmath.mpf(97) / 100
         assert abs(c.P - (a2 + a1 * mpmath.expj(mpmath.mpf(P.eps))) / 2) < mpmath.mpf(10) ** -25
+
+
+def test_domain_edge_is_refused_with_six_digits():
+    """|r| = 1 exactly (gamma = 0, |u| = 1: r1 = -w) is outside: the series would not converge."""
+    from hrg_symbolic.exact_error import mp_coefficients
+    from hrg_symbolic.readout import OutsideDomainError
+    with pytest.raises(OutsideDomainError, match=r"max \|r\| = 1\.0 >= 1 \(the origin"):
+        mp_coefficients(ReadoutParams(1, 1, 0, 1))
+    with pytest.raises(OutsideDomainError, match=r"max \|r\| = 1\.23457 >= 1 "):
+        mp_coefficients(ReadoutParams(1, 1, 0, 1.2345678))
+    assert mp_coefficients(ReadoutParams(1, 1, 0, 1), check=False).rmax == 1
