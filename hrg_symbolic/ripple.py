@@ -196,6 +196,24 @@ def run_ripple(t, psi_meas, table_rate: float, kmax: int = 4, K_range=DEFAULT_K_
     return _run_ripple(t, psi_meas, table_rate, kmax, K_range, name)
 
 
+def _mean_rate_stderr(t, resid):
+    """Standard error of a run's mean rate under the colored noise of ``resid``
+    (``whitening.estimate_noise``; 0 when the noise is white)."""
+    from types import SimpleNamespace
+
+    from .whitening import estimate_noise
+    try:
+        noise, _ = estimate_noise([resid], [SimpleNamespace(t=t)])
+    except ValueError:
+        return 0.0
+    if not noise.colored:
+        return 0.0
+    T = float(np.median(np.diff(t)))
+    f = noise.filter(T, float(t[-1] - t[0]) + T)
+    X = f.whiten(np.column_stack([np.ones_like(t), t - t[0]]))
+    return float(math.sqrt(np.linalg.pinv(X.T @ X)[1, 1]))
+
+
 def _run_ripple(t, psi_meas, table_rate, kmax, K_range, name):
     t = np.asarray(t, dtype=float)
     y = np.asarray(psi_meas, dtype=float)
@@ -229,6 +247,11 @@ def _run_ripple(t, psi_meas, table_rate, kmax, K_range, name):
     wave_rate = -math.copysign(w / 2, b)          # ψ_изм = −θ_изм/K_s, K_s > 0
     wave_rate_se = math.sqrt(cov[-1, -1]) / 2
     divisor = -wave_rate / b
+    # Under rate noise (angle random walk, bias instability) the ripple's phase
+    # follows the wave's whole motion, wander included, so its frequency is known
+    # no better than the run's mean wave rate: the generalised-least-squares
+    # error of a rate under the noise model of the residual (in psi, times K_s).
+    wave_rate_se = max(wave_rate_se, abs(divisor) * _mean_rate_stderr(t, resid))
     rel = math.hypot(wave_rate_se / wave_rate, math.sqrt(cov[1, 1]) / b)
     amps = tuple(float(math.hypot(p[2 * k], p[2 * k + 1])) for k in range(1, kmax + 1))
     return RunRipple(table_rate=float(table_rate), wave_rate=wave_rate, wave_rate_stderr=wave_rate_se,

@@ -120,3 +120,32 @@ def test_cli_refuses_flat_recording_without_K_nominal(tmp_path, capsys):
     assert main(["fit", str(tmp_path / "c")]) == 2
     err = capsys.readouterr().err
     assert "no ripple line" in err and "K_nominal is missing" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_ripple_frequency_error_holds_under_bias_instability():
+    """The ripple's phase follows the wave's wander: under bias instability a
+    run's wave rate from the ripple is known no better than the run's mean
+    rate under that noise (generalised least squares of a rate with the true
+    noise model's filter), not to the white-noise error of the line fit."""
+    import math
+
+    from hrg_symbolic.gyro_noise import NoiseModel, campaign_noise
+    from hrg_symbolic.ripple import K_from_ripple
+    from hrg_symbolic.simulator import InstrumentParams, RunSpec, simulate_run
+    from hrg_symbolic.whitening import AngleNoise
+
+    instr = InstrumentParams(K=0.3, A_avg=1.0, gamma=0.01, u1=0.004, u2=-0.006, noise=2e-6)
+    B = math.radians(0.5) / 3600                      # output-rate bias instability, rad/s
+    T, dur = 0.2, 1500.0
+    n = int(dur / T)
+    specs = [RunSpec(table_rate=math.radians(w), duration=dur, sample_rate=1 / T, theta0=0.3,
+                     seed=s) for s, w in ((1, -20.0), (2, 25.0))]
+    paths = campaign_noise(NoiseModel(bias_instability=B), [(n, T)] * 2, seed=4)
+    recs = [simulate_run(instr, s, noise=p)[0] for s, p in zip(specs, paths)]
+    est = K_from_ripple(recs)
+    f = AngleNoise(white=1e-6, flicker=instr.K * B).filter(T, dur + T)
+    t = np.arange(1, n + 1) * T
+    X = f.whiten(np.column_stack([np.ones_like(t), t]))
+    bound = math.sqrt(np.linalg.inv(X.T @ X)[1, 1])
+    for run in est.runs:
+        assert run.wave_rate_stderr == pytest.approx(bound, rel=0.35)
