@@ -605,7 +605,15 @@ def compare_with_effect(before, after, noise):
 
     Returns None when the registry effect holds, else a dict with the term
     (``ProposedTerm.to_dict()``), both Delta BICs and a sentence for the report.
+    An effect that leaves nothing above the noise model (its fit passes the
+    goodness-of-fit test) holds: a data-driven term can then only be the same
+    signature again (a damping anisotropy *is* a 4-theta drift scaling as
+    1/Omega), and the term's drop, a linear projection, is not the currency of
+    the effect's nonlinear refit at large signals.
     """
+    from .diagnose import goodness_of_fit  # noqa: local, diagnose imports this module
+    if goodness_of_fit(after, noise)["passes"]:
+        return None
     chi_before = angle_chi2(before, noise)
     gain = chi_before - angle_chi2(after, noise)
     if before.has_channels and after.has_channels:

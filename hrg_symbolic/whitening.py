@@ -55,7 +55,6 @@ __all__ = ["AngleNoise", "InnovationFilter", "estimate_noise", "noise_of_fit",
            "structure_free_residuals", "FLICKER_PER_DECADE"]
 
 FLICKER_PER_DECADE = 1        # OU processes per decade of correlation time
-KEEP_PENALTY = 2.0            # a colored term stays in the likelihood when it raises 2 log L by more (AIC)
 
 
 @dataclass(frozen=True)
@@ -333,14 +332,12 @@ def _estimate(spectra, terms, eliminate=True):
         rel = float(math.sqrt(max(cov[0, 0], 0.0)) / max(x[0], 1e-300))
         return var, -val, rel
 
-    # Backward elimination by AIC: the likelihood's noise model exists to make the
-    # error bars right, a prediction, and a low-frequency term left out (bias
-    # instability a little below its BIC threshold) understates the errors of
-    # every slow term -- which is how drifts were named in pure noise.  A term
-    # kept by AIC but below the BIC penalty is used, not called detected.
+    # Backward elimination by BIC.  (AIC was tried: it keeps a bias instability a
+    # little below the BIC threshold, which helps the error bars of slow terms on
+    # long runs, but it also keeps a spurious small ARW on white-noise campaigns,
+    # and that moved a clear damping anisotropy into a data-driven term.)
     active = list(terms)
     var, ll, rel = fit(active)
-    gains = {}
     while active and eliminate:
         trials = []
         for term in active:
@@ -348,14 +345,13 @@ def _estimate(spectra, terms, eliminate=True):
             v, l, e = fit(rest)
             trials.append((ll - l, term, v, l, e))
         gain, term, v, l, e = min(trials, key=lambda e: e[0])
-        if 2 * gain > KEEP_PENALTY:
-            gains = {t[1]: t[0] for t in trials}
+        if 2 * gain > math.log(n_eff):
             break
         active.remove(term)
         var, ll, rel = v, l, e
     white_only = fit([])[1] if active else ll
     sd = np.sqrt(np.maximum(var, 0.0))
-    detected = tuple(t for t in active if not eliminate or 2 * gains.get(t, 0.0) > math.log(n_eff))
+    detected = tuple(active)
     return AngleNoise(white=float(sd[0]), arw=float(sd[1]), flicker=float(sd[2]),
                       rrw=float(sd[3]), detected=("white",) + detected, loglik=ll,
                       white_var_rel_err=rel), white_only
