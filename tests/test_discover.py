@@ -96,10 +96,10 @@ def test_the_joint_fit_recovers_a_known_design_column():
 
 def test_a_rate_dependent_scale_factor_is_a_rate_power():
     # the wave rate gets -K c Omega |Omega|: only the runs' rates show it
-    sf = _outside("rate_sf", {"c": 2e-6},
+    sf = _outside("rate_sf", {"c": 5e-6},
                   wave_drift=lambda t, th, K, W, pd, p: -K * p["c"] * W * abs(W) + 0 * th)
     d = diagnose_runs(_runs(9, rates=(-30.0, -8.0, 12.0, 40.0), duration=40.0, effects=[sf]))
     assert not d.left_out, d.summary()
     first = d.proposed[0].to_dict()
     assert first["kind"] == "rate_power", d.summary()
-    assert abs(first["amplitude"] - 2e-6) < 4 * first["stderr"], first
+    assert abs(first["amplitude"] - 5e-6) < 4 * first["stderr"], first
