@@ -605,15 +605,12 @@ def compare_with_effect(before, after, noise):
 
     Returns None when the registry effect holds, else a dict with the term
     (``ProposedTerm.to_dict()``), both Delta BICs and a sentence for the report.
-    An effect that leaves nothing above the noise model (its fit passes the
-    goodness-of-fit test) holds: a data-driven term can then only be the same
-    signature again (a damping anisotropy *is* a 4-theta drift scaling as
-    1/Omega), and the term's drop, a linear projection, is not the currency of
-    the effect's nonlinear refit at large signals.
+    The better term must also stay significant after the effect: a term the
+    effect absorbs is the effect's own signature again (a damping anisotropy
+    *is* a 4-theta drift scaling as 1/Omega, and the term's drop, a linear
+    projection, is not the currency of the effect's nonlinear refit at large
+    signals), so the effect holds.
     """
-    from .diagnose import goodness_of_fit  # noqa: local, diagnose imports this module
-    if goodness_of_fit(after, noise)["passes"]:
-        return None
     chi_before = angle_chi2(before, noise)
     gain = chi_before - angle_chi2(after, noise)
     if before.has_channels and after.has_channels:
@@ -635,6 +632,12 @@ def compare_with_effect(before, after, noise):
     drop, dbic, sig, g = best
     term = _terms(sc, [g], before.runs, max(chi_before - before.n, drop))[0]
     d = term.to_dict()
+    sc_after = _score(after, noise, _library(after, after.residuals(), _whitener(after, noise)))
+    same = (sc.groups[g].kind, sc.groups[g].k, sc.groups[g].modulation)
+    kept = [_group_stats(sc_after, [], h) for h, grp in enumerate(sc_after.groups)
+            if (grp.kind, grp.k, grp.modulation) == same]
+    if not any(db > DELTA_BIC_MIN and sg >= SIGMA_MIN for _, db, sg in kept):
+        return None
     return {"term": d, "term_delta_bic": round(float(dbic), 2),
             "effect_delta_bic": round(float(effect_dbic), 2),
             "why": (f"a data-driven {d['kind']} term ({term_location(d)}) explains the excess "
