@@ -30,7 +30,8 @@ from scipy import stats
 
 from .fit import fit_runs, predicted_rss_drop, runs_from_recordings
 from .discover import term_location
-from .effects import EFFECTS, separation
+from .effects import EFFECTS, get_effect, separation
+from .units import field_beside
 from .locate import Whitener, locate
 from .stats import noise_sigma, sigma_from_chi2, single_thread_blas
 from .whitening import noise_of_fit, structure_free_residuals
@@ -153,7 +154,9 @@ class Diagnosis:
             lines.append("no domain shows a significant mismatch (all below "
                          f"{MISMATCH_SIGMA:.0f} sigma)")
         for item in self.left_out:
-            ps = ", ".join(f"{k} = {v:.6g} +/- {item['stderr'].get(k, float('nan')):.2g}"
+            units = {n: prm.unit for n, prm in get_effect(item["effect"]).params.items()}
+            ps = ", ".join(f"{k} = "
+                           + field_beside(v, item["stderr"].get(k, float("nan")), units.get(k, ""))
                            for k, v in item["params"].items())
             lines.append(f"left out: {item['effect']} ({item['physics']})")
             lines.append(f"  {ps}; delta BIC {item['delta_bic']:.1f}")

@@ -308,3 +308,26 @@ def _fixed(x: float, digits: int) -> str:
         decimals = max(digits - 1 - int(math.floor(math.log10(abs(x)))), 0) if x else digits - 1
         return f"{x:.{decimals}f}"
     return f"{x:.{digits - 1}e}"
+
+
+#: an effect parameter's SI unit -> (the field's unit, its size in SI)
+FIELD_OF_SI = {"rad/s": ("°/h", math.pi / 180 / 3600), "rad/s^2": ("°/h²", math.pi / 180 / 3600 ** 2),
+               "1/s": ("ppm/h", 1e-6 / 3600), "rad": ("°", math.pi / 180)}
+
+
+def field_beside(value, stderr, si_unit: str) -> str:
+    """An effect parameter in its SI unit with the field's unit beside, as printed
+    by ``hrg diagnose`` (``FIELD_OF_SI``; a unit without a field form stays SI).
+
+    >>> field_beside(1.46e-4, 7.8e-9, "rad/s")
+    '0.000146 +/- 7.8e-09 rad/s (30.11 +/- 0.0016 °/h)'
+    >>> field_beside(0.5, float("nan"), "")
+    '0.5 +/- nan'
+    """
+    text = f"{value:.6g} +/- {stderr:.2g}" + (f" {si_unit}" if si_unit else "")
+    if si_unit in FIELD_OF_SI and math.isfinite(value):
+        label, size = FIELD_OF_SI[si_unit]
+        text = (f"{value:.3g} +/- {stderr:.2g} {si_unit} ({value / size:.4g} +/- "
+                f"{stderr / size:.2g} {label})")
+    return text
+
