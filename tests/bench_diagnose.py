@@ -21,7 +21,9 @@ _TIMED = ("import sys, time; from hrg_symbolic.recording import load_campaign; "
           "t = time.perf_counter(); d = diagnose(r); print(time.perf_counter() - t, d.verdict)")
 
 
-def _timed_in(tree, folder):
+def timed_in(tree, folder):
+    """(seconds, verdict) of ``diagnose`` on ``folder`` in a fresh process that imports
+    hrg_symbolic from ``tree`` (also used by bench_discover_time.py)."""
     env = dict(os.environ, PYTHONPATH=tree, MPLBACKEND="Agg")
     out = subprocess.run([sys.executable, "-c", _TIMED, folder], env=env, capture_output=True,
                          text=True, check=True).stdout.split()
@@ -55,8 +57,8 @@ def main():
         t_diag = time.perf_counter() - t0
         if args.baseline_tree:
             here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-            t_new, v_new = _timed_in(here, tmp)
-            t_old, v_old = _timed_in(args.baseline_tree, tmp)
+            t_new, v_new = timed_in(here, tmp)
+            t_old, v_old = timed_in(args.baseline_tree, tmp)
             print(f"same files, fresh processes: this tree {t_new:.2f} s ({v_new}), baseline "
                   f"{args.baseline_tree} {t_old:.2f} s ({v_old}): ratio {t_new / t_old:.2f}")
     n = sum(len(r.t) for r in recs)

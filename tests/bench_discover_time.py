@@ -14,23 +14,14 @@ the CPU time of this process is printed beside them.
 import argparse
 import math
 import os
-import subprocess
 import sys
 import tempfile
 import time
 
 import numpy as np
 
-_TIMED = ("import sys, time; from hrg_symbolic.recording import load_campaign; "
-          "from hrg_symbolic.diagnose import diagnose; r = load_campaign(sys.argv[1]); "
-          "t = time.perf_counter(); d = diagnose(r); print(time.perf_counter() - t, d.verdict)")
-
-
-def _timed_in(tree, folder):
-    env = dict(os.environ, PYTHONPATH=tree, MPLBACKEND="Agg")
-    out = subprocess.run([sys.executable, "-c", _TIMED, folder], env=env, capture_output=True,
-                         text=True, check=True).stdout.split()
-    return float(out[0]), out[1]
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from bench_diagnose import timed_in  # noqa: E402  (one timing harness for both scripts)
 
 
 def main():
@@ -73,7 +64,7 @@ def main():
                   f"{[t.kind for t in d.proposed]}); base fit alone {t_base:.1f} s; "
                   f"ratio {t_diag / max(t_base, 1e-9):.1f}")
             if args.baseline_tree:
-                t_old, verdict = _timed_in(args.baseline_tree, folder)
+                t_old, verdict = timed_in(args.baseline_tree, folder)
                 print(f"  baseline tree {args.baseline_tree}: {t_old:.1f} s ({verdict}); "
                       f"ratio this / baseline {t_diag / t_old:.2f}")
     print(f"target < 30 s: {'met' if worst < 30 else 'NOT met'} (worst {worst:.1f} s)")
