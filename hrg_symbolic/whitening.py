@@ -290,7 +290,7 @@ def estimate_noise(residuals, runs, terms=TERMS):
     return _estimate(spectra, terms)
 
 
-def _estimate(spectra, terms, eliminate=True):
+def _estimate(spectra, terms):
     G = np.vstack([_psd_basis(sp.nu, sp.T, sp.duration) for sp in spectra])
     level = np.concatenate([sp.level for sp in spectra])
     count = np.concatenate([sp.count for sp in spectra]).astype(float)
@@ -335,10 +335,11 @@ def _estimate(spectra, terms, eliminate=True):
     # Backward elimination by BIC.  (AIC was tried: it keeps a bias instability a
     # little below the BIC threshold, which helps the error bars of slow terms on
     # long runs, but it also keeps a spurious small ARW on white-noise campaigns,
-    # and that moved a clear damping anisotropy into a data-driven term.)
+    # which widens the run rates' errors: a rate-dependent scale factor on 40-s runs
+    # was lost that way.)
     active = list(terms)
     var, ll, rel = fit(active)
-    while active and eliminate:
+    while active:
         trials = []
         for term in active:
             rest = [a for a in active if a != term]
