@@ -72,6 +72,30 @@ def test_controls_false_alarm_definition():
     assert s["counts"]["errors"] == 1
 
 
+def test_truths_outside_the_registry_are_scored_as_such():
+    # noise only (an independent simulator's "colored_noise"): a control
+    noise = [score_case(_truth(["colored_noise"]), d) for d in
+             (_diag(), _diag(["bias_drift"]), _diag(verdict="unexplained"))]
+    assert [r["kind"] for r in noise] == ["control"] * 3
+    assert [r["false_alarm"] for r in noise] == [False, True, True]
+    # physics outside the registry: right when no registry effect is named and the
+    # verdict is not "explained"; it is never a single-effect miss
+    wobble = [score_case(_truth(["table_wobble"]), d) for d in
+              (_diag(verdict="discovered"), _diag(verdict="unexplained"),
+               _diag(["rate_ripple"]), _diag(verdict="explained"), {"error": "boom"})]
+    assert [r["kind"] for r in wobble] == ["outside"] * 5
+    assert [r["outside_right"] for r in wobble] == [True, True, False, False, False]
+    assert not any(r["false_alarm"] for r in wobble)
+    s = summarize(wobble + noise)
+    assert s["counts"]["outside"] == 5 and s["counts"]["single"] == 0
+    assert (s["outside_right"]["k"], s["outside_right"]["n"]) == (2, 5)
+    assert s["false_alarm"]["n"] == 3
+    # a registry effect with an outside one: the registry effect is still scored
+    mixed = score_case(_truth(["bias_drift", "table_wobble"]), _diag(["bias_drift"],
+                                                                      verdict="discovered"))
+    assert mixed["kind"] == "outside" and mixed["named_all"] and mixed["outside_right"]
+
+
 def test_summary_confusion_matrix_and_rates():
     recs = []
     plan = [("bias_drift", ["bias_drift"]), ("bias_drift", ["scale_factor_drift"]),
@@ -270,7 +294,7 @@ def test_finder_sees_only_csv_paths_and_truth_changes_nothing(tiny_suite, monkey
     assert json.dumps(with_truth, sort_keys=True) == json.dumps(without, sort_keys=True)
     # end to end: every record scored, the summary adds up
     s = summarize(records)
-    assert s["counts"] == {"single": 2, "control": 1, "double": 1, "errors": 0}
+    assert s["counts"] == {"single": 2, "control": 1, "double": 1, "outside": 0, "errors": 0}
     assert sum(map(sum, s["confusion"]["counts"])) == 3
     report = bench.format_report({"summary": s, "seed": 1234, "timing": {"total": 1.0},
                                   "targets": bench.targets(s, 1.0, 4)})
@@ -311,7 +335,7 @@ def test_cli_run_writes_table_and_json(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "suite seed 5 (given; rerun with --seed 5)" in text and "targets of issue 7" in text
     doc = json.load(open(out))
-    assert doc["summary"]["counts"] == {"single": 1, "control": 1, "double": 0, "errors": 0}
+    assert doc["summary"]["counts"] == {"single": 1, "control": 1, "double": 0, "outside": 0, "errors": 0}
     assert len(doc["cases"]) == 2 and {c["kind"] for c in doc["cases"]} == {"single", "control"}
     assert doc["timing"]["total"] >= doc["timing"]["finder"] > 0
     assert sorted(os.listdir(tmp_path / "suite")) == ["case-000", "case-001", "suite.json"]

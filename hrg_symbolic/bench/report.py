@@ -27,7 +27,9 @@ def format_report(result):
         lines.append(f"suite seed {result['seed']} ({how}; rerun with --seed {result['seed']})")
     c = s["counts"]
     lines.append(f"campaigns: {c['single']} single-effect, {c['control']} controls, "
-                 f"{c['double']} two-effect" + (f", {c['errors']} finder errors" if c["errors"] else ""))
+                 f"{c['double']} two-effect"
+                 + (f", {c['outside']} outside the registry" if c.get("outside") else "")
+                 + (f", {c['errors']} finder errors" if c["errors"] else ""))
     lines.append("")
     head = (f"{'effect':<21s}{'n':>4s}{'identified':>12s}{'named':>7s}{'+extra':>7s}"
             f"{'param ok':>10s}{'med |rel err|':>14s}{'med dBIC':>10s}{'expected':>10s}"
@@ -52,6 +54,9 @@ def format_report(result):
     lines.append(f"false alarms on controls (any effect or not consistent):{_pct(s['false_alarm'])}")
     if s["control_findings"]:
         lines.append(f"  effects named on controls: " + ", ".join(f"{k} x{v}" for k, v in s["control_findings"].items()))
+    if c.get("outside"):
+        lines.append(f"outside the registry (no registry effect named, not explained): "
+                     f"{_pct(s['outside_right'])}")
     lines.append(f"two-effect campaigns, both named:                       {_pct(s['double_both_named'])}")
     lines.append(f"two-effect campaigns, exactly the two:                  {_pct(s['double_exact'])}")
     lines.append(f"two-effect main parameters within 10 % or 3 stderr:     {_pct(s['double_param_within'])}")

@@ -13,7 +13,7 @@ from .registry import MAIN_PARAM
 from .workers import pool_map
 
 __all__ = ["diagnose_files", "diagnose_job", "case_dirs", "truth_effects", "truth_main",
-           "score_case", "score_cases"]
+           "is_noise_truth", "score_case", "score_cases"]
 
 
 # --- the blind finder run -----------------------------------------------------------------------
@@ -79,6 +79,17 @@ def truth_effects(truth):
     return [] if eff in ("none", "") else eff.split("+")
 
 
+def is_noise_truth(name):
+    """Whether a truth.json effect name outside the registry is noise only (``"noise"`` or
+    ``"*_noise"``, e.g. ``colored_noise``): such a case is a control, and its right
+    verdict is ``consistent`` with nothing named.
+
+    >>> is_noise_truth("colored_noise"), is_noise_truth("table_wobble"), is_noise_truth("bias_drift")
+    (True, False, False)
+    """
+    return name not in EFFECTS and (name == "noise" or name.endswith("_noise"))
+
+
 def truth_main(truth, name):
     """True value of the main parameter of ``name`` in a truth.json, or None.
 
@@ -130,14 +141,20 @@ _STANDING = [{name, e.fit.degenerate_with} for name, e in EFFECTS.items()
 
 def score_case(truth, diag, seconds=None, name=None):
     """Score one diagnosis (``Diagnosis.to_dict()``) against its truth.json."""
-    want = truth_effects(truth)
-    rec = {"case": name, "truth_effects": want,
-           "kind": "control" if not want else ("single" if len(want) == 1 else "double"),
+    named_truth = [e for e in truth_effects(truth) if not is_noise_truth(e)]
+    outside = [e for e in named_truth if e not in EFFECTS]
+    want = [e for e in named_truth if e in EFFECTS]
+    if outside:
+        kind = "outside"         # physics no registry effect describes: scored as `bench oor`
+    else:
+        kind = "control" if not want else ("single" if len(want) == 1 else "double")
+    rec = {"case": name, "truth_effects": want, "outside_registry": outside, "kind": kind,
            "seconds": seconds, "record_channels": truth.get("bench", {}).get("record_channels")}
     if "error" in diag:
         rec.update({"error": diag["error"], "found": [], "verdict": "error", "exact": False,
                     "named_all": False, "primary": "error", "extra": [], "params": {},
-                    "false_alarm": bool(not want)})
+                    "false_alarm": kind == "control",
+                    "outside_right": False if outside else None})
         return rec
     found = [item["effect"] for item in diag.get("left_out", [])]
     rec["diagnosis"] = {k: diag.get(k) for k in ("verdict", "left_out", "ambiguities",
@@ -153,7 +170,12 @@ def score_case(truth, diag, seconds=None, name=None):
                 "extra": [f for f in found if f not in want],
                 "ambiguities": [a.get("effects") for a in diag.get("ambiguities", [])
                                 if set(a.get("effects", [])) not in _STANDING]})
-    rec["false_alarm"] = bool(not want and (found or diag.get("verdict") != "consistent"))
+    rec["false_alarm"] = bool(kind == "control"
+                              and (found or diag.get("verdict") != "consistent"))
+    # outside the registry: right when the finder names none of the registry's effects
+    # other than the true ones and does not call the recording explained
+    rec["outside_right"] = bool(kind == "outside" and not rec["extra"]
+                                and diag.get("verdict") != "explained") if outside else None
     base, final = diag.get("base_fit", {}), diag.get("final_fit", {})
     if base.get("rms") and final.get("rms"):
         rec["rms_ratio"] = final["rms"] / base["rms"]

@@ -48,6 +48,7 @@ def summarize(records):
     singles = [r for r in records if r["kind"] == "single"]
     controls = [r for r in records if r["kind"] == "control"]
     doubles = [r for r in records if r["kind"] == "double"]
+    outside = [r for r in records if r["kind"] == "outside"]
     per_effect = {}
     for name in EFFECT_NAMES:
         rs = [r for r in singles if r["truth_effects"] == [name]]
@@ -97,7 +98,9 @@ def summarize(records):
         by_margin[f"{lo:g}-{hi:g}"] = rate_ci(sum(r["exact"] for r in rs), len(rs))
     return {
         "counts": {"single": len(singles), "control": len(controls), "double": len(doubles),
-                   "errors": sum(1 for r in records if "error" in r)},
+                   "outside": len(outside), "errors": sum(1 for r in records if "error" in r)},
+        "outside_right": rate_ci(sum(bool(r.get("outside_right")) for r in outside),
+                                 len(outside)),
         "single_accuracy": rate_ci(sum(r["exact"] for r in singles), len(singles)),
         "single_named": rate_ci(sum(r["named_all"] for r in singles), len(singles)),
         "false_alarm": rate_ci(sum(r["false_alarm"] for r in controls), len(controls)),
