@@ -369,3 +369,27 @@ def test_colored_suite_adds_gyro_noise_and_certifies_under_it(tmp_path):
     with pytest.raises(ValueError, match="noise"):
         generate_suite(tmp_path / "t", 3, SuiteSpec(n_single=0, n_controls=1, n_double=0,
                                                      quick=True, noise="pink"))
+
+
+def test_colored_certificate_is_in_noise_units_with_raw_channels():
+    """The certificate's noncentrality adds the angle rows (whitened, in units of their
+    noise) and the Lissajous radius rows, which must be in units of the *channel*
+    noise: then it does not depend on the channel amplitude A_avg when the noise is
+    the same fraction of it.  (Divided by the angle noise instead, the radius rows
+    counted (2 A_avg)^2 times too much and certified cases no finder could see.)"""
+    from dataclasses import replace
+
+    from hrg_symbolic.bench.colored import colored_certificate, noise_model
+    from hrg_symbolic.bench.plan import plan_case
+
+    plan = plan_case(5, "single", ("damping_anisotropy",), quick=True, channels=True)
+    runs = plan.runs[:2]
+    model = noise_model(0.001, 0.002)
+    lam, need = colored_certificate(plan, runs, model)
+    big = replace(plan, instrument=replace(plan.instrument, A_avg=4 * plan.instrument.A_avg))
+    lam_big, _ = colored_certificate(big, runs, model)
+    assert lam_big == pytest.approx(lam, rel=0.02)
+    # the radius rows add information (they pin gamma, which absorbs a damping at one
+    # rate), the same order as the angle rows', not (2 A_avg)^2 = 1.9e5 times theirs
+    lam_angle, _ = colored_certificate(replace(plan, record_channels=False), runs, model)
+    assert lam_angle < lam < 4 * lam_angle

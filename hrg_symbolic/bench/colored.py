@@ -79,17 +79,19 @@ def colored_certificate(plan, runs, model):
     data = runs_from_recordings(recs)
     K = plan.instrument.K
     white = max(plan.instrument.noise / 2.0, 1e-9)
+    radius_sigma = max(plan.instrument.noise * plan.instrument.A_avg, 1e-30)
     noise = AngleNoise(white=white, arw=K * model.arw, flicker=K * model.bias_instability)
     for r in data:
         r.extra["theta_sigma"] = white
         if "radius_weight" in r.extra:
-            r.extra["radius_weight"] = white / max(plan.instrument.noise * plan.instrument.A_avg,
-                                                   1e-30)
+            r.extra["radius_weight"] = white / radius_sigma
     fit = fit_runs(data, noise=noise)
     n = sum(r.n for r in data)
     k = sum(len(e.params) for e in plan.effects)
     need = (math.sqrt(10 + max(k, 1) * math.log(n)) + 2.33) ** 2
-    reached = fit.rss + (fit.rss_radius / white ** 2 if fit.n_radius else 0.0)
+    # fit.rss is the whitened angle rows' (in units of their noise); rss_radius is in
+    # channel units, so it is divided by the radius noise, the channels' own
+    reached = fit.rss + (fit.rss_radius / radius_sigma ** 2 if fit.n_radius else 0.0)
     return float(reached), float(need)
 
 
