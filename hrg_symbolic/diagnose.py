@@ -89,6 +89,8 @@ class Diagnosis:
     proposed: list = field(default_factory=list)
     after_terms: dict | None = None
     terms_residuals: list | None = None   # the final residual with the proposed terms removed
+    model_bic: float = float("nan")       # ``model_bic`` of the final fit (registry effects)
+    passes: list = field(default_factory=list)   # the selections under each noise model
 
     def to_dict(self):
         base = self.base.to_dict()
@@ -119,6 +121,7 @@ class Diagnosis:
             "domains_tested": [f.to_dict() for f in self.findings],
             "remaining_mismatch": [f.to_dict() for f in self.final_findings
                                    if f.significance >= MISMATCH_SIGMA],
+            "noise_passes": self.passes,
             "warnings": list(self.warnings),
         }
 
@@ -231,8 +234,11 @@ def diagnose_runs(runs, progress=False):
     # first pass under white noise: an effect the base model lacks would otherwise
     # pass in part for rate noise; then again under the noise that is left
     model = base_noise.with_terms(arw=0.0, flicker=0.0, rrw=0.0)
+    results = []
+    settled = False
     for _ in range(MAX_NOISE_PASSES):
         result = _diagnose_under(runs, white_base, model, progress, t0)
+        results.append(result)
         if result.proposed:      # the noise is what the found terms leave
             new = noise_of_fit(result.final, result.terms_residuals)
         elif result.left_out:
@@ -240,10 +246,47 @@ def diagnose_runs(runs, progress=False):
         else:
             new = base_noise
         if not _noise_changed(model, new):
+            settled = True       # the noise its own residual gives: self-consistent
             break
         _progress(f"noise model: {', '.join(new.used)}; selection made again", progress)
         model = new
-    return result
+    # Each pass is a model of the data: its registry effects under its noise model.
+    # A pass whose residual gives back its own noise model is self-consistent and is
+    # the answer.  When the re-estimation did not settle, the passes are compared as
+    # models, by the BIC of the whole likelihood (the noise model's log-determinant
+    # and its parameters counted): e.g. a scale-factor drift, found under white
+    # noise, then taken for a rate random walk by the noise estimate, then lost
+    # under it.  The proposed data terms are left out of the comparison: under a
+    # white model they can stand in for colored noise (steps, slow harmonics) at a
+    # BIC their search over many trials does not pay for here.
+    best = result if settled else min(results, key=lambda r: r.model_bic)
+    best.passes = [{"noise_terms": list(r.noise.used), "effects": [e["effect"] for e in r.left_out],
+                    "proposed_terms": [t.kind for t in r.proposed], "verdict": r.verdict,
+                    "bic_with_noise_model": round(float(r.model_bic), 2),
+                    "chosen": r is best} for r in results]
+    if best is not result:
+        _progress(f"passes compared as models: the one under {', '.join(best.noise.used)} "
+                  f"is the best (BIC with its noise model)", progress)
+    return best
+
+
+def model_bic(fit):
+    """BIC of a fit as a model of the data *with its noise model*: the fit's BIC (each
+    block's variance profiled) plus the log-determinant of the noise covariance
+    (sum over runs of n ln S, S the innovation variance of the run's filter), the
+    Jacobian of the rows' division by the readout slope, and ln n per colored noise
+    term.  Fits under different noise models are comparable
+    by it; under one noise model it differs from ``bic_total`` by a constant."""
+    bic = fit.bic_total
+    noise = fit.layout.noise
+    if noise is None:
+        return bic
+    bic += sum(run.n * math.log(f.S) for run, f in zip(fit.runs, fit.layout.filters)
+               if f is not None)
+    # the rows were divided by the readout slope g' (``fit.run_residuals``): the
+    # Jacobian of that change of variables, 2 sum ln|g'|, is part of -2 ln L
+    bic += 2.0 * sum(float(np.sum(np.log(np.abs(g)))) for g in fit.readout_slopes())
+    return bic + (len(noise.used) - 1) * math.log(fit.n + fit.n_radius)
 
 
 def _noise_changed(a, b, tol=0.25):
@@ -370,12 +413,12 @@ def _diagnose_under(runs, white_base, noise, progress, t0):
         verdict = "unexplained" if significant or not base_gof["passes"] else "consistent"
     else:
         verdict = "unexplained" if remaining or not final_gof["passes"] else "explained"
-    proposed, after_terms, terms_residuals = [], None, None
+    proposed, after_terms, terms_residuals, joint = [], None, None, None
     if verdict != "explained":
         # a structured term the registry lacks can hide under a passing chi2 test
         # (its excess is small against sqrt(2n)): the term library is searched
         # whenever the registry does not account for the data
-        proposed, after_terms, terms_residuals = _discover(current, noise, final_gof)
+        proposed, after_terms, terms_residuals, joint = _discover(current, noise, final_gof)
         if proposed and after_terms["passes"]:
             verdict = "discovered"
     allan = _allan_estimate(current)
@@ -389,7 +432,8 @@ def _diagnose_under(runs, white_base, noise, progress, t0):
                      allan=allan, goodness_of_fit=final_gof,
                      base_goodness_of_fit=base_gof, rejected=rejected,
                      proposed=proposed, after_terms=after_terms,
-                     terms_residuals=terms_residuals, warnings=warnings)
+                     terms_residuals=terms_residuals, warnings=warnings,
+                     model_bic=model_bic(current))
 
 
 def _discover(fit, noise, gof):
@@ -405,7 +449,7 @@ def _discover(fit, noise, gof):
     clear = 3 * math.sqrt(2 * dof + (u * dof) ** 2)
     terms, joint = propose_terms(fit, chi2 - dof, clear, noise, channel_sigma, amplitude)
     if not terms:
-        return [], None, None
+        return [], None, None, None
     joint = joint or fit
     g = goodness_of_fit(joint, noise)
     only_noise = all(t.kind in ("excess_noise", "rate_power") for t in terms)
@@ -413,7 +457,7 @@ def _discover(fit, noise, gof):
     return terms, {**g, "passes": g["passes"] or only_noise, "rms": joint.rms,
                    "rms_before": fit.rms, "noise_white_rad": white,
                    "rms_ratio_to_noise": joint.rms / white if white > 0 else None,
-                   "joint": joint is not fit}, joint.residuals()
+                   "joint": joint is not fit}, joint.residuals(), joint
 
 
 def _noise_model(fit):

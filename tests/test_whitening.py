@@ -168,3 +168,28 @@ def test_slow_motion_stderr_is_the_random_walk_bound():
         F = X.T @ np.linalg.solve(cov, X)
         info += 1 / np.linalg.inv(F)[2, 2]
     assert fit.stderr("bias_rate") == pytest.approx(1 / math.sqrt(info), rel=0.05)
+
+
+def test_model_bic_compares_noise_models():
+    """``diagnose.model_bic`` counts the noise covariance's log-determinant, so fits
+    under different noise models are comparable: on angle-random-walk data the
+    model with the walk wins, on white data the white model wins."""
+    from hrg_symbolic.diagnose import model_bic
+    from hrg_symbolic.fit import fit_runs, runs_from_recordings
+    from hrg_symbolic.whitening import noise_of_fit
+
+    arw = NoiseModel(arw=math.radians(0.05) / 60)
+    for noise, colored_wins in ((arw, True), (None, False)):
+        runs = runs_from_recordings(_campaign(4, noise, rates=(-10.0, 12.0), duration=40.0,
+                                              channels=False))
+        white = fit_runs(runs)
+        est = noise_of_fit(white)
+        walk = AngleNoise(white=est.white, arw=INSTR.K * math.radians(0.05) / 60)
+        as_white = fit_runs(runs, start=white, noise=est.with_terms(arw=0.0, flicker=0.0, rrw=0.0))
+        as_walk = fit_runs(runs, start=white, noise=walk)
+        assert (model_bic(as_walk) < model_bic(as_white)) == colored_wins
+    # under one noise model it is the fit's BIC plus a constant (up to the readout
+    # slope's Jacobian, which moves by O(n gamma d gamma) with the fitted readout)
+    with_effect = fit_runs(runs, ("bias_drift",), start=white, noise=walk)
+    assert (model_bic(with_effect) - with_effect.bic_total
+            == pytest.approx(model_bic(as_walk) - as_walk.bic_total, abs=0.1))
