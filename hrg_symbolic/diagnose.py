@@ -91,6 +91,7 @@ class Diagnosis:
     terms_residuals: list | None = None   # the final residual with the proposed terms removed
     model_bic: float = float("nan")       # ``model_bic`` of the final fit (registry effects)
     passes: list = field(default_factory=list)   # the selections under each noise model
+    noise_settled: bool = True    # the chosen pass's residual gives back its noise model
 
     def to_dict(self):
         base = self.base.to_dict()
@@ -122,6 +123,7 @@ class Diagnosis:
             "remaining_mismatch": [f.to_dict() for f in self.final_findings
                                    if f.significance >= MISMATCH_SIGMA],
             "noise_passes": self.passes,
+            "noise_settled": self.noise_settled,
             "warnings": list(self.warnings),
         }
 
@@ -144,6 +146,12 @@ class Diagnosis:
         if self.allan is not None:
             terms = [f"{k} = {v:.3g}" for k, v in self.allan.to_dict().items() if v is not None]
             lines.append("noise model read off the Allan deviation: " + ", ".join(terms))
+        if not self.noise_settled:
+            lines.append("the noise model did not settle; selections compared as models "
+                         "(BIC with the noise model): " + "; ".join(
+                             f"{'+'.join(p['noise_terms'])}: "
+                             f"{', '.join(p['effects']) or 'no effect'} {p['bic_with_noise_model']:.1f}"
+                             + (" (chosen)" if p["chosen"] else "") for p in self.passes))
         g = self.goodness_of_fit
         if g:
             lines.append(f"goodness of fit: chi2 {g['statistic']:.1f} on {g['dof']} dof, "
@@ -264,6 +272,7 @@ def diagnose_runs(runs, progress=False):
                     "proposed_terms": [t.kind for t in r.proposed], "verdict": r.verdict,
                     "bic_with_noise_model": round(float(r.model_bic), 2),
                     "chosen": r is best} for r in results]
+    best.noise_settled = settled
     if best is not result:
         _progress(f"passes compared as models: the one under {', '.join(best.noise.used)} "
                   f"is the best (BIC with its noise model)", progress)

@@ -171,3 +171,45 @@ def test_a_recorded_absolute_angle_makes_skew_identifiable():
     found = d.left_out[0]
     assert abs(found["params"]["eps"] - 0.002) < 3 * found["stderr"]["eps"]
     assert not any("channel_skew" in a["effects"] for a in d.ambiguities)
+
+
+def test_unsettled_noise_passes_are_compared_as_models(monkeypatch):
+    """The selection is made again under each re-estimated noise model.  A pass whose
+    residual gives back its own noise model is the answer; when none settles, the
+    pass with the lowest BIC *with its noise model* (``model_bic``) is chosen."""
+    from types import SimpleNamespace
+
+    import hrg_symbolic.diagnose as dg
+    from hrg_symbolic.whitening import AngleNoise
+
+    white = AngleNoise(white=1e-5, detected=("white",))
+    models = [AngleNoise(white=1e-5, arw=1e-6), AngleNoise(white=1e-5, flicker=1e-7),
+              AngleNoise(white=1e-5, rrw=1e-8)]
+
+    def run(bics, settle_at=None):
+        seen = []
+
+        def under(runs, white_base, noise, progress, t0):
+            i = len(seen)
+            seen.append(noise)
+            return dg.Diagnosis(verdict="explained", base=None, final=i, findings=[],
+                                final_findings=[], left_out=[{"effect": f"e{i}"}],
+                                ambiguities=[], candidates={}, noise_sigma=1e-5,
+                                noise=noise, model_bic=bics[i])
+
+        def estimate(final):            # the noise model pass `final`'s residual gives
+            return seen[final] if final == settle_at else models[final % len(models)]
+        monkeypatch.setattr(dg, "fit_runs", lambda runs: SimpleNamespace())
+        monkeypatch.setattr(dg, "_noise_model", lambda fit: white if isinstance(fit, SimpleNamespace)
+                            else estimate(fit))
+        monkeypatch.setattr(dg, "_diagnose_under", under)
+        return dg.diagnose_runs.__wrapped__([])
+
+    d = run([5.0, -3.0, 1.0])                       # never settles: the lowest BIC wins
+    assert d.final == 1 and not d.noise_settled
+    assert [p["chosen"] for p in d.passes] == [False, True, False]
+    assert [p["bic_with_noise_model"] for p in d.passes] == [5.0, -3.0, 1.0]
+    d = run([5.0, -3.0, 1.0], settle_at=2)          # the third settles: it is the answer
+    assert d.final == 2 and d.noise_settled
+    d = run([5.0, -3.0, 1.0], settle_at=0)          # the white pass settles at once
+    assert d.final == 0 and len(d.passes) == 1
