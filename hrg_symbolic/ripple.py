@@ -309,7 +309,7 @@ def K_from_ripple(recordings, kmax: int = 4, K_range=DEFAULT_K_RANGE) -> KFromRi
         d, d_se = 0.0, float("nan")
         chi2 = float(np.sum(wK * (Kj - K) ** 2))
         dof = len(nu) - 1
-        how = "one rate: drift not separable (K_est = K − d/Ω_п)"
+        how = "one rate: drift not separable (K_est = K - d/Omega_p)"
     Ks = np.array([r.divisor for r in runs])
     wKs = 1 / np.array([r.divisor_stderr for r in runs]) ** 2
     divisor = float(np.sum(wKs * Ks) / np.sum(wKs))

@@ -1,6 +1,11 @@
 """Benchmark of ``hrg fleet``: 64 small simulated campaigns, LocalCluster of 2 workers vs serial.
 
-    python tests/bench_fleet.py [--instruments 16] [--campaigns 4] [--workers 2] [--duration 10]
+    python tests/bench_fleet.py [--instruments 16] [--campaigns 4] [--workers 2] [--duration 60]
+
+Each campaign is 2 runs of ``--duration`` s at 100 Hz (60 s: 12 000 samples, about a second of
+diagnosis).  A fleet's campaigns are hours long; at 10 s per run (0.3 s of diagnosis each) the
+fixed cost of a fleet run (cluster start-up, the summary and its plots, about 2 s) is a tenth of
+the whole and the ratio measures it rather than the throughput.
 
 Prints, in one process: the serial time (``fleet.diagnose_campaign`` on each campaign in turn,
 after one warm-up campaign so imports are not counted against it), the fleet time
@@ -36,7 +41,7 @@ def main(argv=None):
     ap.add_argument("--instruments", type=int, default=16)
     ap.add_argument("--campaigns", type=int, default=4, help="campaigns per instrument")
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--duration", type=float, default=10.0, help="seconds per run (2 runs, 100 Hz)")
+    ap.add_argument("--duration", type=float, default=60.0, help="seconds per run (2 runs, 100 Hz)")
     ap.add_argument("--noop-tasks", type=int, default=2000)
     args = ap.parse_args(argv)
 
