@@ -90,7 +90,7 @@ class Diagnosis:
     after_terms: dict | None = None
     terms_residuals: list | None = None   # the final residual with the proposed terms removed
     model_bic: float = float("nan")       # ``model_bic`` of the final fit (registry effects)
-    passes: list = field(default_factory=list)   # the selections under each noise model
+    noise_passes: list = field(default_factory=list)   # the selections under each noise model
     noise_settled: bool = True    # the chosen pass's residual gives back its noise model
 
     def to_dict(self):
@@ -122,7 +122,7 @@ class Diagnosis:
             "domains_tested": [f.to_dict() for f in self.findings],
             "remaining_mismatch": [f.to_dict() for f in self.final_findings
                                    if f.significance >= MISMATCH_SIGMA],
-            "noise_passes": self.passes,
+            "noise_passes": self.noise_passes,
             "noise_settled": self.noise_settled,
             "warnings": list(self.warnings),
         }
@@ -151,7 +151,7 @@ class Diagnosis:
                          "(BIC with the noise model): " + "; ".join(
                              f"{'+'.join(p['noise_terms'])}: "
                              f"{', '.join(p['effects']) or 'no effect'} {p['bic_with_noise_model']:.1f}"
-                             + (" (chosen)" if p["chosen"] else "") for p in self.passes))
+                             + (" (chosen)" if p["chosen"] else "") for p in self.noise_passes))
         g = self.goodness_of_fit
         if g:
             lines.append(f"goodness of fit: chi2 {g['statistic']:.1f} on {g['dof']} dof, "
@@ -268,10 +268,11 @@ def diagnose_runs(runs, progress=False):
     # white model they can stand in for colored noise (steps, slow harmonics) at a
     # BIC their search over many trials does not pay for here.
     best = result if settled else min(results, key=lambda r: r.model_bic)
-    best.passes = [{"noise_terms": list(r.noise.used), "effects": [e["effect"] for e in r.left_out],
-                    "proposed_terms": [t.kind for t in r.proposed], "verdict": r.verdict,
-                    "bic_with_noise_model": round(float(r.model_bic), 2),
-                    "chosen": r is best} for r in results]
+    best.noise_passes = [{"noise_terms": list(r.noise.used),
+                          "effects": [e["effect"] for e in r.left_out],
+                          "proposed_terms": [t.kind for t in r.proposed], "verdict": r.verdict,
+                          "bic_with_noise_model": round(float(r.model_bic), 2),
+                          "chosen": r is best} for r in results]
     best.noise_settled = settled
     if best is not result:
         _progress(f"passes compared as models: the one under {', '.join(best.noise.used)} "
@@ -284,8 +285,9 @@ def model_bic(fit):
     block's variance profiled) plus the log-determinant of the noise covariance
     (sum over runs of n ln S, S the innovation variance of the run's filter), the
     Jacobian of the rows' division by the readout slope, and ln n per colored noise
-    term.  Fits under different noise models are comparable
-    by it; under one noise model it differs from ``bic_total`` by a constant."""
+    term.  Fits under different noise models are comparable by it; under one noise
+    model it differs from ``bic_total`` by a constant (up to the Jacobian, which
+    moves by O(n gamma d gamma) with the fitted readout)."""
     bic = fit.bic_total
     noise = fit.layout.noise
     if noise is None:
@@ -422,12 +424,12 @@ def _diagnose_under(runs, white_base, noise, progress, t0):
         verdict = "unexplained" if significant or not base_gof["passes"] else "consistent"
     else:
         verdict = "unexplained" if remaining or not final_gof["passes"] else "explained"
-    proposed, after_terms, terms_residuals, joint = [], None, None, None
+    proposed, after_terms, terms_residuals = [], None, None
     if verdict != "explained":
         # a structured term the registry lacks can hide under a passing chi2 test
         # (its excess is small against sqrt(2n)): the term library is searched
         # whenever the registry does not account for the data
-        proposed, after_terms, terms_residuals, joint = _discover(current, noise, final_gof)
+        proposed, after_terms, terms_residuals = _discover(current, noise, final_gof)
         if proposed and after_terms["passes"]:
             verdict = "discovered"
     allan = _allan_estimate(current)
@@ -458,7 +460,7 @@ def _discover(fit, noise, gof):
     clear = 3 * math.sqrt(2 * dof + (u * dof) ** 2)
     terms, joint = propose_terms(fit, chi2 - dof, clear, noise, channel_sigma, amplitude)
     if not terms:
-        return [], None, None, None
+        return [], None, None
     joint = joint or fit
     g = goodness_of_fit(joint, noise)
     only_noise = all(t.kind in ("excess_noise", "rate_power") for t in terms)
@@ -466,7 +468,7 @@ def _discover(fit, noise, gof):
     return terms, {**g, "passes": g["passes"] or only_noise, "rms": joint.rms,
                    "rms_before": fit.rms, "noise_white_rad": white,
                    "rms_ratio_to_noise": joint.rms / white if white > 0 else None,
-                   "joint": joint is not fit}, joint.residuals(), joint
+                   "joint": joint is not fit}, joint.residuals()
 
 
 def _noise_model(fit):

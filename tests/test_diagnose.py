@@ -207,9 +207,9 @@ def test_unsettled_noise_passes_are_compared_as_models(monkeypatch):
 
     d = run([5.0, -3.0, 1.0])                       # never settles: the lowest BIC wins
     assert d.final == 1 and not d.noise_settled
-    assert [p["chosen"] for p in d.passes] == [False, True, False]
-    assert [p["bic_with_noise_model"] for p in d.passes] == [5.0, -3.0, 1.0]
+    assert [p["chosen"] for p in d.noise_passes] == [False, True, False]
+    assert [p["bic_with_noise_model"] for p in d.noise_passes] == [5.0, -3.0, 1.0]
     d = run([5.0, -3.0, 1.0], settle_at=2)          # the third settles: it is the answer
     assert d.final == 2 and d.noise_settled
     d = run([5.0, -3.0, 1.0], settle_at=0)          # the white pass settles at once
-    assert d.final == 0 and len(d.passes) == 1
+    assert d.final == 0 and len(d.noise_passes) == 1
