@@ -12,6 +12,7 @@ from .diagnose import MISMATCH_SIGMA
 from .discover import TERMS_PLOT, plot_terms, term_location, terms_caption
 from .plots import PLOT_FILES, write_diagnosis_plots
 from .units import format_field
+from .stats import single_thread_blas
 
 __all__ = ["write_report", "report_markdown", "check_report_dir", "diagnosis_repr", "diagnosis_html",
            "plot_diagnosis", "diagnosis_document"]
@@ -215,6 +216,7 @@ def write_report(diagnosis, outdir, inputs=(), force=False):
     return path
 
 
+@single_thread_blas
 def diagnosis_document(recordings, use_channels=True, progress=False, ripple=None):
     """Diagnose loaded recordings: (Diagnosis, the document ``--json`` writes, the ripple line).
 

@@ -285,18 +285,43 @@ class FleetResult:
     files: dict = field(default_factory=dict)        # summary and plot paths
 
 
+#: Dask settings of the LocalCluster.  A campaign is a task of seconds to minutes of
+#: pure CPU in one thread; the worker's event loop shares the GIL with it, so its
+#: periodic chores are made rarer: no statistical profiler (there is no dashboard to
+#: read it), the blocked-loop tick at 1 s instead of 20 ms, the system and memory
+#: monitors at 2 s and 1 s instead of 0.5 s and 0.1 s (the memory limits still act).
+#: The workers keep one BLAS/OpenMP thread but not Dask's MALLOC_TRIM_THRESHOLD_=65536:
+#: it turns off glibc's adaptive mmap threshold, so every array above 128 kB (a run of
+#: 16 000 samples) is mapped and unmapped, page faults and all; measured 7.5 % more CPU
+#: per campaign of 24 000 samples in one process (0.73 s against 0.68 s).
+LOCAL_CLUSTER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.nanny.pre-spawn-environ": {"OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1,
+                                           "OPENBLAS_NUM_THREADS": 1},
+}
+
+
+def local_cluster(workers):
+    """The LocalCluster ``hrg fleet`` starts: ``workers`` processes of one thread each,
+    bound to 127.0.0.1, no dashboard, ``LOCAL_CLUSTER_CONFIG``."""
+    import dask
+    from distributed import LocalCluster
+
+    with dask.config.set(LOCAL_CLUSTER_CONFIG):
+        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                            host="127.0.0.1", dashboard_address=None,
+                            silence_logs=logging.ERROR)
+
+
 def _start_client(scheduler, workers):
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
     if scheduler:
         return Client(scheduler, timeout="10s"), None
-    import dask
-
-    # no dashboard, so nobody reads the workers' statistical profiler: spare its CPU
-    with dask.config.set({"distributed.worker.profile.enabled": False}):
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               host="127.0.0.1", dashboard_address=None,
-                               silence_logs=logging.ERROR)
+    cluster = local_cluster(workers)
     return Client(cluster), cluster
 
 

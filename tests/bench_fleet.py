@@ -1,11 +1,11 @@
 """Benchmark of ``hrg fleet``: 64 small simulated campaigns, LocalCluster of 2 workers vs serial.
 
-    python tests/bench_fleet.py [--instruments 16] [--campaigns 4] [--workers 2] [--duration 60]
+    python tests/bench_fleet.py [--instruments 16] [--campaigns 4] [--workers 2] [--duration 120]
 
-Each campaign is 2 runs of ``--duration`` s at 100 Hz (60 s: 12 000 samples, about a second of
+Each campaign is 2 runs of ``--duration`` s at 100 Hz (120 s: 24 000 samples, 0.65 s of
 diagnosis).  A fleet's campaigns are hours long; at 10 s per run (0.3 s of diagnosis each) the
-fixed cost of a fleet run (cluster start-up, the summary and its plots, about 2 s) is a tenth of
-the whole and the ratio measures it rather than the throughput.
+fixed cost of a fleet run (cluster start-up, the summary and its plots, about 1.3 s) is a tenth
+of the whole and the ratio measures it rather than the throughput.
 
 Prints, in one process: the serial time (``fleet.diagnose_campaign`` on each campaign in turn,
 after one warm-up campaign so imports are not counted against it), the fleet time
@@ -28,8 +28,8 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from hrg_symbolic.fleet import (diagnose_campaign, find_campaigns, run_fleet,  # noqa: E402
-                                simulate_fleet)
+from hrg_symbolic.fleet import (diagnose_campaign, find_campaigns, local_cluster,  # noqa: E402
+                                run_fleet, simulate_fleet)
 
 
 def _payload(nbytes):
@@ -41,12 +41,11 @@ def main(argv=None):
     ap.add_argument("--instruments", type=int, default=16)
     ap.add_argument("--campaigns", type=int, default=4, help="campaigns per instrument")
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--duration", type=float, default=60.0, help="seconds per run (2 runs, 100 Hz)")
+    ap.add_argument("--duration", type=float, default=120.0, help="seconds per run (2 runs, 100 Hz)")
     ap.add_argument("--noop-tasks", type=int, default=2000)
     args = ap.parse_args(argv)
 
-    import dask
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
     load = os.getloadavg()[0]
     with tempfile.TemporaryDirectory(prefix="bench-fleet-") as tmp:
@@ -74,9 +73,7 @@ def main(argv=None):
 
         out = os.path.join(tmp, "out")
         t0 = time.perf_counter()
-        with dask.config.set({"distributed.worker.profile.enabled": False}):   # as run_fleet
-            cluster = LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True,
-                                   host="127.0.0.1", dashboard_address=None, silence_logs=50)
+        cluster = local_cluster(args.workers)          # the cluster run_fleet starts
         client = Client(cluster)
         t_start = time.perf_counter() - t0
         wcpu0 = client.run(time.process_time)
