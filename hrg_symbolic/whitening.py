@@ -69,6 +69,23 @@ class InnovationFilter:
             x = signal.sosfilt(self.sos, x, axis=0)
         return x / math.sqrt(self.S)
 
+    def whiten_piece(self, x, zi=None):
+        """``whiten`` of one piece of a run (rows along axis 0), the next piece
+        going on from the returned state: (whitened piece, state).
+
+        >>> f = AngleNoise(white=1e-5, arw=2e-6).filter(0.005, 60.0)
+        >>> x = np.random.default_rng(1).normal(size=(50, 2))
+        >>> a, zi = f.whiten_piece(x[:20]); b, _ = f.whiten_piece(x[20:], zi)
+        >>> bool(np.allclose(np.concatenate([a, b]), f.whiten(x), rtol=1e-13, atol=0))
+        True
+        """
+        x = np.asarray(x, dtype=float)
+        if self.sos is not None:
+            if zi is None:
+                zi = np.zeros((self.sos.shape[0], 2) + x.shape[1:])
+            x, zi = signal.sosfilt(self.sos, x, axis=0, zi=zi)
+        return x / math.sqrt(self.S), zi
+
     def logdet(self, n):
         """log det of the noise covariance of n samples (steady state)."""
         return n * math.log(self.S)
