@@ -627,12 +627,14 @@ def _initial_run(run):
     return c0, coef[1], W2, W4, sigma
 
 
-def _initial_values(layout, ref_index=None):
+def _initial_values(layout, ref_index=None, first=None):
     """Start values: readout from one reference run's 2theta and 4theta harmonics
     (by default the run covering most wave angle), then each run's theta0, rate
-    and offset by a grid search (a short run's own harmonics cannot fix them)."""
+    and offset by a grid search (a short run's own harmonics cannot fix them).
+    ``first``: the runs' ``_initial_run`` values, when already computed."""
     p = np.zeros(layout.size)
-    first = [(_initial_run(run), run) for run in layout.runs]
+    first = list(zip(first if first is not None else [_initial_run(run) for run in layout.runs],
+                     layout.runs))
     if ref_index is None:
         coverage = [abs(v) * (run.t[-1] - run.t[0]) for (c0, v, W2, W4, sig), run in first]
         ref_index = int(np.argmax(coverage))
@@ -661,27 +663,26 @@ def _grid_theta0(run, state, rate, n_grid=32, max_points=4000, extra=()):
 
     For each theta0 on a grid over [0, pi) (the model's period in theta) the
     rate and offset are refined by Gauss-Newton, since a short run's trend is
-    biased by its own ripple.  Returns (theta0, rate, offset, rss on the subsample).
+    biased by its own ripple (all grid points at once, one row each).  Returns
+    (theta0, rate, offset, rss on the subsample).
     """
     step = max(1, run.n // max_points)
     t, y = run.t[::step], run.theta_obs[::step]
-    best = None
-    for theta0 in list(np.arange(n_grid) * math.pi / n_grid) + list(extra):
-        v, offset = rate, 0.0
-        m, _, _ = readout_forward(theta0 + v * t, state, want=())
-        offset = float(np.mean(m - y))
-        for _ in range(3):   # each grid point is polished to the bottom of its basin
-            m, dm, _ = readout_forward(theta0 + v * t, state, want=())
-            r = y - (m - offset)
-            J = np.column_stack([dm, dm * t, -np.ones_like(t)])
-            (dth, dv, doff), *_ = np.linalg.lstsq(J, r, rcond=None)
-            theta0, v, offset = theta0 + dth, v + dv, offset + doff
-        m = readout_meas(theta0 + v * t, state)
+    theta0 = np.array(list(np.arange(n_grid) * math.pi / n_grid) + list(extra))[:, None]
+    v = np.full_like(theta0, rate)
+    m, _, _ = readout_forward(theta0 + v * t, state, want=())
+    offset = np.mean(m - y, axis=1, keepdims=True)
+    for _ in range(3):   # each grid point is polished to the bottom of its basin
+        m, dm, _ = readout_forward(theta0 + v * t, state, want=())
         r = y - (m - offset)
-        rss = float(r @ r)
-        if best is None or rss < best[3]:
-            best = (theta0, v, offset, rss)
-    return best
+        d = np.array([np.linalg.lstsq(np.column_stack([dm[i], dm[i] * t, -np.ones_like(t)]),
+                                      r[i], rcond=None)[0] for i in range(len(r))])
+        theta0, v, offset = theta0 + d[:, :1], v + d[:, 1:2], offset + d[:, 2:]
+    m = readout_meas(theta0 + v * t, state)
+    r = y - (m - offset)
+    rss = np.einsum("ij,ij->i", r, r)
+    b = int(np.argmin(rss))      # the first of equal minima, as a scan in grid order
+    return float(theta0[b, 0]), float(v[b, 0]), float(offset[b, 0]), float(rss[b])
 
 
 # --- solver ---------------------------------------------------------------------------
@@ -1026,7 +1027,7 @@ def fit_runs(runs, effects=(), start=None, noise=None, params=None, design=None,
             if name in start.names:
                 p[i] = start.value(name)
     else:
-        p = _multistart(layout)
+        p = _multistart(layout, method=method)
     if design is not None and design.start is not None:
         for name, v in zip(design.names, design.start):
             p[layout.shared.index(name)] = v
@@ -1050,7 +1051,7 @@ def fit_runs(runs, effects=(), start=None, noise=None, params=None, design=None,
         p, cur, converged, it = _solve_fused(layout, p, bounds=bounds)
         if bounds is None:
             flipped = _canonical(layout, p)
-            if flipped is not p:
+            if not np.array_equal(flipped, p):
                 p, cur = flipped, _pass(layout, flipped)
         JTJ, JTr, total = cur.JTJ, cur.JTr, cur.rss
         rss, rss_radius, n_radius = cur.angle, cur.radius, cur.n_radius
@@ -1125,7 +1126,17 @@ def likelihood_jacobians(fit):
         yield fit.layout.run_indices(j), r, J, nr or 0
 
 
-def _multistart(layout, max_points=20000, max_refs=4):
+def remaining_step(fit):
+    """Distance of a fit from the exact least-squares minimum: the length of one
+    more Gauss-Newton step from its values, in standard errors (0: at the minimum)."""
+    cur = _pass(fit.layout, fit.values)
+    scale = np.sqrt(np.maximum(np.diag(cur.JTJ), 1e-300))
+    step = np.linalg.lstsq(cur.JTJ / np.outer(scale, scale), cur.JTr / scale,
+                           rcond=1e-14)[0] / scale
+    return _step_length(step, cur.JTJ, cur.rss / max(_rows(fit.layout, cur) - fit.layout.size, 1))
+
+
+def _multistart(layout, max_points=20000, max_refs=4, method="fast"):
     """Best start over every choice of reference run, judged on decimated data.
 
     Short runs see less than a period of the 4theta harmonic, so the readout
@@ -1141,9 +1152,14 @@ def _multistart(layout, max_points=20000, max_refs=4):
     small_layout = Layout(effects=layout.effects, runs=small)
     coverage = [abs(np.polyfit(r.t, r.theta_obs, 1)[0]) * (r.t[-1] - r.t[0]) for r in small]
     best = None
+    first = [_initial_run(run) for run in small]
     for ref in list(np.argsort(coverage)[::-1][:max_refs]):
-        p0 = _initial_values(small_layout, ref_index=ref)
-        p, _, rss, _, _ = _solve(small_layout, p0, max_iter=15)
+        p0 = _initial_values(small_layout, ref_index=ref, first=first)
+        if method == "full":
+            p, _, rss, _, _ = _solve(small_layout, p0, max_iter=15)
+        else:
+            p, cur, _, _ = _solve_fused(small_layout, p0, max_iter=15)
+            rss = cur.rss
         if best is None or rss < best[0]:
             best = (rss, p)
     full = np.zeros(layout.size)
@@ -1162,12 +1178,35 @@ def _initial_amplitude(runs):
 
 
 def _canonical(layout, p):
-    """Map to the gamma >= 0 representative when the absolute angle is unknown."""
+    """Map to the gamma >= 0 representative when the absolute angle is unknown;
+    for the base model without any absolute run, also to the one whose first
+    run starts at theta0 in [0, pi/2) (mod pi), so the orientation of u does
+    not hang on which start the multistart kept among equal minima."""
     if all(r.absolute for r in layout.runs):
         return p
     g = layout.shared.index("gamma")
-    if p[g] >= 0:
-        return p
+    if p[g] < 0:
+        p = _quarter_turn(layout, p, g)
+    if (not layout.effects and layout.design is None and not any(r.absolute for r in layout.runs)
+            and p[layout.offsets[0]] % math.pi >= math.pi / 2):
+        # theta_meas(th; w, q) = theta_meas(th + pi/2; -w, q) - pi/2
+        p = p.copy()
+        for name in ("u1", "u2"):
+            p[layout.shared.index(name)] *= -1
+        for j in range(len(layout.runs)):
+            p[layout.offsets[j]] -= math.pi / 2
+            p[layout.offsets[j] + 2] -= math.pi / 2
+    if not layout.effects and layout.design is None and not any(r.absolute for r in layout.runs):
+        # theta_meas(th + pi) = theta_meas(th) + pi: each run's theta0 in [0, pi)
+        p = p.copy()
+        for j in range(len(layout.runs)):
+            turns = math.floor(p[layout.offsets[j]] / math.pi)
+            p[layout.offsets[j]] -= turns * math.pi
+            p[layout.offsets[j] + 2] -= turns * math.pi
+    return p
+
+
+def _quarter_turn(layout, p, g):
     p = p.copy()
     u1, u2 = layout.shared.index("u1"), layout.shared.index("u2")
     w = complex(p[u2], p[u1]) * 1j   # theta_meas(th; w, q) = theta_meas(th + pi/4; i w, -q) - pi/4

@@ -49,7 +49,13 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import linalg, optimize, signal
+from scipy import linalg
+
+
+def _signal():
+    """scipy.signal, imported when a filter is first needed (its import costs ~1 s)."""
+    from scipy import signal
+    return signal
 
 __all__ = ["AngleNoise", "InnovationFilter", "estimate_noise", "noise_of_fit",
            "structure_free_residuals", "FLICKER_PER_DECADE"]
@@ -66,7 +72,7 @@ class InnovationFilter:
     def whiten(self, x):
         x = np.asarray(x, dtype=float)
         if self.sos is not None:
-            x = signal.sosfilt(self.sos, x, axis=0)
+            x = _signal().sosfilt(self.sos, x, axis=0)
         return x / math.sqrt(self.S)
 
     def whiten_piece(self, x, zi=None):
@@ -83,7 +89,7 @@ class InnovationFilter:
         if self.sos is not None:
             if zi is None:
                 zi = np.zeros((self.sos.shape[0], 2) + x.shape[1:])
-            x, zi = signal.sosfilt(self.sos, x, axis=0, zi=zi)
+            x, zi = _signal().sosfilt(self.sos, x, axis=0, zi=zi)
         return x / math.sqrt(self.S), zi
 
     def logdet(self, n):
@@ -164,7 +170,7 @@ class AngleNoise:
         F = A - A @ Kf @ C
         poles = np.linalg.eigvals(F)
         zeros = np.diag(A).astype(complex)
-        sos = signal.zpk2sos(zeros, poles, 1.0)
+        sos = _signal().zpk2sos(zeros, poles, 1.0)
         out = InnovationFilter(sos, S * unit ** 2)
         self._cache[key] = out
         return out
@@ -215,6 +221,11 @@ def flicker_time_constants(T, duration):
 TERMS = ("arw", "flicker", "rrw")
 
 
+def _fft():
+    from scipy import fft
+    return fft
+
+
 def _run_geometry(runs):
     out = []
     for r in runs:
@@ -243,6 +254,10 @@ class _Spectrum:
 
 def _spectrum(residual, T, duration):
     d = np.diff(np.asarray(residual, dtype=float))
+    # The first n samples, n the longest length whose prime factors are <= 11: at
+    # most ~0.2 % of the run left out, and no Bluestein FFT (a length with a large
+    # prime factor costs ~8x more; e.g. 2,159,999 = 23 x 93,913).
+    d = d[:_fft().prev_fast_len(len(d))] if len(d) > 1 else d
     n = len(d)
     w = np.hanning(n + 2)[1:-1]
     I = np.abs(np.fft.rfft(w * (d - d.mean()))) ** 2 / float(w @ w)
@@ -254,9 +269,8 @@ def _spectrum(residual, T, duration):
     nb = band.max() + 1
     level = np.zeros(nb)
     count = np.bincount(band, minlength=nb)
-    order = np.argsort(band, kind="stable")
     starts = np.concatenate([[0], np.cumsum(count)])
-    Is = I[order]
+    Is = I                            # nu increases: the bands come in order
     for b in range(nb):
         seg = Is[starts[b]:starts[b + 1]]
         level[b] = np.median(seg) / (math.log(2) if len(seg) > 2 else 1.0) if len(seg) else 0.0
@@ -383,7 +397,9 @@ def structure_free_residuals(fit, residuals=None):
     for r, run in zip(fit.residuals() if residuals is None else residuals, fit.runs):
         x = 2 * (run.t - run.t[0]) / max(run.t[-1] - run.t[0], 1e-300) - 1
         X = np.column_stack([np.ones_like(x), x, (3 * x ** 2 - 1) / 2, (5 * x ** 3 - 3 * x) / 2])
-        c, *_ = np.linalg.lstsq(X, r, rcond=None)
+        # Legendre columns are nearly orthogonal on [-1, 1] (condition ~3): the
+        # normal equations are as exact as a QR here, and one pass over the data
+        c = np.linalg.lstsq(X.T @ X, X.T @ r, rcond=None)[0]
         out.append(r - X @ c)
     return out
 
