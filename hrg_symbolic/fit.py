@@ -180,6 +180,8 @@ def _theta_true(run, layout, values, theta0, rate, picard_tol=1e-13, max_iter=60
     base = theta0 + rate * run.t
     theta = base
     motion_effects = [e for e in layout.effects if e.motion_columns is not None]
+    if not motion_effects:
+        return base, {}
     columns = {}
     for _ in range(max_iter if any(e.depends_on_theta for e in motion_effects) else 1):
         columns = {}
@@ -236,7 +238,8 @@ def evaluate_run(run, layout, p, j, with_jacobian=True, slope=False):
 def _angle_rows(run, layout, values, local, j, theta, S, with_jacobian=True, slope=False,
                 rows=None):
     """The angle model of run j at theta_true (and its Jacobian with the motion
-    sensitivities S): the readout, the tracker terms and the design columns.
+    sensitivities S, an (n, k) array or a list of its k columns): the readout,
+    the tracker terms and the design columns.
 
     ``rows`` (a slice) evaluates a stretch of the run only (``theta`` and ``S``
     are then that stretch's): the readout is pointwise, so a pass over the data
@@ -264,14 +267,15 @@ def _angle_rows(run, layout, values, local, j, theta, S, with_jacobian=True, slo
     if not with_jacobian:
         return (pred, None, dtheta) if slope else (pred, None)
     nm = len(layout.motion)
+    S = S.T if isinstance(S, np.ndarray) else S        # one sensitivity per column
     cols = [rderiv[n] for n in layout.readout]
-    cols += [dtheta * S[:, i] for i in range(nm)]
+    cols += [dtheta * S[i] for i in range(nm)]
     cols += [tcols[n] for n in layout.tracker]
     if layout.design_names:
         cols += list(np.asarray(D, dtype=float).T)
-    cols += [dtheta * S[:, nm], dtheta * S[:, nm + 1]]
+    cols += [dtheta * S[nm], dtheta * S[nm + 1]]
     if not run.absolute:
-        cols.append(-np.ones_like(pred))
+        cols.append(np.full_like(pred, -1.0))
     J = np.column_stack(cols)
     return (pred, J, dtheta) if slope else (pred, J)
 
@@ -833,7 +837,10 @@ def _pass(layout, p):
             residuals.append(res)
             continue
         values, local = _run_values(layout, p, j)
-        theta, mcols = _theta_true(run, layout, values, local["theta0"], local["rate"])
+        theta0, rate = local["theta0"], local["rate"]
+        theta = mcols = None
+        if layout.motion:        # else theta_true = theta0 + rate t, piece by piece
+            theta, mcols = _theta_true(run, layout, values, theta0, rate)
         feedback = any(e.theta_derivative is not None for e in layout.effects)
         S_run = _sensitivities(run, layout, values, theta, mcols) if feedback else None
         f = layout.filters[j]
@@ -844,13 +851,13 @@ def _pass(layout, p):
         run_rss = 0.0
         for a in range(0, run.n, CHUNK):
             rows = slice(a, min(run.n, a + CHUNK))
+            t = run.t[rows]
             if S_run is not None:
                 S = S_run[rows]
             else:
-                t = run.t[rows]
-                S = np.column_stack([mcols[m][rows] for m in layout.motion]
-                                    + [np.ones_like(t), t])
-            pred, J, slope = _angle_rows(run, layout, values, local, j, theta[rows], S,
+                S = [mcols[m][rows] for m in layout.motion] + [1.0, t]
+            th = theta[rows] if theta is not None else theta0 + rate * t
+            pred, J, slope = _angle_rows(run, layout, values, local, j, th, S,
                                          slope=True, rows=rows)
             r = np.subtract(run.theta_obs[rows], pred, out=res[rows])
             if f is not None:

@@ -396,11 +396,12 @@ def structure_free_residuals(fit, residuals=None):
     out = []
     for r, run in zip(fit.residuals() if residuals is None else residuals, fit.runs):
         x = 2 * (run.t - run.t[0]) / max(run.t[-1] - run.t[0], 1e-300) - 1
-        X = np.column_stack([np.ones_like(x), x, (3 * x ** 2 - 1) / 2, (5 * x ** 3 - 3 * x) / 2])
-        # Legendre columns are nearly orthogonal on [-1, 1] (condition ~3): the
+        x2 = x * x
+        X = np.stack([np.ones_like(x), x, (3 * x2 - 1) / 2, (5 * x2 - 3) * x / 2])
+        # Legendre rows are nearly orthogonal on [-1, 1] (condition ~3): the
         # normal equations are as exact as a QR here, and one pass over the data
-        c = np.linalg.lstsq(X.T @ X, X.T @ r, rcond=None)[0]
-        out.append(r - X @ c)
+        c = np.linalg.lstsq(X @ X.T, X @ r, rcond=None)[0]
+        out.append(r - c @ X)
     return out
 
 
