@@ -776,7 +776,7 @@ CHUNK = 8192
 #: standard errors (the length of the step in the metric of J^T J / sigma^2)
 STEP_TOL = 1e-6
 #: a step shorter than this (standard errors) is the last one, taken without a further pass
-FINAL_STEP = 1e-2
+FINAL_STEP = 1e-4
 #: campaigns of at least this many samples are first fitted on every SUBSAMPLE-th
 #: sample, so that the passes over all the data start within a few standard errors
 SUBSAMPLE_MIN, SUBSAMPLE = 400_000, 8
@@ -889,16 +889,18 @@ def _solve_fused(layout, p, max_iter=40, tol=1e-9, bounds=None, step_tol=STEP_TO
                  final_step=FINAL_STEP):
     """``_solve`` with one pass over the data per trial (``_pass``): a trial's
     normal equations are those of the next iteration when it is accepted.  Stops
-    as ``_solve`` does, or earlier when the next step is shorter than
-    ``step_tol`` standard errors; a next step shorter than ``final_step`` is
-    taken without a further pass (Gauss-Newton converges quadratically: what it
-    would change is far below the step itself), the statistics of the pass
-    before it kept (its RSS less the step's predicted drop).
+    when the next step is shorter than ``step_tol`` standard errors, or when
+    neither the RSS (``_solve``'s test) nor the step shrinks any more; a next
+    step shorter than ``final_step`` is taken without a further pass (near the
+    minimum Gauss-Newton converges fast: what a further pass would change is far
+    below the step itself), the statistics of the pass before it kept (its RSS
+    less the step's predicted drop).
     Returns (p, the pass at p, converged, iterations)."""
     lam = 1e-6
     cur = _pass(layout, p)
     converged = False
     it = 0
+    previous, stalled = math.inf, False
     for it in range(1, max_iter + 1):
         scale = np.sqrt(np.maximum(np.diag(cur.JTJ), 1e-300))
         A = cur.JTJ / np.outer(scale, scale)
@@ -924,8 +926,10 @@ def _solve_fused(layout, p, max_iter=40, tol=1e-9, bounds=None, step_tol=STEP_TO
                     if bounds is not None:
                         step = np.clip(p + step, bounds[0], bounds[1]) - p
                     length = _step_length(step, cur.JTJ, sigma2)
-                if length <= step_tol:
+                if length <= step_tol or (stalled and length > 0.5 * previous):
+                    # at the minimum, or neither the RSS nor the step shrinks any more
                     return p, cur, True, it
+                previous = length
                 if length <= final_step and not cur.n_radius:
                     drop = float(step @ cur.JTr) - 0.5 * float(step @ cur.JTJ @ step)
                     drop = min(max(2 * drop, 0.0), cur.rss)     # rss - |r - J s|^2
@@ -933,7 +937,11 @@ def _solve_fused(layout, p, max_iter=40, tol=1e-9, bounds=None, step_tol=STEP_TO
                                  cur.radius, cur.n_radius, cur.raw, cur.residuals)
                     return p + step, last, True, it
             trial = _pass(layout, p + step)
-            if trial.rss <= cur.rss * (1 + 1e-12):      # equal within rounding: accepted
+            # A step of a hundredth of a standard error is taken as it is: its RSS
+            # change is near rounding, and under a noise model the rows' slope
+            # divisor is not in the Jacobian, so the fit goes to J^T r = 0 (as
+            # ``_solve`` does), where the RSS may sit a hair above its minimum.
+            if trial.rss <= cur.rss or (attempt == 0 and length < 1e-2):
                 accepted = True
                 break
             lam *= 10
@@ -943,9 +951,10 @@ def _solve_fused(layout, p, max_iter=40, tol=1e-9, bounds=None, step_tol=STEP_TO
         p = p + step
         lam = max(lam / 10, 1e-12)
         old, cur = cur.rss, trial
-        if old - cur.rss <= tol * cur.rss:
-            converged = True
-            break
+        # the RSS alone no longer tells (its change is at rounding level): the
+        # length of the next step does.  (The rows' slope divisor is not in the
+        # Jacobian, so the last steps converge linearly, not quadratically.)
+        stalled = old - cur.rss <= tol * cur.rss
     return p, cur, converged, it
 
 

@@ -529,7 +529,40 @@ def _first_bad_line(path, head: _Head, start_row=0):
     return None, None
 
 
+def _parse_data_arrow(fh, head: _Head):
+    """The columns when every column is named and every data line is a full row
+    of finite numbers, read by pyarrow's CSV reader (faster than pandas', and on
+    several threads); otherwise (a blank or comment line, a short row, a cell
+    that is not a finite number, no rows) None, with ``fh`` back at the first
+    data line, so that ``_parse_data``'s own reader finds and names the problem."""
+    if any(n is None for n in head.names):
+        return None
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+
+    start = fh.tell()
+    keys = [f"c{i}" for i in range(len(head.names))]
+    try:
+        table = pacsv.read_csv(
+            fh, read_options=pacsv.ReadOptions(column_names=keys, block_size=1 << 22),
+            parse_options=pacsv.ParseOptions(ignore_empty_lines=False),
+            convert_options=pacsv.ConvertOptions(
+                column_types={k: pa.float64() for k in keys}, null_values=[],
+                strings_can_be_null=False, quoted_strings_can_be_null=False))
+    except (pa.ArrowException, OSError, ValueError):
+        table = None
+    if table is not None and table.num_rows:
+        cols = {n: table.column(k).to_numpy() for n, k in zip(head.names, keys)}
+        if all(a.dtype == np.float64 and np.isfinite(a).all() for a in cols.values()):
+            return cols
+    fh.seek(start)
+    return None
+
+
 def _parse_data(path, fh, head: _Head):
+    cols = _parse_data_arrow(fh, head)
+    if cols is not None:
+        return cols
     import pandas as pd   # imported here: importing this module stays cheap
 
     ncol = len(head.names)
@@ -625,11 +658,12 @@ def _check_time(path, head, t, period, max_missing_fraction):
                         f"{1 / period:.7g} Hz ({100 * rel:+.2f} %); t is used as given")
     steps = dt / median
     k = np.rint(steps)
-    off = np.abs(steps - k) > _JITTER
+    np.subtract(steps, k, out=dt)          # dt is not needed below: its memory is reused
+    off = np.abs(dt, out=dt) > _JITTER
     off |= k < 1
     if off.any():
         i = int(np.argmax(off)) + 1
-        raise RecordingError(path, f"irregular time step {dt[i - 1]:.9g} s = "
+        raise RecordingError(path, f"irregular time step {t[i] - t[i - 1]:.9g} s = "
                                    f"{steps[i - 1]:.3f} sample periods (t = {t[i - 1]:.9g} s -> "
                                    f"{t[i]:.9g} s)", first + i)
     gap_idx = np.flatnonzero(k >= 2) + 1
