@@ -544,7 +544,8 @@ def _parse_data_arrow(fh, head: _Head):
     keys = [f"c{i}" for i in range(len(head.names))]
     try:
         table = pacsv.read_csv(
-            fh, read_options=pacsv.ReadOptions(column_names=keys, block_size=1 << 22),
+            # one block: the columns come out as single arrays, without a copy
+            fh, read_options=pacsv.ReadOptions(column_names=keys, block_size=(1 << 31) - 1),
             parse_options=pacsv.ParseOptions(ignore_empty_lines=False),
             convert_options=pacsv.ConvertOptions(
                 column_types={k: pa.float64() for k in keys}, null_values=[],

@@ -45,6 +45,7 @@ True
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -252,6 +253,23 @@ class _Spectrum:
     count: np.ndarray     # frequencies per band
 
 
+@functools.lru_cache(maxsize=8)
+def _bands(n):
+    """What the spectrum of n samples shares with every run of that length: the
+    Hann taper (and its power), the frequencies kept and their log-spaced bands
+    (start index, count and mean frequency of each non-empty band)."""
+    w = np.hanning(n + 2)[1:-1]
+    nu = (np.arange(n // 2 + 1) / n)[2:]   # the taper's main lobe spreads the mean over 2 bins
+    edges = np.log10(nu)
+    band = np.floor((edges - edges[0]) * BANDS_PER_DECADE).astype(int)
+    nb = band.max() + 1
+    count = np.bincount(band, minlength=nb)
+    starts = np.concatenate([[0], np.cumsum(count)])   # nu increases: the bands come in order
+    good = count > 0
+    centre = np.bincount(band, weights=nu, minlength=nb)[good] / count[good]
+    return w, float(w @ w), starts, count, good, centre
+
+
 def _spectrum(residual, T, duration):
     d = np.diff(np.asarray(residual, dtype=float))
     # The first n samples, n the longest length whose prime factors are <= 11: at
@@ -259,23 +277,12 @@ def _spectrum(residual, T, duration):
     # prime factor costs ~8x more; e.g. 2,159,999 = 23 x 93,913).
     d = d[:_fft().prev_fast_len(len(d))] if len(d) > 1 else d
     n = len(d)
-    w = np.hanning(n + 2)[1:-1]
-    I = np.abs(np.fft.rfft(w * (d - d.mean()))) ** 2 / float(w @ w)
-    nu = np.arange(len(I)) / n
-    keep = slice(2, len(I))           # the taper's main lobe spreads the mean over 2 bins
-    nu, I = nu[keep], I[keep]
-    edges = np.log10(nu)
-    band = np.floor((edges - edges[0]) * BANDS_PER_DECADE).astype(int)
-    nb = band.max() + 1
-    level = np.zeros(nb)
-    count = np.bincount(band, minlength=nb)
-    starts = np.concatenate([[0], np.cumsum(count)])
-    Is = I                            # nu increases: the bands come in order
-    for b in range(nb):
-        seg = Is[starts[b]:starts[b + 1]]
-        level[b] = np.median(seg) / (math.log(2) if len(seg) > 2 else 1.0) if len(seg) else 0.0
-    good = count > 0
-    centre = np.bincount(band, weights=nu, minlength=nb)[good] / count[good]
+    w, power, starts, count, good, centre = _bands(n)
+    I = (np.abs(np.fft.rfft(w * (d - d.mean()))) ** 2 / power)[2:]
+    level = np.zeros(len(count))
+    for b in np.flatnonzero(good):
+        seg = I[starts[b]:starts[b + 1]]
+        level[b] = np.median(seg) / (math.log(2) if len(seg) > 2 else 1.0)
     return _Spectrum(T, duration, centre, level[good], count[good])
 
 
