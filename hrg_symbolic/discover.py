@@ -322,11 +322,15 @@ def _change_groups(runs, res, whiten):
         Q, _ = np.linalg.qr(whiten(j, np.column_stack([np.ones(n), run.t - run.t[0]])))
         yp = yw - Q @ (Q.T @ yw)
 
-        def profile(idx):
-            """GLS chi2 of the ramp at each sample index, beyond the run's own trend."""
-            X = whiten(j, np.maximum(run.t[:, None] - run.t[idx][None, :], 0.0))
-            X = X - Q @ (Q.T @ X)
-            return (X.T @ yp) ** 2 / np.maximum(np.sum(X * X, axis=0), 1e-300)
+        def profile(idx, block=16):
+            """GLS chi2 of the ramp at each sample index, beyond the run's own trend
+            (``block`` ramps at a time: memory of 16 columns of the run, not 120)."""
+            out = []
+            for b in range(0, len(idx), block):
+                X = whiten(j, np.maximum(run.t[:, None] - run.t[idx[b:b + block]][None, :], 0.0))
+                X = X - Q @ (Q.T @ X)
+                out.append((X.T @ yp) ** 2 / np.maximum(np.sum(X * X, axis=0), 1e-300))
+            return np.concatenate(out)
         # ruptures' instant and a coarse profile over the run, then a fine one around the best
         coarse = np.unique(np.concatenate([[min(n - 2, bkps[0] * m)],
                                            np.linspace(m, n - m, COARSE_POSITIONS).astype(int)]))

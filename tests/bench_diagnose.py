@@ -1,6 +1,12 @@
 """Benchmark (issue 6): diagnose 8 runs x 10 min at 400 Hz (1.92 M samples), all
 candidates tried, target < 60 s.  Run: ``python tests/bench_diagnose.py``.
 
+``--minutes 90`` makes it 17.28 M samples (issue 18), and ``--floor`` runs a
+whole ``hrg diagnose`` of the same files in a fresh process (the command line,
+loading included) and prints its ratio to merely parsing them with
+``pandas.read_csv`` (the floor, as in bench_fit.py), with both peak memories;
+issue 18's target is <= 15.
+
 The campaign carries a concealed damping anisotropy so that the selection goes
 through two steps (find it, then try every other candidate on top of it).
 The baseline printed beside it is the base fit alone, run in the same process.
@@ -30,9 +36,37 @@ def timed_in(tree, folder):
     return float(out[0]), out[1]
 
 
+_FLOOR = ("import glob, sys, time, resource; t = time.perf_counter(); import pandas as pd; "
+          "[pd.read_csv(f, comment='#') for f in sorted(glob.glob(sys.argv[1] + '/*.csv'))]; "
+          "print(time.perf_counter() - t, "
+          "resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024 ** 2)")
+
+
+def floor_and_cli(folder):
+    """(floor s, floor peak GB, hrg diagnose s, its peak GB, its exit status), each
+    in a fresh process (the floor's imports included, as in bench_fit.py; the
+    command's time from its start to its end)."""
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    env = dict(os.environ, PYTHONPATH=here, MPLBACKEND="Agg")
+    out = subprocess.run([sys.executable, "-c", _FLOOR, folder], env=env, capture_output=True,
+                         text=True, check=True).stdout.split()
+    cli = ("import resource, subprocess, sys, time; t = time.perf_counter(); "
+           "rc = subprocess.run([sys.executable, '-m', 'hrg_symbolic.cli', 'diagnose', "
+           "sys.argv[1], '--quiet'], stdout=subprocess.DEVNULL).returncode; "
+           "print(time.perf_counter() - t, "
+           "resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024 ** 2, rc)")
+    res = subprocess.run([sys.executable, "-c", cli, folder], env=env, capture_output=True,
+                         text=True, check=True).stdout.split()
+    return float(out[0]), float(out[1]), float(res[0]), float(res[1]), int(res[2])
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--baseline-tree", default=None)
+    ap.add_argument("--minutes", type=float, default=10.0, help="per run (90: 17.28 M samples)")
+    ap.add_argument("--rate", type=float, default=400.0, help="Hz")
+    ap.add_argument("--floor", action="store_true",
+                    help="time a whole `hrg diagnose` against the pandas.read_csv floor instead")
     args = ap.parse_args()
     from hrg_symbolic.diagnose import diagnose
     from hrg_symbolic.effects import make
@@ -43,9 +77,18 @@ def main():
     instr = InstrumentParams(K=0.29, A_avg=150, gamma=0.008, u1=0.005, u2=-0.004,
                              noise=3e-5, adc_lsb=1e-5)
     rates = [-40, -20, -8, -3, 3, 8, 20, 40]
-    runs = [RunSpec(math.radians(r), 600, 400, theta0=0.37 * i, seed=i) for i, r in enumerate(rates)]
+    runs = [RunSpec(math.radians(r), 60 * args.minutes, args.rate, theta0=0.37 * i, seed=i)
+            for i, r in enumerate(rates)]
     with tempfile.TemporaryDirectory() as tmp:
         simulate_campaign(instr, runs, [make("damping_anisotropy", b=5e-6, theta_b=0.4)], tmp)
+        if args.floor:          # the command line alone: one diagnose at a time
+            floor, floor_gb, t_cli, cli_gb, rc = floor_and_cli(tmp)
+            print(f"samples: {sum(round(r.duration * r.sample_rate) for r in runs)}; "
+                  f"pandas.read_csv floor {floor:.2f} s (peak {floor_gb:.2f} GB); whole "
+                  f"`hrg diagnose` {t_cli:.2f} s (peak {cli_gb:.2f} GB, exit status {rc}): "
+                  f"ratio {t_cli / floor:.1f}; target <= 15: "
+                  f"{'met' if t_cli / floor <= 15 else 'NOT met'}")
+            return
         t0 = time.perf_counter()
         recs = load_campaign(tmp)
         t_load = time.perf_counter() - t0
@@ -68,7 +111,6 @@ def main():
     print(f"verdict {d.verdict}; left out: "
           + ", ".join(f"{e['effect']} {e['params']}" for e in d.left_out))
     print("timings:", {k: round(v, 2) for k, v in d.timings.items()})
-
 
 if __name__ == "__main__":
     main()
