@@ -12,7 +12,12 @@ readout noise is white (Omega = dpsi/T_c would carry it differenced).  The
 noise level is estimated from the residuals and the standard errors are not
 rescaled by anything else, so a missing effect shows up as excess residual
 (see ``diagnose``).  Least squares by Levenberg-Marquardt on normal equations
-accumulated run by run (memory ~ one run's Jacobian).
+accumulated run by run.  The default solver (``method="fast"``) fits a long
+campaign on a subsample first, then makes each pass over all the data give the
+normal equations and the residual at once, CHUNK rows at a time (memory: the
+small normal equations, not a run's Jacobian), with undamped Gauss-Newton steps
+near the minimum and a stop on the length of the next step in standard errors;
+``method="full"`` is the reference it replaced (tests/bench_fit.py compares them).
 
 Without raw channels the absolute wave angle is not observable; the model is
 then invariant under (theta0 + pi/4, gamma -> -gamma, u2 + i u1 -> i(u2 + i u1))
