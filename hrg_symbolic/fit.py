@@ -677,7 +677,16 @@ def _grid_theta0(run, state, rate, n_grid=32, max_points=4000, extra=()):
     """
     step = max(1, run.n // max_points)
     t, y = run.t[::step], run.theta_obs[::step]
-    theta0 = np.array(list(np.arange(n_grid) * math.pi / n_grid) + list(extra))[:, None]
+    grid = np.array(list(np.arange(n_grid) * math.pi / n_grid) + list(extra))[:, None]
+    rows = max(1, 32768 // max(len(t), 1))        # grid points at a time: arrays in cache
+    found = [_polish_grid(grid[a:a + rows], rate, t, y, state) for a in range(0, len(grid), rows)]
+    theta0, v, offset, rss = (np.concatenate(c) for c in zip(*found))
+    b = int(np.argmin(rss))      # the first of equal minima, as a scan in grid order
+    return float(theta0[b, 0]), float(v[b, 0]), float(offset[b, 0]), float(rss[b])
+
+
+def _polish_grid(theta0, rate, t, y, state):
+    """``_grid_theta0``'s Gauss-Newton polish of grid points theta0 (one row each)."""
     v = np.full_like(theta0, rate)
     m, _, _ = readout_forward(theta0 + v * t, state, want=())
     offset = np.mean(m - y, axis=1, keepdims=True)
@@ -689,9 +698,7 @@ def _grid_theta0(run, state, rate, n_grid=32, max_points=4000, extra=()):
         theta0, v, offset = theta0 + d[:, :1], v + d[:, 1:2], offset + d[:, 2:]
     m = readout_meas(theta0 + v * t, state)
     r = y - (m - offset)
-    rss = np.einsum("ij,ij->i", r, r)
-    b = int(np.argmin(rss))      # the first of equal minima, as a scan in grid order
-    return float(theta0[b, 0]), float(v[b, 0]), float(offset[b, 0]), float(rss[b])
+    return theta0, v, offset, np.einsum("ij,ij->i", r, r)
 
 
 # --- solver ---------------------------------------------------------------------------

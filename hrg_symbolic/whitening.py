@@ -404,11 +404,19 @@ def structure_free_residuals(fit, residuals=None):
     for r, run in zip(fit.residuals() if residuals is None else residuals, fit.runs):
         x = 2 * (run.t - run.t[0]) / max(run.t[-1] - run.t[0], 1e-300) - 1
         x2 = x * x
-        X = np.stack([np.ones_like(x), x, (3 * x2 - 1) / 2, (5 * x2 - 3) * x / 2])
-        # Legendre rows are nearly orthogonal on [-1, 1] (condition ~3): the
-        # normal equations are as exact as a QR here, and one pass over the data
-        c = np.linalg.lstsq(X @ X.T, X @ r, rcond=None)[0]
-        out.append(r - c @ X)
+        x3 = x2 * x
+        # Normal equations of the Legendre basis from the power sums sum x^k
+        # (k <= 6) and sum x^k r (k <= 3): L maps (1, x, x^2, x^3) to (P0..P3), which
+        # are nearly orthogonal on [-1, 1] (condition ~3), so this is as exact as a
+        # QR, without an (n, 4) matrix
+        L = np.array([[1, 0, 0, 0], [0, 1, 0, 0], [-0.5, 0, 1.5, 0], [0, -1.5, 0, 2.5]])
+        m = [float(len(x)), float(x.sum()), float(x @ x), float(x @ x2), float(x2 @ x2),
+             float(x2 @ x3), float(x3 @ x3)]
+        M = np.array([[m[i + k] for k in range(4)] for i in range(4)])
+        v = np.array([float(r.sum()), float(x @ r), float(x2 @ r), float(x3 @ r)])
+        c = np.linalg.lstsq(L @ M @ L.T, L @ v, rcond=None)[0]
+        a = L.T @ c                       # the fitted cubic in powers of x
+        out.append(r - (a[0] + a[1] * x + a[2] * x2 + a[3] * x3))
     return out
 
 
