@@ -529,41 +529,9 @@ def _first_bad_line(path, head: _Head, start_row=0):
     return None, None
 
 
-def _parse_data_arrow(fh, head: _Head):
-    """The columns when every column is named and every data line is a full row
-    of finite numbers, read by pyarrow's CSV reader (faster than pandas', and on
-    several threads); otherwise (a blank or comment line, a short row, a cell
-    that is not a finite number, no rows) None, with ``fh`` back at the first
-    data line, so that ``_parse_data``'s own reader finds and names the problem."""
-    if any(n is None for n in head.names):
-        return None
-    import pyarrow as pa
-    import pyarrow.csv as pacsv
-
-    start = fh.tell()
-    keys = [f"c{i}" for i in range(len(head.names))]
-    try:
-        table = pacsv.read_csv(
-            # one block: the columns come out as single arrays, without a copy
-            fh, read_options=pacsv.ReadOptions(column_names=keys, block_size=(1 << 31) - 1),
-            parse_options=pacsv.ParseOptions(ignore_empty_lines=False),
-            convert_options=pacsv.ConvertOptions(
-                column_types={k: pa.float64() for k in keys}, null_values=[],
-                strings_can_be_null=False, quoted_strings_can_be_null=False))
-    except (pa.ArrowException, OSError, ValueError):
-        table = None
-    if table is not None and table.num_rows:
-        cols = {n: table.column(k).to_numpy() for n, k in zip(head.names, keys)}
-        if all(a.dtype == np.float64 and np.isfinite(a).all() for a in cols.values()):
-            return cols
-    fh.seek(start)
-    return None
-
-
 def _parse_data(path, fh, head: _Head):
-    cols = _parse_data_arrow(fh, head)
-    if cols is not None:
-        return cols
+    # (pyarrow's CSV reader was tried for speed: in a fresh process on the shared
+    # 2-core machine it took 4.0-5.1 s for bench_fit's 17.3 M rows, pandas 3.2-3.4 s)
     import pandas as pd   # imported here: importing this module stays cheap
 
     ncol = len(head.names)
