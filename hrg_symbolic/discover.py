@@ -109,6 +109,7 @@ MAX_PSI = 4                # psi harmonics k psi, k = 1..MAX_PSI
 WARMUP_TAUS = 12           # warm-up time constants searched, log-spaced
 LINES = 2                  # lines in Hz put in the library (strongest separated peaks)
 OMP_COLUMNS = 24           # length of the matching-pursuit path
+PROJECTION_FLOOR = 1e-9     # share of a column's norm below which its projection is rounding
 COARSE_POSITIONS = 120     # change-point instants of the coarse likelihood profile per run
 
 
@@ -440,9 +441,18 @@ def _score(fit, noise, groups):
     scale = np.sqrt(np.maximum(np.diag(JTJ), 1e-300))
     inv = np.linalg.pinv(JTJ / np.outer(scale, scale), rcond=1e-12, hermitian=True) \
         / np.outer(scale, scale)
+    raw = np.diag(G).copy()
     G = G - C.T @ inv @ C
     b = b - C.T @ inv @ JTr
     G = 0.5 * (G + G.T)
+    # A column (nearly) in the span of the fit's own columns keeps, after the
+    # projection, less of its norm than the projection's rounding (a time polynomial
+    # as slow as the run is its trend): what is left is noise of the arithmetic, and
+    # its b^2/G would pass for a many-sigma term.  Such columns carry nothing here.
+    dead = np.diag(G) <= PROJECTION_FLOOR * raw
+    G[dead, :] = 0.0
+    G[:, dead] = 0.0
+    b[dead] = 0.0
     return _Scored(groups, col_group, G, b, fit.n)
 
 

@@ -933,11 +933,14 @@ def _solve_fused(layout, p, max_iter=40, tol=1e-9, bounds=None, step_tol=STEP_TO
                 length = _step_length(step, cur.JTJ, sigma2)
                 if length < 1.0 and lam > 0:
                     # within a standard error of the minimum: undamped Gauss-Newton
-                    # (the damping would slow the nearly degenerate theta0/offset pairs)
-                    step = np.linalg.lstsq(A, g, rcond=1e-14)[0] / scale
+                    # (the damping would slow the nearly degenerate theta0/offset pairs),
+                    # unless the undamped step is long (an ill-determined direction)
+                    gn = np.linalg.lstsq(A, g, rcond=1e-14)[0] / scale
                     if bounds is not None:
-                        step = np.clip(p + step, bounds[0], bounds[1]) - p
-                    length = _step_length(step, cur.JTJ, sigma2)
+                        gn = np.clip(p + gn, bounds[0], bounds[1]) - p
+                    gn_length = _step_length(gn, cur.JTJ, sigma2)
+                    if gn_length < 1.0:
+                        step, length = gn, gn_length
                 if length <= step_tol or (stalled and length > 0.5 * previous):
                     # at the minimum, or neither the RSS nor the step shrinks any more
                     return p, cur, True, it
