@@ -222,11 +222,6 @@ def flicker_time_constants(T, duration):
 TERMS = ("arw", "flicker", "rrw")
 
 
-def _fft():
-    from scipy import fft
-    return fft
-
-
 def _run_geometry(runs):
     out = []
     for r in runs:
@@ -272,10 +267,9 @@ def _bands(n):
 
 def _spectrum(residual, T, duration):
     d = np.diff(np.asarray(residual, dtype=float))
-    # The first n samples, n the longest length whose prime factors are <= 11: at
-    # most ~0.2 % of the run left out, and no Bluestein FFT (a length with a large
-    # prime factor costs ~8x more; e.g. 2,159,999 = 23 x 93,913).
-    d = d[:_fft().prev_fast_len(len(d))] if len(d) > 1 else d
+    # (Cutting d to the longest prefix of an 11-smooth length was tried: it saves a
+    # Bluestein FFT, ~0.7 s a run of 2,159,999 = 23 x 93,913 samples, but moved the
+    # angle random walk of the notebooks' campaigns by 2 %: the exact length is kept.)
     n = len(d)
     w, power, starts, count, good, centre = _bands(n)
     I = (np.abs(np.fft.rfft(w * (d - d.mean()))) ** 2 / power)[2:]
