@@ -272,7 +272,8 @@ def _spectrum(residual, T, duration):
     # angle random walk of the notebooks' campaigns by 2 %: the exact length is kept.)
     n = len(d)
     w, power, starts, count, good, centre = _bands(n)
-    I = (np.abs(np.fft.rfft(w * (d - d.mean()))) ** 2 / power)[2:]
+    from scipy import fft      # pocketfft as numpy's, the same values, ~12 % faster here
+    I = (np.abs(fft.rfft(w * (d - d.mean()))) ** 2 / power)[2:]
     level = np.zeros(len(count))
     for b in np.flatnonzero(good):
         seg = I[starts[b]:starts[b + 1]]
