@@ -109,6 +109,7 @@ MAX_PSI = 4                # psi harmonics k psi, k = 1..MAX_PSI
 WARMUP_TAUS = 12           # warm-up time constants searched, log-spaced
 LINES = 2                  # lines in Hz put in the library (strongest separated peaks)
 OMP_COLUMNS = 24           # length of the matching-pursuit path
+PROJECTION_FLOOR = 1e-9     # share of a column's norm below which its projection is rounding
 COARSE_POSITIONS = 120     # change-point instants of the coarse likelihood profile per run
 
 
@@ -322,11 +323,15 @@ def _change_groups(runs, res, whiten):
         Q, _ = np.linalg.qr(whiten(j, np.column_stack([np.ones(n), run.t - run.t[0]])))
         yp = yw - Q @ (Q.T @ yw)
 
-        def profile(idx):
-            """GLS chi2 of the ramp at each sample index, beyond the run's own trend."""
-            X = whiten(j, np.maximum(run.t[:, None] - run.t[idx][None, :], 0.0))
-            X = X - Q @ (Q.T @ X)
-            return (X.T @ yp) ** 2 / np.maximum(np.sum(X * X, axis=0), 1e-300)
+        def profile(idx, block=16):
+            """GLS chi2 of the ramp at each sample index, beyond the run's own trend
+            (``block`` ramps at a time: memory of 16 columns of the run, not 120)."""
+            out = []
+            for b in range(0, len(idx), block):
+                X = whiten(j, np.maximum(run.t[:, None] - run.t[idx[b:b + block]][None, :], 0.0))
+                X = X - Q @ (Q.T @ X)
+                out.append((X.T @ yp) ** 2 / np.maximum(np.sum(X * X, axis=0), 1e-300))
+            return np.concatenate(out)
         # ruptures' instant and a coarse profile over the run, then a fine one around the best
         coarse = np.unique(np.concatenate([[min(n - 2, bkps[0] * m)],
                                            np.linspace(m, n - m, COARSE_POSITIONS).astype(int)]))
@@ -436,9 +441,18 @@ def _score(fit, noise, groups):
     scale = np.sqrt(np.maximum(np.diag(JTJ), 1e-300))
     inv = np.linalg.pinv(JTJ / np.outer(scale, scale), rcond=1e-12, hermitian=True) \
         / np.outer(scale, scale)
+    raw = np.diag(G).copy()
     G = G - C.T @ inv @ C
     b = b - C.T @ inv @ JTr
     G = 0.5 * (G + G.T)
+    # A column (nearly) in the span of the fit's own columns keeps, after the
+    # projection, less of its norm than the projection's rounding (a time polynomial
+    # as slow as the run is its trend): what is left is noise of the arithmetic, and
+    # its b^2/G would pass for a many-sigma term.  Such columns carry nothing here.
+    dead = np.diag(G) <= PROJECTION_FLOOR * raw
+    G[dead, :] = 0.0
+    G[:, dead] = 0.0
+    b[dead] = 0.0
     return _Scored(groups, col_group, G, b, fit.n)
 
 

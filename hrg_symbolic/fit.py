@@ -12,7 +12,12 @@ readout noise is white (Omega = dpsi/T_c would carry it differenced).  The
 noise level is estimated from the residuals and the standard errors are not
 rescaled by anything else, so a missing effect shows up as excess residual
 (see ``diagnose``).  Least squares by Levenberg-Marquardt on normal equations
-accumulated run by run (memory ~ one run's Jacobian).
+accumulated run by run.  The default solver (``method="fast"``) fits a long
+campaign on a subsample first, then makes each pass over all the data give the
+normal equations and the residual at once, CHUNK rows at a time (memory: the
+small normal equations, not a run's Jacobian), with undamped Gauss-Newton steps
+near the minimum and a stop on the length of the next step in standard errors;
+``method="full"`` is the reference it replaced (tests/bench_fit.py compares them).
 
 Without raw channels the absolute wave angle is not observable; the model is
 then invariant under (theta0 + pi/4, gamma -> -gamma, u2 + i u1 -> i(u2 + i u1))
@@ -180,6 +185,8 @@ def _theta_true(run, layout, values, theta0, rate, picard_tol=1e-13, max_iter=60
     base = theta0 + rate * run.t
     theta = base
     motion_effects = [e for e in layout.effects if e.motion_columns is not None]
+    if not motion_effects:
+        return base, {}
     columns = {}
     for _ in range(max_iter if any(e.depends_on_theta for e in motion_effects) else 1):
         columns = {}
@@ -214,16 +221,35 @@ def _sensitivities(run, layout, values, theta, mcols, picard_tol=1e-12, max_iter
     return S
 
 
+def _run_values(layout, p, j):
+    """(shared values, run j's own values) as dicts of names."""
+    values = dict(zip(layout.shared, p[:len(layout.shared)]))
+    o = layout.offsets[j]
+    return values, dict(zip(layout.per_run[j], p[o:o + len(layout.per_run[j])]))
+
+
 def evaluate_run(run, layout, p, j, with_jacobian=True, slope=False):
     """Model prediction of theta_obs for run j (and its Jacobian columns).
 
     ``slope=True`` also returns d theta_meas / d theta_true along the run (the
     readout's local slope, 1 + O(gamma, u)): ``(pred, J, slope)``.
     """
-    values = dict(zip(layout.shared, p[:len(layout.shared)]))
-    o = layout.offsets[j]
-    local = dict(zip(layout.per_run[j], p[o:o + len(layout.per_run[j])]))
+    values, local = _run_values(layout, p, j)
     theta, mcols = _theta_true(run, layout, values, local["theta0"], local["rate"])
+    S = _sensitivities(run, layout, values, theta, mcols) if with_jacobian else None
+    return _angle_rows(run, layout, values, local, j, theta, S, with_jacobian, slope)
+
+
+def _angle_rows(run, layout, values, local, j, theta, S, with_jacobian=True, slope=False,
+                rows=None):
+    """The angle model of run j at theta_true (and its Jacobian with the motion
+    sensitivities S, an (n, k) array or a list of its k columns): the readout,
+    the tracker terms and the design columns.
+
+    ``rows`` (a slice) evaluates a stretch of the run only (``theta`` and ``S``
+    are then that stretch's): the readout is pointwise, so a pass over the data
+    can go in cache-sized pieces (``_pass``); a tracker term needs the whole run.
+    """
     state = ReadoutState(**{k: values.get(k, 0.0) for k in ("gamma", "u1", "u2", "eps", "kappa")})
     if not with_jacobian and not layout.tracker and not slope and not layout.design_names:
         pred = readout_meas(theta, state)
@@ -231,27 +257,30 @@ def evaluate_run(run, layout, p, j, with_jacobian=True, slope=False):
     theta_m, dtheta, rderiv = readout_forward(
         theta, state, want=layout.readout if with_jacobian else ())
     tcols = {}
-    for eff in layout.effects:
-        if eff.tracker_columns is not None:
-            tcols.update(eff.tracker_columns(run, theta_m))
+    if layout.tracker:
+        if rows is not None:
+            raise ValueError("a tracker term needs the whole run")
+        for eff in layout.effects:
+            if eff.tracker_columns is not None:
+                tcols.update(eff.tracker_columns(run, theta_m))
     pred = theta_m + sum((values[n] * tcols[n] for n in layout.tracker), np.zeros_like(theta_m))
     if layout.design_names:
-        D = layout.design.blocks[j]
+        D = layout.design.blocks[j] if rows is None else layout.design.blocks[j][rows]
         pred = pred + D @ np.array([values[n] for n in layout.design_names])
     if not run.absolute:
         pred = pred - local["offset"]
     if not with_jacobian:
         return (pred, None, dtheta) if slope else (pred, None)
-    S = _sensitivities(run, layout, values, theta, mcols)
     nm = len(layout.motion)
+    S = S.T if isinstance(S, np.ndarray) else S        # one sensitivity per column
     cols = [rderiv[n] for n in layout.readout]
-    cols += [dtheta * S[:, i] for i in range(nm)]
+    cols += [dtheta * S[i] for i in range(nm)]
     cols += [tcols[n] for n in layout.tracker]
     if layout.design_names:
-        cols += list(np.asarray(layout.design.blocks[j], dtype=float).T)
-    cols += [dtheta * S[:, nm], dtheta * S[:, nm + 1]]
+        cols += list(np.asarray(D, dtype=float).T)
+    cols += [dtheta * S[nm], dtheta * S[nm + 1]]
     if not run.absolute:
-        cols.append(-np.ones_like(pred))
+        cols.append(np.full_like(pred, -1.0))
     J = np.column_stack(cols)
     return (pred, J, dtheta) if slope else (pred, J)
 
@@ -375,6 +404,7 @@ class FitResult:
     rss_raw: float = float("nan")  # angle RSS in rad^2 (``rss`` is whitened under a noise model)
     noise_model: object = None    # the AngleNoise estimated by ``fit_campaign`` (also when white)
     constraints: dict = field(default_factory=dict)   # name -> "fixed" / "at its lower bound" ...
+    _residuals: list | None = field(default=None, repr=False, compare=False)  # see residuals()
 
     # --- notebook API (short repr, HTML, plot, lmfit Parameters) -------------------------
     def __repr__(self):
@@ -499,6 +529,10 @@ class FitResult:
                 "bias_stderr": float(math.sqrt(max(var_bias, 0.0))), "chi2_red": chi2_red}
 
     def residuals(self):
+        """Per run, the angle residual theta_obs - model, rad (read-only arrays,
+        kept from the fit's last pass over the data when it has one)."""
+        if getattr(self, "_residuals", None) is not None:
+            return list(self._residuals)
         p = self.values
         out = []
         for j, run in enumerate(self.runs):
@@ -602,12 +636,14 @@ def _initial_run(run):
     return c0, coef[1], W2, W4, sigma
 
 
-def _initial_values(layout, ref_index=None):
+def _initial_values(layout, ref_index=None, first=None):
     """Start values: readout from one reference run's 2theta and 4theta harmonics
     (by default the run covering most wave angle), then each run's theta0, rate
-    and offset by a grid search (a short run's own harmonics cannot fix them)."""
+    and offset by a grid search (a short run's own harmonics cannot fix them).
+    ``first``: the runs' ``_initial_run`` values, when already computed."""
     p = np.zeros(layout.size)
-    first = [(_initial_run(run), run) for run in layout.runs]
+    first = list(zip(first if first is not None else [_initial_run(run) for run in layout.runs],
+                     layout.runs))
     if ref_index is None:
         coverage = [abs(v) * (run.t[-1] - run.t[0]) for (c0, v, W2, W4, sig), run in first]
         ref_index = int(np.argmax(coverage))
@@ -636,27 +672,33 @@ def _grid_theta0(run, state, rate, n_grid=32, max_points=4000, extra=()):
 
     For each theta0 on a grid over [0, pi) (the model's period in theta) the
     rate and offset are refined by Gauss-Newton, since a short run's trend is
-    biased by its own ripple.  Returns (theta0, rate, offset, rss on the subsample).
+    biased by its own ripple (all grid points at once, one row each).  Returns
+    (theta0, rate, offset, rss on the subsample).
     """
     step = max(1, run.n // max_points)
     t, y = run.t[::step], run.theta_obs[::step]
-    best = None
-    for theta0 in list(np.arange(n_grid) * math.pi / n_grid) + list(extra):
-        v, offset = rate, 0.0
-        m, _, _ = readout_forward(theta0 + v * t, state, want=())
-        offset = float(np.mean(m - y))
-        for _ in range(3):   # each grid point is polished to the bottom of its basin
-            m, dm, _ = readout_forward(theta0 + v * t, state, want=())
-            r = y - (m - offset)
-            J = np.column_stack([dm, dm * t, -np.ones_like(t)])
-            (dth, dv, doff), *_ = np.linalg.lstsq(J, r, rcond=None)
-            theta0, v, offset = theta0 + dth, v + dv, offset + doff
-        m = readout_meas(theta0 + v * t, state)
+    grid = np.array(list(np.arange(n_grid) * math.pi / n_grid) + list(extra))[:, None]
+    rows = max(1, 32768 // max(len(t), 1))        # grid points at a time: arrays in cache
+    found = [_polish_grid(grid[a:a + rows], rate, t, y, state) for a in range(0, len(grid), rows)]
+    theta0, v, offset, rss = (np.concatenate(c) for c in zip(*found))
+    b = int(np.argmin(rss))      # the first of equal minima, as a scan in grid order
+    return float(theta0[b, 0]), float(v[b, 0]), float(offset[b, 0]), float(rss[b])
+
+
+def _polish_grid(theta0, rate, t, y, state):
+    """``_grid_theta0``'s Gauss-Newton polish of grid points theta0 (one row each)."""
+    v = np.full_like(theta0, rate)
+    m, _, _ = readout_forward(theta0 + v * t, state, want=())
+    offset = np.mean(m - y, axis=1, keepdims=True)
+    for _ in range(3):   # each grid point is polished to the bottom of its basin
+        m, dm, _ = readout_forward(theta0 + v * t, state, want=())
         r = y - (m - offset)
-        rss = float(r @ r)
-        if best is None or rss < best[3]:
-            best = (theta0, v, offset, rss)
-    return best
+        d = np.array([np.linalg.lstsq(np.column_stack([dm[i], dm[i] * t, -np.ones_like(t)]),
+                                      r[i], rcond=None)[0] for i in range(len(r))])
+        theta0, v, offset = theta0 + d[:, :1], v + d[:, 1:2], offset + d[:, 2:]
+    m = readout_meas(theta0 + v * t, state)
+    r = y - (m - offset)
+    return theta0, v, offset, np.einsum("ij,ij->i", r, r)
 
 
 # --- solver ---------------------------------------------------------------------------
@@ -739,6 +781,229 @@ def _solve(layout, p, max_iter=40, tol=1e-9, bounds=None):
     return p, JTJ, rss, converged, it
 
 
+#: rows of a run evaluated at a time in a pass over the data: the readout's
+#: temporaries stay in the processor's cache (measured 3-4x faster than whole runs)
+CHUNK = 8192
+#: a fit has converged when its next Gauss-Newton step is shorter than this many
+#: standard errors (the length of the step in the metric of J^T J / sigma^2)
+STEP_TOL = 1e-6
+#: a step shorter than this (standard errors) is the last one, taken without a further pass
+FINAL_STEP = 1e-4
+#: campaigns of at least this many samples are first fitted on every SUBSAMPLE-th
+#: sample, so that the passes over all the data start within a few standard errors
+SUBSAMPLE_MIN, SUBSAMPLE = 400_000, 8
+
+
+@dataclass
+class _Pass:
+    """One pass over the data at p: the normal equations and the residual sums."""
+    JTJ: np.ndarray
+    JTr: np.ndarray
+    rss: float            # the (weighted, whitened) total the solver minimises
+    angle: float          # angle rows' RSS (whitened under a noise model)
+    radius: float         # radius rows' RSS, unweighted (``_rss(split=True)``)
+    n_radius: int
+    raw: float            # RSS of the raw angle residual, rad^2
+    residuals: list       # raw angle residual theta_obs - model, per run
+
+
+def _chunked(layout, j):
+    """Can run j be evaluated in pieces (no tracker term, no radius rows)?"""
+    return not layout.tracker and not layout.radius
+
+
+def _pass(layout, p):
+    """J^T J, J^T r and the residual sums at p in one pass over the data.
+
+    The same rows as ``run_residuals`` (whitened under a noise model, divided
+    by the readout slope), but the Jacobian is never held for a whole run: the
+    readout is evaluated CHUNK rows at a time (the whitening filter carries its
+    state from piece to piece), and only the small normal equations are kept.
+    """
+    n = layout.size
+    JTJ = np.zeros((n, n))
+    JTr = np.zeros(n)
+    total = angle = radius = raw = 0.0
+    n_radius = 0
+    residuals = []
+    for j, run in enumerate(layout.runs):
+        idx = layout.run_indices(j)
+        if not _chunked(layout, j):
+            r, J, nr = run_residuals(run, layout, p, j)
+            JTJ[np.ix_(idx, idx)] += J.T @ J
+            JTr[idx] += J.T @ r
+            total += float(r @ r)
+            if nr:
+                ra = r[:-nr]
+                rr = r[-nr:] / run.extra["radius_weight"]
+                if layout.filters[j] is not None:
+                    rr = rr * run.extra["theta_sigma"]
+                radius += float(rr @ rr)
+                n_radius += nr
+            else:
+                ra = r
+            angle += float(ra @ ra)
+            pred, _ = evaluate_run(run, layout, p, j, with_jacobian=False)
+            res = run.theta_obs - pred
+            raw += float(res @ res)
+            residuals.append(res)
+            continue
+        values, local = _run_values(layout, p, j)
+        theta0, rate = local["theta0"], local["rate"]
+        theta = mcols = None
+        if layout.motion:        # else theta_true = theta0 + rate t, piece by piece
+            theta, mcols = _theta_true(run, layout, values, theta0, rate)
+        feedback = any(e.theta_derivative is not None for e in layout.effects)
+        S_run = _sensitivities(run, layout, values, theta, mcols) if feedback else None
+        f = layout.filters[j]
+        k = len(idx)
+        G, g = np.zeros((k, k)), np.zeros(k)
+        res = np.empty(run.n)
+        zi = None
+        run_rss = 0.0
+        for a in range(0, run.n, CHUNK):
+            rows = slice(a, min(run.n, a + CHUNK))
+            t = run.t[rows]
+            if S_run is not None:
+                S = S_run[rows]
+            else:
+                S = [mcols[m][rows] for m in layout.motion] + [1.0, t]
+            th = theta[rows] if theta is not None else theta0 + rate * t
+            pred, J, slope = _angle_rows(run, layout, values, local, j, th, S,
+                                         slope=True, rows=rows)
+            r = np.subtract(run.theta_obs[rows], pred, out=res[rows])
+            if f is not None:
+                # r / g' and J / g', whitened together (``run_residuals``)
+                rJ, zi = f.whiten_piece(np.column_stack([r, J]) / slope[:, None], zi)
+                r, J = rJ[:, 0], rJ[:, 1:]
+            G += J.T @ J
+            g += J.T @ r
+            run_rss += float(r @ r)
+        JTJ[np.ix_(idx, idx)] += G
+        JTr[idx] += g
+        total += run_rss
+        angle += run_rss
+        raw += float(res @ res)
+        residuals.append(res)
+    return _Pass(JTJ, JTr, total, angle, radius, n_radius, raw, residuals)
+
+
+def _step_length(step, JTJ, sigma2):
+    """Length of a parameter step in standard errors: sqrt(s^T J^T J s / sigma^2)."""
+    return math.sqrt(max(float(step @ JTJ @ step), 0.0) / max(sigma2, 1e-300))
+
+
+def _rows(layout, cur):
+    return sum(r.n for r in layout.runs) + cur.n_radius
+
+
+def _solve_fused(layout, p, max_iter=40, tol=1e-9, bounds=None, step_tol=STEP_TOL,
+                 final_step=FINAL_STEP):
+    """``_solve`` with one pass over the data per trial (``_pass``): a trial's
+    normal equations are those of the next iteration when it is accepted.  Stops
+    when the next step is shorter than ``step_tol`` standard errors, or when
+    neither the RSS (``_solve``'s test) nor the step shrinks any more; a next
+    step shorter than ``final_step`` is taken without a further pass (near the
+    minimum Gauss-Newton converges fast: what a further pass would change is far
+    below the step itself), the statistics of the pass before it kept (its RSS
+    less the step's predicted drop).
+    Returns (p, the pass at p, converged, iterations)."""
+    lam = 1e-6
+    cur = _pass(layout, p)
+    converged = False
+    it = 0
+    previous, stalled = math.inf, False
+    for it in range(1, max_iter + 1):
+        scale = np.sqrt(np.maximum(np.diag(cur.JTJ), 1e-300))
+        A = cur.JTJ / np.outer(scale, scale)
+        g = cur.JTr / scale
+        if bounds is not None:
+            held = _held(p, cur.JTr, bounds)
+            A[held, :] = 0.0
+            A[:, held] = 0.0
+            A[held, held] = 1.0
+            g = np.where(held, 0.0, g)
+        sigma2 = cur.rss / max(_rows(layout, cur) - layout.size, 1)
+        accepted = False
+        for attempt in range(12):
+            step = np.linalg.lstsq(A + lam * np.eye(len(p)), g, rcond=1e-14)[0] / scale
+            if bounds is not None:
+                step = np.clip(p + step, bounds[0], bounds[1]) - p
+            if attempt == 0:
+                length = _step_length(step, cur.JTJ, sigma2)
+                if length < 1.0 and lam > 0:
+                    # within a standard error of the minimum: undamped Gauss-Newton
+                    # (the damping would slow the nearly degenerate theta0/offset pairs),
+                    # unless the undamped step is long (an ill-determined direction)
+                    gn = np.linalg.lstsq(A, g, rcond=1e-14)[0] / scale
+                    if bounds is not None:
+                        gn = np.clip(p + gn, bounds[0], bounds[1]) - p
+                    gn_length = _step_length(gn, cur.JTJ, sigma2)
+                    if gn_length < 1.0:
+                        step, length = gn, gn_length
+                if length <= step_tol or (stalled and length > 0.5 * previous):
+                    # at the minimum, or neither the RSS nor the step shrinks any more
+                    return p, cur, True, it
+                previous = length
+                if length <= final_step and not cur.n_radius:
+                    drop = float(step @ cur.JTr) - 0.5 * float(step @ cur.JTJ @ step)
+                    drop = min(max(2 * drop, 0.0), cur.rss)     # rss - |r - J s|^2
+                    last = _Pass(cur.JTJ, cur.JTr, cur.rss - drop, cur.angle - drop,
+                                 cur.radius, cur.n_radius, cur.raw, cur.residuals)
+                    return p + step, last, True, it
+            trial = _pass(layout, p + step)
+            # A step of a hundredth of a standard error is taken as it is: its RSS
+            # change is near rounding, and under a noise model the rows' slope
+            # divisor is not in the Jacobian, so the fit goes to J^T r = 0 (as
+            # ``_solve`` does), where the RSS may sit a hair above its minimum.
+            if trial.rss <= cur.rss or (attempt == 0 and length < 1e-2):
+                accepted = True
+                break
+            lam *= 10
+        if not accepted:
+            converged = True  # no descent left at working precision
+            break
+        p = p + step
+        lam = max(lam / 10, 1e-12)
+        old, cur = cur.rss, trial
+        # the RSS alone no longer tells (its change is at rounding level): the
+        # length of the next step does.  (The rows' slope divisor is not in the
+        # Jacobian, so the last steps converge linearly, not quadratically.)
+        stalled = old - cur.rss <= tol * cur.rss
+    return p, cur, converged, it
+
+
+def _decimated(layout, step):
+    """The layout's runs (and design) on every ``step``-th sample."""
+    from dataclasses import replace
+    runs = [replace(r, t=r.t[::step], theta_obs=r.theta_obs[::step],
+                    As=None if r.As is None else r.As[::step],
+                    Ac=None if r.Ac is None else r.Ac[::step]) for r in layout.runs]
+    design = layout.design
+    if design is not None:
+        design = Design(design.names, tuple(b[::step] for b in design.blocks), design.start)
+    return Layout(effects=layout.effects, runs=runs, noise=layout.noise, design=design)
+
+
+def _subsample_start(layout, p, bounds=None):
+    """Polish a start on every SUBSAMPLE-th sample, unless it is already closer to
+    the optimum than the subsample's own (its first step there is < 1 standard
+    error of the subsample), so the passes over all the data start a few
+    standard errors away at most."""
+    if sum(r.n for r in layout.runs) < SUBSAMPLE_MIN:
+        return p
+    small = _decimated(layout, SUBSAMPLE)
+    first = _pass(small, p)
+    scale = np.sqrt(np.maximum(np.diag(first.JTJ), 1e-300))
+    step = np.linalg.lstsq(first.JTJ / np.outer(scale, scale), first.JTr / scale,
+                           rcond=1e-14)[0] / scale
+    sigma2 = first.rss / max(_rows(small, first) - small.size, 1)
+    if _step_length(step, first.JTJ, sigma2) < 1.0:
+        return p
+    p_small, _, _, _ = _solve_fused(small, p, bounds=bounds, final_step=1.0)
+    return p_small
+
+
 def _held(p, JTr, bounds):
     """Parameters that do not move: fixed, or on a bound with the descent pointing out."""
     lower, upper, fixed = bounds
@@ -759,7 +1024,8 @@ def _covariance(JTJ, sigma2, names):
 
 
 @single_thread_blas
-def fit_runs(runs, effects=(), start=None, noise=None, params=None, design=None):
+def fit_runs(runs, effects=(), start=None, noise=None, params=None, design=None,
+             method="fast"):
     """Fit the base model plus the named effects to RunData; returns FitResult.
 
     ``start`` (a previous FitResult) seeds the shared and per-run values.
@@ -770,7 +1036,16 @@ def fit_runs(runs, effects=(), start=None, noise=None, params=None, design=None)
     ``params`` (an ``lmfit.Parameters``, see ``fit_parameters``) fixes parameters
     (``vary=False``: held at ``value``) and bounds them (``min``, ``max``).
     ``design`` (a ``Design``) adds linear columns to the angle, fitted jointly.
+    ``method``: "fast" (a long campaign is first fitted on a subsample, then
+    each pass over all the data gives the normal equations and the residual at
+    once, a piece at a time, and the fit stops when the next Gauss-Newton step
+    is below ``STEP_TOL`` standard errors) or "full" (the reference: Levenberg-
+    Marquardt with whole-run Jacobians, a separate residual pass per trial and
+    the final quantities recomputed); both give the same fit (tests/bench_fit.py
+    checks it to 1e-9 relative on 17.3 M samples).
     """
+    if method not in ("fast", "full"):
+        raise ValueError(f"method: 'fast' or 'full', got {method!r}")
     effects = tuple(get_fit_effect(e) if isinstance(e, str) else e for e in effects)
     if noise is not None and not noise.colored:
         noise = None
@@ -783,7 +1058,7 @@ def fit_runs(runs, effects=(), start=None, noise=None, params=None, design=None)
             if name in start.names:
                 p[i] = start.value(name)
     else:
-        p = _multistart(layout)
+        p = _multistart(layout, method=method)
     if design is not None and design.start is not None:
         for name, v in zip(design.names, design.start):
             p[layout.shared.index(name)] = v
@@ -793,11 +1068,25 @@ def fit_runs(runs, effects=(), start=None, noise=None, params=None, design=None)
         bounds = constraint_arrays(params, layout.names(), p)
         p = np.where(bounds[2], bounds[3], np.clip(p, bounds[0], bounds[1]))
         bounds = bounds[:3]
-    p, JTJ, rss, converged, it = _solve(layout, p, bounds=bounds)
-    if bounds is None:
-        p = _canonical(layout, p)
-    JTJ, JTr, total = _normal_equations(layout, p)
-    rss, rss_radius, n_radius = _rss(layout, p, split=True)
+    cached = None
+    if method == "full":
+        p, JTJ, rss, converged, it = _solve(layout, p, bounds=bounds)
+        if bounds is None:
+            p = _canonical(layout, p)
+        JTJ, JTr, total = _normal_equations(layout, p)
+        rss, rss_radius, n_radius = _rss(layout, p, split=True)
+    else:
+        if bounds is None:
+            p = _canonical(layout, p)      # the symmetry is exact: start in the gamma >= 0 basin
+        p = _subsample_start(layout, p, bounds)
+        p, cur, converged, it = _solve_fused(layout, p, bounds=bounds)
+        if bounds is None:
+            flipped = _canonical(layout, p)
+            if not np.array_equal(flipped, p):
+                p, cur = flipped, _pass(layout, flipped)
+        JTJ, JTr, total = cur.JTJ, cur.JTr, cur.rss
+        rss, rss_radius, n_radius = cur.angle, cur.radius, cur.n_radius
+        cached = cur
     n = sum(r.n for r in runs)
     k = layout.size
     sigma2 = total / max(n + n_radius - k, 1)
@@ -820,8 +1109,13 @@ def fit_runs(runs, effects=(), start=None, noise=None, params=None, design=None)
                        sigma=math.sqrt(sigma2), effects=effects, runs=list(runs),
                        layout=layout, converged=converged, iterations=it,
                        rank_deficient=deficient, noise=noise, constraints=constraints)
+    if cached is not None:
+        for r in cached.residuals:
+            r.flags.writeable = False     # shared by every caller of residuals()
+        result._residuals = cached.residuals
     if noise is not None:
-        result.rss_raw = float(sum(float(r @ r) for r in result.residuals()))
+        result.rss_raw = (cached.raw if cached is not None else
+                          float(sum(float(r @ r) for r in result.residuals())))
         result.sigma = noise.white * math.sqrt(sigma2)
     result.warnings = fit_warnings(result)
     return result
@@ -842,7 +1136,8 @@ def predicted_rss_drop(fit, extra_effects):
     for i, name in enumerate(layout.names()):
         if name in fit.names:
             p[i] = fit.value(name)
-    JTJ, JTr, rss = _normal_equations(layout, p)
+    cur = _pass(layout, p)
+    JTJ, JTr, rss = cur.JTJ, cur.JTr, cur.rss
     scale = np.sqrt(np.maximum(np.diag(JTJ), 1e-300))
     step = np.linalg.lstsq(JTJ / np.outer(scale, scale), JTr / scale, rcond=1e-12)[0]
     drop = float(np.clip((JTr / scale) @ step, 0.0, rss))
@@ -862,7 +1157,17 @@ def likelihood_jacobians(fit):
         yield fit.layout.run_indices(j), r, J, nr or 0
 
 
-def _multistart(layout, max_points=20000, max_refs=4):
+def remaining_step(fit):
+    """Distance of a fit from the exact least-squares minimum: the length of one
+    more Gauss-Newton step from its values, in standard errors (0: at the minimum)."""
+    cur = _pass(fit.layout, fit.values)
+    scale = np.sqrt(np.maximum(np.diag(cur.JTJ), 1e-300))
+    step = np.linalg.lstsq(cur.JTJ / np.outer(scale, scale), cur.JTr / scale,
+                           rcond=1e-14)[0] / scale
+    return _step_length(step, cur.JTJ, cur.rss / max(_rows(fit.layout, cur) - fit.layout.size, 1))
+
+
+def _multistart(layout, max_points=20000, max_refs=4, method="fast"):
     """Best start over every choice of reference run, judged on decimated data.
 
     Short runs see less than a period of the 4theta harmonic, so the readout
@@ -878,9 +1183,14 @@ def _multistart(layout, max_points=20000, max_refs=4):
     small_layout = Layout(effects=layout.effects, runs=small)
     coverage = [abs(np.polyfit(r.t, r.theta_obs, 1)[0]) * (r.t[-1] - r.t[0]) for r in small]
     best = None
+    first = [_initial_run(run) for run in small]
     for ref in list(np.argsort(coverage)[::-1][:max_refs]):
-        p0 = _initial_values(small_layout, ref_index=ref)
-        p, _, rss, _, _ = _solve(small_layout, p0, max_iter=15)
+        p0 = _initial_values(small_layout, ref_index=ref, first=first)
+        if method == "full":
+            p, _, rss, _, _ = _solve(small_layout, p0, max_iter=15)
+        else:
+            p, cur, _, _ = _solve_fused(small_layout, p0, max_iter=15)
+            rss = cur.rss
         if best is None or rss < best[0]:
             best = (rss, p)
     full = np.zeros(layout.size)
@@ -899,12 +1209,35 @@ def _initial_amplitude(runs):
 
 
 def _canonical(layout, p):
-    """Map to the gamma >= 0 representative when the absolute angle is unknown."""
+    """Map to the gamma >= 0 representative when the absolute angle is unknown;
+    for the base model without any absolute run, also to the one whose first
+    run starts at theta0 in [0, pi/2) (mod pi), so the orientation of u does
+    not hang on which start the multistart kept among equal minima."""
     if all(r.absolute for r in layout.runs):
         return p
     g = layout.shared.index("gamma")
-    if p[g] >= 0:
-        return p
+    if p[g] < 0:
+        p = _quarter_turn(layout, p, g)
+    if (not layout.effects and layout.design is None and not any(r.absolute for r in layout.runs)
+            and p[layout.offsets[0]] % math.pi >= math.pi / 2):
+        # theta_meas(th; w, q) = theta_meas(th + pi/2; -w, q) - pi/2
+        p = p.copy()
+        for name in ("u1", "u2"):
+            p[layout.shared.index(name)] *= -1
+        for j in range(len(layout.runs)):
+            p[layout.offsets[j]] -= math.pi / 2
+            p[layout.offsets[j] + 2] -= math.pi / 2
+    if not layout.effects and layout.design is None and not any(r.absolute for r in layout.runs):
+        # theta_meas(th + pi) = theta_meas(th) + pi: each run's theta0 in [0, pi)
+        p = p.copy()
+        for j in range(len(layout.runs)):
+            turns = math.floor(p[layout.offsets[j]] / math.pi)
+            p[layout.offsets[j]] -= turns * math.pi
+            p[layout.offsets[j] + 2] -= turns * math.pi
+    return p
+
+
+def _quarter_turn(layout, p, g):
     p = p.copy()
     u1, u2 = layout.shared.index("u1"), layout.shared.index("u2")
     w = complex(p[u2], p[u1]) * 1j   # theta_meas(th; w, q) = theta_meas(th + pi/4; i w, -q) - pi/4
@@ -917,7 +1250,8 @@ def _canonical(layout, p):
     return p
 
 
-def fit_campaign(recordings, effects=(), use_channels=True, noise="auto", params=None):
+def fit_campaign(recordings, effects=(), use_channels=True, noise="auto", params=None,
+                 method="fast"):
     """Load-and-fit convenience: recordings (from ``recording.load_campaign``).
 
     ``noise="auto"``: the noise model is estimated from the white fit's residual
@@ -925,15 +1259,16 @@ def fit_campaign(recordings, effects=(), use_channels=True, noise="auto", params
     walk, bias instability, rate random walk), the fit is made again under it,
     so its standard errors hold; ``None``: white noise; or an ``AngleNoise``.
     ``params``: named parameters fixed or bounded (``fit_parameters``).
+    ``method``: "fast" or "full" (the reference solver), see ``fit_runs``.
     """
     runs = runs_from_recordings(recordings, use_channels=use_channels)
-    white = fit_runs(runs, effects, params=params)
+    white = fit_runs(runs, effects, params=params, method=method)
     if noise == "auto":
         from .whitening import noise_of_fit
         noise = noise_of_fit(white)
     if noise is None or not noise.colored:
         white.noise_model = noise
         return white
-    result = fit_runs(runs, effects, start=white, noise=noise, params=params)
+    result = fit_runs(runs, effects, start=white, noise=noise, params=params, method=method)
     result.noise_model = noise
     return result

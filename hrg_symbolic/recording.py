@@ -530,6 +530,8 @@ def _first_bad_line(path, head: _Head, start_row=0):
 
 
 def _parse_data(path, fh, head: _Head):
+    # (pyarrow's CSV reader was tried for speed: in a fresh process on the shared
+    # 2-core machine it took 4.0-5.1 s for bench_fit's 17.3 M rows, pandas 3.2-3.4 s)
     import pandas as pd   # imported here: importing this module stays cheap
 
     ncol = len(head.names)
@@ -625,11 +627,12 @@ def _check_time(path, head, t, period, max_missing_fraction):
                         f"{1 / period:.7g} Hz ({100 * rel:+.2f} %); t is used as given")
     steps = dt / median
     k = np.rint(steps)
-    off = np.abs(steps - k) > _JITTER
+    np.subtract(steps, k, out=dt)          # dt is not needed below: its memory is reused
+    off = np.abs(dt, out=dt) > _JITTER
     off |= k < 1
     if off.any():
         i = int(np.argmax(off)) + 1
-        raise RecordingError(path, f"irregular time step {dt[i - 1]:.9g} s = "
+        raise RecordingError(path, f"irregular time step {t[i] - t[i - 1]:.9g} s = "
                                    f"{steps[i - 1]:.3f} sample periods (t = {t[i - 1]:.9g} s -> "
                                    f"{t[i]:.9g} s)", first + i)
     gap_idx = np.flatnonzero(k >= 2) + 1

@@ -45,11 +45,18 @@ True
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import linalg, optimize, signal
+from scipy import linalg
+
+
+def _signal():
+    """scipy.signal, imported when a filter is first needed (its import costs ~1 s)."""
+    from scipy import signal
+    return signal
 
 __all__ = ["AngleNoise", "InnovationFilter", "estimate_noise", "noise_of_fit",
            "structure_free_residuals", "FLICKER_PER_DECADE"]
@@ -66,8 +73,25 @@ class InnovationFilter:
     def whiten(self, x):
         x = np.asarray(x, dtype=float)
         if self.sos is not None:
-            x = signal.sosfilt(self.sos, x, axis=0)
+            x = _signal().sosfilt(self.sos, x, axis=0)
         return x / math.sqrt(self.S)
+
+    def whiten_piece(self, x, zi=None):
+        """``whiten`` of one piece of a run (rows along axis 0), the next piece
+        going on from the returned state: (whitened piece, state).
+
+        >>> f = AngleNoise(white=1e-5, arw=2e-6).filter(0.005, 60.0)
+        >>> x = np.random.default_rng(1).normal(size=(50, 2))
+        >>> a, zi = f.whiten_piece(x[:20]); b, _ = f.whiten_piece(x[20:], zi)
+        >>> bool(np.allclose(np.concatenate([a, b]), f.whiten(x), rtol=1e-13, atol=0))
+        True
+        """
+        x = np.asarray(x, dtype=float)
+        if self.sos is not None:
+            if zi is None:
+                zi = np.zeros((self.sos.shape[0], 2) + x.shape[1:])
+            x, zi = _signal().sosfilt(self.sos, x, axis=0, zi=zi)
+        return x / math.sqrt(self.S), zi
 
     def logdet(self, n):
         """log det of the noise covariance of n samples (steady state)."""
@@ -147,7 +171,7 @@ class AngleNoise:
         F = A - A @ Kf @ C
         poles = np.linalg.eigvals(F)
         zeros = np.diag(A).astype(complex)
-        sos = signal.zpk2sos(zeros, poles, 1.0)
+        sos = _signal().zpk2sos(zeros, poles, 1.0)
         out = InnovationFilter(sos, S * unit ** 2)
         self._cache[key] = out
         return out
@@ -224,27 +248,36 @@ class _Spectrum:
     count: np.ndarray     # frequencies per band
 
 
-def _spectrum(residual, T, duration):
-    d = np.diff(np.asarray(residual, dtype=float))
-    n = len(d)
+@functools.lru_cache(maxsize=8)
+def _bands(n):
+    """What the spectrum of n samples shares with every run of that length: the
+    Hann taper (and its power), the frequencies kept and their log-spaced bands
+    (start index, count and mean frequency of each non-empty band)."""
     w = np.hanning(n + 2)[1:-1]
-    I = np.abs(np.fft.rfft(w * (d - d.mean()))) ** 2 / float(w @ w)
-    nu = np.arange(len(I)) / n
-    keep = slice(2, len(I))           # the taper's main lobe spreads the mean over 2 bins
-    nu, I = nu[keep], I[keep]
+    nu = (np.arange(n // 2 + 1) / n)[2:]   # the taper's main lobe spreads the mean over 2 bins
     edges = np.log10(nu)
     band = np.floor((edges - edges[0]) * BANDS_PER_DECADE).astype(int)
     nb = band.max() + 1
-    level = np.zeros(nb)
     count = np.bincount(band, minlength=nb)
-    order = np.argsort(band, kind="stable")
-    starts = np.concatenate([[0], np.cumsum(count)])
-    Is = I[order]
-    for b in range(nb):
-        seg = Is[starts[b]:starts[b + 1]]
-        level[b] = np.median(seg) / (math.log(2) if len(seg) > 2 else 1.0) if len(seg) else 0.0
+    starts = np.concatenate([[0], np.cumsum(count)])   # nu increases: the bands come in order
     good = count > 0
     centre = np.bincount(band, weights=nu, minlength=nb)[good] / count[good]
+    return w, float(w @ w), starts, count, good, centre
+
+
+def _spectrum(residual, T, duration):
+    d = np.diff(np.asarray(residual, dtype=float))
+    # (Cutting d to the longest prefix of an 11-smooth length was tried: it saves a
+    # Bluestein FFT, ~0.7 s a run of 2,159,999 = 23 x 93,913 samples, but moved the
+    # angle random walk of the notebooks' campaigns by 2 %: the exact length is kept.)
+    n = len(d)
+    w, power, starts, count, good, centre = _bands(n)
+    from scipy import fft      # pocketfft as numpy's, the same values, ~12 % faster here
+    I = (np.abs(fft.rfft(w * (d - d.mean()))) ** 2 / power)[2:]
+    level = np.zeros(len(count))
+    for b in np.flatnonzero(good):
+        seg = I[starts[b]:starts[b + 1]]
+        level[b] = np.median(seg) / (math.log(2) if len(seg) > 2 else 1.0)
     return _Spectrum(T, duration, centre, level[good], count[good])
 
 
@@ -365,9 +398,20 @@ def structure_free_residuals(fit, residuals=None):
     out = []
     for r, run in zip(fit.residuals() if residuals is None else residuals, fit.runs):
         x = 2 * (run.t - run.t[0]) / max(run.t[-1] - run.t[0], 1e-300) - 1
-        X = np.column_stack([np.ones_like(x), x, (3 * x ** 2 - 1) / 2, (5 * x ** 3 - 3 * x) / 2])
-        c, *_ = np.linalg.lstsq(X, r, rcond=None)
-        out.append(r - X @ c)
+        x2 = x * x
+        x3 = x2 * x
+        # Normal equations of the Legendre basis from the power sums sum x^k
+        # (k <= 6) and sum x^k r (k <= 3): L maps (1, x, x^2, x^3) to (P0..P3), which
+        # are nearly orthogonal on [-1, 1] (condition ~3), so this is as exact as a
+        # QR, without an (n, 4) matrix
+        L = np.array([[1, 0, 0, 0], [0, 1, 0, 0], [-0.5, 0, 1.5, 0], [0, -1.5, 0, 2.5]])
+        m = [float(len(x)), float(x.sum()), float(x @ x), float(x @ x2), float(x2 @ x2),
+             float(x2 @ x3), float(x3 @ x3)]
+        M = np.array([[m[i + k] for k in range(4)] for i in range(4)])
+        v = np.array([float(r.sum()), float(x @ r), float(x2 @ r), float(x3 @ r)])
+        c = np.linalg.lstsq(L @ M @ L.T, L @ v, rcond=None)[0]
+        a = L.T @ c                       # the fitted cubic in powers of x
+        out.append(r - (a[0] + a[1] * x + a[2] * x2 + a[3] * x3))
     return out
 
 
