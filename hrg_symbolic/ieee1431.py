@@ -110,18 +110,16 @@ class RateTestReport:
             out.append(f"| reduced χ² of the fit (against its noise model) | "
                        f"{g['statistic'] / g['dof']:.4f} ({g['statistic']:.1f} on {g['dof']} dof, "
                        f"p = {g['p_value']:.3g}) |")
-        out += ["", "### Runs", "",
-                "| run | input rate | output rate | deviation from the line | ppm of output | σ |",
-                "|---|---|---|---|---|---|"]
+        out += _section("Runs", ["run", "input rate", "output rate", "deviation from the line",
+                                 "ppm of output", "σ"])
         for r in self.runs:
             ppm = r["deviation"] / abs(r["output_rate"]) * 1e6 if r["output_rate"] else float("nan")
             out.append(f"| {r['run']} | {format_field(r['input_rate'], 'table_rate', si=False)} | "
                        f"{format_field(r['output_rate'], 'table_rate', r['output_rate_stderr'], digits=10, si=False)} | "
                        f"{format_field(r['deviation'], 'rate', si=False)} | {ppm:.3g} | "
                        f"{_num(r['deviation_sigma'], '.2f')} |")
-        out += ["", "### Angle-dependent terms (harmonics 2kθ of the fitted readout error)", "",
-                "| harmonic | table-angle error | output-rate ripple at each input rate |",
-                "|---|---|---|"]
+        out += _section("Angle-dependent terms (harmonics 2kθ of the fitted readout error)",
+                        ["harmonic", "table-angle error", "output-rate ripple at each input rate"])
         for h in self.harmonics:
             ripple = ", ".join(f"{format_field(a, 'rate', s, digits=3, si=False)} at "
                                f"{to_field(w, 'table_rate'):+.4g} °/s"
@@ -129,8 +127,7 @@ class RateTestReport:
                                                   [r["input_rate"] for r in self.runs]))
             out.append(f"| {2 * h['k']}θ | {format_field(h['angle_amplitude'], 'angle', h['angle_amplitude_stderr'], digits=3)} "
                        f"| {ripple} |")
-        out += ["", "### Noise terms (IEEE Std 952, of the output rate)", "",
-                "| term | value |", "|---|---|"]
+        out += _section("Noise terms (IEEE Std 952, of the output rate)", ["term", "value"])
         kinds = {"white_angle": "angle", "arw": "arw", "bias_instability": "bias_instability",
                  "rate_random_walk": "rrw"}
         for name, kind in kinds.items():
@@ -139,8 +136,7 @@ class RateTestReport:
                        f"{'not detected' if v is None else format_field(v, kind, digits=3)} |")
         if self.correlations.get("names"):
             names = self.correlations["names"]
-            out += ["", "### Parameter correlations (shared parameters of the fit)", "",
-                    "| | " + " | ".join(names) + " |", "|---" * (len(names) + 1) + "|"]
+            out += _section("Parameter correlations (shared parameters of the fit)", [""] + names)
             for n, row in zip(names, self.correlations["matrix"]):
                 out.append(f"| {n} | " + " | ".join(f"{v:+.3f}" for v in row) + " |")
         if self.effects:
@@ -152,6 +148,13 @@ class RateTestReport:
         if self.notes:
             out += [""] + [f"Note: {n}" for n in self.notes]
         return "\n".join(out) + "\n"
+
+
+def _section(title, columns):
+    """A report section's heading and the head of its Markdown table."""
+    return ["", f"### {title}", "",
+            "|" + "|".join(f" {c} " if c else " " for c in columns) + "|",
+            "|---" * len(columns) + "|"]
 
 
 def _plain(x):
