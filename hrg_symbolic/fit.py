@@ -785,10 +785,9 @@ def _solve(layout, p, max_iter=40, tol=1e-9, bounds=None):
 #: temporaries stay in the processor's cache (measured 3-4x faster than whole runs)
 CHUNK = 8192
 #: a fit has converged when its next Gauss-Newton step is shorter than this many
-#: standard errors (the length of the step in the metric of J^T J / sigma^2)
-STEP_TOL = 1e-6
-#: a step shorter than this (standard errors) is the last one, taken without a further pass
-FINAL_STEP = 1e-4
+#: standard errors (the length of the step in the metric of J^T J / sigma^2): it is
+#: then returned where it is, every statistic from the pass over the data made there
+STEP_TOL = 1e-4
 #: campaigns of at least this many samples are first fitted on every SUBSAMPLE-th
 #: sample, so that the passes over all the data start within a few standard errors
 SUBSAMPLE_MIN, SUBSAMPLE = 400_000, 8
@@ -898,18 +897,24 @@ def _rows(layout, cur):
 
 
 def _solve_fused(layout, p, max_iter=40, tol=1e-9, bounds=None, step_tol=STEP_TOL,
-                 final_step=FINAL_STEP):
+                 final_step=None, gn_radius=1.0, cur=None):
     """``_solve`` with one pass over the data per trial (``_pass``): a trial's
     normal equations are those of the next iteration when it is accepted.  Stops
     when the next step is shorter than ``step_tol`` standard errors, or when
-    neither the RSS (``_solve``'s test) nor the step shrinks any more; a next
-    step shorter than ``final_step`` is taken without a further pass (near the
-    minimum Gauss-Newton converges fast: what a further pass would change is far
-    below the step itself), the statistics of the pass before it kept (its RSS
-    less the step's predicted drop).
-    Returns (p, the pass at p, converged, iterations)."""
+    neither the RSS (``_solve``'s test) nor the step shrinks any more, and
+    returns the point where it stopped with the pass made there (values,
+    normal equations, RSS and residual all at that point).
+
+    Within ``gn_radius`` standard errors of the minimum the undamped Gauss-Newton
+    step is tried first (the damping would slow the nearly degenerate
+    theta0/offset pairs); a start from a subsample fit is in the basin, where
+    one such step lands within ~1e-4 standard errors from ~10 away.
+    ``final_step`` (for a start, whose statistics are not used): a next step
+    shorter than that is taken without a further pass, the pass before it kept
+    (its RSS less the step's predicted drop).  ``cur``: the pass at ``p``, when
+    already made.  Returns (p, the pass at p, converged, iterations)."""
     lam = 1e-6
-    cur = _pass(layout, p)
+    cur = _pass(layout, p) if cur is None else cur
     converged = False
     it = 0
     previous, stalled = math.inf, False
@@ -931,21 +936,20 @@ def _solve_fused(layout, p, max_iter=40, tol=1e-9, bounds=None, step_tol=STEP_TO
                 step = np.clip(p + step, bounds[0], bounds[1]) - p
             if attempt == 0:
                 length = _step_length(step, cur.JTJ, sigma2)
-                if length < 1.0 and lam > 0:
-                    # within a standard error of the minimum: undamped Gauss-Newton
-                    # (the damping would slow the nearly degenerate theta0/offset pairs),
-                    # unless the undamped step is long (an ill-determined direction)
+                if length < gn_radius and lam > 0:
+                    # undamped Gauss-Newton, unless its step is long (an ill-determined
+                    # direction)
                     gn = np.linalg.lstsq(A, g, rcond=1e-14)[0] / scale
                     if bounds is not None:
                         gn = np.clip(p + gn, bounds[0], bounds[1]) - p
                     gn_length = _step_length(gn, cur.JTJ, sigma2)
-                    if gn_length < 1.0:
+                    if gn_length < gn_radius:
                         step, length = gn, gn_length
                 if length <= step_tol or (stalled and length > 0.5 * previous):
                     # at the minimum, or neither the RSS nor the step shrinks any more
                     return p, cur, True, it
                 previous = length
-                if length <= final_step and not cur.n_radius:
+                if final_step is not None and length <= final_step and not cur.n_radius:
                     drop = float(step @ cur.JTr) - 0.5 * float(step @ cur.JTJ @ step)
                     drop = min(max(2 * drop, 0.0), cur.rss)     # rss - |r - J s|^2
                     last = _Pass(cur.JTJ, cur.JTr, cur.rss - drop, cur.angle - drop,
@@ -974,14 +978,17 @@ def _solve_fused(layout, p, max_iter=40, tol=1e-9, bounds=None, step_tol=STEP_TO
 
 
 def _decimated(layout, step):
-    """The layout's runs (and design) on every ``step``-th sample."""
+    """The layout's runs (and design) on every ``step``-th sample (contiguous copies:
+    a pass over strided views is ~2x slower)."""
     from dataclasses import replace
-    runs = [replace(r, t=r.t[::step], theta_obs=r.theta_obs[::step],
-                    As=None if r.As is None else r.As[::step],
-                    Ac=None if r.Ac is None else r.Ac[::step]) for r in layout.runs]
+
+    def every(a):
+        return None if a is None else np.ascontiguousarray(a[::step])
+    runs = [replace(r, t=every(r.t), theta_obs=every(r.theta_obs), As=every(r.As),
+                    Ac=every(r.Ac)) for r in layout.runs]
     design = layout.design
     if design is not None:
-        design = Design(design.names, tuple(b[::step] for b in design.blocks), design.start)
+        design = Design(design.names, tuple(every(b) for b in design.blocks), design.start)
     return Layout(effects=layout.effects, runs=runs, noise=layout.noise, design=design)
 
 
@@ -989,9 +996,9 @@ def _subsample_start(layout, p, bounds=None):
     """Polish a start on every SUBSAMPLE-th sample, unless it is already closer to
     the optimum than the subsample's own (its first step there is < 1 standard
     error of the subsample), so the passes over all the data start a few
-    standard errors away at most."""
+    standard errors away at most.  Returns (start, whether it was polished)."""
     if sum(r.n for r in layout.runs) < SUBSAMPLE_MIN:
-        return p
+        return p, False
     small = _decimated(layout, SUBSAMPLE)
     first = _pass(small, p)
     scale = np.sqrt(np.maximum(np.diag(first.JTJ), 1e-300))
@@ -999,9 +1006,17 @@ def _subsample_start(layout, p, bounds=None):
                            rcond=1e-14)[0] / scale
     sigma2 = first.rss / max(_rows(small, first) - small.size, 1)
     if _step_length(step, first.JTJ, sigma2) < 1.0:
-        return p
-    p_small, _, _, _ = _solve_fused(small, p, bounds=bounds, final_step=1.0)
-    return p_small
+        return p, False
+    p_small, _, _, _ = _solve_fused(small, p, bounds=bounds, final_step=1.0, cur=first,
+                                    gn_radius=_gn_radius(small))
+    return p_small, True
+
+
+def _gn_radius(layout):
+    """Distance (standard errors of all the data) within which a start polished on
+    every SUBSAMPLE-th sample is trusted to undamped Gauss-Newton steps: ten times
+    the expected distance between the two minima, sqrt(k (SUBSAMPLE - 1))."""
+    return 10 * math.sqrt(layout.size * (SUBSAMPLE - 1))
 
 
 def _held(p, JTr, bounds):
@@ -1078,8 +1093,9 @@ def fit_runs(runs, effects=(), start=None, noise=None, params=None, design=None,
     else:
         if bounds is None:
             p = _canonical(layout, p)      # the symmetry is exact: start in the gamma >= 0 basin
-        p = _subsample_start(layout, p, bounds)
-        p, cur, converged, it = _solve_fused(layout, p, bounds=bounds)
+        p, polished = _subsample_start(layout, p, bounds)
+        p, cur, converged, it = _solve_fused(layout, p, bounds=bounds,
+                                             gn_radius=_gn_radius(layout) if polished else 1.0)
         if bounds is None:
             flipped = _canonical(layout, p)
             if not np.array_equal(flipped, p):
@@ -1189,7 +1205,8 @@ def _multistart(layout, max_points=20000, max_refs=4, method="fast"):
         if method == "full":
             p, _, rss, _, _ = _solve(small_layout, p0, max_iter=15)
         else:
-            p, cur, _, _ = _solve_fused(small_layout, p0, max_iter=15)
+            p, cur, _, _ = _solve_fused(small_layout, p0, max_iter=15, step_tol=1e-6,
+                                        final_step=1e-4)
             rss = cur.rss
         if best is None or rss < best[0]:
             best = (rss, p)

@@ -249,12 +249,15 @@ class _Spectrum:
 
 
 @functools.lru_cache(maxsize=8)
-def _bands(n):
+def _bands(n, m=None):
     """What the spectrum of n samples shares with every run of that length: the
     Hann taper (and its power), the frequencies kept and their log-spaced bands
-    (start index, count and mean frequency of each non-empty band)."""
+    (start index, count and mean frequency of each non-empty band).  ``m`` >= n:
+    the length of the transform (the n samples zero-padded, ``_spectrum``), whose
+    frequencies k/m are the ones kept; n by default."""
+    m = n if m is None else m
     w = np.hanning(n + 2)[1:-1]
-    nu = (np.arange(n // 2 + 1) / n)[2:]   # the taper's main lobe spreads the mean over 2 bins
+    nu = (np.arange(m // 2 + 1) / m)[2:]   # the taper's main lobe spreads the mean over 2 bins
     edges = np.log10(nu)
     band = np.floor((edges - edges[0]) * BANDS_PER_DECADE).astype(int)
     nb = band.max() + 1
@@ -266,14 +269,22 @@ def _bands(n):
 
 
 def _spectrum(residual, T, duration):
-    d = np.diff(np.asarray(residual, dtype=float))
-    # (Cutting d to the longest prefix of an 11-smooth length was tried: it saves a
-    # Bluestein FFT, ~0.7 s a run of 2,159,999 = 23 x 93,913 samples, but moved the
-    # angle random walk of the notebooks' campaigns by 2 %: the exact length is kept.)
-    n = len(d)
-    w, power, starts, count, good, centre = _bands(n)
     from scipy import fft      # pocketfft as numpy's, the same values, ~12 % faster here
-    I = (np.abs(fft.rfft(w * (d - d.mean()))) ** 2 / power)[2:]
+    d = np.diff(np.asarray(residual, dtype=float))
+    n = len(d)
+    # The tapered periodogram is evaluated at the frequencies k/m of a transform
+    # length m >= n that factors into 2, 3, 5, 7 and 11 (``next_fast_len``): the n
+    # differences zero-padded by less than 1 % (one sample for a run of a round
+    # number of samples, n + 1 = 2,160,000 = 2^7 3^3 5^4).  Every ordinate is still
+    # the periodogram of all n differences, with the same mean S(nu) and the same
+    # exponential spread; only the grid is finer by m/n, so neighbours overlap a
+    # little more.  The exact length n = 2,159,999 = 23 x 93,913 would need a
+    # Bluestein transform, 10x slower (0.4 s a run).  Cutting d to an 11-smooth
+    # prefix instead (dropping data) moved the notebooks' ARW by 2 % and was dropped.
+    m = fft.next_fast_len(n)
+    w, power, starts, count, good, centre = _bands(n, m)
+    c = fft.rfft(w * (d - d.mean()), n=m)[2:]
+    I = (c.real * c.real + c.imag * c.imag) / power
     level = np.zeros(len(count))
     for b in np.flatnonzero(good):
         seg = I[starts[b]:starts[b + 1]]
