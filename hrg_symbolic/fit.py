@@ -33,7 +33,8 @@ import numpy as np
 from scipy import linalg
 
 from .effects import get_fit_effect
-from .fit_model import ReadoutState, RunData, cumulative_integral, readout_forward, readout_meas
+from .fit_model import (PHASE_TOL, ReadoutState, RunData, cumulative_integral, readout_forward,
+                        readout_meas, sincos_2theta)
 from .readout import channel_phasor, component_times
 from .stats import gaussian_aic, gaussian_bic, noise_sigma, single_thread_blas
 from .trust import fit_warnings
@@ -241,7 +242,7 @@ def evaluate_run(run, layout, p, j, with_jacobian=True, slope=False):
 
 
 def _angle_rows(run, layout, values, local, j, theta, S, with_jacobian=True, slope=False,
-                rows=None):
+                rows=None, sincos=None):
     """The angle model of run j at theta_true (and its Jacobian with the motion
     sensitivities S, an (n, k) array or a list of its k columns): the readout,
     the tracker terms and the design columns.
@@ -249,13 +250,15 @@ def _angle_rows(run, layout, values, local, j, theta, S, with_jacobian=True, slo
     ``rows`` (a slice) evaluates a stretch of the run only (``theta`` and ``S``
     are then that stretch's): the readout is pointwise, so a pass over the data
     can go in cache-sized pieces (``_pass``); a tracker term needs the whole run.
+    The Jacobian of a stretch is a column-major view (its columns contiguous);
+    ``sincos``: (sin, cos) of 2 theta when the caller has them (``sincos_2theta``).
     """
     state = ReadoutState(**{k: values.get(k, 0.0) for k in ("gamma", "u1", "u2", "eps", "kappa")})
     if not with_jacobian and not layout.tracker and not slope and not layout.design_names:
-        pred = readout_meas(theta, state)
+        pred = readout_meas(theta, state, sincos=sincos)
         return (pred if run.absolute else pred - local["offset"]), None
     theta_m, dtheta, rderiv = readout_forward(
-        theta, state, want=layout.readout if with_jacobian else ())
+        theta, state, want=layout.readout if with_jacobian else (), sincos=sincos)
     tcols = {}
     if layout.tracker:
         if rows is not None:
@@ -263,7 +266,10 @@ def _angle_rows(run, layout, values, local, j, theta, S, with_jacobian=True, slo
         for eff in layout.effects:
             if eff.tracker_columns is not None:
                 tcols.update(eff.tracker_columns(run, theta_m))
-    pred = theta_m + sum((values[n] * tcols[n] for n in layout.tracker), np.zeros_like(theta_m))
+        pred = theta_m + sum((values[n] * tcols[n] for n in layout.tracker),
+                             np.zeros_like(theta_m))
+    else:
+        pred = theta_m
     if layout.design_names:
         D = layout.design.blocks[j] if rows is None else layout.design.blocks[j][rows]
         pred = pred + D @ np.array([values[n] for n in layout.design_names])
@@ -273,15 +279,28 @@ def _angle_rows(run, layout, values, local, j, theta, S, with_jacobian=True, slo
         return (pred, None, dtheta) if slope else (pred, None)
     nm = len(layout.motion)
     S = S.T if isinstance(S, np.ndarray) else S        # one sensitivity per column
-    cols = [rderiv[n] for n in layout.readout]
-    cols += [dtheta * S[i] for i in range(nm)]
-    cols += [tcols[n] for n in layout.tracker]
+    # the columns as rows of one array, in the order of Layout.run_indices
+    M = np.empty((len(layout.readout) + nm + len(layout.tracker) + len(layout.design_names)
+                  + 2 + (0 if run.absolute else 1), len(pred)))
+    i = 0
+    for n in layout.readout:
+        M[i] = rderiv[n]
+        i += 1
+    for m in range(nm):
+        np.multiply(dtheta, S[m], out=M[i])
+        i += 1
+    for n in layout.tracker:
+        M[i] = tcols[n]
+        i += 1
     if layout.design_names:
-        cols += list(np.asarray(D, dtype=float).T)
-    cols += [dtheta * S[nm], dtheta * S[nm + 1]]
+        M[i:i + len(layout.design_names)] = np.asarray(D, dtype=float).T
+        i += len(layout.design_names)
+    for m in (nm, nm + 1):                               # theta0, rate
+        np.multiply(dtheta, S[m], out=M[i])
+        i += 1
     if not run.absolute:
-        cols.append(np.full_like(pred, -1.0))
-    J = np.column_stack(cols)
+        M[i] = -1.0                                      # offset
+    J = M.T if rows is not None else np.ascontiguousarray(M.T)
     return (pred, J, dtheta) if slope else (pred, J)
 
 
@@ -677,26 +696,51 @@ def _grid_theta0(run, state, rate, n_grid=32, max_points=4000, extra=()):
     """
     step = max(1, run.n // max_points)
     t, y = run.t[::step], run.theta_obs[::step]
+    T, dev = run.uniform_step()
     grid = np.array(list(np.arange(n_grid) * math.pi / n_grid) + list(extra))[:, None]
     rows = max(1, 32768 // max(len(t), 1))        # grid points at a time: arrays in cache
-    found = [_polish_grid(grid[a:a + rows], rate, t, y, state) for a in range(0, len(grid), rows)]
+    found = [_polish_grid(grid[a:a + rows], rate, t, y, state,
+                          None if T is None else T * step, dev)
+             for a in range(0, len(grid), rows)]
     theta0, v, offset, rss = (np.concatenate(c) for c in zip(*found))
     b = int(np.argmin(rss))      # the first of equal minima, as a scan in grid order
     return float(theta0[b, 0]), float(v[b, 0]), float(offset[b, 0]), float(rss[b])
 
 
-def _polish_grid(theta0, rate, t, y, state):
-    """``_grid_theta0``'s Gauss-Newton polish of grid points theta0 (one row each)."""
+def _polish_grid(theta0, rate, t, y, state, step=None, dev=math.inf):
+    """``_grid_theta0``'s Gauss-Newton polish of grid points theta0 (one row each).
+    ``step``, ``dev``: the times' uniform step and deviation from it
+    (``RunData.uniform_step``), for ``sincos_2theta``."""
     v = np.full_like(theta0, rate)
-    m, _, _ = readout_forward(theta0 + v * t, state, want=())
+    tm = float(np.mean(t))
+    tc = t - tm
+
+    def sincos():
+        if step is None or 4 * float(np.max(np.abs(v))) * dev > PHASE_TOL:
+            return None
+        return sincos_2theta(theta0, v, t, step)
+
+    m = readout_meas(theta0 + v * t, state, sincos=sincos())
     offset = np.mean(m - y, axis=1, keepdims=True)
+    A = np.empty((len(theta0), 3, len(t)))
+    A[:, 2] = 1.0
     for _ in range(3):   # each grid point is polished to the bottom of its basin
-        m, dm, _ = readout_forward(theta0 + v * t, state, want=())
+        m, dm, _ = readout_forward(theta0 + v * t, state, want=(), sincos=sincos())
         r = y - (m - offset)
-        d = np.array([np.linalg.lstsq(np.column_stack([dm[i], dm[i] * t, -np.ones_like(t)]),
-                                      r[i], rcond=None)[0] for i in range(len(r))])
-        theta0, v, offset = theta0 + d[:, :1], v + d[:, 1:2], offset + d[:, 2:]
-    m = readout_meas(theta0 + v * t, state)
+        # least squares of r on the columns (dm, dm t, -1), solved in the equivalent,
+        # well-conditioned basis (dm - 1, dm (t - mean t), 1) (dm = 1 + O(gamma, u))
+        np.subtract(dm, 1.0, out=A[:, 0])
+        np.multiply(dm, tc, out=A[:, 1])
+        N = A @ A.transpose(0, 2, 1)
+        rhs = np.einsum("gkn,gn->gk", A, r)
+        scale = np.sqrt(np.einsum("gkk->gk", N))
+        x = np.linalg.solve(N / (scale[:, :, None] * scale[:, None, :]),
+                            (rhs / scale)[:, :, None])[:, :, 0] / scale
+        # x = (d0 + tm d1, d1, d0 + tm d1 - d2) for the steps (d0, d1, d2) of (theta0, v, offset)
+        theta0 = theta0 + (x[:, :1] - tm * x[:, 1:2])
+        v = v + x[:, 1:2]
+        offset = offset + (x[:, :1] - x[:, 2:])
+    m = readout_meas(theta0 + v * t, state, sincos=sincos())
     r = y - (m - offset)
     return theta0, v, offset, np.einsum("ij,ij->i", r, r)
 
@@ -860,6 +904,10 @@ def _pass(layout, p):
         res = np.empty(run.n)
         zi = None
         run_rss = 0.0
+        T, dev = run.uniform_step()
+        # theta_true = theta0 + rate t on uniform times: sin, cos of 2 theta by the
+        # addition theorem (``sincos_2theta``), as exact as np.sin of the rounded phase
+        progression = theta is None and 4 * abs(rate) * dev <= PHASE_TOL
         for a in range(0, run.n, CHUNK):
             rows = slice(a, min(run.n, a + CHUNK))
             t = run.t[rows]
@@ -868,8 +916,9 @@ def _pass(layout, p):
             else:
                 S = [mcols[m][rows] for m in layout.motion] + [1.0, t]
             th = theta[rows] if theta is not None else theta0 + rate * t
+            sincos = sincos_2theta(theta0, rate, t, T) if progression else None
             pred, J, slope = _angle_rows(run, layout, values, local, j, th, S,
-                                         slope=True, rows=rows)
+                                         slope=True, rows=rows, sincos=sincos)
             r = np.subtract(run.theta_obs[rows], pred, out=res[rows])
             if f is not None:
                 # r / g' and J / g', whitened together (``run_residuals``)

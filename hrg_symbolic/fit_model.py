@@ -19,13 +19,20 @@ is then fixed to zero (``theta_obs`` is the tracker output itself).
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .readout import channel_phasor, component_times
 
-__all__ = ["RunData", "ReadoutState", "readout_forward", "readout_meas", "cumulative_integral"]
+__all__ = ["RunData", "ReadoutState", "readout_forward", "readout_meas", "cumulative_integral",
+           "sincos_2theta", "PHASE_TOL"]
+
+#: rad: the largest error ``sincos_2theta``'s progression form may add to the phase
+#: 2 (theta0 + rate t) of uniformly sampled times, that of its direct rounding
+#: (an ulp of a phase of 10^4 rad is 1.8e-12)
+PHASE_TOL = 1e-11
 
 
 @dataclass
@@ -40,10 +47,31 @@ class RunData:
     As: np.ndarray | None = None
     Ac: np.ndarray | None = None
     extra: dict = field(default_factory=dict)
+    _uniform: tuple | None = field(default=None, init=False, repr=False, compare=False)
 
     @property
     def n(self) -> int:
         return len(self.t)
+
+    def uniform_step(self):
+        """(T, deviation): the step of t_0 + i T through the first and last sample and
+        the largest |t_i - t_0 - i T| [s] (computed once; T is None below 2 samples)."""
+        if self._uniform is None:
+            n = self.n
+            if n < 2:
+                self._uniform = (None, math.inf)
+            else:
+                t0 = float(self.t[0])
+                T = (float(self.t[-1]) - t0) / (n - 1)
+                block = 8192                   # pieces in cache
+                ramp = np.arange(block) * T
+                dev = 0.0
+                for a in range(0, n, block):
+                    d = self.t[a:a + block] - (t0 + a * T)
+                    d -= ramp[:len(d)]
+                    dev = max(dev, float(np.max(np.abs(d, out=d))))
+                self._uniform = (T, dev)
+        return self._uniform
 
     @property
     def sample_period(self) -> float:
@@ -76,19 +104,50 @@ def _phasor(theta_true, s: ReadoutState, **kw):
     return channel_phasor(theta_true, s.gamma, s.u1, s.u2, s.eps, s.kappa, **kw)
 
 
-def readout_meas(theta_true, s: ReadoutState):
-    """theta_meas(theta_true) alone (no derivatives): the fast path of the fit."""
-    return _phasor(theta_true, s).theta_meas()
+def sincos_2theta(theta0, rate, t, step):
+    """(sin phi, cos phi) of phi = 2 (theta0 + rate t) for times t = t_0 + i ``step``
+    (to within ``PHASE_TOL`` / (2 |rate|), which the caller checks).
+
+    By the addition theorem from two small tables: the phases at every B-th sample
+    (B ~ sqrt(len(t))) computed directly, and sin, cos of 2 rate step j for j < B.
+    Each value is then as exact as np.sin(phi) of the directly rounded phase (a few
+    ulp of 1, nothing accumulates), for 2 sqrt(n) transcendental calls instead of
+    2n.  ``theta0``, ``rate``: numbers, or arrays of shape (m, 1) (m rows of phases).
+
+    >>> t = 0.01 + 0.005 * np.arange(1000)
+    >>> s, c = sincos_2theta(0.3, 2.1, t, 0.005)
+    >>> phi = 2 * (0.3 + 2.1 * t)
+    >>> bool(np.abs(s - np.sin(phi)).max() < 1e-13 and np.abs(c - np.cos(phi)).max() < 1e-13)
+    True
+    """
+    n = len(t)
+    B = max(1, int(math.isqrt(max(n - 1, 0))) + 1)
+    q = -(-n // B)
+    heads = 2 * (theta0 + rate * t[::B])                  # (..., q) direct phases
+    within = (2 * step) * (rate * np.arange(B))          # (..., B)
+    sh, ch = np.sin(heads)[..., :, None], np.cos(heads)[..., :, None]
+    sw, cw = np.sin(within)[..., None, :], np.cos(within)[..., None, :]
+    shape = np.shape(heads)[:-1] + (q * B,)
+    sin = (sh * cw + ch * sw).reshape(shape)[..., :n]
+    cos = (ch * cw - sh * sw).reshape(shape)[..., :n]
+    return sin, cos
 
 
-def readout_forward(theta_true, s: ReadoutState, want=("gamma", "u1", "u2")):
+def readout_meas(theta_true, s: ReadoutState, sincos=None):
+    """theta_meas(theta_true) alone (no derivatives): the fast path of the fit.
+    ``sincos``: (sin, cos) of 2 theta_true when the caller has them (``sincos_2theta``)."""
+    return _phasor(theta_true, s, sincos=sincos).theta_meas()
+
+
+def readout_forward(theta_true, s: ReadoutState, want=("gamma", "u1", "u2"), sincos=None):
     """theta_meas(theta_true) and its derivatives.
 
     Returns ``(theta_meas, dtheta_meas/dtheta_true, {name: dtheta_meas/dname})``
     for the readout parameters named in ``want`` (any of gamma, u1, u2, eps,
     kappa).  Exact to all orders: no series is truncated here.  With
     Z = X + iY (``readout.channel_phasor``), d arg Z/dp = Im(Z_p/Z) =
-    (Im Z_p X - Re Z_p Y)/|Z|^2, all in real arithmetic.
+    (Im Z_p X - Re Z_p Y)/|Z|^2, all in real arithmetic.  ``sincos``: as in
+    ``readout_meas``.
 
     >>> import numpy as np
     >>> th = np.linspace(0, 3, 5)
@@ -98,7 +157,7 @@ def readout_forward(theta_true, s: ReadoutState, want=("gamma", "u1", "u2")):
     >>> float(np.max(np.abs(m - ref))) < 1e-15
     True
     """
-    z = _phasor(theta_true, s, want=want, d_phi=True)
+    z = _phasor(theta_true, s, want=want, d_phi=True, sincos=sincos)
     theta_m = z.theta_meas()
     inv = 1 / (z.X * z.X + z.Y * z.Y)
     Xn, Yn = z.X * inv, z.Y * inv

@@ -232,7 +232,7 @@ def component_times(c, a):
 
 
 def channel_phasor(theta, gamma=0.0, u1=0.0, u2=0.0, eps=0.0, kappa=0.0, *, want=(),
-                   d_phi=False) -> Phasor:
+                   d_phi=False, sincos=None) -> Phasor:
     """Normalised channels Z = (x_c + u2) + i (x_s + u1) at wave angle(s) theta.
 
     x_s = a1 sin(phi + eps), x_c = a2 cos phi ((4.1)-(4.2), (4.5)-(4.7), phi =
@@ -240,7 +240,8 @@ def channel_phasor(theta, gamma=0.0, u1=0.0, u2=0.0, eps=0.0, kappa=0.0, *, want
     The one place of the readout's forward model: the fits, the mismatch
     finder and the certificates use it.  ``want``: parameters of
     ``PHASOR_PARAMETERS`` whose derivatives dZ/dp are returned; ``d_phi``:
-    return dZ/dphi as well.
+    return dZ/dphi as well.  ``sincos``: (sin phi, cos phi) when the caller has them
+    (``fit_model.sincos_2theta``).
 
     >>> z = channel_phasor(np.array([0.3]), gamma=0.01, u1=0.002, u2=-0.003, want=("u1",))
     >>> p = ReadoutParams.from_normalized(0.01, 0.002, -0.003)
@@ -249,7 +250,7 @@ def channel_phasor(theta, gamma=0.0, u1=0.0, u2=0.0, eps=0.0, kappa=0.0, *, want
     """
     phi = 2 * np.asarray(theta, dtype=float)
     a1, a2 = 1 + gamma / 2, 1 - gamma / 2
-    sin_p, cos_p = np.sin(phi), np.cos(phi)
+    sin_p, cos_p = (np.sin(phi), np.cos(phi)) if sincos is None else sincos
     derivatives = bool(want) or d_phi
     if eps:
         sin_pe = np.sin(phi + eps)
@@ -271,7 +272,7 @@ def channel_phasor(theta, gamma=0.0, u1=0.0, u2=0.0, eps=0.0, kappa=0.0, *, want
         elif name == "u2":
             d[name] = (1.0, None)
         elif name == "gamma":
-            d[name] = (-gc * cos_p / 2, gs * sin_pe / 2)
+            d[name] = ((-0.5 * gc) * cos_p, (0.5 * gs) * sin_pe)   # = (-gc cos/2, gs sin/2)
         elif name == "eps":
             d[name] = (None, gs * a1 * cos_pe)
         elif name == "kappa":
