@@ -555,6 +555,8 @@ def _parse_data(path, fh, head: _Head):
 
 def _check_finite(path, head, cols):
     n = len(cols["t"])
+    if all(math.isfinite(float(np.sum(a))) for a in cols.values()):
+        return cols, n        # a NaN or an infinity anywhere would make its sum one
     bad = np.zeros(n, dtype=bool)
     for a in cols.values():
         bad |= ~np.isfinite(a)
@@ -607,6 +609,12 @@ def _check_time(path, head, t, period, max_missing_fraction):
     if len(t) < 2:
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), []
     dt = np.diff(t)
+    lo, hi = float(dt.min()), float(dt.max())
+    if 0 < lo and hi <= 1.2 * lo and max(abs(lo / period - 1), abs(hi / period - 1)) <= _PERIOD_WARN:
+        # Every step within 20 % of every other and of the metadata's period: whatever
+        # the median, no step is irregular or a gap and the period is right (the checks
+        # below would find nothing; three passes over the steps instead of a dozen)
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.intp), []
     nonpos = dt <= 0
     if nonpos.any():
         i = int(np.argmax(nonpos)) + 1
@@ -929,8 +937,10 @@ def _check_plausible(path, head, meta, period, dpsi, cols, gap_idx):
 
 
 def _check_omega(omega, dpsi, period, warnings):
-    scale = float(np.sqrt(np.mean(dpsi * dpsi))) or 1.0
-    diff = float(np.max(np.abs(omega * period - dpsi)))
+    scale = math.sqrt(float(dpsi @ dpsi) / len(dpsi)) or 1.0
+    d = omega * period
+    d -= dpsi
+    diff = max(float(d.max()), -float(d.min()))
     if diff > 1e-6 * scale:
         warnings.append(f"omega is not dpsi/T_c (max |omega T_c - dpsi| = {diff:.3g} rad, "
                         f"{diff / scale:.2g} of the rms increment); dpsi is used")
