@@ -33,8 +33,8 @@ import numpy as np
 from scipy import linalg
 
 from .effects import get_fit_effect
-from .fit_model import (PHASE_TOL, ReadoutState, RunData, cumulative_integral, readout_forward,
-                        readout_meas, sincos_2theta)
+from .fit_model import (PHASE_TOL, ReadoutState, RunData, cumulative_integral,
+                        progression_table, readout_forward, readout_meas, sincos_2theta)
 from .readout import channel_phasor, component_times
 from .stats import gaussian_aic, gaussian_bic, noise_sigma, single_thread_blas
 from .trust import fit_warnings
@@ -720,12 +720,13 @@ def _polish_grid(theta0, rate, t, y, state, step=None, dev=math.inf):
             return None
         return sincos_2theta(theta0, v, t, step)
 
-    m = readout_meas(theta0 + v * t, state, sincos=sincos())
-    offset = np.mean(m - y, axis=1, keepdims=True)
     A = np.empty((len(theta0), 3, len(t)))
     A[:, 2] = 1.0
+    offset = None
     for _ in range(3):   # each grid point is polished to the bottom of its basin
         m, dm, _ = readout_forward(theta0 + v * t, state, want=(), sincos=sincos())
+        if offset is None:
+            offset = np.mean(m - y, axis=1, keepdims=True)
         r = y - (m - offset)
         # least squares of r on the columns (dm, dm t, -1), solved in the equivalent,
         # well-conditioned basis (dm - 1, dm (t - mean t), 1) (dm = 1 + O(gamma, u))
@@ -907,7 +908,8 @@ def _pass(layout, p):
         T, dev = run.uniform_step()
         # theta_true = theta0 + rate t on uniform times: sin, cos of 2 theta by the
         # addition theorem (``sincos_2theta``), as exact as np.sin of the rounded phase
-        progression = theta is None and 4 * abs(rate) * dev <= PHASE_TOL
+        table = (progression_table(rate, T, CHUNK)
+                 if theta is None and 4 * abs(rate) * dev <= PHASE_TOL else None)
         for a in range(0, run.n, CHUNK):
             rows = slice(a, min(run.n, a + CHUNK))
             t = run.t[rows]
@@ -916,7 +918,7 @@ def _pass(layout, p):
             else:
                 S = [mcols[m][rows] for m in layout.motion] + [1.0, t]
             th = theta[rows] if theta is not None else theta0 + rate * t
-            sincos = sincos_2theta(theta0, rate, t, T) if progression else None
+            sincos = sincos_2theta(theta0, rate, t, T, table) if table is not None else None
             pred, J, slope = _angle_rows(run, layout, values, local, j, th, S,
                                          slope=True, rows=rows, sincos=sincos)
             r = np.subtract(run.theta_obs[rows], pred, out=res[rows])

@@ -27,7 +27,7 @@ import numpy as np
 from .readout import channel_phasor, component_times
 
 __all__ = ["RunData", "ReadoutState", "readout_forward", "readout_meas", "cumulative_integral",
-           "sincos_2theta", "PHASE_TOL"]
+           "sincos_2theta", "progression_table", "PHASE_TOL"]
 
 #: rad: the largest error ``sincos_2theta``'s progression form may add to the phase
 #: 2 (theta0 + rate t) of uniformly sampled times, that of its direct rounding
@@ -104,33 +104,54 @@ def _phasor(theta_true, s: ReadoutState, **kw):
     return channel_phasor(theta_true, s.gamma, s.u1, s.u2, s.eps, s.kappa, **kw)
 
 
-def sincos_2theta(theta0, rate, t, step):
+def sincos_2theta(theta0, rate, t, step, table=None):
     """(sin phi, cos phi) of phi = 2 (theta0 + rate t) for times t = t_0 + i ``step``
-    (to within ``PHASE_TOL`` / (2 |rate|), which the caller checks).
+    (to within ``PHASE_TOL`` / (4 |rate|), which the caller checks).
 
     By the addition theorem from two small tables: the phases at every B-th sample
-    (B ~ sqrt(len(t))) computed directly, and sin, cos of 2 rate step j for j < B.
-    Each value is then as exact as np.sin(phi) of the directly rounded phase (a few
-    ulp of 1, nothing accumulates), for 2 sqrt(n) transcendental calls instead of
-    2n.  ``theta0``, ``rate``: numbers, or arrays of shape (m, 1) (m rows of phases).
+    computed directly, and sin, cos of 2 rate step j for j < B (``table``, from
+    ``progression_table``, when the caller keeps it; else B ~ sqrt(len(t))).  Each
+    value is then as exact as np.sin(phi) of the directly rounded phase (a few ulp
+    of 1, nothing accumulates), for 2 len(t)/B + 2 B transcendental calls instead
+    of 2 len(t).  ``theta0``, ``rate``: numbers, or arrays of shape (m, 1) (m rows).
 
     >>> t = 0.01 + 0.005 * np.arange(1000)
     >>> s, c = sincos_2theta(0.3, 2.1, t, 0.005)
     >>> phi = 2 * (0.3 + 2.1 * t)
     >>> bool(np.abs(s - np.sin(phi)).max() < 1e-13 and np.abs(c - np.cos(phi)).max() < 1e-13)
     True
+    >>> s2, c2 = sincos_2theta(0.3, 2.1, t, 0.005, progression_table(2.1, 0.005, 1024))
+    >>> bool(np.abs(s2 - np.sin(phi)).max() < 1e-13 and np.abs(c2 - np.cos(phi)).max() < 1e-13)
+    True
     """
     n = len(t)
-    B = max(1, int(math.isqrt(max(n - 1, 0))) + 1)
-    q = -(-n // B)
+    if table is None:
+        table = progression_table(rate, step, int(math.isqrt(max(n - 1, 0))) + 1)
+    sw, cw = table
+    B = sw.shape[-1]
     heads = 2 * (theta0 + rate * t[::B])                  # (..., q) direct phases
-    within = (2 * step) * (rate * np.arange(B))          # (..., B)
-    sh, ch = np.sin(heads)[..., :, None], np.cos(heads)[..., :, None]
-    sw, cw = np.sin(within)[..., None, :], np.cos(within)[..., None, :]
+    sh, ch = np.sin(heads), np.cos(heads)
+    if n <= B:                                            # one head: a piece of a pass
+        sw, cw = sw[..., :n], cw[..., :n]
+        sin = sh * cw
+        sin += ch * sw
+        cos = ch * cw
+        cos -= sh * sw
+        return sin, cos
+    q = sh.shape[-1]
+    sh, ch = sh[..., :, None], ch[..., :, None]
+    sw, cw = sw[..., None, :], cw[..., None, :]
     shape = np.shape(heads)[:-1] + (q * B,)
     sin = (sh * cw + ch * sw).reshape(shape)[..., :n]
     cos = (ch * cw - sh * sw).reshape(shape)[..., :n]
     return sin, cos
+
+
+def progression_table(rate, step, B):
+    """sin and cos of 2 rate step j for j < B (``sincos_2theta``); ``rate`` a number
+    or an (m, 1) array."""
+    within = (2 * step) * (rate * np.arange(B))
+    return np.sin(within), np.cos(within)
 
 
 def readout_meas(theta_true, s: ReadoutState, sincos=None):
@@ -162,12 +183,20 @@ def readout_forward(theta_true, s: ReadoutState, want=("gamma", "u1", "u2"), sin
     inv = 1 / (z.X * z.X + z.Y * z.Y)
     Xn, Yn = z.X * inv, z.Y * inv
 
-    def darg(re, im):
-        a, b = component_times(im, Xn), component_times(re, Yn)
-        return a if b is None else (-b if a is None else a - b)
+    def darg(re, im, half=False):       # Im(Z_p / Z), or half of it
+        f = 0.5 if half else 1.0
+        if re is None:
+            return component_times(im, f * Xn) if isinstance(im, float) else f * (im * Xn)
+        if im is None:
+            return component_times(re, -f * Yn) if isinstance(re, float) else -f * (re * Yn)
+        a = im * Xn
+        a -= re * Yn
+        if half:
+            a *= 0.5
+        return a
 
     dtheta = darg(*z.d_phi)
-    derivs = {name: 0.5 * darg(*z.d[name]) for name in want}
+    derivs = {name: darg(*z.d[name], half=True) for name in want}
     return theta_m, dtheta, derivs
 
 

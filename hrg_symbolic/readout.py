@@ -213,7 +213,16 @@ class Phasor(NamedTuple):
         """phi/2 + arg(Z e^{-i phi})/2 (the argument stays near 0: its principal value
         is the continuous one)."""
         X, Y, s, c = self.X, self.Y, self.sin_phi, self.cos_phi
-        return self.phi / 2 + 0.5 * np.arctan2(Y * c - X * s, X * c + Y * s)
+        if np.ndim(X) == 0:
+            return self.phi / 2 + 0.5 * np.arctan2(Y * c - X * s, X * c + Y * s)
+        num = Y * c                 # in place: a pass over 10^7 samples keeps fewer temporaries
+        num -= X * s
+        den = X * c
+        den += Y * s
+        out = np.arctan2(num, den, out=num)
+        out *= 0.5
+        out += self.phi / 2
+        return out
 
     def radius(self):
         """|Z|: the Lissajous radius sqrt(As^2 + Ac^2) / A_avg."""
