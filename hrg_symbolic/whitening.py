@@ -268,23 +268,50 @@ def _bands(n, m=None):
     return w, float(w @ w), starts, count, good, centre
 
 
+@functools.lru_cache(maxsize=8)
+def _fast_length(n):
+    """The smallest m >= n whose prime factors are all <= 11: a length pocketfft
+    transforms with its own radix passes, no Bluestein (= scipy.fft.next_fast_len,
+    whose module costs 0.15 s to import)."""
+    best = None
+    a = 1
+    while a < 2 * n:                                   # a = 3^i 5^j 7^k 11^l
+        b = a
+        while b < 2 * n:
+            c = b
+            while c < 2 * n:
+                d = c
+                while d < 2 * n:
+                    m = d << max(0, (-(-n // d) - 1).bit_length())   # times 2^k >= n
+                    best = m if best is None or m < best else best
+                    d *= 11
+                c *= 7
+            b *= 5
+        a *= 3
+    return best
+
+
 def _spectrum(residual, T, duration):
-    from scipy import fft      # pocketfft as numpy's, the same values, ~12 % faster here
     d = np.diff(np.asarray(residual, dtype=float))
     n = len(d)
     # The tapered periodogram is evaluated at the frequencies k/m of a transform
-    # length m >= n that factors into 2, 3, 5, 7 and 11 (``next_fast_len``): the n
-    # differences zero-padded by less than 1 % (one sample for a run of a round
-    # number of samples, n + 1 = 2,160,000 = 2^7 3^3 5^4).  Every ordinate is still
-    # the periodogram of all n differences, with the same mean S(nu) and the same
+    # length m >= n whose factors are <= 11 (``_fast_length``): the n differences
+    # zero-padded by less than 1 % (one sample for a run of a round number of
+    # samples, n + 1 = 2,160,000 = 2^7 3^3 5^4).  Every ordinate is still the
+    # periodogram of all n differences, with the same mean S(nu) and the same
     # exponential spread; only the grid is finer by m/n, so neighbours overlap a
     # little more.  The exact length n = 2,159,999 = 23 x 93,913 would need a
     # Bluestein transform, 10x slower (0.4 s a run).  Cutting d to an 11-smooth
     # prefix instead (dropping data) moved the notebooks' ARW by 2 % and was dropped.
-    m = fft.next_fast_len(n)
+    m = _fast_length(n)
     w, power, starts, count, good, centre = _bands(n, m)
-    c = fft.rfft(w * (d - d.mean()), n=m)[2:]
-    I = (c.real * c.real + c.imag * c.imag) / power
+    x = np.zeros(m)
+    np.subtract(d, d.mean(), out=x[:n])
+    x[:n] *= w
+    c = np.fft.rfft(x)[2:]          # numpy's pocketfft: scipy.fft's values, its import saved
+    I = c.real * c.real
+    I += c.imag * c.imag
+    I /= power
     level = np.zeros(len(count))
     for b in np.flatnonzero(good):
         seg = I[starts[b]:starts[b + 1]]
