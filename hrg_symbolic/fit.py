@@ -59,6 +59,7 @@ def runs_from_recordings(recordings, use_channels=True):
     (and without a theta column) uses the divisor K_s found from the ripple frequency
     (``ripple.K_from_ripple``, the article's section-6 method).
     """
+    from .recording import Recording
     runs = []
     divisor = None
     for rec in recordings:
@@ -81,7 +82,11 @@ def runs_from_recordings(recordings, use_channels=True):
                         raise ValueError(f"{rec.path}: K_nominal is missing and the ripple does not "
                                          f"give it ({exc})") from None
                 K_nom = divisor
-            theta_obs = -K_nom * np.asarray(rec.psi_meas, dtype=float)
+            if isinstance(rec, Recording):          # psi_meas is a new array: scaled in place
+                theta_obs = rec.psi_meas
+                theta_obs *= -K_nom
+            else:
+                theta_obs = -K_nom * np.asarray(rec.psi_meas, dtype=float)
             absolute = As is not None and Ac is not None
             if absolute:
                 theta_abs = np.unwrap(np.arctan2(As, Ac)) / 2

@@ -292,8 +292,8 @@ def _fast_length(n):
 
 
 def _spectrum(residual, T, duration):
-    d = np.diff(np.asarray(residual, dtype=float))
-    n = len(d)
+    r = np.asarray(residual, dtype=float)
+    n = len(r) - 1                      # the differences, written into the padded buffer
     # The tapered periodogram is evaluated at the frequencies k/m of a transform
     # length m >= n whose factors are <= 11 (``_fast_length``): the n differences
     # zero-padded by less than 1 % (one sample for a run of a round number of
@@ -306,8 +306,9 @@ def _spectrum(residual, T, duration):
     m = _fast_length(n)
     w, power, starts, count, good, centre = _bands(n, m)
     x = np.zeros(m)
-    np.subtract(d, d.mean(), out=x[:n])
-    x[:n] *= w
+    d = np.subtract(r[1:], r[:-1], out=x[:n])     # = np.diff(r)
+    d -= d.mean()
+    d *= w
     c = np.fft.rfft(x)[2:]          # numpy's pocketfft: scipy.fft's values, its import saved
     I = c.real * c.real
     I += c.imag * c.imag
