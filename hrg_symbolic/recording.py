@@ -888,8 +888,12 @@ def _check_plausible(path, head, meta, period, dpsi, cols, gap_idx):
                                    f"arctg(1/(1+Pi)) <= pi/4 = {bound:.4f} rad: no tracker can "
                                    "have recorded this run", head.meta_lines.get("table_rate"))
     first = head.header_line + 1
-    with np.errstate(over="ignore"):        # an overflow is inf: beyond the bound, refused
-        steps = 2 * K * np.abs(dpsi)
+    if not len(gap_idx) and len(dpsi) and \
+            2 * K * max(float(dpsi.max()), -float(dpsi.min())) < bound:
+        steps = np.zeros(0)     # the largest step is within the bound: so is every one
+    else:
+        with np.errstate(over="ignore"):    # an overflow is inf: beyond the bound, refused
+            steps = 2 * K * np.abs(dpsi)
     if len(gap_idx):
         steps = steps.copy()
         steps[gap_idx] = 0.0        # the increment after a gap may span several cycles
@@ -938,9 +942,11 @@ def _check_plausible(path, head, meta, period, dpsi, cols, gap_idx):
 
 def _check_omega(omega, dpsi, period, warnings):
     scale = math.sqrt(float(dpsi @ dpsi) / len(dpsi)) or 1.0
-    d = omega * period
-    d -= dpsi
-    diff = max(float(d.max()), -float(d.min()))
+    diff = 0.0
+    for a in range(0, len(dpsi), 65536):      # pieces in cache, no run-sized temporary
+        d = omega[a:a + 65536] * period
+        d -= dpsi[a:a + 65536]
+        diff = max(diff, float(d.max()), -float(d.min()))
     if diff > 1e-6 * scale:
         warnings.append(f"omega is not dpsi/T_c (max |omega T_c - dpsi| = {diff:.3g} rad, "
                         f"{diff / scale:.2g} of the rms increment); dpsi is used")
