@@ -6,7 +6,10 @@ reference solver (``fit_campaign(..., method="full")``, Levenberg-Marquardt
 with whole-run Jacobians) to 1e-9 relative, parameters and standard errors.
 Run: ``python tests/bench_fit.py`` (``--hours 0.1`` for a quick look).  Each
 stage runs in a fresh process, so its time and peak resident memory are its own;
-the reference fit runs in a process of its own after the timed one.
+the floor and the timed stage alternate ``--repeat`` times (default 3) and the
+ratio is that of the fastest of each, so that a burst of load on a shared
+machine does not fall on one side only (every time is printed); the reference
+fit runs in a process of its own after them.
 
 A value within its standard error of zero (the common rate bias of a simulated
 gyro that has none) cannot agree to 1e-9 of itself: both solvers stop a small
@@ -73,6 +76,8 @@ def main():
     ap.add_argument("--hours", type=float, default=1.0)
     ap.add_argument("--runs", type=int, default=8)
     ap.add_argument("--rate", type=float, default=600.0)
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="floor and timed stage alternately this many times (fastest of each)")
     args = ap.parse_args()
     from hrg_symbolic.simulator import InstrumentParams, RunSpec, simulate_campaign
     instr = InstrumentParams(K=0.29, A_avg=150, gamma=0.008, u1=0.005, u2=-0.004,
@@ -85,13 +90,25 @@ def main():
         simulate_campaign(instr, runs, (), tmp)
         print(f"simulated and wrote {args.runs} runs x {args.hours} h at {args.rate:g} Hz "
               f"in {time.perf_counter() - t0:.1f} s")
-        floor = stage("pandas", tmp)
-        ours = stage("fast", tmp)
+        floors, fasts = [], []
+        for _ in range(max(1, args.repeat)):
+            floors.append(stage("pandas", tmp))
+            fasts.append(stage("fast", tmp))
         ref = stage("full", tmp)
+    floor = min(floors, key=lambda s: s["seconds"])
+    ours = min(fasts, key=lambda s: s["seconds"])
+    if any(f["params"] != ours["params"] or f["stderr"] != ours["stderr"] for f in fasts):
+        print("NOTE: the timed stage's fits differ between repeats")
+    peak = max(f["peak_rss_gb"] for f in fasts)
     ratio = ours["seconds"] / floor["seconds"]
-    print(f"pandas.read_csv floor : {floor['seconds']:.2f} s, peak {floor['peak_rss_gb']:.2f} GB")
+
+    def times(stages):
+        return ", ".join(f"{x['seconds']:.2f}" for x in stages)
+    print(f"pandas.read_csv floor : {floor['seconds']:.2f} s, peak {floor['peak_rss_gb']:.2f} GB "
+          f"(all: {times(floors)} s)")
     print(f"load + fit            : {ours['seconds']:.2f} s (load {ours['load_seconds']:.2f} s, "
-          f"fit {ours['fit_seconds']:.2f} s), peak {ours['peak_rss_gb']:.2f} GB, n = {ours['n']}")
+          f"fit {ours['fit_seconds']:.2f} s), peak {peak:.2f} GB, n = {ours['n']} "
+          f"(all: {times(fasts)} s)")
     print(f"reference (method='full'): {ref['seconds']:.2f} s (fit {ref['fit_seconds']:.2f} s), "
           f"peak {ref['peak_rss_gb']:.2f} GB")
     print(f"ratio to the floor    : {ratio:.2f}")
@@ -114,7 +131,7 @@ def main():
     print(f"same values to 1e-9 relative: {'all' if same else 'NOT all'}; "
           f"all but those within 3 standard errors of zero ({', '.join(near_zero) or 'none'}): "
           f"{'yes' if ok_rest else 'NO'}")
-    ok = ratio <= 3 and ours["peak_rss_gb"] <= 2 and ok_rest
+    ok = ratio <= 3 and peak <= 2 and ok_rest
     print("targets (ratio <= 3, peak <= 2 GB, same fit to 1e-9):", "met" if ok else "NOT met")
 
 
