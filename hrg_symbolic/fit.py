@@ -737,8 +737,8 @@ def _polish_grid(theta0, rate, t, y, state, step=None, dev=math.inf):
         # well-conditioned basis (dm - 1, dm (t - mean t), 1) (dm = 1 + O(gamma, u))
         np.subtract(dm, 1.0, out=A[:, 0])
         np.multiply(dm, tc, out=A[:, 1])
-        N = A @ A.transpose(0, 2, 1)
-        rhs = np.einsum("gkn,gn->gk", A, r)
+        N = np.einsum("gkn,gjn->gkj", A, A)
+        rhs = (A @ r[:, :, None])[:, :, 0]
         scale = np.sqrt(np.einsum("gkk->gk", N))
         x = np.linalg.solve(N / (scale[:, :, None] * scale[:, None, :]),
                             (rhs / scale)[:, :, None])[:, :, 0] / scale
