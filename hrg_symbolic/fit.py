@@ -700,7 +700,7 @@ def _grid_theta0(run, state, rate, n_grid=32, max_points=4000, extra=()):
     (theta0, rate, offset, rss on the subsample).
     """
     step = max(1, run.n // max_points)
-    t, y = run.t[::step], run.theta_obs[::step]
+    t, y = np.ascontiguousarray(run.t[::step]), np.ascontiguousarray(run.theta_obs[::step])
     T, dev = run.uniform_step()
     grid = np.array(list(np.arange(n_grid) * math.pi / n_grid) + list(extra))[:, None]
     rows = max(1, 32768 // max(len(t), 1))        # grid points at a time: arrays in cache
@@ -1250,8 +1250,9 @@ def _multistart(layout, max_points=20000, max_refs=4, method="fast"):
     small = []
     for run in layout.runs:
         step = max(1, run.n // max_points)
-        small.append(replace(run, t=run.t[::step], theta_obs=run.theta_obs[::step],
-                             As=None, Ac=None))
+        small.append(replace(run, t=np.ascontiguousarray(run.t[::step]),   # copies: a pass over
+                             theta_obs=np.ascontiguousarray(run.theta_obs[::step]),  # strided
+                             As=None, Ac=None))                        # views is ~2x slower
     small_layout = Layout(effects=layout.effects, runs=small)
     coverage = [abs(np.polyfit(r.t, r.theta_obs, 1)[0]) * (r.t[-1] - r.t[0]) for r in small]
     best = None
