@@ -316,8 +316,18 @@ def _spectrum(residual, T, duration):
     level = np.zeros(len(count))
     for b in np.flatnonzero(good):
         seg = I[starts[b]:starts[b + 1]]
-        level[b] = np.median(seg) / (math.log(2) if len(seg) > 2 else 1.0)
+        level[b] = _median_in_place(seg) / (math.log(2) if len(seg) > 2 else 1.0)
     return _Spectrum(T, duration, centre, level[good], count[good])
+
+
+def _median_in_place(x):
+    """np.median(x) (the same value) by partitioning x itself, not a copy of it."""
+    k = len(x) // 2
+    if len(x) % 2:
+        x.partition(k)
+        return float(x[k])
+    x.partition([k - 1, k])
+    return float(np.mean(x[k - 1:k + 1]))
 
 
 def _psd_basis(nu, T, duration):
