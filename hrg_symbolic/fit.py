@@ -953,7 +953,7 @@ def _rows(layout, cur):
 
 
 def _solve_fused(layout, p, max_iter=40, tol=1e-9, bounds=None, step_tol=STEP_TOL,
-                 final_step=None, gn_radius=1.0, cur=None):
+                 final_step=None, gn_radius=1.0, cur=None, canonical=None):
     """``_solve`` with one pass over the data per trial (``_pass``): a trial's
     normal equations are those of the next iteration when it is accepted.  Stops
     when the next step is shorter than ``step_tol`` standard errors, or when
@@ -968,7 +968,10 @@ def _solve_fused(layout, p, max_iter=40, tol=1e-9, bounds=None, step_tol=STEP_TO
     ``final_step`` (for a start, whose statistics are not used): a next step
     shorter than that is taken without a further pass, the pass before it kept
     (its RSS less the step's predicted drop).  ``cur``: the pass at ``p``, when
-    already made.  Returns (p, the pass at p, converged, iterations)."""
+    already made; ``canonical``: a map of every trial point to its representative
+    under the model's exact symmetries (``_canonical``), applied before its pass, so
+    that the point returned is canonical with its own pass.  Returns (p, the pass at
+    p, converged, iterations)."""
     lam = 1e-6
     cur = _pass(layout, p) if cur is None else cur
     converged = False
@@ -1011,7 +1014,8 @@ def _solve_fused(layout, p, max_iter=40, tol=1e-9, bounds=None, step_tol=STEP_TO
                     last = _Pass(cur.JTJ, cur.JTr, cur.rss - drop, cur.angle - drop,
                                  cur.radius, cur.n_radius, cur.raw, cur.residuals)
                     return p + step, last, True, it
-            trial = _pass(layout, p + step)
+            point = p + step if canonical is None else canonical(layout, p + step)
+            trial = _pass(layout, point)
             # A step of a hundredth of a standard error is taken as it is: its RSS
             # change is near rounding, and under a noise model the rows' slope
             # divisor is not in the Jacobian, so the fit goes to J^T r = 0 (as
@@ -1023,7 +1027,7 @@ def _solve_fused(layout, p, max_iter=40, tol=1e-9, bounds=None, step_tol=STEP_TO
         if not accepted:
             converged = True  # no descent left at working precision
             break
-        p = p + step
+        p = point
         lam = max(lam / 10, 1e-12)
         old, cur = cur.rss, trial
         # the RSS alone no longer tells (its change is at rounding level): the
@@ -1151,7 +1155,8 @@ def fit_runs(runs, effects=(), start=None, noise=None, params=None, design=None,
             p = _canonical(layout, p)      # the symmetry is exact: start in the gamma >= 0 basin
         p, polished = _subsample_start(layout, p, bounds)
         p, cur, converged, it = _solve_fused(layout, p, bounds=bounds,
-                                             gn_radius=_gn_radius(layout) if polished else 1.0)
+                                             gn_radius=_gn_radius(layout) if polished else 1.0,
+                                             canonical=_canonical if bounds is None else None)
         if bounds is None:
             flipped = _canonical(layout, p)
             if not np.array_equal(flipped, p):

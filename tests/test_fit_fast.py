@@ -124,3 +124,65 @@ def test_orientation_does_not_depend_on_the_start():
 def test_unknown_method_is_refused():
     with pytest.raises(ValueError, match="method"):
         fit_runs(runs_from_recordings(_recordings(duration=5)), method="quick")
+
+
+def test_reported_statistics_are_those_of_the_returned_point(monkeypatch, small_chunks):
+    """Values, covariance, RSS and the kept residual all come from one pass at the
+    returned values (none is carried over from an earlier point)."""
+    monkeypatch.setattr(fit_module, "SUBSAMPLE_MIN", 10_000)
+    runs = runs_from_recordings(_recordings(duration=40, fs=200))
+    fit = fit_runs(runs)
+    cur = fit_module._pass(fit.layout, fit.values)
+    for kept, again in zip(fit.residuals(), cur.residuals):
+        np.testing.assert_array_equal(kept, again)
+    assert fit.rss == cur.rss
+    cov, _ = fit_module._covariance(cur.JTJ, cur.rss / (fit.n - fit.k), fit.names)
+    np.testing.assert_array_equal(fit.cov, cov)
+
+
+def test_one_gauss_newton_step_from_the_subsample_start(monkeypatch, small_chunks):
+    """The subsample's minimum is ~sqrt(k (SUBSAMPLE - 1)) standard errors from the
+    full data's; one undamped Gauss-Newton step from there lands within a few 1e-3 of
+    them (quadratic convergence: the nonlinearity is ~SE/scale, so on 17.3 M samples
+    within 1e-4, STEP_TOL, and the pass that checks the step is the last: two passes
+    over all the data, tests/bench_fit.py).  Here: at most three."""
+    monkeypatch.setattr(fit_module, "SUBSAMPLE_MIN", 10_000)
+    runs = runs_from_recordings(_recordings(rates=(-8, 5, 12, -20), duration=60, fs=200))
+    lengths = []                  # next-step length at each pass over the runs themselves
+    real_pass = fit_module._pass
+
+    def recording(layout, p):
+        cur = real_pass(layout, p)
+        if layout.runs[0] is runs[0]:
+            scale = np.sqrt(np.diag(cur.JTJ))
+            step = np.linalg.lstsq(cur.JTJ / np.outer(scale, scale), cur.JTr / scale,
+                                   rcond=1e-14)[0] / scale
+            lengths.append(fit_module._step_length(step, cur.JTJ,
+                                                   cur.rss / (fit_module._rows(layout, cur)
+                                                              - layout.size)))
+        return cur
+    monkeypatch.setattr(fit_module, "_pass", recording)
+    fit = fit_runs(runs)
+    assert len(lengths) <= 3 and lengths[0] > 3 and lengths[1] < 1e-3 * lengths[0]
+    assert fit.converged and lengths[-1] < fit_module.STEP_TOL
+
+
+def test_phase_progression_equals_the_direct_sine(monkeypatch, small_chunks):
+    """sin, cos of 2 theta by the addition theorem (uniform times) against np.sin,
+    np.cos of each phase (PHASE_TOL = 0 forces them), and jittered times, which
+    fall back to np.sin by themselves."""
+    runs = runs_from_recordings(_recordings())
+    fit = fit_runs(runs)
+    fast = fit_module._pass(fit.layout, fit.values)
+    monkeypatch.setattr(fit_module, "PHASE_TOL", 0.0)
+    direct = fit_module._pass(fit.layout, fit.values)
+    scale = np.sqrt(np.diag(direct.JTJ))
+    np.testing.assert_allclose(fast.JTJ / np.outer(scale, scale),
+                               direct.JTJ / np.outer(scale, scale), rtol=0, atol=1e-13)
+    for a, b in zip(fast.residuals, direct.residuals):
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-14)
+    jittered = fit_module.RunData(name="j", t=runs[0].t + 1e-7 * np.sin(np.arange(runs[0].n)),
+                                  theta_obs=runs[0].theta_obs, table_rate=runs[0].table_rate,
+                                  K_nominal=runs[0].K_nominal)
+    T, dev = jittered.uniform_step()
+    assert dev > 9e-8 and 4 * abs(fit.value("rate[0]")) * dev > fit_module.PHASE_TOL
