@@ -16,8 +16,11 @@ accumulated run by run.  The default solver (``method="fast"``) fits a long
 campaign on a subsample first, then makes each pass over all the data give the
 normal equations and the residual at once, CHUNK rows at a time (memory: the
 small normal equations, not a run's Jacobian), with undamped Gauss-Newton steps
-near the minimum and a stop on the length of the next step in standard errors;
-``method="full"`` is the reference it replaced (tests/bench_fit.py compares them).
+from the subsample's minimum (one lands within 1e-4 standard errors on 17 M
+samples) and a stop on the length of the next step in standard errors; the
+values, covariance, RSS and residual reported are those of the pass at the
+returned point.  ``method="full"`` is the reference it replaced
+(tests/bench_fit.py compares them).
 
 Without raw channels the absolute wave angle is not observable; the model is
 then invariant under (theta0 + pi/4, gamma -> -gamma, u2 + i u1 -> i(u2 + i u1))
