@@ -8,8 +8,9 @@ Run: ``python tests/bench_fit.py`` (``--hours 0.1`` for a quick look).  Each
 stage runs in a fresh process, so its time and peak resident memory are its own;
 the floor and the timed stage alternate ``--repeat`` times (default 3) and the
 ratio is that of the fastest of each, so that a burst of load on a shared
-machine does not fall on one side only (every time is printed); the reference
-fit runs in a process of its own after them.
+machine does not fall on one side only (every time is printed, and the ratio
+pair by pair and in the processes' own CPU time, which time-sharing does not
+inflate); the reference fit runs in a process of its own after them.
 
 A value within its standard error of zero (the common rate bias of a simulated
 gyro that has none) cannot agree to 1e-9 of itself: both solvers stop a small
@@ -45,7 +46,9 @@ else:
     out = {"seconds": t2 - t0, "load_seconds": t1 - t0, "fit_seconds": t2 - t1, "n": d["n"],
            "params": d["params"], "stderr": d["stderr"], "sigma": fit.sigma,
            "noise": repr(fit.noise_model), "remaining_step": remaining_step(fit)}
-out["peak_rss_gb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024 ** 2
+use = resource.getrusage(resource.RUSAGE_SELF)
+out["peak_rss_gb"] = use.ru_maxrss / 1024 ** 2
+out["cpu_seconds"] = use.ru_utime + use.ru_stime     # the process's own CPU time, all threads
 print(json.dumps(out))
 """
 
@@ -104,6 +107,8 @@ def main():
 
     def times(stages):
         return ", ".join(f"{x['seconds']:.2f}" for x in stages)
+    cpu = min(f["cpu_seconds"] for f in fasts) / min(f["cpu_seconds"] for f in floors)
+    pairs = ", ".join(f"{b['seconds'] / a['seconds']:.2f}" for a, b in zip(floors, fasts))
     print(f"pandas.read_csv floor : {floor['seconds']:.2f} s, peak {floor['peak_rss_gb']:.2f} GB "
           f"(all: {times(floors)} s)")
     print(f"load + fit            : {ours['seconds']:.2f} s (load {ours['load_seconds']:.2f} s, "
@@ -111,7 +116,8 @@ def main():
           f"(all: {times(fasts)} s)")
     print(f"reference (method='full'): {ref['seconds']:.2f} s (fit {ref['fit_seconds']:.2f} s), "
           f"peak {ref['peak_rss_gb']:.2f} GB")
-    print(f"ratio to the floor    : {ratio:.2f}")
+    print(f"ratio to the floor    : {ratio:.2f} (fastest of each; pair by pair: {pairs}; "
+          f"in CPU time of the processes, fastest of each: {cpu:.2f})")
     print(f"fitted gamma {ours['params']['gamma']:.8f} +/- {ours['stderr']['gamma']:.1e} "
           f"(true 0.008), K {ours['params']['K']:.8f} +/- {ours['stderr']['K']:.1e} (true 0.29)")
     rows, same = compare(ours, ref)
