@@ -140,7 +140,7 @@ class Diagnosis:
             nm = self.noise_model_dict(self.noise)
             terms = [f"{k} = {v:.3g}" for k, v in nm.items() if v is not None]
             lines.append("noise model of the likelihood (output rate, IEEE 952 terms, Whittle "
-                         "estimate): " + ", ".join(terms)
+                         "estimate, slow terms by restricted likelihood): " + ", ".join(terms)
                          + ("; the likelihood is whitened by it" if self.noise.colored else
                             "; white"))
         if self.allan is not None:
@@ -238,7 +238,9 @@ def diagnose_runs(runs, progress=False):
     """
     t0 = time.perf_counter()
     white_base = fit_runs(runs)
-    base_noise = _noise_model(white_base)
+    # the base model's noise: the Whittle estimate alone, each run's curvature projected
+    # out first, so that a slow effect the base model lacks is not taken for rate noise
+    base_noise = _noise_model(white_base, refine=False)
     # first pass under white noise: an effect the base model lacks would otherwise
     # pass in part for rate noise; then again under the noise that is left
     model = base_noise.with_terms(arw=0.0, flicker=0.0, rrw=0.0)
@@ -471,8 +473,11 @@ def _discover(fit, noise, gof):
                    "joint": joint is not fit}, joint.residuals()
 
 
-def _noise_model(fit):
-    return noise_of_fit(fit)
+def _noise_model(fit, refine=True):
+    """The noise model of a fit's residual: the Whittle estimate, its slow terms
+    refined by the fit's restricted likelihood (``noise_reml``) unless ``refine``
+    is False."""
+    return noise_of_fit(fit, refine=refine)
 
 
 def _allan_estimate(fit):

@@ -169,7 +169,8 @@ def _noise_section(d, plots):
     if lik:
         terms = ", ".join(f"{k} = {v:.3g}" for k, v in lik.items() if v is not None)
         out += [f"The likelihood (fit, domain tests, ΔBIC, standard errors) uses: {terms} "
-                "(IEEE 952 terms of the output rate; Whittle estimate from the residual).", ""]
+                "(IEEE 952 terms of the output rate; Whittle estimate from the residual, "
+                "slow terms by the fit's restricted likelihood).", ""]
     nm = d.get("noise_model")
     if nm:
         terms = ", ".join(f"{k} = {v:.3g}" for k, v in nm.items() if v is not None)

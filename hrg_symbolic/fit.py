@@ -1257,15 +1257,18 @@ def fit_campaign(recordings, effects=(), use_channels=True, noise="auto", params
     ``noise="auto"``: the noise model is estimated from the white fit's residual
     (``whitening.noise_of_fit``) and, when it has colored terms (angle random
     walk, bias instability, rate random walk), the fit is made again under it,
-    so its standard errors hold; ``None``: white noise; or an ``AngleNoise``.
+    so its standard errors hold; ``"reml"``: the same, with the slow terms then
+    re-estimated by the fit's restricted likelihood (``noise_reml``, as
+    ``hrg diagnose`` does; one more pass over the data with the Jacobian);
+    ``None``: white noise; or an ``AngleNoise``.
     ``params``: named parameters fixed or bounded (``fit_parameters``).
     ``method``: "fast" or "full" (the reference solver), see ``fit_runs``.
     """
     runs = runs_from_recordings(recordings, use_channels=use_channels)
     white = fit_runs(runs, effects, params=params, method=method)
-    if noise == "auto":
+    if noise in ("auto", "reml"):
         from .whitening import noise_of_fit
-        noise = noise_of_fit(white)
+        noise = noise_of_fit(white, refine=noise == "reml")
     if noise is None or not noise.colored:
         white.noise_model = noise
         return white

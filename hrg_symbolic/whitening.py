@@ -415,7 +415,14 @@ def structure_free_residuals(fit, residuals=None):
     return out
 
 
-def noise_of_fit(fit, residuals=None):
+def noise_of_fit(fit, residuals=None, refine=False):
     """The campaign's AngleNoise, estimated from a fit's residual (or from
-    ``residuals`` of its runs) by ``estimate_noise``."""
-    return estimate_noise(structure_free_residuals(fit, residuals), fit.runs)[0]
+    ``residuals`` of its runs) by ``estimate_noise``; ``refine=True`` (with the
+    fit's own residual) then re-estimates the slow terms by the restricted
+    likelihood of the fit (``noise_reml.refine_colored_terms``), which sees the
+    lowest frequencies the periodogram leaves out."""
+    est = estimate_noise(structure_free_residuals(fit, residuals), fit.runs)[0]
+    if refine and residuals is None:
+        from .noise_reml import refine_colored_terms
+        est = refine_colored_terms(fit, est)[0]
+    return est

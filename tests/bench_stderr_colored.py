@@ -40,12 +40,12 @@ RATES = (-15.0, 8.0, 25.0)
 
 
 def one(args):
-    seed, effect_name, value, duration, fs, channels = args
+    seed, effect_name, value, duration, fs, channels, noise_spec = args
     rng = np.random.default_rng(seed)
     specs = [RunSpec(table_rate=math.radians(w), duration=duration, sample_rate=fs,
                      theta0=float(rng.uniform(0, math.pi)), seed=int(rng.integers(2 ** 31)))
              for w in RATES]
-    paths = campaign_noise(parse_noise_spec(NOISE),
+    paths = campaign_noise(parse_noise_spec(noise_spec),
                            [(int(round(s.duration * s.sample_rate)), 1 / s.sample_rate)
                             for s in specs], seed=seed)
     eff = get_effect(effect_name)
@@ -53,7 +53,7 @@ def one(args):
     recs = [simulate_run(INSTR, s, effects=[eff], record_channels=channels, noise=p)[0]
             for s, p in zip(specs, paths)]
     out = {}
-    for label, noise in (("gls", "auto"), ("white", None)):
+    for label, noise in (("gls", "auto"), ("reml", "reml"), ("white", None)):
         fit = fit_campaign(recs, effects=[effect_name], noise=noise)
         K = fit.scale_coefficient()
         row = {n: (fit.value(n), fit.stderr(n)) for n in ("gamma", "u1", "u2")}
@@ -76,11 +76,13 @@ def main(argv=None):
     ap.add_argument("--no-channels", dest="channels", action="store_false",
                     help="fit without the raw channels (u1, u2 then known only up to a sign)")
     ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--noise", default=NOISE, help=f"gyro noise (default {NOISE})")
     a = ap.parse_args(argv)
     eff = get_effect(a.effect)
     value = a.value if a.value is not None else eff.bench.reference
     t0 = time.time()
-    tasks = [(1000 + s, a.effect, value, a.duration, a.fs, a.channels) for s in range(a.seeds)]
+    tasks = [(1000 + s, a.effect, value, a.duration, a.fs, a.channels, a.noise)
+             for s in range(a.seeds)]
     if a.jobs > 1:
         with ProcessPoolExecutor(a.jobs) as ex:
             rows = list(ex.map(one, tasks))
@@ -88,18 +90,18 @@ def main(argv=None):
         rows = [one(t) for t in tasks]
     n = len(rows)
     lo, hi = (math.sqrt(stats.chi2.ppf(q, n - 1) / (n - 1)) for q in (0.025, 0.975))
-    print(f"{n} seeds, {a.effect} {eff.bench.main_param} = {value:g}, noise {NOISE}, "
+    print(f"{n} seeds, {a.effect} {eff.bench.main_param} = {value:g}, noise {a.noise}, "
           f"runs {RATES} deg/s x {a.duration:g} s at {a.fs:g} Hz, channels {a.channels}")
     print(f"spread / mean reported stderr (sampling alone gives {lo:.2f}-{hi:.2f} at 95 %):")
     ok = True
     for name in rows[0]["gls"]:
         line = []
-        for label in ("gls", "white"):
+        for label in ("gls", "reml", "white"):
             v = np.array([r[label][name][0] for r in rows])
             e = np.array([r[label][name][1] for r in rows])
             ratio = float(np.std(v, ddof=1) / np.mean(e))
             line.append(f"{label} {ratio:6.2f}")
-            if label == "gls":
+            if label == "reml":          # what hrg diagnose uses
                 ok &= 0.75 <= ratio <= 1.25
         print(f"  {name:10s} " + "   ".join(line))
     print(f"within 25 %: {'yes' if ok else 'NO'}   time {time.time() - t0:.0f} s")
