@@ -10,7 +10,10 @@ the floor and the timed stage alternate ``--repeat`` times (default 3) and the
 ratio is that of the fastest of each, so that a burst of load on a shared
 machine does not fall on one side only (every time is printed, and the ratio
 pair by pair and in the processes' own CPU time, which time-sharing does not
-inflate); the reference fit runs in a process of its own after them.
+inflate); the reference fit runs in a process of its own after them.  ``--no-hugepage-advice`` runs every
+stage, the floor included, with ``NUMPY_MADVISE_HUGEPAGE=0``: on a machine whose
+kernel cannot provide transparent huge pages (``AnonHugePages: 0 kB``) numpy's
+advice makes the first touch of each fresh run-sized array several times slower.
 
 A value within its standard error of zero (the common rate bias of a simulated
 gyro that has none) cannot agree to 1e-9 of itself: both solvers stop a small
@@ -22,6 +25,7 @@ in standard errors), so the floor of the comparison is visible.
 import argparse
 import json
 import math
+import os
 import subprocess
 import sys
 import tempfile
@@ -53,9 +57,9 @@ print(json.dumps(out))
 """
 
 
-def stage(kind, directory):
+def stage(kind, directory, env=None):
     res = subprocess.run([sys.executable, "-c", STAGE, kind, directory],
-                         capture_output=True, text=True, check=True)
+                         capture_output=True, text=True, check=True, env=env)
     return json.loads(res.stdout.strip().splitlines()[-1])
 
 
@@ -81,7 +85,14 @@ def main():
     ap.add_argument("--rate", type=float, default=600.0)
     ap.add_argument("--repeat", type=int, default=3,
                     help="floor and timed stage alternately this many times (fastest of each)")
+    ap.add_argument("--no-hugepage-advice", action="store_true",
+                    help="NUMPY_MADVISE_HUGEPAGE=0 in every stage, floor included (numpy's "
+                         "transparent-huge-page advice makes the first touch of a fresh large "
+                         "array 3-5x slower where the kernel cannot provide huge pages)")
     args = ap.parse_args()
+    env = None
+    if args.no_hugepage_advice:
+        env = dict(os.environ, NUMPY_MADVISE_HUGEPAGE="0")
     from hrg_symbolic.simulator import InstrumentParams, RunSpec, simulate_campaign
     instr = InstrumentParams(K=0.29, A_avg=150, gamma=0.008, u1=0.005, u2=-0.004,
                              noise=3e-5, adc_lsb=1e-5)
@@ -95,9 +106,9 @@ def main():
               f"in {time.perf_counter() - t0:.1f} s")
         floors, fasts = [], []
         for _ in range(max(1, args.repeat)):
-            floors.append(stage("pandas", tmp))
-            fasts.append(stage("fast", tmp))
-        ref = stage("full", tmp)
+            floors.append(stage("pandas", tmp, env))
+            fasts.append(stage("fast", tmp, env))
+        ref = stage("full", tmp, env)
     floor = min(floors, key=lambda s: s["seconds"])
     ours = min(fasts, key=lambda s: s["seconds"])
     if any(f["params"] != ours["params"] or f["stderr"] != ours["stderr"] for f in fasts):
