@@ -36,7 +36,8 @@ from .locate import Whitener, locate
 from .stats import noise_sigma, sigma_from_chi2, single_thread_blas
 from .whitening import noise_of_fit, structure_free_residuals
 
-__all__ = ["Diagnosis", "diagnose", "diagnose_runs", "accept", "DELTA_BIC_MIN", "MISMATCH_SIGMA"]
+__all__ = ["Diagnosis", "diagnose", "diagnose_runs", "accept", "DELTA_BIC_MIN", "MISMATCH_SIGMA",
+           "Reduced", "block_factor", "content_above"]
 
 DELTA_BIC_MIN = 10.0       # accept an effect when BIC drops by more than this
 MISMATCH_SIGMA = 5.0       # a domain test above this many sigmas is a mismatch
@@ -46,6 +47,12 @@ ADEQUACY = 0.25            # an effect must remove this share of the clear exces
 GOF_P_MIN = 1e-3           # the goodness-of-fit test of the whole model passes above this p-value
 SCREEN_POINTS = 400_000    # candidates are screened on at most this many samples
 FULL_FITS_PER_STEP = 3     # candidates ranked by the score test that are fitted in full
+# A campaign of more than REDUCE_ABOVE samples (the term library at full length
+# would take ~1.2 kB a sample: some GB) is examined on a block-averaged copy of
+# about REDUCED_POINTS samples (``Reduced``); its final fits are on all samples.
+REDUCE_ABOVE = 2_000_000
+REDUCED_POINTS = 400_000
+BLOCK_PER_PERIOD = 8       # blocks per period of the fastest line the model and library look at
 
 
 def accept(delta_bic: float, lr_sigma: float) -> bool:
@@ -205,6 +212,150 @@ def _decimated(runs, max_points):
                     Ac=None if r.Ac is None else r.Ac[::step]) for r in runs]
 
 
+class Reduced:
+    """A block-averaged copy of a long campaign, on which the selection is made.
+
+    Each run is cut into blocks of ``m`` consecutive samples (a remainder of
+    fewer than ``m`` at the end is left out); a block becomes one sample at the
+    mean time of the block, and its angle is the *reference* fit's model there
+    plus the mean of that fit's residual over the block:
+
+        theta_red = model(t_block) + mean_block(theta_obs - model(t)).
+
+    A plain mean of theta_obs would carry the block mean's attenuation of the
+    model's own 2k theta ripple (a bias of order (pi f m T)^2 / 6 of it,
+    rate-dependent, many sigmas at these lengths); the residual's mean keeps
+    everything the model lacks below the new Nyquist frequency (attenuated by
+    sinc(pi f m T), at most a few percent at the fastest term looked at, see
+    ``block_factor``) and divides white noise by sqrt(m), as m samples' worth of
+    information.  The raw channels are treated alike: the Lissajous radius is the
+    model's radius plus the block mean of its residual, and the channels' phase
+    is twice the reduced angle plus the block mean of (channel phase - 2 theta_obs).
+
+    The noise model of the copy (``noise``) is the campaign's with its white
+    level divided by sqrt(m) (the colored terms, slow, are those of the copy as
+    they are of the data).  What the copy cannot see - content above its
+    Nyquist frequency - is checked on the full residual by ``content_above``.
+    """
+
+    def __init__(self, reference, m):
+        from dataclasses import replace
+        from .fit import Layout, radius_forward
+        self.m = m
+        self.reference = reference
+        res = reference.residuals()
+        blocks = [run.n // m for run in reference.runs]
+        placeholder = []
+        for run, nb in zip(reference.runs, blocks):
+            zero = np.zeros(nb)
+            placeholder.append(replace(run, t=_block_mean(run.t, m, nb), theta_obs=zero,
+                                       As=None if run.As is None else zero,
+                                       Ac=None if run.Ac is None else zero))
+        # the reference model at the blocks' times: its residual of a zero angle, negated
+        proxy = replace(reference, runs=placeholder, _residuals=None,
+                        layout=Layout(effects=reference.effects, runs=placeholder))
+        model = [-r for r in proxy.residuals()]
+        channels = reference.layout.radius
+        if channels:
+            state, A = reference.readout_state(), reference.value("A_ch")
+            thetas_full, thetas = reference.theta_true(), proxy.theta_true()
+        self.runs = []
+        for j, (run, nb) in enumerate(zip(reference.runs, blocks)):
+            theta = model[j] + _block_mean(res[j], m, nb)
+            extra = dict(run.extra)
+            As = Ac = None
+            if channels:
+                k = nb * m
+                rho = np.hypot(run.As[:k], run.Ac[:k])
+                rho_res = rho - A * radius_forward(thetas_full[j][:k], state, with_angle=False)[0]
+                rho_red = (A * radius_forward(thetas[j], state, with_angle=False)[0]
+                           + _block_mean(rho_res, m, nb))
+                # channel phase about twice the recorded angle: small and slow, unwrapped
+                dphi = np.unwrap(np.angle((run.Ac[:k] + 1j * run.As[:k])
+                                          * np.exp(-2j * run.theta_obs[:k])))
+                phi = 2 * theta + _block_mean(dphi, m, nb)
+                As, Ac = rho_red * np.sin(phi), rho_red * np.cos(phi)
+                if "theta_sigma" in extra:      # white noise of the angle, per sample
+                    extra["theta_sigma"] = extra["theta_sigma"] / math.sqrt(m)
+            self.runs.append(replace(placeholder[j], theta_obs=theta, As=As, Ac=Ac, extra=extra))
+        self.nyquist = min(0.5 / (m * run.sample_period) for run in reference.runs)
+
+    def noise(self, model):
+        """The noise model of the copy: ``model``'s white level divided by sqrt(m)."""
+        return model.with_terms(white=model.white / math.sqrt(self.m))
+
+
+def _block_mean(x, m, nb):
+    return x[:nb * m].reshape(nb, m).mean(axis=1)
+
+
+def block_factor(fit, max_points=None, above=None):
+    """The block length m of ``Reduced`` for a campaign (1: examined as it is).
+
+    m = ceil(n / max_points) when n > ``above``, at most such that a block lasts
+    no longer than 1 / BLOCK_PER_PERIOD of the period of the fastest line the
+    model, ``locate`` and the term library look at: the 2k theta harmonics up to
+    ``discover.MAX_HARMONIC`` at the fitted wave rates, the psi harmonics up to
+    ``discover.MAX_PSI`` (attenuated then by at most sinc(pi / 8) = 0.974).
+
+    >>> from types import SimpleNamespace as NS
+    >>> runs = [NS(n=2_000_000, table_rate=0.7, sample_period=0.0025)] * 8
+    >>> fit = NS(runs=runs, run_values=lambda name: np.full(8, -0.2))
+    >>> block_factor(fit), block_factor(fit, above=10 ** 8)
+    (40, 1)
+    """
+    from .discover import MAX_HARMONIC, MAX_PSI
+    max_points = REDUCED_POINTS if max_points is None else max_points
+    above = REDUCE_ABOVE if above is None else above
+    n = sum(r.n for r in fit.runs)
+    if n <= above:
+        return 1
+    m = math.ceil(n / max_points)
+    rates = np.abs(fit.run_values("rate"))
+    for run, w in zip(fit.runs, rates):
+        f = max(2 * MAX_HARMONIC * w, MAX_PSI * abs(run.table_rate)) / (2 * math.pi)
+        if f > 0:
+            m = min(m, int(1.0 / (BLOCK_PER_PERIOD * f * run.sample_period)))
+    return max(m, 1)
+
+
+CONTENT_BAND = 4096        # periodogram bins normalised together by their median
+
+
+def content_above(fit, f_cut):
+    """The strongest line of ``fit``'s full-data angle residual above ``f_cut`` Hz, the
+    runs' periodograms summed: (frequency Hz, Gaussian sigmas after the look-elsewhere
+    effect of every bin searched), or None when the runs have no such bins.
+
+    Each run's periodogram is divided by its median over bands of ``CONTENT_BAND``
+    bins (a white or smoothly coloured floor becomes exponential of mean 1, whatever
+    its level), so the sum over R runs is chi2 with 2R degrees of freedom / 2 where
+    there is no line.
+    """
+    res = fit.residuals()
+    grid = total = None
+    for r, run in zip(res, fit.runs):
+        f = np.fft.rfftfreq(len(r), run.sample_period)
+        keep = f > f_cut
+        if not np.any(keep):
+            continue
+        p = np.abs(np.fft.rfft(r - r.mean())[keep]) ** 2
+        f = f[keep]
+        for a in range(0, len(p), CONTENT_BAND):
+            band = p[a:a + CONTENT_BAND]
+            band /= max(float(np.median(band)), 1e-300) / math.log(2.0)
+        if grid is None:
+            grid, total, runs = f, p, 1
+        else:
+            total += np.interp(grid, f, p)
+            runs += 1
+    if grid is None:
+        return None
+    i = int(np.argmax(total))
+    p = min(len(grid) * float(stats.chi2.sf(2 * total[i], 2 * runs)), 1.0)
+    return float(grid[i]), float(stats.norm.isf(p / 2)) if p < 1 else 0.0
+
+
 def _lr_sigma(fit0, fit1):
     """Likelihood-ratio test of nested fits (angle, and Lissajous radius when the
     raw channels are recorded), as Gaussian sigmas."""
@@ -239,13 +390,18 @@ def diagnose_runs(runs, progress=False):
     t0 = time.perf_counter()
     white_base = fit_runs(runs)
     base_noise = _noise_model(white_base)
+    m = block_factor(white_base)
+    reduced = Reduced(white_base, m) if m > 1 else None
+    if reduced is not None:
+        _progress(f"selection on block averages of {m} samples ({sum(r.n for r in reduced.runs)}"
+                  f" of {white_base.n}); final fits on all samples", progress)
     # first pass under white noise: an effect the base model lacks would otherwise
     # pass in part for rate noise; then again under the noise that is left
     model = base_noise.with_terms(arw=0.0, flicker=0.0, rrw=0.0)
     results = []
     settled = False
     for _ in range(MAX_NOISE_PASSES):
-        result = _diagnose_under(runs, white_base, model, progress, t0)
+        result = _diagnose_under(runs, white_base, model, progress, t0, reduced)
         results.append(result)
         if result.proposed:      # the noise is what the found terms leave
             new = noise_of_fit(result.final, result.terms_residuals)
@@ -310,16 +466,31 @@ def _noise_changed(a, b, tol=0.25):
     return False
 
 
-def _diagnose_under(runs, white_base, noise, progress, t0):
+def _diagnose_under(runs, white_base, noise, progress, t0, reduced=None):
+    """One selection under the noise model ``noise``.  With ``reduced`` (a long
+    campaign's ``Reduced`` copy) the domain tests, the screening, the comparison
+    with the term library and the discovery are made on the copy under its noise
+    model; the base fit, each accepted effect's fit (its Delta BIC and
+    likelihood-ratio test decide), the nested fits, the goodness of fit, the
+    terms' joint fit and the noise models are on all the samples."""
     timings = {}
     base = fit_runs(runs, start=white_base, noise=noise) if noise.colored else white_base
     timings["base_fit"] = time.perf_counter() - t0
     _progress(f"base fit: rms {base.rms:.3e} rad ({timings['base_fit']:.1f} s); noise "
               f"terms {', '.join(noise.used)}", progress)
-    findings, sigma = locate(base)
     base_gof = goodness_of_fit(base, noise)
-    screen_runs = _decimated(runs, SCREEN_POINTS)
-    screen_base = fit_runs(screen_runs, start=base, noise=noise) if screen_runs is not runs else base
+    if reduced is not None:
+        screen_noise = reduced.noise(noise)
+        screen_runs = reduced.runs
+        screen_base = fit_runs(screen_runs, start=base, noise=screen_noise)
+        findings, _ = locate(screen_base)
+        sigma = noise_sigma(base.residuals())
+    else:
+        screen_noise = noise
+        findings, sigma = locate(base)
+        screen_runs = _decimated(runs, SCREEN_POINTS)
+        screen_base = (fit_runs(screen_runs, start=base, noise=noise)
+                       if screen_runs is not runs else base)
     selected = []          # FitEffect objects, in the order found
     current, current_screen = base, screen_base
     candidates = {}
@@ -347,7 +518,8 @@ def _diagnose_under(runs, white_base, noise, progress, t0):
         # puts below zero cannot pass the threshold: only the promising ones are refitted
         promising = [e for e in ranked_by_score if e[0] > 0][:FULL_FITS_PER_STEP]
         for est, name, eff in promising:
-            fit = fit_runs(screen_runs, selected + [eff], start=current_screen, noise=noise)
+            fit = fit_runs(screen_runs, selected + [eff], start=current_screen,
+                           noise=screen_noise)
             trial[name] = (current_screen.bic_total - fit.bic_total, fit, eff)
             _progress(f"  step {step + 1}: {name:<22s} delta BIC {trial[name][0]:12.1f} "
                       f"(score test {est:.1f})", progress)
@@ -359,7 +531,7 @@ def _diagnose_under(runs, white_base, noise, progress, t0):
         if not trial:
             break
         ranked = sorted(trial.items(), key=lambda kv: -kv[1][0])
-        best, (dbic, _, best_eff) = ranked[0]
+        best, (dbic, best_screen, best_eff) = ranked[0]
         if dbic <= DELTA_BIC_MIN:
             break
         full = fit_runs(runs, selected + [best_eff], start=current, noise=noise)
@@ -376,7 +548,8 @@ def _diagnose_under(runs, white_base, noise, progress, t0):
         # discovery call site: a data-driven term that explains the excess clearly better
         # (same likelihood, parameters counted) refuses the registry effect
         from .discover import compare_with_effect  # noqa: local, the term library is large
-        better = compare_with_effect(current, full, noise)
+        better = (compare_with_effect(current_screen, best_screen, screen_noise)
+                  if reduced is not None else compare_with_effect(current, full, noise))
         if better is not None:
             rejected.append({"effect": best, "delta_bic": round(float(full_dbic), 2),
                              "explains_fraction": None if share is None else round(float(share), 4),
@@ -393,10 +566,13 @@ def _diagnose_under(runs, white_base, noise, progress, t0):
                             or "a campaign with more rates and directions separates them"))})
         selected.append(best_eff)
         current = full
-        current_screen = (fit_runs(screen_runs, selected, start=full, noise=noise)
+        current_screen = (fit_runs(screen_runs, selected, start=full, noise=screen_noise)
                           if screen_runs is not runs else full)
     timings["selection"] = time.perf_counter() - t0 - timings["base_fit"]
-    final_findings, _ = locate(current) if selected else (findings, sigma)
+    if selected:
+        final_findings, _ = locate(current_screen if reduced is not None else current)
+    else:
+        final_findings = findings
     left_out = []
     previous = base
     for i, eff in enumerate(selected):
@@ -429,7 +605,9 @@ def _diagnose_under(runs, white_base, noise, progress, t0):
         # a structured term the registry lacks can hide under a passing chi2 test
         # (its excess is small against sqrt(2n)): the term library is searched
         # whenever the registry does not account for the data
-        proposed, after_terms, terms_residuals = _discover(current, noise, final_gof)
+        proposed, after_terms, terms_residuals = _discover(
+            current, noise, final_gof,
+            None if reduced is None else (reduced, current_screen, screen_noise))
         if proposed and after_terms["passes"]:
             verdict = "discovered"
     allan = _allan_estimate(current)
@@ -447,18 +625,39 @@ def _diagnose_under(runs, white_base, noise, progress, t0):
                      model_bic=model_bic(current))
 
 
-def _discover(fit, noise, gof):
+def _discover(fit, noise, gof, reduced=None):
     """Data-driven terms for the excess the registry leaves (``discover``), fitted
-    jointly with the model; returns (terms, the joint fit's statistics, its residual)."""
+    jointly with the model; returns (terms, the joint fit's statistics, its residual).
+
+    ``reduced``: (``Reduced`` copy, the fit of the copy, its noise model): the
+    terms are searched on the copy and fitted on all the samples, unless the
+    full residual has a line above half the copy's Nyquist frequency
+    (``content_above``, ``MISMATCH_SIGMA``): then the copy cannot see it and the
+    search is made on all the samples."""
     from .discover import propose_terms  # noqa: local, the term library is large
-    chi2, dof = _chi2(fit, noise)
     channel_sigma = amplitude = None
     if fit.layout.radius:
         channel_sigma = noise_sigma([r.As for r in fit.runs] + [r.Ac for r in fit.runs])
         amplitude = abs(fit.value("A_ch"))
-    u = 2 * noise.white_var_rel_err
-    clear = 3 * math.sqrt(2 * dof + (u * dof) ** 2)
-    terms, joint = propose_terms(fit, chi2 - dof, clear, noise, channel_sigma, amplitude)
+    if reduced is not None:
+        copy, fit_copy, noise_copy = reduced
+        line = content_above(fit, copy.nyquist / 2)
+        if line is not None and line[1] >= MISMATCH_SIGMA:
+            print(f"hrg: note: a line at {line[0]:.4g} Hz ({line[1]:.1f} sigma) above the block "
+                  "averages' band: the term library is searched on all the samples",
+                  file=sys.stderr)
+            reduced = None
+    if reduced is not None:
+        chi2, dof = _chi2(fit_copy, noise_copy)
+        u = 2 * noise_copy.white_var_rel_err
+        clear = 3 * math.sqrt(2 * dof + (u * dof) ** 2)
+        terms, joint = propose_terms(fit_copy, chi2 - dof, clear, noise_copy, channel_sigma,
+                                     amplitude, full=fit, full_noise=noise)
+    else:
+        chi2, dof = _chi2(fit, noise)
+        u = 2 * noise.white_var_rel_err
+        clear = 3 * math.sqrt(2 * dof + (u * dof) ** 2)
+        terms, joint = propose_terms(fit, chi2 - dof, clear, noise, channel_sigma, amplitude)
     if not terms:
         return [], None, None
     joint = joint or fit

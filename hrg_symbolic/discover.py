@@ -191,7 +191,6 @@ def _group(kind, runs, per_run_cols, **kw):
 
 def _theta_groups(runs, thetas):
     omega = np.array([r.table_rate for r in runs])
-    wmax = float(np.max(np.abs(omega)))
     out = []
     both = len(set(np.sign(omega))) > 1
     moving = bool(np.all(np.abs(omega) > 0))
@@ -207,49 +206,85 @@ def _theta_groups(runs, thetas):
                 continue          # a run at rest has no 1/Omega_p
             if mod == "per_run" and (len(runs) < 2 or k > PER_RUN_MAX_K):
                 continue
-            cols = []
-            for j, (run, (s, c)) in enumerate(zip(runs, harm)):
-                if mod == "constant":
-                    f = 1.0
-                elif mod == "sign_rate":
-                    f = float(np.sign(run.table_rate))
-                elif mod == "inv_rate":
-                    f = wmax / run.table_rate
-                elif mod == "time":
-                    f = run.t - run.t[0]
-                else:
-                    cols.append([(2 * j, s), (2 * j + 1, c)])
-                    continue
-                cols.append([(0, s * f), (1, c * f)])
-            out.append(_group("theta_harmonic", runs, cols, k=k, modulation=mod))
+            out.append(_theta_group(runs, thetas, k, mod, harm))
     return out
+
+
+def _theta_group(runs, thetas, k, mod, harm=None):
+    """The 2k theta harmonic of the wave angle, modulated by ``mod`` (``harm``: its
+    sines and cosines per run, when already at hand)."""
+    wmax = float(np.max(np.abs([r.table_rate for r in runs])))
+    if harm is None:
+        harm = [(np.sin(2 * k * th), np.cos(2 * k * th)) for th in thetas]
+    cols = []
+    for j, (run, (s, c)) in enumerate(zip(runs, harm)):
+        if mod == "constant":
+            f = 1.0
+        elif mod == "sign_rate":
+            f = float(np.sign(run.table_rate))
+        elif mod == "inv_rate":
+            f = wmax / run.table_rate
+        elif mod == "time":
+            f = run.t - run.t[0]
+        else:
+            cols.append([(2 * j, s), (2 * j + 1, c)])
+            continue
+        cols.append([(0, s * f), (1, c * f)])
+    return _group("theta_harmonic", runs, cols, k=k, modulation=mod)
 
 
 def _psi_groups(runs):
-    out = []
-    for k in range(1, MAX_PSI + 1):
-        cols = []
-        for run in runs:
-            psi = run.table_rate * (run.t - run.t[0])
-            s = float(np.sign(run.table_rate))
-            cols.append([(0, s * np.sin(k * psi)), (1, s * np.cos(k * psi))])
-        out.append(_group("psi_harmonic", runs, cols, k=k))
-    return out
+    return [_psi_group(runs, k) for k in range(1, MAX_PSI + 1)]
+
+
+def _psi_group(runs, k):
+    cols = []
+    for run in runs:
+        psi = run.table_rate * (run.t - run.t[0])
+        s = float(np.sign(run.table_rate))
+        cols.append([(0, s * np.sin(k * psi)), (1, s * np.cos(k * psi))])
+    return _group("psi_harmonic", runs, cols, k=k)
 
 
 def _time_groups(runs):
     """A curvature common to all runs (t^2, t^3 from each run's start), and the angle of
     a rate decaying from each run's start, tau (1 - exp(-t/tau)) (a warm-up)."""
-    out = [_group("time_polynomial", runs,
-                  [[(0, (r.t - r.t[0]) ** 2), (1, (r.t - r.t[0]) ** 3)] for r in runs], k=3)]
+    out = [_curvature_group(runs)]
     T = [float(np.median(np.diff(r.t))) for r in runs]
     longest = max(r.t[-1] - r.t[0] for r in runs)
     taus = np.logspace(math.log10(max(20 * max(T), 1.0)), math.log10(longest), WARMUP_TAUS)
     for tau in taus:
-        cols = [[(0, tau * -np.expm1(-(r.t - r.t[0]) / tau))] for r in runs]
-        out.append(_group("time_polynomial", runs, cols, tau_s=float(round(tau, 3)),
-                          trials=WARMUP_TAUS))
+        out.append(_warmup_group(runs, float(tau), WARMUP_TAUS))
     return out
+
+
+def _curvature_group(runs):
+    return _group("time_polynomial", runs,
+                  [[(0, (r.t - r.t[0]) ** 2), (1, (r.t - r.t[0]) ** 3)] for r in runs], k=3)
+
+
+def _warmup_group(runs, tau, trials):
+    cols = [[(0, tau * -np.expm1(-(r.t - r.t[0]) / tau))] for r in runs]
+    return _group("time_polynomial", runs, cols, tau_s=float(round(tau, 3)), trials=trials)
+
+
+def _same_group(grp, fit):
+    """The library term ``grp`` (found on other samples of the same runs, e.g. a
+    block-averaged copy) built again on the samples of ``fit``'s runs."""
+    runs = fit.runs
+    if grp.kind == "theta_harmonic":
+        return _theta_group(runs, fit.theta_true(), grp.k, grp.modulation)
+    if grp.kind == "psi_harmonic":
+        return _psi_group(runs, grp.k)
+    if grp.kind == "time_polynomial":
+        return _curvature_group(runs) if grp.tau_s is None else \
+            _warmup_group(runs, grp.tau_s, grp.trials)
+    if grp.kind == "time_line":
+        return _line_group(runs, grp.freq_hz, grp.trials)
+    if grp.kind == "change_point":
+        j = [r.name for r in runs].index(grp.run)
+        return _change_group(runs, j, grp.t_s, grp.trials)
+    raise ValueError(f"no library term of kind {grp.kind!r}")
 
 
 def _line_groups(runs, res, whiten):
@@ -286,13 +321,22 @@ def _line_groups(runs, res, whiten):
                 chi2 += float((Xw @ c) @ (Xw @ c))
             if best is None or chi2 > best[0]:
                 best = (chi2, f)
-        f = best[1]
-        cols = [[(2 * j, np.sin(2 * np.pi * f * run.t)), (2 * j + 1, np.cos(2 * np.pi * f * run.t))]
-                for j, run in enumerate(runs)]
-        out.append(_group("time_line", runs, cols, freq_hz=float(f), trials=len(freqs)))
+        out.append(_line_group(runs, float(best[1]), len(freqs)))
         if len(out) >= LINES:
             break
     return out
+
+
+def _line_group(runs, f, trials):
+    cols = [[(2 * j, np.sin(2 * np.pi * f * run.t)), (2 * j + 1, np.cos(2 * np.pi * f * run.t))]
+            for j, run in enumerate(runs)]
+    return _group("time_line", runs, cols, freq_hz=f, trials=trials)
+
+
+def _change_group(runs, j, tau, trials):
+    cols = [[] for _ in runs]
+    cols[j] = [(0, np.maximum(runs[j].t - tau, 0.0))]
+    return _group("change_point", runs, cols, t_s=tau, run=runs[j].name, trials=trials)
 
 
 def _change_groups(runs, res, whiten):
@@ -342,10 +386,7 @@ def _change_groups(runs, res, whiten):
                                      61).astype(int))
         f = profile(fine)
         best = (float(f.max()), int(fine[int(np.argmax(f))]))
-        tau = float(run.t[best[1]])
-        cols = [[] for _ in runs]
-        cols[j] = [(0, np.maximum(run.t - tau, 0.0))]
-        out.append(_group("change_point", runs, cols, t_s=tau, run=run.name, trials=nb))
+        out.append(_change_group(runs, j, float(run.t[best[1]]), nb))
     return out
 
 
@@ -538,7 +579,9 @@ def _blocks(group, runs):
     return out
 
 
-def _terms(sc, chosen, runs, excess):
+def _terms(sc, chosen, runs, excess, full=None):
+    """The chosen groups as ProposedTerm; ``full`` (a fit of the same runs on all their
+    samples, when ``sc`` was scored on a reduced copy) gets the columns."""
     total, idx, coef, cov = sc.chi2(chosen)
     out = []
     pos = {i: p for p, i in enumerate(idx)}
@@ -548,14 +591,17 @@ def _terms(sc, chosen, runs, excess):
         mine = [pos[i] for i in np.flatnonzero(sc.col_group == g)]
         amp, err = _amplitude(grp, coef[mine], cov[np.ix_(mine, mine)])
         share = min(drop / excess, 1.0) if excess > 0 else 0.0
+        blocks = (_blocks(grp, runs) if full is None
+                  else _blocks(_same_group(grp, full), full.runs))
         out.append(ProposedTerm(grp.kind, grp.k, grp.modulation, grp.freq_hz, grp.t_s, grp.run,
-                                amp, err, dbic, share, sig, _blocks(grp, runs), tau_s=grp.tau_s,
+                                amp, err, dbic, share, sig, blocks, tau_s=grp.tau_s,
                                 coef=coef[mine]))
     out.sort(key=lambda t: -t.delta_bic)
     return out
 
 
-def propose_terms(fit, excess_chi2, clear_excess, noise, channel_sigma=None, amplitude=None):
+def propose_terms(fit, excess_chi2, clear_excess, noise, channel_sigma=None, amplitude=None,
+                  full=None, full_noise=None):
     """Data-driven terms for what the fit leaves, best first.
 
     ``excess_chi2``: the chi2 excess of the fit over its dof; ``clear_excess``:
@@ -564,12 +610,21 @@ def propose_terms(fit, excess_chi2, clear_excess, noise, channel_sigma=None, amp
     ProposedTerm, empty when nothing passes: the angle terms, a rate-dependent
     scale factor, excess white noise; the joint fit with the angle terms, or
     None when there are none).
+
+    ``full``, ``full_noise``: when ``fit`` is a fit of a reduced copy of the runs
+    (block averages, ``diagnose``) under its ``noise``, the terms are chosen on
+    it, and then built again on all the samples and fitted jointly with ``full``
+    (the same model on all the samples) under ``full_noise``: their amplitudes
+    and standard errors, the joint fit, the rate-dependent scale factor and the
+    excess noise are the full data's.
     """
     res = fit.residuals()
     whiten = _whitener(fit, noise)
     sc = _score(fit, noise, _library(fit, res, whiten))
     chosen = _select(sc, excess_chi2, clear_excess)
-    proposals = _terms(sc, chosen, fit.runs, excess_chi2)
+    proposals = _terms(sc, chosen, fit.runs, excess_chi2, full)
+    if full is not None:
+        fit, noise = full, full_noise
     joint = fit_with_terms(fit, proposals, noise) if proposals else None
     # the runs' rates are judged with the angle terms in the model (a rate step in one
     # run moves that run's mean rate)
