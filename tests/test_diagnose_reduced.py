@@ -1,0 +1,118 @@
+"""Long campaigns are examined on a block-averaged copy (issue 18): the thresholds are
+lowered here so that moderate campaigns take that path, and each diagnosis is
+compared with the one made on all the samples."""
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+import hrg_symbolic.diagnose as diagnose_module
+from hrg_symbolic.diagnose import Reduced, content_above, diagnose_runs
+from hrg_symbolic.effects import Effect, Param, make
+from hrg_symbolic.fit import fit_runs, runs_from_recordings
+from hrg_symbolic.locate import locate
+from hrg_symbolic.simulator import InstrumentParams, RunSpec, simulate_run
+
+INSTR = InstrumentParams(K=0.29, A_avg=1.0, gamma=-0.008, u1=-0.005, u2=0.009, noise=1.8e-5,
+                         adc_lsb=1e-5)
+
+
+def _runs(seed, effects=(), rates=(-40.0, -12.0, 12.0, 40.0), duration=60.0, fs=200.0,
+          channels=True):
+    rng = np.random.default_rng(seed)
+    recs = []
+    for w in rates:
+        s = RunSpec(table_rate=math.radians(w), duration=duration, sample_rate=fs,
+                    theta0=float(rng.uniform(0, math.pi)), seed=int(rng.integers(2 ** 31)))
+        recs.append(simulate_run(INSTR, s, list(effects), record_channels=channels)[0])
+    return runs_from_recordings(recs)
+
+
+def _line(f, a):
+    """A table wobble at f Hz: a line fixed in Hz in every run (outside the registry)."""
+    vals = {"a": a, "f": f}
+    return Effect(name="table_wobble", physics="wobble", params={k: Param(v, "", k) for k, v in
+                                                                 vals.items()},
+                  signature="outside the registry", concealment="outside the registry",
+                  values=dict(vals), lipschitz=lambda K, W, p: 0.0,
+                  table_rate=lambda t, psi, W, p: p["a"] * 2 * np.pi * p["f"]
+                  * np.cos(2 * np.pi * p["f"] * t))
+
+
+def _both(runs, monkeypatch):
+    """The diagnosis on all samples, and with campaigns above 10 000 samples reduced
+    to about n / 8 (4 runs x 12 000 samples: blocks of 8)."""
+    full = diagnose_runs(runs)
+    monkeypatch.setattr(diagnose_module, "REDUCE_ABOVE", 10_000)
+    monkeypatch.setattr(diagnose_module, "REDUCED_POINTS", 6_000)
+    return full, diagnose_runs(runs)
+
+
+def test_the_copy_is_unbiased_where_a_plain_block_mean_is_not():
+    # base model only, fast rates, blocks of 64 samples (0.16 s): the block mean of
+    # theta_obs attenuates the model's own 2k theta ripple (a rate-dependent bias of
+    # (pi f m T)^2 / 6 of it); the copy's residual of the reference model is noise
+    # only, at the data's white level / sqrt(m)
+    m = 64
+    runs = _runs(11, rates=(-60.0, -8.0, 8.0, 60.0), duration=60.0, fs=400.0, channels=False)
+    ref = fit_runs(runs)
+    copy = Reduced(ref, m)
+    again = fit_runs(copy.runs, start=ref)
+    assert max(f.significance for f in locate(again)[0]) < 5
+    assert abs(again.rms * math.sqrt(m) / ref.rms - 1) < 0.05
+    plain = [replace(r, t=c.t, theta_obs=r.theta_obs[:len(c.t) * m].reshape(-1, m).mean(axis=1))
+             for r, c in zip(runs, copy.runs)]
+    naive = fit_runs(plain, start=ref)
+    assert max(f.significance for f in locate(naive)[0]) > 8
+    assert naive.rms * math.sqrt(m) / ref.rms > 1.2
+
+
+def test_a_registry_effect_is_found_alike_and_fitted_on_all_samples(monkeypatch):
+    runs = _runs(12, [make("damping_anisotropy", b=1e-5, theta_b=0.3)])
+    full, red = _both(runs, monkeypatch)
+    assert red.verdict == full.verdict == "explained"
+    assert [e["effect"] for e in red.left_out] == [e["effect"] for e in full.left_out] \
+        == ["damping_anisotropy"]
+    # the parameters, their errors and the noise model are those of the full data
+    assert red.final.n == sum(r.n for r in runs)
+    for k, v in full.left_out[0]["params"].items():
+        assert red.left_out[0]["params"][k] == pytest.approx(v, rel=1e-9)
+        assert red.left_out[0]["stderr"][k] == pytest.approx(full.left_out[0]["stderr"][k],
+                                                             rel=1e-9)
+    assert red.noise.white == pytest.approx(full.noise.white, rel=1e-12)
+
+
+def test_a_control_stays_consistent(monkeypatch):
+    full, red = _both(_runs(13), monkeypatch)
+    assert red.verdict == full.verdict == "consistent"
+    assert red.proposed == [] and red.left_out == []
+
+
+def test_a_line_is_discovered_alike_with_its_amplitude_from_all_samples(monkeypatch):
+    runs = _runs(14, [_line(1.37, 1e-4)])
+    full, red = _both(runs, monkeypatch)
+    assert red.verdict == full.verdict == "discovered", red.summary()
+    a, b = full.proposed[0], red.proposed[0]
+    assert a.kind == b.kind == "time_line"
+    assert abs(b.freq_hz - a.freq_hz) < 1e-3
+    # the joint fit of the term is on all the samples
+    assert red.after_terms["dof"] == full.after_terms["dof"]
+    assert abs(b.amplitude - a.amplitude) < 0.2 * a.stderr + 1e-3 * a.amplitude
+
+
+def test_a_line_above_the_copys_band_sends_the_search_to_all_samples(monkeypatch, capsys):
+    # 200 Hz sampling, blocks of 8: the copy's Nyquist frequency is 12.5 Hz
+    runs = _runs(15, [_line(31.0, 6e-6)])
+    fit = fit_runs(runs)
+    f, sig = content_above(fit, 6.25)
+    assert abs(f - 31.0) < 0.05 and sig > 5
+    f0, sig0 = content_above(fit_runs(_runs(15)), 6.25)
+    assert sig0 < 5                     # white noise alone does not trip the check
+    monkeypatch.setattr(diagnose_module, "REDUCE_ABOVE", 10_000)
+    monkeypatch.setattr(diagnose_module, "REDUCED_POINTS", 6_000)
+    d = diagnose_runs(runs)
+    assert "searched on all the samples" in capsys.readouterr().err
+    assert d.verdict == "discovered", d.summary()
+    # the copy (block means of 8 at 200 Hz) has no 31 Hz: its band ends at 12.5 Hz
+    assert d.proposed[0].kind == "time_line" and abs(d.proposed[0].freq_hz - 31.0) < 0.05
