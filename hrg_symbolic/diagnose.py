@@ -534,7 +534,10 @@ def _diagnose_under(runs, white_base, noise, progress, t0, reduced=None):
         best, (dbic, best_screen, best_eff) = ranked[0]
         if dbic <= DELTA_BIC_MIN:
             break
-        full = fit_runs(runs, selected + [best_eff], start=current, noise=noise)
+        # on a reduced copy, the copy's fit with the effect starts the fit on all samples a
+        # standard error or so from its minimum (the same minimum: two or three passes)
+        full = fit_runs(runs, selected + [best_eff],
+                        start=best_screen if reduced is not None else current, noise=noise)
         full_dbic = current.bic_total - full.bic_total
         if not accept(full_dbic, _lr_sigma(current, full)):
             break
