@@ -189,7 +189,7 @@ def test_unsettled_noise_passes_are_compared_as_models(monkeypatch):
     def run(bics, settle_at=None):
         seen = []
 
-        def under(runs, white_base, noise, progress, t0):
+        def under(runs, white_base, noise, progress, t0, reduced=None):
             i = len(seen)
             seen.append(noise)
             return dg.Diagnosis(verdict="explained", base=None, final=i, findings=[],
@@ -199,7 +199,7 @@ def test_unsettled_noise_passes_are_compared_as_models(monkeypatch):
 
         def estimate(final):            # the noise model pass `final`'s residual gives
             return seen[final] if final == settle_at else models[final % len(models)]
-        monkeypatch.setattr(dg, "fit_runs", lambda runs: SimpleNamespace())
+        monkeypatch.setattr(dg, "fit_runs", lambda runs: SimpleNamespace(runs=[]))
         monkeypatch.setattr(dg, "_noise_model", lambda fit: white if isinstance(fit, SimpleNamespace)
                             else estimate(fit))
         monkeypatch.setattr(dg, "_diagnose_under", under)
