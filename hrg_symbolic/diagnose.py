@@ -53,6 +53,7 @@ FULL_FITS_PER_STEP = 3     # candidates ranked by the score test that are fitted
 REDUCE_ABOVE = 2_000_000
 REDUCED_POINTS = 400_000
 BLOCK_PER_PERIOD = 8       # blocks per period of the fastest line the model and library look at
+MIN_BLOCKS = 1000          # every run keeps at least this many blocks (else no copy is made)
 
 
 def accept(delta_bic: float, lr_sigma: float) -> bool:
@@ -99,6 +100,7 @@ class Diagnosis:
     model_bic: float = float("nan")       # ``model_bic`` of the final fit (registry effects)
     noise_passes: list = field(default_factory=list)   # the selections under each noise model
     noise_settled: bool = True    # the chosen pass's residual gives back its noise model
+    selection_copy: dict | None = None   # the block-averaged copy of a long campaign (``Reduced``)
 
     def to_dict(self):
         base = self.base.to_dict()
@@ -132,6 +134,7 @@ class Diagnosis:
             "noise_passes": self.noise_passes,
             "noise_settled": self.noise_settled,
             "warnings": list(self.warnings),
+            **({"selection_copy": self.selection_copy} if self.selection_copy else {}),
         }
 
     def noise_model_dict(self, model):
@@ -159,6 +162,11 @@ class Diagnosis:
                              f"{'+'.join(p['noise_terms'])}: "
                              f"{', '.join(p['effects']) or 'no effect'} {p['bic_with_noise_model']:.1f}"
                              + (" (chosen)" if p["chosen"] else "") for p in self.noise_passes))
+        c = self.selection_copy
+        if c:
+            lines.append(f"selection made on block averages of {c['block_samples']} samples "
+                         f"({c['samples']} of {self.final.n}, band to {c['nyquist_hz']:.3g} Hz); "
+                         "the fits reported are on all samples")
         g = self.goodness_of_fit
         if g:
             lines.append(f"goodness of fit: chi2 {g['statistic']:.1f} on {g['dof']} dof, "
@@ -296,7 +304,8 @@ def block_factor(fit, max_points=None, above=None):
     no longer than 1 / BLOCK_PER_PERIOD of the period of the fastest line the
     model, ``locate`` and the term library look at: the 2k theta harmonics up to
     ``discover.MAX_HARMONIC`` at the fitted wave rates, the psi harmonics up to
-    ``discover.MAX_PSI`` (attenuated then by at most sinc(pi / 8) = 0.974).
+    ``discover.MAX_PSI`` (attenuated then by at most sinc(pi / 8) = 0.974), and such
+    that every run keeps ``MIN_BLOCKS`` blocks.
 
     >>> from types import SimpleNamespace as NS
     >>> runs = [NS(n=2_000_000, table_rate=0.7, sample_period=0.0025)] * 8
@@ -310,7 +319,7 @@ def block_factor(fit, max_points=None, above=None):
     n = sum(r.n for r in fit.runs)
     if n <= above:
         return 1
-    m = math.ceil(n / max_points)
+    m = min(math.ceil(n / max_points), min(r.n for r in fit.runs) // MIN_BLOCKS)
     rates = np.abs(fit.run_values("rate"))
     for run, w in zip(fit.runs, rates):
         f = max(2 * MAX_HARMONIC * w, MAX_PSI * abs(run.table_rate)) / (2 * math.pi)
@@ -430,6 +439,10 @@ def diagnose_runs(runs, progress=False):
                           "bic_with_noise_model": round(float(r.model_bic), 2),
                           "chosen": r is best} for r in results]
     best.noise_settled = settled
+    if reduced is not None:
+        best.selection_copy = {"block_samples": reduced.m,
+                               "samples": int(sum(r.n for r in reduced.runs)),
+                               "nyquist_hz": float(reduced.nyquist)}
     if best is not result:
         _progress(f"passes compared as models: the one under {', '.join(best.noise.used)} "
                   f"is the best (BIC with its noise model)", progress)

@@ -5,7 +5,9 @@ candidates tried, target < 60 s.  Run: ``python tests/bench_diagnose.py``.
 whole ``hrg diagnose`` of the same files in a fresh process (the command line,
 loading included) and prints its ratio to merely parsing them with
 ``pandas.read_csv`` (the floor, as in bench_fit.py), with both peak memories;
-issue 18's target is <= 15.
+issue 18's target is <= 15.  A campaign of more than ``diagnose.REDUCE_ABOVE``
+samples (the 90-minute one; not the 10-minute one) is selected on a block-averaged
+copy (``diagnose.Reduced``) and fitted on all its samples.
 
 The campaign carries a concealed damping anisotropy so that the selection goes
 through two steps (find it, then try every other candidate on top of it).

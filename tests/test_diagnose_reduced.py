@@ -81,6 +81,8 @@ def test_a_registry_effect_is_found_alike_and_fitted_on_all_samples(monkeypatch)
         assert red.left_out[0]["stderr"][k] == pytest.approx(full.left_out[0]["stderr"][k],
                                                              rel=1e-9)
     assert red.noise.white == pytest.approx(full.noise.white, rel=1e-12)
+    assert red.to_dict()["selection_copy"]["block_samples"] == 8
+    assert "selection_copy" not in full.to_dict()
 
 
 def test_a_control_stays_consistent(monkeypatch):
