@@ -648,8 +648,9 @@ def _discover(fit, noise, gof, reduced=None):
     ``reduced``: (``Reduced`` copy, the fit of the copy, its noise model): the
     terms are searched on the copy and fitted on all the samples, unless the
     full residual has a line above half the copy's Nyquist frequency
-    (``content_above``, ``MISMATCH_SIGMA``): then the copy cannot see it and the
-    search is made on all the samples."""
+    (``content_above``, ``MISMATCH_SIGMA``): the copy cannot see it, and the
+    search is made on a copy of shorter blocks whose band holds the line (made
+    from this fit), or on all the samples when no such copy is shorter."""
     from .discover import propose_terms  # noqa: local, the term library is large
     channel_sigma = amplitude = None
     if fit.layout.radius:
@@ -659,10 +660,18 @@ def _discover(fit, noise, gof, reduced=None):
         copy, fit_copy, noise_copy = reduced
         line = content_above(fit, copy.nyquist / 2)
         if line is not None and line[1] >= MISMATCH_SIGMA:
+            # blocks short enough that the line sits below half the new Nyquist frequency
+            m = int(1.0 / (4.5 * line[0] * max(r.sample_period for r in fit.runs)))
+            where = (f"block averages of {m} samples" if m > 1 else "all the samples")
             print(f"hrg: note: a line at {line[0]:.4g} Hz ({line[1]:.1f} sigma) above the block "
-                  "averages' band: the term library is searched on all the samples",
-                  file=sys.stderr)
-            reduced = None
+                  f"averages' band: the term library is searched on {where}", file=sys.stderr)
+            if m > 1:
+                copy = Reduced(fit, m)
+                noise_copy = copy.noise(noise)
+                fit_copy = fit_runs(copy.runs, fit.effects, start=fit, noise=noise_copy)
+                reduced = (copy, fit_copy, noise_copy)
+            else:
+                reduced = None
     if reduced is not None:
         chi2, dof = _chi2(fit_copy, noise_copy)
         u = 2 * noise_copy.white_var_rel_err

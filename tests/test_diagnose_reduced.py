@@ -114,7 +114,46 @@ def test_a_line_above_the_copys_band_sends_the_search_to_all_samples(monkeypatch
     monkeypatch.setattr(diagnose_module, "REDUCE_ABOVE", 10_000)
     monkeypatch.setattr(diagnose_module, "REDUCED_POINTS", 6_000)
     d = diagnose_runs(runs)
+    # 31 Hz below half the Nyquist frequency of blocks of 1 / (4.5 x 31 Hz x 5 ms) = 1 sample
     assert "searched on all the samples" in capsys.readouterr().err
     assert d.verdict == "discovered", d.summary()
     # the copy (block means of 8 at 200 Hz) has no 31 Hz: its band ends at 12.5 Hz
     assert d.proposed[0].kind == "time_line" and abs(d.proposed[0].freq_hz - 31.0) < 0.05
+
+
+def test_under_colored_noise_the_copy_selects_alike(monkeypatch):
+    # angle random walk: the copy's noise model is the data's with white / sqrt(m)
+    from hrg_symbolic.gyro_noise import NoiseModel, campaign_noise
+    specs = [RunSpec(table_rate=math.radians(w), duration=60.0, sample_rate=200.0,
+                     theta0=0.5 + 0.9 * i, seed=70 + i) for i, w in enumerate((-40, -12, 12, 40))]
+    paths = campaign_noise(NoiseModel(arw=math.radians(0.05) / 60),
+                           [(12_000, 1 / 200.0)] * len(specs), seed=7)
+    recs = [simulate_run(INSTR, s, [make("damping_anisotropy", b=1e-5, theta_b=0.3)],
+                         record_channels=True, noise=p)[0] for s, p in zip(specs, paths)]
+    full, red = _both(runs_from_recordings(recs), monkeypatch)
+    assert full.noise.colored and red.noise.colored
+    assert red.verdict == full.verdict
+    assert [e["effect"] for e in red.left_out] == [e["effect"] for e in full.left_out] \
+        == ["damping_anisotropy"]
+    # the chosen pass's noise model is estimated from the full residual of the pass
+    # before it, whose data terms were chosen on the copy: the same to < 1 %, and the
+    # effect's parameters the same to < 1 % of their standard errors
+    assert red.noise.arw == pytest.approx(full.noise.arw, rel=0.02)
+    for k, v in full.left_out[0]["params"].items():
+        assert abs(red.left_out[0]["params"][k] - v) < 0.01 * full.left_out[0]["stderr"][k]
+
+
+def test_a_line_above_the_band_is_searched_on_shorter_blocks(monkeypatch, capsys):
+    # a 6 Hz line at 200 Hz, blocks of 4 (band to 25 Hz, checked above 12.5 Hz: the line
+    # is inside it) and of 12 (band to 8.3 Hz: the line is above half of it, and is
+    # searched on blocks of int(1 / (4.5 x 6 Hz x 5 ms)) = 7 samples)
+    runs = _runs(16, [_line(6.0, 4e-6)])
+    monkeypatch.setattr(diagnose_module, "REDUCE_ABOVE", 10_000)
+    for points, m, note in ((12_000, 4, None), (4_000, 12, "block averages of 7 samples")):
+        monkeypatch.setattr(diagnose_module, "REDUCED_POINTS", points)
+        d = diagnose_runs(runs)
+        err = capsys.readouterr().err
+        assert d.selection_copy["block_samples"] == m
+        assert (note in err) if note else "the term library is searched" not in err
+        assert d.verdict == "discovered", d.summary()
+        assert d.proposed[0].kind == "time_line" and abs(d.proposed[0].freq_hz - 6.0) < 0.02
