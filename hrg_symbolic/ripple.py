@@ -50,6 +50,13 @@ DEFAULT_K_RANGE = (0.2, 0.5)
 #: Fewest periods of the ripple's base line ω a run must span for its frequency to be read.
 MIN_PERIODS = 1.5
 
+#: A longer run is fitted on block means of m consecutive samples (at the blocks' mean
+#: times), about this many: a line's block mean is the same line, its amplitude times
+#: sinc(π f m T) and its frequency unchanged, the trend is unchanged, and white noise drops
+#: by √m — the frequency's information is kept (issue 18).  m keeps >= 8 blocks a period
+#: of the fastest line, kmax·ω at the largest K of the range.
+RIPPLE_POINTS = 250_000
+
 
 @dataclass(frozen=True)
 class RunRipple:
@@ -277,9 +284,13 @@ def K_from_ripple(recordings, kmax: int = 4, K_range=DEFAULT_K_RANGE) -> KFromRi
         psi = np.asarray(rec.psi_meas, dtype=float)
         label = str(getattr(rec, "name", "") or rec.path)
         for seg in segs:
+            t, y = np.asarray(rec.t, dtype=float)[seg], psi[seg]
+            m = _block_length(t, float(rec.table_rate), kmax, K_range)
+            if m > 1:
+                nb = len(t) // m
+                t, y = (x[:nb * m].reshape(nb, m).mean(axis=1) for x in (t, y))
             try:
-                runs.append(run_ripple(np.asarray(rec.t)[seg], psi[seg], float(rec.table_rate),
-                                       kmax, K_range, name=label))
+                runs.append(run_ripple(t, y, float(rec.table_rate), kmax, K_range, name=label))
             except ValueError as exc:        # too short, too slow or flat: left out, listed
                 msg = str(exc)
                 skipped.append(msg if msg.startswith(label) else f"{label}: {msg}")
@@ -320,6 +331,15 @@ def K_from_ripple(recordings, kmax: int = 4, K_range=DEFAULT_K_RANGE) -> KFromRi
                        divisor=divisor, divisor_stderr=float(1 / math.sqrt(np.sum(wKs))),
                        chi2_red=chi2 / dof if dof > 0 else float("nan"), method=method,
                        runs=tuple(runs), skipped=tuple(skipped))
+
+
+def _block_length(t, table_rate, kmax, K_range):
+    """Samples per block of a run's ripple fit (``RIPPLE_POINTS``; 1: every sample)."""
+    if len(t) <= RIPPLE_POINTS or table_rate == 0:
+        return 1
+    f_max = kmax * 2 * K_range[1] * abs(table_rate) / (2 * math.pi)
+    T = float(np.median(np.diff(t)))
+    return max(1, min(math.ceil(len(t) / RIPPLE_POINTS), int(1.0 / (8 * f_max * T))))
 
 
 def K_from_ripple_or_note(recordings):

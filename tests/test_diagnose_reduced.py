@@ -157,3 +157,19 @@ def test_a_line_above_the_band_is_searched_on_shorter_blocks(monkeypatch, capsys
         assert (note in err) if note else "the term library is searched" not in err
         assert d.verdict == "discovered", d.summary()
         assert d.proposed[0].kind == "time_line" and abs(d.proposed[0].freq_hz - 6.0) < 0.02
+
+
+def test_k_from_the_ripple_of_block_means_is_the_full_datas(monkeypatch):
+    # hrg diagnose reads K from the ripple frequency too: on block means of 8 samples a
+    # line keeps its frequency (its amplitude times sinc(pi f m T)) and the trend its slope
+    import hrg_symbolic.ripple as ripple
+    recs = [simulate_run(INSTR, RunSpec(table_rate=math.radians(w), duration=60.0,
+                                        sample_rate=400.0, theta0=0.3 + i, seed=90 + i))[0]
+            for i, w in enumerate((-40.0, -25.0, 25.0, 40.0))]
+    full = ripple.K_from_ripple(recs)
+    monkeypatch.setattr(ripple, "RIPPLE_POINTS", 3_000)
+    blocks = ripple.K_from_ripple(recs)
+    assert [r.n for r in blocks.runs] == [3_000] * 4
+    assert abs(blocks.value - full.value) < 0.05 * full.stderr
+    assert blocks.stderr == pytest.approx(full.stderr, rel=0.05)
+    assert abs(blocks.divisor - full.divisor) < 0.05 * full.divisor_stderr
