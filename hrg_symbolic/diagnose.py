@@ -33,7 +33,7 @@ from .discover import term_location
 from .effects import EFFECTS, get_effect, separation
 from .units import field_beside
 from .locate import Whitener, locate
-from .stats import noise_sigma, sigma_from_chi2, single_thread_blas
+from .stats import block_means, noise_sigma, sigma_from_chi2, single_thread_blas
 from .whitening import noise_of_fit, structure_free_residuals
 
 __all__ = ["Diagnosis", "diagnose", "diagnose_runs", "accept", "DELTA_BIC_MIN", "MISMATCH_SIGMA",
@@ -256,7 +256,7 @@ class Reduced:
         placeholder = []
         for run, nb in zip(reference.runs, blocks):
             zero = np.zeros(nb)
-            placeholder.append(replace(run, t=_block_mean(run.t, m, nb), theta_obs=zero,
+            placeholder.append(replace(run, t=block_means(run.t, m), theta_obs=zero,
                                        As=None if run.As is None else zero,
                                        Ac=None if run.Ac is None else zero))
         # the reference model at the blocks' times: its residual of a zero angle, negated
@@ -269,7 +269,7 @@ class Reduced:
             thetas_full, thetas = reference.theta_true(), proxy.theta_true()
         self.runs = []
         for j, (run, nb) in enumerate(zip(reference.runs, blocks)):
-            theta = model[j] + _block_mean(res[j], m, nb)
+            theta = model[j] + block_means(res[j], m)
             extra = dict(run.extra)
             As = Ac = None
             if channels:
@@ -277,11 +277,11 @@ class Reduced:
                 rho = np.hypot(run.As[:k], run.Ac[:k])
                 rho_res = rho - A * radius_forward(thetas_full[j][:k], state, with_angle=False)[0]
                 rho_red = (A * radius_forward(thetas[j], state, with_angle=False)[0]
-                           + _block_mean(rho_res, m, nb))
+                           + block_means(rho_res, m))
                 # channel phase about twice the recorded angle: small and slow, unwrapped
                 dphi = np.unwrap(np.angle((run.Ac[:k] + 1j * run.As[:k])
                                           * np.exp(-2j * run.theta_obs[:k])))
-                phi = 2 * theta + _block_mean(dphi, m, nb)
+                phi = 2 * theta + block_means(dphi, m)
                 As, Ac = rho_red * np.sin(phi), rho_red * np.cos(phi)
                 if "theta_sigma" in extra:      # white noise of the angle, per sample
                     extra["theta_sigma"] = extra["theta_sigma"] / math.sqrt(m)
@@ -291,10 +291,6 @@ class Reduced:
     def noise(self, model):
         """The noise model of the copy: ``model``'s white level divided by sqrt(m)."""
         return model.with_terms(white=model.white / math.sqrt(self.m))
-
-
-def _block_mean(x, m, nb):
-    return x[:nb * m].reshape(nb, m).mean(axis=1)
 
 
 def block_factor(fit, max_points=None, above=None):

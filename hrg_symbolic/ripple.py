@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import least_squares, minimize_scalar
 
-from .stats import single_thread_blas
+from .stats import block_means, single_thread_blas
 
 __all__ = ["RunRipple", "KFromRipple", "run_ripple", "K_from_ripple", "K_from_ripple_or_note",
            "DEFAULT_K_RANGE", "MIN_PERIODS"]
@@ -55,7 +55,7 @@ MIN_PERIODS = 1.5
 #: sinc(π f m T) and its frequency unchanged, the trend is unchanged, and white noise drops
 #: by √m — the frequency's information is kept (issue 18).  m keeps >= 8 blocks a period
 #: of the fastest line, kmax·ω at the largest K of the range.
-RIPPLE_POINTS = 250_000
+RIPPLE_POINTS = 50_000
 
 
 @dataclass(frozen=True)
@@ -287,8 +287,7 @@ def K_from_ripple(recordings, kmax: int = 4, K_range=DEFAULT_K_RANGE) -> KFromRi
             t, y = np.asarray(rec.t, dtype=float)[seg], psi[seg]
             m = _block_length(t, float(rec.table_rate), kmax, K_range)
             if m > 1:
-                nb = len(t) // m
-                t, y = (x[:nb * m].reshape(nb, m).mean(axis=1) for x in (t, y))
+                t, y = block_means(t, m), block_means(y, m)
             try:
                 runs.append(run_ripple(t, y, float(rec.table_rate), kmax, K_range, name=label))
             except ValueError as exc:        # too short, too slow or flat: left out, listed

@@ -38,6 +38,16 @@ def noise_sigma(residuals) -> float:
     return float(mad / math.sqrt(6.0))
 
 
+def block_means(x, m: int):
+    """Means of consecutive blocks of m samples (a remainder of fewer than m left out).
+
+    >>> block_means(np.arange(7.0), 3).tolist()
+    [1.0, 4.0]
+    """
+    nb = len(x) // m
+    return np.asarray(x[:nb * m], dtype=float).reshape(nb, m).mean(axis=1)
+
+
 def sigma_from_chi2(chi2: float, dof: int) -> float:
     """Gaussian-equivalent two-sided z of a chi-square tail probability.
 
