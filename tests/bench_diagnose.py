@@ -44,20 +44,20 @@ _FLOOR = ("import glob, sys, time, resource; t = time.perf_counter(); import pan
           "resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024 ** 2)")
 
 
-def floor_and_cli(folder):
+def floor_and_cli(folder, json_path):
     """(floor s, floor peak GB, hrg diagnose s, its peak GB, its exit status), each
     in a fresh process (the floor's imports included, as in bench_fit.py; the
-    command's time from its start to its end)."""
+    command's time from its start to its end; it writes its JSON to ``json_path``)."""
     here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     env = dict(os.environ, PYTHONPATH=here, MPLBACKEND="Agg")
     out = subprocess.run([sys.executable, "-c", _FLOOR, folder], env=env, capture_output=True,
                          text=True, check=True).stdout.split()
     cli = ("import resource, subprocess, sys, time; t = time.perf_counter(); "
            "rc = subprocess.run([sys.executable, '-m', 'hrg_symbolic.cli', 'diagnose', "
-           "sys.argv[1], '--quiet'], stdout=subprocess.DEVNULL).returncode; "
+           "sys.argv[1], '--quiet', '--json', sys.argv[2]], stdout=subprocess.DEVNULL).returncode; "
            "print(time.perf_counter() - t, "
            "resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024 ** 2, rc)")
-    res = subprocess.run([sys.executable, "-c", cli, folder], env=env, capture_output=True,
+    res = subprocess.run([sys.executable, "-c", cli, folder, json_path], env=env, capture_output=True,
                          text=True, check=True).stdout.split()
     return float(out[0]), float(out[1]), float(res[0]), float(res[1]), int(res[2])
 
@@ -84,12 +84,19 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         simulate_campaign(instr, runs, [make("damping_anisotropy", b=5e-6, theta_b=0.4)], tmp)
         if args.floor:          # the command line alone: one diagnose at a time
-            floor, floor_gb, t_cli, cli_gb, rc = floor_and_cli(tmp)
+            out = os.path.join(tmp, "diagnosis.json")      # beside, not a recording
+            floor, floor_gb, t_cli, cli_gb, rc = floor_and_cli(tmp, out)
             print(f"samples: {sum(round(r.duration * r.sample_rate) for r in runs)}; "
                   f"pandas.read_csv floor {floor:.2f} s (peak {floor_gb:.2f} GB); whole "
                   f"`hrg diagnose` {t_cli:.2f} s (peak {cli_gb:.2f} GB, exit status {rc}): "
                   f"ratio {t_cli / floor:.1f}; target <= 15: "
                   f"{'met' if t_cli / floor <= 15 else 'NOT met'}")
+            import json
+            with open(out) as f:
+                doc = json.load(f)
+            print(f"verdict {doc['verdict']}; left out: "
+                  + ", ".join(f"{e['effect']} {e['params']} +/- {e['stderr']}" for e in doc["left_out"])
+                  + f"; selection copy: {doc.get('selection_copy')}")
             return
         t0 = time.perf_counter()
         recs = load_campaign(tmp)
