@@ -413,7 +413,7 @@ def diagnose_runs(runs, progress=False):
         if result.proposed:      # the noise is what the found terms leave
             new = noise_of_fit(result.final, result.terms_residuals)
         elif result.left_out:
-            new = _noise_model(result.final)
+            new = _noise_model(result.final, reduced=reduced)
         else:
             new = base_noise
         if not _noise_changed(model, new):
@@ -693,11 +693,26 @@ def _discover(fit, noise, gof, reduced=None):
                    "joint": joint is not fit}, joint.residuals()
 
 
-def _noise_model(fit, refine=True):
+def _noise_model(fit, refine=True, reduced=None):
     """The noise model of a fit's residual: the Whittle estimate, its slow terms
     refined by the fit's restricted likelihood (``noise_reml``) unless ``refine``
-    is False."""
-    return noise_of_fit(fit, refine=refine)
+    is False.
+
+    With ``reduced`` (a long campaign's ``Reduced`` copy) the slow terms are
+    refined on the fit's model fitted to the copy: the copy carries every
+    frequency they live at, at a tenth of the cost or less (one pass with the
+    Jacobian over 17 M samples was ~30 s); the white level stays the Whittle
+    estimate's from all the samples (on the copy the wander between the knots,
+    unresolved, would pass in part for white noise of the block means)."""
+    if not refine or reduced is None:
+        return noise_of_fit(fit, refine=refine)
+    from .noise_reml import refine_colored_terms
+    est = noise_of_fit(fit)
+    copy_noise = reduced.noise(est)
+    copy_fit = fit_runs(reduced.runs, fit.effects, start=fit,
+                        noise=copy_noise if copy_noise.colored else None)
+    slow, _ = refine_colored_terms(copy_fit, copy_noise)
+    return slow.with_terms(white=est.white)
 
 
 def _allan_estimate(fit):
