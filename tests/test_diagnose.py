@@ -200,7 +200,7 @@ def test_unsettled_noise_passes_are_compared_as_models(monkeypatch):
         def estimate(final):            # the noise model pass `final`'s residual gives
             return seen[final] if final == settle_at else models[final % len(models)]
         monkeypatch.setattr(dg, "fit_runs", lambda runs: SimpleNamespace(runs=[]))
-        monkeypatch.setattr(dg, "_noise_model", lambda fit, refine=True: white
+        monkeypatch.setattr(dg, "_noise_model", lambda fit, refine=True, reduced=None: white
                             if isinstance(fit, SimpleNamespace) else estimate(fit))
         monkeypatch.setattr(dg, "_diagnose_under", under)
         return dg.diagnose_runs.__wrapped__([])
