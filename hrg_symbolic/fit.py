@@ -220,14 +220,26 @@ def _sensitivities(run, layout, values, theta, mcols, picard_tol=1e-12, max_iter
              if e.theta_derivative is not None), np.zeros_like(theta))
     if not np.any(D):
         return S0
-    S = S0
-    for _ in range(max_iter):
-        new = S0 + cumulative_integral(run.t, D[:, None] * S, D[0] * S0[0])
-        change = float(np.max(np.abs(new - S)))
-        S = new
-        if change < picard_tol * max(1.0, float(np.max(np.abs(S)))):
-            break
-    return S
+    # The fixed point of S = S0 + trapezoid-integral(D S), which the Picard iteration
+    # S <- S0 + cumulative_integral(t, D S) converges to, solved directly: with
+    # h_i = (t_i - t_{i-1}) / 2 the trapezoid rule gives the linear recurrence
+    #   S_i (1 - h_i D_i) = S_{i-1} (1 + h_i D_{i-1}) + S0_i - S0_{i-1},
+    # and the first sample (integrand D_0 S0_0 at t = 0, as cumulative_integral takes it)
+    #   S_0 (1 - t_0 D_0 / 2) = S0_0 (1 + t_0 D_0 / 2).
+    # S_i = P_i (S_0 + sum_k b_k / P_k), P the running product of the a_i: |int D dt| is
+    # small (the drift's feedback over a run), so P stays near 1 and the products and
+    # sums are as exact as the Picard iteration's cumulative sums (test_fit).
+    t = run.t
+    h = 0.5 * np.diff(t)
+    a = (1.0 + h * D[:-1]) / (1.0 - h * D[1:])
+    b = np.diff(S0, axis=0) / (1.0 - h * D[1:])[:, None]
+    P = np.concatenate([[1.0], np.cumprod(a)])
+    S_first = S0[0] * (1.0 + 0.5 * t[0] * D[0]) / (1.0 - 0.5 * t[0] * D[0])
+    acc = np.empty_like(S0)
+    acc[0] = S_first
+    acc[1:] = b / P[1:, None]
+    np.cumsum(acc, axis=0, out=acc)
+    return acc * P[:, None]
 
 
 def _run_values(layout, p, j):

@@ -100,3 +100,34 @@ def test_a_broken_segment_gets_its_own_offset():
     pieces = fit_runs([a, b] + runs[1:])
     assert pieces.value("gamma") == pytest.approx(whole.value("gamma"), abs=3 * whole.stderr("gamma"))
     assert pieces.rms == pytest.approx(whole.rms, rel=0.02)
+
+
+def test_motion_sensitivities_are_the_picard_fixed_point():
+    """``_sensitivities`` solves S = S0 + trapezoid-integral(D S) as a recurrence: the
+    same as iterating it to convergence, to 1e-12, with a strong feedback
+    (|D| T = 2.4) where the iteration needs many steps."""
+    import hrg_symbolic.fit as F
+    from hrg_symbolic.effects import make
+    from hrg_symbolic.fit_model import cumulative_integral
+    instr = InstrumentParams(K=0.29, A_avg=150, gamma=0.008, u1=0.005, u2=-0.004, noise=3e-5)
+    recs = [simulate_run(instr, RunSpec(math.radians(w), 300, 200, theta0=0.3, seed=1),
+                         [make("damping_anisotropy", b=2e-3, theta_b=0.4)])[0] for w in (-5, 10)]
+    runs = runs_from_recordings(recs)
+    fit = fit_runs(runs, ("damping_anisotropy",))
+    lay = fit.layout
+    for j, run in enumerate(runs):
+        values, local = F._run_values(lay, fit.values, j)
+        th, mc = F._theta_true(run, lay, values, local["theta0"], local["rate"])
+        S = F._sensitivities(run, lay, values, th, mc)
+        S0 = np.column_stack([mc[n] for n in lay.motion] + [np.ones_like(th), run.t])
+        D = sum(e.theta_derivative(th, values) for e in lay.effects
+                if e.theta_derivative is not None)
+        assert np.max(np.abs(D)) * run.t[-1] > 2
+        it = S0
+        for _ in range(300):
+            new = S0 + cumulative_integral(run.t, D[:, None] * it, D[0] * S0[0])
+            done = np.max(np.abs(new - it)) < 1e-15 * np.max(np.abs(new))
+            it = new
+            if done:
+                break
+        assert np.all(np.max(np.abs(S - it), axis=0) <= 1e-12 * np.max(np.abs(it), axis=0))
