@@ -48,6 +48,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .recording import RECORDING_SUFFIXES, binary_format
+from .stats import single_thread_blas
 
 __all__ = ["Campaign", "FleetResult", "find_campaigns", "diagnose_campaign", "run_fleet",
            "is_done", "write_summary", "instrument_of", "robust_z", "simulate_fleet", "OUTLIER_Z",
@@ -162,12 +163,15 @@ def instrument_of(recordings):
     return "; ".join(names) if names else None
 
 
+@single_thread_blas
 def diagnose_campaign(files, use_channels=True) -> dict:
     """Load and diagnose one campaign; the task each worker runs.
 
     Returns ``{"json": text, "instrument": str | None, "n_files", "n_samples",
     "seconds", "cpu_seconds" (of the task's thread), "pid"}``, or ``{"error": one line}`` when the loader refuses a
-    file or the finder fails (the fleet goes on).
+    file or the finder fails (the fleet goes on).  One BLAS thread, loading included: the
+    loader's column sums spun OpenBLAS threads that burnt a quarter of a core more for the
+    same wall time (measured: 4.48 CPU-s in 3.65 s for 8 campaigns, 3.60 in 3.60 with one).
     """
     from .recording import load_campaign
 
