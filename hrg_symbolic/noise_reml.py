@@ -176,27 +176,28 @@ class RestrictedLikelihood:
         w2 = noise.white ** 2
         return (noise.arw ** 2 / w2, noise.flicker ** 2 / w2, noise.rrw ** 2 / w2)
 
-    def minus2(self, noise):
-        """-2 l_R (up to a constant) of ``noise`` (an AngleNoise, or None for white)."""
+    def _profile(self, noise):
+        """(ln det V, Q, m - rank X, ln det X'V^-1 X) of ``noise``, V per unit white variance."""
         G, b, q, logdet = self._gram(self._ratios(noise))
         k = self._keep
         G, b = G[np.ix_(k, k)], b[k]
         scale = np.sqrt(np.diag(G))
-        A = G / np.outer(scale, scale)
-        lam, E = np.linalg.eigh(A)
+        lam, E = np.linalg.eigh(G / np.outer(scale, scale))
         good = lam > lam.max() * 1e-12
         z = (E[:, good].T @ (b / scale))
         Q = max(q - float(z @ (z / lam[good])), 1e-300)
-        dof = self.m - int(good.sum())
         ld_x = float(np.sum(np.log(lam[good]))) + 2 * float(np.sum(np.log(scale)))
+        return logdet, Q, self.m - int(good.sum()), ld_x
+
+    def minus2(self, noise):
+        """-2 l_R (up to a constant) of ``noise`` (an AngleNoise, or None for white)."""
+        logdet, Q, dof, ld_x = self._profile(noise)
         return logdet + dof * math.log(Q / dof) + ld_x
 
     def scale(self, noise):
         """The profiled overall variance factor of ``noise`` (Q / (m - k))."""
-        G, b, q, _ = self._gram(self._ratios(noise))
-        k = self._keep
-        G, b = G[np.ix_(k, k)], b[k]
-        return (q - float(b @ np.linalg.lstsq(G, b, rcond=1e-12)[0])) / max(self.m - self.k, 1)
+        _, Q, dof, _ = self._profile(noise)
+        return Q / max(dof, 1)
 
     def reference_levels(self):
         """For (arw, flicker, rrw): the level whose wander over a knot spacing
