@@ -189,37 +189,181 @@ class Layout:
 
 # --- model evaluation -------------------------------------------------------------
 
-def _theta_true(run, layout, values, theta0, rate, picard_tol=1e-13, max_iter=60):
-    """theta_true(t) with the motion effects, and the motion columns used."""
+@dataclass
+class _Motion:
+    """theta_true along a run with what its motion terms give beside it."""
+    theta: np.ndarray
+    columns: dict                 # motion columns at theta (name -> array)
+    sincos: tuple | None = None   # (sin, cos) of 2 theta, when the solve made them
+    feedback: np.ndarray | None = None   # D = d theta_dot / d theta, None without feedback
+
+
+def _motion(run, layout, values, theta0, rate, picard_tol=1e-13, max_iter=60):
+    """theta_true(t) with the motion effects (``_Motion``).
+
+    A drift that depends on theta (damping anisotropy) makes theta_true the fixed
+    point of theta = base + sum_n v_n cumulative_integral(g_n(theta)), found by
+    Picard iteration.  When every such effect gives its integrands from sin, cos
+    of 2 theta (``harmonic_integrands``), theta = base + delta is iterated on the
+    small delta: sin, cos of 2 base once (``sincos_2theta`` on uniform times),
+    then each sweep rotates them by 2 delta (sines of small arguments only), and
+    the sum of the integrands is integrated once; the same iteration and stop
+    (the sweep's change below ``picard_tol``) as the generic loop
+    (test_fit: equal to 1e-14 of the drift).
+    """
     base = theta0 + rate * run.t
-    theta = base
     motion_effects = [e for e in layout.effects if e.motion_columns is not None]
     if not motion_effects:
-        return base, {}
+        return _Motion(base, {})
+    iterated = [e for e in motion_effects if e.depends_on_theta]
+    if not iterated or any(e.harmonic_integrands is None for e in iterated):
+        theta, columns = base, {}
+        for _ in range(max_iter if iterated else 1):
+            columns = {}
+            for eff in motion_effects:
+                columns.update(eff.motion_columns(run, theta, rate))
+            new = base + sum((values[n] * columns[n] for n in layout.motion), np.zeros_like(base))
+            change = float(np.max(np.abs(new - theta))) if len(theta) else 0.0
+            theta = new
+            if change < picard_tol:
+                break
+        D = [e.theta_derivative(theta, values) for e in layout.effects
+             if e.theta_derivative is not None]
+        return _Motion(theta, columns, feedback=sum(D[1:], D[0]) if D else None)
     columns = {}
-    for _ in range(max_iter if any(e.depends_on_theta for e in motion_effects) else 1):
-        columns = {}
-        for eff in motion_effects:
-            columns.update(eff.motion_columns(run, theta, rate))
-        new = base + sum((values[n] * columns[n] for n in layout.motion), np.zeros_like(base))
-        change = float(np.max(np.abs(new - theta))) if len(theta) else 0.0
-        theta = new
-        if change < picard_tol:
-            break
-    return theta, columns
+    for eff in motion_effects:
+        if not eff.depends_on_theta:
+            columns.update(eff.motion_columns(run, base, rate))
+    fixed = None
+    for n in columns:
+        fixed = values[n] * columns[n] if fixed is None else fixed + values[n] * columns[n]
+    names = [n for eff in iterated for n in eff.motion]
+    for n in names:
+        columns[n] = np.empty_like(base)
+    theta, sin_all, cos_all, D = (np.empty_like(base) for _ in range(4))
+    T, dev = run.uniform_step()
+    table = (progression_table(rate, T, CHUNK)
+             if T is not None and 4 * abs(rate) * dev <= PHASE_TOL else None)
+    # The trapezoid rule's fixed point is reached piece by piece (CHUNK samples, in
+    # cache): each piece from the last one's integrals, its start the integral
+    # continued at the last sample's drift, swept until it has converged.
+    last = None        # (time, {name: integrand}, {name: column}) at the previous sample
+    for a in range(0, len(base), CHUNK):
+        rows = slice(a, min(len(base), a + CHUNK))
+        t = run.t[rows]
+        if table is not None:
+            sin_b, cos_b = sincos_2theta(theta0, rate, t, T, table)
+        else:
+            sin_b, cos_b = np.sin(2 * base[rows]), np.cos(2 * base[rows])
+        if last is None:
+            t_last, f_last, start = 0.0, None, 0.0
+            delta = np.zeros_like(t)
+        else:
+            t_last = last[0]
+            f_last = sum(values[n] * last[1][n] for n in names)
+            start = sum(values[n] * last[2][n] for n in names)
+            delta = (t - t_last) * f_last
+            delta += start
+        if fixed is not None:
+            delta += fixed[rows]
+        sin2, cos2 = _rotated(sin_b, cos_b, 2 * delta)
+        previous = math.inf
+        for _ in range(max_iter):
+            drift = None
+            for eff in iterated:
+                for n, g in eff.harmonic_integrands(sin2, cos2).items():
+                    drift = values[n] * g if drift is None else drift + values[n] * g
+            new = cumulative_integral(t, drift, f_last, t_last, start)
+            if fixed is not None:
+                new += fixed[rows]
+            step = np.subtract(new, delta, out=delta)
+            change = float(np.max(np.abs(step)))
+            step *= 2.0
+            sin2, cos2 = _rotated(sin2, cos2, step)      # sin, cos of 2 (base + new)
+            delta = new
+            # the sweeps' changes shrink geometrically (by rho, the feedback's integral
+            # over the piece): the distance left to the fixed point is change rho / (1 - rho)
+            rho = change / previous if math.isfinite(previous) and previous > 0 else 1.0
+            if change < picard_tol or (rho < 0.5 and change * rho / (1 - rho) < 0.1 * picard_tol):
+                break
+            previous = change
+        g_end, c_end = {}, {}
+        D[rows] = 0.0
+        for eff in iterated:                             # the columns at the fixed point
+            for n, g in eff.harmonic_integrands(sin2, cos2).items():
+                col = cumulative_integral(t, g, None if last is None else last[1][n], t_last,
+                                          0.0 if last is None else last[2][n])
+                columns[n][rows] = col
+                g_end[n], c_end[n] = float(g[-1]), float(col[-1])
+            for n, dg in eff.harmonic_integrands(sin2, cos2, derivative=True).items():
+                D[rows] += values[n] * dg
+        last = (float(t[-1]), g_end, c_end)
+        np.add(base[rows], delta, out=theta[rows])
+        sin_all[rows], cos_all[rows] = sin2, cos2
+    for eff in layout.effects:
+        if eff.theta_derivative is not None and not eff.depends_on_theta:
+            D += eff.theta_derivative(theta, values)
+    return _Motion(theta, columns, (sin_all, cos_all), D)
 
 
-def _sensitivities(run, layout, values, theta, mcols, picard_tol=1e-12, max_iter=60):
-    """d theta_true / d(motion coefficients, theta0, rate), feedback included.
+def _rotated(s, c, x):
+    """(sin, cos) of phi + x from (s, c) = (sin, cos) of phi, in place: by the
+    increments sin x, 1 - cos x, from their Taylor series (truncated below 1e-20)
+    when every |x| <= 1e-2 (a sweep's change of 2 theta), else from np.sin, np.cos."""
+    m = float(np.max(np.abs(x))) if len(x) else 0.0
+    if m > 1e-2:
+        sx, cx = np.sin(x), np.cos(x)
+        return s * cx + c * sx, c * cx - s * sx
+    # sin x = x sum_k (-z)^k / (2k+1)!, 1 - cos x = z sum_k (-z)^k / (2k+2)!, z = x^2
+    k_sin = k_vers = 0
+    while m ** (2 * k_sin + 3) / math.factorial(2 * k_sin + 3) > 1e-20:
+        k_sin += 1
+    while m ** (2 * k_vers + 4) / math.factorial(2 * k_vers + 4) > 1e-20:
+        k_vers += 1
+    z = x * x
+    sx = np.full_like(x, (-1) ** k_sin / math.factorial(2 * k_sin + 1))
+    for k in range(k_sin - 1, -1, -1):
+        sx *= z
+        sx += (-1) ** k / math.factorial(2 * k + 1)
+    sx *= x
+    vx = np.full_like(x, (-1) ** k_vers / math.factorial(2 * k_vers + 2))
+    for k in range(k_vers - 1, -1, -1):
+        vx *= z
+        vx += (-1) ** k / math.factorial(2 * k + 2)
+    vx *= z
+    ds = c * sx                       # sin(phi + x) = s + c sin x - s (1 - cos x)
+    ds -= np.multiply(s, vx, out=z)
+    dc = np.multiply(s, sx, out=sx)   # cos(phi + x) = c - s sin x - c (1 - cos x)
+    dc += np.multiply(c, vx, out=vx)
+    return s + ds, c - dc
+
+
+def _theta_true(run, layout, values, theta0, rate):
+    """theta_true(t) with the motion effects, and the motion columns used (``_motion``)."""
+    mo = _motion(run, layout, values, theta0, rate)
+    return mo.theta, mo.columns
+
+
+def _sensitivities(run, layout, values, theta, mcols, feedback=None):
+    """d theta_true / d(motion coefficients, theta0, rate), feedback included: an
+    (n, k) array (a view of k contiguous columns).
 
     With a drift that depends on theta (damping anisotropy) a parameter change
-    dp moves theta_true by S with S = S0 + int D S dt, D = d(theta_dot)/d theta.
+    dp moves theta_true by S with S = S0 + int D S dt, D = d(theta_dot)/d theta
+    (``feedback``, when the caller has it).
     """
-    S0 = np.column_stack([mcols[n] for n in layout.motion] + [np.ones_like(theta), run.t])
-    D = sum((e.theta_derivative(theta, values) for e in layout.effects
-             if e.theta_derivative is not None), np.zeros_like(theta))
-    if not np.any(D):
-        return S0
+    S0 = [mcols[n] for n in layout.motion] + [None, run.t]       # None: the column of ones
+    if feedback is None:
+        D = [e.theta_derivative(theta, values) for e in layout.effects
+             if e.theta_derivative is not None]
+        D = sum(D[1:], D[0]) if D else None
+    else:
+        D = feedback
+    out = np.empty((len(S0), len(theta)))
+    if D is None or not np.any(D):
+        for row, col in zip(out, S0):
+            row[:] = 1.0 if col is None else col
+        return out.T
     # The fixed point of S = S0 + trapezoid-integral(D S), which the Picard iteration
     # S <- S0 + cumulative_integral(t, D S) converges to, solved directly: with
     # h_i = (t_i - t_{i-1}) / 2 the trapezoid rule gives the linear recurrence
@@ -230,16 +374,29 @@ def _sensitivities(run, layout, values, theta, mcols, picard_tol=1e-12, max_iter
     # small (the drift's feedback over a run), so P stays near 1 and the products and
     # sums are as exact as the Picard iteration's cumulative sums (test_fit).
     t = run.t
-    h = 0.5 * np.diff(t)
-    a = (1.0 + h * D[:-1]) / (1.0 - h * D[1:])
-    b = np.diff(S0, axis=0) / (1.0 - h * D[1:])[:, None]
-    P = np.concatenate([[1.0], np.cumprod(a)])
-    S_first = S0[0] * (1.0 + 0.5 * t[0] * D[0]) / (1.0 - 0.5 * t[0] * D[0])
-    acc = np.empty_like(S0)
-    acc[0] = S_first
-    acc[1:] = b / P[1:, None]
-    np.cumsum(acc, axis=0, out=acc)
-    return acc * P[:, None]
+    h = np.diff(t)
+    h *= 0.5
+    r = h * D[1:]
+    np.subtract(1.0, r, out=r)
+    np.divide(1.0, r, out=r)                       # 1 / (1 - h_i D_i)
+    P = np.empty_like(theta)
+    P[0] = 1.0
+    np.multiply(h, D[:-1], out=P[1:])
+    P[1:] += 1.0
+    P[1:] *= r                                     # a_i
+    np.cumprod(P, out=P)
+    w = np.divide(r, P[1:], out=r)                 # b_i / P_i = (S0_i - S0_{i-1}) w_i
+    first = (1.0 + 0.5 * t[0] * D[0]) / (1.0 - 0.5 * t[0] * D[0])
+    for row, col in zip(out, S0):
+        if col is None:                            # S0 = 1: no increments
+            np.multiply(P, first, out=row)
+            continue
+        row[0] = col[0] * first
+        np.subtract(col[1:], col[:-1], out=row[1:])
+        row[1:] *= w
+        np.cumsum(row, out=row)
+        row *= P
+    return out.T
 
 
 def _run_values(layout, p, j):
@@ -256,9 +413,11 @@ def evaluate_run(run, layout, p, j, with_jacobian=True, slope=False):
     readout's local slope, 1 + O(gamma, u)): ``(pred, J, slope)``.
     """
     values, local = _run_values(layout, p, j)
-    theta, mcols = _theta_true(run, layout, values, local["theta0"], local["rate"])
-    S = _sensitivities(run, layout, values, theta, mcols) if with_jacobian else None
-    return _angle_rows(run, layout, values, local, j, theta, S, with_jacobian, slope)
+    mo = _motion(run, layout, values, local["theta0"], local["rate"])
+    S = (_sensitivities(run, layout, values, mo.theta, mo.columns, mo.feedback)
+         if with_jacobian else None)
+    return _angle_rows(run, layout, values, local, j, mo.theta, S, with_jacobian, slope,
+                       sincos=mo.sincos)
 
 
 def _angle_rows(run, layout, values, local, j, theta, S, with_jacobian=True, slope=False,
@@ -397,8 +556,10 @@ def run_residuals(run, layout, p, j, with_jacobian=True):
     values = dict(zip(layout.shared, p[:len(layout.shared)]))
     o = layout.offsets[j]
     local = dict(zip(layout.per_run[j], p[o:o + len(layout.per_run[j])]))
-    theta, mcols = _theta_true(run, layout, values, local["theta0"], local["rate"])
-    S = _sensitivities(run, layout, values, theta, mcols) if with_jacobian else None
+    mo = _motion(run, layout, values, local["theta0"], local["rate"])
+    theta = mo.theta
+    S = (_sensitivities(run, layout, values, theta, mo.columns, mo.feedback)
+         if with_jacobian else None)
     state = ReadoutState(**{k: values.get(k, 0.0) for k in ("gamma", "u1", "u2", "eps", "kappa")})
     if f is not None:
         # Under rate noise the wave wanders about the fitted smooth motion: the radius
@@ -914,11 +1075,12 @@ def _pass(layout, p):
             continue
         values, local = _run_values(layout, p, j)
         theta0, rate = local["theta0"], local["rate"]
-        theta = mcols = None
+        theta = mcols = mo = None
         if layout.motion:        # else theta_true = theta0 + rate t, piece by piece
-            theta, mcols = _theta_true(run, layout, values, theta0, rate)
-        feedback = any(e.theta_derivative is not None for e in layout.effects)
-        S_run = _sensitivities(run, layout, values, theta, mcols) if feedback else None
+            mo = _motion(run, layout, values, theta0, rate)
+            theta, mcols = mo.theta, mo.columns
+        S_run = (_sensitivities(run, layout, values, theta, mcols, mo.feedback)
+                 if mo is not None and mo.feedback is not None else None)
         f = layout.filters[j]
         k = len(idx)
         G, g = np.zeros((k, k)), np.zeros(k)
@@ -938,7 +1100,12 @@ def _pass(layout, p):
             else:
                 S = [mcols[m][rows] for m in layout.motion] + [1.0, t]
             th = theta[rows] if theta is not None else theta0 + rate * t
-            sincos = sincos_2theta(theta0, rate, t, T, table) if table is not None else None
+            if table is not None:
+                sincos = sincos_2theta(theta0, rate, t, T, table)
+            elif mo is not None and mo.sincos is not None:
+                sincos = (mo.sincos[0][rows], mo.sincos[1][rows])
+            else:
+                sincos = None
             pred, J, slope = _angle_rows(run, layout, values, local, j, th, S,
                                          slope=True, rows=rows, sincos=sincos)
             r = np.subtract(run.theta_obs[rows], pred, out=res[rows])

@@ -32,6 +32,26 @@ def _theta_derivative(theta_true, values):
     return 4 * (values["b_s"] * np.cos(4 * theta_true) - values["b_c"] * np.sin(4 * theta_true))
 
 
+def _harmonic_integrands(sin2, cos2, derivative=False):
+    """``_columns``' integrands sin 4theta, cos 4theta (or their d/dtheta) from sin, cos
+    of 2 theta, by the double angle (no sine evaluated).
+
+    >>> th = np.linspace(0.0, 3.0, 7)
+    >>> g = _harmonic_integrands(np.sin(2 * th), np.cos(2 * th))
+    >>> float(np.max(np.abs(g["b_s"] - np.sin(4 * th)))) < 1e-15
+    True
+    >>> d = _harmonic_integrands(np.sin(2 * th), np.cos(2 * th), derivative=True)
+    >>> float(np.max(np.abs(0.3 * d["b_s"] - 0.2 * d["b_c"]
+    ...                     - _theta_derivative(th, {"b_s": 0.3, "b_c": -0.2})))) < 1e-15
+    True
+    """
+    s4 = 2 * sin2 * cos2
+    c4 = (cos2 - sin2) * (cos2 + sin2)
+    if derivative:
+        return {"b_s": 4 * c4, "b_c": -4 * s4}
+    return {"b_s": s4, "b_c": c4}
+
+
 def _wave_rate(theta, p):
     return _drift(None, theta, None, None, None, p)
 
@@ -74,6 +94,7 @@ EFFECT = Effect(
     # starts at b = 0, where (b, theta_b) is singular
     fit=FitEffect("damping_anisotropy", motion=("b_s", "b_c"), motion_columns=_columns,
                   depends_on_theta=True, theta_derivative=_theta_derivative,
+                  harmonic_integrands=_harmonic_integrands,
                   physical=polar_physical("b_s", "b_c", "b", "theta_b", 4.0, sign_s=-1.0)),
     bench=BenchSpec(mechanism="absorbed", n_params=2, family_size=1e-8, main_param="b",
                     signed=False, size_param="b", reference=1e-7,
