@@ -370,32 +370,38 @@ def _sensitivities(run, layout, values, theta, mcols, feedback=None):
     #   S_i (1 - h_i D_i) = S_{i-1} (1 + h_i D_{i-1}) + S0_i - S0_{i-1},
     # and the first sample (integrand D_0 S0_0 at t = 0, as cumulative_integral takes it)
     #   S_0 (1 - t_0 D_0 / 2) = S0_0 (1 + t_0 D_0 / 2).
-    # S_i = P_i (S_0 + sum_k b_k / P_k), P the running product of the a_i: |int D dt| is
-    # small (the drift's feedback over a run), so P stays near 1 and the products and
-    # sums are as exact as the Picard iteration's cumulative sums (test_fit).
+    # Piece by piece (CHUNK samples, in cache), from the last sample of the piece before:
+    # S_i = P_i (S_{lo-1} + sum_k b_k / P_k), P the running product of the a_i over the
+    # piece: |int D dt| is small (the drift's feedback), so P stays near 1 and the
+    # products and sums are as exact as the Picard iteration's cumulative sums (test_fit).
     t = run.t
-    h = np.diff(t)
-    h *= 0.5
-    r = h * D[1:]
-    np.subtract(1.0, r, out=r)
-    np.divide(1.0, r, out=r)                       # 1 / (1 - h_i D_i)
-    P = np.empty_like(theta)
-    P[0] = 1.0
-    np.multiply(h, D[:-1], out=P[1:])
-    P[1:] += 1.0
-    P[1:] *= r                                     # a_i
-    np.cumprod(P, out=P)
-    w = np.divide(r, P[1:], out=r)                 # b_i / P_i = (S0_i - S0_{i-1}) w_i
     first = (1.0 + 0.5 * t[0] * D[0]) / (1.0 - 0.5 * t[0] * D[0])
     for row, col in zip(out, S0):
-        if col is None:                            # S0 = 1: no increments
-            np.multiply(P, first, out=row)
+        row[0] = first if col is None else col[0] * first
+    for a in range(0, len(t), CHUNK):
+        lo, hi = max(a, 1), min(len(t), a + CHUNK)
+        if lo >= hi:
             continue
-        row[0] = col[0] * first
-        np.subtract(col[1:], col[:-1], out=row[1:])
-        row[1:] *= w
-        np.cumsum(row, out=row)
-        row *= P
+        h = np.subtract(t[lo:hi], t[lo - 1:hi - 1])        # 2 h_i, the step
+        h *= 0.5
+        r = h * D[lo:hi]
+        np.subtract(1.0, r, out=r)
+        np.divide(1.0, r, out=r)                         # 1 / (1 - h_i D_i)
+        P = h * D[lo - 1:hi - 1]
+        P += 1.0
+        P *= r                                           # a_i
+        np.cumprod(P, out=P)
+        w = np.divide(r, P, out=r)                       # b_i / P_i = (S0_i - S0_{i-1}) w_i
+        for row, col in zip(out, S0):
+            piece = row[lo:hi]
+            if col is None:                              # S0 = 1: no increments
+                np.multiply(P, row[lo - 1], out=piece)
+                continue
+            np.subtract(col[lo:hi], col[lo - 1:hi - 1], out=piece)
+            piece *= w
+            np.cumsum(piece, out=piece)
+            piece += row[lo - 1]
+            piece *= P
     return out.T
 
 

@@ -131,3 +131,49 @@ def test_motion_sensitivities_are_the_picard_fixed_point():
             if done:
                 break
         assert np.all(np.max(np.abs(S - it), axis=0) <= 1e-12 * np.max(np.abs(it), axis=0))
+
+
+def test_theta_true_is_the_picard_fixed_point():
+    """``_motion`` reaches theta_true piece by piece, rotating sin, cos of 2 theta by each
+    sweep's change: the same as Picard-iterating theta = base + sum v_n motion_columns(theta)
+    on whole runs (the definition, with the effects' own columns) to convergence, to
+    1e-13 rad (the iteration's tolerance), with a strong feedback (|D| T = 2.4) and a
+    theta-independent motion term beside it; its columns, sin, cos of 2 theta and feedback
+    D are those at the returned theta."""
+    import hrg_symbolic.fit as F
+    from hrg_symbolic.effects import make
+    instr = InstrumentParams(K=0.29, A_avg=150, gamma=0.008, u1=0.005, u2=-0.004, noise=3e-5)
+    recs = [simulate_run(instr, RunSpec(math.radians(w), 300, 200, theta0=0.3, seed=1),
+                         [make("damping_anisotropy", b=2e-3, theta_b=0.4)])[0] for w in (-5, 10)]
+    runs = runs_from_recordings(recs)
+    fit = fit_runs(runs, ("damping_anisotropy",))
+    for extra in ((), ("bias_drift",)):
+        lay = F.Layout(effects=fit.effects + tuple(F.get_fit_effect(e) for e in extra), runs=runs)
+        p = np.zeros(lay.size)
+        for i, name in enumerate(lay.names()):
+            p[i] = fit.value(name) if name in fit.names else 3e-7     # bias_rate: 3e-7 rad/s^2
+        for j, run in enumerate(runs):
+            values, local = F._run_values(lay, p, j)
+            mo = F._motion(run, lay, values, local["theta0"], local["rate"])
+            base = local["theta0"] + local["rate"] * run.t
+            theta = base
+            for _ in range(300):
+                cols = {}
+                for e in lay.effects:
+                    if e.motion_columns is not None:
+                        cols.update(e.motion_columns(run, theta, local["rate"]))
+                new = base + sum(values[n] * cols[n] for n in lay.motion)
+                done = np.max(np.abs(new - theta)) < 1e-15
+                theta = new
+                if done:
+                    break
+            D = sum(e.theta_derivative(theta, values) for e in lay.effects
+                    if e.theta_derivative is not None)
+            assert np.max(np.abs(D)) * run.t[-1] > 2
+            assert np.max(np.abs(theta - base)) > 1e-2          # the motion terms move it
+            assert np.max(np.abs(mo.theta - theta)) <= 1e-13
+            for n in lay.motion:
+                assert np.max(np.abs(mo.columns[n] - cols[n])) <= 1e-12 * np.max(np.abs(cols[n]))
+            assert np.max(np.abs(mo.sincos[0] - np.sin(2 * theta))) <= 1e-13
+            assert np.max(np.abs(mo.sincos[1] - np.cos(2 * theta))) <= 1e-13
+            assert np.max(np.abs(mo.feedback - D)) <= 1e-13 * np.max(np.abs(D))
