@@ -203,13 +203,14 @@ def _motion(run, layout, values, theta0, rate, picard_tol=1e-13, max_iter=60):
 
     A drift that depends on theta (damping anisotropy) makes theta_true the fixed
     point of theta = base + sum_n v_n cumulative_integral(g_n(theta)), found by
-    Picard iteration.  When every such effect gives its integrands from sin, cos
-    of 2 theta (``harmonic_integrands``), theta = base + delta is iterated on the
-    small delta: sin, cos of 2 base once (``sincos_2theta`` on uniform times),
-    then each sweep rotates them by 2 delta (sines of small arguments only), and
-    the sum of the integrands is integrated once; the same iteration and stop
-    (the sweep's change below ``picard_tol``) as the generic loop
-    (test_fit: equal to 1e-14 of the drift).
+    Picard iteration.  When every such effect gives its integrands from the phasor
+    e^{2 i theta} (``harmonic_integrands``), theta = base + delta is iterated on the
+    small delta, CHUNK samples at a time: e^{2 i base} once (``sincos_2theta`` on
+    uniform times), then each sweep turns it by the sweep's change of 2 delta
+    (series of small arguments, no sine), and the sum of the integrands is
+    integrated once; stopped when the sweep's change, or the distance left that
+    the changes' geometric decrease gives, is below ``picard_tol`` (test_fit:
+    the generic loop's fixed point to 1e-13).
     """
     base = theta0 + rate * run.t
     motion_effects = [e for e in layout.effects if e.motion_columns is not None]
@@ -251,10 +252,11 @@ def _motion(run, layout, values, theta0, rate, picard_tol=1e-13, max_iter=60):
     for a in range(0, len(base), CHUNK):
         rows = slice(a, min(len(base), a + CHUNK))
         t = run.t[rows]
+        phasor = np.empty(len(t), dtype=complex)        # e^{2 i theta}
         if table is not None:
-            sin_b, cos_b = sincos_2theta(theta0, rate, t, T, table)
+            phasor.imag, phasor.real = sincos_2theta(theta0, rate, t, T, table)
         else:
-            sin_b, cos_b = np.sin(2 * base[rows]), np.cos(2 * base[rows])
+            phasor.imag, phasor.real = np.sin(2 * base[rows]), np.cos(2 * base[rows])
         if last is None:
             t_last, f_last, start = 0.0, None, 0.0
             delta = np.zeros_like(t)
@@ -266,12 +268,12 @@ def _motion(run, layout, values, theta0, rate, picard_tol=1e-13, max_iter=60):
             delta += start
         if fixed is not None:
             delta += fixed[rows]
-        sin2, cos2 = _rotated(sin_b, cos_b, 2 * delta)
+        _turn(phasor, 2 * delta)
         previous = math.inf
         for _ in range(max_iter):
             drift = None
             for eff in iterated:
-                for n, g in eff.harmonic_integrands(sin2, cos2).items():
+                for n, g in eff.harmonic_integrands(phasor).items():
                     drift = values[n] * g if drift is None else drift + values[n] * g
             new = cumulative_integral(t, drift, f_last, t_last, start)
             if fixed is not None:
@@ -279,7 +281,7 @@ def _motion(run, layout, values, theta0, rate, picard_tol=1e-13, max_iter=60):
             step = np.subtract(new, delta, out=delta)
             change = float(np.max(np.abs(step)))
             step *= 2.0
-            sin2, cos2 = _rotated(sin2, cos2, step)      # sin, cos of 2 (base + new)
+            _turn(phasor, step, 2 * change)              # e^{2 i (base + new)}
             delta = new
             # the sweeps' changes shrink geometrically (by rho, the feedback's integral
             # over the piece): the distance left to the fixed point is change rho / (1 - rho)
@@ -290,52 +292,56 @@ def _motion(run, layout, values, theta0, rate, picard_tol=1e-13, max_iter=60):
         g_end, c_end = {}, {}
         D[rows] = 0.0
         for eff in iterated:                             # the columns at the fixed point
-            for n, g in eff.harmonic_integrands(sin2, cos2).items():
+            for n, g in eff.harmonic_integrands(phasor).items():
                 col = cumulative_integral(t, g, None if last is None else last[1][n], t_last,
                                           0.0 if last is None else last[2][n])
                 columns[n][rows] = col
                 g_end[n], c_end[n] = float(g[-1]), float(col[-1])
-            for n, dg in eff.harmonic_integrands(sin2, cos2, derivative=True).items():
+            for n, dg in eff.harmonic_integrands(phasor, derivative=True).items():
                 D[rows] += values[n] * dg
         last = (float(t[-1]), g_end, c_end)
         np.add(base[rows], delta, out=theta[rows])
-        sin_all[rows], cos_all[rows] = sin2, cos2
+        sin_all[rows], cos_all[rows] = phasor.imag, phasor.real
     for eff in layout.effects:
         if eff.theta_derivative is not None and not eff.depends_on_theta:
             D += eff.theta_derivative(theta, values)
     return _Motion(theta, columns, (sin_all, cos_all), D)
 
 
-def _rotated(s, c, x):
-    """(sin, cos) of phi + x from (s, c) = (sin, cos) of phi, in place: by the
-    increments sin x, 1 - cos x, from their Taylor series (truncated below 1e-20)
-    when every |x| <= 1e-2 (a sweep's change of 2 theta), else from np.sin, np.cos."""
-    m = float(np.max(np.abs(x))) if len(x) else 0.0
-    if m > 1e-2:
-        sx, cx = np.sin(x), np.cos(x)
-        return s * cx + c * sx, c * cx - s * sx
+#: terms of the Taylor series of sin x and 1 - cos x (``_turn``) for |x| up to each bound:
+#: the first term left out is below 1e-20 there
+_SERIES = [(bound, next(k for k in range(20) if bound ** (2 * k + 3) / math.factorial(2 * k + 3)
+                        <= 1e-20),
+            next(k for k in range(20) if bound ** (2 * k + 4) / math.factorial(2 * k + 4) <= 1e-20))
+           for bound in (1e-10, 1e-7, 1e-5, 1e-4, 1e-3, 1e-2)]
+
+
+def _turn(phasor, x, bound=None):
+    """phasor *= e^{i x} in place (``bound``: max |x|, when known): for |x| <= 1e-2
+    (a sweep's change of 2 theta) from the Taylor series of sin x and 1 - cos x
+    (truncated below 1e-20, ``_SERIES``), else by np.exp."""
+    m = float(np.max(np.abs(x))) if bound is None else bound
+    if not len(x) or m == 0.0:
+        return
+    if m > _SERIES[-1][0]:
+        phasor *= np.exp(1j * x)
+        return
+    _, k_sin, k_vers = next(s for s in _SERIES if m <= s[0])
     # sin x = x sum_k (-z)^k / (2k+1)!, 1 - cos x = z sum_k (-z)^k / (2k+2)!, z = x^2
-    k_sin = k_vers = 0
-    while m ** (2 * k_sin + 3) / math.factorial(2 * k_sin + 3) > 1e-20:
-        k_sin += 1
-    while m ** (2 * k_vers + 4) / math.factorial(2 * k_vers + 4) > 1e-20:
-        k_vers += 1
     z = x * x
+    turn = np.empty_like(phasor)
     sx = np.full_like(x, (-1) ** k_sin / math.factorial(2 * k_sin + 1))
     for k in range(k_sin - 1, -1, -1):
         sx *= z
         sx += (-1) ** k / math.factorial(2 * k + 1)
-    sx *= x
+    np.multiply(sx, x, out=turn.imag)
     vx = np.full_like(x, (-1) ** k_vers / math.factorial(2 * k_vers + 2))
     for k in range(k_vers - 1, -1, -1):
         vx *= z
         vx += (-1) ** k / math.factorial(2 * k + 2)
     vx *= z
-    ds = c * sx                       # sin(phi + x) = s + c sin x - s (1 - cos x)
-    ds -= np.multiply(s, vx, out=z)
-    dc = np.multiply(s, sx, out=sx)   # cos(phi + x) = c - s sin x - c (1 - cos x)
-    dc += np.multiply(c, vx, out=vx)
-    return s + ds, c - dc
+    np.subtract(1.0, vx, out=turn.real)
+    phasor *= turn
 
 
 def _theta_true(run, layout, values, theta0, rate):

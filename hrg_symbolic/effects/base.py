@@ -104,8 +104,8 @@ class FitEffect:
     tracker_columns: Callable | None = None  # (run, theta_meas) -> {name: array}
     physical: Callable = None                # (values, cov) -> (params, stderr)
     depends_on_theta: bool = False           # motion columns need Picard iteration
-    # (sin 2theta, cos 2theta, derivative) -> {name: integrand g, or dg/dtheta}: the motion
-    # columns are the trapezoid integrals of g (``fit._motion``'s iteration without sines)
+    # (e^{2 i theta}, derivative) -> {name: integrand g, or dg/dtheta}: the motion columns
+    # are the trapezoid integrals of g (``fit._motion``'s iteration without sines)
     harmonic_integrands: Callable | None = None
     needs_absolute_angle: bool = False
     degenerate_without_channels: str = ""    # the ambiguity reported without them ...

@@ -32,24 +32,23 @@ def _theta_derivative(theta_true, values):
     return 4 * (values["b_s"] * np.cos(4 * theta_true) - values["b_c"] * np.sin(4 * theta_true))
 
 
-def _harmonic_integrands(sin2, cos2, derivative=False):
-    """``_columns``' integrands sin 4theta, cos 4theta (or their d/dtheta) from sin, cos
-    of 2 theta, by the double angle (no sine evaluated).
+def _harmonic_integrands(phasor, derivative=False):
+    """``_columns``' integrands sin 4theta, cos 4theta (or their d/dtheta) from the
+    phasor e^{2 i theta}: its square (no sine evaluated).
 
     >>> th = np.linspace(0.0, 3.0, 7)
-    >>> g = _harmonic_integrands(np.sin(2 * th), np.cos(2 * th))
-    >>> float(np.max(np.abs(g["b_s"] - np.sin(4 * th)))) < 1e-15
+    >>> g = _harmonic_integrands(np.exp(2j * th))
+    >>> float(np.max(np.abs(g["b_s"] - np.sin(4 * th)) + np.abs(g["b_c"] - np.cos(4 * th)))) < 1e-15
     True
-    >>> d = _harmonic_integrands(np.sin(2 * th), np.cos(2 * th), derivative=True)
+    >>> d = _harmonic_integrands(np.exp(2j * th), derivative=True)
     >>> float(np.max(np.abs(0.3 * d["b_s"] - 0.2 * d["b_c"]
     ...                     - _theta_derivative(th, {"b_s": 0.3, "b_c": -0.2})))) < 1e-15
     True
     """
-    s4 = 2 * sin2 * cos2
-    c4 = (cos2 - sin2) * (cos2 + sin2)
+    z = phasor * phasor                 # e^{4 i theta}
     if derivative:
-        return {"b_s": 4 * c4, "b_c": -4 * s4}
-    return {"b_s": s4, "b_c": c4}
+        return {"b_s": 4 * z.real, "b_c": -4 * z.imag}
+    return {"b_s": z.imag, "b_c": z.real}
 
 
 def _wave_rate(theta, p):
