@@ -34,7 +34,7 @@ from .effects import EFFECTS, get_effect, separation
 from .units import field_beside
 from .locate import Whitener, locate
 from .stats import block_means, noise_sigma, sigma_from_chi2, single_thread_blas
-from .whitening import noise_of_fit, structure_free_residuals
+from .whitening import AngleNoise, noise_of_fit, structure_free_residuals
 
 __all__ = ["Diagnosis", "diagnose", "diagnose_runs", "accept", "DELTA_BIC_MIN", "MISMATCH_SIGMA",
            "Reduced", "block_factor", "content_above"]
@@ -101,6 +101,7 @@ class Diagnosis:
     noise_passes: list = field(default_factory=list)   # the selections under each noise model
     noise_settled: bool = True    # the chosen pass's residual gives back its noise model
     selection_copy: dict | None = None   # the block-averaged copy of a long campaign (``Reduced``)
+    noise_floor: object = None    # gyro_noise.NoiseModel: the levels every noise model carried
 
     def to_dict(self):
         base = self.base.to_dict()
@@ -135,6 +136,8 @@ class Diagnosis:
             "noise_settled": self.noise_settled,
             "warnings": list(self.warnings),
             **({"selection_copy": self.selection_copy} if self.selection_copy else {}),
+            "noise_floor": (self.noise_floor.to_dict() if self.noise_floor is not None
+                            else None),
         }
 
     def noise_model_dict(self, model):
@@ -384,19 +387,30 @@ def _progress(msg, enabled):
 
 
 @single_thread_blas
-def diagnose_runs(runs, progress=False):
+def diagnose_runs(runs, progress=False, noise_floor=None):
     """Diagnose RunData (see ``fit.runs_from_recordings``); returns Diagnosis.
 
     The noise model is estimated from the base fit's residual; when effects are
     found, it is estimated again from what they leave (an effect the base model
     lacks can pass in part for rate noise) and, if it changed, the selection is
     made again under the new model.
+
+    ``noise_floor`` (a ``gyro_noise.NoiseModel`` of the output rate, e.g. the
+    datasheet's angle random walk, bias instability, rate random walk): levels
+    the instrument is known to have.  Every noise model of the diagnosis, the
+    first pass's included, carries each colored term at least at its floor
+    (``AngleNoise.at_least``, at the base fit's K).  A record of a few runs
+    cannot bound a bias instability that lies below the angle random walk at
+    every in-run frequency, yet it moves the runs' mean rates and so K and
+    every slow effect: only such a floor makes their errors honest there.
     """
     t0 = time.perf_counter()
     white_base = fit_runs(runs)
+    floor = (AngleNoise.from_field(noise_floor, white_base.scale_coefficient()["K"])
+             if noise_floor is not None else None)
     # the base model's noise: the Whittle estimate alone, each run's curvature projected
     # out first, so that a slow effect the base model lacks is not taken for rate noise
-    base_noise = _noise_model(white_base, refine=False)
+    base_noise = _noise_model(white_base, refine=False).at_least(floor)
     m = block_factor(white_base)
     reduced = Reduced(white_base, m) if m > 1 else None
     if reduced is not None:
@@ -404,16 +418,16 @@ def diagnose_runs(runs, progress=False):
                   f" of {white_base.n}); final fits on all samples", progress)
     # first pass under white noise: an effect the base model lacks would otherwise
     # pass in part for rate noise; then again under the noise that is left
-    model = base_noise.with_terms(arw=0.0, flicker=0.0, rrw=0.0)
+    model = base_noise.with_terms(arw=0.0, flicker=0.0, rrw=0.0).at_least(floor)
     results = []
     settled = False
     for _ in range(MAX_NOISE_PASSES):
         result = _diagnose_under(runs, white_base, model, progress, t0, reduced)
         results.append(result)
         if result.proposed:      # the noise is what the found terms leave
-            new = noise_of_fit(result.final, result.terms_residuals)
+            new = noise_of_fit(result.final, result.terms_residuals).at_least(floor)
         elif result.left_out:
-            new = _noise_model(result.final, reduced=reduced)
+            new = _noise_model(result.final, reduced=reduced).at_least(floor)
         else:
             new = base_noise
         if not _noise_changed(model, new):
@@ -437,6 +451,7 @@ def diagnose_runs(runs, progress=False):
                           "bic_with_noise_model": round(float(r.model_bic), 2),
                           "chosen": r is best} for r in results]
     best.noise_settled = settled
+    best.noise_floor = noise_floor
     if reduced is not None:
         best.selection_copy = {"block_samples": reduced.m,
                                "samples": int(sum(r.n for r in reduced.runs)),
@@ -761,7 +776,8 @@ def explained_share(before, after, noise):
     return (c0 - c1) / excess
 
 
-def diagnose(recordings, progress=False, use_channels=True):
-    """Diagnose loaded recordings (``recording.load_campaign``)."""
+def diagnose(recordings, progress=False, use_channels=True, noise_floor=None):
+    """Diagnose loaded recordings (``recording.load_campaign``); ``noise_floor``:
+    see ``diagnose_runs``."""
     return diagnose_runs(runs_from_recordings(recordings, use_channels=use_channels),
-                         progress=progress)
+                         progress=progress, noise_floor=noise_floor)

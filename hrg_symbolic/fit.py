@@ -1345,7 +1345,7 @@ def _quarter_turn(layout, p, g):
 
 
 def fit_campaign(recordings, effects=(), use_channels=True, noise="auto", params=None,
-                 method="fast"):
+                 method="fast", noise_floor=None):
     """Load-and-fit convenience: recordings (from ``recording.load_campaign``).
 
     ``noise="auto"``: the noise model is estimated from the white fit's residual
@@ -1357,12 +1357,20 @@ def fit_campaign(recordings, effects=(), use_channels=True, noise="auto", params
     ``None``: white noise; or an ``AngleNoise``.
     ``params``: named parameters fixed or bounded (``fit_parameters``).
     ``method``: "fast" or "full" (the reference solver), see ``fit_runs``.
+    ``noise_floor``: a ``gyro_noise.NoiseModel`` of the output rate (a
+    datasheet's levels); the estimated model's colored terms are raised to it
+    (``whitening.AngleNoise.at_least``, at the white fit's K), as in
+    ``diagnose.diagnose_runs``.
     """
     runs = runs_from_recordings(recordings, use_channels=use_channels)
     white = fit_runs(runs, effects, params=params, method=method)
     if noise in ("auto", "reml"):
         from .whitening import noise_of_fit
         noise = noise_of_fit(white, refine=noise == "reml")
+    if noise_floor is not None and noise is not None:
+        from .whitening import AngleNoise
+        noise = noise.at_least(AngleNoise.from_field(noise_floor,
+                                                     white.scale_coefficient()["K"]))
     if noise is None or not noise.colored:
         white.noise_model = noise
         return white

@@ -147,12 +147,14 @@ def find_campaigns(roots, exclude=()) -> list:
 
 # --- one campaign (runs on a worker) ------------------------------------------------------------
 
-def diagnosis_json(recordings, use_channels=True) -> str:
-    """The text ``hrg diagnose --json FILE`` writes for these recordings."""
+def diagnosis_json(recordings, use_channels=True, noise_floor=None) -> str:
+    """The text ``hrg diagnose --json FILE`` writes for these recordings (with
+    ``--no-channels`` unless ``use_channels``, ``--noise-floor`` when ``noise_floor``)."""
     from .diagnose_report import diagnosis_document
     from .json_document import document_text
 
-    _, doc, _ = diagnosis_document(recordings, use_channels=use_channels)
+    _, doc, _ = diagnosis_document(recordings, use_channels=use_channels,
+                                   noise_floor=noise_floor)
     return document_text(doc, "diagnose")
 
 
@@ -164,7 +166,7 @@ def instrument_of(recordings):
 
 
 @single_thread_blas
-def diagnose_campaign(files, use_channels=True) -> dict:
+def diagnose_campaign(files, use_channels=True, noise_floor=None) -> dict:
     """Load and diagnose one campaign; the task each worker runs.
 
     Returns ``{"json": text, "instrument": str | None, "n_files", "n_samples",
@@ -178,7 +180,7 @@ def diagnose_campaign(files, use_channels=True) -> dict:
     t0, c0 = time.perf_counter(), time.thread_time()
     try:
         recordings = load_campaign(list(files))
-        text = diagnosis_json(recordings, use_channels)
+        text = diagnosis_json(recordings, use_channels, noise_floor)
     except Exception as exc:   # one campaign's failure is reported, the fleet goes on
         kind = "" if isinstance(exc, (ValueError, OSError)) else f"{type(exc).__name__}: "
         return {"error": f"{kind}{exc}".splitlines()[0] if str(exc) else type(exc).__name__,
@@ -203,10 +205,16 @@ def _paths(out, campaign):
     return os.path.join(d, campaign.key + ".json"), os.path.join(d, campaign.key + ".done")
 
 
-def _read_marker(out, campaign, use_channels=None):
+def _options(use_channels, noise_floor):
+    """The diagnose options a result was made with, as its marker records them."""
+    return {"use_channels": bool(use_channels),
+            "noise_floor": noise_floor.to_dict() if noise_floor is not None else None}
+
+
+def _read_marker(out, campaign, options=None):
     """The done-marker of a campaign when its result is whole and of the same inputs, else None.
 
-    ``use_channels``: when given, also the same option as the result was made with.
+    ``options`` (``_options``): when given, also the same options as the result was made with.
     """
     json_path, done_path = _paths(out, campaign)
     try:
@@ -219,7 +227,7 @@ def _read_marker(out, campaign, use_channels=None):
     if not isinstance(marker, dict) or marker.get("format") != FORMAT or \
             marker.get("campaign") != campaign.label or \
             marker.get("sha256") != hashlib.sha256(data).hexdigest() or \
-            (use_channels is not None and marker.get("use_channels") != bool(use_channels)):
+            (options is not None and any(marker.get(k) != v for k, v in options.items())):
         return None
     try:
         if marker.get("fingerprint") != campaign.fingerprint():
@@ -230,12 +238,12 @@ def _read_marker(out, campaign, use_channels=None):
     return marker
 
 
-def is_done(out, campaign, use_channels=True) -> bool:
+def is_done(out, campaign, use_channels=True, noise_floor=None) -> bool:
     """True when ``out`` holds a whole result of this campaign for its current files and options."""
-    return _read_marker(out, campaign, use_channels) is not None
+    return _read_marker(out, campaign, _options(use_channels, noise_floor)) is not None
 
 
-def _store(out, campaign, outcome, fingerprint, use_channels):
+def _store(out, campaign, outcome, fingerprint, options):
     json_path, done_path = _paths(out, campaign)
     data = outcome["json"].encode("utf-8")
     instrument = outcome["instrument"]
@@ -245,7 +253,7 @@ def _store(out, campaign, outcome, fingerprint, use_channels):
               "n_files": outcome["n_files"], "n_samples": outcome["n_samples"],
               "seconds": outcome["seconds"], "cpu_seconds": outcome["cpu_seconds"],
               "worker_pid": outcome["pid"], "sha256": hashlib.sha256(data).hexdigest(),
-              "use_channels": bool(use_channels), "fingerprint": fingerprint}
+              **options, "fingerprint": fingerprint}
     _atomic_write(json_path, data)                       # the result first ...
     _atomic_write(done_path, json.dumps(marker, indent=1).encode("utf-8"))   # ... then its marker
 
@@ -330,18 +338,21 @@ def _start_client(scheduler, workers):
 
 
 def run_fleet(roots, out, *, scheduler=None, workers=2, force=False, use_channels=True,
-              progress=True, client=None, on_result=None) -> FleetResult:
+              noise_floor=None, progress=True, client=None, on_result=None) -> FleetResult:
     """Diagnose every campaign below ``roots`` that ``out`` does not already hold; summarise.
 
     ``client``: an existing ``distributed.Client`` (else one is made: on
     ``scheduler``'s address, or a LocalCluster of ``workers`` processes).
     ``on_result(done_now, campaign)`` is called after each result is stored.
+    ``use_channels``, ``noise_floor``: as ``hrg diagnose`` (``diagnose.diagnose_runs``);
+    a result made with other options is not done.
     """
     out = os.fspath(out)
     t0 = time.perf_counter()
     campaigns = find_campaigns(roots, exclude=[out])
     _prepare_out(out, campaigns, force)
-    skipped = [] if force else [c for c in campaigns if is_done(out, c, use_channels)]
+    skipped = [] if force else [c for c in campaigns
+                                if is_done(out, c, use_channels, noise_floor)]
     done = {c.label for c in skipped}
     todo = [c for c in campaigns if c.label not in done]
     result = FleetResult(campaigns=campaigns, skipped=skipped, computed=[])
@@ -353,7 +364,8 @@ def run_fleet(roots, out, *, scheduler=None, workers=2, force=False, use_channel
             client, cluster = _start_client(scheduler, workers)
         timings["cluster_start"] = time.perf_counter() - t1
         try:
-            _compute(client, todo, out, use_channels, progress, on_result, result)
+            _compute(client, todo, out, (use_channels, noise_floor), progress, on_result,
+                     result)
         finally:
             if own:
                 client.close()
@@ -365,7 +377,7 @@ def run_fleet(roots, out, *, scheduler=None, workers=2, force=False, use_channel
     return result
 
 
-def _compute(client, todo, out, use_channels, progress, on_result, result):
+def _compute(client, todo, out, args, progress, on_result, result):
     from distributed import as_completed
 
     bar = None
@@ -378,8 +390,8 @@ def _compute(client, todo, out, use_channels, progress, on_result, result):
     futures = {}
     for c in todo:
         prints[c.label] = c.fingerprint()     # the inputs as they were when submitted
-        token = hashlib.sha1(repr((prints[c.label], use_channels)).encode()).hexdigest()[:8]
-        fut = client.submit(diagnose_campaign, c.files, use_channels,
+        token = hashlib.sha1(repr((prints[c.label], _options(*args))).encode()).hexdigest()[:8]
+        fut = client.submit(diagnose_campaign, c.files, *args,
                             key=f"hrg-fleet-{c.key}-{token}", pure=False)
         futures[fut] = c
     try:
@@ -393,7 +405,7 @@ def _compute(client, todo, out, use_channels, progress, on_result, result):
             if "error" in outcome:
                 result.errors[c.label] = outcome["error"]
             else:
-                _store(out, c, outcome, prints[c.label], use_channels)
+                _store(out, c, outcome, prints[c.label], _options(*args))
                 result.computed.append(c)
                 if on_result is not None:
                     on_result(len(result.computed), c)

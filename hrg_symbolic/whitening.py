@@ -127,6 +127,36 @@ class AngleNoise:
         ones in ``detected`` also pass the BIC threshold of ``estimate_noise``."""
         return ("white",) + tuple(t for t in TERMS if getattr(self, t) > 0)
 
+    @classmethod
+    def from_field(cls, model, K: float, white: float = 0.0) -> "AngleNoise":
+        """The colored terms of a ``gyro_noise.NoiseModel`` of the output rate
+        (psi = -theta/K, e.g. a datasheet's or a simulation's) in theta units at
+        the scale K (the inverse of ``field``), with the white level ``white``.
+
+        >>> from hrg_symbolic.gyro_noise import parse_noise_spec
+        >>> a = AngleNoise.from_field(parse_noise_spec("bias_instability=0.2deg/h"), K=-0.3)
+        >>> round(a.field(-0.3)["bias_instability_deg_per_h"], 12)
+        0.2
+        """
+        K = abs(K) if K else 1.0
+        return cls(white=white, arw=K * model.arw, flicker=K * model.bias_instability,
+                   rrw=K * model.rate_random_walk)
+
+    def at_least(self, floor: "AngleNoise | None") -> "AngleNoise":
+        """A copy whose colored terms are at least ``floor``'s (an AngleNoise,
+        e.g. ``from_field`` of a datasheet's levels): what the record cannot
+        exclude but the instrument is known to have.  A term raised by the floor
+        is used by the likelihood, not ``detected``; ``None``: this model."""
+        if floor is None:
+            return self
+        raised = {t: max(getattr(self, t), getattr(floor, t)) for t in TERMS}
+        if all(raised[t] == getattr(self, t) for t in TERMS):
+            return self
+        detected = tuple(t for t in self.detected
+                         if t == "white" or raised[t] == getattr(self, t))
+        return AngleNoise(white=self.white, detected=detected,
+                          white_var_rel_err=self.white_var_rel_err, **raised)
+
     def with_terms(self, **kw):
         """A copy with some terms changed (a term set to 0 is no longer detected)."""
         vals = {"white": self.white, "arw": self.arw, "flicker": self.flicker, "rrw": self.rrw,

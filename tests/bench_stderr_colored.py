@@ -13,6 +13,11 @@ parameter): the spread of the estimates over the seeds against the mean
 reported standard error, with the 95 % range that ratio has for that many seeds
 from sampling alone (chi distribution), and the same ratio of the white fit.
 The issue's bar: within 25 %.
+
+``--noise-floor SPEC`` gives the fits a datasheet's levels (``hrg fit
+--noise-floor``): on 900-s runs (``--duration 900 --fs 5``) the default bias
+instability lies below the ARW at every in-run frequency, no estimate finds it,
+and only a floor makes K's error honest (README, "A datasheet's floor").
 """
 from __future__ import annotations
 
@@ -40,7 +45,7 @@ RATES = (-15.0, 8.0, 25.0)
 
 
 def one(args):
-    seed, effect_name, value, duration, fs, channels, noise_spec = args
+    seed, effect_name, value, duration, fs, channels, noise_spec, floor = args
     rng = np.random.default_rng(seed)
     specs = [RunSpec(table_rate=math.radians(w), duration=duration, sample_rate=fs,
                      theta0=float(rng.uniform(0, math.pi)), seed=int(rng.integers(2 ** 31)))
@@ -54,7 +59,8 @@ def one(args):
             for s, p in zip(specs, paths)]
     out = {}
     for label, noise in (("gls", "auto"), ("reml", "reml"), ("white", None)):
-        fit = fit_campaign(recs, effects=[effect_name], noise=noise)
+        fit = fit_campaign(recs, effects=[effect_name], noise=noise,
+                           noise_floor=parse_noise_spec(floor) if floor else None)
         K = fit.scale_coefficient()
         row = {n: (fit.value(n), fit.stderr(n)) for n in ("gamma", "u1", "u2")}
         row["K"] = (K["K"], K["K_stderr"])
@@ -77,11 +83,13 @@ def main(argv=None):
                     help="fit without the raw channels (u1, u2 then known only up to a sign)")
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--noise", default=NOISE, help=f"gyro noise (default {NOISE})")
+    ap.add_argument("--noise-floor", default=None, metavar="SPEC",
+                    help="the fits' datasheet floor (fit_campaign's noise_floor)")
     a = ap.parse_args(argv)
     eff = get_effect(a.effect)
     value = a.value if a.value is not None else eff.bench.reference
     t0 = time.time()
-    tasks = [(1000 + s, a.effect, value, a.duration, a.fs, a.channels, a.noise)
+    tasks = [(1000 + s, a.effect, value, a.duration, a.fs, a.channels, a.noise, a.noise_floor)
              for s in range(a.seeds)]
     if a.jobs > 1:
         with ProcessPoolExecutor(a.jobs) as ex:
@@ -91,7 +99,8 @@ def main(argv=None):
     n = len(rows)
     lo, hi = (math.sqrt(stats.chi2.ppf(q, n - 1) / (n - 1)) for q in (0.025, 0.975))
     print(f"{n} seeds, {a.effect} {eff.bench.main_param} = {value:g}, noise {a.noise}, "
-          f"runs {RATES} deg/s x {a.duration:g} s at {a.fs:g} Hz, channels {a.channels}")
+          f"runs {RATES} deg/s x {a.duration:g} s at {a.fs:g} Hz, channels {a.channels}"
+          + (f", noise floor {a.noise_floor}" if a.noise_floor else ""))
     print(f"spread / mean reported stderr (sampling alone gives {lo:.2f}-{hi:.2f} at 95 %):")
     ok = True
     for name in rows[0]["gls"]:

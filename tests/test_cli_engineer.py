@@ -138,6 +138,37 @@ def test_noise_and_diagnose_json_follow_their_schemas(tmp_path, capsys, campaign
     assert "| bias | " in md and "°/h" in md and "″" in md and "ppm" in md
 
 
+def test_noise_floor_option_is_carried_or_refused(tmp_path, capsys, campaign):
+    """``--noise-floor``: a datasheet's bias instability reaches the likelihood of
+    ``hrg diagnose`` and ``hrg fit`` and their JSON; a white term, a wrong unit or
+    an unknown key is refused before any work (one line, exit 2, nothing written)."""
+    out = tmp_path / "d.json"
+    for spec in ("white=1arcsec", "bias_instability=0.1deg/sqrt(h)", "flicker=0.1deg/h",
+                 "arw=0deg/sqrt(h)"):
+        rc, text, err = run_cli(capsys, "diagnose", campaign, "--noise-floor", spec,
+                                "--json", out, "--quiet")
+        assert rc == 2 and "--noise-floor" in err and len(err.strip().splitlines()) == 1, err
+        assert not out.exists()
+    rc, text, err = run_cli(capsys, "diagnose", campaign, "--noise-floor",
+                            "bias_instability=0.5deg/h", "--json", out, "--quiet")
+    assert rc == 0, err
+    doc = json.loads(out.read_text())
+    validate(doc, "diagnose")
+    assert doc["noise_floor"]["bias_instability_deg_per_h"] == 0.5
+    assert doc["likelihood_noise_model"]["bias_instability_deg_per_h"] >= 0.5 * (1 - 1e-3)
+    rc, text, err = run_cli(capsys, "diagnose", campaign, "--json", out, "--force", "--quiet")
+    doc = json.loads(out.read_text())
+    assert doc["noise_floor"] is None
+    assert (doc["likelihood_noise_model"]["bias_instability_deg_per_h"] or 0.0) < 0.5
+    rc, text, err = run_cli(capsys, "fit", campaign, "--noise-floor", "arw=0.3deg/sqrt(h)",
+                            "--json", "-", "--quiet")
+    assert rc == 0, err
+    doc = json.loads(text)
+    validate(doc, "fit")
+    assert doc["noise_floor"]["arw_deg_per_sqrt_h"] == 0.3
+    assert doc["likelihood_noise_model"]["arw_deg_per_sqrt_h"] >= 0.3 * (1 - 1e-3)
+
+
 def test_a_schema_rejects_a_document_without_its_version_or_units():
     doc = {"schema_version": SCHEMA_VERSION, "command": "verify", "units": {}, "order": 1,
            "passed": True}

@@ -21,8 +21,9 @@ import pandas as pd
 import pytest
 
 from hrg_symbolic import cli
-from hrg_symbolic.fleet import (OUTLIER_Z, find_campaigns, instrument_of, is_done, robust_z,
-                                run_fleet, simulate_fleet)
+from hrg_symbolic.fleet import (OUTLIER_Z, diagnose_campaign, find_campaigns, instrument_of,
+                                is_done, robust_z, run_fleet, simulate_fleet)
+from hrg_symbolic.gyro_noise import NoiseModel, parse_noise_spec
 from hrg_symbolic.recording import load_campaign
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -141,8 +142,25 @@ def test_killed_worker_reruns_its_campaigns_results_identical(fleet_root, refere
     # a second run finds everything done and computes nothing
     again = run_fleet([fleet_root], out, client=client, progress=False)
     assert not again.computed and len(again.skipped) == len(reference)
-    # ... but not for another choice of --no-channels
+    # ... but not for another choice of --no-channels or --noise-floor
     assert not any(is_done(out, c, use_channels=False) for c in res.campaigns)
+    floor = NoiseModel(bias_instability=1e-6)
+    assert not any(is_done(out, c, noise_floor=floor) for c in res.campaigns)
+
+
+def test_a_worker_with_a_noise_floor_writes_what_hrg_diagnose_writes(fleet_root, tmp_path):
+    """``hrg fleet --noise-floor`` hands the floor to each campaign's diagnosis: the
+    worker's JSON is byte for byte ``hrg diagnose --noise-floor``'s, and it differs
+    from the one without the floor."""
+    spec = "bias_instability=0.3deg/h"
+    c = find_campaigns([fleet_root])[0]
+    path = tmp_path / "d.json"
+    assert cli.main(["diagnose", c.path, "--noise-floor", spec, "--json", str(path),
+                     "--quiet"]) in (0, 3)
+    got = diagnose_campaign(c.files, True, parse_noise_spec(spec))
+    assert got["json"].encode("utf-8") == path.read_bytes()
+    assert json.loads(got["json"])["noise_floor"]["bias_instability_deg_per_h"] == 0.3
+    assert diagnose_campaign(c.files)["json"] != got["json"]
 
 
 def test_interrupted_run_resumes_without_loss_or_duplicates(fleet_root, reference, client,

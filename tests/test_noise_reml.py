@@ -146,3 +146,47 @@ def test_refinement_adds_no_slow_term_to_white_noise_often():
                 ratio = f.stderr(f"rate[{j}]") / white.stderr(f"rate[{j}]")
                 assert ratio < 1.15, (seed, ratio)
     assert kept <= 3, kept
+
+
+# --- a datasheet's floor (``--noise-floor``) ------------------------------------------
+
+def _slow_campaign(seed, noise, duration=300.0, fs=5.0):
+    rng = np.random.default_rng(seed)
+    specs = [RunSpec(table_rate=math.radians(w), duration=duration, sample_rate=fs,
+                     theta0=float(rng.uniform(0, math.pi)), seed=int(rng.integers(2 ** 31)))
+             for w in (-15.0, 8.0, 25.0)]
+    paths = campaign_noise(noise, [(int(round(s.duration * s.sample_rate)), 1 / s.sample_rate)
+                                   for s in specs], seed=seed)
+    return [simulate_run(INSTR, s, noise=p)[0] for s, p in zip(specs, paths)]
+
+
+def test_a_noise_floor_carries_the_datasheet_level_the_record_cannot_bound():
+    """3 runs of 300 s with a bias instability below the ARW at every in-run
+    frequency: the estimate does not carry it (K's error is that of ARW alone);
+    with the datasheet's level as floor the fit's K and bias_drift errors are
+    those of the true noise model (within 25 %: the estimated ARW, which took
+    in part of the flicker, stays), and the floor never lowers a term the
+    record measured."""
+    from hrg_symbolic.fit import fit_campaign
+    truth = NoiseModel(arw=math.radians(0.05) / 60, bias_instability=math.radians(0.2) / 3600)
+    recs = _slow_campaign(7, truth)
+    est = fit_campaign(recs, ("bias_drift",))
+    floor = NoiseModel(bias_instability=truth.bias_instability)
+    floored = fit_campaign(recs, ("bias_drift",), noise_floor=floor)
+    K = est.scale_coefficient()["K"]
+    true = AngleNoise.from_field(truth, K, white=floored.noise_model.white)
+    ref = fit_runs(runs_from_recordings(recs), ("bias_drift",), start=est, noise=true)
+    assert est.noise_model.flicker < 0.3 * true.flicker          # the record alone misses it
+    assert math.isclose(floored.noise_model.flicker, true.flicker, rel_tol=1e-5)   # K of the white fit
+    assert "flicker" not in floored.noise_model.detected          # carried, not measured
+    assert floored.noise_model.arw == est.noise_model.arw          # a measured term stays
+    for name in ("K", "bias_rate"):
+        get = (lambda f: f.scale_coefficient()["K_stderr"]) if name == "K" else (
+            lambda f: f.stderr("bias_rate"))
+        assert 0.9 < get(floored) / get(ref) < 1.25, (name, get(floored) / get(ref))
+        if name == "K":                                              # what the floor mends
+            assert get(est) < 0.85 * get(ref), get(est) / get(ref)
+    # a floor below what the record measured changes nothing
+    low = est.noise_model.at_least(AngleNoise.from_field(
+        NoiseModel(arw=0.1 * truth.arw), K))
+    assert low == est.noise_model

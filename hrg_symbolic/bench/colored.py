@@ -80,7 +80,7 @@ def colored_certificate(plan, runs, model):
     K = plan.instrument.K
     white = max(plan.instrument.noise / 2.0, 1e-9)
     radius_sigma = max(plan.instrument.noise * plan.instrument.A_avg, 1e-30)
-    noise = AngleNoise(white=white, arw=K * model.arw, flicker=K * model.bias_instability)
+    noise = AngleNoise.from_field(model, K, white)
     for r in data:
         r.extra["theta_sigma"] = white
         if "radius_weight" in r.extra:

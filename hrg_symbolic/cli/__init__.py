@@ -65,6 +65,40 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(f"{self.prog}: {message}")
 
 
+def noise_floor_spec(text):
+    """The argparse type of ``--noise-floor``: a ``gyro_noise.parse_noise_spec``
+    of colored terms (the instrument's datasheet levels of the output rate).
+
+    >>> noise_floor_spec("bias_instability=0.2deg/h").bias_instability > 0
+    True
+    >>> noise_floor_spec("white=1arcsec")
+    Traceback (most recent call last):
+        ...
+    argparse.ArgumentTypeError: 'white=1arcsec': white angle noise and quantization are measured by every record; give arw, bias_instability or rrw
+    """
+    from ..gyro_noise import parse_noise_spec
+    try:
+        model = parse_noise_spec(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    if model.white_angle or model.quantization:
+        raise argparse.ArgumentTypeError(
+            f"{short(text)}: white angle noise and quantization are measured by every record; "
+            "give arw, bias_instability or rrw")
+    if model.is_zero:
+        raise argparse.ArgumentTypeError(f"{short(text)}: every level is zero")
+    return model
+
+
+def add_noise_floor_option(p):
+    """``--noise-floor SPEC`` (``hrg fit``, ``hrg diagnose``)."""
+    p.add_argument("--noise-floor", metavar="SPEC", type=noise_floor_spec, default=None,
+                   help="colored noise levels the instrument is known to have (its datasheet), "
+                        "e.g. 'arw=0.01deg/sqrt(h),bias_instability=0.05deg/h': the likelihood "
+                        "carries each term at least at that level (the record cannot bound a "
+                        "weak bias instability, which still moves K and slow effects)")
+
+
 def short(text, limit: int = 40) -> str:
     """``repr`` of ``text`` cut to about ``limit`` characters, for one-line messages.
 

@@ -37,6 +37,8 @@ def add_arguments(p):
     p.add_argument("--no-channels", action="store_true",
                    help="ignore the absolute angle (raw channels As, Ac or a theta column) even when recorded")
     add_quiet_option(p)
+    from . import add_noise_floor_option
+    add_noise_floor_option(p)
 
 
 def run(args) -> int:
@@ -60,7 +62,8 @@ def run(args) -> int:
         ripple, ripple_line = K_from_ripple_or_note(recordings)
         st.next()
         try:
-            result = fit_campaign(recordings, use_channels=not args.no_channels)
+            result = fit_campaign(recordings, use_channels=not args.no_channels,
+                                  noise_floor=args.noise_floor)
         except (ValueError, ArithmeticError) as exc:
             print(fit_failure(recordings, exc), file=sys.stderr)
             return EXIT_UNTRUSTWORTHY
@@ -78,6 +81,10 @@ def run(args) -> int:
             d["warnings"] = every + list(result.warnings)
             d["untrustworthy"] = untrustworthy
             d["K_from_ripple"] = ripple
+            used = result.noise if result.noise is not None else result.noise_model
+            d["likelihood_noise_model"] = (used.field(d["params"]["K"]) if used is not None
+                                           else None)      # as hrg diagnose's
+            d["noise_floor"] = args.noise_floor.to_dict() if args.noise_floor is not None else None
             d["rate_test"] = {k: v for k, v in test.to_dict().items() if k != "units"}
             emit_json(args.json, d, "fit", force=args.force)
         if args.json != "-":

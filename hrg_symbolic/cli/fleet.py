@@ -29,6 +29,8 @@ def add_arguments(p):
     p.add_argument("--no-channels", action="store_true",
                    help="ignore the absolute angle (raw channels As, Ac or a theta column)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    from . import add_noise_floor_option
+    add_noise_floor_option(p)
 
 
 def run(args) -> int:
@@ -42,6 +44,7 @@ def run(args) -> int:
     try:
         result = run_fleet(args.dirs, args.out, scheduler=args.scheduler, workers=workers,
                            force=args.force, use_channels=not args.no_channels,
+                           noise_floor=args.noise_floor,
                            progress=not args.quiet)
     except TimeoutError as exc:
         raise UsageError(f"--scheduler {args.scheduler}: cannot connect ({exc})") from None
