@@ -156,6 +156,10 @@ class Diagnosis:
                          "estimate, slow terms by restricted likelihood): " + ", ".join(terms)
                          + ("; the likelihood is whitened by it" if self.noise.colored else
                             "; white"))
+        if self.noise_floor is not None:
+            terms = [f"{k} = {v:.3g}" for k, v in self.noise_floor.to_dict().items() if v]
+            lines.append("noise floor given (--noise-floor; each term carried at least at it): "
+                         + ", ".join(terms))
         if self.allan is not None:
             terms = [f"{k} = {v:.3g}" for k, v in self.allan.to_dict().items() if v is not None]
             lines.append("noise model read off the Allan deviation: " + ", ".join(terms))
