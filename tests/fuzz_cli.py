@@ -314,6 +314,15 @@ def define_cases():
     case("valid fit without channels", ["fit", "nochan"], "ok", setup=copy_camp("nochan", "nochan"))
     case("valid diagnose with json and report",
          ["diagnose", "camp", "--json", "out.json", "--report", "rep", "--quiet"], "ok", setup=camp)
+    case("valid diagnose with a datasheet noise floor",
+         ["diagnose", "camp", "--noise-floor", "arw=0.01deg/sqrt(h),bias_instability=0.1deg/h",
+          "--json", "out.json", "--quiet"], "ok", setup=camp)
+    for cmd, spec in (("diagnose", "white=1arcsec"), ("fit", "bias_instability=0.1deg/sqrt(h)"),
+                      ("fleet", ""), ("diagnose", "arw=nan deg/sqrt(h)"),
+                      ("fit", "flicker=0.1deg/h"), ("diagnose", "arw=0deg/sqrt(h)")):
+        case(f"{cmd} --noise-floor {spec!r}", [cmd, "camp", "--noise-floor", spec, "--quiet"]
+             if cmd != "fleet" else [cmd, "camp", "--out", "fl", "--noise-floor", spec, "--quiet"],
+             "refuse", ("--noise-floor",), camp)
     case("diagnose --json over an existing non-input file without --force",
          ["diagnose", "camp", "--json", "old.json", "--quiet"], "refuse", ("old.json",),
          seq(camp, text_file("old.json", "{}")))
