@@ -45,11 +45,11 @@ RATES = (-15.0, 8.0, 25.0)
 
 
 def one(args):
-    seed, effect_name, value, duration, fs, channels, noise_spec, floor = args
+    seed, effect_name, value, duration, fs, channels, noise_spec, floor, rates = args
     rng = np.random.default_rng(seed)
     specs = [RunSpec(table_rate=math.radians(w), duration=duration, sample_rate=fs,
                      theta0=float(rng.uniform(0, math.pi)), seed=int(rng.integers(2 ** 31)))
-             for w in RATES]
+             for w in rates]
     paths = campaign_noise(parse_noise_spec(noise_spec),
                            [(int(round(s.duration * s.sample_rate)), 1 / s.sample_rate)
                             for s in specs], seed=seed)
@@ -83,13 +83,17 @@ def main(argv=None):
                     help="fit without the raw channels (u1, u2 then known only up to a sign)")
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--noise", default=NOISE, help=f"gyro noise (default {NOISE})")
+    ap.add_argument("--rates", default=",".join(f"{w:g}" for w in RATES),
+                    help="table rates of the runs, deg/s (default %(default)s)")
     ap.add_argument("--noise-floor", default=None, metavar="SPEC",
                     help="the fits' datasheet floor (fit_campaign's noise_floor)")
     a = ap.parse_args(argv)
     eff = get_effect(a.effect)
     value = a.value if a.value is not None else eff.bench.reference
     t0 = time.time()
-    tasks = [(1000 + s, a.effect, value, a.duration, a.fs, a.channels, a.noise, a.noise_floor)
+    rates = tuple(float(w) for w in a.rates.split(","))
+    tasks = [(1000 + s, a.effect, value, a.duration, a.fs, a.channels, a.noise, a.noise_floor,
+              rates)
              for s in range(a.seeds)]
     if a.jobs > 1:
         with ProcessPoolExecutor(a.jobs) as ex:
@@ -99,7 +103,7 @@ def main(argv=None):
     n = len(rows)
     lo, hi = (math.sqrt(stats.chi2.ppf(q, n - 1) / (n - 1)) for q in (0.025, 0.975))
     print(f"{n} seeds, {a.effect} {eff.bench.main_param} = {value:g}, noise {a.noise}, "
-          f"runs {RATES} deg/s x {a.duration:g} s at {a.fs:g} Hz, channels {a.channels}"
+          f"runs {rates} deg/s x {a.duration:g} s at {a.fs:g} Hz, channels {a.channels}"
           + (f", noise floor {a.noise_floor}" if a.noise_floor else ""))
     print(f"spread / mean reported stderr (sampling alone gives {lo:.2f}-{hi:.2f} at 95 %):")
     ok = True
