@@ -208,9 +208,9 @@ def _motion(run, layout, values, theta0, rate, picard_tol=1e-13, max_iter=60):
     small delta, CHUNK samples at a time: e^{2 i base} once (``sincos_2theta`` on
     uniform times), then each sweep turns it by the sweep's change of 2 delta
     (series of small arguments, no sine), and the sum of the integrands is
-    integrated once; stopped when the sweep's change, or the distance left that
-    the changes' geometric decrease gives, is below ``picard_tol`` (test_fit:
-    the generic loop's fixed point to 1e-13).
+    integrated once; stopped when the sweep's change is below ``picard_tol``, or
+    the distance left that the changes' geometric decrease gives is below a tenth
+    of it (test_fit: the generic loop's fixed point to 1e-13).
     """
     base = theta0 + rate * run.t
     motion_effects = [e for e in layout.effects if e.motion_columns is not None]
@@ -286,7 +286,8 @@ def _motion(run, layout, values, theta0, rate, picard_tol=1e-13, max_iter=60):
             # the sweeps' changes shrink geometrically (by rho, the feedback's integral
             # over the piece): the distance left to the fixed point is change rho / (1 - rho)
             rho = change / previous if math.isfinite(previous) and previous > 0 else 1.0
-            if change < picard_tol or (rho < 0.5 and change * rho / (1 - rho) < 0.1 * picard_tol):
+            if (change < picard_tol or not math.isfinite(change)
+                    or (rho < 0.5 and change * rho / (1 - rho) < 0.1 * picard_tol)):
                 break
             previous = change
         g_end, c_end = {}, {}
@@ -323,7 +324,7 @@ def _turn(phasor, x, bound=None):
     m = float(np.max(np.abs(x))) if bound is None else bound
     if not len(x) or m == 0.0:
         return
-    if m > _SERIES[-1][0]:
+    if not m <= _SERIES[-1][0]:                 # large, or not finite
         phasor *= np.exp(1j * x)
         return
     _, k_sin, k_vers = next(s for s in _SERIES if m <= s[0])

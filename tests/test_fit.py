@@ -151,7 +151,7 @@ def test_theta_true_is_the_picard_fixed_point():
         lay = F.Layout(effects=fit.effects + tuple(F.get_fit_effect(e) for e in extra), runs=runs)
         p = np.zeros(lay.size)
         for i, name in enumerate(lay.names()):
-            p[i] = fit.value(name) if name in fit.names else 3e-7     # bias_rate: 3e-7 rad/s^2
+            p[i] = fit.value(name) if name in fit.names else 1e-6     # bias_rate, rad/s^2
         for j, run in enumerate(runs):
             values, local = F._run_values(lay, p, j)
             mo = F._motion(run, lay, values, local["theta0"], local["rate"])
