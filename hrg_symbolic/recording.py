@@ -633,26 +633,28 @@ def _check_time(path, head, t, period, max_missing_fraction):
     if abs(rel) > _PERIOD_WARN:
         warnings.append(f"the time column runs at {1 / median:.7g} Hz, the metadata say "
                         f"{1 / period:.7g} Hz ({100 * rel:+.2f} %); t is used as given")
-    steps = dt / median
-    k = np.rint(steps)
-    np.subtract(steps, k, out=dt)          # dt is not needed below: its memory is reused
-    off = np.abs(dt, out=dt) > _JITTER
+    with np.errstate(over="ignore", invalid="ignore"):   # a step beyond 1e308 periods: off
+        steps = dt / median
+        k = np.rint(steps)
+        np.subtract(steps, k, out=dt)      # dt is not needed below: its memory is reused
+        off = np.abs(dt, out=dt) > _JITTER
     off |= k < 1
+    off |= ~np.isfinite(k)
     if off.any():
         i = int(np.argmax(off)) + 1
         raise RecordingError(path, f"irregular time step {t[i] - t[i - 1]:.9g} s = "
                                    f"{steps[i - 1]:.3f} sample periods (t = {t[i - 1]:.9g} s -> "
                                    f"{t[i]:.9g} s)", first + i)
     gap_idx = np.flatnonzero(k >= 2) + 1
-    missing = k[gap_idx - 1].astype(np.int64) - 1
-    total = int(missing.sum())
+    missing = k[gap_idx - 1] - 1           # float: a gap of 1e30 periods must not wrap in int64
+    total = float(missing.sum())
     if total > max_missing_fraction * (len(t) + total):
         i = int(gap_idx[0])
-        raise RecordingError(path, f"too many dropped samples: {total} missing in "
+        raise RecordingError(path, f"too many dropped samples: {total:.6g} missing in "
                                    f"{len(gap_idx)} gaps, more than "
                                    f"{100 * max_missing_fraction:g} % of the run (first gap "
                                    f"before t = {t[i]:.9g} s)", first + i)
-    return missing, gap_idx, warnings
+    return missing.astype(np.int64), gap_idx, warnings
 
 
 def _classify_gap(dpsi, i, k):

@@ -322,6 +322,21 @@ def test_too_many_dropped_samples(tmp_path):
     assert load_recording(path, max_missing_fraction=0.05).gaps[0].missing == 10
 
 
+@pytest.mark.parametrize("last, message", [
+    (1e30, "too many dropped samples: 1e+32 missing in 1 gaps"),      # not wrapped in int64
+    (1.7e308, "irregular time step 1.7e+308 s = inf sample periods"),  # beyond float range
+])
+def test_an_absurd_last_time_is_counted_not_wrapped(tmp_path, last, message):
+    import warnings as _w
+    t, d = rows(n=400)
+    t = t.copy()
+    t[-1] = last
+    path = write_text(tmp_path, HEAD + ["t,dpsi,omega"] + body(t, d))
+    with _w.catch_warnings():
+        _w.simplefilter("error", RuntimeWarning)       # no overflow or cast warning either
+        assert message in error_of(path)
+
+
 @pytest.mark.parametrize("content, message", [
     (b"", ": empty file"),
     (b"\n  \n\n", ": empty file"),
