@@ -34,7 +34,7 @@ from .effects import EFFECTS, get_effect, separation
 from .units import field_beside
 from .locate import Whitener, locate
 from .stats import block_means, noise_sigma, sigma_from_chi2, single_thread_blas
-from .whitening import AngleNoise, noise_of_fit, structure_free_residuals
+from .whitening import floor_of, noise_of_fit, structure_free_residuals
 
 __all__ = ["Diagnosis", "diagnose", "diagnose_runs", "accept", "DELTA_BIC_MIN", "MISMATCH_SIGMA",
            "Reduced", "block_factor", "content_above"]
@@ -410,8 +410,7 @@ def diagnose_runs(runs, progress=False, noise_floor=None):
     """
     t0 = time.perf_counter()
     white_base = fit_runs(runs)
-    floor = (AngleNoise.from_field(noise_floor, white_base.scale_coefficient()["K"])
-             if noise_floor is not None else None)
+    floor = floor_of(noise_floor, white_base)
     # the base model's noise: the Whittle estimate alone, each run's curvature projected
     # out first, so that a slow effect the base model lacks is not taken for rate noise
     base_noise = _noise_model(white_base, refine=False).at_least(floor)

@@ -228,9 +228,7 @@ def _motion(run, layout, values, theta0, rate, picard_tol=1e-13, max_iter=60):
             theta = new
             if change < picard_tol:
                 break
-        D = [e.theta_derivative(theta, values) for e in layout.effects
-             if e.theta_derivative is not None]
-        return _Motion(theta, columns, feedback=sum(D[1:], D[0]) if D else None)
+        return _Motion(theta, columns, feedback=_feedback(layout, theta, values))
     columns = {}
     for eff in motion_effects:
         if not eff.depends_on_theta:
@@ -309,6 +307,13 @@ def _motion(run, layout, values, theta0, rate, picard_tol=1e-13, max_iter=60):
     return _Motion(theta, columns, (sin_all, cos_all), D)
 
 
+def _feedback(layout, theta, values):
+    """D = d theta_dot / d theta_true of the motion effects (summed), None without any."""
+    D = [e.theta_derivative(theta, values) for e in layout.effects
+         if e.theta_derivative is not None]
+    return sum(D[1:], D[0]) if D else None
+
+
 #: terms of the Taylor series of sin x and 1 - cos x (``_turn``) for |x| up to each bound:
 #: the first term left out is below 1e-20 there
 _SERIES = [(bound, next(k for k in range(20) if bound ** (2 * k + 3) / math.factorial(2 * k + 3)
@@ -360,12 +365,7 @@ def _sensitivities(run, layout, values, theta, mcols, feedback=None):
     (``feedback``, when the caller has it).
     """
     S0 = [mcols[n] for n in layout.motion] + [None, run.t]       # None: the column of ones
-    if feedback is None:
-        D = [e.theta_derivative(theta, values) for e in layout.effects
-             if e.theta_derivative is not None]
-        D = sum(D[1:], D[0]) if D else None
-    else:
-        D = feedback
+    D = _feedback(layout, theta, values) if feedback is None else feedback
     out = np.empty((len(S0), len(theta)))
     if D is None or not np.any(D):
         for row, col in zip(out, S0):
@@ -620,6 +620,12 @@ class FitResult:
     _residuals: list | None = field(default=None, repr=False, compare=False)  # see residuals()
 
     # --- notebook API (short repr, HTML, plot, lmfit Parameters) -------------------------
+
+    @property
+    def likelihood_noise(self):
+        """The AngleNoise the standard errors assume: the one the likelihood used,
+        else the (white) one ``fit_campaign`` estimated; None when neither is known."""
+        return self.noise if self.noise is not None else self.noise_model
     def __repr__(self):
         K = self.scale_coefficient()
         from .units import format_field
@@ -819,7 +825,7 @@ class FitResult:
                          "(u1, u2) is relative to the first run's wave angle")
         if self.rank_deficient:
             lines.append("    not identifiable with these data: " + ", ".join(self.rank_deficient))
-        model = self.noise if self.noise is not None else self.noise_model
+        model = self.likelihood_noise
         if model is not None:
             terms = [f"{k} = {v:.3g}" for k, v in model.field(d["params"]["K"]).items()
                      if v is not None]
@@ -1547,10 +1553,9 @@ def fit_campaign(recordings, effects=(), use_channels=True, noise="auto", params
     if noise in ("auto", "reml"):
         from .whitening import noise_of_fit
         noise = noise_of_fit(white, refine=noise == "reml")
-    if noise_floor is not None and noise is not None:
-        from .whitening import AngleNoise
-        noise = noise.at_least(AngleNoise.from_field(noise_floor,
-                                                     white.scale_coefficient()["K"]))
+    if noise is not None:
+        from .whitening import floor_of
+        noise = noise.at_least(floor_of(noise_floor, white))
     if noise is None or not noise.colored:
         white.noise_model = noise
         return white

@@ -260,7 +260,7 @@ def rate_test_report(fit, harmonics: int = HARMONICS) -> RateTestReport:
                      "angle_amplitude_stderr": float(psi_se[0]),
                      "rate_amplitude": (factors * psi).tolist(),
                      "rate_amplitude_stderr": (factors * psi_se).tolist()})
-    model = fit.noise if fit.noise is not None else fit.noise_model
+    model = fit.likelihood_noise
     noise, gof = {}, {}
     if model is not None:
         Kabs = abs(sc["K"]) or 1.0

@@ -58,7 +58,7 @@ def _signal():
     from scipy import signal
     return signal
 
-__all__ = ["AngleNoise", "InnovationFilter", "estimate_noise", "noise_of_fit",
+__all__ = ["AngleNoise", "floor_of", "InnovationFilter", "estimate_noise", "noise_of_fit",
            "structure_free_residuals", "FLICKER_PER_DECADE"]
 
 FLICKER_PER_DECADE = 1        # OU processes per decade of correlation time
@@ -245,6 +245,15 @@ def flicker_time_constants(T, duration):
     lo, hi = math.log10(10 * T), math.log10(max(3 * duration, 100 * T))
     m = max(2, int(math.ceil((hi - lo) * FLICKER_PER_DECADE)) + 1)
     return np.logspace(lo, hi, m)
+
+
+def floor_of(noise_floor, fit):
+    """``AngleNoise.from_field`` of a datasheet's ``noise_floor`` (a
+    ``gyro_noise.NoiseModel`` of the output rate, or None) at ``fit``'s K: what
+    ``AngleNoise.at_least`` takes (``--noise-floor``); None without a floor."""
+    if noise_floor is None:
+        return None
+    return AngleNoise.from_field(noise_floor, fit.scale_coefficient()["K"])
 
 
 # --- estimation ---------------------------------------------------------------------

@@ -91,7 +91,7 @@ def noise_floor_spec(text):
 
 
 def add_noise_floor_option(p):
-    """``--noise-floor SPEC`` (``hrg fit``, ``hrg diagnose``)."""
+    """``--noise-floor SPEC`` (``hrg fit``, ``hrg diagnose``, ``hrg fleet``)."""
     p.add_argument("--noise-floor", metavar="SPEC", type=noise_floor_spec, default=None,
                    help="colored noise levels the instrument is known to have (its datasheet), "
                         "e.g. 'arw=0.01deg/sqrt(h),bias_instability=0.05deg/h': the likelihood "

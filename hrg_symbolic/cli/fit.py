@@ -81,7 +81,7 @@ def run(args) -> int:
             d["warnings"] = every + list(result.warnings)
             d["untrustworthy"] = untrustworthy
             d["K_from_ripple"] = ripple
-            used = result.noise if result.noise is not None else result.noise_model
+            used = result.likelihood_noise
             d["likelihood_noise_model"] = (used.field(d["params"]["K"]) if used is not None
                                            else None)      # as hrg diagnose's
             d["noise_floor"] = args.noise_floor.to_dict() if args.noise_floor is not None else None
