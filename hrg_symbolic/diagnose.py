@@ -111,10 +111,12 @@ class Diagnosis:
         return {
             "verdict": self.verdict,
             "base_fit": {"params": base["params"], "stderr": base["stderr"],
+                         "stderr_scale_factors": base["stderr_scale_factors"],
                          "rms": base["rms"], "bic": base["bic"]},
             "mismatch": mismatch,
             "left_out": self.left_out,
             "final_fit": {"params": final["params"], "stderr": final["stderr"],
+                          "stderr_scale_factors": final["stderr_scale_factors"],
                           "rms": final["rms"], "bic": final["bic"]},
             "ambiguities": self.ambiguities,
             "candidates": self.candidates,

@@ -617,6 +617,7 @@ class FitResult:
     rss_raw: float = float("nan")  # angle RSS in rad^2 (``rss`` is whitened under a noise model)
     noise_model: object = None    # the AngleNoise estimated by ``fit_campaign`` (also when white)
     constraints: dict = field(default_factory=dict)   # name -> "fixed" / "at its lower bound" ...
+    scale_factors: dict = field(default_factory=dict)  # between_run_scale_factors, in cov already
     _residuals: list | None = field(default=None, repr=False, compare=False)  # see residuals()
 
     # --- notebook API (short repr, HTML, plot, lmfit Parameters) -------------------------
@@ -626,6 +627,7 @@ class FitResult:
         """The AngleNoise the standard errors assume: the one the likelihood used,
         else the (white) one ``fit_campaign`` estimated; None when neither is known."""
         return self.noise if self.noise is not None else self.noise_model
+
     def __repr__(self):
         K = self.scale_coefficient()
         from .units import format_field
@@ -719,7 +721,8 @@ class FitResult:
         if len(set(np.round(omega, 12))) < 2:
             K = -rates / omega
             return {"K": float(np.mean(K)), "K_stderr": float(np.mean(errs / np.abs(omega))),
-                    "bias": 0.0, "bias_stderr": float("nan"), "chi2_red": float("nan")}
+                    "bias": 0.0, "bias_stderr": float("nan"), "chi2_red": float("nan"),
+                    "scale_factor": 1.0}
         # Generalised least squares with the rates' full covariance: a shared
         # parameter (a bias drift, a damping) moves every run's rate together, and
         # that common part goes into the bias, not into K.
@@ -737,15 +740,21 @@ class FitResult:
         resid = y - A @ coef
         dof = max(len(rates) - 2, 1)
         chi2_red = float(resid @ resid / dof) if len(rates) > 2 else float("nan")
-        # Not rescaled by chi2_red: the model says the bias is common to all runs; a
-        # chi2_red well above 1 is reported (diagnose flags it) rather than hidden.
-        cov = np.linalg.inv(A.T @ A)
+        # The errors of K and the bias are widened by the PDG scale factor
+        # sqrt(max(1, chi2_red)) (``between_run_scale_factors``): the runs' rates
+        # scatter about the line by more than their errors when a slow noise (a bias
+        # instability the record of one run does not show) moves each run's bias.
+        # chi2_red itself is reported too, and the mismatch finder tests it
+        # (``locate``: "rate bias across runs").
+        factor = math.sqrt(max(1.0, chi2_red)) if len(rates) > 2 else 1.0
+        cov = np.linalg.inv(A.T @ A) * factor ** 2
         K, Kb = coef
         varK, varKb, covKKb = cov[0, 0], cov[1, 1], cov[0, 1]
         bias = Kb / K
         var_bias = (varKb / K ** 2 + Kb ** 2 * varK / K ** 4 - 2 * Kb * covKKb / K ** 3)
         return {"K": float(K), "K_stderr": float(math.sqrt(varK)), "bias": float(bias),
-                "bias_stderr": float(math.sqrt(max(var_bias, 0.0))), "chi2_red": chi2_red}
+                "bias_stderr": float(math.sqrt(max(var_bias, 0.0))), "chi2_red": chi2_red,
+                "scale_factor": factor}
 
     def residuals(self):
         """Per run, the angle residual theta_obs - model, rad (read-only arrays,
@@ -792,11 +801,33 @@ class FitResult:
             pp, ss = self.effect_params(eff.name)
             params.update({f"{eff.name}.{k}": v for k, v in pp.items()})
             stderr.update({f"{eff.name}.{k}": v for k, v in ss.items()})
-        return {"params": params, "stderr": stderr, "rms": self.rms, "bic": self.bic,
+        return {"params": params, "stderr": stderr,
+                "stderr_scale_factors": self.stderr_scale_factors(K),
+                "rms": self.rms, "bic": self.bic,
                 "aic": self.aic, "n": self.n, "k": self.k, "sigma": self.sigma,
                 "converged": self.converged, "effects": [e.name for e in self.effects],
                 "absolute_angle": all(r.absolute for r in self.runs),
                 "warnings": list(self.warnings)}
+
+    def model_stderr(self, name):
+        """The standard error the noise model alone gives, before the PDG scale
+        factor of ``between_run_scale_factors`` (``stderr`` includes it)."""
+        return self.stderr(name) / self.scale_factors.get(name, 1.0)
+
+    def stderr_scale_factors(self, K=None):
+        """The PDG scale factors (> 1) already in the standard errors, by parameter
+        name as ``to_dict`` writes it: "K" and "bias" (the rates' scatter about
+        -K (Omega + bias)) and each effect's motion parameters
+        (``between_run_scale_factors``)."""
+        K = self.scale_coefficient() if K is None else K
+        out = {}
+        if K.get("scale_factor", 1.0) > 1.0:
+            out["K"] = out["bias"] = K["scale_factor"]
+        for eff in self.effects:
+            for n in eff.parameters:
+                if n in self.scale_factors:
+                    out[f"{eff.name}.{n}"] = self.scale_factors[n]
+        return out
 
     def report(self):
         """A readable report of the fit, lmfit style."""
@@ -825,6 +856,9 @@ class FitResult:
                          "(u1, u2) is relative to the first run's wave angle")
         if self.rank_deficient:
             lines.append("    not identifiable with these data: " + ", ".join(self.rank_deficient))
+        if d["stderr_scale_factors"]:
+            lines.append("    standard errors widened by the runs' disagreement (PDG scale factor): "
+                         + ", ".join(f"{n} x{v:.2f}" for n, v in d["stderr_scale_factors"].items()))
         model = self.likelihood_noise
         if model is not None:
             terms = [f"{k} = {v:.3g}" for k, v in model.field(d["params"]["K"]).items()
@@ -948,7 +982,9 @@ def _polish_grid(theta0, rate, t, y, state, step=None, dev=math.inf):
 
 # --- solver ---------------------------------------------------------------------------
 
-def _normal_equations(layout, p):
+def _normal_equations(layout, p, blocks=None):
+    """J^T J, J^T r and the RSS at p from whole-run Jacobians; ``blocks`` (a list):
+    each run's (indices, J^T J, J^T r) appended to it."""
     n = layout.size
     JTJ = np.zeros((n, n))
     JTr = np.zeros(n)
@@ -956,8 +992,11 @@ def _normal_equations(layout, p):
     for j, run in enumerate(layout.runs):
         r, J, _ = run_residuals(run, layout, p, j)
         idx = layout.run_indices(j)
-        JTJ[np.ix_(idx, idx)] += J.T @ J
-        JTr[idx] += J.T @ r
+        G, g = J.T @ J, J.T @ r
+        JTJ[np.ix_(idx, idx)] += G
+        JTr[idx] += g
+        if blocks is not None:
+            blocks.append((idx, G, g))
         rss += float(r @ r)
     return JTJ, JTr, rss
 
@@ -1027,8 +1066,9 @@ def _solve(layout, p, max_iter=40, tol=1e-9, bounds=None):
 
 
 #: rows of a run evaluated at a time in a pass over the data: the readout's
-#: temporaries stay in the processor's cache (measured 3-4x faster than whole runs)
-CHUNK = 8192
+#: temporaries stay in the processor's cache (measured 3-4x faster than whole runs;
+#: 16384 rows 9 % faster than 8192 on 17.3 M samples, 32768 no faster)
+CHUNK = 16384
 #: a fit has converged when its next Gauss-Newton step is shorter than this many
 #: standard errors (the length of the step in the metric of J^T J / sigma^2): it is
 #: then returned where it is, every statistic from the pass over the data made there
@@ -1036,6 +1076,11 @@ STEP_TOL = 1e-4
 #: campaigns of at least this many samples are first fitted on every SUBSAMPLE-th
 #: sample, so that the passes over all the data start within a few standard errors
 SUBSAMPLE_MIN, SUBSAMPLE = 400_000, 8
+#: ``_multistart`` stops trying reference runs once a start is at the white-noise
+#: floor (``_noise_floor_rss``) from a reference run that covers at least this much
+#: wave angle (rad: eight periods of the 4 theta harmonic, whose amplitude and phase it
+#: then fixes); the floor's sigma from this many samples of each run
+MULTISTART_COVERAGE, MULTISTART_NOISE_ROWS = 4 * math.pi, 20_000
 
 
 @dataclass
@@ -1049,6 +1094,7 @@ class _Pass:
     n_radius: int
     raw: float            # RSS of the raw angle residual, rad^2
     residuals: list       # raw angle residual theta_obs - model, per run
+    blocks: list = field(default_factory=list)   # per run: (indices, J^T J, J^T r) of its rows
 
 
 def _chunked(layout, j):
@@ -1069,13 +1115,15 @@ def _pass(layout, p):
     JTr = np.zeros(n)
     total = angle = radius = raw = 0.0
     n_radius = 0
-    residuals = []
+    residuals, blocks = [], []
     for j, run in enumerate(layout.runs):
         idx = layout.run_indices(j)
         if not _chunked(layout, j):
             r, J, nr = run_residuals(run, layout, p, j)
-            JTJ[np.ix_(idx, idx)] += J.T @ J
-            JTr[idx] += J.T @ r
+            G, g = J.T @ J, J.T @ r
+            JTJ[np.ix_(idx, idx)] += G
+            JTr[idx] += g
+            blocks.append((idx, G, g))
             total += float(r @ r)
             if nr:
                 ra = r[:-nr]
@@ -1137,11 +1185,12 @@ def _pass(layout, p):
             run_rss += float(r @ r)
         JTJ[np.ix_(idx, idx)] += G
         JTr[idx] += g
+        blocks.append((idx, G, g))
         total += run_rss
         angle += run_rss
         raw += float(res @ res)
         residuals.append(res)
-    return _Pass(JTJ, JTr, total, angle, radius, n_radius, raw, residuals)
+    return _Pass(JTJ, JTr, total, angle, radius, n_radius, raw, residuals, blocks)
 
 
 def _step_length(step, JTJ, sigma2):
@@ -1213,7 +1262,7 @@ def _solve_fused(layout, p, max_iter=40, tol=1e-9, bounds=None, step_tol=STEP_TO
                     drop = float(step @ cur.JTr) - 0.5 * float(step @ cur.JTJ @ step)
                     drop = min(max(2 * drop, 0.0), cur.rss)     # rss - |r - J s|^2
                     last = _Pass(cur.JTJ, cur.JTr, cur.rss - drop, cur.angle - drop,
-                                 cur.radius, cur.n_radius, cur.raw, cur.residuals)
+                                 cur.radius, cur.n_radius, cur.raw, cur.residuals, cur.blocks)
                     return p + step, last, True, it
             point = p + step if canonical is None else canonical(layout, p + step)
             trial = _pass(layout, point)
@@ -1278,6 +1327,59 @@ def _gn_radius(layout):
     every SUBSAMPLE-th sample is trusted to undamped Gauss-Newton steps: ten times
     the expected distance between the two minima, sqrt(k (SUBSAMPLE - 1))."""
     return 10 * math.sqrt(layout.size * (SUBSAMPLE - 1))
+
+
+def between_run_scale_factors(layout, blocks, sigma2, held=None):
+    """PDG scale factors of the motion parameters' standard errors (a drift of the
+    wave or of the bias, shared by every run): S = sqrt(max(1, Q / (m - 1))), Q the
+    chi-square of the m runs' own estimates of the parameter about their weighted
+    mean.
+
+    A run's own estimate is the Gauss-Newton step of that parameter from the fit's
+    values on the run's rows alone, its own theta0, rate and offset free beside it
+    and every other shared parameter held (``blocks``: each run's (indices, J^T J,
+    J^T r) at the fit's values; variance sigma2 (J^T J)^-1 of that system).  A
+    motion parameter draws its information from the slowest part of each run's
+    record (a curvature, a trend against the wave angle), where the noise model is
+    least determined: a bias instability below the angle random walk at every
+    frequency of a run (900-s runs, README) is not detected, yet it moves each
+    run's estimate.  Where the runs then disagree by more than the errors allow,
+    the errors are widened by S, as the Particle Data Group widens an average of
+    inconsistent measurements; they are never narrowed.  Returns {name: S} for the
+    parameters with S > 1 (``held``: a mask of fixed or bound parameters, left out).
+    """
+    names = layout.names()
+    out = {}
+    for name in layout.motion:
+        s = names.index(name)
+        if held is not None and held[s]:
+            continue
+        est, var = [], []
+        for j, (idx, G, g) in enumerate(blocks):
+            idx = list(idx)
+            if s not in idx:
+                continue
+            own = list(range(layout.offsets[j], layout.offsets[j] + len(layout.per_run[j])))
+            cols = [idx.index(s)] + [idx.index(i) for i in own]
+            A = G[np.ix_(cols, cols)]
+            if not np.all(np.isfinite(A)) or A[0, 0] <= 0:
+                continue
+            scale = np.sqrt(np.maximum(np.diag(A), 1e-300))
+            w, V = np.linalg.eigh(A / np.outer(scale, scale))
+            if w.min() <= w.max() * 1e-12:
+                continue                      # the run alone does not fix the parameter
+            inv = (V / w) @ V.T / np.outer(scale, scale)
+            est.append(float(inv[0] @ g[cols]))
+            var.append(float(inv[0, 0]) * sigma2)
+        if len(est) < 2:
+            continue
+        est, weight = np.array(est), 1.0 / np.array(var)
+        mean = float(weight @ est / weight.sum())
+        q = float(weight @ (est - mean) ** 2)
+        factor = math.sqrt(max(1.0, q / (len(est) - 1)))
+        if factor > 1.0:
+            out[name] = factor
+    return out
 
 
 def _held(p, JTr, bounds):
@@ -1349,7 +1451,8 @@ def fit_runs(runs, effects=(), start=None, noise=None, params=None, design=None,
         p, JTJ, rss, converged, it = _solve(layout, p, bounds=bounds)
         if bounds is None:
             p = _canonical(layout, p)
-        JTJ, JTr, total = _normal_equations(layout, p)
+        blocks = []
+        JTJ, JTr, total = _normal_equations(layout, p, blocks)
         rss, rss_radius, n_radius = _rss(layout, p, split=True)
     else:
         if bounds is None:
@@ -1364,6 +1467,7 @@ def fit_runs(runs, effects=(), start=None, noise=None, params=None, design=None,
                 p, cur = flipped, _pass(layout, flipped)
         JTJ, JTr, total = cur.JTJ, cur.JTr, cur.rss
         rss, rss_radius, n_radius = cur.angle, cur.radius, cur.n_radius
+        blocks = cur.blocks
         cached = cur
     n = sum(r.n for r in runs)
     k = layout.size
@@ -1382,11 +1486,18 @@ def fit_runs(runs, effects=(), start=None, noise=None, params=None, design=None,
         cov[np.ix_(free, free)] = sub
     else:
         cov, deficient = _covariance(JTJ, sigma2, layout.names())
+    scales = between_run_scale_factors(layout, blocks, sigma2,
+                                       held if bounds is not None else None)
+    for name, factor in scales.items():
+        i = layout.names().index(name)
+        cov[i, :] *= factor
+        cov[:, i] *= factor
     result = FitResult(names=layout.names(), values=p, cov=cov, rss=rss, n=n, k=k,
                        rss_radius=rss_radius, n_radius=n_radius,
                        sigma=math.sqrt(sigma2), effects=effects, runs=list(runs),
                        layout=layout, converged=converged, iterations=it,
                        rank_deficient=deficient, noise=noise, constraints=constraints)
+    result.scale_factors = scales
     if cached is not None:
         for r in cached.residuals:
             r.flags.writeable = False     # shared by every caller of residuals()
@@ -1463,6 +1574,7 @@ def _multistart(layout, max_points=20000, max_refs=4, method="fast"):
     coverage = [abs(np.polyfit(r.t, r.theta_obs, 1)[0]) * (r.t[-1] - r.t[0]) for r in small]
     best = None
     first = [_initial_run(run) for run in small]
+    floor = _noise_floor_rss(layout, small_layout)
     for ref in list(np.argsort(coverage)[::-1][:max_refs]):
         p0 = _initial_values(small_layout, ref_index=ref, first=first)
         if method == "full":
@@ -1473,6 +1585,8 @@ def _multistart(layout, max_points=20000, max_refs=4, method="fast"):
             rss = cur.rss
         if best is None or rss < best[0]:
             best = (rss, p)
+        if coverage[ref] >= MULTISTART_COVERAGE and best[0] <= floor:
+            break       # at the noise floor from a run that fixes the readout: no basin is lower
     full = np.zeros(layout.size)
     small_names = small_layout.names()
     for i, name in enumerate(layout.names()):
@@ -1481,6 +1595,21 @@ def _multistart(layout, max_points=20000, max_refs=4, method="fast"):
     if layout.radius:
         full[layout.shared.index("A_ch")] = _initial_amplitude(layout.runs)
     return full
+
+
+def _noise_floor_rss(layout, small_layout):
+    """The RSS on ``small_layout`` (``_multistart``'s decimated runs) below which a
+    start is at the white-noise floor: (rows - parameters) sigma^2, sigma from the
+    second differences of every run's first MULTISTART_NOISE_ROWS samples at full
+    rate (``stats.noise_sigma``), times 1 + 5 sqrt(2 / rows) (five standard errors of
+    an RSS of white noise).  Colored noise or an unmodelled effect puts the residual
+    above it, and so does a wrong basin.  Zero (no early stop) for campaigns shorter
+    than SUBSAMPLE_MIN samples, whose starts are cheap to try all."""
+    if sum(r.n for r in layout.runs) < SUBSAMPLE_MIN:
+        return 0.0
+    sigma = noise_sigma([r.theta_obs[:MULTISTART_NOISE_ROWS] for r in layout.runs])
+    rows = sum(r.n for r in small_layout.runs)
+    return (rows - small_layout.size) * sigma * sigma * (1 + 5 * math.sqrt(2.0 / rows))
 
 
 def _initial_amplitude(runs):
