@@ -563,10 +563,12 @@ def _diagnose_under(runs, white_base, noise, progress, t0, reduced=None):
         best, (dbic, best_screen, best_eff) = ranked[0]
         if dbic <= DELTA_BIC_MIN:
             break
-        # on a reduced copy, the copy's fit with the effect starts the fit on all samples a
-        # standard error or so from its minimum (the same minimum: two or three passes)
-        full = fit_runs(runs, selected + [best_eff],
-                        start=best_screen if reduced is not None else current, noise=noise)
+        # the screen's fit with the effect (on a reduced copy or on every k-th sample)
+        # starts the fit on all samples a standard error or so from its minimum (the same
+        # minimum: two or three passes), in the basin its phase search chose; on all the
+        # samples the screen's fit is the fit
+        full = (best_screen if screen_runs is runs and screen_noise is noise else
+                fit_runs(runs, selected + [best_eff], start=best_screen, noise=noise))
         full_dbic = current.bic_total - full.bic_total
         if not accept(full_dbic, _lr_sigma(current, full)):
             break

@@ -22,6 +22,14 @@ values, covariance, RSS and residual reported are those of the pass at the
 returned point.  ``method="full"`` is the reference it replaced
 (tests/bench_fit.py compares them).
 
+A motion effect whose (c, s) coefficients carry a phase of the wave angle (damping
+anisotropy's theta_b) and that the start did not carry is also searched globally
+(issue 10, item 6): the runs' theta0 and rates of a fit without it absorbed part
+of its ripple, so the local polish from there can stay in a wrong basin; phases
+and amplitudes around the local fit are tried with every run's theta0, rate and
+offset solved again under each (``_phase_search``), unless the local fit's
+residual is already white (``_white``), and the lower of the two fits is kept.
+
 Without raw channels the absolute wave angle is not observable; the model is
 then invariant under (theta0 + pi/4, gamma -> -gamma, u2 + i u1 -> i(u2 + i u1))
 and (theta0 + pi/2, u -> -u).  The reported solution has gamma >= 0 and the
@@ -886,52 +894,123 @@ def _initial_values(layout, ref_index=None, first=None):
     return p
 
 
-def _grid_theta0(run, state, rate, n_grid=32, max_points=4000, extra=()):
+def _grid_theta0(run, state, rate, n_grid=32, max_points=4000, extra=(), motion=None):
     """theta0, rate and offset minimising the run's residual with the readout fixed.
 
     For each theta0 on a grid over [0, pi) (the model's period in theta) the
     rate and offset are refined by Gauss-Newton, since a short run's trend is
     biased by its own ripple (all grid points at once, one row each).  Returns
-    (theta0, rate, offset, rss on the subsample).
+    (theta0, rate, offset, rss on the subsample).  ``motion``: (layout, shared
+    values) of a model with motion effects, whose drift of the wave is then
+    part of theta_true (``_first_order_motion``).
     """
     step = max(1, run.n // max_points)
     t, y = np.ascontiguousarray(run.t[::step]), np.ascontiguousarray(run.theta_obs[::step])
     T, dev = run.uniform_step()
+    delta = None
+    if motion is not None:
+        from dataclasses import replace
+        delta = _first_order_motion(replace(run, t=t, theta_obs=y, As=None, Ac=None),
+                                    *motion, rate)
     grid = np.array(list(np.arange(n_grid) * math.pi / n_grid) + list(extra))[:, None]
     rows = max(1, 32768 // max(len(t), 1))        # grid points at a time: arrays in cache
     found = [_polish_grid(grid[a:a + rows], rate, t, y, state,
-                          None if T is None else T * step, dev)
+                          None if T is None else T * step, dev, delta)
              for a in range(0, len(grid), rows)]
     theta0, v, offset, rss = (np.concatenate(c) for c in zip(*found))
     b = int(np.argmin(rss))      # the first of equal minima, as a scan in grid order
     return float(theta0[b, 0]), float(v[b, 0]), float(offset[b, 0]), float(rss[b])
 
 
-def _polish_grid(theta0, rate, t, y, state, step=None, dev=math.inf):
+def _first_order_motion(run, layout, values, rate):
+    """The motion effects' drift of the wave for ``_grid_theta0``: theta_base = theta0
+    + v t (a (G, n) array, one row per grid point) -> (delta, d delta / d theta0,
+    d delta / d v), delta = sum_n v_n col_n(run, theta_base) the motion columns taken
+    at the undisturbed angle (one Picard sweep of ``_motion``, exact for columns
+    that do not depend on theta), its derivatives the integrals from 0 of the
+    feedback D = d theta_dot / d theta there and of D t (None when no column
+    depends on theta); None without motion effects.  A search of
+    starts, polished by the exact model after it."""
+    effects = [e for e in layout.effects if e.motion_columns is not None]
+    if not effects:
+        return None
+    fixed = np.zeros(run.n)
+    for e in effects:
+        if not e.depends_on_theta:
+            for n, col in e.motion_columns(run, rate * run.t, rate).items():
+                fixed += values[n] * col
+    moving = [e for e in effects if e.depends_on_theta]
+    harmonic = [e for e in moving if e.harmonic_integrands is not None]
+
+    def delta(theta):
+        out = np.empty_like(theta)
+        out[:] = fixed
+        if not moving:
+            return out, None, None
+        D = np.zeros_like(theta)
+        if harmonic:             # the integrands of every row at once, integrated along time
+            phasor = np.exp(2j * theta.T)
+            g = sum(values[n] * f for e in harmonic
+                    for n, f in e.harmonic_integrands(phasor).items())
+            out += cumulative_integral(run.t, g).T
+            D += sum(values[n] * f for e in harmonic
+                     for n, f in e.harmonic_integrands(phasor, derivative=True).items()).T
+        for e in moving:
+            if e.harmonic_integrands is None:
+                for row, th in zip(out, theta):
+                    for n, col in e.motion_columns(run, th, rate).items():
+                        row += values[n] * col
+        for e in layout.effects:
+            if e.theta_derivative is not None and (e.harmonic_integrands is None
+                                                   or not e.depends_on_theta):
+                D += e.theta_derivative(theta, values)
+        # theta_base's derivatives are 1 and t: d delta = int_0^t D (d theta0 + s dv) ds
+        return (out, cumulative_integral(run.t, D.T).T,
+                cumulative_integral(run.t, (D * run.t).T, 0.0).T)
+    return delta
+
+
+def _polish_grid(theta0, rate, t, y, state, step=None, dev=math.inf, delta=None):
     """``_grid_theta0``'s Gauss-Newton polish of grid points theta0 (one row each).
     ``step``, ``dev``: the times' uniform step and deviation from it
-    (``RunData.uniform_step``), for ``sincos_2theta``."""
+    (``RunData.uniform_step``), for ``sincos_2theta``; ``delta``: the motion
+    effects' drift of the wave and its derivatives (``_first_order_motion``),
+    added to theta0 + v t."""
     v = np.full_like(theta0, rate)
     tm = float(np.mean(t))
     tc = t - tm
+    d0 = d1 = None          # d delta / d theta0, d delta / d v
 
     def sincos():
-        if step is None or 4 * float(np.max(np.abs(v))) * dev > PHASE_TOL:
+        if delta is not None or step is None or 4 * float(np.max(np.abs(v))) * dev > PHASE_TOL:
             return None
         return sincos_2theta(theta0, v, t, step)
+
+    def angle():
+        nonlocal d0, d1
+        theta = theta0 + v * t
+        if delta is None:
+            return theta
+        moved, d0, d1 = delta(theta)
+        return theta + moved
 
     A = np.empty((len(theta0), 3, len(t)))
     A[:, 2] = 1.0
     offset = None
     for _ in range(3):   # each grid point is polished to the bottom of its basin
-        m, dm, _ = readout_forward(theta0 + v * t, state, want=(), sincos=sincos())
+        m, dm, _ = readout_forward(angle(), state, want=(), sincos=sincos())
         if offset is None:
             offset = np.mean(m - y, axis=1, keepdims=True)
         r = y - (m - offset)
         # least squares of r on the columns (dm, dm t, -1), solved in the equivalent,
-        # well-conditioned basis (dm - 1, dm (t - mean t), 1) (dm = 1 + O(gamma, u))
-        np.subtract(dm, 1.0, out=A[:, 0])
-        np.multiply(dm, tc, out=A[:, 1])
+        # well-conditioned basis (dm - 1, dm (t - mean t), 1) (dm = 1 + O(gamma, u));
+        # with a drift of the wave, dm (1 + d0) and dm (t + d1) in place of dm and dm t
+        if d0 is None:
+            np.subtract(dm, 1.0, out=A[:, 0])
+            np.multiply(dm, tc, out=A[:, 1])
+        else:
+            A[:, 0] = dm * (1.0 + d0) - 1.0
+            A[:, 1] = dm * (tc + d1 - tm * d0)
         N = np.einsum("gkn,gjn->gkj", A, A)
         rhs = (A @ r[:, :, None])[:, :, 0]
         scale = np.sqrt(np.einsum("gkk->gk", N))
@@ -941,7 +1020,7 @@ def _polish_grid(theta0, rate, t, y, state, step=None, dev=math.inf):
         theta0 = theta0 + (x[:, :1] - tm * x[:, 1:2])
         v = v + x[:, 1:2]
         offset = offset + (x[:, :1] - x[:, 2:])
-    m = readout_meas(theta0 + v * t, state, sincos=sincos())
+    m = readout_meas(angle(), state, sincos=sincos())
     r = y - (m - offset)
     return theta0, v, offset, np.einsum("ij,ij->i", r, r)
 
@@ -1299,6 +1378,185 @@ def _covariance(JTJ, sigma2, names):
     return sigma2 * inv / np.outer(scale, scale), deficient
 
 
+@dataclass
+class _Solution:
+    """A local polish of ``fit_runs`` (``_polish``): the point and its statistics."""
+    p: np.ndarray
+    JTJ: np.ndarray
+    JTr: np.ndarray
+    total: float          # the (weighted, whitened) total the solver minimised
+    rss: float            # angle rows' RSS
+    rss_radius: float
+    n_radius: int
+    converged: bool
+    iterations: int
+    cached: _Pass | None  # the fast solver's last pass (its residuals), None for "full"
+
+
+def _polish(layout, p, bounds, method):
+    """The local least-squares polish of ``fit_runs`` from the start p (``method``:
+    "fast" or "full", see there); returns a ``_Solution``."""
+    cached = None
+    if method == "full":
+        p, JTJ, rss, converged, it = _solve(layout, p, bounds=bounds)
+        if bounds is None:
+            p = _canonical(layout, p)
+        JTJ, JTr, total = _normal_equations(layout, p)
+        rss, rss_radius, n_radius = _rss(layout, p, split=True)
+    else:
+        if bounds is None:
+            p = _canonical(layout, p)      # the symmetry is exact: start in the gamma >= 0 basin
+        p, polished = _subsample_start(layout, p, bounds)
+        p, cur, converged, it = _solve_fused(layout, p, bounds=bounds,
+                                             gn_radius=_gn_radius(layout) if polished else 1.0,
+                                             canonical=_canonical if bounds is None else None)
+        if bounds is None:
+            flipped = _canonical(layout, p)
+            if not np.array_equal(flipped, p):
+                p, cur = flipped, _pass(layout, flipped)
+        JTJ, JTr, total = cur.JTJ, cur.JTr, cur.rss
+        rss, rss_radius, n_radius = cur.angle, cur.radius, cur.n_radius
+        cached = cur
+    return _Solution(p, JTJ, JTr, total, rss, rss_radius, n_radius, converged, it, cached)
+
+
+#: the global search of a motion effect's phase (``_phase_search``): phases tried over
+#: the circle, amplitudes in units of the local fit's, samples per run the trials are
+#: judged on, theta0 grid of each run's re-solve, trials polished, and the relative
+#: drop in RSS that tells another basin from the local fit's
+PHASE_STEPS = 8
+PHASE_AMPLITUDES = (1.0, 2.0, 4.0)
+PHASE_POINTS = 1000
+PHASE_THETA0_GRID = 16
+PHASE_POLISHED = 3
+PHASE_GAIN = 1e-6
+
+
+def _searched_pairs(layout, known, bounds=None):
+    """The (c, s) coefficient pairs of the layout's motion effects whose phase is a
+    periodic parameter (``effects.base.polar_physical``) of the wave angle (columns
+    that depend on theta: that phase trades with the runs' theta0, the model's
+    basins), that no start gave (``known``: the names the start carried), none of
+    them fixed.  (A pair whose columns do not depend on theta is linear in the model
+    at given runs: no basin of its own.)"""
+    names = layout.names()
+    fixed = set() if bounds is None else {names[i] for i in np.flatnonzero(bounds[2])}
+    pairs = []
+    for eff in layout.effects:
+        pair = getattr(eff.physical, "phasor", None)
+        if (pair and eff.motion_columns is not None and eff.depends_on_theta
+                and all(n in eff.motion for n in pair)
+                and not any(n in known or n in fixed for n in pair)):
+            pairs.append(pair)
+    return pairs
+
+
+#: a residual is white when its power is within this many standard errors of six times
+#: less its second differences' (``_white``)
+WHITE_SIGMAS = 5.0
+
+
+def _white(solution):
+    """Is the fit's raw angle residual white: its mean square within ``WHITE_SIGMAS``
+    standard errors of its sample-to-sample noise, sum (d2 r)^2 / 6 (white noise of
+    variance s^2 has var(d2 r) = 6 s^2; a structure the model leaves, at low
+    frequencies, is in the first and not in the second)?  Then no other basin has
+    anything left to explain, and the phase search is not made.  For white noise the
+    ratio's standard error is sqrt(1.89 / n) (var of sum r^2: 2 n s^4; of sum (d2 r)^2
+    / 6: 140 n s^4 / 36; their covariance 2 n s^4); means of squares, not a median's
+    spread as ``stats.noise_sigma``: quantised angles (one ADC step per noise sigma)
+    bias the median by tens of percent.  False when the residual is not at hand
+    (``method="full"``)."""
+    if solution.cached is None:
+        return False
+    res = solution.cached.residuals
+    n = sum(len(r) for r in res)
+    power = sum(float(r @ r) for r in res)
+    d2 = [np.diff(r, 2) for r in res if len(r) > 3]
+    noise = sum(float(d @ d) for d in d2) / 6.0 * n / max(sum(len(d) for d in d2), 1)
+    return n > 0 and power <= noise * (1.0 + WHITE_SIGMAS * math.sqrt(1.89 / n))
+
+
+def _phase_search(layout, p, pairs):
+    """Global search of the phases of motion effects, around a local fit p (issue 10,
+    item 6): a start of lower residual, or None.
+
+    A motion effect fitted from a fit without it starts where the runs' theta0 and
+    rates have absorbed part of its ripple (damping anisotropy's 4 theta drift at
+    one rate is a gain mismatch and a shift of the initial angle): the local polish
+    can stay in that basin.  Each (c, s) pair is tried at ``PHASE_STEPS`` phases and
+    ``PHASE_AMPLITUDES`` times the local fit's amplitude; for each, every run's
+    theta0, rate and offset are solved again under it (``_grid_theta0`` with the
+    drift of the wave, the readout and the other coefficients at the local fit's
+    values), and the sum of the runs' residuals on ``PHASE_POINTS`` samples of each
+    is the trial's profile.  The ``PHASE_POLISHED`` best trials are polished by the
+    exact model on those samples; the lowest is returned when it is below the local
+    fit polished there alike (by more than ``PHASE_GAIN``, relative: another basin),
+    and the caller polishes it on all the data and keeps the lower of the two fits.
+    With the absolute angle recorded the runs' theta0 are observed: no search.
+    """
+    if any(run.absolute for run in layout.runs) or layout.design is not None:
+        return None
+    values = dict(zip(layout.shared, p[:len(layout.shared)]))
+    state = ReadoutState(**{k: values.get(k, 0.0) for k in ("gamma", "u1", "u2", "eps", "kappa")})
+    rates = [p[o + 1] for o in layout.offsets]
+
+    def profile(vals):
+        runs = [_grid_theta0(run, state, rate, n_grid=PHASE_THETA0_GRID, max_points=PHASE_POINTS,
+                             motion=(layout, vals))
+                for run, rate in zip(layout.runs, rates)]
+        return sum(r[3] for r in runs), runs
+
+    small = _thinned(layout, PHASE_POINTS)
+
+    def polished(q):
+        q, cur, _, _ = _solve_fused(small, q, max_iter=15, step_tol=1e-6, final_step=1e-4,
+                                    canonical=_canonical)
+        return cur.rss, q
+
+    local = polished(p)[0]       # the local fit's basin, on the same thinned runs
+    best = None
+    for c, s in pairs:
+        z0 = complex(values[c], values[s])
+        if z0 == 0:
+            continue
+        tried = []
+        for f in PHASE_AMPLITUDES:
+            for k in range(PHASE_STEPS):
+                z = f * z0 * complex(math.cos(2 * math.pi * k / PHASE_STEPS),
+                                     math.sin(2 * math.pi * k / PHASE_STEPS))
+                trial = dict(values, **{c: z.real, s: z.imag})
+                total, runs = profile(trial)
+                tried.append((total, len(tried), trial, runs))
+        # the best few, polished on the thinned runs (the profile's drift is to first
+        # order, its readout held): the passes over all the data start near a minimum
+        for _, _, trial, runs in sorted(tried)[:PHASE_POLISHED]:
+            q = p.copy()
+            q[:len(layout.shared)] = [trial[n] for n in layout.shared]
+            for o, (theta0, rate, offset, _) in zip(layout.offsets, runs):
+                q[o:o + 3] = theta0, rate, offset
+            found = polished(q)
+            if best is None or found[0] < best[0]:
+                best = found
+        if best is not None:             # the next pair is searched around it
+            values = dict(zip(layout.shared, best[1][:len(layout.shared)]))
+    # only a start in another basin, lower than the local fit's on the thinned runs
+    return best[1] if best is not None and best[0] < local * (1 - PHASE_GAIN) else None
+
+
+def _thinned(layout, max_points):
+    """The layout's runs on at most about ``max_points`` samples each, white, without
+    the raw channels (contiguous copies: a pass over strided views is ~2x slower)."""
+    from dataclasses import replace
+    runs = []
+    for run in layout.runs:
+        step = max(1, run.n // max_points)
+        runs.append(replace(run, t=np.ascontiguousarray(run.t[::step]),
+                            theta_obs=np.ascontiguousarray(run.theta_obs[::step]),
+                            As=None, Ac=None))
+    return Layout(effects=layout.effects, runs=runs)
+
+
 @single_thread_blas
 def fit_runs(runs, effects=(), start=None, noise=None, params=None, design=None,
              method="fast"):
@@ -1344,27 +1602,21 @@ def fit_runs(runs, effects=(), start=None, noise=None, params=None, design=None,
         bounds = constraint_arrays(params, layout.names(), p)
         p = np.where(bounds[2], bounds[3], np.clip(p, bounds[0], bounds[1]))
         bounds = bounds[:3]
-    cached = None
-    if method == "full":
-        p, JTJ, rss, converged, it = _solve(layout, p, bounds=bounds)
-        if bounds is None:
-            p = _canonical(layout, p)
-        JTJ, JTr, total = _normal_equations(layout, p)
-        rss, rss_radius, n_radius = _rss(layout, p, split=True)
-    else:
-        if bounds is None:
-            p = _canonical(layout, p)      # the symmetry is exact: start in the gamma >= 0 basin
-        p, polished = _subsample_start(layout, p, bounds)
-        p, cur, converged, it = _solve_fused(layout, p, bounds=bounds,
-                                             gn_radius=_gn_radius(layout) if polished else 1.0,
-                                             canonical=_canonical if bounds is None else None)
-        if bounds is None:
-            flipped = _canonical(layout, p)
-            if not np.array_equal(flipped, p):
-                p, cur = flipped, _pass(layout, flipped)
-        JTJ, JTr, total = cur.JTJ, cur.JTr, cur.rss
-        rss, rss_radius, n_radius = cur.angle, cur.radius, cur.n_radius
-        cached = cur
+    solution = _polish(layout, p, bounds, method)
+    pairs = _searched_pairs(layout, () if start is None else start.names, bounds)
+    if pairs and not _white(solution):
+        alternative = _phase_search(layout, solution.p, pairs)
+        if alternative is not None:
+            if bounds is not None:
+                alternative = np.clip(alternative, bounds[0], bounds[1])
+            other = _polish(layout, alternative, bounds, method)
+            # another basin, clearly lower (the same minimum reached twice stays the
+            # local fit's, not a rounding-level choice between the two)
+            if other.total < solution.total * (1 - PHASE_GAIN):
+                solution = other
+    p, converged, it = solution.p, solution.converged, solution.iterations
+    JTJ, JTr, total, cached = solution.JTJ, solution.JTr, solution.total, solution.cached
+    rss, rss_radius, n_radius = solution.rss, solution.rss_radius, solution.n_radius
     n = sum(r.n for r in runs)
     k = layout.size
     sigma2 = total / max(n + n_radius - k, 1)

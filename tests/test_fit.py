@@ -177,3 +177,35 @@ def test_theta_true_is_the_picard_fixed_point():
             assert np.max(np.abs(mo.sincos[0] - np.sin(2 * theta))) <= 1e-13
             assert np.max(np.abs(mo.sincos[1] - np.cos(2 * theta))) <= 1e-13
             assert np.max(np.abs(mo.feedback - D)) <= 1e-13 * np.max(np.abs(D))
+
+
+def test_strong_damping_is_searched_out_of_the_base_fits_basin():
+    """Issue 10 (item 6): a strong damping anisotropy (100 deg/h of case rate, runs at
+    -10, -5, +5, +10 deg/s of 60 s: the slow runs see one period of its 4 theta ripple)
+    fitted from the base fit, whose runs' theta0 and rates absorbed part of that ripple.
+    The local polish from there stays in a wrong basin (b ~0.84 of the truth, a residual
+    many times the noise); the phase search (``fit._phase_search``: the pair (b_s, b_c)
+    at phases and amplitudes around the local fit, every run's theta0, rate and offset
+    solved again under each, with the drift's derivatives in the runs' steps) finds the
+    true basin: b and theta_b within 3 standard errors, the residual at the noise."""
+    import hrg_symbolic.fit as F
+    from hrg_symbolic.effects import make
+    from hrg_symbolic.stats import noise_sigma
+    K, b, theta_b = 0.293, 0.293 * math.radians(100) / 3600, 1.37
+    instr = InstrumentParams(K=K, A_avg=1.0, gamma=0.0041, u1=-0.0036, u2=0.0029,
+                             noise=2e-5, adc_lsb=1e-5)
+    recs = [simulate_run(instr, RunSpec(math.radians(w), 60, 50, theta0=t0, seed=i + 1),
+                         [make("damping_anisotropy", b=b, theta_b=theta_b)])[0]
+            for i, (w, t0) in enumerate(zip((-10, -5, 5, 10), (2.68, 0.14, 0.58, 2.19)))]
+    runs = runs_from_recordings(recs)
+    base = fit_runs(runs)
+    fit = fit_runs(runs, ("damping_anisotropy",), start=base)
+    # the trap: the local polish alone, from the base fit's values
+    p = np.array([base.value(n) if n in base.names else 0.0 for n in fit.names])
+    assert F._polish(fit.layout, p, None, "fast").rss > 20 * fit.rss
+    params, stderr = fit.effect_params("damping_anisotropy")
+    assert abs(params["b"] - b) < 3 * stderr["b"]
+    assert fit.value("gamma") * instr.gamma > 0      # the same frame: theta_b is comparable
+    d = (params["theta_b"] - theta_b + math.pi / 4) % (math.pi / 2) - math.pi / 4
+    assert abs(d) < 3 * stderr["theta_b"]
+    assert fit.rms < 1.5 * noise_sigma([r.theta_obs for r in runs])

@@ -159,6 +159,9 @@ def polar_physical(cname, sname, amp, angle, angle_scale, sign_s=1.0):
         period = 2 * math.pi / angle_scale
         return ({amp: a, angle: (ang / angle_scale) % period},
                 {amp: math.sqrt(max(va, 0.0)), angle: math.sqrt(max(vang, 0.0)) / angle_scale})
+    # the coefficients whose phase is the periodic parameter: searched globally by the
+    # fit (``fit._phase_search``, issue 10 item 6)
+    physical.phasor = (cname, sname)
     return physical
 
 
