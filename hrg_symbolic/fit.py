@@ -51,7 +51,7 @@ from .stats import gaussian_aic, gaussian_bic, noise_sigma, single_thread_blas
 from .trust import fit_warnings
 
 __all__ = ["FitResult", "Design", "fit_runs", "fit_campaign", "runs_from_recordings",
-           "likelihood_jacobians"]
+           "likelihood_jacobians", "between_run_scale_factors"]
 
 BASE_READOUT = ("gamma", "u1", "u2")
 
