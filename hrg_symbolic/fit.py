@@ -1832,14 +1832,8 @@ def _multistart(layout, max_points=20000, max_refs=4, method="fast"):
     guessed from one run can put the fit in a wrong basin; trying each run as
     the reference and keeping the lowest residual avoids that.
     """
-    from dataclasses import replace
-    small = []
-    for run in layout.runs:
-        step = max(1, run.n // max_points)
-        small.append(replace(run, t=np.ascontiguousarray(run.t[::step]),   # copies: a pass over
-                             theta_obs=np.ascontiguousarray(run.theta_obs[::step]),  # strided
-                             As=None, Ac=None))                        # views is ~2x slower
-    small_layout = Layout(effects=layout.effects, runs=small)
+    small_layout = _thinned(layout, max_points)
+    small = small_layout.runs
     coverage = [abs(np.polyfit(r.t, r.theta_obs, 1)[0]) * (r.t[-1] - r.t[0]) for r in small]
     best = None
     first = [_initial_run(run) for run in small]
