@@ -1,4 +1,4 @@
-"""Compensation of the readout error and of the diagnosed motion effects (issue 15).
+"""Compensation of the readout error and of the diagnosed motion effects.
 
 The instrument measures θ_meas = θ + Δθ(θ) (4.4).  Its compensation is the
 inverse readout map

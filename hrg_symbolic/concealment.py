@@ -1,6 +1,6 @@
 """Is an effect concealed at every single run, and yet identifiable from the campaign?
 
-The certificate behind the benchmark of the mismatch finder (issue 7).  Both
+The certificate behind the benchmark of the mismatch finder.  Both
 questions are answered for a planned campaign *before* any noise is drawn,
 from noise-free simulations (``simulator.simulate_run``) and linear algebra,
 with the noise level the campaign will have:

@@ -1,4 +1,4 @@
-"""Fleet scale: diagnose every campaign of many instruments on Dask (issue 18).
+"""Fleet scale: diagnose every campaign of many instruments on Dask.
 
 A calibration line diagnoses hundreds of instruments, each with several
 campaigns; the campaigns are independent, so each one is a task of

@@ -1,6 +1,6 @@
 """Instrument simulator: from the table's motion to the recorded dpsi and Omega.
 
-The whole chain of the article, one constant-rate run at a time:
+The whole chain of the article in five stages, one constant-rate run at a time:
 
 1. table angle psi(t) = psi0 + Omega_p t (5.5), plus the table motion of
    effects (``Effect.table_rate``);
@@ -17,15 +17,15 @@ The whole chain of the article, one constant-rate run at a time:
 
 Gyro noise (``gyro_noise.NoiseModel``, IEEE 952 terms in case-rate units):
 ARW, bias instability and rate random walk are rate noise n(t) of the wave,
-theta_dot gets -K n(t) in step 2 (like ``bias``); white angle noise is added
-to psi_meas after step 4 and quantisation Q rounds psi_meas to the step
-sqrt(12) Q in step 5.  In a campaign one noise path runs on the campaign
+theta_dot gets -K n(t) in stage 2 (like ``bias``); white angle noise is added
+to psi_meas after stage 4 and quantisation Q rounds psi_meas to the step
+sqrt(12) Q in stage 5.  In a campaign one noise path runs on the campaign
 clock through all runs and the gaps between them (``gyro_noise.campaign_noise``).
 
 Samples are at t_i = i T_c, i = 0..N; the recording holds rows i = 1..N
 (the first increment is from t = 0), as the recording format says.
 
-The ODEs of steps 1-2 are integrated on the sample grid (finer when the
+The ODEs of stages 1-2 are integrated on the sample grid (finer when the
 dynamics are fast, ``oversample``) by Picard iteration in blocks: each block
 is short enough that the iteration contracts by ~0.05 per pass, and each
 pass is one vectorised cumulative quadrature, the trapezoid rule with the

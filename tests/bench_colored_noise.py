@@ -1,4 +1,4 @@
-"""Benchmark of the mismatch finder under real gyro noise (issue 10).
+"""Benchmark of the mismatch finder under real gyro noise.
 
     python tests/bench_colored_noise.py [--controls 100] [--per-effect 10] [--seed S]
                                         [--jobs 2] [--json FILE] [--workdir DIR]

@@ -1,4 +1,4 @@
-"""Benchmark of the compensation (issue 15): held-out runs of simulated instruments, and the
+"""Benchmark of the compensation: held-out runs of simulated instruments, and the
 independent example campaigns.  Run by hand: ``python tests/bench_compensation.py [--seeds N]``.
 
 For each scenario and seed: a fitting campaign (4 rates, 90 s) is diagnosed and compensated
@@ -148,7 +148,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--examples", default=None, help="folder of example campaigns "
-                    "(default: ../shared/recordings or /work/shared/recordings)")
+                    "(default: ../shared/recordings beside the repository)")
     ap.add_argument("--skip-sim", action="store_true")
     ap.add_argument("--only", default=None, help="run only the scenarios whose name contains this")
     ap.add_argument("--skip-examples", action="store_true")
@@ -197,7 +197,7 @@ def main():
     root = args.examples
     if root is None:
         here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-        for cand in (os.path.join(here, "..", "shared", "recordings"), "/work/shared/recordings"):
+        for cand in (os.path.join(here, "..", "shared", "recordings"),):
             if os.path.isdir(cand):
                 root = cand
                 break

@@ -1,11 +1,11 @@
-"""Benchmark (issue 6): diagnose 8 runs x 10 min at 400 Hz (1.92 M samples), all
+"""Benchmark: diagnose 8 runs x 10 min at 400 Hz (1.92 M samples), all
 candidates tried, target < 60 s.  Run: ``python tests/bench_diagnose.py``.
 
-``--minutes 90`` makes it 17.28 M samples (issue 18), and ``--floor`` runs a
+``--minutes 90`` makes it 17.28 M samples, and ``--floor`` runs a
 whole ``hrg diagnose`` of the same files in a fresh process (the command line,
 loading included) and prints its ratio to merely parsing them with
 ``pandas.read_csv`` (the floor, as in bench_fit.py), with both peak memories;
-issue 18's target is <= 15.  A campaign of more than ``diagnose.REDUCE_ABOVE``
+its target is <= 15.  A campaign of more than ``diagnose.REDUCE_ABOVE``
 samples (the 90-minute one; not the 10-minute one) is selected on a block-averaged
 copy (``diagnose.Reduced``) and fitted on all its samples.
 
@@ -13,7 +13,7 @@ The campaign carries a concealed damping anisotropy so that the selection goes
 through two steps (find it, then try every other candidate on top of it).
 The baseline printed beside it is the base fit alone, run in the same process.
 ``--baseline-tree DIR`` (a checkout of an earlier commit, e.g. ``git worktree add
-/tmp/old edfce88``) also diagnoses the same files with that tree's finder in a
+../old REVISION``) also diagnoses the same files with that tree's finder in a
 subprocess, one after the other, and prints the ratio of the two run times.
 """
 import argparse

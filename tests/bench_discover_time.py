@@ -1,4 +1,4 @@
-"""Benchmark (issue 11): a whole ``hrg diagnose`` of 4 runs x 90 s at 200 Hz, target < 30 s.
+"""Benchmark: a whole ``hrg diagnose`` of 4 runs x 90 s at 200 Hz, target < 30 s.
 
     python tests/bench_discover_time.py [--baseline-tree DIR]
 

@@ -1,6 +1,6 @@
-"""Benchmark (issues 5, 18): load and fit 8 runs x 1 hour at 600 Hz (17.28 M samples).
+"""Benchmark: load and fit 8 runs x 1 hour at 600 Hz (17.28 M samples).
 
-Targets (issue 18): load + fit <= 3x merely parsing the same files with
+Targets: load + fit <= 3x merely parsing the same files with
 pandas.read_csv (the floor), peak memory <= 2 GB, and the same fit as the
 reference solver (``fit_campaign(..., method="full")``, Levenberg-Marquardt
 with whole-run Jacobians) to 1e-9 relative, parameters and standard errors.

@@ -36,11 +36,10 @@ def fit_json(path):
 
 def main_(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--recordings", default=None, help="default: ../shared/recordings or "
-                    "/work/shared/recordings")
+    ap.add_argument("--recordings", default=None, help="default: ../shared/recordings beside "
+                    "the repository")
     args = ap.parse_args(argv)
-    root = args.recordings or next(p for p in (os.path.join(HERE, "..", "..", "shared", "recordings"),
-                                               "/work/shared/recordings") if os.path.isdir(p))
+    root = args.recordings or os.path.join(HERE, "..", "..", "shared", "recordings")
     failures = 0
     with tempfile.TemporaryDirectory(prefix="hrg-bench-formats-") as tmp:
         for case in sorted(d for d in os.listdir(root) if d.startswith("example-")):

@@ -1,5 +1,5 @@
 """Does the zero-padded noise spectrum estimate the noise as well as the exact length?
-(issue 18; run by hand, not collected)
+(run by hand, not collected)
 
     python tests/bench_noise_spectrum.py [--seeds 100] [--seed 5]
 
@@ -33,7 +33,7 @@ CASES = [("white=1arcsec,arw=0.01deg/sqrt(h),bias_instability=0.05deg/h", 3),
 
 
 def exact_length_spectrum(residual, T, duration):
-    """The baseline: the spectrum at the exact length n (``_spectrum`` before issue 18)."""
+    """The baseline: the spectrum at the exact length n (``_spectrum`` of the exact length)."""
     d = np.diff(np.asarray(residual, dtype=float))
     n = len(d)
     w, power, starts, count, good, centre = W._bands(n)

@@ -1,4 +1,4 @@
-"""Benchmark of the finder on physics outside the registry (issue 11): ``hrg bench oor``.
+"""Benchmark of the finder on physics outside the registry: ``hrg bench oor``.
 
     python tests/bench_out_of_registry.py [--per-kind 15] [--seed S] [--jobs 2] [--json FILE]
 

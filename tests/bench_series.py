@@ -1,6 +1,6 @@
 """Benchmark of the series machinery (run: ``python tests/bench_series.py``; not collected by pytest).
 
-Prints measured wall times and the targets of issue 3:
+Prints measured wall times and its targets:
   * ``hrg table --order 12`` < 5 s and ``--order 20`` < 60 s, start-up included (subprocess);
   * the article's route (hrg_symbolic.derivations.route) to order 8 < 60 s;
   * the ratio against the naive route at order 4: ``sympy.series`` of

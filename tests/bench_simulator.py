@@ -6,7 +6,7 @@ Prints, for 10^7 samples: the time of ``simulate_run`` for the base model
 (with and without raw channels) and with effects (target: < 10 s each), the
 ODE error against scipy's solve_ivp on a short run with all motion effects
 (target: < 1e-10 rad), and the agreement with every run of the independent
-example campaigns (/work/shared/recordings): with the truth parameters and
+example campaigns (../shared/recordings beside the repository): with the truth parameters and
 only the initial wave angle fitted, the residual of psi_meas should be white
 noise of the predicted level (ratio ~ 1), and far from it without the effect.
 """
@@ -28,7 +28,7 @@ from hrg_symbolic.effects import EFFECTS, make  # noqa: E402
 from hrg_symbolic.simulator import InstrumentParams, RunSpec, simulate_run  # noqa: E402
 
 # the shared/ folder beside the repository (CI lays a copy there)
-SHARED = next((p for p in (os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "shared"), "/work/shared") if os.path.isdir(p)), "/work/shared")
+SHARED = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "shared")   # beside the repository
 EXAMPLES = os.path.join(SHARED, "recordings")
 
 

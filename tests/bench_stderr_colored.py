@@ -1,4 +1,4 @@
-"""Are the standard errors honest under colored gyro noise?  (issue 10; run by hand)
+"""Are the standard errors honest under colored gyro noise?  (run by hand)
 
     python tests/bench_stderr_colored.py [--seeds 60] [--effect bias_drift] [--jobs 1]
 

@@ -1,4 +1,4 @@
-"""Strong damping anisotropy: the finder must not stop in a wrong basin (issue 10, item 6).
+"""Strong damping anisotropy: the finder must not stop in a wrong basin.
 
     python tests/bench_strong_damping.py [--seeds 20] [--jobs 2]
 

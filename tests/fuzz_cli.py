@@ -1,4 +1,4 @@
-"""Hostile-input fuzz run of the ``hrg`` command line (issue 12), run by hand:
+"""Hostile-input fuzz run of the ``hrg`` command line, run by hand:
 
     python tests/fuzz_cli.py [--jobs 2] [--timeout 30] [--keep DIR] [-k SUBSTRING] [-v]
 

@@ -1,4 +1,4 @@
-"""Mutation testing of the core modules (issue 19) -- run by hand, never by the test run.
+"""Mutation testing of the core modules -- run by hand, never by the test run.
 
     python tests/mutation.py                      # every target below, one after the other
     python tests/mutation.py readout tracker      # some targets
@@ -60,7 +60,7 @@ def _b(*names):
     return [f"tests/test_boundaries.py::{n}" for n in names]
 
 
-#: The core modules (issue 19) and the narrowest tests that cover each.
+#: The core modules and the narrowest tests that cover each.
 TARGETS = {
     "readout": Target(["hrg_symbolic/readout.py"],
                       ["tests/test_readout.py", "tests/test_readout_mutants.py",

@@ -1,4 +1,4 @@
-"""Tests of the concealed-effect benchmark: certificate, generator, blind scorer (issue 7)."""
+"""Tests of the concealed-effect benchmark: certificate, generator, blind scorer."""
 import json
 import math
 import os
@@ -333,7 +333,7 @@ def test_cli_run_writes_table_and_json(tmp_path, capsys):
                      "1", "--n-double", "0", "--jobs", "1", "--quiet", "--json", str(out),
                      "--workdir", str(tmp_path / "suite")]) == 0
     text = capsys.readouterr().out
-    assert "suite seed 5 (given; rerun with --seed 5)" in text and "targets of issue 7" in text
+    assert "suite seed 5 (given; rerun with --seed 5)" in text and "targets of the benchmark" in text
     doc = json.load(open(out))
     assert doc["summary"]["counts"] == {"single": 1, "control": 1, "double": 0, "outside": 0, "errors": 0}
     assert len(doc["cases"]) == 2 and {c["kind"] for c in doc["cases"]} == {"single", "control"}

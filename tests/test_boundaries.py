@@ -1,5 +1,5 @@
-"""Boundary tests: every tolerance, gate and guard with a case just inside and just outside it
-(issue 19).  Each was a surviving mutant: the suite only tested it far from its boundary.
+"""Boundary tests: every tolerance, gate and guard with a case just inside and just outside it.
+Each was a surviving mutant: the suite only tested it far from its boundary.
 """
 import math
 

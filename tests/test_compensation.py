@@ -1,4 +1,4 @@
-"""Compensation (issue 15): inverse series, C header, corrected recordings, refusals."""
+"""Compensation: inverse series, C header, corrected recordings, refusals."""
 from __future__ import annotations
 
 import json

@@ -33,7 +33,7 @@ def _sympy_series(expr, order):
     return [ser.coeff(T, j) for j in range(order + 1)]
 
 
-# -- step 1: B (4.11) and 1/B (4.14) ----------------------------------------------------
+# -- section 4, step 1: B (4.11) and 1/B (4.14) ----------------------------------------------------
 
 @pytest.mark.parametrize("which", ["B", "1/B"])
 def test_b_series_equals_sympy_series_of_the_quotient(which):
@@ -72,7 +72,7 @@ def test_article_b_forms_are_its_equation_4_11_and_4_14():
                 assert _at(ours[j].to_sympy(), s, c) == _at(ref[j], s, c)
 
 
-# -- step 2: tg, ctg of 2(theta + dtheta) (4.18), (4.19) ---------------------------------------
+# -- section 4, step 2: tg, ctg of 2(theta + dtheta) (4.18), (4.19) ---------------------------------------
 
 def test_tan_and_cot_shift_coefficients_equal_the_addition_formulas():
     """Taylor coefficients P_n/n!, Q_n/n! = the article's addition-formula route, exactly, n <= 7."""
@@ -101,7 +101,7 @@ def test_first_order_coefficients_are_4_18_and_4_19():
     assert cot_shift_coefficients(1)[1].to_sympy() == -1 / S ** 2
 
 
-# -- step 3: solving order by order, both ranges -----------------------------------------------
+# -- section 4, step 3: solving order by order, both ranges -----------------------------------------------
 
 def test_route_to_order_8_odd_equals_even_equals_closed_form():
     """At every order 1..8 both ranges give the same Delta theta, equal to the closed form.

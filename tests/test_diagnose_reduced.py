@@ -1,4 +1,4 @@
-"""Long campaigns are examined on a block-averaged copy (issue 18): the thresholds are
+"""Long campaigns are examined on a block-averaged copy: the thresholds are
 lowered here so that moderate campaigns take that path, and each diagnosis is
 compared with the one made on all the samples."""
 import math

@@ -1,4 +1,4 @@
-"""Physics outside the registry (issue 11): the term is found from the data."""
+"""Physics outside the registry: the term is found from the data."""
 import math
 
 import numpy as np

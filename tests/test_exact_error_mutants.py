@@ -1,4 +1,4 @@
-"""exact_error's argument rules and series evaluation at their edges (issue 19)."""
+"""exact_error's argument rules and series evaluation at their edges."""
 import mpmath
 import pytest
 

@@ -235,7 +235,7 @@ def test_pdg_scale_factor_is_the_runs_disagreement():
 
 
 def test_strong_damping_is_searched_out_of_the_base_fits_basin():
-    """Issue 10 (item 6): a strong damping anisotropy (100 deg/h of case rate, runs at
+    """A strong damping anisotropy (100 deg/h of case rate, runs at
     -10, -5, +5, +10 deg/s of 60 s: the slow runs see one period of its 4 theta ripple)
     fitted from the base fit, whose runs' theta0 and rates absorbed part of that ripple.
     The local polish from there stays in a wrong basin (b ~0.84 of the truth, a residual

@@ -1,4 +1,4 @@
-"""The fast fit (issue 18) against the reference solver and the whole-run rows.
+"""The fast fit against the reference solver and the whole-run rows.
 
 ``fit_runs(method="fast")`` evaluates the model a piece (``fit.CHUNK`` rows) at
 a time, fuses each trial's residual with its normal equations, starts a long

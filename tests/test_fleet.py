@@ -1,5 +1,5 @@
 """hrg fleet on Dask: same results as hrg diagnose, a killed worker and an interrupted run lose
-nothing and count nothing twice, resume skips only whole results (issue 18).
+nothing and count nothing twice, resume skips only whole results.
 
 Small simulated campaigns (``fleet.simulate_fleet``); one LocalCluster of 2 worker processes
 on 127.0.0.1 is shared by the in-process tests, the interruption runs the CLI in a subprocess.
@@ -46,7 +46,7 @@ def reference(fleet_root, tmp_path_factory):
     out = {}
     for c in find_campaigns([fleet_root]):
         path = d / (c.key + ".json")
-        # 3: the small test campaigns' runs are too short to trust (issue 12); the JSON is written
+        # 3: the small test campaigns' runs are too short to trust; the JSON is written
         assert cli.main(["diagnose", c.path, "--json", str(path), "--quiet"]) in (0, 3)
         out[c.label] = path.read_bytes()
     return out

@@ -11,10 +11,10 @@ from hrg_symbolic.formats import FORMATS, convert, same_recording, write_recordi
 from hrg_symbolic.recording import (Recording, RecordingError, load_campaign, load_recording,
                                     write_recording)
 
-SHARED = os.path.join(os.path.dirname(__file__), "..", "..", "shared")
-if not os.path.isdir(SHARED):
-    SHARED = "/work/shared"
-EXAMPLES = os.path.join(SHARED, "recordings")
+# the example campaigns beside the repository (CI lays a copy there)
+EXAMPLES = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "shared", "recordings")
+needs_examples = pytest.mark.skipif(not os.path.isdir(EXAMPLES),
+                                    reason="the example campaigns ../shared/recordings are not beside the repository")
 ENDING = {"csv": ".csv", "hdf5": ".h5", "mat5": ".mat", "mat7.3": ".mat", "parquet": ".parquet"}
 
 
@@ -60,6 +60,7 @@ def test_same_recording_sees_one_bit_and_one_metadata_change():
     assert not same_recording(rec, third)
 
 
+@needs_examples
 @pytest.mark.parametrize("folder", ["example-1", "example-2"])
 def test_example_campaigns_round_trip_through_every_format(tmp_path, folder):
     recs = load_campaign(os.path.join(EXAMPLES, folder))

@@ -1,4 +1,4 @@
-"""The restricted likelihood of the noise model (issue 10): its knot covariances
+"""The restricted likelihood of the noise model: its knot covariances
 are the processes' own, its Woodbury algebra is the dense REML, and on a weak
 bias instability that the periodogram misses it gives the slow terms the error
 bars of the true noise model."""

@@ -12,8 +12,7 @@ from hrg_symbolic.paper_check.claims import (ARTICLE_EQUATIONS, VERDICT_KINDS, V
                                 verdict_of)
 
 # the shared/ folder beside the repository (CI lays a copy there)
-_SHARED = next((p for p in (Path(__file__).resolve().parents[2] / "shared", Path("/work/shared"))
-                if p.is_dir()), Path("/work/shared"))
+_SHARED = Path(__file__).resolve().parents[2] / "shared"
 ARTICLE = _SHARED / "paper" / "000_cbeb3922c3f591a8.txt"
 
 

@@ -1,4 +1,4 @@
-"""Issue 14: section 6 as a measurement (intervals of rounding), the split verdicts of sections
+"""Section 6 as a measurement (intervals of rounding), the split verdicts of sections
 2, 3 and 5, and the claims on the article's evidence — each verdict follows its computation:
 perturbing the printed value changes it (the pattern of tests/test_paper_check.py)."""
 from fractions import Fraction

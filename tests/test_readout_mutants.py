@@ -1,4 +1,4 @@
-"""The channel phasor's derivatives against central differences (issue 19: readout's mutants).
+"""The channel phasor's derivatives against central differences (readout's mutants).
 
 ``channel_phasor`` is the one forward model the fits, the finder and the certificates
 differentiate; each dZ/dp it returns is compared here with (Z(p + h) − Z(p − h))/2h, at a point

@@ -1,4 +1,4 @@
-"""The recording loader's decision rules at their edges (issue 19: the loader's mutants).
+"""The recording loader's decision rules at their edges (the loader's mutants).
 
 ``_classify_gap`` decides what the increment recorded after a gap of k − 1 dropped samples
 covers, from the 20 increments on each side: the median ``one``, the spread 1.4826·MAD, the

@@ -1,4 +1,4 @@
-"""Issue 12: no input ever overwritten, no silent wrong answer, no hang.
+"""No input ever overwritten, no silent wrong answer, no hang.
 
 The guarded writer (``safe_io``), the loader's caps and plausibility checks,
 the trust warnings behind exit status 3, the size caps of the commands, and

@@ -1,4 +1,4 @@
-"""The series engine's argument rule and defaults (issue 19: series' mutants)."""
+"""The series engine's argument rule and defaults (series' mutants)."""
 import pytest
 
 from hrg_symbolic.series import forward_laurent, harmonic_table, inverse_table

@@ -18,8 +18,9 @@ from hrg_symbolic.simulator import (InstrumentParams, RunSpec, integrate_picard,
 from hrg_symbolic.tracker import switching_tracker
 
 # the shared/ folder beside the repository (CI lays a copy there)
-SHARED = next((p for p in (os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "shared"), "/work/shared") if os.path.isdir(p)), "/work/shared")
-EXAMPLES = os.path.join(SHARED, "recordings")
+EXAMPLES = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "shared", "recordings")
+needs_examples = pytest.mark.skipif(not os.path.isdir(EXAMPLES),
+                                    reason="the example campaigns ../shared/recordings are not beside the repository")
 INSTR = InstrumentParams(K=0.3, A_avg=100.0, gamma=0.012, u1=0.005, u2=-0.004, eps=0.003)
 
 
@@ -257,6 +258,7 @@ def _residual_to_example(folder, name, effects, eps=0.0):
     return resid(best), expected
 
 
+@needs_examples
 @pytest.mark.parametrize("folder, name, effect", [
     ("example-1", "rate_m8dps.csv", "damping_anisotropy"),
     ("example-2", "rate_p8dps.csv", "channel_skew"),

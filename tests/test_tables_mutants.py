@@ -1,4 +1,4 @@
-"""The printed forms of the harmonic tables, whole (issue 19: the renderers' mutants).
+"""The printed forms of the harmonic tables, whole (the renderers' mutants).
 
 The order-1 table is the article's (4.20) -- S_1 = −u2/2, C_1 = u1/2, S_2 = γ/4 -- and, with
 (4.5)-(4.6) (γ = 2(A1 − A2)/(A1 + A2), u_i = 2c_i/(A1 + A2)), −c2/(A1 + A2), c1/(A1 + A2),

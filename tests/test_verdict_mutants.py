@@ -1,4 +1,4 @@
-"""paper_check's verdict logic, checked piece by piece (issue 19: the mutants of ``Verdict``,
+"""paper_check's verdict logic, checked piece by piece (the mutants of ``Verdict``,
 ``Claim.run``, ``printed_interval``/``printed_matches`` and the perturbation generator).
 
 Made-up claims stand in for the registry here, so each case is fast and its answer is known.

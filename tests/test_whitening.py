@@ -1,4 +1,4 @@
-"""The likelihood under gyro noise (issue 10): whitening filter, noise estimate,
+"""The likelihood under gyro noise: whitening filter, noise estimate,
 honest standard errors and the finder's verdicts under colored noise."""
 import math
 

@@ -1,4 +1,4 @@
-"""Blind benchmark of the mismatch finder on concealed effects (issue 7).
+"""Blind benchmark of the mismatch finder on concealed effects.
 
 Two halves that never share anything but files:
 

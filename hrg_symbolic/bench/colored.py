@@ -1,4 +1,4 @@
-"""The benchmark under real gyro noise (issue 10): colored-noise versions of the cases.
+"""The benchmark under real gyro noise: colored-noise versions of the cases.
 
 ``hrg bench run --noise colored`` draws every case as ``plan_case`` does and
 then adds gyro noise on one path across the runs (``gyro_noise.campaign_noise``):

@@ -1,4 +1,4 @@
-"""The out-of-registry suite of ``hrg bench oor`` (issue 11): physics no registry effect describes.
+"""The out-of-registry suite of ``hrg bench oor``: physics no registry effect describes.
 
 Ten kinds of physics, each simulated by the package's simulator through its
 hooks (an ``effects.Effect`` built here and never registered, so the finder

@@ -80,7 +80,7 @@ def format_report(result):
                                             if isinstance(v, (int, float))))
     if result.get("targets"):
         lines.append("")
-        lines.append("targets of issue 7 (reported, not tuned to):")
+        lines.append("targets of the benchmark (reported, not tuned to):")
         for row in result["targets"]:
             v = row["value"]
             val = "-" if v is None else (f"{v:.1f} min" if "time" in row["target"] else f"{100 * v:.1f} %")

@@ -21,7 +21,7 @@ import re
 import sys
 import warnings
 
-__all__ = ["main", "UsageError", "EXIT_OK", "EXIT_BAD_INPUT", "EXIT_UNTRUSTWORTHY",
+__all__ = ["main", "build_parser", "UsageError", "EXIT_OK", "EXIT_BAD_INPUT", "EXIT_UNTRUSTWORTHY",
            "print_warnings", "short", "recording_warnings", "fit_failure"]
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_UNTRUSTWORTHY = 0, 2, 3
@@ -145,7 +145,22 @@ def _one_line(text: str) -> str:
     return text if len(text) <= MAX_MESSAGE else text[:MAX_MESSAGE - 1] + "…"
 
 
-def _build_parser(command: str | None):
+_ALL = object()   # _build_parser(_ALL): every subcommand's arguments
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The whole ``hrg`` parser, every subcommand's arguments added.
+
+    ``main`` adds only the running subcommand's arguments (its module is the only
+    one imported); the CLI reference of the documentation is generated from this.
+
+    >>> sorted(build_parser()._subparsers._group_actions[0].choices) == sorted(COMMANDS)
+    True
+    """
+    return _build_parser(_ALL)
+
+
+def _build_parser(command):
     parser = _Parser(prog="hrg", description="hrg-symbolic: audit the article, derive and tabulate the "
                      "exact readout error, simulate, fit and diagnose recordings")
     from .. import __version__
@@ -153,7 +168,7 @@ def _build_parser(command: str | None):
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name, help_text in COMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
-        if name == command:  # import only the module that will run
+        if name == command or command is _ALL:  # import only the module that will run
             importlib.import_module(f"hrg_symbolic.cli.{name}").add_arguments(p)
     return parser
 

@@ -1,4 +1,4 @@
-"""``hrg bench generate|run``: the blind benchmark of the mismatch finder (issue 7).
+"""``hrg bench generate|run``: the blind benchmark of the mismatch finder.
 
 ``hrg bench generate --out DIR`` writes a suite of concealed-effect campaigns
 (case folders with CSVs and truth.json); ``hrg bench run`` generates a suite
@@ -53,7 +53,7 @@ def add_arguments(p):
     r.add_argument("--cases", metavar="DIR",
                    help="score the case folders in DIR (each with truth.json) instead")
     _counts(r)
-    o = sub.add_parser("oor", help="the out-of-registry suite (issue 11): physics no registry "
+    o = sub.add_parser("oor", help="the out-of-registry suite: physics no registry "
                        "effect describes, scored blind",
                        description="generate the out-of-registry suite, run the finder blind, "
                        "score its proposed terms")
