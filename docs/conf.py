@@ -40,3 +40,8 @@ numpydoc_validation_checks = set()
 html_theme = "alabaster"
 html_static_path = []
 html_title = f"hrg-symbolic {release}"
+
+# Help texts and docstrings write absolute values as |x|, which reStructuredText reads as a
+# substitution: each such name stands for itself.
+rst_prolog = "\n".join(rf".. |{name}| replace:: \|{name}\|"
+                       for name in ("x", "gamma", "r", "r1", "r2", "difference", "u", "eps"))
