@@ -81,7 +81,7 @@ from .readout import OutsideDomainError
 
 __all__ = ["Box", "Certificate", "BoxOutsideDomain", "NotCertifiable", "certify",
            "certify_domain", "domain_parts", "choose_order", "majorant_coefficients", "polynomial_bound",
-           "float_up", "SCHEMA_VERSION"]
+           "harmonic_amplitude_bound", "w_ball", "float_up", "SCHEMA_VERSION"]
 
 SCHEMA_VERSION = 1
 PREC = 128                    # bits of the ball arithmetic
@@ -146,13 +146,21 @@ class Box:
 
     ``Box.parse("gamma=0.02,u1=0.015,u2=-0.01:0.02")``: a single value X means
     [−X, X]; ``lo:hi`` an interval.  ``skew``: ε is a variable (default range 0).
+    ``w_max``: the region is the box cut by the disk |u2 + i u1| <= w_max (the
+    offsets' size m bounded, whatever their phase); every bound of this module then
+    uses W = min(√(U1² + U2²), w_max) and |u1|, |u2| <= w_max.
 
     >>> b = Box.parse("gamma=0.02,u1=0.015,u2=0.015")
     >>> b.ranges["gamma"], b.magnitude("u1")
     ((Fraction(-1, 50), Fraction(1, 50)), Fraction(3, 200))
+    >>> d = Box.from_ranges({"gamma": (-0.02, 0.02), "u1": (-0.015, 0.015), "u2": (-0.015, 0.015)},
+    ...                     w_max=Fraction(1, 100))
+    >>> d.magnitude("u1"), float(w_ball(d).mid())
+    (Fraction(1, 100), 0.01)
     """
     ranges: dict
     skew: bool = False
+    w_max: Fraction | None = None
 
     @property
     def names(self):
@@ -179,7 +187,7 @@ class Box:
         return cls.from_ranges(ranges, skew)
 
     @classmethod
-    def from_ranges(cls, ranges: dict, skew: bool = False) -> "Box":
+    def from_ranges(cls, ranges: dict, skew: bool = False, w_max=None) -> "Box":
         allowed = ("gamma", "u1", "u2") + (("eps",) if skew else ())
         clean = {}
         for name, (lo, hi) in ranges.items():
@@ -196,11 +204,18 @@ class Box:
             raise ValueError(f"--box: missing {', '.join(missing)} (give 0 for a parameter held at zero)")
         if skew:
             clean.setdefault("eps", (Fraction(0), Fraction(0)))
-        return cls(clean, bool(skew))
+        if w_max is not None:
+            w_max = Fraction(w_max)
+            if w_max < 0:
+                raise ValueError(f"w_max: a bound on |u2 + i u1| must be >= 0, got {float(w_max):g}")
+        return cls(clean, bool(skew), w_max)
 
     def magnitude(self, name) -> Fraction:
         lo, hi = self.ranges[name]
-        return max(abs(lo), abs(hi))
+        big = max(abs(lo), abs(hi))
+        if self.w_max is not None and name in ("u1", "u2"):
+            return min(big, self.w_max)          # |u1|, |u2| <= |u2 + i u1|
+        return big
 
     def corners(self):
         import itertools
@@ -208,14 +223,27 @@ class Box:
             yield dict(zip(self.names, combo))
 
     def to_json_dict(self) -> dict:
-        return {n: [float(self.ranges[n][0]), float(self.ranges[n][1])] for n in self.names}
+        out = {n: [float(self.ranges[n][0]), float(self.ranges[n][1])] for n in self.names}
+        if self.w_max is not None:
+            out["w_max"] = float(self.w_max)
+        return out
 
     def text(self) -> str:
         parts = []
         for n in self.names:
             lo, hi = self.ranges[n]
             parts.append(f"|{n}| <= {float(hi):g}" if lo == -hi else f"{n} in [{float(lo):g}, {float(hi):g}]")
+        if self.w_max is not None:
+            parts.append(f"|u2 + i u1| <= {float(self.w_max):g}")
         return ", ".join(parts)
+
+
+def w_ball(box: Box) -> arb:
+    """W: an upper bound (a ball) of |u2 + i u1| over the box (and its disk, ``Box.w_max``)."""
+    U1, U2 = box.magnitude("u1"), box.magnitude("u2")
+    if box.w_max is not None and box.w_max ** 2 <= U1 ** 2 + U2 ** 2:
+        return _arb(box.w_max)
+    return (_arb(U1) ** 2 + _arb(U2) ** 2).sqrt()
 
 
 # ---------------------------------------------------------------------------
@@ -316,9 +344,8 @@ class _Sizes:
 
 
 def _sizes(box: Box) -> _Sizes:
-    U1, U2 = _arb(box.magnitude("u1")), _arb(box.magnitude("u2"))
     E = _arb(box.magnitude("eps")) if box.skew else arb(0)
-    return _Sizes(_arb(box.magnitude("gamma")), (U1 * U1 + U2 * U2).sqrt(), E)
+    return _Sizes(_arb(box.magnitude("gamma")), w_ball(box), E)
 
 
 def _phi(s: _Sizes, t, inverse: bool, exp1, expm1, ratio: bool = False):
@@ -433,7 +460,7 @@ def _tail(s: _Sizes, coeffs, inverse: bool, ratio: bool = False) -> tuple:
 # exact table parts bounded over the box
 
 def polynomial_bound(terms: dict, variables, box: Box) -> arb:
-    """Upper bound of |Σ c·Π x_i^e_i| over the box: Σ |c| Π max|x_i|^e_i (ball).
+    """Upper bound of |Σ c·Π x_i^e_i| over the box: Σ |c| Π max|x_i|^e_i (ball; ``Box.magnitude``).
 
     >>> b = Box.parse("gamma=0.02,u1=0.015,u2=0.015")
     >>> float(polynomial_bound({(1, 0, 0): Fraction(1, 4), (0, 2, 0): Fraction(-1, 4)}, ("gamma", "u1", "u2"), b).mid())
@@ -491,6 +518,23 @@ def _amplitude_bound(S: dict, C: dict, variables, box: Box, W: arb) -> arb:
                 term *= mg ** e
         out += term
     return out
+
+
+def harmonic_amplitude_bound(S: dict, C: dict, variables, box: Box) -> arb:
+    """Upper bound, over the box and every θ, of |S sin 2kθ + C cos 2kθ| <= √(S² + C²) for the
+    polynomials S, C ({powers: Fraction} in ``variables``): the smaller of √(max|S|² + max|C|²)
+    and the bound in w = u2 + i u1, w̄ (``_amplitude_bound``, tight on a disk |w| <= W).
+
+    >>> b = Box.from_ranges({"gamma": (-1, 1), "u1": (-1, 1), "u2": (-1, 1)}, w_max=1)
+    >>> v = ("gamma", "u1", "u2")                 # γ(u2 sin + u1 cos)/4: amplitude |γ| |w|/4
+    >>> float(harmonic_amplitude_bound({(1, 0, 1): Fraction(1, 4)}, {(1, 1, 0): Fraction(1, 4)}, v, b).mid())
+    0.25
+    """
+    direct = (polynomial_bound(S, variables, box) ** 2 + polynomial_bound(C, variables, box) ** 2).sqrt()
+    if "u1" not in variables or "u2" not in variables:
+        return direct
+    amp = _amplitude_bound(S, C, variables, box, w_ball(box))
+    return amp if amp.upper() < direct.upper() else direct
 
 
 @functools.lru_cache(maxsize=16)
@@ -631,9 +675,7 @@ def certify(order: int, box: Box, inverse: bool = False, harmonics: bool = True,
         if k == 0:
             total += polynomial_bound(C, variables, box)
         else:
-            direct = (polynomial_bound(S, variables, box) ** 2 + polynomial_bound(C, variables, box) ** 2).sqrt()
-            amp = _amplitude_bound(S, C, variables, box, s.W)
-            total += amp if amp.upper() < direct.upper() else direct
+            total += harmonic_amplitude_bound(S, C, variables, box)
     via_table = total + rest
     cert.harmonics = rows
     cert.beyond = (kmax + 1, four_pi * rest)

@@ -31,6 +31,7 @@ ValueError: verdict kind: must be one of exact, correct to order, wrong, misprin
 """
 from __future__ import annotations
 
+import dataclasses
 import functools
 import importlib
 from dataclasses import dataclass, field
@@ -62,7 +63,9 @@ class Verdict:
     ``evidence`` says how it was obtained (which computation, at what
     precision); ``brief`` is the one-line form for tables (default: the
     first sentence of ``evidence``); ``data`` carries the numbers behind it
-    for reports and tests.
+    for reports and tests.  ``assumes``: the model choices the verdict depends
+    on (a statement that holds under one model of the instrument and not under
+    another), each said in words; the evidence says the same.
     """
     kind: str
     evidence: str
@@ -73,6 +76,7 @@ class Verdict:
     correct_form: str | None = None
     brief: str | None = None
     data: Mapping = field(default_factory=dict, compare=False)
+    assumes: tuple = ()
 
     def __post_init__(self):
         if self.kind not in VERDICT_KINDS:
@@ -86,6 +90,9 @@ class Verdict:
             raise ValueError("wrong: needs a counterexample and the correct form")
         if self.kind == "misprint" and not self.correct_form:
             raise ValueError("misprint: needs the evident intended form")
+        if isinstance(self.assumes, str) or not all(isinstance(a, str) and a for a in self.assumes):
+            raise ValueError("assumes: a tuple of non-empty statements")
+        object.__setattr__(self, "assumes", tuple(self.assumes))
 
     # -- constructors: one per verdict kind ---------------------------------
     @classmethod
@@ -143,7 +150,13 @@ class Verdict:
             value = getattr(self, name)
             if value is not None:
                 out[name] = value
+        if self.assumes:
+            out["assumes"] = list(self.assumes)
         return out
+
+    def assuming(self, *statements) -> "Verdict":
+        """The same verdict, depending on the model choices ``statements`` (``assumes``)."""
+        return dataclasses.replace(self, assumes=self.assumes + tuple(statements))
 
 
 @dataclass(frozen=True)

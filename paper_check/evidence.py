@@ -23,6 +23,7 @@ import functools
 import math
 
 import numpy as np
+import sympy
 
 from hrg_symbolic.differentiation import fit_harmonics
 
@@ -42,93 +43,212 @@ def _instrument(**over):
     return InstrumentParams(**base)
 
 
+def _fit_line(theta, omega_ratio):
+    """Z with Ω/Ω_п ≈ c + Re(Z e^{4iθ}), θ at the cycles' middles (θ given at t_0..t_N)."""
+    th = 0.5 * (theta[1:] + theta[:-1])
+    X = np.column_stack([np.ones_like(th), np.cos(4 * th), np.sin(4 * th)])
+    coef, *_ = np.linalg.lstsq(X, omega_ratio, rcond=None)
+    return complex(coef[1], -coef[2])
+
+
+def lissajous_distortion(As, Ac) -> float:
+    """Axis ratio − 1 of the conic a x² + b xy + c y² + d x + e y = 1 fitted to the Lissajous
+    figure (A_c, A_s) of the channels: 0 for a circle (ideal channels, whatever θ does), ≈ γ for
+    a gain mismatch; a readout error distorts it, a motion of the wave does not.
+
+    >>> phi = np.linspace(0, 6, 200)
+    >>> round(lissajous_distortion(1.013 * np.sin(phi) + 0.01, np.cos(phi)), 6)
+    0.013
+    """
+    x, y = np.asarray(Ac, float), np.asarray(As, float)
+    A = np.column_stack([x * x, x * y, y * y, x, y])
+    a, b, c, _, _ = np.linalg.lstsq(A, np.ones_like(x), rcond=None)[0]
+    lam = np.linalg.eigvalsh(np.array([[a, b / 2], [b / 2, c]]))
+    return float(math.sqrt(lam.max() / lam.min()) - 1)
+
+
 def _line(instr, Omega_p, effects=(), periods=6):
-    """Phasor, as a function of the true θ, of the 4θ line of Ω/Ω_п − 1 (Ω = δψ/T_c) from a
-    noise-free simulated run: Ω/Ω_п ≈ 1 + Re(Z e^{4iθ}); a readout error is a fixed function
-    of θ (Z the same in both directions), a drift of the wave is fixed in Ω (Z ∝ 1/Ω_п)."""
+    """(Z, Lissajous distortion): the phasor, as a function of the true θ, of the 4θ line of
+    Ω/Ω_п − 1 (Ω = δψ/T_c) from a noise-free simulated run, Ω/Ω_п ≈ 1 + Re(Z e^{4iθ}) (a readout
+    error is a fixed function of θ: Z the same in both directions; a drift of the wave is fixed in
+    Ω: Z ∝ 1/Ω_п), and ``lissajous_distortion`` of the run's channels."""
     from hrg_symbolic.simulator import RunSpec, simulate_run
     w = 2 * instr.K * abs(Omega_p)
     n = int(round(periods * 2 * math.pi / w / TC))
     rec, truth = simulate_run(instr, RunSpec(Omega_p, n * TC, 1 / TC, theta0=0.0, psi0=0.0, seed=1),
-                              effects)
-    th = 0.5 * (truth["theta"][1:] + truth["theta"][:-1])      # the cycle's middle
-    X = np.column_stack([np.ones_like(th), np.cos(4 * th), np.sin(4 * th)])
-    coef, *_ = np.linalg.lstsq(X, rec.omega / Omega_p, rcond=None)
-    return complex(coef[1], -coef[2])
+                              effects, record_channels=True)
+    return _fit_line(truth["theta"], rec.omega / Omega_p), lissajous_distortion(rec.As, rec.Ac)
+
+
+#: The one cause with a fixed-ratio line that is not a readout error: the wave's precession
+#: factor depending on the wave angle (the wave itself moves unevenly; the channels are ideal).
+PRECESSION = "precession factor depending on θ (θ̇ = −K(1 + κ sin 4θ)Ω_п)"
+
+
+def precession_line(kappa, Omega_p, periods=6, K=REFERENCE["K"]):
+    """(Z, Lissajous distortion) as ``_line`` for θ̇ = −K(1 + κ sin 4θ)Ω_п, θ(0) = 0, read out by
+    ideal channels (A_s = sin 2θ, A_c = cos 2θ, so ψ_изм = −θ/K): integrated at the samples
+    t_i = i·T_c (scipy solve_ivp, DOP853, rtol 1e-12), Ω = δψ/T_c."""
+    from scipy.integrate import solve_ivp
+    w = 2 * K * abs(Omega_p)
+    n = int(round(periods * 2 * math.pi / w / TC))
+    t = np.arange(n + 1) * TC
+    sol = solve_ivp(lambda _, th: -K * (1 + kappa * np.sin(4 * th)) * Omega_p, (0, t[-1]), [0.0],
+                    t_eval=t, method="DOP853", rtol=1e-12, atol=1e-15)
+    theta = sol.y[0]
+    omega = np.diff(-theta / K) / TC
+    return (_fit_line(theta, omega / Omega_p),
+            lissajous_distortion(np.sin(2 * theta), np.cos(2 * theta)))
 
 
 @functools.lru_cache(maxsize=None)
 def attribution():
     """For every effect that gives a line at 4KΩ_п: Ω_им2/Ω_п at Ω, 2Ω and −Ω (simulated),
-    ``ratio_scaling`` = (ratio at 2Ω)/(ratio at Ω) (1: fixed in θ, ½: ∝ 1/Ω_п) and
-    ``direction`` = the line's phasor at −Ω over that at +Ω (+1: the same, −1: flipped)."""
+    ``ratio_scaling`` = (ratio at 2Ω)/(ratio at Ω) (1: fixed in θ, ½: ∝ 1/Ω_п),
+    ``direction`` = the line's phasor at −Ω over that at +Ω (+1: the same, −1: flipped),
+    ``lissajous`` = the distortion of the channels' Lissajous figure (``lissajous_distortion``)
+    and ``readout`` = whether the cause is an error of the readout (not a motion of the wave)."""
     from hrg_symbolic.effects import make
     ideal = _instrument(gamma=0.0, u1=0.0, u2=0.0)
     b = REFERENCE["gamma"] * REFERENCE["K"] * 0.5       # drift giving a comparable line at 0.5 rad/s
+    sim = lambda instr, effects=(): (lambda Op: _line(instr, Op, effects))
     cases = {
-        "gain mismatch γ (the article)": (_instrument(), ()),
+        "gain mismatch γ (the article)": (True, sim(_instrument())),
         # a gain mismatch along axes turned by δ = 0.1: γ cos 4δ along the channels plus the
         # quadrature part γ sin 4δ, which is what a skew of the channels gives (channel_skew)
-        "pick-off misalignment (rotated gain mismatch)": (
+        "pick-off misalignment (rotated gain mismatch)": (True, sim(
             _instrument(gamma=REFERENCE["gamma"] * math.cos(0.4), u1=0.0, u2=0.0),
-            (make("channel_skew", eps=REFERENCE["gamma"] * math.sin(0.4)),)),
-        "demodulator phase / quadrature (channel skew ε)": (ideal, (make("channel_skew", eps=0.01),)),
+            (make("channel_skew", eps=REFERENCE["gamma"] * math.sin(0.4)),))),
+        "demodulator phase / quadrature (channel skew ε)": (
+            True, sim(ideal, (make("channel_skew", eps=0.01),))),
         "damping anisotropy (wave drift b sin 4(θ − θ_b))": (
-            ideal, (make("damping_anisotropy", b=b, theta_b=0.3),)),
+            False, sim(ideal, (make("damping_anisotropy", b=b, theta_b=0.3),))),
         "frequency anisotropy under quadrature control (the same drift law)": (
-            ideal, (make("damping_anisotropy", b=b, theta_b=-0.5),)),
+            False, sim(ideal, (make("damping_anisotropy", b=b, theta_b=-0.5),))),
+        # κ = γ: the line of the article's gain mismatch
+        PRECESSION: (False, lambda Op: precession_line(REFERENCE["gamma"], Op)),
     }
     out = {}
-    for name, (instr, effects) in cases.items():
-        Z = {Op: _line(instr, Op, effects) for Op in TEST_RATES}
+    for name, (readout, line) in cases.items():
+        runs = {Op: line(Op) for Op in TEST_RATES}
+        Z = {Op: z for Op, (z, _) in runs.items()}
         r = {Op: abs(z) for Op, z in Z.items()}
         out[name] = {"ratio": r, "ratio_scaling": r[TEST_RATES[1]] / r[TEST_RATES[0]],
                      "direction": Z[TEST_RATES[2]] / Z[TEST_RATES[0]],
-                     "readout_type": abs(r[TEST_RATES[1]] / r[TEST_RATES[0]] - 1) < 0.05}
+                     "readout_type": abs(r[TEST_RATES[1]] / r[TEST_RATES[0]] - 1) < 0.05,
+                     "lissajous": runs[TEST_RATES[0]][1], "readout": readout}
     return out
 
 
 def attribution_outcome():
-    """(supported: bool, text) — the outcome of the attribution test, computed."""
+    """(supported: bool, text) — the outcome of the attribution test, computed: supported against
+    a drift of the wave; ``indistinct()`` names the causes it does not tell from a readout error."""
     res = attribution()
-    readout = [n for n, v in res.items() if v["readout_type"]]
+    readout = [n for n, v in res.items() if v["readout_type"] and v["readout"]]
     drift = [n for n, v in res.items() if not v["readout_type"]]
     lines = [f"{n}: Ω_им2/Ω_п at Ω_п = {TEST_RATES[0]}, {TEST_RATES[1]}, {TEST_RATES[2]} rad/s = "
-             + ", ".join(f"{v['ratio'][Op]:.3e}" for Op in TEST_RATES)
+             + ", ".join(f"{v['ratio'][Op]:.4e}" for Op in TEST_RATES)
              + f" (×{v['ratio_scaling']:.3f} when Ω_п doubles; phasor at −Ω_п / at +Ω_п = "
-             f"{v['direction'].real:+.3f}{v['direction'].imag:+.3f}i)" for n, v in res.items()]
+             f"{v['direction'].real:+.4f}{v['direction'].imag:+.4f}i; Lissajous axis ratio − 1 = "
+             f"{v['lissajous']:.2e})" for n, v in res.items()]
     gm = res["gain mismatch γ (the article)"]
     supported = gm["readout_type"] and all(not res[n]["readout_type"] for n in drift) and bool(drift)
-    text = ("; ".join(lines) + ". Outcome: a ripple whose amplitude is ∝ Ω_п (ratio fixed) is a "
-            "readout error — " + ", ".join(readout) + " — and not a drift of the wave ("
-            + ", ".join(drift) + ": ratio ∝ 1/Ω_п, the line's sign flips with the direction). So the "
-            "article's observation supports its thesis against wave drift, provided the "
-            "proportionality was seen over several rates and both directions (the article prints one "
-            "ratio per instrument, no rates, no phases). It does not single out the gain mismatch: "
-            "pick-off misalignment and demodulator phase give the same line with the same scaling; "
-            "only the phase φ2 against an absolute θ reference or the tilt of the raw-channel "
-            "Lissajous ellipse separates them")
+    same = indistinct()
+    circle = max(abs(res[n]["lissajous"]) for n in same) if same else 0.0
+    distorted = min(abs(res[n]["lissajous"]) for n in readout)
+    text = ("; ".join(lines) + ". Outcome: a ripple whose ratio to Ω_п is fixed and the same in both "
+            "directions is not a drift of the wave (" + ", ".join(drift) + ": ratio ∝ 1/Ω_п, the "
+            "line's sign flips with the direction): the test separates a rate-independent drift from "
+            "any static map between θ and the measured angle (" + ", ".join(readout) + "). It does "
+            "not make the ripple a readout error: " + (", ".join(same) or "no other cause")
+            + f" (κ = {REFERENCE['gamma']}) gives the identical signature (the wave moves unevenly, "
+            "the channels are ideal). What "
+            f"separates them is the Lissajous figure of the channels (A_c, A_s): distorted by every "
+            f"readout error (axis ratio − 1 ≥ {distorted:.2e}), a circle for a motion of the wave "
+            f"({circle:.1e}). So the article's observation supports its thesis against wave drift, "
+            "provided the proportionality was seen over several rates and both directions (the "
+            "article prints one ratio per instrument, no rates, no phases), and against a "
+            "θ-dependent precession factor only with the Lissajous figure, which it does not report. "
+            "Nor does it single out the gain mismatch: pick-off misalignment and demodulator phase "
+            "give the same line with the same scaling; only the phase φ2 against an absolute θ "
+            "reference or the tilt of the Lissajous ellipse separates them")
     return supported, text
 
 
+def indistinct():
+    """The causes that are not readout errors but whose line the scaling test cannot tell from the
+    gain mismatch's (ratio fixed in Ω_п, the same phasor in both directions)."""
+    res = attribution()
+    gm = res["gain mismatch γ (the article)"]
+    return [n for n, v in res.items() if not v["readout"] and v["readout_type"]
+            and abs(v["direction"] - gm["direction"]) < 0.05]
+
+
+def sinc_relative_order(k=2):
+    """(p, lead): the amplitude factor sinc(kωT_c/2) of differencing (2.5) is 1 + lead·(ωT_c)^p + …
+    (sympy series): the relative departure of the output's line kω from the derivative's
+    (``k`` a number or a sympy symbol).
+
+    >>> sinc_relative_order(2), sinc_relative_order(sympy.Symbol("k"))
+    ((2, -1/6), (2, -k**2/24))
+    """
+    x = sympy.Symbol("x")
+    arg = sympy.sympify(k) / 2 * x
+    rel = sympy.expand(sympy.series(sympy.sin(arg) / arg, x, 0, 6).removeO() - 1)
+    p = min(m[0] for m in sympy.Poly(rel, x).monoms())
+    return p, rel.coeff(x, p)
+
+
+def _slope(amp, rates):
+    return math.log(amp[rates[1]] / amp[rates[0]]) / math.log(abs(rates[1] / rates[0]))
+
+
 @claim("abstract.ripple_scaling", "abstract", "a periodic interference with a dominant harmonic "
-       "whose amplitude and frequency are proportional to Ω_п", kind="relation", power="1")
-def check_ripple_scaling(power):
+       "whose amplitude and frequency are proportional to Ω_п", kind="relation", power="1",
+       quantity="output")
+def check_ripple_scaling(power, quantity):
+    """``quantity``: "output" — the instrument's δψ/T_c (what the article measured); "derivative" —
+    dψ_изм/dt (2.3), the model of section 5 before differencing."""
+    from hrg_symbolic.differentiation import predicted_phasors, sinc
+    from ._common import reference_params
+    if quantity not in ("output", "derivative"):
+        raise ValueError(f"quantity: must be output or derivative, got {quantity!r}")
+    Op = TEST_RATES[:2]
+    K = REFERENCE["K"]
+    # the derivative (2.3): the exact 2ω phasor of dψ_изм/dt at two rates
+    deriv = {o: abs(predicted_phasors(reference_params(), K, o, TC, 2, kind="omega_derivative")[1])
+             for o in Op}
+    slope_d = _slope(deriv, Op)
+    # the output δψ/T_c: simulated (readout error only, noise-free), and the sinc factor's share
     res = attribution()["gain mismatch γ (the article)"]
-    from hrg_symbolic.differentiation import sinc
-    Op = TEST_RATES
-    # amplitude of the Ω line ∝ Ω_п^power? the exact model: ratio × sinc(2ωT_c/2) only
-    amp = {o: res["ratio"][o] * abs(o) for o in Op}
-    slope = math.log(amp[Op[1]] / amp[Op[0]]) / math.log(abs(Op[1] / Op[0]))
-    s = [sinc(2 * REFERENCE["K"] * abs(o) * 2 * TC / 2) for o in Op[:2]]
+    slope = _slope({o: res["ratio"][o] * abs(o) for o in Op}, Op)
+    s = [sinc(2 * K * abs(o) * 2 * TC / 2) for o in Op]
     expected = 1 + math.log(s[1] / s[0]) / math.log(abs(Op[1] / Op[0]))
-    ev = (f"simulated instrument (readout error only), noise-free: the 2ω line of Ω has amplitude "
-          f"∝ Ω_п^{slope:.6f} (the exact model with differencing: 1 + the sinc(kωT_c/2) factor's "
-          f"share {expected - 1:+.2e}) and frequency 4KΩ_п ((5.9), exact); a drift of the wave "
-          f"gives ∝ Ω_п^0 in Ω (sec6.attribution)")
-    if abs(slope - float(power)) < 1e-3:
-        return Verdict.exact(ev, brief=f"amplitude ∝ Ω_п^{slope:.4f}, frequency 4KΩ_п: a readout "
-                             "error; a wave drift would give amplitude ∝ Ω_п^0")
+    p, lead = sinc_relative_order(2)
+    lead_k = sinc_relative_order(sympy.Symbol("k", positive=True))[1]
+    show = lambda e: sympy.sstr(e).replace("**", "^").replace("*", "·")
+    ev = (f"the 2ω line of the derivative dψ_изм/dt (2.3) (exact phasors, reference instrument) has "
+          f"amplitude ∝ Ω_п^{slope_d:.12f}; that of the instrument's output δψ/T_c carries the "
+          f"factor sinc(kωT_c/2) = 1 + ({show(lead_k)})·(ωT_c)^{p} + … of differencing (2.5): simulated (readout error only, noise-free, "
+          f"T_c = {TC} s) ∝ Ω_п^{slope:.6f}, the sinc factor predicts 1 {expected - 1:+.2e}. Orders "
+          f"in ωT_c are counted relative to the leading term, as for (2.4)/(2.5): the relative "
+          f"departure from ∝ Ω_п is of order {p}, so the output's amplitude is ∝ Ω_п to order "
+          f"{p - 1} (the amplitude itself, of order 1 in ωT_c, agrees with c·ωT_c through (ωT_c)^{p}). "
+          f"Frequency 4KΩ_п ((5.9), exact); a drift of the wave gives amplitude ∝ Ω_п^0 in Ω "
+          f"(sec6.attribution)")
+    sim_ok = abs(slope - expected) < 1e-4
+    if quantity == "derivative":
+        if abs(slope_d - float(power)) < 1e-9:
+            return Verdict.exact(ev, brief=f"exact for the derivative (2.3): ∝ Ω_п^{slope_d:.6f}",
+                                 slope=slope_d)
+        return Verdict.wrong(ev, f"amplitude ∝ Ω_п^{slope_d:.3f}", ev)
+    if abs(slope - float(power)) < 1e-3 and sim_ok:
+        return Verdict.to_order(
+            p - 1, f"relative ({show(lead)})·(ωT_c)^{p} (sinc(ωT_c) of the 2ω line; "
+            f"({show(lead_k)})·(ωT_c)^{p} on a line kω)", ev, parameter="ωT_c",
+            brief=f"exact for the derivative (2.3); output δψ/T_c ∝ Ω_п^{slope:.6f}: × sinc(kωT_c/2), "
+                  f"order {p - 1} in ωT_c (relative error at (ωT_c)^{p}); frequency 4KΩ_п",
+            slope=slope, slope_derivative=slope_d)
     return Verdict.wrong(ev, f"amplitude ∝ Ω_п^{slope:.3f}", ev)
 
 
@@ -138,11 +258,15 @@ def check_ripple_scaling(power):
 def check_attribution():
     supported, text = attribution_outcome()
     if supported:
+        same = indistinct()
         return Verdict.not_checkable(
             "a thesis on the instruments; the article's evidence is tested against the effects "
             "that give a line at 4KΩ_п", text,
-            brief="supported against wave drift (ratio fixed vs ∝ 1/Ω_п); readout errors "
-                  "(γ, misalignment, demodulator phase) not told apart", supported=True)
+            brief="supported against wave drift (ratio fixed vs ∝ 1/Ω_п); "
+                  + ("not against a θ-dependent precession factor (same signature; the channels' "
+                     "Lissajous figure separates it); " if same else "")
+                  + "readout errors (γ, misalignment, demodulator phase) not told apart",
+            supported=True, indistinct=tuple(same))
     return Verdict.wrong(text, "the observed scaling does not separate the causes", text)
 
 

@@ -60,8 +60,6 @@ INSENSITIVE = {
     ("sec6.K_q2_dev1", "K_range"): _RANGE,
     ("sec6.K_q2_dev1", "freq_ratio"): "1.08/4 = 0.270 and 1.10/4 = 0.275 both round to the printed "
                                       "0.27 (0.275 at exactly half a unit)",
-    ("sec6.q_dev1", "freq_ratio"): "at 1.08 and 1.10 the nearest K to the range is still q = 2's",
-    ("sec6.q_dev1", "K_range"): _RANGE,
     ("sec6.K_dev2", "freq_ratio"): "1.18/4 = 0.295 and 1.20/4 = 0.300 both round to the printed "
                                    "0.30 (0.295 at exactly half a unit)",
     ("sec6.K_dev2", "K_range"): _RANGE,

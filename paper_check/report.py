@@ -124,7 +124,8 @@ def evidence_section() -> list:
     md += ["| claim | verdict | what it adds |", "|---|---|---|"]
     for cid in EVIDENCE_CLAIMS:
         v = verdict_of(cid)
-        md.append(f"| {cid} | {v.display} | {_md_escape(v.one_line)} |")
+        assumes = f" (assumes: {'; '.join(v.assumes)})" if v.assumes else ""
+        md.append(f"| {cid} | {v.display} | {_md_escape(v.one_line + assumes)} |")
     return md + [""]
 
 
@@ -176,6 +177,8 @@ def write_report(result: AuditResult, out_dir, figures: bool = True) -> Path:
             extra.append(f"counterexample: {v.counterexample}")
         if v.correct_form:
             extra.append(f"correct form: {v.correct_form}")
+        if v.assumes:
+            extra.append("assumes: " + "; ".join(v.assumes))
         ev = v.evidence + ("" if not extra else " — " + "; ".join(extra))
         md.append(f"| {c.id} | {v.display} | {_md_escape(c.statement)} | {_md_escape(ev)} |")
     if fig_lines:

@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import functools
 import math
+from dataclasses import dataclass
+from fractions import Fraction
 
 import mpmath
 import numpy as np
@@ -69,46 +71,125 @@ def _cross_terms(article, k=1):
 # ---------------------------------------------------------------------------
 # certified size of what a "correct to order p" verdict neglects
 
-#: The article's parameter range.  γ: up to 0.013, the larger of the two values it identifies in
-#: section 6 (instrument 2, γ = 0,013; instrument 1 has 0,0066).  Offsets: the article gives no
-#: values, but section 6 finds the ripple's dominant harmonic to be the 2ω one (q = 2, the 4θ
-#: harmonic of (4.22)), i.e. 0,5m < 0,25γ, so m < γ/2 = 0.0065: |u1|, |u2| <= 0.0046
-#: (then m = √(u1² + u2²) <= 0.0065).
-ARTICLE_RANGE = "gamma=0.013,u1=0.0046,u2=0.0046"
-ARTICLE_RANGE_TEXT = ("|γ| <= 0.013 (section 6: γ = 0,0066 and 0,013), |u1|, |u2| <= 0.0046 (no offsets "
-                      "in the article; its dominant 2ω harmonic needs 0,5m < 0,25γ, m < 0.0065)")
+#: How the observed quantity weights the line kω of the error: δψ and Ω (what the instruments
+#: output, (5.10)-(5.14)) carry k times the amplitude of harmonic k of Δθ (a derivative);
+#: ψ_изм itself (5.3), (5.7) carries it unweighted.
+LINE_WEIGHT = {"rate": lambda k: k, "angle": lambda k: 1}
+
+
+@dataclass(frozen=True)
+class ArticleRange:
+    """The parameter range the article's data allow: |γ| <= ``gamma_max`` and offsets of size
+    m = |u2 + i u1| <= ``m_max`` (a disk: no phase of the offsets is excluded)."""
+    gamma_max: Fraction
+    m_max: Fraction
+    observed: str
+    why: str
+
+    @property
+    def box(self):
+        from hrg_symbolic.certify import Box
+        g, m = self.gamma_max, self.m_max
+        return Box.from_ranges({"gamma": (-g, g), "u1": (-m, m), "u2": (-m, m)}, w_max=m)
+
+    @property
+    def text(self) -> str:
+        return f"|γ| <= {float(self.gamma_max):g}, m = √(u1² + u2²) <= {float(self.m_max):g} ({self.why})"
+
+
+def dominance_factor(observed: str = "rate") -> Fraction:
+    """c with "the 2ω line dominates the ω line" ⇔ m < c·|γ|, from the article's amplitudes
+    (5.3) Δψ_им1 = h1·m/K, Δψ_им2 = sin4·γ/K weighted by ``LINE_WEIGHT[observed]``.
+
+    >>> dominance_factor("rate"), dominance_factor("angle")
+    (Fraction(1, 1), Fraction(1, 2))
+    """
+    from .claims import get
+    if observed not in LINE_WEIGHT:
+        raise ValueError(f"observed: must be one of {', '.join(LINE_WEIGHT)}, got {observed!r}")
+    coef = get("5.3").article                       # the printed h1 = 0,5 and sin4 = 0,25
+    h1, sin4 = Fraction(coef["h1"]), Fraction(coef["sin4"])
+    w = LINE_WEIGHT[observed]
+    return (w(2) * sin4) / (w(1) * h1)
+
+
+@functools.lru_cache(maxsize=None)
+def article_range(observed: str = "rate") -> ArticleRange:
+    """The article's range, derived from its section 6 and its own line amplitudes.
+
+    γ: up to the larger measured Ω_им2/Ω_п (γ = Ω_им2/Ω_п by (5.12); 0,0066 and 0,013).  The
+    article gives no offsets, but it observes the ripple of δψ and Ω to be dominated by the 2ω
+    line.  Its amplitudes are (5.3) Δψ_им1 = h1·m/K, Δψ_им2 = sin4·γ/K on the ψ lines; the
+    observed quantity weights line k by ``LINE_WEIGHT[observed](k)``, so the 2ω line dominates
+    the ω line iff m < (w(2)·sin4)/(w(1)·h1)·|γ|: m < γ for δψ and Ω (the instruments' outputs),
+    m < γ/2 for ψ lines.
+
+    >>> r = article_range()
+    >>> float(r.gamma_max), float(r.m_max), float(article_range("angle").m_max)
+    (0.013, 0.013, 0.0065)
+    """
+    from .section6 import INSTRUMENTS
+    g_max = max(Fraction(d["ratio"]) for d in INSTRUMENTS.values())
+    factor = dominance_factor(observed)
+    lines = "Ω_им1/Ω_п = m, Ω_им2/Ω_п = γ" if observed == "rate" else "Δψ_им1 = 0,5m/K, Δψ_им2 = 0,25γ/K"
+    bound = "|γ|" if factor == 1 else f"{factor}·|γ|"
+    why = (f"γ from section 6: {', '.join(d['ratio'] for d in INSTRUMENTS.values())}; no offsets in the "
+           f"article, but its dominant 2ω line of {'δψ and Ω' if observed == 'rate' else 'ψ'} "
+           f"({lines}) needs m < {bound}")
+    return ArticleRange(g_max, g_max * factor, observed, why)
 
 
 def _poly_terms(e):
     """A SymPy polynomial in γ, u1, u2 as {powers: Fraction}."""
-    from fractions import Fraction
     poly = sympy.Poly(sympy.expand(e), G, U1, U2)
     return {m: Fraction(int(c.p), int(c.q)) for m, c in poly.terms()}
 
 
-def _certified(v, label):
-    """Add to a "correct to order p" verdict a proved bound, over ``ARTICLE_RANGE`` and every θ, of
-    its first neglected part and of the whole remainder of the order-p table (hrg_symbolic.certify)."""
+def attained_maximum(diff: dict, rng: ArticleRange, n_theta: int = 720, n_phase: int = 96) -> float:
+    """The largest |Σ_k S_k sin 2kθ + C_k cos 2kθ| sampled on the edge of the range (|γ| = γ_max,
+    m = m_max, every phase of the offsets and every θ on a grid): a value the range attains, which
+    a certified bound must not undercut."""
+    th = np.linspace(0, np.pi, n_theta, endpoint=False)
+    g0, m0 = float(rng.gamma_max), float(rng.m_max)
+    beta = np.linspace(0, 2 * np.pi, n_phase, endpoint=False)
+    worst = 0.0
+    for g in (g0, -g0):
+        u1, u2 = m0 * np.sin(beta)[:, None], m0 * np.cos(beta)[:, None]
+        val = np.zeros((n_phase, n_theta))
+        for (k, kind), e in diff.items():
+            f = sympy.lambdify((G, U1, U2), e, "numpy")
+            val = val + f(g, u1, u2) * (np.sin(2 * k * th) if kind == "sin" else np.cos(2 * k * th))
+        worst = max(worst, float(np.abs(val).max()))
+    return worst
+
+
+def _certified(v, label, rng=None):
+    """Add to a "correct to order p" verdict a proved bound, over the article's range
+    (``article_range``) and every θ, of its first neglected part and of the whole remainder of the
+    order-p table (hrg_symbolic.certify), with the largest value of the first neglected part
+    attained on the edge of the range."""
     diff = v.data.get("difference") if v.kind == "correct to order" else None
     if not diff:
         return v
-    from hrg_symbolic.certify import Box, certify, float_up, polynomial_bound
-    box = Box.parse(ARTICLE_RANGE)
+    from hrg_symbolic.certify import certify, float_up, harmonic_amplitude_bound
+    rng = rng or article_range()
+    box = rng.box
     total = None
     for k in sorted({k for k, _ in diff}):
-        parts = [polynomial_bound(_poly_terms(diff.get((k, kind), 0)), ("gamma", "u1", "u2"), box)
-                 for kind in ("sin", "cos")]
-        amp = (parts[0] ** 2 + parts[1] ** 2).sqrt()          # |S sin + C cos| <= √(S² + C²)
+        S, C = (_poly_terms(diff.get((k, kind), 0)) for kind in ("sin", "cos"))
+        amp = harmonic_amplitude_bound(S, C, ("gamma", "u1", "u2"), box)   # |S sin + C cos| <= √(S² + C²)
         total = amp if total is None else total + amp
     first = float_up(total)
+    seen = attained_maximum(diff, rng)
     rest = certify(v.order, box, harmonics=False).bound_float
-    text = (f"Certified over the article's range {ARTICLE_RANGE_TEXT}, at every θ (ball arithmetic, "
-            f"hrg_symbolic.certify): the first neglected part of {label} is at most {first:.3g} rad and the "
+    text = (f"Certified over the article's range {rng.text}, at every θ (ball arithmetic, "
+            f"hrg_symbolic.certify): the first neglected part of {label} is at most {first:.3g} rad "
+            f"(reached: {seen:.4g} rad at |γ| = {float(rng.gamma_max):g}, m = {float(rng.m_max):g}) and the "
             f"whole remainder of the exact order-{v.order} table at most {rest:.3g} rad")
     return Verdict(v.kind, f"{v.evidence} {text}.", v.order, v.parameter, v.first_neglected,
                    v.counterexample, v.correct_form, v.brief,
                    {**v.data, "certified_first_neglected": first, "certified_table_remainder": rest,
-                    "certified_range": ARTICLE_RANGE})
+                    "attained_first_neglected": seen, "certified_range": box.text()}, v.assumes)
 
 
 def _exact_k1_degrees(order=8):
@@ -255,17 +336,18 @@ def _ratio_check(name, exact_text, printed_forms, approx, first_neglected_expect
     return Verdict.to_order(low - 1, f"{fmt_expr(lead)}",
                             f"printed equalities exact (sympy cancel); {name} − ({fmt_expr(expr(approx))}) = "
                             f"{fmt_expr(lead)} + O(γ^{low + 1}) (sympy series in γ). Certified over the "
-                            f"article's range |γ| <= 0.013 (section 6; ball arithmetic): the first neglected "
+                            f"article's range |γ| <= {float(article_range().gamma_max):g} (section 6; ball "
+                            f"arithmetic): the first neglected "
                             f"part is at most {first:.3g} and the whole difference at most {whole:.3g}",
                             parameter="γ", certified_first_neglected=first, certified_remainder=whole)
 
 
 def _certified_in_gamma(lead, whole):
-    """Upper bounds over |γ| <= max |γ| of ``ARTICLE_RANGE`` of |lead| (a polynomial) and |whole|
+    """Upper bounds over |γ| <= γ_max of the article's range of |lead| (a polynomial) and |whole|
     (a rational function of γ, evaluated on 64 sub-intervals in arb)."""
     from flint import arb
-    from hrg_symbolic.certify import Box, float_up, polynomial_bound
-    box = Box.parse(ARTICLE_RANGE)
+    from hrg_symbolic.certify import float_up, polynomial_bound
+    box = article_range().box
     first = float_up(polynomial_bound(_poly_terms(lead), ("gamma", "u1", "u2"), box))
     g_max = float(box.magnitude("gamma"))
     f = sympy.lambdify(G, whole, modules=[{}, "math"])
@@ -392,21 +474,22 @@ def check_4_13(m_squared):
         low - 2, f"γ·u cross terms: m − √(u1²+u2²) = ({fmt_expr(lead)})/(2√(u1²+u2²)) + …",
         f"as the amplitude in (4.22): m² − (u1² + u2²) = {fmt_expr(lead)} + … (sympy, order "
         f"{low} in m², {low - 1} in m); these γ·u cross terms are spurious: {note}; {num}. Certified "
-        f"over the article's range {ARTICLE_RANGE_TEXT} (ball arithmetic): the first neglected part "
+        f"over the article's range {article_range().text} (ball arithmetic): the first neglected part "
         f"is at most {first:.3g} and |m − √(u1²+u2²)| at most {whole:.3g}",
         brief="the a-weights add γ·u cross terms that the exact 2θ amplitude √(u1²+u2²) does not have",
         certified_first_neglected=first, certified_remainder=whole)
 
 
 def _certified_m():
-    """Bounds over ``ARTICLE_RANGE`` of |γ (u1² − u2²)|/(2 m0) <= G W/2 and of
+    """Bounds over the article's range of |γ (u1² − u2²)|/(2 m0) <= G W/2 and of
     |m − m0| = |(a2² − 1) u1² + (a1² − 1) u2²|/(m + m0) <= (G + G²/4) W/(2 − G/2), since
     m >= min(a1, a2) m0 >= (1 − G/2) m0, m0 = √(u1² + u2²) <= W."""
-    from hrg_symbolic.certify import Box, float_up
+    from hrg_symbolic.certify import float_up, w_ball
     from flint import arb, fmpq
-    box = Box.parse(ARTICLE_RANGE)
-    g, a, b = (arb(fmpq(box.magnitude(n).numerator, box.magnitude(n).denominator)) for n in ("gamma", "u1", "u2"))
-    W = (a * a + b * b).sqrt()
+    box = article_range().box
+    G_max = box.magnitude("gamma")
+    g = arb(fmpq(G_max.numerator, G_max.denominator))
+    W = w_ball(box)
     return float_up(g * W / 2), float_up((g + g * g / 4) * W / (2 - g / 2))
 
 

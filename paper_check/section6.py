@@ -221,10 +221,18 @@ def _q_choice(freq_ratio, chosen, K_range):
     if inside and sum(1 for d in dist.values() if d == 0) == 1:
         return Verdict.exact(ev + f"; q = {q} is the only one in the range",
                              brief=f"q = {q} for every ratio in {_iv_text(lo, hi, 4)} (K ∈ {_iv_text(klo, khi, 4)})")
-    return Verdict.exact(ev + f"; no q gives K in the range, q = {q} is the nearest by far (by "
-                         "elimination, as the article argues: it only rules q = 1 out)",
-                         brief=f"q = {q} by elimination for every ratio in {_iv_text(lo, hi, 4)}; but "
-                         f"K ∈ {_iv_text(klo, khi, 4)} is outside {K_range[0]}…{K_range[1]}")
+    r_lo, r_hi = (Fraction(x) for x in K_range)
+    off = (f"{float((r_lo - khi) / r_lo):.1%} to {float((r_lo - klo) / r_lo):.1%} below" if khi < r_lo
+           else f"{float((klo - r_hi) / r_hi):.1%} to {float((khi - r_hi) / r_hi):.1%} above")
+    second = sorted(dist.values())[1]
+    return Verdict.not_checkable(
+        f"q = {q} is the nearest choice, not one that passes the article's own test",
+        ev + f"; the article rejects q = 1 by the range {K_range[0]}…{K_range[1]}, but no q gives K in "
+        f"it: K(q = {q}) ∈ {_iv_text(klo, khi, 5)} is {off} the range (the next nearest q is "
+        f"{second:.0%} off). q = {q} follows only if the range is that much wider than printed",
+        brief=f"q = {q} is the nearest choice (K ∈ {_iv_text(klo, khi, 5)}, {off} "
+              f"{K_range[0]}…{K_range[1]}): it fails the article's own range test",
+        nearest=q, interval=(float(klo), float(khi)))
 
 
 @claim("sec6.q_dev1", "6", "instrument 1: q = 2, ω_q = 2ω, K = K(q=2) ≈ 0,27", kind="relation",
@@ -371,23 +379,42 @@ def check_dpsi_dev2(gamma, K, printed_rad, printed_deg, freq_ratio, sin4):
     return _dpsi_claim(gamma, K, printed_rad, printed_deg, freq_ratio, sin4)
 
 
+def dominant_maxima(ratio: float, K: float, m_max: float, n_m: int = 4):
+    """The largest exact Ω_им3/Ω_п and Ω_им4/Ω_п (and Δψ_им3, Δψ_им4) over offsets 0 <= m <= m_max
+    (every phase, γ reproducing the measured 2ω ratio; ``predictions`` on m = j·m_max/n_m), the m
+    where each is reached, and the 4ω line at m = 0 (γ²/2)."""
+    ms = tuple(m_max * j / n_m for j in range(n_m + 1))
+    pr = predictions(ratio, K, ms)
+    out = {"m_values": ms, "r4_m0": pr[0.0]["ratio"][3][0], "dpsi4_m0": pr[0.0]["dpsi"][3][0]}
+    for k, name in ((2, "r3"), (3, "r4")):
+        m_at = max(ms, key=lambda m: pr[m]["ratio"][k][1])
+        out[name], out[name + "_at"] = pr[m_at]["ratio"][k][1], m_at
+        out["dpsi" + name[1:]] = pr[m_at]["dpsi"][k][1]
+    return out
+
+
 @claim("sec6.dominant", "6", "in the tested instruments the 2ω harmonic dominates", kind="assumption",
        title="what the exact model predicts for the two instruments")
 def check_dominant():
-    parts = []
+    from .section4 import dominance_factor
+    c = float(dominance_factor("rate"))
+    parts, r3 = [], []
     for n, d in INSTRUMENTS.items():
         R = float(d["ratio"])
         K = float(d["freq_ratio"]) / 4
-        pr = predictions(R, K, (0.0, R / 2))
-        r0, rh = pr[0.0]["ratio"], pr[R / 2]["ratio"]
-        parts.append(f"instrument {n} (|γ| ≈ {R}, K = {K:.4f}): m < {R} (else the ω line would "
-                     f"dominate); Ω_им3/Ω_п = 0 … {rh[2][1]:.2e}, Ω_им4/Ω_п = {r0[3][0]:.2e} (m = 0, "
-                     f"γ²/2) … {rh[3][1]:.2e} at m = {R / 2:g}; Δψ_им4 = {pr[0.0]['dpsi'][3][0]:.2e} rad")
+        mx = dominant_maxima(R, K, c * R)
+        r3.append(mx["r3"])
+        parts.append(f"instrument {n} (|γ| ≈ {R}, K = {K:.4f}): m < {c * R:g} (else the ω line of Ω, "
+                     f"m·Ω_п, would dominate); over 0 <= m < {c * R:g} Ω_им3/Ω_п = 0 … {mx['r3']:.4g} "
+                     f"(reached at m → {mx['r3_at']:g}), Ω_им4/Ω_п = {mx['r4_m0']:.3e} (m = 0, γ²/2) … "
+                     f"{mx['r4']:.3e}; Δψ_им3 up to {mx['dpsi3']:.2e} rad, Δψ_им4 = {mx['dpsi4_m0']:.2e} "
+                     f"… {mx['dpsi4']:.2e} rad")
     return Verdict.not_checkable(
         "an observation on the instruments",
-        "What it implies in the exact model (exact error, all orders; amplitudes a test could look "
-        "for): " + "; ".join(parts),
-        brief="observation; implies m < γ, a 4ω line of ≈ γ²/2 and a 3ω line ≤ 1.5γm")
+        "What it implies in the exact model (exact error, all orders, every phase of the offsets; "
+        "amplitudes a test could look for): " + "; ".join(parts),
+        brief=f"observation; implies m < γ, a 4ω line of ≈ γ²/2 and a 3ω line ≈ 1.5γm, up to "
+              f"{r3[0]:.4g} and {r3[1]:.4g} × Ω_п over m < γ", r3_max=tuple(r3))
 
 
 @functools.lru_cache(maxsize=None)
