@@ -329,29 +329,49 @@ def check_hypothesis_4():
           f"≈ γ/2 ≈ {gm:.4f} × the 2ω line (sec6.dominant): the article's “dominant harmonic” fits "
           f"its readout error and not [4]'s cause, consistent with “the algorithm was present” "
           f"(which the article states, not shows)")
+    assumption = ("an overflow of B that saturates at ±B_max, the quadrant counted right (the "
+                  "model of plain_arctg_ripple); an overflow that wraps around is not modelled")
+    ev += f". Assumes {assumption}"
     return Verdict.not_checkable("a statement about the instruments' firmware", ev,
-                                 brief="[4]'s overflow would give 4ω, 6ω lines larger than the 2ω one; "
-                                       "the observed single dominant line argues against it")
+                                 brief="[4]'s overflow, if it saturates, would give 4ω, 6ω lines larger "
+                                       "than the 2ω one; the observed single dominant line argues "
+                                       "against it").assuming(assumption)
 
 
 @functools.lru_cache(maxsize=None)
 def quantisation(lsb_factors=(0.1, 10.0), adc_lsbs=(1e-4, 1e-3), Omega_p=0.5):
-    """Relative error of the fitted 2ω line of Ω (over 6 ripple periods, channel noise 1e-4)
-    with the δψ output quantised to LSB = factor·γΩ_пT_c (remainder carried) and with the
-    channels quantised to ``adc_lsb`` (relative to A_ср), against the unquantised run."""
+    """Relative error of the fitted 2ω line of Ω (over 6 ripple periods) with the δψ output
+    quantised to LSB = factor·γΩ_пT_c and with the channels quantised to ``adc_lsb`` (relative
+    to A_ср), against the unquantised run.
+
+    ``dpsi``: channel noise 1e-4, remainder carried (ψ_изм quantised, then differenced);
+    ``dpsi_noiseless``: the same without any noise; ``psi_band``: the spread of the quantised ψ
+    (Σδψ) about the unquantised one, in LSB, noise-free (<= 1: within ±LSB/2 of a constant);
+    ``uncarried``: noise-free, each δψ rounded on its own (no remainder carried)."""
     from hrg_symbolic.simulator import RunSpec, simulate_run
     instr = _instrument(noise=1e-4)
+    quiet = _instrument()
     w = 2 * instr.K * Omega_p
     n = int(round(6 * 2 * math.pi / w / TC))
     spec = RunSpec(Omega_p, n * TC, 1 / TC, theta0=0.2, seed=5)
 
-    def amp(rec):
-        return fit_harmonics(rec.t, rec.omega, w, 2).amplitude(2)
+    def amp(rec, dpsi=None):
+        y = rec.omega if dpsi is None else dpsi / TC
+        return fit_harmonics(rec.t, y, w, 2).amplitude(2)
     ref = amp(simulate_run(instr, spec)[0])
+    base = simulate_run(quiet, spec)[0]
+    ref0 = amp(base)
     step = instr.gamma * Omega_p * TC
-    out = {"dpsi": {}, "adc": {}, "reference": ref, "step": step}
+    out = {"dpsi": {}, "dpsi_noiseless": {}, "psi_band": {}, "uncarried": {}, "adc": {},
+           "reference": ref, "step": step}
     for f in lsb_factors:
-        out["dpsi"][f] = amp(simulate_run(instr, spec, dpsi_lsb=f * step)[0]) / ref - 1
+        lsb = f * step
+        out["dpsi"][f] = amp(simulate_run(instr, spec, dpsi_lsb=lsb)[0]) / ref - 1
+        q = simulate_run(quiet, spec, dpsi_lsb=lsb)[0]
+        out["dpsi_noiseless"][f] = amp(q) / ref0 - 1
+        e = np.cumsum(q.dpsi) - np.cumsum(base.dpsi)
+        out["psi_band"][f] = float((e.max() - e.min()) / lsb)
+        out["uncarried"][f] = amp(base, np.rint(base.dpsi / lsb) * lsb) / ref0 - 1
     for lsb in adc_lsbs:
         out["adc"][lsb] = amp(simulate_run(_instrument(noise=1e-4, adc_lsb=lsb), spec)[0]) / ref - 1
     return out
@@ -361,14 +381,23 @@ def quantisation(lsb_factors=(0.1, 10.0), adc_lsbs=(1e-4, 1e-3), Omega_p=0.5):
        "quantisation of the converters or of the δψ output)", kind="assumption")
 def check_quantisation():
     q = quantisation()
-    ev = (f"simulated (channel noise 1e-4, Ω_п = 0.5 rad/s, 6 ripple periods): the δψ output "
-          f"quantised with the remainder carried gives Ω steps of LSB/T_c; with LSB = 0.1 and 10 × "
+    fs = list(q["dpsi"])
+    ev = (f"simulated (Ω_п = 0.5 rad/s, 6 ripple periods): the δψ output quantised with the remainder "
+          f"carried gives Ω steps of LSB/T_c; with LSB = {' and '.join(f'{f:g}' for f in fs)} × "
           f"γΩ_пT_c = {q['step']:.2e} rad the fitted 2ω line changes by "
           + ", ".join(f"{v:+.1e}" for v in q["dpsi"].values())
-          + " (relative) — the line stays measurable even when one Ω step exceeds its amplitude γΩ_п, "
-          "because the carried remainder makes the quantisation a white ψ error of LSB/√12; channel "
-          "converters with LSB " + ", ".join(f"{k:g}" for k in q["adc"]) + " of A_ср change it by "
-          + ", ".join(f"{v:+.1e}" for v in q["adc"].values()))
+          + " (relative, channel noise 1e-4) and by "
+          + ", ".join(f"{v:+.1e}" for v in q["dpsi_noiseless"].values())
+          + " with no noise at all — the line stays measurable even when one Ω step exceeds its "
+          "amplitude γΩ_п, because with the remainder carried the quantised ψ stays within ±LSB/2 of "
+          "the exact one (spread " + ", ".join(f"{v:.3f}" for v in q["psi_band"].values())
+          + " LSB), so the error of δψ is a difference of two bounded ψ errors and averages out over "
+          "the fit. Rounding each δψ on its own instead (no remainder) changes the noise-free line by "
+          + ", ".join(f"{v:+.2f}" for v in q["uncarried"].values())
+          + ". Channel converters with LSB " + ", ".join(f"{k:g}" for k in q["adc"])
+          + " of A_ср change it by " + ", ".join(f"{v:+.1e}" for v in q["adc"].values()))
     return Verdict.not_checkable("a modelling assumption the article does not state", ev,
                                  brief="quantisation modelled: the 2ω line survives LSB ≫ γΩ_пT_c "
-                                       f"(change {max(abs(v) for v in q['dpsi'].values()):.1e})")
+                                       f"(change {max(abs(v) for v in q['dpsi'].values()):.1e}, "
+                                       f"{max(abs(v) for v in q['dpsi_noiseless'].values()):.1e} without "
+                                       "noise): with the remainder carried ψ stays within ±LSB/2")

@@ -115,12 +115,15 @@ EVIDENCE_CLAIMS = ("abstract.ripple_scaling", "sec6.attribution", "sec1.hypothes
 def evidence_section() -> list:
     """Markdown lines of "What the article's evidence supports": the attribution test's
     computed outcome and the verdicts it rests on (computed when called)."""
-    from .evidence import attribution_outcome
+    from .evidence import attribution_outcome, indistinct
     supported, text = attribution_outcome()
+    same = indistinct()
     md = ["", "## What the article's evidence supports", "",
           f"**Attribution test: the thesis “the ripple is a readout error, not a drift of the wave” is "
-          f"{'supported' if supported else 'NOT supported'} by the observation the article reports "
-          f"(amplitude and frequency ∝ Ω_п).** {_md_escape(text)}.", ""]
+          f"{'supported' if supported else 'NOT supported'} against a drift of the wave by the "
+          f"observation the article reports (amplitude and frequency ∝ Ω_п)"
+          + (f"; not against {', '.join(same)}, which needs the Lissajous figure of the channels"
+             if same else "") + f".** {_md_escape(text)}.", ""]
     md += ["| claim | verdict | what it adds |", "|---|---|---|"]
     for cid in EVIDENCE_CLAIMS:
         v = verdict_of(cid)

@@ -396,20 +396,27 @@ def _exact_deriv(td, kmax=10):
 def check_5_13():
     def err(td):   # against T_c × the exact derivative: only the differencing is tested
         return float(np.max(np.abs(td.fits["dpsi"].Z - td.Tc * _exact_deriv(td))))
+    from .section2 import relative_error
     obs, e = _tc_scaling(err)
     v10 = _dtheta_verdict("5.10")
-    p = int(round(obs)) - 1
+    # δψ is of order 1 in T_c: an absolute error ∝ T_c^obs is a relative one ∝ (ωT_c)^(obs − 1),
+    # so the order in ωT_c, counted as for (2.4)/(2.5), is obs − 2
+    p = int(round(obs)) - 2
+    p24, rel, line = relative_error("increment")
     ev = (f"(2.5) applied to (5.10). Simulated at Ω_p = 30 rad/s, T_c = 1/100 and 1/200 s, harmonics "
           f"fitted to δψ_meas and compared with T_c × the exact derivative: the error falls as "
-          f"T_c^{obs:.2f} (ripple lags by T_c/2: phase −kωT_c/2; amplitude × sinc(kωT_c/2)); in "
+          f"T_c^{obs:.2f} (ripple lags by T_c/2: phase −kωT_c/2; amplitude × sinc(kωT_c/2)), i.e. "
+          f"relative to δψ (of order 1 in T_c) as (ωT_c)^{obs - 1:.2f}: correct to order {p} in ωT_c, "
+          f"counted as (2.4)/(2.5) are (order {p24}, relative error {line} on a line kω); in "
           f"γ, u1, u2 it inherits (5.10): {v10.label}")
-    if p < 1 or abs(obs - round(obs)) > 0.25:
+    if p < 0 or abs(obs - round(obs)) > 0.25 or p != p24:
         return Verdict.wrong(f"error ∝ T_c^{obs:.2f}", "δψ = T_c Ω (1 + O(ωT_c))", ev)
-    return Verdict.to_order(p, "−(T_c²/2)·dΩ_изм/dt: phase −kωT_c/2 (delay T_c/2), amplitude × "
-                            "sinc(kωT_c/2)", ev, parameter="T_c (γ, u1, u2: as (5.10))",
+    return Verdict.to_order(p, f"relative {line} on a line kω: phase −kωT_c/2 (delay T_c/2), amplitude × "
+                            "sinc(kωT_c/2)", ev, parameter="ωT_c (γ, u1, u2: as (5.10))",
                             observed=obs, error=e,
-                            brief=f"simulated: error ∝ T_c^{obs:.2f} (the ripple lags by T_c/2, "
-                            f"amplitude × sinc(kωT_c/2)); in γ, u as (5.10)")
+                            brief=f"simulated: error ∝ T_c^{obs:.2f}, relative (ωT_c)^{obs - 1:.2f}: order "
+                            f"{p} in ωT_c as (2.4)/(2.5) (the ripple lags by T_c/2, amplitude × "
+                            f"sinc(kωT_c/2)); in γ, u as (5.10)")
 
 
 @claim("5.14", "5", "δψ_им1 = T_ц·Ω_им1 = T_ц·m·Ω_п, δψ_им2 = T_ц·Ω_им2 = T_ц·γ·Ω_п",
@@ -624,6 +631,24 @@ def check_5_8_phi2(phi2_factor):
     return Verdict.wrong(ev, "φ_2 = 4ψ_0K + arg(γ + (u2 + i u1)²)", ev)
 
 
+def h2_relative_first_order(sin4="0.25"):
+    """First order in m²/γ (γ > 0) of the relative amplitude error (article − exact)/exact of the
+    4θ line: article sin4·γ, exact |γ + (u2 + i u1)²|/4 (sympy series, u → t·u, in t).
+
+    >>> h2_relative_first_order()
+    (u1**2 - u2**2)/gamma
+    """
+    from ._common import G, U1, U2
+    t = sympy.Symbol("t", positive=True)
+    g = sympy.Symbol("gamma", positive=True)
+    c = sympy.sympify(sin4, rational=True)
+    w2_re, w2_im = t ** 2 * (U2 ** 2 - U1 ** 2), 2 * t ** 2 * U1 * U2
+    exact = sympy.sqrt((g + w2_re) ** 2 + w2_im ** 2) / 4
+    ser = sympy.series((c * g - exact) / exact, t, 0, 3).removeO()
+    first = sympy.cancel(sympy.expand(ser).coeff(t, 2))
+    return first.subs(g, G) if first != 0 else sympy.cancel(ser.subs(t, 1)).subs(g, G)
+
+
 @claim("sec5.h2_small_gamma", "5", "Δψ_им2 = 0,25γ/K and φ_2 = 4ψ_0K describe the 4θ line "
        "(and Ω_им2/Ω_п = γ)", kind="relation", sin4="0.25")
 def check_h2_small_gamma(sin4):
@@ -638,11 +663,18 @@ def check_h2_small_gamma(sin4):
         rel = (c * g - exact) / exact
         rels.append(rel)
         rows.append(f"|γ|/m² = {ratio:g}: relative amplitude error {rel:+.3f}")
-    ev = ("exact 4θ line amplitude |γ + (u2 + i u1)²|/4 and phase ≈ −2u1u2/γ against 0.25γ: "
-          + "; ".join(rows) + f" (u1, u2 = {REFERENCE['u1']}, {REFERENCE['u2']}); the relative error "
-          "is (u2² − u1²)/γ to first order in m²/|γ| and reaches order 1 when |γ| ≲ m²")
+    from ._common import G, U1, U2
+    first = h2_relative_first_order(sin4)
+    at_ref = float(first.subs({G: 100.0 * m2, U1: REFERENCE["u1"], U2: REFERENCE["u2"]}))
+    shown = fmt_expr(first)
+    ev = (f"exact 4θ line amplitude |γ + (u2 + i u1)²|/4 and phase ≈ arg(γ + (u2 + i u1)²) against "
+          f"{sin4}γ and 4ψ_0K; errors counted article − exact, relative to the exact amplitude: "
+          + "; ".join(rows) + f" (u1, u2 = {REFERENCE['u1']}, {REFERENCE['u2']}); to first order in "
+          f"m²/|γ| (sympy, γ > 0) the relative amplitude error is {shown} ({at_ref:+.4f} at "
+          f"|γ|/m² = 100, where the exact one is {rels[0]:+.4f}) and the phase error −2u1u2/γ; both "
+          "reach order 1 when |γ| ≲ m²")
     if abs(rels[0]) < 0.02 and abs(rels[-1]) > 0.5:
-        return Verdict.to_order(0, "relative (u2² − u1²)/γ in amplitude, −2u1u2/γ in phase", ev,
+        return Verdict.to_order(0, f"relative {shown} in amplitude, −2u1u2/γ in phase", ev,
                                 parameter="m²/|γ|",
                                 brief=f"fails in relative terms when |γ| ≲ m²: {rels[2]:+.2f} at |γ| = m², "
                                       f"{rels[3]:+.2f} at m²/10")

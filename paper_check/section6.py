@@ -461,8 +461,16 @@ def check_scale_factor(K_setting_error):
           f"K = {both.value:.7f} ± {both.stderr:.1e} ({z_both:+.1f} σ from K), drift "
           f"{both.drift:.3g} ± {both.drift_stderr:.1e} rad/s. Precise then means σ_K ∝ noise·T^(−3/2) "
           f"(tests/bench_ripple.py)")
+    bias = (one.value - K) / one.stderr
     if dev < 1e-8 and abs(z_both) < 4 and abs(z_one) < 4:
-        return Verdict.exact(ev, brief=f"yes, from the frequency (exact without drift); a drift d "
-                             f"gives K − d/Ω_п in one direction ({(one.value - K) / one.stderr:+.0f} σ here), "
-                             f"runs of both directions cancel it ({z_both:+.1f} σ)")
+        v = Verdict.exact(ev, brief=f"yes, from the frequency (exact without drift); a drift d "
+                          f"gives K − d/Ω_п in one direction ({bias:+.0f} σ here), "
+                          f"runs of both directions cancel it ({z_both:+.1f} σ)")
+        if abs(bias) > 4:         # the one-direction estimate is off: the verdict depends on the runs
+            assumption = (f"no wave drift, or runs in both directions (one direction under a drift d "
+                          f"gives K − d/Ω_п: {bias:+.0f} σ in the simulated campaign)")
+            v = Verdict(v.kind, v.evidence + f". Assumes {assumption}", brief=v.brief,
+                        data={"bias_one_direction_sigma": bias})
+            return v.assuming(assumption)
+        return v
     return Verdict.wrong(ev, "K from the frequency of runs of both directions", ev)

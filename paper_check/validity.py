@@ -31,6 +31,21 @@ def winding(u1: float, gamma: float = 0.0, n: int = 4001) -> float:
     return float((th[-1] - th[0]) / math.pi)
 
 
+def origin_condition_order(a1=None, a2=None) -> int:
+    """Lowest degree in γ, u1, u2 of D − 1, D = a1²a2² − a1²u2² − a2²u1² (the origin inside the
+    Lissajous ellipse iff D > 0, no skew; a1 = 1 + γ/2, a2 = 1 − γ/2 (4.7)): 0 would mean (4.8)'s
+    smallness does not imply D > 0.
+
+    >>> origin_condition_order()
+    2
+    """
+    from ._common import G, U1, U2
+    a1 = 1 + G / 2 if a1 is None else a1
+    a2 = 1 - G / 2 if a2 is None else a2
+    D = sympy.expand(a1 ** 2 * a2 ** 2 - a1 ** 2 * U2 ** 2 - a2 ** 2 * U1 ** 2 - 1)
+    return min(sum(m) for m in sympy.Poly(D, G, U1, U2).monoms()) if D != 0 else 99
+
+
 @claim("sec4.validity_origin", "4", "implicit in (4.11)–(4.22): the zero signals are small, "
        "|u1|, |u2| ≪ 1 — the origin lies inside the Lissajous ellipse of (A_c, A_s)",
        kind="assumption", u_inside="0.5", u_outside="1.5")
@@ -44,13 +59,22 @@ def check_validity_origin(u_inside, u_outside):
             r = float("nan")
         rows.append((u, r, winding(u, 0.02)))
     (ui, ri, wi), (uo, ro, wo) = rows
+    low = origin_condition_order()
     ev = (f"with |u1| = {ui}: θ_изм turns {wi:.3f} times per turn of θ (max |root| {fmt_num(ri, 4)} < 1, "
           f"the closed form and every series converge); with |u1| = {uo} (origin outside the "
-          f"ellipse): {wo:.3f} turns — θ_изм no longer follows θ and no expansion in u holds")
+          f"ellipse): {wo:.3f} turns — θ_изм no longer follows θ and no expansion in u holds. The "
+          f"article does not state the condition separately, but its (4.8) (|u1|, |u2| ≪ 1, "
+          f"a1 ≈ a2 ≈ 1) implies it: the origin is inside iff D = a1²a2² − a1²u2² − a2²u1² > 0, and "
+          f"D − 1 has no terms below degree {low} in γ, u1, u2 (sympy), so D > 0 wherever γ, u1, u2 "
+          f"are small")
     if abs(wi - 1) < 1e-9 and abs(wo) < 1e-9:
-        return Verdict.not_checkable("a condition on the instrument, not stated by the article",
-                                     ev, brief=f"needed: origin inside the ellipse (θ_изм turns {abs(wi):.0f} "
-                                     f"time(s) per turn of θ, {abs(wo):.0f} outside); the closed form converges iff max|r| < 1")
+        verdict = Verdict.not_checkable(
+            "a condition on the instrument, implied by (4.8)" if low >= 1 else
+            "a condition on the instrument, not implied by the article's (4.8)", ev,
+            brief=f"needed: origin inside the ellipse (θ_изм turns {abs(wi):.0f} time(s) per turn of θ, "
+                  f"{abs(wo):.0f} outside); implied by (4.8), whether an instrument meets it is not checkable",
+            implied_by_4_8=low >= 1)
+        return verdict
     return Verdict.wrong(ev, "the origin inside the ellipse", ev)
 
 
