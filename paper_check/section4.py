@@ -480,13 +480,13 @@ def check_4_13(m_squared):
         certified_first_neglected=first, certified_remainder=whole)
 
 
-def _certified_m():
+def _certified_m(rng=None):
     """Bounds over the article's range of |γ (u1² − u2²)|/(2 m0) <= G W/2 and of
     |m − m0| = |(a2² − 1) u1² + (a1² − 1) u2²|/(m + m0) <= (G + G²/4) W/(2 − G/2), since
     m >= min(a1, a2) m0 >= (1 − G/2) m0, m0 = √(u1² + u2²) <= W."""
     from hrg_symbolic.certify import float_up, w_ball
     from flint import arb, fmpq
-    box = article_range().box
+    box = (rng or article_range()).box
     G_max = box.magnitude("gamma")
     g = arb(fmpq(G_max.numerator, G_max.denominator))
     W = w_ball(box)

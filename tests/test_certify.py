@@ -347,24 +347,55 @@ def test_table_prints_the_certified_bound(capsys):
     assert main(["table", "--order", "2", "--certify"]) == 2        # --box missing: one line, exit 2
 
 
+def _disk_edge(rng_, n_phase=96):
+    """(γ, u1, u2) on the edge of the article's range: |γ| = γ_max, |u2 + i u1| = m_max, every phase."""
+    g, m = float(rng_.gamma_max), float(rng_.m_max)
+    beta = np.linspace(0, 2 * np.pi, n_phase, endpoint=False)
+    return [(s * g, m * math.sin(b), m * math.cos(b)) for s in (1, -1) for b in beta]
+
+
 def test_section4_first_neglected_bound():
-    """(4.20)'s certified first neglected part is ≥ its sampled maximum over the article's range, and close."""
+    """(4.20)'s certified first neglected part is ≥ its sampled maximum over the article's range
+    (the disk m <= γ_max, sampled on its edge), and close; the bound of the old range m <= γ/2
+    (ψ lines) falls short of that maximum."""
     import sympy
     from hrg_symbolic.paper_check.claims import verdict_of
-    from hrg_symbolic.paper_check.section4 import ARTICLE_RANGE
+    from hrg_symbolic.paper_check.section4 import _certified, article_range
     from hrg_symbolic.paper_check._common import G, U1, U2
     v = verdict_of("4.20")
     bound = v.data["certified_first_neglected"]
-    box = Box.parse(ARTICLE_RANGE)
     th = np.linspace(0, np.pi, 721)
+    fs = {key: sympy.lambdify((G, U1, U2), e) for key, e in v.data["difference"].items()}
     worst = 0.0
-    for c in box.corners():
+    for g, u1, u2 in _disk_edge(article_range()):
         val = np.zeros_like(th)
-        for (k, kind), e in v.data["difference"].items():
-            coef = float(sympy.sympify(e).subs({G: c["gamma"], U1: c["u1"], U2: c["u2"]}))
-            val += coef * (np.sin(2 * k * th) if kind == "sin" else np.cos(2 * k * th))
+        for (k, kind), f in fs.items():
+            val += f(g, u1, u2) * (np.sin(2 * k * th) if kind == "sin" else np.cos(2 * k * th))
         worst = max(worst, float(np.abs(val).max()))
     assert worst <= bound < 3 * worst
+    old = _certified(verdict_of("4.20"), "(4.20)", article_range("angle"))
+    assert old.data["certified_first_neglected"] < worst
+
+
+def test_disk_bound_holds_on_the_whole_disk_and_beats_the_square():
+    """Box.w_max: the certificate over the box cut by |u2 + i u1| <= M holds at points of the disk
+    outside the inscribed square (u1 = M, u2 = 0) and is tighter than the circumscribed square's."""
+    from fractions import Fraction
+    M = Fraction(13, 1000)
+    disk = Box.from_ranges({"gamma": (-M, M), "u1": (-M, M), "u2": (-M, M)}, w_max=M)
+    square = Box.parse("gamma=0.013,u1=0.013,u2=0.013")
+    rng = np.random.default_rng(7)
+    n = 2000
+    beta = np.concatenate([rng.uniform(0, 2 * np.pi, n), [0.0, np.pi / 2, np.pi, 1.5 * np.pi]])
+    theta = rng.uniform(0, np.pi, beta.size)
+    p = {"gamma": rng.choice([-1.0, 1.0], beta.size) * float(M), "u1": float(M) * np.sin(beta),
+         "u2": float(M) * np.cos(beta), "eps": np.zeros(beta.size)}
+    for order in (1, 2):
+        cd, cs = certify(order, disk), certify(order, square)
+        assert cd.bound_float < cs.bound_float
+        err = np.abs(exact_forward(theta, p) - table_values(harmonic_table(order), theta, p))
+        assert err.max() <= cd.bound_float < 3 * err.max()
+    assert "|u2 + i u1| <= 0.013" in disk.text() and disk.to_json_dict()["w_max"] == 0.013
 
 
 @pytest.mark.parametrize("inverse,skew", [(True, False), (False, True), (True, True)])
@@ -401,10 +432,11 @@ def test_section4_other_certified_bounds():
     v = verdict_of("4.9")
     assert whole <= v.data["certified_remainder"] < 1.01 * whole
     assert 0.013 ** 2 / 2 <= v.data["certified_first_neglected"] < 1.01 * 0.013 ** 2 / 2
+    from hrg_symbolic.paper_check.section4 import _certified_m, article_range
     v = verdict_of("4.13")
     worst = 0.0
-    for gg in (-0.013, 0.013):
-        for u1, u2 in ((0.0046, 0.0), (0.0, 0.0046), (0.0046, 0.0046)):
-            m = np.hypot((1 - gg / 2) * u1, (1 + gg / 2) * u2)
-            worst = max(worst, abs(m - np.hypot(u1, u2)))
-    assert worst <= v.data["certified_remainder"] < 3 * worst
+    for gg, u1, u2 in _disk_edge(article_range()):
+        m = np.hypot((1 - gg / 2) * u1, (1 + gg / 2) * u2)
+        worst = max(worst, abs(m - np.hypot(u1, u2)))
+    assert worst <= v.data["certified_remainder"] < 1.1 * worst
+    assert _certified_m(article_range("angle"))[1] < worst      # the old range m <= γ/2 falls short
