@@ -1,4 +1,4 @@
-"""The audit's perturbation list, generated from the registry (issue 19).
+"""The audit's perturbation list, generated from the registry.
 
 A verdict on a printed number must follow the number: change the figure the
 article prints and the verdict must change.  Instead of a hand-picked list,
