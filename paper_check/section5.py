@@ -632,21 +632,23 @@ def check_5_8_phi2(phi2_factor):
 
 
 def h2_relative_first_order(sin4="0.25"):
-    """First order in m²/γ (γ > 0) of the relative amplitude error (article − exact)/exact of the
-    4θ line: article sin4·γ, exact |γ + (u2 + i u1)²|/4 (sympy series, u → t·u, in t).
+    """The leading part in m²/γ (γ > 0) of the relative amplitude error (article − exact)/exact of
+    the 4θ line: article sin4·γ, exact |γ + (u2 + i u1)²|/4, with u → √s·u: the value at s = 0 if it
+    is not 0 (a wrong coefficient), else the first derivative in s at s = 0 (sympy).
 
     >>> h2_relative_first_order()
     (u1**2 - u2**2)/gamma
     """
     from ._common import G, U1, U2
-    t = sympy.Symbol("t", positive=True)
+    s = sympy.Symbol("s", positive=True)
     g = sympy.Symbol("gamma", positive=True)
     c = sympy.sympify(sin4, rational=True)
-    w2_re, w2_im = t ** 2 * (U2 ** 2 - U1 ** 2), 2 * t ** 2 * U1 * U2
+    w2_re, w2_im = s * (U2 ** 2 - U1 ** 2), 2 * s * U1 * U2
     exact = sympy.sqrt((g + w2_re) ** 2 + w2_im ** 2) / 4
-    ser = sympy.series((c * g - exact) / exact, t, 0, 3).removeO()
-    first = sympy.cancel(sympy.expand(ser).coeff(t, 2))
-    return first.subs(g, G) if first != 0 else sympy.cancel(ser.subs(t, 1)).subs(g, G)
+    rel = (c * g - exact) / exact
+    zeroth = sympy.cancel(rel.subs(s, 0))
+    first = zeroth if zeroth != 0 else sympy.cancel(sympy.diff(rel, s).subs(s, 0))
+    return first.subs(g, G)
 
 
 @claim("sec5.h2_small_gamma", "5", "Δψ_им2 = 0,25γ/K and φ_2 = 4ψ_0K describe the 4θ line "
