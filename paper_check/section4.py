@@ -97,6 +97,13 @@ class ArticleRange:
         return f"|γ| <= {float(self.gamma_max):g}, m = √(u1² + u2²) <= {float(self.m_max):g} ({self.why})"
 
 
+def _printed_amplitudes():
+    """(h1, sin4) of (5.3) as printed (0,5 and 0,25), from the claim's article-side values."""
+    from .claims import get
+    coef = get("5.3").article
+    return Fraction(coef["h1"]), Fraction(coef["sin4"])
+
+
 def dominance_factor(observed: str = "rate") -> Fraction:
     """c with "the 2ω line dominates the ω line" ⇔ m < c·|γ|, from the article's amplitudes
     (5.3) Δψ_им1 = h1·m/K, Δψ_им2 = sin4·γ/K weighted by ``LINE_WEIGHT[observed]``.
@@ -104,11 +111,9 @@ def dominance_factor(observed: str = "rate") -> Fraction:
     >>> dominance_factor("rate"), dominance_factor("angle")
     (Fraction(1, 1), Fraction(1, 2))
     """
-    from .claims import get
     if observed not in LINE_WEIGHT:
         raise ValueError(f"observed: must be one of {', '.join(LINE_WEIGHT)}, got {observed!r}")
-    coef = get("5.3").article                       # the printed h1 = 0,5 and sin4 = 0,25
-    h1, sin4 = Fraction(coef["h1"]), Fraction(coef["sin4"])
+    h1, sin4 = _printed_amplitudes()
     w = LINE_WEIGHT[observed]
     return (w(2) * sin4) / (w(1) * h1)
 
@@ -131,8 +136,12 @@ def article_range(observed: str = "rate") -> ArticleRange:
     from .section6 import INSTRUMENTS
     g_max = max(Fraction(d["ratio"]) for d in INSTRUMENTS.values())
     factor = dominance_factor(observed)
-    lines = "Ω_им1/Ω_п = m, Ω_им2/Ω_п = γ" if observed == "rate" else "Δψ_им1 = 0,5m/K, Δψ_им2 = 0,25γ/K"
-    bound = "|γ|" if factor == 1 else f"{factor}·|γ|"
+    h1, sin4 = _printed_amplitudes()
+    times = lambda c, x: x if c == 1 else f"{c}·{x}"
+    w = LINE_WEIGHT[observed]
+    lines = (f"Ω_им1/Ω_п = {times(2 * w(1) * h1, 'm')}, Ω_им2/Ω_п = {times(2 * w(2) * sin4, 'γ')}"
+             if observed == "rate" else f"Δψ_им1 = {times(h1, 'm')}/K, Δψ_им2 = {times(sin4, 'γ')}/K")
+    bound = times(factor, "|γ|")
     why = (f"γ from section 6: {', '.join(d['ratio'] for d in INSTRUMENTS.values())}; no offsets in the "
            f"article, but its dominant 2ω line of {'δψ and Ω' if observed == 'rate' else 'ψ'} "
            f"({lines}) needs m < {bound}")
