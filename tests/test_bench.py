@@ -272,6 +272,7 @@ def test_generated_cases_are_certified(tiny_suite):
     assert sorted(kinds) == ["control", "double", "single", "single"]
 
 
+@pytest.mark.slow
 def test_finder_sees_only_csv_paths_and_truth_changes_nothing(tiny_suite, monkeypatch, tmp_path):
     root, manifest = tiny_suite
     calls = []

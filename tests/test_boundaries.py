@@ -164,6 +164,7 @@ def test_diagnose_decides_through_accept(monkeypatch):
 # by one unit of its last digit (paper_check.perturb); the verdict must change, or the value is
 # listed in INSENSITIVE with the reason -- and then it must indeed not change.
 
+@pytest.mark.slow
 def test_every_printed_value_moves_its_verdict():
     from paper_check.perturb import INSENSITIVE, claims_with_printed_inputs, insensitive_inputs
 

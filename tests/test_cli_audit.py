@@ -32,6 +32,7 @@ def test_json_has_claims_and_summary(capsys):
     assert row["verdict"] == "correct to order 1" and row["order"] == 1 and row["first_neglected"]
 
 
+@pytest.mark.slow
 def test_out_writes_report_and_figures(tmp_path, capsys):
     assert main(["audit", "--out", str(tmp_path), "--section", "6"]) == 0
     md = (tmp_path / "report.md").read_text(encoding="utf-8")

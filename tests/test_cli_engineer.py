@@ -120,6 +120,7 @@ def test_json_to_stdout_or_file_with_schema_version_and_units(tmp_path, capsys, 
     assert rc4 == 2 and "exists" in err
 
 
+@pytest.mark.slow
 def test_noise_and_diagnose_json_follow_their_schemas(tmp_path, capsys, campaign):
     rc, text, err = run_cli(capsys, "noise", campaign, "--json", "--quiet")
     assert rc == 0, err

@@ -55,6 +55,7 @@ def diagnoses():
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(CASES))
 def test_effect_is_named_fitted_and_improves_the_fit(diagnoses, name):
     params, main_param, _ = CASES[name]
@@ -69,6 +70,7 @@ def test_effect_is_named_fitted_and_improves_the_fit(diagnoses, name):
     assert any(f.significance >= 5 for f in d.findings)   # the mismatch was located
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["damping_anisotropy", "scale_factor_drift", "bias_drift",
                                   "rate_ripple", "channel_skew"])
 def test_effect_is_concealed_in_any_single_run(diagnoses, name):
@@ -79,6 +81,7 @@ def test_effect_is_concealed_in_any_single_run(diagnoses, name):
         assert single.verdict == "consistent", (rec.table_rate, single.summary())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["pickoff_nonlinearity", "atan_approximation"])
 def test_readout_effect_hides_from_the_articles_spectrum(diagnoses, name):
     # fixed in theta, these show above the article's two lines (omega, 2 omega: the 2theta
@@ -95,6 +98,7 @@ def test_readout_effect_hides_from_the_articles_spectrum(diagnoses, name):
     assert higher, "the campaign locates the excess in the higher harmonics"
 
 
+@pytest.mark.slow
 def test_look_alike_effects_coincide_in_one_run(diagnoses):
     # one run cannot tell a drifting bias from a drifting scale coefficient: both
     # bend psi_meas as t^2; only runs at other rates separate them
@@ -107,6 +111,7 @@ def test_look_alike_effects_coincide_in_one_run(diagnoses):
     assert a.bic == pytest.approx(b.bic, abs=1e-6 * abs(a.bic))
 
 
+@pytest.mark.slow
 def test_skew_without_channels_is_reported_as_ambiguous(diagnoses):
     recs, _ = diagnoses["channel_skew"]
     d = diagnose_runs(runs_from_recordings(recs, use_channels=False))
@@ -129,6 +134,7 @@ def test_two_effects_at_once():
     assert sorted(e["effect"] for e in d.left_out) == ["bias_drift", "damping_anisotropy"]
 
 
+@pytest.mark.slow
 def test_cli_diagnose_json_and_report(tmp_path):
     instr_dir = tmp_path / "camp"
     runs = [RunSpec(math.radians(r), 40, 200, theta0=0.5 * i, seed=i) for i, r in enumerate(RATES_DEG)]
@@ -157,6 +163,7 @@ def test_cli_refuses_to_write_json_over_an_input(tmp_path, capsys):
     assert target.read_bytes() == before
 
 
+@pytest.mark.slow
 def test_a_recorded_absolute_angle_makes_skew_identifiable():
     # the instrument's theta column (no raw channels) fixes the absolute angle,
     # which is all it takes to separate a skew from a rotated gain mismatch

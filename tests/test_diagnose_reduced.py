@@ -68,6 +68,7 @@ def test_the_copy_is_unbiased_where_a_plain_block_mean_is_not():
     assert naive.rms * math.sqrt(m) / ref.rms > 1.2
 
 
+@pytest.mark.slow
 def test_a_registry_effect_is_found_alike_and_fitted_on_all_samples(monkeypatch):
     runs = _runs(12, [make("damping_anisotropy", b=1e-5, theta_b=0.3)])
     full, red = _both(runs, monkeypatch)
@@ -121,6 +122,7 @@ def test_a_line_above_the_copys_band_sends_the_search_to_all_samples(monkeypatch
     assert d.proposed[0].kind == "time_line" and abs(d.proposed[0].freq_hz - 31.0) < 0.05
 
 
+@pytest.mark.slow
 def test_under_colored_noise_the_copy_selects_alike(monkeypatch):
     # angle random walk: the copy's noise model is the data's with white / sqrt(m)
     from hrg_symbolic.gyro_noise import NoiseModel, campaign_noise

@@ -2,6 +2,7 @@
 import math
 
 import numpy as np
+import pytest
 
 from hrg_symbolic.diagnose import diagnose_runs
 from hrg_symbolic.effects import Effect, Param
@@ -46,6 +47,7 @@ def test_a_wobble_fixed_in_hz_is_discovered():
     assert d.after_terms["rms"] < 1.1 * d.noise.white
 
 
+@pytest.mark.slow
 def test_a_rate_step_is_a_change_point():
     t0 = 31.0
     # a step of the rate bias (case rate) by 1.5e-5 rad/s in the second run

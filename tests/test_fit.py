@@ -32,7 +32,8 @@ def _estimates(seeds, channels):
     return np.array(rows)
 
 
-@pytest.mark.parametrize("channels,n_seeds", [(False, 40), (True, 25)])
+@pytest.mark.parametrize("channels,n_seeds",
+                         [pytest.param(False, 40, marks=pytest.mark.slow), (True, 25)])
 def test_truth_within_three_sigma_and_honest_errors(channels, n_seeds):
     est = _estimates(range(n_seeds), channels)
     truth = [INSTR.gamma, INSTR.K, math.hypot(INSTR.u1, INSTR.u2), INSTR.u1, INSTR.u2]
@@ -102,6 +103,7 @@ def test_a_broken_segment_gets_its_own_offset():
     assert pieces.rms == pytest.approx(whole.rms, rel=0.02)
 
 
+@pytest.mark.slow
 def test_motion_sensitivities_are_the_picard_fixed_point():
     """``_sensitivities`` solves S = S0 + trapezoid-integral(D S) as a recurrence: the
     same as iterating it to convergence, to 1e-12, with a strong feedback
@@ -133,6 +135,7 @@ def test_motion_sensitivities_are_the_picard_fixed_point():
         assert np.all(np.max(np.abs(S - it), axis=0) <= 1e-12 * np.max(np.abs(it), axis=0))
 
 
+@pytest.mark.slow
 def test_theta_true_is_the_picard_fixed_point():
     """``_motion`` reaches theta_true piece by piece, rotating sin, cos of 2 theta by each
     sweep's change: the same as Picard-iterating theta = base + sum v_n motion_columns(theta)

@@ -90,6 +90,7 @@ def test_campaigns_found_and_instruments_named(fleet_root):
     assert find_campaigns([fleet_root / "HRG-001"])[0].folder_instrument() == "HRG-001"
 
 
+@pytest.mark.slow
 def test_killed_worker_reruns_its_campaigns_results_identical(fleet_root, reference, client,
                                                               tmp_path):
     out = tmp_path / "out"
@@ -163,6 +164,7 @@ def test_a_worker_with_a_noise_floor_writes_what_hrg_diagnose_writes(fleet_root,
     assert diagnose_campaign(c.files)["json"] != got["json"]
 
 
+@pytest.mark.slow
 def test_interrupted_run_resumes_without_loss_or_duplicates(fleet_root, reference, client,
                                                             tmp_path):
     root = tmp_path / "lab"
@@ -241,6 +243,7 @@ def test_bad_options_and_outputs_refused(fleet_root, tmp_path, capsys):
     assert sorted(os.listdir(inside)) == before and os.listdir(other) == ["keep.txt"]
 
 
+@pytest.mark.slow
 def test_cli_on_an_existing_scheduler(fleet_root, reference, client, tmp_path, capsys):
     one = find_campaigns([fleet_root])[3]
     root = tmp_path / "lab"

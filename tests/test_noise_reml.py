@@ -5,6 +5,7 @@ bars of the true noise model."""
 import math
 
 import numpy as np
+import pytest
 from scipy import integrate
 
 from hrg_symbolic.fit import fit_runs, likelihood_jacobians, runs_from_recordings
@@ -101,6 +102,7 @@ def test_woodbury_is_the_dense_reml():
 BI_WEAK = NoiseModel(arw=math.radians(0.0003) / 60, bias_instability=math.radians(0.03) / 3600)
 
 
+@pytest.mark.slow
 def test_weak_bias_instability_is_found_and_widens_the_slow_errors():
     """4 runs x 90 s at 200 Hz, a bias instability of 0.03 deg/h: the Whittle
     estimate finds no colored term, and the bias drift's error is then several
@@ -128,6 +130,7 @@ def test_weak_bias_instability_is_found_and_widens_the_slow_errors():
     assert err["refined"] > 1.8 * err["whittle"], err
 
 
+@pytest.mark.slow
 def test_refinement_adds_no_slow_term_to_white_noise_often():
     """White readout noise only, 12 campaigns: a bias instability or rate random
     walk is kept (gain > 2 in -2 l_R, Akaike's) in at most 3 (the chance of a

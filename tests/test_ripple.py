@@ -34,6 +34,7 @@ def estimates():
     return [K_from_ripple(_campaign(seed)) for seed in range(30)]
 
 
+@pytest.mark.slow
 def test_K_within_3_sigma_and_sigma_matches_the_spread(estimates):
     K = np.array([e.value for e in estimates])
     se = np.array([e.stderr for e in estimates])

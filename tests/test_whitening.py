@@ -88,6 +88,7 @@ def _campaign(seed, noise, rates=(-10.0, 6.0, 12.0), duration=60.0, fs=100.0, ch
 COLORED = NoiseModel(arw=math.radians(0.03) / 60, bias_instability=math.radians(0.2) / 3600)
 
 
+@pytest.mark.slow
 def test_colored_noise_controls_are_consistent():
     for seed, channels in ((1, True), (2, False)):
         d = diagnose(_campaign(seed, COLORED, channels=channels))
@@ -96,6 +97,7 @@ def test_colored_noise_controls_are_consistent():
         assert d.noise.colored
 
 
+@pytest.mark.slow
 def test_standard_errors_honest_under_colored_noise():
     """Spread over seeds against the mean reported standard error (gamma, u1, u2,
     K and an effect parameter, a bias drift fitted where there is none): the GLS
@@ -130,6 +132,7 @@ def test_standard_errors_honest_under_colored_noise():
     assert np.std(white_gamma, ddof=1) / np.mean(white_err) > 2.0   # white errors would lie
 
 
+@pytest.mark.slow
 def test_goodness_of_fit_fails_on_excess_and_adequacy_rejects_slivers():
     recs = _campaign(5, None)
     fit = fit_campaign(recs)
@@ -142,6 +145,7 @@ def test_goodness_of_fit_fails_on_excess_and_adequacy_rejects_slivers():
     assert explained_share(fit, fit, noise) is None       # no clear excess: nothing to share
 
 
+@pytest.mark.slow
 def test_slow_motion_stderr_is_the_random_walk_bound():
     """Under angle random walk the wave's wander goes through the readout like
     the fitted motion: the 2k-theta ripple's phase is no clock of the smooth
