@@ -38,6 +38,8 @@ def run(args) -> int:
         raise UsageError(f"--kmax: must be 1..32, got {args.kmax}")
     comp = load_compensation(args.comp)
     recordings = load_campaign(args.paths)
+    from ..plausibility import check_readout
+    check_readout(recordings, use_channels=not args.no_channels)   # exit 2 before correcting
     inputs = {os.path.realpath(str(r.path)) for r in recordings} | {os.path.realpath(args.comp)}
     out = args.out
     if os.path.exists(out) and not os.path.isdir(out):

@@ -118,6 +118,8 @@ def run(args) -> int:
     inputs = [str(r.path) for r in recordings]
     check_output_path(args.out, inputs, args.force)
     use_channels = not args.no_channels
+    from ..plausibility import check_readout
+    check_readout(recordings, use_channels=use_channels)   # exit 2 before the fit
     chooser = certified_order_chooser if args.certified else table_order_chooser
     if args.certified and importlib.util.find_spec("hrg_symbolic.certify") is None:
         raise UsageError("--certified: the certified bounds (hrg certify) are not part of this "

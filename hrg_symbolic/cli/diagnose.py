@@ -48,6 +48,8 @@ def run(args) -> int:
     if args.report:
         check_report_dir(args.report, args.force, inputs)
     require_fit_data(recordings)
+    from ..plausibility import check_readout
+    check_readout(recordings, use_channels=not args.no_channels)   # exit 2 before the fit
     recording_warnings(recordings)
     ripple = K_from_ripple_or_note(recordings)      # K_nominal missing and no ripple: exit 2
     n = sum(len(r.t) for r in recordings)

@@ -58,6 +58,8 @@ def run(args) -> int:
         if args.report:
             _check_report_dir(args.report, args.force, inputs)
         require_fit_data(recordings)
+        from ..plausibility import check_readout
+        check_readout(recordings, use_channels=not args.no_channels)   # exit 2 before the fit
         every, doubts = recording_warnings(recordings)
         ripple, ripple_line = K_from_ripple_or_note(recordings)
         st.next()
