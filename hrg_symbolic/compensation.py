@@ -69,9 +69,19 @@ from .series import SKEW_VARIABLES, VARIABLES, HarmonicTable, inverse_table
 __all__ = ["SCHEMA_VERSION", "UNITS", "OrderChoice", "table_order_chooser",
            "certified_order_chooser", "Compensation",
            "CorrectedRun", "load_compensation", "residual_harmonics", "treatment",
-           "rate_term_effects"]
+           "rate_term_effects", "campaign_identity", "check_instrument", "SCHEMA_PATH",
+           "MOTION_RANGE_FACTOR", "MAX_FILE_BYTES"]
 
 SCHEMA_VERSION = 1
+#: the JSON Schema of the compensation file (types, required blocks, physical ranges)
+SCHEMA_PATH = os.path.join(os.path.dirname(os.path.abspath(__file__)), "schemas",
+                           "compensation.schema.json")
+#: an effect's rate-term parameter may exceed its plug-in's realistic ceiling
+#: (``Param.range``) by this factor and no more
+MOTION_RANGE_FACTOR = 100.0
+#: a compensation file larger than this is refused before it is parsed (order 30 with
+#: skew writes about 1 MB)
+MAX_FILE_BYTES = 64 * 2 ** 20
 MAX_ORDER = 10
 BOX_SIGMAS = 5.0            # the parameter box of the order choice: value ± 5 standard errors
 _NO_SPEC = "no compensation is defined for it (its plug-in has no CompensationSpec)"
@@ -404,10 +414,11 @@ class Compensation:
         dp = rng.standard_normal((4000, len(names))) * np.sqrt(np.maximum(w, 0.0)) @ V.T
         dc = dp @ G.T
         total = np.sqrt(np.sum(dc ** 2, axis=1) + float(np.sum(trunc ** 2)))
-        lo, hi = (float(x) for x in np.quantile(total, [0.05, 0.95]))
+        lo, hi, lo99, hi99 = (float(x) for x in np.quantile(total, [0.05, 0.95, 0.005, 0.995]))
         out = {"readout_harmonics_theta": harm,
                "readout_ripple_theta": math.sqrt(sum(h["rms"] ** 2 for h in harm)),
                "readout_ripple_theta_90": [lo, hi],
+               "readout_ripple_theta_99": [lo99, hi99],
                "K_rel_stderr": None if self.K_stderr is None else self.K_stderr / self.K,
                "bias_stderr": self.bias_stderr,
                "note": "rms over the fit's parameter errors (first order) and the truncation "
@@ -443,6 +454,30 @@ class Compensation:
                 d = rate_ripple / (2 * k * abs(theta_rate)) / self.K
                 out[k - 1] = math.hypot(out[k - 1], d)
         return out
+
+    def after_upper_99(self, run: "CorrectedRun"):
+        """The upper end of the 99 % range of a corrected run's ψ ripple (``after.psi_total``,
+        rad), from this compensation's own statistics; None when it has none (no
+        ``readout_ripple_theta_99``) or the run's ripple was not measured.
+
+        Three parts in quadrature: the readout residual's 99.5 % quantile over the fit's
+        parameter errors (``predicted.readout_ripple_theta_99``, of θ, / K); each rate-term
+        effect's wave-rate ripple at 3 times its rms (``predicted_ripple``); the white-noise
+        floor at the 99.5 % quantile of its χ² with 2 kmax degrees of freedom (a sum of
+        kmax squared harmonic amplitudes).
+        """
+        q = self.predicted.get("readout_ripple_theta_99")
+        if q is None or run.after is None:
+            return None
+        from scipy.stats import chi2
+        kmax = len(run.after.k)
+        readout = float(q[1]) / self.K
+        motion = 0.0
+        for _, k, rate_ripple in self.predicted_rate_ripples():
+            if k <= kmax and run.theta_rate:
+                motion += (3 * rate_ripple / (2 * k * abs(run.theta_rate)) / self.K) ** 2
+        noise = run.after.psi_floor_total ** 2 * float(chi2.ppf(0.995, 2 * kmax)) / (2 * kmax)
+        return math.sqrt(readout ** 2 + motion + noise)
 
     # -- correcting a recording -------------------------------------------------------------
     def _increments(self, theta_m_ext, t_ext):
@@ -604,6 +639,8 @@ class Compensation:
         if d.get("schema_version") != SCHEMA_VERSION:
             raise ValueError(f"{where}: schema_version {d.get('schema_version')!r} is not "
                              f"supported (expected {SCHEMA_VERSION})")
+        _check_schema(d, where)
+        _check_physics(d, where)
         ser = need(d, "series", "")
         coeffs = []
         for i, c in enumerate(need(ser, "coefficients", "series.")):
@@ -749,13 +786,162 @@ class CorrectedRun:
 
 
 def load_compensation(path) -> Compensation:
-    """Read and validate a comp.json written by ``hrg compensate`` (one-line ValueError)."""
+    """Read and validate a comp.json written by ``hrg compensate`` (one-line ValueError
+    naming the file and the field): the JSON Schema ``SCHEMA_PATH`` (types, required
+    blocks, physical ranges), then finiteness, harmonics k <= 2 N of the order N, the
+    readout domain and each effect's parameter range (``_check_physics``).  A FIFO or
+    device is refused before it is opened."""
+    from . import safe_io
     path = os.fspath(path)
+    st = safe_io.require_regular_file(path, "a compensation")
+    if st.st_size > MAX_FILE_BYTES:
+        raise ValueError(f"{path}: {st.st_size} bytes, more than a compensation file can hold "
+                         f"({MAX_FILE_BYTES} bytes)")
     try:
         with open(path, encoding="utf-8") as fh:
-            d = json.load(fh)
+            d = json.load(fh, parse_constant=_not_finite, parse_float=_finite_float)
     except UnicodeDecodeError:
         raise ValueError(f"{path}: not UTF-8 text (expected the JSON of hrg compensate)") from None
     except json.JSONDecodeError as exc:
         raise ValueError(f"{path}:{exc.lineno}: not valid JSON ({exc.msg})") from None
+    except _NotFinite as exc:
+        raise ValueError(f"{path}: a number that is not finite ({exc}); JSON numbers of a "
+                         "compensation are finite") from None
+    except RecursionError:
+        raise ValueError(f"{path}: nested too deeply to be a compensation") from None
     return Compensation.from_dict(d, where=path)
+
+
+class _NotFinite(ValueError):
+    pass
+
+
+def _not_finite(text):
+    raise _NotFinite(text)
+
+
+def _finite_float(text):
+    x = float(text)
+    if not math.isfinite(x):
+        raise _NotFinite(text if len(text) <= 30 else text[:30] + "...")
+    return x
+
+
+_SCHEMA = []
+
+
+def _validator():
+    if not _SCHEMA:
+        import jsonschema
+        with open(SCHEMA_PATH, encoding="utf-8") as fh:
+            _SCHEMA.append(jsonschema.Draft202012Validator(json.load(fh)))
+    return _SCHEMA[0]
+
+
+def _field(path) -> str:
+    out = ""
+    for part in path:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
+    return out or "(the document)"
+
+
+def _cut(text, limit=60):
+    text = " ".join(str(text).split())
+    return text if len(text) <= limit else text[:limit] + "..."
+
+
+def _check_schema(d, where):
+    """The first violation of the JSON Schema, as one line naming the field."""
+    errors = sorted(_validator().iter_errors(d), key=lambda e: (list(e.absolute_path), e.validator))
+    if not errors:
+        return
+    e = errors[0]
+    if e.validator == "required":
+        missing = [k for k in e.validator_value if isinstance(e.instance, dict) and k not in e.instance]
+        prefix = _field(e.absolute_path) + "." if e.absolute_path else ""
+        raise ValueError(f"{where}: missing field {prefix}{missing[0] if missing else '?'}")
+    what = {"type": f"must be of type {e.validator_value}",
+            "minimum": f"must be >= {e.validator_value}",
+            "maximum": f"must be <= {e.validator_value} (outside the physical range)",
+            "exclusiveMinimum": f"must be > {e.validator_value}",
+            "exclusiveMaximum": f"must be < {e.validator_value} (outside the physical range)",
+            "enum": f"must be one of {e.validator_value}",
+            "const": f"must be {e.validator_value!r}"}.get(e.validator, _cut(e.message))
+    raise ValueError(f"{where}: field {_field(e.absolute_path)} {what}, got "
+                     f"{_cut(json.dumps(e.instance) if not isinstance(e.instance, (dict, list)) else type(e.instance).__name__, 40)}")
+
+
+def _check_physics(d, where):
+    """What the schema cannot say: harmonics within the order, the readout inside the domain
+    of the closed form, each rate-term parameter within its plug-in's range."""
+    from .readout import roots
+    ser = d["series"]
+    order = ser["order"]
+    for i, c in enumerate(ser["coefficients"]):
+        if c["k"] > 2 * order:
+            raise ValueError(f"{where}: field series.coefficients[{i}].k = {c['k']}: beyond the "
+                             f"harmonics 2k <= {2 * order} of an order-{order} inverse series")
+    r = d["readout"]["params"]
+    rmax = max(abs(x) for x in roots(ReadoutParams.from_normalized(
+        r["gamma"], r["u1"], r["u2"], r.get("eps", 0.0))))
+    if not rmax < 1:
+        raise ValueError(f"{where}: field readout.params: gamma, u1, u2 put the origin outside "
+                         f"the Lissajous ellipse (max |r| = {rmax:.4g} >= 1): no tracker can "
+                         "follow such a readout")
+    for eff, block in d["motion"].items():
+        if eff not in EFFECTS:
+            continue                       # named by from_dict
+        for p, v in block["params"].items():
+            spec = EFFECTS[eff].params.get(p)
+            if spec is None:
+                raise ValueError(f"{where}: field motion.{eff}.params.{p}: not a parameter of "
+                                 f"{eff} (known: {', '.join(EFFECTS[eff].params)})")
+            if spec.range is not None and abs(v) > MOTION_RANGE_FACTOR * spec.range[1]:
+                raise ValueError(f"{where}: field motion.{eff}.params.{p} = {v:.4g} "
+                                 f"{spec.unit}: beyond {MOTION_RANGE_FACTOR:g} times the largest "
+                                 f"realistic value {spec.range[1]:g} (outside the physical range)")
+
+
+def campaign_identity(recordings) -> dict:
+    """``instrument`` and ``serial`` of a campaign (its recordings' metadata; None when not
+    recorded) and ``campaign_sha256``, a hash of its data (table rate, sample period, t and
+    dpsi of every run in name order: the same in every file format).  Recordings that
+    name different instruments are refused (one compensation is one instrument's)."""
+    import hashlib
+    ident = {}
+    for key in ("instrument", "serial"):
+        values = {(r.meta.get(key), r.name) for r in recordings if r.meta.get(key) is not None}
+        names = {str(v) for v, _ in values}
+        if len(names) > 1:
+            (a, fa), (b, fb) = sorted(values, key=str)[:2]
+            raise ValueError(f"{fb}: {key} {_cut(b, 40)!r} differs from {_cut(a, 40)!r} in {fa}: "
+                             "one compensation is for one instrument")
+        ident[key] = names.pop() if names else None
+    h = hashlib.sha256()
+    for r in sorted(recordings, key=lambda r: r.name):
+        h.update(np.asarray([r.table_rate, r.sample_period, r.n], dtype=float).tobytes())
+        h.update(np.ascontiguousarray(r.t, dtype=float).tobytes())
+        h.update(np.ascontiguousarray(r.dpsi, dtype=float).tobytes())
+    ident["campaign_sha256"] = h.hexdigest()
+    return ident
+
+
+def check_instrument(comp: Compensation, recordings, other_instrument=False) -> list:
+    """Refuse (ValueError naming the recording) a recording of another instrument or serial
+    than the compensation's, unless ``other_instrument``; returns notes for recordings that
+    cannot be checked (the compensation or the recording names none)."""
+    notes = []
+    for key in ("instrument", "serial"):
+        want = comp.source.get(key)
+        for r in recordings:
+            have = r.meta.get(key)
+            if want is None or have is None:
+                if want is not None:
+                    notes.append(f"{r.path or r.name}: no {key} recorded; the compensation is "
+                                 f"for {key} {_cut(want, 40)!r}")
+                continue
+            if str(have) != str(want) and not other_instrument:
+                raise ValueError(f"{r.path or r.name}: {key} {_cut(have, 40)!r}, the compensation "
+                                 f"is for {_cut(want, 40)!r} (--other-instrument to apply it "
+                                 "anyway)")
+    return notes

@@ -28,6 +28,9 @@ def add_arguments(p):
     add_json_option(p, "the figures")
     p.add_argument("--no-channels", action="store_true",
                    help="ignore the absolute angle of the recordings (estimate each run's offset)")
+    p.add_argument("--other-instrument", action="store_true",
+                   help="apply a compensation made for another instrument or serial than the "
+                        "recordings' (refused without this option)")
 
 
 def run(args) -> int:
@@ -38,6 +41,9 @@ def run(args) -> int:
         raise UsageError(f"--kmax: must be 1..32, got {args.kmax}")
     comp = load_compensation(args.comp)
     recordings = load_campaign(args.paths)
+    from ..compensation import check_instrument
+    from . import print_warnings
+    print_warnings(check_instrument(comp, recordings, args.other_instrument))
     from ..plausibility import check_readout
     check_readout(recordings, use_channels=not args.no_channels)   # exit 2 before correcting
     inputs = {os.path.realpath(str(r.path)) for r in recordings} | {os.path.realpath(args.comp)}
@@ -65,12 +71,33 @@ def run(args) -> int:
         write_recording(path, res.recording, overwrite=args.force)
     if args.json != "-":
         print(_table(comp, results, targets))
+    flagged = _beyond_range(comp, results)
+    print_warnings(flagged)
     if args.json:
         doc = {"compensation": os.path.basename(args.comp),
-               "runs": [_run_doc(r, p) for r, p in zip(results, targets)]}
+               "runs": [{**_run_doc(r, p), "after_upper_99": comp.after_upper_99(r)}
+                        for r, p in zip(results, targets)],
+               "untrustworthy": flagged}
         from .jsonout import emit_json
         emit_json(args.json, doc, "apply", force=args.force, indent=1)
-    return 0
+    from . import EXIT_OK, EXIT_UNTRUSTWORTHY
+    return EXIT_UNTRUSTWORTHY if flagged else EXIT_OK
+
+
+def _beyond_range(comp, results):
+    """One line per run whose ripple after the correction is beyond the 99 % range the
+    compensation predicts (``Compensation.after_upper_99``)."""
+    out = []
+    for r in results:
+        upper = comp.after_upper_99(r)
+        if upper is None or r.after.psi_total <= upper:
+            continue
+        expected = math.hypot(r.predicted_total, r.after.psi_floor_total)
+        out.append(f"{r.source.path or r.source.name}: ripple after the correction "
+                   f"{r.after.psi_total:.3g} rad, after/expected {r.after.psi_total / expected:.3g}, "
+                   f"beyond the compensation's predicted 99 % range (after/expected <= "
+                   f"{upper / expected:.3g}): it does not fit this instrument")
+    return out
 
 
 def _run_doc(r, path):

@@ -124,7 +124,8 @@ def run(args) -> int:
     if args.certified and importlib.util.find_spec("hrg_symbolic.certify") is None:
         raise UsageError("--certified: the certified bounds (hrg certify) are not part of this "
                          "installation")
-    source = {"files": [r.name for r in recordings]}
+    from ..compensation import campaign_identity
+    source = {"files": [r.name for r in recordings], **campaign_identity(recordings)}
     from .progress import Stages
     with Stages(["fit" if (args.fit_only or args.effect) else "diagnose", "compensation"],
                 args.quiet, "hrg compensate") as st:
