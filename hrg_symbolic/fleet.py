@@ -40,9 +40,11 @@ import logging
 import math
 import os
 import re
+import shutil
 import sys
 import tempfile
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -175,11 +177,13 @@ def diagnose_campaign(files, use_channels=True, noise_floor=None) -> dict:
     loader's column sums spun OpenBLAS threads that burnt a quarter of a core more for the
     same wall time (measured: 4.48 CPU-s in 3.65 s for 8 campaigns, 3.60 in 3.60 with one).
     """
+    from .plausibility import check_readout
     from .recording import load_campaign
 
     t0, c0 = time.perf_counter(), time.thread_time()
     try:
         recordings = load_campaign(list(files))
+        check_readout(recordings, use_channels)      # swapped or reversed channels: refused
         text = diagnosis_json(recordings, use_channels, noise_floor)
     except Exception as exc:   # one campaign's failure is reported, the fleet goes on
         kind = "" if isinstance(exc, (ValueError, OSError)) else f"{type(exc).__name__}: "
@@ -211,31 +215,111 @@ def _options(use_channels, noise_floor):
             "noise_floor": noise_floor.to_dict() if noise_floor is not None else None}
 
 
-def _read_marker(out, campaign, options=None):
-    """The done-marker of a campaign when its result is whole and of the same inputs, else None.
+_VALIDATORS = {}
+MAX_STATE_BYTES = 64 * 2 ** 20      # a result or marker larger than this is not one of ours
 
-    ``options`` (``_options``): when given, also the same options as the result was made with.
-    """
+
+def _validator(name):
+    """The JSON Schema validator of the package's ``schemas/<name>.schema.json``."""
+    if name not in _VALIDATORS:
+        import jsonschema
+        from .json_document import schema_path
+        with open(schema_path(name), encoding="utf-8") as fh:
+            _VALIDATORS[name] = jsonschema.Draft202012Validator(json.load(fh))
+    return _VALIDATORS[name]
+
+
+def _schema_problem(doc, name):
+    """None when ``doc`` validates against schema ``name``, else one short line."""
+    err = next(iter(_validator(name).iter_errors(doc)), None)
+    if err is None:
+        return None
+    where = ".".join(str(p) for p in err.absolute_path) or "(the document)"
+    message = " ".join(err.message.split())
+    return f"{where}: {message[:100]}"
+
+
+def _read_state(path):
+    """The bytes of a state file: a regular file (a FIFO or device is not opened) of at most
+    ``MAX_STATE_BYTES``; None when it does not exist."""
+    import stat
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        return None
+    if not stat.S_ISREG(st.st_mode):
+        raise ValueError("not a regular file")
+    if st.st_size > MAX_STATE_BYTES:
+        raise ValueError(f"{st.st_size} bytes, larger than any result")
+    with open(path, "rb") as fh:
+        return fh.read(MAX_STATE_BYTES + 1)
+
+
+def _check_result(out, campaign, options=None):
+    """(marker, None) when the campaign's result is whole, valid and of the same inputs;
+    (None, None) when there is none or it is of other inputs or options (recomputed as a
+    matter of course); (None, why) when its marker or JSON does not validate (the
+    marker's schema ``fleet_done``, the JSON's ``diagnose``, the checksum): recomputed
+    with a warning.  ``options`` (``_options``): when given, also the same options."""
     json_path, done_path = _paths(out, campaign)
+    name = os.path.basename(done_path)
     try:
-        with open(done_path, "rb") as fh:
-            marker = json.loads(fh.read())
-        with open(json_path, "rb") as fh:
-            data = fh.read()
-    except (OSError, ValueError):
-        return None
-    if not isinstance(marker, dict) or marker.get("format") != FORMAT or \
-            marker.get("campaign") != campaign.label or \
-            marker.get("sha256") != hashlib.sha256(data).hexdigest() or \
-            (options is not None and any(marker.get(k) != v for k, v in options.items())):
-        return None
+        raw = _read_state(done_path)
+        if raw is None:
+            return None, None
+        marker = json.loads(raw)
+    except (OSError, ValueError, RecursionError) as exc:
+        return None, f"{name}: unreadable ({' '.join(str(exc).split())[:80]})"
+    problem = _schema_problem(marker, "fleet_done")
+    if problem:
+        return None, f"{name}: does not validate ({problem})"
+    if marker["campaign"] != campaign.label:
+        return None, f"{name}: names campaign {marker['campaign'][:60]!r}, not {campaign.label!r}"
+    jname = os.path.basename(json_path)
     try:
-        if marker.get("fingerprint") != campaign.fingerprint():
-            return None
-        json.loads(data)
-    except (OSError, ValueError):
-        return None
-    return marker
+        data = _read_state(json_path)
+        if data is None:
+            return None, f"{jname}: missing (its marker is there)"
+    except (OSError, ValueError) as exc:
+        return None, f"{jname}: unreadable ({' '.join(str(exc).split())[:80]})"
+    if marker["sha256"] != hashlib.sha256(data).hexdigest():
+        return None, f"{jname}: its SHA-256 is not the one its marker records (edited?)"
+    if options is not None and any(marker.get(k) != v for k, v in options.items()):
+        return None, None
+    try:
+        if marker["fingerprint"] != campaign.fingerprint():
+            return None, None
+    except OSError:
+        return None, None
+    try:
+        doc = json.loads(data)
+    except (ValueError, RecursionError):
+        return None, f"{jname}: not valid JSON"
+    problem = _schema_problem(doc, "diagnose")
+    if problem:
+        return None, f"{jname}: does not validate as hrg diagnose --json ({problem})"
+    return marker, None
+
+
+def _discard_odd_state(out, campaign):
+    """Remove a campaign's state entries that the writer would refuse to replace (a link,
+    a FIFO, a device, a directory in our ``campaigns/`` folder): its result is recomputed."""
+    import stat
+    for path in _paths(out, campaign):
+        try:
+            st = os.lstat(path)
+        except FileNotFoundError:
+            continue
+        if stat.S_ISDIR(st.st_mode):
+            shutil.rmtree(path)
+        elif not stat.S_ISREG(st.st_mode):
+            os.unlink(path)
+
+
+def _read_marker(out, campaign, options=None):
+    """The done-marker of a campaign when its result is whole, valid and of the same inputs
+    (``_check_result``), else None."""
+    return _check_result(out, campaign, options)[0]
 
 
 def is_done(out, campaign, use_channels=True, noise_floor=None) -> bool:
@@ -295,6 +379,7 @@ class FleetResult:
     timings: dict = field(default_factory=dict)
     summary: object = None                           # pandas.DataFrame of the done campaigns
     files: dict = field(default_factory=dict)        # summary and plot paths
+    warnings: list = field(default_factory=list)     # results that did not validate: recomputed
 
 
 #: Dask settings of the LocalCluster.  A campaign is a task of seconds to minutes of
@@ -351,12 +436,26 @@ def run_fleet(roots, out, *, scheduler=None, workers=2, force=False, use_channel
     t0 = time.perf_counter()
     campaigns = find_campaigns(roots, exclude=[out])
     _prepare_out(out, campaigns, force)
-    skipped = [] if force else [c for c in campaigns
-                                if is_done(out, c, use_channels, noise_floor)]
+    skipped, notes = [], []
+    for c in ([] if force else campaigns):
+        marker, why = _check_result(out, c, _options(use_channels, noise_floor))
+        if marker is not None:
+            skipped.append(c)
+        elif why:
+            notes.append(f"{c.label}: {why}; recomputed")
+            _discard_odd_state(out, c)
     done = {c.label for c in skipped}
     todo = [c for c in campaigns if c.label not in done]
-    result = FleetResult(campaigns=campaigns, skipped=skipped, computed=[])
+    result = FleetResult(campaigns=campaigns, skipped=skipped, computed=[], warnings=notes)
     timings = result.timings
+    bar = None
+    if progress and todo:
+        from tqdm import tqdm
+        bar = tqdm(total=len(todo), desc="hrg fleet", unit="campaign", file=sys.stderr,
+                   dynamic_ncols=True)
+    t1 = time.perf_counter()
+    todo = _triage(todo, result, bar)
+    timings["triage"] = time.perf_counter() - t1
     if todo:
         own = client is None
         t1 = time.perf_counter()
@@ -364,27 +463,59 @@ def run_fleet(roots, out, *, scheduler=None, workers=2, force=False, use_channel
             client, cluster = _start_client(scheduler, workers)
         timings["cluster_start"] = time.perf_counter() - t1
         try:
-            _compute(client, todo, out, (use_channels, noise_floor), progress, on_result,
+            _compute(client, todo, out, (use_channels, noise_floor), bar, on_result,
                      result)
         finally:
             if own:
                 client.close()
                 if cluster is not None:
                     cluster.close()
+    if bar is not None:
+        bar.close()
     timings["run"] = time.perf_counter() - t0
     result.summary, result.files = write_summary(out, campaigns, result.errors)
     timings["total"] = time.perf_counter() - t0
     return result
 
 
-def _compute(client, todo, out, args, progress, on_result, result):
+#: a campaign of at most this many bytes is loaded on the client before it is submitted:
+#: a small campaign the loader refuses (empty, invalid) is an error at once, no task
+TRIAGE_BYTES = 1 << 20
+
+
+def _triage(todo, result, bar):
+    """The campaigns to submit: a small one (``TRIAGE_BYTES``) whose files the loader
+    refuses is recorded as an error here, in a few ms, without a task."""
+    from .recording import load_campaign
+
+    keep = []
+    for c in todo:
+        try:
+            size = sum(os.path.getsize(f) for f in c.files)
+        except OSError as exc:
+            result.errors[c.label] = f"{exc.filename}: {exc.strerror}"
+            if bar is not None:
+                bar.update(1)
+            continue
+        if size > TRIAGE_BYTES:
+            keep.append(c)
+            continue
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                load_campaign(list(c.files))
+        except (ValueError, OSError, MemoryError) as exc:
+            result.errors[c.label] = " ".join(str(exc).split()) or type(exc).__name__
+            if bar is not None:
+                bar.update(1)
+            continue
+        keep.append(c)
+    return keep
+
+
+def _compute(client, todo, out, args, bar, on_result, result):
     from distributed import as_completed
 
-    bar = None
-    if progress:
-        from tqdm import tqdm
-        bar = tqdm(total=len(todo), desc="hrg fleet", unit="campaign", file=sys.stderr,
-                   dynamic_ncols=True)
     prints = {}
     t0 = time.perf_counter()
     futures = {}
@@ -414,8 +545,6 @@ def _compute(client, todo, out, args, progress, on_result, result):
     finally:
         for fut in futures:
             fut.cancel()
-        if bar is not None:
-            bar.close()
     result.timings["compute"] = time.perf_counter() - t0
 
 
@@ -480,9 +609,15 @@ def write_summary(out, campaigns, errors=None):
     rows = []
     for c in campaigns:
         marker = _read_marker(out, c)
+        row = None
         if marker is not None:
-            with open(_paths(out, c)[0], "rb") as fh:
-                rows.append(_summary_row(marker, json.loads(fh.read())))
+            try:
+                with open(_paths(out, c)[0], "rb") as fh:
+                    row = _summary_row(marker, json.loads(fh.read()))
+            except (OSError, ValueError, TypeError, KeyError, AttributeError):
+                row = None          # changed since it was checked: left out of the summary
+        if row is not None:
+            rows.append(row)
         elif c.label in errors:
             rows.append({"instrument": c.folder_instrument(), "instrument_source": "folder",
                          "campaign": c.label, "folder": c.path, "verdict": "error",
@@ -502,7 +637,7 @@ def write_summary(out, campaigns, errors=None):
     _atomic_write(files["summary.csv"], df.to_csv(index=False).encode("utf-8"))
     _atomic_write(files["summary.parquet"],
                   _parquet_ready(df).to_parquet(index=False, engine="pyarrow"))
-    if rows:
+    if rows and (df["verdict"] != "error").any():      # no plot of a fleet of errors only
         files.update(_plots(out, df))
     return df, files
 

@@ -48,6 +48,8 @@ def run(args) -> int:
                            progress=not args.quiet)
     except TimeoutError as exc:
         raise UsageError(f"--scheduler {args.scheduler}: cannot connect ({exc})") from None
+    from . import print_warnings
+    print_warnings(result.warnings)     # results that did not validate, recomputed
     n = len(result.campaigns)
     print(f"{n} campaigns: {len(result.computed)} diagnosed now, {len(result.skipped)} already "
           f"done, {len(result.errors)} failed; {result.timings['total']:.1f} s")
