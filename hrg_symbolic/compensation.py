@@ -462,22 +462,26 @@ class Compensation:
 
         Three parts in quadrature: the readout residual's 99.5 % quantile over the fit's
         parameter errors (``predicted.readout_ripple_theta_99``, of θ, / K); each rate-term
-        effect's wave-rate ripple at 3 times its rms (``predicted_ripple``); the white-noise
-        floor at the 99.5 % quantile of its χ² with 2 kmax degrees of freedom (a sum of
-        kmax squared harmonic amplitudes).
+        effect's wave-rate ripple at 3 times its rms (``predicted_ripple``); and the noise
+        at the harmonics.  The noise is the larger of the white-noise floor and the
+        amplitudes the corrected run shows at the odd multiples θ, 3θ, ... between the
+        harmonics 2kθ (no readout error or rate term lives there: colored noise does),
+        each a sum of kmax squared amplitudes, so their ratio is taken at the 99.5 %
+        quantile of F(2 kmax, 2 kmax).
         """
         q = self.predicted.get("readout_ripple_theta_99")
         if q is None or run.after is None:
             return None
-        from scipy.stats import chi2
+        from scipy.stats import f as f_dist
         kmax = len(run.after.k)
         readout = float(q[1]) / self.K
         motion = 0.0
         for _, k, rate_ripple in self.predicted_rate_ripples():
             if k <= kmax and run.theta_rate:
                 motion += (3 * rate_ripple / (2 * k * abs(run.theta_rate)) / self.K) ** 2
-        noise = run.after.psi_floor_total ** 2 * float(chi2.ppf(0.995, 2 * kmax)) / (2 * kmax)
-        return math.sqrt(readout ** 2 + motion + noise)
+        noise = max(run.after.psi_floor_total, _between_harmonics(run, kmax))
+        noise2 = noise ** 2 * float(f_dist.ppf(0.995, 2 * kmax, 2 * kmax))
+        return math.sqrt(readout ** 2 + motion + noise2)
 
     # -- correcting a recording -------------------------------------------------------------
     def _increments(self, theta_m_ext, t_ext):
@@ -756,6 +760,18 @@ def _at_least(chooser, order, residual):
         return OrderChoice(order, c.bound, c.method + f" (raised to order {order}: the observed "
                                                       "truncation at the fitted values was larger)")
     return wrapped
+
+
+def _between_harmonics(run, kmax) -> float:
+    """Root-sum-square of the corrected ψ's amplitudes at θ, 3θ, ..., (2 kmax − 1)θ [rad]
+    (0 when the run is too short to resolve them)."""
+    rec = run.recording
+    psi = np.cumsum(rec.dpsi)
+    try:
+        m = measure_ripple(rec.t, psi, rec.sample_period, 0.5 * np.asarray(run.theta), 2 * kmax)
+    except ValueError:
+        return 0.0
+    return float(np.sqrt(np.sum(m.psi_amplitude[0::2] ** 2)))
 
 
 @dataclass

@@ -37,10 +37,12 @@ reversed.
 
 Three directions are compared: the table's (−Ω), the increments' (−Σ dpsi) and the
 channels'.  Channels against the two others: the channels are wrong; dpsi against
-the two others: dpsi (and omega) reversed in sign; table_rate against the two
-others: its sign in the metadata, or dpsi and a channel both reversed -- both
-readings are possible and the refusal says so.  A run at table_rate 0 cannot tell
-reversed channels from reversed increments: the refusal names both.
+the two others: dpsi (and omega) reversed in sign.  table_rate against the two
+others is not refused here: the data agree with each other, and the loader's doubt
+(``Recording.doubts``: the recorded mean rate has the opposite sign) makes the fit
+untrustworthy (exit status 3) -- the table_rate sign in the metadata, or dpsi and a
+channel both reversed: both readings are possible.  A run at table_rate 0 cannot
+tell reversed channels from reversed increments: the refusal names both.
 
 >>> import numpy as np
 >>> from hrg_symbolic.recording import Recording
@@ -238,9 +240,7 @@ def _problem(rec, fig: LissajousFigure) -> str | None:
     if chan != incr and chan == table:
         return ("column dpsi (and omega) looks reversed in sign: it turns against table_rate "
                 "and the channels As, Ac")
-    return (f"table_rate {rec.table_rate:.6g} rad/s: its sign contradicts both dpsi and the "
-            "channels As, Ac (wave rate -K Omega): the table_rate sign is wrong, or dpsi and "
-            "one channel are both reversed (both readings are possible)")
+    return None        # table_rate against dpsi and the channels: the loader's doubt (exit 3)
 
 
 def check_readout(recordings, use_channels: bool = True) -> None:

@@ -6,9 +6,10 @@ Simulates campaigns with ``hrg simulate`` (several effects, both rate signs, str
 readout errors, colored gyro noise, a theta column, K_nominal off K), checks that
 no run is refused (false alarms), then relabels each run's columns in memory and
 counts the refusals: reflections of the channels (swapped, one reversed, swapped and
-both reversed), a channel scaled by 1000, dpsi reversed, table_rate's sign flipped
-must all be refused; the rotations (both reversed; swapped with one reversed) are
-the readout relabelled and must pass (module docstring of ``plausibility``).
+both reversed), a channel scaled by 1000 and dpsi reversed must all be refused; the
+rotations (both reversed; swapped with one reversed) are the readout relabelled and
+must pass (module docstring of ``plausibility``), as must a flipped table_rate sign
+(the loader's doubt: the fit exits 3).
 With ``--examples DIR`` every campaign directory in DIR is checked for false alarms.
 """
 from __future__ import annotations
@@ -71,8 +72,10 @@ def relabel(rec, how):
 
 
 MUST_REFUSE = ("swap", "As_reversed", "Ac_reversed", "swap_both_reversed", "As_x1000",
-               "Ac_x1000", "dpsi_reversed", "table_rate_sign")
-MUST_PASS = ("both_reversed", "swap_As_reversed")
+               "Ac_x1000", "dpsi_reversed")
+# the rotations are unobservable; a table_rate sign against dpsi and the channels is the
+# loader's doubt (the fit exits 3), not this check's
+MUST_PASS = ("both_reversed", "swap_As_reversed", "table_rate_sign")
 
 
 def refused(recs):
@@ -132,7 +135,7 @@ def main(argv=None):
         print("  " + m)
     print(f"relabelled runs (turning enough for a verdict): {turning}")
     for how, (k, n) in detected.items():
-        want = "refuse" if how in MUST_REFUSE else "pass (unobservable)"
+        want = "refuse" if how in MUST_REFUSE else "pass"
         print(f"  {how:<20s} refused {k}/{n}   (must {want})")
     bad = bool(false_alarms) or any(detected[h][0] != detected[h][1] for h in MUST_REFUSE) or \
         any(detected[h][0] for h in MUST_PASS)

@@ -135,8 +135,8 @@ def test_amplitude_ratio_threshold():
 def test_dpsi_reversed_and_table_rate_sign():
     rec = run(10.0)
     assert "column dpsi" in message(R(rec, dpsi=-rec.dpsi, omega=-rec.omega))
-    text = message(R(rec, table_rate=-rec.table_rate))
-    assert text.count("table_rate") >= 2 and "both readings are possible" in text
+    # table_rate against dpsi and the channels: not refused here, the loader's doubt (exit 3)
+    check_readout([R(rec, table_rate=-rec.table_rate)])
 
 
 def test_zero_table_rate_names_both_readings():
@@ -178,7 +178,11 @@ def test_cli_refuses_swapped_channels_before_fitting(tmp_path):
         row[a], row[c] = row[c], row[a]
     before = "\n".join(lines[:i + 1] + [",".join(r) for r in cols]) + "\n"
     f.write_text(before)
-    for cmd in (["fit"], ["diagnose"], ["compensate", "--out", str(tmp_path / "comp.json")]):
+    from hrg_symbolic.compensation import Compensation
+    (tmp_path / "c.json").write_text(Compensation.from_values(
+        {"gamma": INSTR.gamma, "u1": INSTR.u1, "u2": INSTR.u2}, K=0.3).to_json())
+    for cmd in (["fit"], ["diagnose"], ["compensate", "--out", str(tmp_path / "comp.json")],
+                ["apply", str(tmp_path / "c.json"), "--out", str(tmp_path / "o")]):
         p = subprocess.run([sys.executable, "-m", "hrg_symbolic.cli", *cmd, str(tmp_path / "c")],
                            capture_output=True, text=True, timeout=120)
         assert p.returncode == 2, (cmd, p.stderr)
@@ -186,5 +190,5 @@ def test_cli_refuses_swapped_channels_before_fitting(tmp_path):
         assert len(err) == 1 and "rate_p10dps.csv" in err[0] and "As, Ac" in err[0], err
         assert "Traceback" not in p.stderr
     assert f.read_text() == before
-    assert not (tmp_path / "comp.json").exists()
+    assert not (tmp_path / "comp.json").exists() and not (tmp_path / "o").exists()
     assert len(load_campaign(str(tmp_path / "c"))) == 2
