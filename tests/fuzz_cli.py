@@ -578,6 +578,152 @@ def define_cases():
         case(f"global {' '.join(opts) or '(nothing)'}", opts, "refuse", (name or "COMMAND", "hrg", "usage"))
     case("global --help", ["--help"], "ok")
     case("fit --help", ["fit", "--help"], "ok")
+    define_reliability_cases(camp)
+
+
+# --- plausibility of the channels, compensation files, fleet state ---------------------------
+
+def comp_file(fname="comp.json", edit=None, instrument="hrg_symbolic simulator", **readout):
+    """A compensation of the sandbox instrument (its true readout unless ``readout``), the
+    JSON edited by ``edit(doc)``; written as text."""
+    def f(d: Path):
+        from hrg_symbolic.compensation import Compensation
+        values = {k: readout.get(k, TRUTH[k]) for k in ("gamma", "u1", "u2")}
+        cov = {a: {b: (1e-12 if a == b else 0.0) for b in values} for a in values}
+        doc = Compensation.from_values(values, K=TRUTH["K"], readout_cov=cov,
+                                       source={"instrument": instrument}).to_dict()
+        if edit is not None:
+            edit(doc)
+        text = doc if isinstance(doc, str) else json.dumps(doc, allow_nan=True)
+        (d / fname).write_text(text)
+    return f
+
+
+def long_camp(name="long"):
+    """Two runs of the sandbox instrument long enough (> pi of wave angle) for apply to
+    measure their ripple."""
+    def f(d: Path):
+        from hrg_symbolic.simulator import InstrumentParams, RunSpec, simulate_campaign
+        instr = InstrumentParams(K=TRUTH["K"], A_avg=100, gamma=TRUTH["gamma"], u1=TRUTH["u1"],
+                                 u2=TRUTH["u2"], noise=2e-5, adc_lsb=2 ** -16)
+        simulate_campaign(instr, [RunSpec(math.radians(r), 40, 100, theta0=0.3 + i, seed=70 + i)
+                                  for i, r in enumerate((-20, 12))], (), d / name,
+                          record_channels=True)
+    return f
+
+
+def _swap_header(lines):
+    return [ln.replace("As,Ac", "Ac,As") if ln.startswith("t,") else ln for ln in lines]
+
+
+def bad_fleet(n, folder="bad"):
+    def f(d: Path):
+        sys.path.insert(0, str(ROOT / "tests"))
+        from test_fleet_state import make_bad_fleet
+        make_bad_fleet(d / folder, n)
+    return f
+
+
+def fleet_state(edit):
+    """An hrg fleet output folder for the campaigns in 'bad' whose .done marker of the first
+    campaign is ``edit(path)``-ed (written before any run)."""
+    def f(d: Path):
+        from hrg_symbolic.fleet import FORMAT, _paths, find_campaigns
+        c = find_campaigns([d / "bad"])[0]
+        (d / "fl" / "campaigns").mkdir(parents=True)
+        (d / "fl" / "fleet.json").write_text(json.dumps({"format": FORMAT}))
+        edit(Path(_paths(str(d / "fl"), c)[1]))
+    return f
+
+
+class Under(tuple):
+    """``may_change`` for every path below a folder (an output folder the case owns)."""
+    def __new__(cls, prefix):
+        obj = super().__new__(cls, ())
+        obj.prefix = prefix
+        return obj
+
+    def __contains__(self, key):
+        return str(key).startswith(self.prefix)
+
+
+def define_reliability_cases(camp):
+    r = "reliab: "
+    p8 = "camp/rate_p8dps.csv"
+    chan = {"As": 3, "Ac": 4}
+    neg = lambda i, v: repr(-float(v))        # noqa: E731
+    for cmd in (["fit", "camp"], ["diagnose", "camp", "--quiet"],
+                ["compensate", "camp", "--out", "c.json", "--fit-only", "--quiet"]):
+        case(f"{r}{cmd[0]}: As and Ac swapped in the header", cmd, "refuse", ("rate_p8dps.csv",),
+             seq(camp, mutate(p8, _swap_header)))
+    for name, col in chan.items():
+        case(f"{r}fit: {name} reversed in sign", ["fit", "camp"], "refuse", ("rate_p8dps.csv",),
+             seq(camp, mutate(p8, map_column(col, neg))))
+        case(f"{r}diagnose: {name} x1000 (other units)", ["diagnose", "camp", "--quiet"], "refuse",
+             ("rate_p8dps.csv",),
+             seq(camp, mutate(p8, map_column(col, lambda i, v: repr(1000 * float(v))))))
+    case(f"{r}fit: As and Ac swapped and both reversed", ["fit", "camp"], "refuse",
+         ("rate_m8dps.csv",), seq(camp, mutate("camp/rate_m8dps.csv", seq_fn(
+             _swap_header, map_column(3, neg), map_column(4, neg)), src="camp/rate_m8dps.csv")))
+    case(f"{r}fit: dpsi and omega reversed, channels right", ["fit", "camp"], "refuse",
+         ("rate_p8dps.csv",), seq(camp, mutate(p8, seq_fn(map_column(1, neg), map_column(2, neg)))))
+    case(f"{r}fit: K_nominal doubled against the channels", ["fit", "camp"], "refuse_or_untrust",
+         ("rate_p8dps.csv",), seq(camp, mutate(p8, set_meta("K_nominal", 2 * TRUTH["K"]))))
+    case(f"{r}fit --no-channels: swapped channels ignored", ["fit", "camp", "--no-channels"],
+         "ok_or_untrust", (), seq(camp, mutate(p8, _swap_header)))
+    case(f"{r}apply: swapped channels in a recording", ["apply", "comp.json", "camp", "--out", "o"],
+         "refuse", ("rate_p8dps.csv",), seq(camp, comp_file(), mutate(p8, _swap_header)))
+    # compensation files
+    ok_comp = seq(camp, comp_file())
+    case(f"{r}apply: the right compensation", ["apply", "comp.json", "camp", "--out", "o"], "ok",
+         setup=ok_comp)
+    edits = {
+        "gamma a string": (lambda d: d["readout"]["params"].update(gamma="x"), "readout.params.gamma"),
+        "readout block missing": (lambda d: d.pop("readout"), "readout"),
+        "predicted block missing": (lambda d: d.pop("predicted"), "predicted"),
+        "scale a list": (lambda d: d.update(scale=[1]), "scale"),
+        "damping b = 1000": (lambda d: d["motion"].update(damping_anisotropy={
+            "params": {"b": 1000, "theta_b": 0.0}, "stderr": {"b": 1e-6, "theta_b": 0.1}}),
+            "motion.damping_anisotropy.params.b"),
+        "harmonic k = 10^30": (lambda d: d["series"]["coefficients"][0].update(k=10 ** 30),
+                               "series.coefficients[0].k"),
+        "coefficient 1e30": (lambda d: d["series"]["coefficients"][0].update(value=1e30),
+                             "series.coefficients[0].value"),
+        "K NaN": (lambda d: d["scale"].update(K=float("nan")), "comp.json"),
+        "order 31": (lambda d: d["series"].update(order=31), "series.order"),
+        "readout outside the domain": (lambda d: d["readout"]["params"].update(u1=0.8, u2=0.8),
+                                       "readout.params"),
+    }
+    for label, (fn, field_name) in edits.items():
+        case(f"{r}apply: compensation with {label}", ["apply", "comp.json", "camp", "--out", "o"],
+             "refuse", (field_name,), seq(camp, comp_file(edit=fn)))
+    case(f"{r}apply: compensation is a FIFO", ["apply", "comp.json", "camp", "--out", "o"],
+         "refuse", ("comp.json",), seq(camp, lambda d: os.mkfifo(d / "comp.json")))
+    case(f"{r}apply: compensation is /dev/zero", ["apply", "/dev/zero", "camp", "--out", "o"],
+         "refuse", ("/dev/zero",), camp)
+    case(f"{r}apply: compensation of another instrument (name)",
+         ["apply", "comp.json", "camp", "--out", "o"], "refuse", ("--other-instrument",),
+         seq(camp, comp_file(instrument="HRG-99")))
+    case(f"{r}apply --other-instrument: same readout", ["apply", "comp.json", "camp", "--out", "o",
+                                                         "--other-instrument"], "ok",
+         setup=seq(camp, comp_file(instrument="HRG-99")))
+    case(f"{r}apply --other-instrument: another readout, ripple beyond its 99 % range",
+         ["apply", "comp.json", "long", "--out", "o", "--other-instrument"], "untrust", (),
+         seq(long_camp(), comp_file(instrument="HRG-99", gamma=TRUTH["gamma"] + 0.01,
+                                    u1=TRUTH["u1"] - 0.004)))
+    case(f"{r}apply: the right compensation, ripple measured and inside its 99 % range",
+         ["apply", "comp.json", "long", "--out", "o"], "ok", (), seq(long_camp(), comp_file()))
+    # fleet state
+    case(f"{r}fleet: 200 invalid campaigns (refused on the client)",
+         ["fleet", "bad", "--out", "fl", "--quiet"], "any_clean", (), bad_fleet(200))
+    for label, edit in (("garbage", lambda p: p.write_bytes(b"\x00\xff")),
+                        ("a FIFO", lambda p: os.mkfifo(p)),
+                        ("a JSON list", lambda p: p.write_text("[1, 2]")),
+                        ("a marker without instrument", lambda p: p.write_text(json.dumps(
+                            {"format": "hrg-fleet: 1", "campaign": "x"}))),
+                        ("a directory", lambda p: p.mkdir())):
+        case(f"{r}fleet: .done marker is {label}", ["fleet", "bad", "--out", "fl", "--quiet"],
+             "any_clean", (), seq(bad_fleet(3), fleet_state(edit)), may_change=Under("fl/"))
 
 
 def seq_fn(*fns):
