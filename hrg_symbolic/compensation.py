@@ -39,6 +39,19 @@ The predicted residual ripple propagates the fit's covariance through the
 coefficients, c(p + δp) − c(p) ≈ J δp, plus the truncation actually left at the
 fitted values (harmonics of the order-N series minus the exact inverse,
 ``readout.theta_from_meas``); damping adds at 4θ what its standard errors leave.
+Its 90 % and 99 % ranges are quantiles over draws δp ~ N(0, C); a corrected run
+whose ripple is beyond the 99 % range (``Compensation.after_upper_99``) is flagged
+by ``hrg apply`` (exit status 3).
+
+The file (``to_json``) is a checked format: ``load_compensation`` refuses, in one
+line naming the file and the field, what does not validate against the JSON Schema
+``schemas/compensation.schema.json`` (types, required blocks, physical ranges) or
+breaks what the schema cannot state (finite numbers, harmonics k <= 2N, a readout
+inside the closed form's domain, each rate-term parameter within
+``MOTION_RANGE_FACTOR`` times its plug-in's realistic range); a FIFO or device is
+refused before it is opened.  ``source`` records the campaign's ``instrument`` and
+``serial`` (recording metadata) and ``campaign_sha256`` (``campaign_identity``);
+``check_instrument`` refuses recordings of another instrument.
 
 >>> comp = Compensation.from_values({"gamma": 0.012, "u1": 0.006, "u2": -0.005}, K=0.3,
 ...                                 residual=1e-9)

@@ -19,6 +19,13 @@ default, or an existing scheduler).  ``run_fleet(roots, out)``
 4. gathers every done campaign into ``summary.csv`` and ``summary.parquet``
    and draws the fleet plots (``write_summary``).
 
+The state is verified before it is trusted (``_check_result``): a marker that does
+not validate against ``schemas/fleet_done.schema.json``, a JSON whose checksum is not
+the marker's or that does not validate as ``hrg diagnose --json``, or a state entry
+that is not a regular file is recomputed with a warning (``FleetResult.warnings``).
+A small campaign (``TRIAGE_BYTES``) is loaded on the client first: one the loader
+refuses is an error at once, without a task (a few ms each).
+
 A worker that dies takes its running campaigns with it; the scheduler gives
 them to another worker (``distributed.scheduler.allowed-failures`` times),
 and only the client writes results, each once, so nothing is lost or counted

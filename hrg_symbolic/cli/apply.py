@@ -6,6 +6,11 @@ writer refuses any file this process loaded).  Printed per run: the angle-depend
 ripple before and after, as the 2kθ harmonics (k = 1..--kmax) of ψ_meas − line and
 of Ω (fitted directly, and via ψ), with the noise floor and the residual ripple the
 compensation predicted.
+
+Recordings of another instrument or serial than the compensation's (``# instrument:``,
+``# serial:``) are refused unless ``--other-instrument``; a run whose ripple after the
+correction is beyond the compensation's predicted 99 % range is flagged on stderr
+(``hrg: warning:``, ``"untrustworthy"`` in the JSON) with exit status 3.
 """
 from __future__ import annotations
 

@@ -4,7 +4,8 @@ Diagnoses the campaign (or fits it: ``--fit-only``, ``--effect NAME``) and write
 numeric compensation of ``compensation.Compensation``: the inverse readout series at
 the fitted gamma, u1, u2 (eps), of the order that keeps its truncation below
 ``--residual`` rad, the diagnosed motion effects as rate terms, K and the bias, and
-the residual ripple the parameters' standard errors predict.
+the residual ripple the parameters' standard errors predict.  The file records the
+campaign's instrument, serial and data hash (``compensation.campaign_identity``).
 """
 from __future__ import annotations
 
