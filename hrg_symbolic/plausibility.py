@@ -138,6 +138,11 @@ def lissajous_figure(rec, max_points: int = _MAX_POINTS) -> LissajousFigure | No
     psi = np.cumsum(dpsi)
     As = np.asarray(rec.As[a:b], dtype=float)
     Ac = np.asarray(rec.Ac[a:b], dtype=float)
+    # each channel in units of its largest magnitude: no overflow whatever the recorded unit
+    s_s, s_c = float(np.max(np.abs(As))), float(np.max(np.abs(Ac)))
+    if not (s_s > 0 and s_c > 0):
+        return None
+    As, Ac = As / s_s, Ac / s_c
     if not (np.ptp(As) > 0 and np.ptp(Ac) > 0):
         return None
     K = rec.K_nominal
@@ -147,7 +152,7 @@ def lissajous_figure(rec, max_points: int = _MAX_POINTS) -> LissajousFigure | No
     step = int(max(1, min(math.ceil((b - a) / max_points), (math.pi / 2) // per_sample)))
     idx = np.arange(0, b - a, step)
     # the channel angle about the origin, as the tracker takes it (inside the figure)
-    phi_ch = np.unwrap(np.arctan2(As[idx], Ac[idx]))
+    phi_ch = np.unwrap(np.arctan2(As[idx] * min(1.0, s_s / s_c), Ac[idx] * min(1.0, s_c / s_s)))
     d_ch = float(phi_ch[-1] - phi_ch[0])
     net_psi = float(psi[idx[-1]] - psi[idx[0]])
     if K is None:
@@ -168,8 +173,9 @@ def lissajous_figure(rec, max_points: int = _MAX_POINTS) -> LissajousFigure | No
     explained = min(1 - float(res_s[0]) / (len(idx) * float(np.var(As[idx]))),
                     1 - float(res_c[0]) / (len(idx) * float(np.var(Ac[idx])))) \
         if len(res_s) and len(res_c) else 1.0
-    A1, A2 = math.hypot(al_s, be_s), math.hypot(al_c, be_c)
+    A1, A2 = math.hypot(al_s, be_s), math.hypot(al_c, be_c)     # in units of s_s, s_c
     o = (al_s * be_c - be_s * al_c) / (A1 * A2) if A1 > 0 and A2 > 0 else 0.0
+    A1, A2 = A1 * s_s, A2 * s_c
     offset = theta_ratio = None
     if rec.theta is not None:
         th = np.asarray(rec.theta[a:b], dtype=float)[idx]
@@ -200,7 +206,8 @@ def _problem(rec, fig: LissajousFigure) -> str | None:
         return (f"columns As, Ac do not follow the wave angle dpsi and {K_text} give (a "
                 f"sinusoid of it explains {max(fig.explained, 0):.0%} of a channel): "
                 "K_nominal or the channel columns are wrong")
-    ratio = fig.A1 / fig.A2 if fig.A2 > 0 else math.inf
+    with np.errstate(over="ignore"):
+        ratio = fig.A1 / fig.A2 if fig.A2 > 0 else math.inf
     if not (1 / MAX_AMPLITUDE_RATIO <= ratio <= MAX_AMPLITUDE_RATIO):
         big, small = ("As", "Ac") if ratio > 1 else ("Ac", "As")
         r = max(ratio, 1 / ratio)
@@ -236,7 +243,7 @@ def _problem(rec, fig: LissajousFigure) -> str | None:
                     f"{which} (against the theta column)")
         return ("columns As, Ac: the Lissajous figure turns against dpsi and table_rate: As and "
                 "Ac swapped, or one of them reversed in sign (the data cannot tell which: they "
-                "differ by a rotation of the figure, which no fit can see)")
+                "differ by a rotation no fit can see)")
     if chan != incr and chan == table:
         return ("column dpsi (and omega) looks reversed in sign: it turns against table_rate "
                 "and the channels As, Ac")

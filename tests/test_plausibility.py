@@ -117,7 +117,7 @@ def test_rotation_is_unobservable_reflection_is_not():
 
 
 @pytest.mark.parametrize("col", ["As", "Ac"])
-@pytest.mark.parametrize("scale", [1000.0, 1e-3, 1 / 0.0254])
+@pytest.mark.parametrize("scale", [1000.0, 1e-3, 1 / 0.0254, 1e300, 1e-300])
 def test_units_mismatch_refused(col, scale):
     rec = run(8.0)
     text = message(R(rec, **{col: getattr(rec, col) * scale}))
