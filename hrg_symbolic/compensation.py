@@ -61,7 +61,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .effects import EFFECTS
-from .fit_model import ReadoutState, readout_meas
+from .fit.model import ReadoutState, readout_meas
 from .readout import ReadoutParams, theta_from_meas
 from .harmonic_ripple import DEFAULT_KMAX, RippleMeasure, measure_ripple, omega_factor
 from .series import SKEW_VARIABLES, VARIABLES, HarmonicTable, inverse_table
@@ -491,8 +491,8 @@ class Compensation:
 
     def correct(self, rec, kmax=DEFAULT_KMAX, use_channels=True) -> "CorrectedRun":
         """Correct one loaded ``recording.Recording``; returns CorrectedRun (not written)."""
-        from .fit import runs_from_recordings
-        from .recording import Recording
+        from .fit.data import runs_from_recordings
+        from .recording.loader import Recording
         t = np.asarray(rec.t, dtype=float)
         T_c = float(rec.sample_period)
         K_nom = rec.K_nominal

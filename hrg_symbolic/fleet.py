@@ -41,13 +41,12 @@ import math
 import os
 import re
 import sys
-import tempfile
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from .recording import RECORDING_SUFFIXES, binary_format
+from .recording.loader import RECORDING_SUFFIXES, binary_format
 from .stats import single_thread_blas
 
 __all__ = ["Campaign", "FleetResult", "find_campaigns", "diagnose_campaign", "run_fleet",
@@ -150,7 +149,7 @@ def find_campaigns(roots, exclude=()) -> list:
 def diagnosis_json(recordings, use_channels=True, noise_floor=None) -> str:
     """The text ``hrg diagnose --json FILE`` writes for these recordings (with
     ``--no-channels`` unless ``use_channels``, ``--noise-floor`` when ``noise_floor``)."""
-    from .diagnose_report import diagnosis_document
+    from .diagnose.pipeline import diagnosis_document
     from .json_document import document_text
 
     _, doc, _ = diagnosis_document(recordings, use_channels=use_channels,
@@ -175,7 +174,7 @@ def diagnose_campaign(files, use_channels=True, noise_floor=None) -> dict:
     loader's column sums spun OpenBLAS threads that burnt a quarter of a core more for the
     same wall time (measured: 4.48 CPU-s in 3.65 s for 8 campaigns, 3.60 in 3.60 with one).
     """
-    from .recording import load_campaign
+    from .recording.loader import load_campaign
 
     t0, c0 = time.perf_counter(), time.thread_time()
     try:
@@ -586,7 +585,7 @@ def simulate_fleet(outdir, instruments=4, campaigns=2, seed=0, *, rates=(-8.0, 1
     itself in ``# instrument:`` (``SN-<i>``), the others carry no instrument
     metadata (their folder names them).  Returns the campaign folders.
     """
-    from .recording import write_recording
+    from .recording.loader import write_recording
     from .simulator import InstrumentParams, RunSpec, simulate_run
 
     rng = np.random.default_rng([int(seed), 18])

@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .fit_model import ReadoutState, readout_meas
+from .fit.model import ReadoutState, readout_meas
 from .harmonic_ripple import omega_factor
 from .units import SI_UNIT, format_field, to_field
 
@@ -268,7 +268,7 @@ def rate_test_report(fit, harmonics: int = HARMONICS) -> RateTestReport:
                  "arw": model.arw / Kabs if "arw" in model.detected else None,
                  "bias_instability": model.flicker / Kabs if "flicker" in model.detected else None,
                  "rate_random_walk": model.rrw / Kabs if "rrw" in model.detected else None}
-        from .diagnose import goodness_of_fit
+        from .fit.compare import goodness_of_fit
         gof = goodness_of_fit(fit, model)
     shared = list(fit.layout.shared)
     idx = [fit.names.index(n) for n in shared]

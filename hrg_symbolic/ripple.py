@@ -208,7 +208,7 @@ def _mean_rate_stderr(t, resid):
     (``whitening.estimate_noise``; 0 when the noise is white)."""
     from types import SimpleNamespace
 
-    from .whitening import estimate_noise
+    from .noise.estimate import estimate_noise
     try:
         noise, _ = estimate_noise([resid], [SimpleNamespace(t=t)])
     except ValueError:

@@ -54,9 +54,11 @@ import numpy as np
 
 from . import safe_io
 from .effects import Effect, get_effect
-from .gyro_noise import NoiseModel, RunNoise, campaign_noise
+from .noise.field import NoiseModel
+from .noise.simulate import RunNoise, campaign_noise
 from .readout import SWITCH_MARGIN, ReadoutParams, pickoff_signals, require_finite, roots
-from .recording import FORMAT_VERSION, Recording, RecordingError, write_recording
+from .recording.record import FORMAT_VERSION, RecordingError
+from .recording.loader import Recording, write_recording
 
 __all__ = ["InstrumentParams", "RunSpec", "simulate_run", "simulate_campaign",
            "tracker_with_arctangent", "run_file_name", "integrate_picard"]

@@ -312,7 +312,6 @@ def _amplitude_in_A(table, ap):
 
 
 def _amplitude(table, atab, fmt, inverse=False):
-    import sympy
     rows = _amplitude_rows(table, atab)
     series = SERIES[bool(inverse)]
     conv = "a_k sin(2kθ + φ_k), a_k ≥ 0, leading order"

@@ -253,7 +253,6 @@ _NOISE_POWER = {"arw": 0.5, "bias_instability": 1.0, "rrw": 1.5}
 def _field_factor(kind: str) -> float:
     unit = FIELD_UNITS[kind][1]
     if kind in _NOISE_POWER:
-        from .gyro_noise import noise_unit_factor   # the one place noise units are converted
         return noise_unit_factor(unit, _NOISE_POWER[kind])
     return factor(unit, {"table_rate": "rate", "ratio": "dimensionless"}.get(kind, kind))
 
@@ -331,3 +330,85 @@ def field_beside(value, stderr, si_unit: str) -> str:
                 f"{stderr / size:.2g} {label})")
     return text
 
+
+# --- the noise terms' units (deg/sqrt(h), deg/h, deg/h/sqrt(h), ...) ---------------------
+
+_UNIT_EXAMPLES = {0.0: "rad, arcsec, deg", 0.5: "deg/sqrt(h), deg/rt-h, °/√h, deg/h/sqrt(Hz), "
+                  "rad/sqrt(s)", 1.0: "deg/h, deg/s, rad/s",
+                  1.5: "deg/h/sqrt(h), deg/h/rt-h, °/h/√h, rad/s/sqrt(s)"}
+_SQRT = re.compile(r"^(?:sqrt\((.+)\)|√\(?(.+?)\)?|rt-?\(?(.+?)\)?)$", re.IGNORECASE)
+_POWER = re.compile(r"^(.+?)(?:\^\(?([0-9.]+(?:/[0-9]+)?)\)?|(²|³))$")
+
+
+def _time_seconds(token):
+    """(seconds, sign): a time unit -> (its seconds, +1); a frequency unit -> (1/Hz, -1)."""
+    try:
+        return factor(token, "time"), 1.0
+    except UnitError:
+        pass
+    try:
+        return 1.0 / factor(token, "frequency"), -1.0
+    except UnitError:
+        return None, 0.0
+
+
+def _denominator(token):
+    """'h' -> (3600, 1); 'sqrt(h)', 'rt-h', '√h' -> (60, 1/2); 'sqrt(Hz)' -> (1, -1/2); 'h^2' ..."""
+    token = token.strip()
+    m = _SQRT.match(token)
+    if m:
+        secs, sign = _time_seconds(next(g for g in m.groups() if g is not None))
+        return (None, 0.0) if secs is None else (math.sqrt(secs), 0.5 * sign)
+    m = _POWER.match(token)
+    if m:
+        base, power = m.group(1), m.group(2) or {"²": "2", "³": "3"}[m.group(3)]
+        num, _, den = power.partition("/")
+        p = float(num) / (float(den) if den else 1.0)
+        secs, sign = _time_seconds(base)
+        return (None, 0.0) if secs is None else (secs ** p, p * sign)
+    secs, sign = _time_seconds(token)
+    return (secs, sign) if secs is not None else (None, 0.0)
+
+
+def noise_unit_factor(unit: str, time_power: float) -> float:
+    """SI factor of a noise unit ``angle / time^time_power`` (value_SI = value * factor).
+
+    ``time_power`` 0: an angle (white angle noise, Q); 1/2: ARW (rad/sqrt(s));
+    1: bias instability (rad/s); 3/2: RRW (rad/s/sqrt(s)).  Accepts the ways
+    the field writes them: ``deg/sqrt(h)``, ``deg/rt-h``, ``°/√h``,
+    ``deg/h/sqrt(Hz)`` (ARW as a rate density), ``deg/h/sqrt(h)``,
+    ``deg/h^1.5``, ``arcsec``.  An empty unit is SI.  Raises UnitError.
+
+    >>> noise_unit_factor("deg/sqrt(h)", 0.5) == math.radians(1) / 60
+    True
+    >>> noise_unit_factor("°/h/√Hz", 0.5) == noise_unit_factor("deg/rt-h", 0.5) / 60
+    True
+    >>> noise_unit_factor("deg/h/rt-h", 1.5) == math.radians(1) / 3600 / 60
+    True
+    >>> noise_unit_factor("deg/h", 0.5)
+    Traceback (most recent call last):
+        ...
+    hrg_symbolic.units.UnitError: unit 'deg/h' is angle/time^1, not angle/time^0.5 (known: deg/sqrt(h), deg/rt-h, °/√h, deg/h/sqrt(Hz), rad/sqrt(s))
+    """
+    unit = (unit or "").strip()
+    known = f"(known: {_UNIT_EXAMPLES.get(time_power, '')})"
+    if not unit:
+        return 1.0
+    text = unit.replace("^(3/2)", "^1.5").replace("^(1/2)", "^0.5").replace(" ", "")
+    parts = text.split("/")
+    try:
+        f = factor(parts[0], "angle")
+    except UnitError:
+        raise UnitError(f"unknown unit {unit!r}: it must start with an angle (rad, deg, "
+                        f"arcsec, ...) {known}") from None
+    power = 0.0
+    for token in parts[1:]:
+        secs, p = _denominator(token)
+        if secs is None:
+            raise UnitError(f"unknown unit {unit!r}: {token!r} is not a time {known}")
+        f /= secs
+        power += p
+    if abs(power - time_power) > 1e-12:
+        raise UnitError(f"unit {unit!r} is angle/time^{power:g}, not angle/time^{time_power:g} "
+                        f"{known}")
+    return f

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from hrg_symbolic import diagnose as diagnose_mod
+from hrg_symbolic.diagnose import rules as diagnose_rules
 from hrg_symbolic.concealment import SignatureGrid, certify
 from hrg_symbolic.diagnose import DELTA_BIC_MIN, MISMATCH_SIGMA, accept
 from hrg_symbolic.effects import make
@@ -149,7 +150,7 @@ def test_diagnose_decides_through_accept(monkeypatch):
     def refuse(dbic, z):
         calls.append((dbic, z))
         return False
-    monkeypatch.setattr(diagnose_mod, "accept", refuse)
+    monkeypatch.setattr(diagnose_rules, "accept", refuse)
     d = diagnose_mod.diagnose(recs)
     assert calls and calls[0][0] > DELTA_BIC_MIN and calls[0][1] > MISMATCH_SIGMA
     # refused by the gate, no registry effect is named; the drift is then found as a

@@ -179,7 +179,7 @@ def test_unsettled_noise_passes_are_compared_as_models(monkeypatch):
     pass with the lowest BIC *with its noise model* (``model_bic``) is chosen."""
     from types import SimpleNamespace
 
-    import hrg_symbolic.diagnose as dg
+    import hrg_symbolic.diagnose.pipeline as dg
     from hrg_symbolic.whitening import AngleNoise
 
     white = AngleNoise(white=1e-5, detected=("white",))

@@ -7,7 +7,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-import hrg_symbolic.diagnose as diagnose_module
+import hrg_symbolic.diagnose.rules as diagnose_module
 from hrg_symbolic.diagnose import Reduced, content_above, diagnose_runs
 from hrg_symbolic.effects import Effect, Param, make
 from hrg_symbolic.fit import fit_runs, runs_from_recordings

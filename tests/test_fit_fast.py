@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-import hrg_symbolic.fit as fit_module
+from hrg_symbolic.fit import data, likelihood, settings, solver, start
 from hrg_symbolic.effects import get_fit_effect
 from hrg_symbolic.fit import Design, Layout, fit_campaign, fit_runs, runs_from_recordings
 from hrg_symbolic.simulator import InstrumentParams, RunSpec, simulate_run
@@ -40,7 +40,7 @@ def _same(a, b, rtol=1e-9, se_tol=1e-5):
 @pytest.fixture
 def small_chunks(monkeypatch):
     """Pieces of 1000 rows, so the runs here are cut into several."""
-    monkeypatch.setattr(fit_module, "CHUNK", 1000)
+    monkeypatch.setattr(settings, "CHUNK", 1000)
 
 
 @pytest.mark.parametrize("channels", [False, True])
@@ -53,7 +53,7 @@ def test_fast_fit_equals_the_reference(small_chunks, channels):
 
 
 def test_subsample_start_on_a_long_campaign_gives_the_same_fit(monkeypatch, small_chunks):
-    monkeypatch.setattr(fit_module, "SUBSAMPLE_MIN", 10_000)   # 24,000 samples: subsampled
+    monkeypatch.setattr(settings, "SUBSAMPLE_MIN", 10_000)   # 24,000 samples: subsampled
     runs = runs_from_recordings(_recordings(duration=40, fs=200))
     _same(fit_runs(runs), fit_runs(runs, method="full"))
 
@@ -79,21 +79,21 @@ def test_one_pass_equals_whole_run_rows(small_chunks, effects, noise):
     names = ("c",)
     design = Design(names, tuple(np.sin(0.05 * r.t)[:, None] for r in runs))
     layout = Layout(effects=effs, runs=runs, noise=noise, design=design)
-    p = fit_module._initial_values(layout) if not effs else np.zeros(layout.size)
+    p = start._initial_values(layout) if not effs else np.zeros(layout.size)
     base = fit_runs(runs)
     for i, name in enumerate(layout.names()):
         if name in base.names:
             p[i] = base.value(name)
     p[layout.shared.index("c")] = 1e-6
-    JTJ, JTr, rss = fit_module._normal_equations(layout, p)
-    cur = fit_module._pass(layout, p)
+    JTJ, JTr, rss = likelihood._normal_equations(layout, p)
+    cur = solver._pass(layout, p)
     scale = np.sqrt(np.diag(JTJ))
     np.testing.assert_allclose(cur.JTJ / np.outer(scale, scale), JTJ / np.outer(scale, scale),
                                rtol=0, atol=1e-11)
     np.testing.assert_allclose(cur.JTr / scale, JTr / scale, rtol=0, atol=1e-9 * np.abs(JTr / scale).max())
     assert cur.rss == pytest.approx(rss, rel=1e-12)
-    assert cur.angle == pytest.approx(fit_module._rss(layout, p, split=True)[0], rel=1e-12)
-    raw = [run.theta_obs - fit_module.evaluate_run(run, layout, p, j, with_jacobian=False)[0]
+    assert cur.angle == pytest.approx(likelihood._rss(layout, p, split=True)[0], rel=1e-12)
+    raw = [run.theta_obs - likelihood.evaluate_run(run, layout, p, j, with_jacobian=False)[0]
            for j, run in enumerate(runs)]
     for a, b in zip(cur.residuals, raw):
         np.testing.assert_allclose(a, b, rtol=0, atol=1e-15)
@@ -101,7 +101,7 @@ def test_one_pass_equals_whole_run_rows(small_chunks, effects, noise):
 
 def test_fast_fit_stops_at_the_minimum():
     fit = fit_campaign(_recordings())
-    assert fit_module.remaining_step(fit) < 1e-4       # standard errors
+    assert solver.remaining_step(fit) < 1e-4       # standard errors
 
 
 def test_orientation_does_not_depend_on_the_start():
@@ -117,7 +117,7 @@ def test_orientation_does_not_depend_on_the_start():
     for j in range(len(runs)):
         p[lay.offsets[j]] += math.pi / 2
         p[lay.offsets[j] + 2] += math.pi / 2
-    turned = fit_module._canonical(lay, p)
+    turned = solver._canonical(lay, p)
     np.testing.assert_allclose(turned, fit.values, rtol=0, atol=1e-12)
 
 
@@ -129,14 +129,14 @@ def test_unknown_method_is_refused():
 def test_reported_statistics_are_those_of_the_returned_point(monkeypatch, small_chunks):
     """Values, covariance, RSS and the kept residual all come from one pass at the
     returned values (none is carried over from an earlier point)."""
-    monkeypatch.setattr(fit_module, "SUBSAMPLE_MIN", 10_000)
+    monkeypatch.setattr(settings, "SUBSAMPLE_MIN", 10_000)
     runs = runs_from_recordings(_recordings(duration=40, fs=200))
     fit = fit_runs(runs)
-    cur = fit_module._pass(fit.layout, fit.values)
+    cur = solver._pass(fit.layout, fit.values)
     for kept, again in zip(fit.residuals(), cur.residuals):
         np.testing.assert_array_equal(kept, again)
     assert fit.rss == cur.rss
-    cov, _ = fit_module._covariance(cur.JTJ, cur.rss / (fit.n - fit.k), fit.names)
+    cov, _ = solver._covariance(cur.JTJ, cur.rss / (fit.n - fit.k), fit.names)
     np.testing.assert_array_equal(fit.cov, cov)
 
 
@@ -146,10 +146,10 @@ def test_one_gauss_newton_step_from_the_subsample_start(monkeypatch, small_chunk
     them (quadratic convergence: the nonlinearity is ~SE/scale, so on 17.3 M samples
     within 1e-4, STEP_TOL, and the pass that checks the step is the last: two passes
     over all the data, tests/bench_fit.py).  Here: at most three."""
-    monkeypatch.setattr(fit_module, "SUBSAMPLE_MIN", 10_000)
+    monkeypatch.setattr(settings, "SUBSAMPLE_MIN", 10_000)
     runs = runs_from_recordings(_recordings(rates=(-8, 5, 12, -20), duration=60, fs=200))
     lengths = []                  # next-step length at each pass over the runs themselves
-    real_pass = fit_module._pass
+    real_pass = solver._pass
 
     def recording(layout, p):
         cur = real_pass(layout, p)
@@ -157,14 +157,14 @@ def test_one_gauss_newton_step_from_the_subsample_start(monkeypatch, small_chunk
             scale = np.sqrt(np.diag(cur.JTJ))
             step = np.linalg.lstsq(cur.JTJ / np.outer(scale, scale), cur.JTr / scale,
                                    rcond=1e-14)[0] / scale
-            lengths.append(fit_module._step_length(step, cur.JTJ,
-                                                   cur.rss / (fit_module._rows(layout, cur)
+            lengths.append(solver._step_length(step, cur.JTJ,
+                                                   cur.rss / (solver._rows(layout, cur)
                                                               - layout.size)))
         return cur
-    monkeypatch.setattr(fit_module, "_pass", recording)
+    monkeypatch.setattr(solver, "_pass", recording)
     fit = fit_runs(runs)
     assert len(lengths) <= 3 and lengths[0] > 3 and lengths[1] < 1e-3 * lengths[0]
-    assert fit.converged and lengths[-1] < fit_module.STEP_TOL
+    assert fit.converged and lengths[-1] < settings.STEP_TOL
 
 
 def test_phase_progression_equals_the_direct_sine(monkeypatch, small_chunks):
@@ -173,16 +173,16 @@ def test_phase_progression_equals_the_direct_sine(monkeypatch, small_chunks):
     fall back to np.sin by themselves."""
     runs = runs_from_recordings(_recordings())
     fit = fit_runs(runs)
-    fast = fit_module._pass(fit.layout, fit.values)
-    monkeypatch.setattr(fit_module, "PHASE_TOL", 0.0)
-    direct = fit_module._pass(fit.layout, fit.values)
+    fast = solver._pass(fit.layout, fit.values)
+    monkeypatch.setattr(settings, "PHASE_TOL", 0.0)
+    direct = solver._pass(fit.layout, fit.values)
     scale = np.sqrt(np.diag(direct.JTJ))
     np.testing.assert_allclose(fast.JTJ / np.outer(scale, scale),
                                direct.JTJ / np.outer(scale, scale), rtol=0, atol=1e-13)
     for a, b in zip(fast.residuals, direct.residuals):
         np.testing.assert_allclose(a, b, rtol=0, atol=1e-14)
-    jittered = fit_module.RunData(name="j", t=runs[0].t + 1e-7 * np.sin(np.arange(runs[0].n)),
+    jittered = data.RunData(name="j", t=runs[0].t + 1e-7 * np.sin(np.arange(runs[0].n)),
                                   theta_obs=runs[0].theta_obs, table_rate=runs[0].table_rate,
                                   K_nominal=runs[0].K_nominal)
     T, dev = jittered.uniform_step()
-    assert dev > 9e-8 and 4 * abs(fit.value("rate[0]")) * dev > fit_module.PHASE_TOL
+    assert dev > 9e-8 and 4 * abs(fit.value("rate[0]")) * dev > settings.PHASE_TOL

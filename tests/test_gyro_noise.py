@@ -13,8 +13,7 @@ import pytest
 from hrg_symbolic.allan import (estimate_noise_model, plot_allan, quantization_step)
 from hrg_symbolic.cli import main
 from hrg_symbolic.gyro_noise import (FLOOR_FACTOR, FlickerBank, NoiseModel, allan_variance,
-                                     angle_noise_parameters, campaign_noise, noise_unit_factor,
-                                     parse_noise_spec)
+                                     angle_noise_parameters, campaign_noise, parse_noise_spec)
 from hrg_symbolic.recording import load_campaign
 from hrg_symbolic.simulator import InstrumentParams, RunSpec, simulate_campaign, simulate_run
 

@@ -19,8 +19,7 @@ from hypothesis import strategies as st
 
 from hrg_symbolic import safe_io
 from hrg_symbolic.cli import main
-from hrg_symbolic.recording import (MAX_CELL, MAX_COLUMNS, RecordingError, load_recording,
-                                    write_recording)
+from hrg_symbolic.recording import (MAX_COLUMNS, RecordingError, load_recording)
 from hrg_symbolic.simulator import InstrumentParams, RunSpec, check_trackable, simulate_run
 from hrg_symbolic.tracker import max_safe_step
 

@@ -5,7 +5,7 @@ from fractions import Fraction
 import pytest
 
 import hrg_symbolic.series as series
-from hrg_symbolic.cli import UsageError, main
+from hrg_symbolic.cli import main
 from hrg_symbolic.verification import verify
 from hrg_symbolic.series import HarmonicTable
 

@@ -26,7 +26,6 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
-import numpy as np
 
 __all__ = ["NOISE_KINDS", "ARW_RANGE", "BIAS_INSTABILITY_RANGE", "MAX_SAMPLES", "draw_noise",
            "noise_model", "long_runs", "colored_certificate", "colored_design"]
@@ -50,7 +49,7 @@ def draw_noise(rng):
 
 def noise_model(arw_deg_sqrt_h, bi_deg_h, scale=1.0):
     """A ``gyro_noise.NoiseModel`` in SI (rad/sqrt(s), rad/s) from the field's units."""
-    from ..gyro_noise import NoiseModel
+    from ..noise.field import NoiseModel
 
     return NoiseModel(arw=scale * math.radians(arw_deg_sqrt_h) / 60.0,
                       bias_instability=scale * math.radians(bi_deg_h) / 3600.0)
@@ -69,9 +68,10 @@ def long_runs(rng, runs):
 def colored_certificate(plan, runs, model):
     """(noncentrality reached, noncentrality needed) of the plan's effects under
     the gyro noise ``model`` (module docstring)."""
-    from ..fit import fit_runs, runs_from_recordings
+    from ..fit.fitter import fit_runs
+    from ..fit.data import runs_from_recordings
     from ..simulator import simulate_run
-    from ..whitening import AngleNoise
+    from ..noise.angle import AngleNoise
 
     clean = replace(plan.instrument, noise=0.0, adc_lsb=0.0)
     recs = [simulate_run(clean, r, plan.effects, record_channels=plan.record_channels)[0]

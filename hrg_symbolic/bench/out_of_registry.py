@@ -145,7 +145,8 @@ SIZE = {"table_wobble": "a", "bias_step": "s", "wave_drift_2theta": "b", "wave_d
 
 
 def _clean_fit(instr, runs, eff):
-    from ..fit import fit_runs, runs_from_recordings
+    from ..fit.fitter import fit_runs
+    from ..fit.data import runs_from_recordings
     clean = replace(instr, noise=0.0, adc_lsb=0.0)
     recs = [simulate_run(clean, r, [eff], record_channels=True)[0] for r in runs]
     data = runs_from_recordings(recs)
@@ -228,7 +229,7 @@ def _make_one(outdir, name, seed, kind):
 
 def _add_post_tracker_noise(path, s, seed):
     """White noise on psi_meas after the tracker: dpsi gets its first difference."""
-    from ..recording import load_recording, write_recording
+    from ..recording.loader import load_recording, write_recording
     rng = np.random.default_rng(seed + 1)
     for f in sorted(os.listdir(path)):
         if not f.endswith(".csv"):

@@ -53,7 +53,7 @@ def format_report(result):
     lines.append(f"main parameter within 10 %:                             {_pct(s['param_within_10pct'])}")
     lines.append(f"false alarms on controls (any effect or not consistent):{_pct(s['false_alarm'])}")
     if s["control_findings"]:
-        lines.append(f"  effects named on controls: " + ", ".join(f"{k} x{v}" for k, v in s["control_findings"].items()))
+        lines.append("  effects named on controls: " + ", ".join(f"{k} x{v}" for k, v in s["control_findings"].items()))
     if c.get("outside"):
         lines.append(f"outside the registry (no registry effect named, not explained): "
                      f"{_pct(s['outside_right'])}")

@@ -24,8 +24,8 @@ def diagnose_files(paths):
     Nothing else is passed: no truth, no directory, no hints.  Returns
     (Diagnosis.to_dict(), seconds).
     """
-    from ..diagnose import diagnose
-    from ..recording import load_campaign
+    from ..diagnose.pipeline import diagnose
+    from ..recording.loader import load_campaign
 
     t0 = time.perf_counter()
     recordings = load_campaign(list(paths))
@@ -58,7 +58,7 @@ def case_dirs(root):
 
 
 def _csvs(d):
-    from ..recording import RECORDING_SUFFIXES      # CSV and the binary formats
+    from ..recording.loader import RECORDING_SUFFIXES      # CSV and the binary formats
     return sorted(os.path.join(d, f) for f in os.listdir(d)
                   if f.lower().endswith(RECORDING_SUFFIXES) and os.path.isfile(os.path.join(d, f)))
 

@@ -76,7 +76,7 @@ def noise_floor_spec(text):
         ...
     argparse.ArgumentTypeError: 'white=1arcsec': white angle noise and quantization are measured by every record; give arw, bias_instability or rrw
     """
-    from ..gyro_noise import parse_noise_spec
+    from ..noise.field import parse_noise_spec
     try:
         model = parse_noise_spec(text)
     except ValueError as exc:

@@ -9,7 +9,6 @@ compensation predicted.
 """
 from __future__ import annotations
 
-import json
 import math
 import os
 
@@ -32,7 +31,7 @@ def add_arguments(p):
 
 def run(args) -> int:
     from ..compensation import load_compensation
-    from ..recording import load_campaign, write_recording
+    from ..recording.loader import load_campaign, write_recording
 
     if args.kmax < 1 or args.kmax > 32:
         raise UsageError(f"--kmax: must be 1..32, got {args.kmax}")

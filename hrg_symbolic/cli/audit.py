@@ -14,7 +14,6 @@ and ``DIR/audit.json``.
 """
 from __future__ import annotations
 
-import json
 import shutil
 import sys
 

@@ -16,7 +16,6 @@ JSON: {"schema_version", "order", "inverse", "skew", "box": {name: [lo, hi]},
 """
 from __future__ import annotations
 
-import json
 
 __all__ = ["add_arguments", "run", "format_certificate"]
 

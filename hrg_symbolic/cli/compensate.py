@@ -104,9 +104,9 @@ def _write_aside(path, text, force=False):
 
 def run(args) -> int:
     from ..compensation import Compensation, certified_order_chooser, table_order_chooser
-    from ..fit import fit_campaign
+    from ..fit.fitter import fit_campaign
     from ..effects import EFFECTS
-    from ..recording import load_campaign
+    from ..recording.loader import load_campaign
 
     residual = _residual(args.residual)
     if args.fit_only and args.effect:
@@ -133,7 +133,7 @@ def run(args) -> int:
                                         order_chooser=chooser)
             verdict = None
         else:
-            from ..diagnose import diagnose
+            from ..diagnose.pipeline import diagnose
             n = sum(len(r.t) for r in recordings)
             diag = diagnose(recordings, progress=not args.quiet and not st.enabled and n > 200_000,
                             use_channels=use_channels)

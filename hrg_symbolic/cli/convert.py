@@ -19,7 +19,7 @@ __all__ = ["add_arguments", "run"]
 
 
 def add_arguments(p):
-    from ..formats import FORMATS
+    from ..recording.binary import FORMATS
     p.add_argument("paths", nargs="+", metavar="PATH",
                    help="input recordings or campaign directories, then OUT (file or directory)")
     p.add_argument("--to", choices=list(FORMATS), default=None,
@@ -34,8 +34,9 @@ def add_arguments(p):
 def run(args) -> int:
     import os
 
-    from ..formats import convert, same_recording
-    from ..recording import RecordingError, load_campaign, load_recording
+    from ..recording.formats import convert, same_recording
+    from ..recording.record import RecordingError
+    from ..recording.loader import load_campaign, load_recording
 
     if len(args.paths) < 2:
         raise UsageError("hrg convert: give the inputs and then OUT (a file or a directory)")

@@ -8,7 +8,6 @@ and listed in the JSON (``"untrustworthy"``).
 """
 from __future__ import annotations
 
-import json
 import sys
 
 from . import EXIT_OK, EXIT_UNTRUSTWORTHY, fit_failure, print_warnings, recording_warnings
@@ -35,9 +34,10 @@ def run(args) -> int:
     from .jsonout import resolve_paths
     resolve_paths(args, "diagnose")
     from .. import safe_io
-    from ..diagnose_report import check_report_dir, diagnosis_document, write_report
+    from ..diagnose.report import check_report_dir, write_report
+    from ..diagnose.pipeline import diagnosis_document
     from ..ripple import K_from_ripple_or_note
-    from ..recording import load_campaign
+    from ..recording.loader import load_campaign
     from ..trust import require_fit_data
 
     recordings = load_campaign(args.paths)

@@ -44,10 +44,10 @@ def add_arguments(p):
 def run(args) -> int:
     from .jsonout import resolve_paths
     resolve_paths(args, "fit")
-    from ..fit import fit_campaign
+    from ..fit.fitter import fit_campaign
     from ..ieee1431 import rate_test_report
     from ..ripple import K_from_ripple_or_note
-    from ..recording import load_campaign
+    from ..recording.loader import load_campaign
     from ..trust import require_fit_data
 
     stages = ["load", "fit", "rate test"] + (["report"] if args.report else [])
@@ -122,7 +122,7 @@ def _write_report(outdir, fit, test, recordings, force):
     import matplotlib.pyplot as plt
 
     from .. import safe_io
-    from ..allan import estimate_noise_model, plot_allan, quantization_step, residual_pieces
+    from ..noise.allan import estimate_noise_model, plot_allan, quantization_step, residual_pieces
 
     safe_io.ensure_dir(outdir)
     names = ", ".join(os.path.basename(str(r.path or r.name)) for r in recordings)

@@ -16,7 +16,6 @@ are decimal strings with all D significant digits.
 """
 from __future__ import annotations
 
-import json
 import sys
 
 import mpmath

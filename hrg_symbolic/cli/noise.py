@@ -8,7 +8,6 @@ case-rate (output) units.  ``--plot`` writes the Allan deviation plot.
 """
 from __future__ import annotations
 
-import json
 import os
 
 
@@ -39,9 +38,9 @@ def _is_input(path, inputs) -> bool:
 def run(args) -> int:
     from .jsonout import resolve_paths
     resolve_paths(args, "noise")
-    from ..allan import estimate_noise_model, plot_allan, quantization_step, residual_pieces
-    from ..fit import fit_campaign
-    from ..recording import load_campaign
+    from ..noise.allan import estimate_noise_model, plot_allan, quantization_step, residual_pieces
+    from ..fit.fitter import fit_campaign
+    from ..recording.loader import load_campaign
 
     recordings = load_campaign(args.paths)
     inputs = [str(r.path) for r in recordings]

@@ -117,7 +117,7 @@ def parse_noise_option(values):
     >>> ch, round(m.arw, 12)
     (1e-05, 2.908882e-06)
     """
-    from ..gyro_noise import NoiseModel, parse_noise_spec
+    from ..noise.field import parse_noise_spec
 
     channel, terms = None, []
     for text in values:

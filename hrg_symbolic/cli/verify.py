@@ -32,7 +32,6 @@ JSON: {"closed_form_max_abs_err": "...", "observed_order": x, "points": [...], .
 """
 from __future__ import annotations
 
-import json
 
 from . import UsageError
 from ..verification import ORDER_TOLERANCE, verify

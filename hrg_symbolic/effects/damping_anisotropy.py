@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from ..fit_model import cumulative_integral
+from ..quadrature import cumulative_integral
 from .base import BenchSpec, CompensationSpec, Effect, FitEffect, Param, polar_physical
 
 

@@ -1,0 +1,73 @@
+"""Comparison of fits: goodness of fit, likelihood-ratio significance and model BIC."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import stats
+
+from ..stats import sigma_from_chi2
+
+GOF_P_MIN = 1e-3           # the goodness-of-fit test of the whole model passes above this p-value
+
+
+def _lr_sigma(fit0, fit1):
+    """Likelihood-ratio test of nested fits (angle, and Lissajous radius when the
+    raw channels are recorded), as Gaussian sigmas."""
+    chi2 = fit0.n * math.log(fit0.rss / fit1.rss)
+    if fit0.has_channels and fit1.has_channels:
+        (r0, n), (r1, _) = fit0.radius_rss(), fit1.radius_rss()
+        chi2 += n * math.log(r0 / r1)
+    return sigma_from_chi2(chi2, max(fit1.k - fit0.k, 1))
+
+
+def model_bic(fit):
+    """BIC of a fit as a model of the data *with its noise model*: the fit's BIC (each
+    block's variance profiled) plus the log-determinant of the noise covariance
+    (sum over runs of n ln S, S the innovation variance of the run's filter), the
+    Jacobian of the rows' division by the readout slope, and ln n per colored noise
+    term.  Fits under different noise models are comparable by it; under one noise
+    model it differs from ``bic_total`` by a constant (up to the Jacobian, which
+    moves by O(n gamma d gamma) with the fitted readout)."""
+    bic = fit.bic_total
+    noise = fit.layout.noise
+    if noise is None:
+        return bic
+    bic += sum(run.n * math.log(f.S) for run, f in zip(fit.runs, fit.layout.filters)
+               if f is not None)
+    # the rows were divided by the readout slope g' (``fit.run_residuals``): the
+    # Jacobian of that change of variables, 2 sum ln|g'|, is part of -2 ln L
+    bic += 2.0 * sum(float(np.sum(np.log(np.abs(g)))) for g in fit.readout_slopes())
+    return bic + (len(noise.used) - 1) * math.log(fit.n + fit.n_radius)
+
+
+def _chi2(fit, noise):
+    """Chi-square of a fit's angle residual against the noise model, and its dof."""
+    chi2 = fit.rss if fit.noise is not None else fit.rss / noise.white ** 2
+    return float(chi2), max(fit.n - fit.k, 1)
+
+
+def goodness_of_fit(fit, noise):
+    """Test of the whole model against the noise model: the angle residual's
+    chi-square (whitened under a colored noise model) against its degrees of
+    freedom, the variance of the statistic widened by the noise model's own
+    uncertainty (its white level is estimated from the same data)."""
+    chi2, dof = _chi2(fit, noise)
+    u = 2 * noise.white_var_rel_err
+    z = (chi2 - dof) / math.sqrt(2 * dof + (u * dof) ** 2)
+    p = float(stats.norm.sf(z))
+    return {"statistic": round(chi2, 3), "dof": int(dof), "p_value": p,
+            "z": round(float(z), 3), "passes": bool(p > GOF_P_MIN)}
+
+
+def explained_share(before, after, noise):
+    """Share of the clear excess chi2 of ``before`` (over the noise model) that
+    ``after`` removes; None when there is no clear excess to share."""
+    c0, dof = _chi2(before, noise)
+    c1, _ = _chi2(after, noise)
+    u = 2 * noise.white_var_rel_err
+    spread = math.sqrt(2 * dof + (u * dof) ** 2)
+    excess = c0 - dof
+    if excess <= 3 * spread:
+        return None
+    return (c0 - c1) / excess
