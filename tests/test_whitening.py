@@ -101,7 +101,7 @@ def test_standard_errors_honest_under_colored_noise():
     K and an effect parameter, a bias drift fitted where there is none): the GLS
     fit under the estimated noise model is honest, the white fit is not.  The
     full figure (60 seeds, bias instability too): tests/bench_stderr_colored.py."""
-    from hrg_symbolic.diagnose import _noise_model
+    from hrg_symbolic.diagnose.pipeline import _noise_model
     from hrg_symbolic.fit import fit_runs, runs_from_recordings
     noise = NoiseModel(arw=math.radians(0.05) / 60)
     names = ("gamma", "u1", "u2", "K", "bias_rate")
@@ -133,7 +133,7 @@ def test_standard_errors_honest_under_colored_noise():
 def test_goodness_of_fit_fails_on_excess_and_adequacy_rejects_slivers():
     recs = _campaign(5, None)
     fit = fit_campaign(recs)
-    from hrg_symbolic.diagnose import _noise_model
+    from hrg_symbolic.diagnose.pipeline import _noise_model
     noise = _noise_model(fit)
     assert goodness_of_fit(fit, noise)["passes"]
     # the same residual level judged against a noise model 10 % too quiet fails

@@ -53,6 +53,7 @@ at most ``MAX_CELL``, at most ``MAX_COLUMNS`` columns; FIFOs and devices are
 refused before they are opened.
 
 >>> import os, tempfile
+>>> import numpy as np
 >>> d = tempfile.mkdtemp()
 >>> path = os.path.join(d, "run.csv")
 >>> t = np.arange(1, 6) * 0.01
@@ -66,7 +67,7 @@ refused before they are opened.
 >>> write_recording(path, rec)  # doctest: +ELLIPSIS
 Traceback (most recent call last):
     ...
-hrg_symbolic.recording.RecordingError: ...run.csv: is the input ...run.csv (same file); refusing to overwrite it
+hrg_symbolic.recording.record.RecordingError: ...run.csv: is the input ...run.csv (same file); refusing to overwrite it
 >>> import shutil; shutil.rmtree(d)
 """
 from .loader import (RECORDING_SUFFIXES, Recording, binary_format, load_campaign, load_recording,

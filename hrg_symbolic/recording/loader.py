@@ -117,7 +117,7 @@ class Recording:
         ...                       table_rate=0.1, sample_period=0.01)
         Traceback (most recent call last):
             ...
-        hrg_symbolic.recording.RecordingError: <recording>:2: column dpsi: not a number ('nan')
+        hrg_symbolic.recording.record.RecordingError: <recording>:2: column dpsi: not a number ('nan')
         """
         columns = {"t": t, "dpsi": dpsi, "omega": omega, "As": As, "Ac": Ac, "theta": theta}
         units = dict(units or {})
