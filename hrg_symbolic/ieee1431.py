@@ -250,7 +250,7 @@ def rate_test_report(fit, harmonics: int = HARMONICS) -> RateTestReport:
     if A is None:
         notes.append("asymmetry needs input rates of both signs and three distinct rates")
     amp, amp_se = _harmonic_amplitudes(fit, harmonics)
-    T = [float(np.median(np.diff(r.t))) for r in fit.runs]
+    T = [r.sample_period for r in fit.runs]
     harm = []
     for k in range(1, harmonics + 1):
         psi = amp[k - 1] / K_run              # table-angle amplitude = readout error / K_nominal

@@ -251,7 +251,7 @@ def _time_groups(runs):
     """A curvature common to all runs (t^2, t^3 from each run's start), and the angle of
     a rate decaying from each run's start, tau (1 - exp(-t/tau)) (a warm-up)."""
     out = [_curvature_group(runs)]
-    T = [float(np.median(np.diff(r.t))) for r in runs]
+    T = [r.sample_period for r in runs]
     longest = max(r.t[-1] - r.t[0] for r in runs)
     taus = np.logspace(math.log10(max(20 * max(T), 1.0)), math.log10(longest), WARMUP_TAUS)
     for tau in taus:
@@ -290,7 +290,7 @@ def _same_group(grp, fit):
 
 def _line_groups(runs, res, whiten):
     """The strongest lines fixed in Hz, power summed over runs (each run with its own phase)."""
-    T = [float(np.median(np.diff(r.t))) for r in runs]
+    T = [r.sample_period for r in runs]
     dur = [r.t[-1] - r.t[0] for r in runs]
     df = 1.0 / (4 * max(dur))
     fmax = 0.5 / max(T)

@@ -99,7 +99,7 @@ def locate(fit, max_harmonic=8):
         # the wave wanders with the rate noise about the fitted smooth motion: the
         # Lissajous figure is tested at the angle the channels show
         # (the residual carries the wander times the readout's local slope)
-        thetas = [th + fit.noise.wander(r / g, float(np.median(np.diff(run.t))))
+        thetas = [th + fit.noise.wander(r / g, run.sample_period)
                   for th, r, g, run in zip(thetas, res, fit.readout_slopes(), fit.runs)]
     findings += _raw_channels(fit, thetas)
     return findings, sigma

@@ -5,7 +5,6 @@ import math
 import sys
 import time
 
-import numpy as np
 
 from ..effects import EFFECTS, separation
 from ..fit.compare import _chi2, _lr_sigma, explained_share, goodness_of_fit, model_bic
@@ -363,7 +362,7 @@ def _allan_estimate(fit):
     """The IEEE 952 terms read off the Allan deviation of the final residual
     (``allan.estimate_noise_model``), campaign and run by run, in psi units."""
     res = structure_free_residuals(fit)
-    dts = [float(np.median(np.diff(r.t))) for r in fit.runs]
+    dts = [r.sample_period for r in fit.runs]
     K = abs(fit.scale_coefficient()["K"]) or 1.0
     try:
         return estimate_noise_model(res, dts, K, t=[r.t for r in fit.runs])

@@ -75,7 +75,7 @@ def plot_terms(fit, after_residuals, path, title=""):
             label = f"{math.degrees(run.table_rate):+.1f} deg/s"
             step = max(1, len(r) // 2000)
             axes[0, col].plot(run.t[::step], r[::step], lw=0.6, label=label)
-            T = float(np.median(np.diff(run.t)))
+            T = run.sample_period
             win = np.hanning(len(r))
             spec = np.abs(np.fft.rfft((r - r.mean()) * win)) * 2 / win.sum()
             axes[1, col].loglog(np.fft.rfftfreq(len(r), T)[1:], spec[1:] + 1e-12, lw=0.5,

@@ -44,7 +44,7 @@ class Layout:
         self.filters = [None] * len(self.runs)
         if self.noise is not None:
             for j, run in enumerate(self.runs):
-                T = float(np.median(np.diff(run.t))) if run.n > 1 else 1.0
+                T = run.sample_period if run.n > 1 else 1.0
                 self.filters[j] = self.noise.filter(T, float(run.t[-1] - run.t[0]) + T)
         self.readout = list(BASE_READOUT)
         self.motion, self.tracker = [], []

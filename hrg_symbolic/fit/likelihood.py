@@ -166,7 +166,7 @@ def run_residuals(run, layout, p, j, with_jacobian=True):
         # Under rate noise the wave wanders about the fitted smooth motion: the radius
         # is taken at the angle the wave has (fitted motion + its wander), and
         # it informs the readout only - the motion is the angle rows' to tell.
-        theta = theta + layout.noise.wander(r_angle / g, float(np.median(np.diff(run.t))))
+        theta = theta + layout.noise.wander(r_angle / g, run.sample_period)
         S = None if S is None else np.zeros_like(S)
     rr, Jr = _radius_block(run, layout, values, theta, S, state, with_jacobian)
     if f is not None:            # angle rows are in units of their noise: so are the radius rows

@@ -109,7 +109,7 @@ class RestrictedLikelihood:
             X = J / g[:, None]
             y = np.asarray(res, dtype=float) / g
             t = np.asarray(run.t, dtype=float) - float(run.t[0])
-            T = float(np.median(np.diff(run.t))) if run.n > 1 else 1.0
+            T = run.sample_period if run.n > 1 else 1.0
             duration = float(t[-1]) + T
             M = int(max(min(knots, run.n), 2))
             h = max(float(t[-1]), 1e-300) / (M - 1)
