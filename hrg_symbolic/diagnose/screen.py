@@ -18,10 +18,7 @@ def _decimated(runs, max_points):
     step = max(1, math.ceil(total / max_points))
     if step == 1:
         return runs
-    from dataclasses import replace
-    return [replace(r, t=r.t[::step], theta_obs=r.theta_obs[::step],
-                    As=None if r.As is None else r.As[::step],
-                    Ac=None if r.Ac is None else r.Ac[::step]) for r in runs]
+    return [r.every(step, contiguous=False) for r in runs]
 
 
 class Reduced:

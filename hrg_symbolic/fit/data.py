@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -16,7 +16,7 @@ class RunData:
     """One constant-rate run, reduced to what the fit needs (SI units)."""
     name: str
     t: np.ndarray            # s, sample times (t = 0 is the reference instant)
-    theta_obs: np.ndarray    # rad, wave angle as recorded (see module docstring)
+    theta_obs: np.ndarray    # rad, wave angle as recorded (see ``fit.model``)
     table_rate: float        # rad/s, commanded Omega_p
     K_nominal: float
     absolute: bool = False   # theta_obs is the absolute tracker angle (raw channels)
@@ -48,6 +48,25 @@ class RunData:
                     dev = max(dev, float(np.max(np.abs(d, out=d))))
                 self._uniform = (T, dev)
         return self._uniform
+
+    def every(self, step: int, channels: bool = True, contiguous: bool = True) -> "RunData":
+        """This run on every ``step``-th sample: the one decimator of the fit and the diagnosis.
+
+        ``channels=False`` drops the raw channels; ``contiguous`` copies the strided samples
+        into contiguous arrays (a pass over strided views is ~2x slower), else they stay views.
+
+        >>> import numpy as np
+        >>> run = RunData("r", np.arange(1, 7) * 0.01, np.zeros(6), 0.1, 0.3, As=np.ones(6))
+        >>> half = run.every(2)
+        >>> half.t.tolist(), half.As.flags.c_contiguous, run.every(3, channels=False).As
+        ([0.01, 0.03, 0.05], True, None)
+        """
+        def pick(a):
+            if a is None:
+                return None
+            return np.ascontiguousarray(a[::step]) if contiguous else a[::step]
+        return replace(self, t=pick(self.t), theta_obs=pick(self.theta_obs),
+                       As=pick(self.As) if channels else None, Ac=pick(self.Ac) if channels else None)
 
     @property
     def sample_period(self) -> float:

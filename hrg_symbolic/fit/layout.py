@@ -82,26 +82,16 @@ class Layout:
 def _decimated(layout, step):
     """The layout's runs (and design) on every ``step``-th sample (contiguous copies:
     a pass over strided views is ~2x slower)."""
-    from dataclasses import replace
-
-    def every(a):
-        return None if a is None else np.ascontiguousarray(a[::step])
-    runs = [replace(r, t=every(r.t), theta_obs=every(r.theta_obs), As=every(r.As),
-                    Ac=every(r.Ac)) for r in layout.runs]
+    runs = [r.every(step) for r in layout.runs]
     design = layout.design
     if design is not None:
-        design = Design(design.names, tuple(every(b) for b in design.blocks), design.start)
+        design = Design(design.names, tuple(None if b is None else np.ascontiguousarray(b[::step])
+                                            for b in design.blocks), design.start)
     return Layout(effects=layout.effects, runs=runs, noise=layout.noise, design=design)
 
 
 def _thinned(layout, max_points):
     """The layout's runs on at most about ``max_points`` samples each, white, without
     the raw channels (contiguous copies: a pass over strided views is ~2x slower)."""
-    from dataclasses import replace
-    runs = []
-    for run in layout.runs:
-        step = max(1, run.n // max_points)
-        runs.append(replace(run, t=np.ascontiguousarray(run.t[::step]),
-                            theta_obs=np.ascontiguousarray(run.theta_obs[::step]),
-                            As=None, Ac=None))
+    runs = [run.every(max(1, run.n // max_points), channels=False) for run in layout.runs]
     return Layout(effects=layout.effects, runs=runs)
