@@ -100,10 +100,8 @@ MECHANISMS = {
                      "post-tracker noise does not"),
 }
 
-MAX_TERMS = 3
-SIGMA_MIN = 5.0            # a term must reach this significance
-# a term must remove rules.ADEQUACY of the clear excess, reach SIGMA_MIN and lower the BIC by
-# more than rules.DELTA_BIC_MIN: the registry's thresholds
+# a term must remove rules.ADEQUACY of the clear excess, reach rules.SIGMA_MIN and lower the BIC
+# by more than rules.DELTA_BIC_MIN; at most rules.MAX_TERMS terms are proposed
 MAX_HARMONIC = 8           # theta harmonics 2k theta, k = 1..MAX_HARMONIC
 PER_RUN_MAX_K = 4          # per-run harmonics only up to 8 theta (2 columns per run each)
 MAX_PSI = 4                # psi harmonics k psi, k = 1..MAX_PSI
@@ -531,14 +529,14 @@ def _group_stats(sc, chosen, g):
 
 def _passes(drop, dbic, sig, excess, clear_excess):
     share = drop / excess if excess > clear_excess else None
-    return dbic > rules.DELTA_BIC_MIN and sig >= SIGMA_MIN and (share is None or share >= rules.ADEQUACY)
+    return dbic > rules.DELTA_BIC_MIN and sig >= rules.SIGMA_MIN and (share is None or share >= rules.ADEQUACY)
 
 
 def _select(sc, excess, clear_excess):
     chosen = []
     left = excess
     for g in _omp_order(sc):
-        if len(chosen) >= MAX_TERMS:
+        if len(chosen) >= rules.MAX_TERMS:
             break
         drop, dbic, sig = _group_stats(sc, chosen, g)
         if _passes(drop, dbic, sig, left, clear_excess):
@@ -694,7 +692,7 @@ def compare_with_effect(before, after, noise):
         drop, dbic, sig = _group_stats(sc, [], g)
         if best is None or dbic > best[1]:
             best = (drop, dbic, sig, g)
-    if best is None or best[1] <= effect_dbic + rules.DELTA_BIC_MIN or best[2] < SIGMA_MIN:
+    if best is None or best[1] <= effect_dbic + rules.DELTA_BIC_MIN or best[2] < rules.SIGMA_MIN:
         return None
     drop, dbic, sig, g = best
     term = _terms(sc, [g], before.runs, max(chi_before - before.n, drop))[0]
@@ -703,7 +701,7 @@ def compare_with_effect(before, after, noise):
     same = (sc.groups[g].kind, sc.groups[g].k, sc.groups[g].modulation)
     kept = [_group_stats(sc_after, [], h) for h, grp in enumerate(sc_after.groups)
             if (grp.kind, grp.k, grp.modulation) == same]
-    if not any(db > rules.DELTA_BIC_MIN and sg >= SIGMA_MIN for _, db, sg in kept):
+    if not any(db > rules.DELTA_BIC_MIN and sg >= rules.SIGMA_MIN for _, db, sg in kept):
         return None
     return {"term": d, "term_delta_bic": round(float(dbic), 2),
             "effect_delta_bic": round(float(effect_dbic), 2),
@@ -735,7 +733,7 @@ def _rate_power(fit):
     drop = chi0 - chi1
     sig = sigma_from_chi2(drop, 1)
     dbic = drop - math.log(fit.n)
-    if sig < SIGMA_MIN or dbic <= rules.DELTA_BIC_MIN or drop < rules.ADEQUACY * max(chi0 - dof0, 0.0):
+    if sig < rules.SIGMA_MIN or dbic <= rules.DELTA_BIC_MIN or drop < rules.ADEQUACY * max(chi0 - dof0, 0.0):
         return None
     cov = np.linalg.pinv(ext.T @ ext)
     # in case-rate units: Omega_meas carries + amplitude * Omega_p |Omega_p| (the wave rate
@@ -754,7 +752,7 @@ def _excess_noise(noise, channel_sigma, amplitude, n):
     ratio = noise.white / max(implied, 1e-300)
     rel = max(noise.white_var_rel_err, 1.0 / math.sqrt(max(n, 1)))
     z = (ratio ** 2 - 1) / (2 * rel)
-    if ratio < 1.2 or z < SIGMA_MIN:
+    if ratio < 1.2 or z < rules.SIGMA_MIN:
         return None
     return ProposedTerm("excess_noise", None, None, None, None, None,
                         float(noise.white), float(noise.white * rel), float(z * z), 0.0,

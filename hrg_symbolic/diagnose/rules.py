@@ -8,6 +8,8 @@ MAX_NOISE_PASSES = 3       # selections under successively re-estimated noise mo
 ADEQUACY = 0.25            # an effect must remove this share of the clear excess chi2 it is chosen for
 SCREEN_POINTS = 400_000    # candidates are screened on at most this many samples
 FULL_FITS_PER_STEP = 3     # candidates ranked by the score test that are fitted in full
+SIGMA_MIN = 5.0            # a data-driven term must reach this significance
+MAX_TERMS = 3              # data-driven terms proposed at most
 # A campaign of more than REDUCE_ABOVE samples (the term library at full length
 # would take ~1.2 kB a sample: some GB) is examined on a block-averaged copy of
 # about REDUCED_POINTS samples (``Reduced``); its final fits are on all samples.
@@ -15,6 +17,7 @@ REDUCE_ABOVE = 2_000_000
 REDUCED_POINTS = 400_000
 BLOCK_PER_PERIOD = 8       # blocks per period of the fastest line the model and library look at
 MIN_BLOCKS = 1000          # every run keeps at least this many blocks (else no copy is made)
+CONTENT_BAND = 4096        # periodogram bins normalised together by their median
 
 
 def accept(delta_bic: float, lr_sigma: float) -> bool:
@@ -22,5 +25,3 @@ def accept(delta_bic: float, lr_sigma: float) -> bool:
     more than ``DELTA_BIC_MIN`` and the likelihood-ratio test reaches ``MISMATCH_SIGMA``."""
     return delta_bic > DELTA_BIC_MIN and lr_sigma >= MISMATCH_SIGMA
 
-
-CONTENT_BAND = 4096        # periodogram bins normalised together by their median
