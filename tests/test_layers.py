@@ -139,30 +139,43 @@ def test_checker_finds_a_planted_cycle():
     assert find_cycles({"p.a": {"p.b"}, "p.b": set()}) == []
 
 
+def _package(root, files):
+    """A synthetic package ``pkg`` under root: {relative path: source}; its import graph."""
+    for rel, text in {"__init__.py": "", **files}.items():
+        path = root / "pkg" / rel
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text)
+    return import_graph(root / "pkg")
+
+
 def test_checker_reads_function_level_and_relative_imports(tmp_path):
-    root = tmp_path / "pkg"
-    (root / "sub").mkdir(parents=True)
-    (root / "__init__.py").write_text("")
-    (root / "sub" / "__init__.py").write_text("from .leaf import f\n")
-    (root / "sub" / "leaf.py").write_text("def f():\n    from ..top import g\n    return g\n")
-    (root / "top.py").write_text("from .sub import f\n\ndef g():\n    return f\n")
-    graph = import_graph(root)
+    graph = _package(tmp_path, {"sub/__init__.py": "from .leaf import f\n",
+                                "sub/leaf.py": "def f():\n    from ..top import g\n    return g\n",
+                                "top.py": "from .sub import f\n\ndef g():\n    return f\n"})
     assert graph["pkg.sub.leaf"] == {"pkg.top"}
     assert graph["pkg.top"] == {"pkg.sub"}
     assert find_cycles(graph) == [["pkg.sub", "pkg.sub.leaf", "pkg.top"]]
 
 
 def test_checker_sees_the_package_init_an_import_runs(tmp_path):
-    """``from pkg.sub.leaf import f`` runs pkg/sub/__init__.py first: a cycle through it counts."""
-    root = tmp_path / "pkg"
-    (root / "sub").mkdir(parents=True)
-    (root / "__init__.py").write_text("")
-    (root / "sub" / "__init__.py").write_text("from .leaf import f\nfrom ..plugin import p\n")
-    (root / "sub" / "leaf.py").write_text("def f():\n    return 1\n")
-    (root / "plugin.py").write_text("from .sub.leaf import f\n\np = f\n")
-    graph = import_graph(root)
+    """``from .sub.leaf import f`` runs pkg/sub/__init__.py first: a cycle through it counts."""
+    graph = _package(tmp_path, {"sub/__init__.py": "from .leaf import f\nfrom ..plugin import p\n",
+                                "sub/leaf.py": "def f():\n    return 1\n",
+                                "plugin.py": "from .sub.leaf import f\n\np = f\n"})
     assert graph["pkg.plugin"] == {"pkg.sub.leaf", "pkg.sub"}
     assert find_cycles(graph) == [["pkg.plugin", "pkg.sub"]]
+
+
+def test_checker_sees_a_plugin_registry(tmp_path):
+    """A package __init__ that imports its folder's modules by ``pkgutil.iter_modules``."""
+    graph = _package(tmp_path, {
+        "plugins/__init__.py": "import pkgutil\n\nNAMES = [m.name for m in pkgutil.iter_modules(__path__)]\n",
+        "plugins/one.py": "from ..core.model import f\n",
+        "core/__init__.py": "from .model import f\nfrom .run import run\n",
+        "core/model.py": "def f():\n    return 1\n",
+        "core/run.py": "from ..plugins import NAMES\n\ndef run():\n    return NAMES\n"})
+    assert graph["pkg.plugins"] == {"pkg.plugins.one"}          # no import statement says so
+    assert find_cycles(graph) == [["pkg.core", "pkg.core.run", "pkg.plugins", "pkg.plugins.one"]]
 
 
 def test_checker_flags_forbidden_edges():
