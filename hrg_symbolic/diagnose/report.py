@@ -1,6 +1,7 @@
 """Markdown report of a diagnosis, with the before/after plots (generated only)."""
 from __future__ import annotations
 
+import html
 import math
 import os
 import tempfile
@@ -226,8 +227,6 @@ def diagnosis_repr(diagnosis) -> str:
 
 def diagnosis_html(diagnosis) -> str:
     """The verdict, the named effects and the rate test of the final fit, as HTML."""
-    import html
-
 
     rep = rate_test_report(diagnosis.final)
     rows = "".join(f"<tr><td>{html.escape(x['effect'])}</td><td>{x['delta_bic']:.1f}</td>"

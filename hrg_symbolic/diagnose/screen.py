@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 from scipy import stats
@@ -48,7 +49,6 @@ class Reduced:
     """
 
     def __init__(self, reference, m):
-        from dataclasses import replace
         self.m = m
         self.reference = reference
         res = reference.residuals()

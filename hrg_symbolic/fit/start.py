@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
@@ -75,7 +76,6 @@ def _grid_theta0(run, state, rate, n_grid=32, max_points=4000, extra=(), motion=
     T, dev = run.uniform_step()
     delta = None
     if motion is not None:
-        from dataclasses import replace
         delta = _first_order_motion(replace(run, t=t, theta_obs=y, As=None, Ac=None),
                                     *motion, rate)
     grid = np.array(list(np.arange(n_grid) * math.pi / n_grid) + list(extra))[:, None]
