@@ -86,8 +86,10 @@ TARGETS = {
                               "x__round", "x__closed", "x_closed_form_harmonics", "x__as_thetas",
                               "x_brute_force_delta_theta", "x_exact_delta_theta",
                               "x_power_sum_symbolic")]),
-    "fit_model": Target(["hrg_symbolic/fit_model.py"],
-                        ["tests/test_fit_model.py", "hrg_symbolic/fit_model.py"]
+    "fit_model": Target(["hrg_symbolic/fit/model.py", "hrg_symbolic/fit/data.py",
+                         "hrg_symbolic/quadrature.py"],
+                        ["tests/test_fit_model.py", "hrg_symbolic/fit/model.py",
+                         "hrg_symbolic/fit/data.py", "hrg_symbolic/quadrature.py"]
                         + _b("test_cumulative_integral_defaults_integers_and_columns")),
     "tables": Target(["hrg_symbolic/tables.py"], ["tests/test_tables.py", "tests/test_tables_mutants.py",
                                                    "hrg_symbolic/tables.py"]),
@@ -101,15 +103,19 @@ TARGETS = {
                          "_inverse_laurent", "laurent_to_table", "harmonic_table",
                          "inverse_table", "_check_order")]),
     # the loader's validation and parse functions (the whole module has 1591 mutants: ~1.5 h)
-    "recording": Target(["hrg_symbolic/recording.py"],
+    "recording": Target(["hrg_symbolic/recording/record.py", "hrg_symbolic/recording/csv.py",
+                         "hrg_symbolic/recording/checks.py"],
                         ["tests/test_recording.py", "tests/test_recording_mutants.py",
-                         "hrg_symbolic/recording.py"],
-                        functions=[f"hrg_symbolic.recording.x_{f}__mutmut_*" for f in (
+                         "hrg_symbolic/recording/__init__.py", "hrg_symbolic/recording/loader.py"],
+                        functions=[f"hrg_symbolic.recording.csv.x_{f}__mutmut_*" for f in (
                             "_parse_meta_line", "_parse_header", "_column_factors",
-                            "_sample_period", "_classify_gap", "_check_cell_lengths",
-                            "_describe_cell", "_check_omega", "_q", "_short_exc")]),
+                            "_sample_period", "_check_cell_lengths", "_describe_cell",
+                            "_short_exc")]
+                        + [f"hrg_symbolic.recording.checks.x_{f}__mutmut_*" for f in (
+                            "_classify_gap", "_check_omega")]
+                        + ["hrg_symbolic.recording.record.x__q__mutmut_*"]),
     "decision_rules": Target(
-        ["hrg_symbolic/diagnose.py", "hrg_symbolic/stats.py", "hrg_symbolic/concealment.py"],
+        ["hrg_symbolic/diagnose/rules.py", "hrg_symbolic/stats.py", "hrg_symbolic/concealment.py"],
         _b("test_peak_under_the_noise_guard", "test_absorbed_guard_at_the_3_sigma_edge",
            "test_on_the_lines_guard_at_the_3_sigma_edge",
            "test_not_attributable_names_the_closest_look_alike",
@@ -124,8 +130,8 @@ TARGETS = {
             "test_pickoff_needs_channels_against_general_arctangent",
             "test_damping_absorbed_at_one_run_not_across_rates",
             "test_linearised_single_run_residual_matches_a_real_fit")]
-        + ["hrg_symbolic/diagnose.py", "hrg_symbolic/stats.py", "hrg_symbolic/concealment.py"],
-        functions=["hrg_symbolic.diagnose.x_accept__mutmut_*",
+        + ["hrg_symbolic/diagnose/rules.py", "hrg_symbolic/stats.py", "hrg_symbolic/concealment.py"],
+        functions=["hrg_symbolic.diagnose.rules.x_accept__mutmut_*",
                    "hrg_symbolic.stats.x_noise_sigma__mutmut_*",
                    "hrg_symbolic.stats.x_sigma_from_chi2__mutmut_*",
                    "hrg_symbolic.concealment.x_expected_sigma__mutmut_*",
