@@ -2,6 +2,6 @@
 
 This module only re-exports the names it had; nothing in the package imports it.
 """
-from .fit.parameters import _RUN, constraint_arrays, lmfit_name, to_parameters
+from .fit.parameters import constraint_arrays, lmfit_name, to_parameters
 from .fit.report import fit_html, plot_fit
 __all__ = ['lmfit_name', 'constraint_arrays', 'to_parameters', 'fit_html', 'plot_fit']

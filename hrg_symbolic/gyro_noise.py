@@ -3,8 +3,7 @@
 This module only re-exports the names it had; nothing in the package imports it.
 """
 from .noise.field import (AngleNoiseParameters, FIELD_UNITS, FLOOR_FACTOR, FlickerBank, NoiseModel,
-                          _SPEC_KEYS, _gm_structure, _round_field, allan_variance,
-                          angle_noise_parameters, parse_noise_spec)
-from .noise.simulate import RunNoise, _State, _gm_step, _tail, campaign_noise
-from .units import _POWER, _SQRT, _UNIT_EXAMPLES, _denominator, _time_seconds, noise_unit_factor
+                          allan_variance, angle_noise_parameters, parse_noise_spec)
+from .noise.simulate import RunNoise, campaign_noise
+from .units import noise_unit_factor
 __all__ = ['NoiseModel', 'parse_noise_spec', 'noise_unit_factor', 'FIELD_UNITS', 'allan_variance', 'FlickerBank', 'RunNoise', 'campaign_noise', 'AngleNoiseParameters', 'angle_noise_parameters', 'FLOOR_FACTOR']

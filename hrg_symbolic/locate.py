@@ -2,7 +2,5 @@
 
 This module only re-exports the names it had; nothing in the package imports it.
 """
-from .diagnose.locate import (Finding, Whitener, _gls, _gls_run, _harmonic_columns,
-                              _operating_condition, _predicted_harmonic, _raw_channels,
-                              _table_angle, _time, _wave_angle, locate)
+from .diagnose.locate import Finding, Whitener, locate
 __all__ = ['Finding', 'Whitener', 'locate']

@@ -3,5 +3,5 @@
 This module only re-exports the names it had; nothing in the package imports it.
 """
 from .noise.reml import (ADD_PENALTY, KNOTS, RestrictedLikelihood, SEARCH_DECADES, TERM_NAMES,
-                         _Run, _knot_covariances, refine_colored_terms)
+                         refine_colored_terms)
 __all__ = ['RestrictedLikelihood', 'refine_colored_terms', 'KNOTS']

@@ -24,7 +24,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from hrg_symbolic import whitening as W  # noqa: E402
+from hrg_symbolic.noise import estimate as W_estimate, whittle as W  # noqa: E402
 from hrg_symbolic.gyro_noise import campaign_noise, parse_noise_spec  # noqa: E402
 
 CASES = [("white=1arcsec,arw=0.01deg/sqrt(h),bias_instability=0.05deg/h", 3),
@@ -50,7 +50,7 @@ def main():
     ap.add_argument("--seeds", type=int, default=100)
     ap.add_argument("--seed", type=int, default=5)
     args = ap.parse_args()
-    padded = W._spectrum
+    padded = W_estimate.spectrum
     dt = 1 / 200.0
     rng = np.random.default_rng(args.seed)
     for spec, nruns in CASES:
@@ -66,11 +66,11 @@ def main():
             runs = [types.SimpleNamespace(t=np.arange(1, len(r) + 1) * dt) for r in resid]
             pads += [W._fast_length(len(r) - 1) / (len(r) - 1) - 1 for r in resid]
             for kind, fn in (("exact", exact_length_spectrum), ("padded", padded)):
-                W._spectrum = fn
-                model, _ = W.estimate_noise(resid, runs)
+                W_estimate.spectrum = fn
+                model, _ = W_estimate.estimate_noise(resid, runs)
                 for k in true:
                     est[kind][k].append(getattr(model, k))
-        W._spectrum = padded
+        W_estimate.spectrum = padded
         print(f"{spec}, {nruns} runs x {args.seeds} campaigns (padding at most {max(pads):.2%})")
         for k, value in true.items():
             o, p = np.array(est["exact"][k]), np.array(est["padded"][k])

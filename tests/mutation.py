@@ -108,12 +108,12 @@ TARGETS = {
                         ["tests/test_recording.py", "tests/test_recording_mutants.py",
                          "hrg_symbolic/recording/__init__.py", "hrg_symbolic/recording/loader.py"],
                         functions=[f"hrg_symbolic.recording.csv.x_{f}__mutmut_*" for f in (
-                            "_parse_meta_line", "_parse_header", "_column_factors",
-                            "_sample_period", "_check_cell_lengths", "_describe_cell",
+                            "parse_meta_line", "parse_header", "column_factors",
+                            "header_sample_period", "check_cell_lengths", "describe_cell",
                             "_short_exc")]
                         + [f"hrg_symbolic.recording.checks.x_{f}__mutmut_*" for f in (
-                            "_classify_gap", "_check_omega")]
-                        + ["hrg_symbolic.recording.record.x__q__mutmut_*"]),
+                            "classify_gap", "check_omega")]
+                        + ["hrg_symbolic.recording.record.x_q__mutmut_*"]),
     "decision_rules": Target(
         ["hrg_symbolic/diagnose/rules.py", "hrg_symbolic/stats.py", "hrg_symbolic/concealment.py"],
         _b("test_peak_under_the_noise_guard", "test_absorbed_guard_at_the_3_sigma_edge",

@@ -103,10 +103,10 @@ def test_a_broken_segment_gets_its_own_offset():
 
 
 def test_motion_sensitivities_are_the_picard_fixed_point():
-    """``_sensitivities`` solves S = S0 + trapezoid-integral(D S) as a recurrence: the
+    """``model.sensitivities`` solves S = S0 + trapezoid-integral(D S) as a recurrence: the
     same as iterating it to convergence, to 1e-12, with a strong feedback
     (|D| T = 2.4) where the iteration needs many steps."""
-    import hrg_symbolic.fit as F
+    from hrg_symbolic.fit import model as F
     from hrg_symbolic.effects import make
     from hrg_symbolic.fit_model import cumulative_integral
     instr = InstrumentParams(K=0.29, A_avg=150, gamma=0.008, u1=0.005, u2=-0.004, noise=3e-5)
@@ -116,9 +116,9 @@ def test_motion_sensitivities_are_the_picard_fixed_point():
     fit = fit_runs(runs, ("damping_anisotropy",))
     lay = fit.layout
     for j, run in enumerate(runs):
-        values, local = F._run_values(lay, fit.values, j)
-        th, mc = F._theta_true(run, lay, values, local["theta0"], local["rate"])
-        S = F._sensitivities(run, lay, values, th, mc)
+        values, local = F.run_values(lay, fit.values, j)
+        th, mc = F.theta_true_of(run, lay, values, local["theta0"], local["rate"])
+        S = F.sensitivities(run, lay, values, th, mc)
         S0 = np.column_stack([mc[n] for n in lay.motion] + [np.ones_like(th), run.t])
         D = sum(e.theta_derivative(th, values) for e in lay.effects
                 if e.theta_derivative is not None)
@@ -134,13 +134,13 @@ def test_motion_sensitivities_are_the_picard_fixed_point():
 
 
 def test_theta_true_is_the_picard_fixed_point():
-    """``_motion`` reaches theta_true piece by piece, rotating sin, cos of 2 theta by each
+    """``model.wave_motion`` reaches theta_true piece by piece, rotating sin, cos of 2 theta by each
     sweep's change: the same as Picard-iterating theta = base + sum v_n motion_columns(theta)
     on whole runs (the definition, with the effects' own columns) to convergence, to
     1e-13 rad (the iteration's tolerance), with a strong feedback (|D| T = 2.4) and a
     theta-independent motion term beside it; its columns, sin, cos of 2 theta and feedback
     D are those at the returned theta."""
-    import hrg_symbolic.fit as F
+    from hrg_symbolic.fit import model as F
     from hrg_symbolic.effects import make
     instr = InstrumentParams(K=0.29, A_avg=150, gamma=0.008, u1=0.005, u2=-0.004, noise=3e-5)
     recs = [simulate_run(instr, RunSpec(math.radians(w), 300, 200, theta0=0.3, seed=1),
@@ -153,8 +153,8 @@ def test_theta_true_is_the_picard_fixed_point():
         for i, name in enumerate(lay.names()):
             p[i] = fit.value(name) if name in fit.names else 1e-6     # bias_rate, rad/s^2
         for j, run in enumerate(runs):
-            values, local = F._run_values(lay, p, j)
-            mo = F._motion(run, lay, values, local["theta0"], local["rate"])
+            values, local = F.run_values(lay, p, j)
+            mo = F.wave_motion(run, lay, values, local["theta0"], local["rate"])
             base = local["theta0"] + local["rate"] * run.t
             theta = base
             for _ in range(300):
@@ -239,11 +239,11 @@ def test_strong_damping_is_searched_out_of_the_base_fits_basin():
     -10, -5, +5, +10 deg/s of 60 s: the slow runs see one period of its 4 theta ripple)
     fitted from the base fit, whose runs' theta0 and rates absorbed part of that ripple.
     The local polish from there stays in a wrong basin (b ~0.84 of the truth, a residual
-    many times the noise); the phase search (``fit._phase_search``: the pair (b_s, b_c)
+    many times the noise); the phase search (``fit.start.phase_search``: the pair (b_s, b_c)
     at phases and amplitudes around the local fit, every run's theta0, rate and offset
     solved again under each, with the drift's derivatives in the runs' steps) finds the
     true basin: b and theta_b within 3 standard errors, the residual at the noise."""
-    import hrg_symbolic.fit as F
+    from hrg_symbolic.fit import solver
     from hrg_symbolic.effects import make
     from hrg_symbolic.stats import noise_sigma
     K, b, theta_b = 0.293, 0.293 * math.radians(100) / 3600, 1.37
@@ -257,7 +257,7 @@ def test_strong_damping_is_searched_out_of_the_base_fits_basin():
     fit = fit_runs(runs, ("damping_anisotropy",), start=base)
     # the trap: the local polish alone, from the base fit's values
     p = np.array([base.value(n) if n in base.names else 0.0 for n in fit.names])
-    assert F._polish(fit.layout, p, None, "fast").rss > 20 * fit.rss
+    assert solver.polish(fit.layout, p, None, "fast").rss > 20 * fit.rss
     params, stderr = fit.effect_params("damping_anisotropy")
     assert abs(params["b"] - b) < 3 * stderr["b"]
     assert fit.value("gamma") * instr.gamma > 0      # the same frame: theta_b is comparable

@@ -73,26 +73,26 @@ def test_fast_fit_under_colored_noise_equals_the_reference(small_chunks):
     (("atan_approximation",), None),                       # tracker: whole-run rows
 ])
 def test_one_pass_equals_whole_run_rows(small_chunks, effects, noise):
-    """``_pass`` sums the rows of ``run_residuals`` (the reference's rows)."""
+    """``data_pass`` sums the rows of ``run_residuals`` (the reference's rows)."""
     runs = runs_from_recordings(_recordings(duration=20))
     effs = tuple(get_fit_effect(e) for e in effects)
     names = ("c",)
     design = Design(names, tuple(np.sin(0.05 * r.t)[:, None] for r in runs))
     layout = Layout(effects=effs, runs=runs, noise=noise, design=design)
-    p = start._initial_values(layout) if not effs else np.zeros(layout.size)
+    p = start.initial_values(layout) if not effs else np.zeros(layout.size)
     base = fit_runs(runs)
     for i, name in enumerate(layout.names()):
         if name in base.names:
             p[i] = base.value(name)
     p[layout.shared.index("c")] = 1e-6
-    JTJ, JTr, rss = likelihood._normal_equations(layout, p)
-    cur = solver._pass(layout, p)
+    JTJ, JTr, rss = likelihood.normal_equations(layout, p)
+    cur = solver.data_pass(layout, p)
     scale = np.sqrt(np.diag(JTJ))
     np.testing.assert_allclose(cur.JTJ / np.outer(scale, scale), JTJ / np.outer(scale, scale),
                                rtol=0, atol=1e-11)
     np.testing.assert_allclose(cur.JTr / scale, JTr / scale, rtol=0, atol=1e-9 * np.abs(JTr / scale).max())
     assert cur.rss == pytest.approx(rss, rel=1e-12)
-    assert cur.angle == pytest.approx(likelihood._rss(layout, p, split=True)[0], rel=1e-12)
+    assert cur.angle == pytest.approx(likelihood.rss_of(layout, p, split=True)[0], rel=1e-12)
     raw = [run.theta_obs - likelihood.evaluate_run(run, layout, p, j, with_jacobian=False)[0]
            for j, run in enumerate(runs)]
     for a, b in zip(cur.residuals, raw):
@@ -117,7 +117,7 @@ def test_orientation_does_not_depend_on_the_start():
     for j in range(len(runs)):
         p[lay.offsets[j]] += math.pi / 2
         p[lay.offsets[j] + 2] += math.pi / 2
-    turned = solver._canonical(lay, p)
+    turned = solver.canonical_form(lay, p)
     np.testing.assert_allclose(turned, fit.values, rtol=0, atol=1e-12)
 
 
@@ -132,11 +132,11 @@ def test_reported_statistics_are_those_of_the_returned_point(monkeypatch, small_
     monkeypatch.setattr(settings, "SUBSAMPLE_MIN", 10_000)
     runs = runs_from_recordings(_recordings(duration=40, fs=200))
     fit = fit_runs(runs)
-    cur = solver._pass(fit.layout, fit.values)
+    cur = solver.data_pass(fit.layout, fit.values)
     for kept, again in zip(fit.residuals(), cur.residuals):
         np.testing.assert_array_equal(kept, again)
     assert fit.rss == cur.rss
-    cov, _ = solver._covariance(cur.JTJ, cur.rss / (fit.n - fit.k), fit.names)
+    cov, _ = solver.covariance(cur.JTJ, cur.rss / (fit.n - fit.k), fit.names)
     np.testing.assert_array_equal(fit.cov, cov)
 
 
@@ -149,7 +149,7 @@ def test_one_gauss_newton_step_from_the_subsample_start(monkeypatch, small_chunk
     monkeypatch.setattr(settings, "SUBSAMPLE_MIN", 10_000)
     runs = runs_from_recordings(_recordings(rates=(-8, 5, 12, -20), duration=60, fs=200))
     lengths = []                  # next-step length at each pass over the runs themselves
-    real_pass = solver._pass
+    real_pass = solver.data_pass
 
     def recording(layout, p):
         cur = real_pass(layout, p)
@@ -161,7 +161,7 @@ def test_one_gauss_newton_step_from_the_subsample_start(monkeypatch, small_chunk
                                                    cur.rss / (solver._rows(layout, cur)
                                                               - layout.size)))
         return cur
-    monkeypatch.setattr(solver, "_pass", recording)
+    monkeypatch.setattr(solver, "data_pass", recording)
     fit = fit_runs(runs)
     assert len(lengths) <= 3 and lengths[0] > 3 and lengths[1] < 1e-3 * lengths[0]
     assert fit.converged and lengths[-1] < settings.STEP_TOL
@@ -173,9 +173,9 @@ def test_phase_progression_equals_the_direct_sine(monkeypatch, small_chunks):
     fall back to np.sin by themselves."""
     runs = runs_from_recordings(_recordings())
     fit = fit_runs(runs)
-    fast = solver._pass(fit.layout, fit.values)
+    fast = solver.data_pass(fit.layout, fit.values)
     monkeypatch.setattr(settings, "PHASE_TOL", 0.0)
-    direct = solver._pass(fit.layout, fit.values)
+    direct = solver.data_pass(fit.layout, fit.values)
     scale = np.sqrt(np.diag(direct.JTJ))
     np.testing.assert_allclose(fast.JTJ / np.outer(scale, scale),
                                direct.JTJ / np.outer(scale, scale), rtol=0, atol=1e-13)

@@ -1,6 +1,6 @@
 """The recording loader's decision rules at their edges (issue 19: the loader's mutants).
 
-``_classify_gap`` decides what the increment recorded after a gap of k − 1 dropped samples
+``classify_gap`` decides what the increment recorded after a gap of k − 1 dropped samples
 covers, from the 20 increments on each side: the median ``one``, the spread 1.4826·MAD, the
 separation |one|·(k − 1) of the two hypotheses.  The cases below sit just inside and just
 outside each of its gates, and on each end of its window.  The cell and message helpers are
@@ -13,8 +13,9 @@ import pytest
 
 from hrg_symbolic.recording import MAX_CELL, RecordingError, load_recording
 from hrg_symbolic import recording as rec
+from hrg_symbolic.recording import checks as rec_checks, csv as rec_csv, record as rec_record
 
-classify = rec._classify_gap          # the loader's private rule, tested where it decides
+classify = rec_checks.classify_gap          # the loader's private rule, tested where it decides
 
 
 def _window(before, after, outside, x, pad=5):
@@ -113,7 +114,7 @@ def test_gap_spread_gate_is_strict():
 # --- cells and messages -----------------------------------------------------------------
 
 def test_describe_cell_messages():
-    describe = rec._describe_cell
+    describe = rec_csv.describe_cell
     assert describe(" 1.5 ") is None and describe("-2e-3") is None
     assert describe("") == "empty cell" and describe("  ") == "empty cell"
     assert describe("1" * MAX_CELL) is None                       # at the limit: a number
@@ -131,12 +132,12 @@ def test_describe_cell_messages():
 
 
 def test_quote_and_short_exception_cut_at_their_limits():
-    q = rec._q
+    q = rec_record.q
     assert q("a" * 40) == repr("a" * 40)
     assert q("a" * 41) == "'" + "a" * 40 + "...' (41 characters)"
     assert q("ab'c" * 3, 5) == repr("ab'ca")[:-1] + "...' (12 characters)"
     assert q(12345, 3) == "'123...' (5 characters)"
-    short = rec._short_exc
+    short = rec_csv._short_exc
     assert short(ValueError("e" * 120)) == "e" * 120
     assert short(ValueError("e" * 121)) == "e" * 120 + "..."
     assert short("abc", 2) == "ab..."
@@ -144,15 +145,15 @@ def test_quote_and_short_exception_cut_at_their_limits():
 
 def test_infinite_cell_message_is_cut_at_30_characters():
     cell = "0" * 26 + "1e999"                     # 31 characters that overflow to inf
-    assert rec._describe_cell(cell) == f"infinite value ('{cell[:30]}...' (31 characters))"
-    assert rec._describe_cell(cell[1:]) == f"infinite value ({cell[1:]!r})"
+    assert rec_csv.describe_cell(cell) == f"infinite value ('{cell[:30]}...' (31 characters))"
+    assert rec_csv.describe_cell(cell[1:]) == f"infinite value ({cell[1:]!r})"
 
 
 # --- omega against dpsi: a warning above 1e-6 of the rms increment -----------------------
 
 def _omega_warnings(omega, dpsi, period):
     w = []
-    rec._check_omega(np.asarray(omega, dtype=float), np.asarray(dpsi, dtype=float), period, w)
+    rec_checks.check_omega(np.asarray(omega, dtype=float), np.asarray(dpsi, dtype=float), period, w)
     return w
 
 
@@ -184,22 +185,22 @@ def _head(**meta):
 
 
 def test_sample_period_and_rate_must_agree_to_1e_6():
-    assert rec._sample_period("f.csv", _head(sample_period=0.01, sample_rate=100.0)) == 0.01
-    assert rec._sample_period("f.csv", _head(sample_period=0.01, sample_rate=100.00009)) == 0.01
+    assert rec_csv.header_sample_period("f.csv", _head(sample_period=0.01, sample_rate=100.0)) == 0.01
+    assert rec_csv.header_sample_period("f.csv", _head(sample_period=0.01, sample_rate=100.00009)) == 0.01
     with pytest.raises(RecordingError, match=r"^f\.csv:4: sample_rate 100.00011 Hz contradicts "
                        r"sample_period 0.01 s$"):
-        rec._sample_period("f.csv", _head(sample_period=0.01, sample_rate=100.00011))
-    assert rec._sample_period("f.csv", _head(sample_rate=200.0)) == 0.005
-    assert rec._sample_period("f.csv", _head(sample_period=0.02)) == 0.02
+        rec_csv.header_sample_period("f.csv", _head(sample_period=0.01, sample_rate=100.00011))
+    assert rec_csv.header_sample_period("f.csv", _head(sample_rate=200.0)) == 0.005
+    assert rec_csv.header_sample_period("f.csv", _head(sample_period=0.02)) == 0.02
     with pytest.raises(RecordingError, match=r"^f\.csv: missing metadata 'sample_period'"):
-        rec._sample_period("f.csv", _head())
+        rec_csv.header_sample_period("f.csv", _head())
 
 
 # --- the header row and the column units ---------------------------------------------------
 
 def _header_error(text):
     with pytest.raises(RecordingError) as info:
-        rec._parse_header(text, "f.csv", 7, [])
+        rec_csv.parse_header(text, "f.csv", 7, [])
     return str(info.value)
 
 
@@ -208,11 +209,11 @@ def test_header_separator_and_column_count_edges():
     assert _header_error("t\tdpsi") == "f.csv:7: header row: columns must be separated by commas"
     assert _header_error("dpsi") == "f.csv:7: missing column 't' (time)"     # one column, no separator
     assert _header_error("t") == "f.csv:7: missing column: need 'dpsi' or 'omega'"
-    names, _, _ = rec._parse_header("t,dpsi,a;b", "f.csv", 7, [])          # a comma: not refused
+    names, _, _ = rec_csv.parse_header("t,dpsi,a;b", "f.csv", 7, [])          # a comma: not refused
     assert names == ["t", "dpsi", None]
     extra = [f"x{i}" for i in range(rec.MAX_COLUMNS - 2)]
     w = []
-    names, _, _ = rec._parse_header(",".join(["t", "dpsi"] + extra), "f.csv", 7, w)
+    names, _, _ = rec_csv.parse_header(",".join(["t", "dpsi"] + extra), "f.csv", 7, w)
     assert len(names) == rec.MAX_COLUMNS and len(w) == rec.MAX_COLUMNS - 2
     assert _header_error(",".join(["t", "dpsi"] + extra + ["y"])) == \
         f"f.csv:7: header row: {rec.MAX_COLUMNS + 1} columns, at most {rec.MAX_COLUMNS}"
@@ -223,15 +224,15 @@ def _units_head(names, units):
 
 
 def test_column_factors_skip_the_channels_and_go_on():
-    f = rec._column_factors(_units_head(["t", "As", "Ac", "dpsi", None, "theta"],
+    f = rec_csv.column_factors(_units_head(["t", "As", "Ac", "dpsi", None, "theta"],
                                         ["ms", "mV", "V", "mrad", "", "deg"]), "f.csv")
     assert f == pytest.approx({"t": 1e-3, "As": 1e-3, "Ac": 1.0, "dpsi": 1e-3,
                                "theta": np.pi / 180}, rel=1e-15)
-    assert rec._column_factors(_units_head(["t", "dpsi", "As", "Ac"], ["s", "rad", "counts", "counts"]),
+    assert rec_csv.column_factors(_units_head(["t", "dpsi", "As", "Ac"], ["s", "rad", "counts", "counts"]),
                                "f.csv") == {"t": 1.0, "dpsi": 1.0, "As": 1.0, "Ac": 1.0}
     long = "c" * 45
     with pytest.raises(RecordingError) as info:
-        rec._column_factors(_units_head(["t", "dpsi", "As", "Ac"], ["s", "rad", long, long + "x"]),
+        rec_csv.column_factors(_units_head(["t", "dpsi", "As", "Ac"], ["s", "rad", long, long + "x"]),
                             "f.csv")
     assert str(info.value) == (f"f.csv:3: channels As [{'c' * 40}] and Ac [{'c' * 40}] have "
                                "different units")
@@ -240,7 +241,7 @@ def test_column_factors_skip_the_channels_and_go_on():
 def _meta(*lines):
     meta, where = {}, {}
     for i, body in enumerate(lines, start=1):
-        rec._parse_meta_line(body, meta, where, "f.csv", i)
+        rec_csv.parse_meta_line(body, meta, where, "f.csv", i)
     return meta, where
 
 
@@ -289,11 +290,11 @@ _CYCLE = "is not a plausible output cycle (the period must be within 1e-07 .. 10
 def test_metadata_values_at_their_limits(body, result):
     meta, where = {}, {}
     if isinstance(result, dict):
-        rec._parse_meta_line(body, meta, where, "f.csv", 3)
+        rec_csv.parse_meta_line(body, meta, where, "f.csv", 3)
         assert meta == result and where == {next(iter(result)): 3}
     else:
         with pytest.raises(RecordingError) as info:
-            rec._parse_meta_line(body, meta, where, "f.csv", 3)
+            rec_csv.parse_meta_line(body, meta, where, "f.csv", 3)
         assert str(info.value) == f"f.csv:3: {result}"
 
 

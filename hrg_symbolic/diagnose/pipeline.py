@@ -7,7 +7,7 @@ import time
 
 
 from ..effects import EFFECTS, separation
-from ..fit.compare import _chi2, _lr_sigma, explained_share, goodness_of_fit, model_bic
+from ..fit.compare import chi2_of, lr_sigma, explained_share, goodness_of_fit, model_bic
 from ..fit.data import runs_from_recordings
 from ..fit.fitter import fit_runs, predicted_rss_drop
 from ..noise.allan import estimate_noise_model
@@ -21,7 +21,7 @@ from .discover import compare_with_effect, propose_terms
 from .document import diagnosis_json
 from .locate import locate
 from .result import Diagnosis
-from .screen import Reduced, _decimated, block_factor, content_above
+from .screen import Reduced, decimated, block_factor, content_above
 
 
 def _candidates(runs):
@@ -143,7 +143,7 @@ def _diagnose_under(runs, white_base, noise, progress, t0, reduced=None):
     else:
         screen_noise = noise
         findings, sigma = locate(base)
-        screen_runs = _decimated(runs, rules.SCREEN_POINTS)
+        screen_runs = decimated(runs, rules.SCREEN_POINTS)
         screen_base = (fit_runs(screen_runs, start=base, noise=noise)
                        if screen_runs is not runs else base)
     selected = []          # FitEffect objects, in the order found
@@ -196,7 +196,7 @@ def _diagnose_under(runs, white_base, noise, progress, t0, reduced=None):
         full = (best_screen if screen_runs is runs and screen_noise is noise else
                 fit_runs(runs, selected + [best_eff], start=best_screen, noise=noise))
         full_dbic = current.bic_total - full.bic_total
-        if not rules.accept(full_dbic, _lr_sigma(current, full)):
+        if not rules.accept(full_dbic, lr_sigma(current, full)):
             break
         share = explained_share(current, full, noise)
         if share is not None and share < rules.ADEQUACY:
@@ -245,7 +245,7 @@ def _diagnose_under(runs, white_base, noise, progress, t0, reduced=None):
                          "params": {k: float(v) for k, v in params.items()},
                          "stderr": {k: float(v) for k, v in stderr.items()},
                          "delta_bic": float(previous.bic_total - nested.bic_total),
-                         "lr_sigma": float(_lr_sigma(previous, nested))})
+                         "lr_sigma": float(lr_sigma(previous, nested))})
         previous = nested
     if not all(r.absolute for r in runs):
         for name, e in EFFECTS.items():
@@ -315,13 +315,13 @@ def _discover(fit, noise, gof, reduced=None):
             else:
                 reduced = None
     if reduced is not None:
-        chi2, dof = _chi2(fit_copy, noise_copy)
+        chi2, dof = chi2_of(fit_copy, noise_copy)
         u = 2 * noise_copy.white_var_rel_err
         clear = 3 * math.sqrt(2 * dof + (u * dof) ** 2)
         terms, joint = propose_terms(fit_copy, chi2 - dof, clear, noise_copy, channel_sigma,
                                      amplitude, full=fit, full_noise=noise)
     else:
-        chi2, dof = _chi2(fit, noise)
+        chi2, dof = chi2_of(fit, noise)
         u = 2 * noise.white_var_rel_err
         clear = 3 * math.sqrt(2 * dof + (u * dof) ** 2)
         terms, joint = propose_terms(fit, chi2 - dof, clear, noise, channel_sigma, amplitude)

@@ -14,7 +14,7 @@ from . import rules
 from .discover import MAX_HARMONIC, MAX_PSI
 
 
-def _decimated(runs, max_points):
+def decimated(runs, max_points):
     total = sum(r.n for r in runs)
     step = max(1, math.ceil(total / max_points))
     if step == 1:

@@ -11,7 +11,7 @@ from ..stats import sigma_from_chi2
 GOF_P_MIN = 1e-3           # the goodness-of-fit test of the whole model passes above this p-value
 
 
-def _lr_sigma(fit0, fit1):
+def lr_sigma(fit0, fit1):
     """Likelihood-ratio test of nested fits (angle, and Lissajous radius when the
     raw channels are recorded), as Gaussian sigmas."""
     chi2 = fit0.n * math.log(fit0.rss / fit1.rss)
@@ -41,7 +41,7 @@ def model_bic(fit):
     return bic + (len(noise.used) - 1) * math.log(fit.n + fit.n_radius)
 
 
-def _chi2(fit, noise):
+def chi2_of(fit, noise):
     """Chi-square of a fit's angle residual against the noise model, and its dof."""
     chi2 = fit.rss if fit.noise is not None else fit.rss / noise.white ** 2
     return float(chi2), max(fit.n - fit.k, 1)
@@ -52,7 +52,7 @@ def goodness_of_fit(fit, noise):
     chi-square (whitened under a colored noise model) against its degrees of
     freedom, the variance of the statistic widened by the noise model's own
     uncertainty (its white level is estimated from the same data)."""
-    chi2, dof = _chi2(fit, noise)
+    chi2, dof = chi2_of(fit, noise)
     u = 2 * noise.white_var_rel_err
     z = (chi2 - dof) / math.sqrt(2 * dof + (u * dof) ** 2)
     p = float(stats.norm.sf(z))
@@ -63,8 +63,8 @@ def goodness_of_fit(fit, noise):
 def explained_share(before, after, noise):
     """Share of the clear excess chi2 of ``before`` (over the noise model) that
     ``after`` removes; None when there is no clear excess to share."""
-    c0, dof = _chi2(before, noise)
-    c1, _ = _chi2(after, noise)
+    c0, dof = chi2_of(before, noise)
+    c1, _ = chi2_of(after, noise)
     u = 2 * noise.white_var_rel_err
     spread = math.sqrt(2 * dof + (u * dof) ** 2)
     excess = c0 - dof

@@ -15,14 +15,14 @@ from .data import runs_from_recordings
 from .layout import Layout
 from .parameters import constraint_arrays
 from .result import FitResult
-from .solver import _covariance, _held, _pass, _polish, between_run_scale_factors
+from .solver import covariance, held_at_bounds, data_pass, polish, between_run_scale_factors
 from .start import (
-    _initial_amplitude,
-    _initial_values,
-    _multistart,
-    _phase_search,
-    _searched_pairs,
-    _white,
+    initial_amplitude,
+    initial_values,
+    multistart,
+    phase_search,
+    searched_pairs,
+    residual_is_white,
 )
 
 
@@ -54,14 +54,14 @@ def fit_runs(runs, effects=(), start=None, noise=None, params=None, design=None,
         noise = None
     layout = Layout(effects=effects, runs=list(runs), noise=noise, design=design)
     if start is not None:
-        p = _initial_values(layout) if not effects else np.zeros(layout.size)
+        p = initial_values(layout) if not effects else np.zeros(layout.size)
         if layout.radius:
-            p[layout.shared.index("A_ch")] = _initial_amplitude(layout.runs)
+            p[layout.shared.index("A_ch")] = initial_amplitude(layout.runs)
         for i, name in enumerate(layout.names()):
             if name in start.names:
                 p[i] = start.value(name)
     else:
-        p = _multistart(layout, method=method)
+        p = multistart(layout, method=method)
     if design is not None and design.start is not None:
         for name, v in zip(design.names, design.start):
             p[layout.shared.index(name)] = v
@@ -70,14 +70,14 @@ def fit_runs(runs, effects=(), start=None, noise=None, params=None, design=None,
         bounds = constraint_arrays(params, layout.names(), p)
         p = np.where(bounds[2], bounds[3], np.clip(p, bounds[0], bounds[1]))
         bounds = bounds[:3]
-    solution = _polish(layout, p, bounds, method)
-    pairs = _searched_pairs(layout, () if start is None else start.names, bounds)
-    if pairs and not _white(solution):
-        alternative = _phase_search(layout, solution.p, pairs)
+    solution = polish(layout, p, bounds, method)
+    pairs = searched_pairs(layout, () if start is None else start.names, bounds)
+    if pairs and not residual_is_white(solution):
+        alternative = phase_search(layout, solution.p, pairs)
         if alternative is not None:
             if bounds is not None:
                 alternative = np.clip(alternative, bounds[0], bounds[1])
-            other = _polish(layout, alternative, bounds, method)
+            other = polish(layout, alternative, bounds, method)
             # another basin, clearly lower (the same minimum reached twice stays the
             # local fit's, not a rounding-level choice between the two)
             if other.total < solution.total * (1 - settings.PHASE_GAIN):
@@ -91,18 +91,18 @@ def fit_runs(runs, effects=(), start=None, noise=None, params=None, design=None,
     sigma2 = total / max(n + n_radius - k, 1)
     constraints = {}
     if bounds is not None:
-        held = _held(p, JTr, bounds) | (p <= bounds[0]) | (p >= bounds[1])
+        held = held_at_bounds(p, JTr, bounds) | (p <= bounds[0]) | (p >= bounds[1])
         names = layout.names()
         constraints = {names[i]: ("fixed" if bounds[2][i] else
                                   "at its lower bound" if p[i] <= bounds[0][i] else
                                   "at its upper bound") for i in np.flatnonzero(held)}
         free = ~held
         cov = np.zeros((k, k))
-        sub, deficient = _covariance(JTJ[np.ix_(free, free)], sigma2,
+        sub, deficient = covariance(JTJ[np.ix_(free, free)], sigma2,
                                      [n for n, f in zip(names, free) if f])
         cov[np.ix_(free, free)] = sub
     else:
-        cov, deficient = _covariance(JTJ, sigma2, layout.names())
+        cov, deficient = covariance(JTJ, sigma2, layout.names())
     scales = between_run_scale_factors(layout, blocks, sigma2,
                                        held if bounds is not None else None)
     for name, factor in scales.items():
@@ -142,7 +142,7 @@ def predicted_rss_drop(fit, extra_effects):
     for i, name in enumerate(layout.names()):
         if name in fit.names:
             p[i] = fit.value(name)
-    cur = _pass(layout, p)
+    cur = data_pass(layout, p)
     JTJ, JTr, rss = cur.JTJ, cur.JTr, cur.rss
     scale = np.sqrt(np.maximum(np.diag(JTJ), 1e-300))
     step = np.linalg.lstsq(JTJ / np.outer(scale, scale), JTr / scale, rcond=1e-12)[0]

@@ -79,7 +79,7 @@ class Layout:
             range(self.offsets[j], self.offsets[j] + len(self.per_run[j])))
 
 
-def _decimated(layout, step):
+def decimated(layout, step):
     """The layout's runs (and design) on every ``step``-th sample (contiguous copies:
     a pass over strided views is ~2x slower)."""
     runs = [r.every(step) for r in layout.runs]
@@ -90,7 +90,7 @@ def _decimated(layout, step):
     return Layout(effects=layout.effects, runs=runs, noise=layout.noise, design=design)
 
 
-def _thinned(layout, max_points):
+def thinned(layout, max_points):
     """The layout's runs on at most about ``max_points`` samples each, white, without
     the raw channels (contiguous copies: a pass over strided views is ~2x slower)."""
     runs = [run.every(max(1, run.n // max_points), channels=False) for run in layout.runs]

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..readout import channel_phasor, component_times
-from .model import ReadoutState, _motion, _run_values, _sensitivities, readout_forward, readout_meas
+from .model import ReadoutState, wave_motion, run_values, sensitivities, readout_forward, readout_meas
 
 
 def evaluate_run(run, layout, p, j, with_jacobian=True, slope=False):
@@ -13,15 +13,15 @@ def evaluate_run(run, layout, p, j, with_jacobian=True, slope=False):
     ``slope=True`` also returns d theta_meas / d theta_true along the run (the
     readout's local slope, 1 + O(gamma, u)): ``(pred, J, slope)``.
     """
-    values, local = _run_values(layout, p, j)
-    mo = _motion(run, layout, values, local["theta0"], local["rate"])
-    S = (_sensitivities(run, layout, values, mo.theta, mo.columns, mo.feedback)
+    values, local = run_values(layout, p, j)
+    mo = wave_motion(run, layout, values, local["theta0"], local["rate"])
+    S = (sensitivities(run, layout, values, mo.theta, mo.columns, mo.feedback)
          if with_jacobian else None)
-    return _angle_rows(run, layout, values, local, j, mo.theta, S, with_jacobian, slope,
+    return angle_rows(run, layout, values, local, j, mo.theta, S, with_jacobian, slope,
                        sincos=mo.sincos)
 
 
-def _angle_rows(run, layout, values, local, j, theta, S, with_jacobian=True, slope=False,
+def angle_rows(run, layout, values, local, j, theta, S, with_jacobian=True, slope=False,
                 rows=None, sincos=None):
     """The angle model of run j at theta_true (and its Jacobian with the motion
     sensitivities S, an (n, k) array or a list of its k columns): the readout,
@@ -157,9 +157,9 @@ def run_residuals(run, layout, p, j, with_jacobian=True):
     values = dict(zip(layout.shared, p[:len(layout.shared)]))
     o = layout.offsets[j]
     local = dict(zip(layout.per_run[j], p[o:o + len(layout.per_run[j])]))
-    mo = _motion(run, layout, values, local["theta0"], local["rate"])
+    mo = wave_motion(run, layout, values, local["theta0"], local["rate"])
     theta = mo.theta
-    S = (_sensitivities(run, layout, values, theta, mo.columns, mo.feedback)
+    S = (sensitivities(run, layout, values, theta, mo.columns, mo.feedback)
          if with_jacobian else None)
     state = ReadoutState(**{k: values.get(k, 0.0) for k in ("gamma", "u1", "u2", "eps", "kappa")})
     if f is not None:
@@ -182,7 +182,7 @@ def run_residuals(run, layout, p, j, with_jacobian=True):
 
 # --- solver ---------------------------------------------------------------------------
 
-def _normal_equations(layout, p, blocks=None):
+def normal_equations(layout, p, blocks=None):
     """J^T J, J^T r and the RSS at p from whole-run Jacobians; ``blocks`` (a list):
     each run's (indices, J^T J, J^T r) appended to it."""
     n = layout.size
@@ -201,7 +201,7 @@ def _normal_equations(layout, p, blocks=None):
     return JTJ, JTr, rss
 
 
-def _rss(layout, p, split=False):
+def rss_of(layout, p, split=False):
     """Total (weighted) RSS; with ``split``, (angle RSS, radius RSS unweighted, n radius)."""
     total = angle = radius = 0.0
     n_radius = 0

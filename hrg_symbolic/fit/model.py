@@ -150,7 +150,7 @@ class _Motion:
     feedback: np.ndarray | None = None   # D = d theta_dot / d theta, None without feedback
 
 
-def _motion(run, layout, values, theta0, rate, picard_tol=1e-13, max_iter=60):
+def wave_motion(run, layout, values, theta0, rate, picard_tol=1e-13, max_iter=60):
     """theta_true(t) with the motion effects (``_Motion``).
 
     A drift that depends on theta (damping anisotropy) makes theta_true the fixed
@@ -302,13 +302,13 @@ def _turn(phasor, x, bound=None):
     phasor *= turn
 
 
-def _theta_true(run, layout, values, theta0, rate):
-    """theta_true(t) with the motion effects, and the motion columns used (``_motion``)."""
-    mo = _motion(run, layout, values, theta0, rate)
+def theta_true_of(run, layout, values, theta0, rate):
+    """theta_true(t) with the motion effects, and the motion columns used (``wave_motion``)."""
+    mo = wave_motion(run, layout, values, theta0, rate)
     return mo.theta, mo.columns
 
 
-def _sensitivities(run, layout, values, theta, mcols, feedback=None):
+def sensitivities(run, layout, values, theta, mcols, feedback=None):
     """d theta_true / d(motion coefficients, theta0, rate), feedback included: an
     (n, k) array (a view of k contiguous columns).
 
@@ -364,7 +364,7 @@ def _sensitivities(run, layout, values, theta, mcols, feedback=None):
     return out.T
 
 
-def _run_values(layout, p, j):
+def run_values(layout, p, j):
     """(shared values, run j's own values) as dicts of names."""
     values = dict(zip(layout.shared, p[:len(layout.shared)]))
     o = layout.offsets[j]

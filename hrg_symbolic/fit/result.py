@@ -11,7 +11,7 @@ from ..stats import gaussian_aic, gaussian_bic
 from ..units import format_field, to_field
 from .layout import BASE_READOUT, Layout
 from .likelihood import evaluate_run
-from .model import ReadoutState, _theta_true
+from .model import ReadoutState, theta_true_of
 from .parameters import to_parameters
 from .report import fit_html, plot_fit
 
@@ -206,7 +206,7 @@ class FitResult:
         out = []
         values = dict(zip(self.layout.shared, self.values[:len(self.layout.shared)]))
         for j, run in enumerate(self.runs):
-            th, _ = _theta_true(run, self.layout, values, self.value(f"theta0[{j}]"),
+            th, _ = theta_true_of(run, self.layout, values, self.value(f"theta0[{j}]"),
                                 self.value(f"rate[{j}]"))
             out.append(th)
         return out

@@ -7,12 +7,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import settings
-from .layout import _decimated
-from .likelihood import _angle_rows, _normal_equations, _rss, evaluate_run, run_residuals
-from .model import _motion, _run_values, _sensitivities, progression_table, sincos_2theta
+from .layout import decimated
+from .likelihood import angle_rows, normal_equations, rss_of, evaluate_run, run_residuals
+from .model import wave_motion, run_values, sensitivities, progression_table, sincos_2theta
 
 
-def _solve(layout, p, max_iter=40, tol=1e-9, bounds=None):
+def solve_lm(layout, p, max_iter=40, tol=1e-9, bounds=None):
     """Levenberg-Marquardt on the accumulated normal equations.
 
     ``bounds`` = (lower, upper, fixed): fixed parameters do not move; a step is
@@ -20,7 +20,7 @@ def _solve(layout, p, max_iter=40, tol=1e-9, bounds=None):
     of the box is held for that step (an active-set projected LM).
     """
     lam = 1e-6
-    JTJ, JTr, rss = _normal_equations(layout, p)
+    JTJ, JTr, rss = normal_equations(layout, p)
     converged = False
     it = 0
     for it in range(1, max_iter + 1):
@@ -28,7 +28,7 @@ def _solve(layout, p, max_iter=40, tol=1e-9, bounds=None):
         A = JTJ / np.outer(scale, scale)
         g = JTr / scale
         if bounds is not None:
-            held = _held(p, JTr, bounds)
+            held = held_at_bounds(p, JTr, bounds)
             A[held, :] = 0.0
             A[:, held] = 0.0
             A[held, held] = 1.0
@@ -38,7 +38,7 @@ def _solve(layout, p, max_iter=40, tol=1e-9, bounds=None):
             step = np.linalg.lstsq(A + lam * np.eye(len(p)), g, rcond=1e-14)[0] / scale
             if bounds is not None:
                 step = np.clip(p + step, bounds[0], bounds[1]) - p
-            new_rss = _rss(layout, p + step)
+            new_rss = rss_of(layout, p + step)
             if new_rss <= rss:
                 accepted = True
                 break
@@ -49,7 +49,7 @@ def _solve(layout, p, max_iter=40, tol=1e-9, bounds=None):
         p = p + step
         lam = max(lam / 10, 1e-12)
         old = rss
-        JTJ, JTr, rss = _normal_equations(layout, p)
+        JTJ, JTr, rss = normal_equations(layout, p)
         if old - rss <= tol * rss:
             converged = True
             break
@@ -63,7 +63,7 @@ class _Pass:
     JTr: np.ndarray
     rss: float            # the (weighted, whitened) total the solver minimises
     angle: float          # angle rows' RSS (whitened under a noise model)
-    radius: float         # radius rows' RSS, unweighted (``_rss(split=True)``)
+    radius: float         # radius rows' RSS, unweighted (``rss_of(split=True)``)
     n_radius: int
     raw: float            # RSS of the raw angle residual, rad^2
     residuals: list       # raw angle residual theta_obs - model, per run
@@ -75,7 +75,7 @@ def _chunked(layout, j):
     return not layout.tracker and not layout.radius
 
 
-def _pass(layout, p):
+def data_pass(layout, p):
     """J^T J, J^T r and the residual sums at p in one pass over the data.
 
     The same rows as ``run_residuals`` (whitened under a noise model, divided
@@ -113,13 +113,13 @@ def _pass(layout, p):
             raw += float(res @ res)
             residuals.append(res)
             continue
-        values, local = _run_values(layout, p, j)
+        values, local = run_values(layout, p, j)
         theta0, rate = local["theta0"], local["rate"]
         theta = mcols = mo = None
         if layout.motion:        # else theta_true = theta0 + rate t, piece by piece
-            mo = _motion(run, layout, values, theta0, rate)
+            mo = wave_motion(run, layout, values, theta0, rate)
             theta, mcols = mo.theta, mo.columns
-        S_run = (_sensitivities(run, layout, values, theta, mcols, mo.feedback)
+        S_run = (sensitivities(run, layout, values, theta, mcols, mo.feedback)
                  if mo is not None and mo.feedback is not None else None)
         f = layout.filters[j]
         k = len(idx)
@@ -146,7 +146,7 @@ def _pass(layout, p):
                 sincos = (mo.sincos[0][rows], mo.sincos[1][rows])
             else:
                 sincos = None
-            pred, J, slope = _angle_rows(run, layout, values, local, j, th, S,
+            pred, J, slope = angle_rows(run, layout, values, local, j, th, S,
                                          slope=True, rows=rows, sincos=sincos)
             r = np.subtract(run.theta_obs[rows], pred, out=res[rows])
             if f is not None:
@@ -175,12 +175,12 @@ def _rows(layout, cur):
     return sum(r.n for r in layout.runs) + cur.n_radius
 
 
-def _solve_fused(layout, p, max_iter=40, tol=1e-9, bounds=None, step_tol=settings.STEP_TOL,
+def solve_fused(layout, p, max_iter=40, tol=1e-9, bounds=None, step_tol=settings.STEP_TOL,
                  final_step=None, gn_radius=1.0, cur=None, canonical=None):
-    """``_solve`` with one pass over the data per trial (``_pass``): a trial's
+    """``solve_lm`` with one pass over the data per trial (``data_pass``): a trial's
     normal equations are those of the next iteration when it is accepted.  Stops
     when the next step is shorter than ``step_tol`` standard errors, or when
-    neither the RSS (``_solve``'s test) nor the step shrinks any more, and
+    neither the RSS (``solve_lm``'s test) nor the step shrinks any more, and
     returns the point where it stopped with the pass made there (values,
     normal equations, RSS and residual all at that point).
 
@@ -192,11 +192,11 @@ def _solve_fused(layout, p, max_iter=40, tol=1e-9, bounds=None, step_tol=setting
     shorter than that is taken without a further pass, the pass before it kept
     (its RSS less the step's predicted drop).  ``cur``: the pass at ``p``, when
     already made; ``canonical``: a map of every trial point to its representative
-    under the model's exact symmetries (``_canonical``), applied before its pass, so
+    under the model's exact symmetries (``canonical_form``), applied before its pass, so
     that the point returned is canonical with its own pass.  Returns (p, the pass at
     p, converged, iterations)."""
     lam = 1e-6
-    cur = _pass(layout, p) if cur is None else cur
+    cur = data_pass(layout, p) if cur is None else cur
     converged = False
     it = 0
     previous, stalled = math.inf, False
@@ -205,7 +205,7 @@ def _solve_fused(layout, p, max_iter=40, tol=1e-9, bounds=None, step_tol=setting
         A = cur.JTJ / np.outer(scale, scale)
         g = cur.JTr / scale
         if bounds is not None:
-            held = _held(p, cur.JTr, bounds)
+            held = held_at_bounds(p, cur.JTr, bounds)
             A[held, :] = 0.0
             A[:, held] = 0.0
             A[held, held] = 1.0
@@ -238,11 +238,11 @@ def _solve_fused(layout, p, max_iter=40, tol=1e-9, bounds=None, step_tol=setting
                                  cur.radius, cur.n_radius, cur.raw, cur.residuals, cur.blocks)
                     return p + step, last, True, it
             point = p + step if canonical is None else canonical(layout, p + step)
-            trial = _pass(layout, point)
+            trial = data_pass(layout, point)
             # A step of a hundredth of a standard error is taken as it is: its RSS
             # change is near rounding, and under a noise model the rows' slope
             # divisor is not in the Jacobian, so the fit goes to J^T r = 0 (as
-            # ``_solve`` does), where the RSS may sit a hair above its minimum.
+            # ``solve_lm`` does), where the RSS may sit a hair above its minimum.
             if trial.rss <= cur.rss or (attempt == 0 and length < 1e-2):
                 accepted = True
                 break
@@ -267,15 +267,15 @@ def _subsample_start(layout, p, bounds=None):
     standard errors away at most.  Returns (start, whether it was polished)."""
     if sum(r.n for r in layout.runs) < settings.SUBSAMPLE_MIN:
         return p, False
-    small = _decimated(layout, settings.SUBSAMPLE)
-    first = _pass(small, p)
+    small = decimated(layout, settings.SUBSAMPLE)
+    first = data_pass(small, p)
     scale = np.sqrt(np.maximum(np.diag(first.JTJ), 1e-300))
     step = np.linalg.lstsq(first.JTJ / np.outer(scale, scale), first.JTr / scale,
                            rcond=1e-14)[0] / scale
     sigma2 = first.rss / max(_rows(small, first) - small.size, 1)
     if _step_length(step, first.JTJ, sigma2) < 1.0:
         return p, False
-    p_small, _, _, _ = _solve_fused(small, p, bounds=bounds, final_step=1.0, cur=first,
+    p_small, _, _, _ = solve_fused(small, p, bounds=bounds, final_step=1.0, cur=first,
                                     gn_radius=_gn_radius(small))
     return p_small, True
 
@@ -340,13 +340,13 @@ def between_run_scale_factors(layout, blocks, sigma2, held=None):
     return out
 
 
-def _held(p, JTr, bounds):
+def held_at_bounds(p, JTr, bounds):
     """Parameters that do not move: fixed, or on a bound with the descent pointing out."""
     lower, upper, fixed = bounds
     return fixed | ((p <= lower) & (JTr < 0)) | ((p >= upper) & (JTr > 0))
 
 
-def _covariance(JTJ, sigma2, names):
+def covariance(JTJ, sigma2, names):
     scale = np.sqrt(np.maximum(np.diag(JTJ), 1e-300))
     A = JTJ / np.outer(scale, scale)
     w, V = np.linalg.eigh(A)
@@ -361,7 +361,7 @@ def _covariance(JTJ, sigma2, names):
 
 @dataclass
 class _Solution:
-    """A local polish of ``fit_runs`` (``_polish``): the point and its statistics."""
+    """A local polish of ``fit_runs`` (``polish``): the point and its statistics."""
     p: np.ndarray
     JTJ: np.ndarray
     JTr: np.ndarray
@@ -375,28 +375,28 @@ class _Solution:
     blocks: list          # per run: (indices, J^T J, J^T r) at p (``between_run_scale_factors``)
 
 
-def _polish(layout, p, bounds, method):
+def polish(layout, p, bounds, method):
     """The local least-squares polish of ``fit_runs`` from the start p (``method``:
     "fast" or "full", see there); returns a ``_Solution``."""
     cached = None
     if method == "full":
-        p, JTJ, rss, converged, it = _solve(layout, p, bounds=bounds)
+        p, JTJ, rss, converged, it = solve_lm(layout, p, bounds=bounds)
         if bounds is None:
-            p = _canonical(layout, p)
+            p = canonical_form(layout, p)
         blocks = []
-        JTJ, JTr, total = _normal_equations(layout, p, blocks)
-        rss, rss_radius, n_radius = _rss(layout, p, split=True)
+        JTJ, JTr, total = normal_equations(layout, p, blocks)
+        rss, rss_radius, n_radius = rss_of(layout, p, split=True)
     else:
         if bounds is None:
-            p = _canonical(layout, p)      # the symmetry is exact: start in the gamma >= 0 basin
+            p = canonical_form(layout, p)      # the symmetry is exact: start in the gamma >= 0 basin
         p, polished = _subsample_start(layout, p, bounds)
-        p, cur, converged, it = _solve_fused(layout, p, bounds=bounds,
+        p, cur, converged, it = solve_fused(layout, p, bounds=bounds,
                                              gn_radius=_gn_radius(layout) if polished else 1.0,
-                                             canonical=_canonical if bounds is None else None)
+                                             canonical=canonical_form if bounds is None else None)
         if bounds is None:
-            flipped = _canonical(layout, p)
+            flipped = canonical_form(layout, p)
             if not np.array_equal(flipped, p):
-                p, cur = flipped, _pass(layout, flipped)
+                p, cur = flipped, data_pass(layout, flipped)
         JTJ, JTr, total = cur.JTJ, cur.JTr, cur.rss
         rss, rss_radius, n_radius = cur.angle, cur.radius, cur.n_radius
         blocks = cur.blocks
@@ -408,14 +408,14 @@ def _polish(layout, p, bounds, method):
 def remaining_step(fit):
     """Distance of a fit from the exact least-squares minimum: the length of one
     more Gauss-Newton step from its values, in standard errors (0: at the minimum)."""
-    cur = _pass(fit.layout, fit.values)
+    cur = data_pass(fit.layout, fit.values)
     scale = np.sqrt(np.maximum(np.diag(cur.JTJ), 1e-300))
     step = np.linalg.lstsq(cur.JTJ / np.outer(scale, scale), cur.JTr / scale,
                            rcond=1e-14)[0] / scale
     return _step_length(step, cur.JTJ, cur.rss / max(_rows(fit.layout, cur) - fit.layout.size, 1))
 
 
-def _canonical(layout, p):
+def canonical_form(layout, p):
     """Map to the gamma >= 0 representative when the absolute angle is unknown;
     for the base model without any absolute run, also to the one whose first
     run starts at theta0 in [0, pi/2) (mod pi), so the orientation of u does

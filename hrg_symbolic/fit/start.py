@@ -8,9 +8,9 @@ import numpy as np
 
 from ..quadrature import cumulative_integral
 from . import settings
-from .layout import _thinned
+from .layout import thinned
 from .model import ReadoutState, readout_forward, readout_meas, sincos_2theta
-from .solver import _canonical, _solve, _solve_fused
+from .solver import canonical_form, solve_lm, solve_fused
 
 # --- initial values ------------------------------------------------------------------
 
@@ -30,7 +30,7 @@ def _initial_run(run):
     return c0, coef[1], W2, W4, sigma
 
 
-def _initial_values(layout, ref_index=None, first=None):
+def initial_values(layout, ref_index=None, first=None):
     """Start values: readout from one reference run's 2theta and 4theta harmonics
     (by default the run covering most wave angle), then each run's theta0, rate
     and offset by a grid search (a short run's own harmonics cannot fix them).
@@ -191,7 +191,7 @@ def _polish_grid(theta0, rate, t, y, state, step=None, dev=math.inf, delta=None)
     return theta0, v, offset, np.einsum("ij,ij->i", r, r)
 
 
-def _searched_pairs(layout, known, bounds=None):
+def searched_pairs(layout, known, bounds=None):
     """The (c, s) coefficient pairs of the layout's motion effects whose phase is a
     periodic parameter (``effects.base.polar_physical``) of the wave angle (columns
     that depend on theta: that phase trades with the runs' theta0, the model's
@@ -210,7 +210,7 @@ def _searched_pairs(layout, known, bounds=None):
     return pairs
 
 
-def _white(solution):
+def residual_is_white(solution):
     """Is the fit's raw angle residual white (``_at_white_floor``)?  Then no other
     basin has anything left to explain, and the phase search is not made.  False when
     the residual is not at hand (``method="full"``)."""
@@ -245,7 +245,7 @@ def _white_bound(n):
     return 1.0 + settings.WHITE_SIGMAS * math.sqrt(1.89 / n)
 
 
-def _phase_search(layout, p, pairs):
+def phase_search(layout, p, pairs):
     """Global search of the phases of motion effects, around a local fit p: a start of
     lower residual, or None.
 
@@ -275,11 +275,11 @@ def _phase_search(layout, p, pairs):
                 for run, rate in zip(layout.runs, rates)]
         return sum(r[3] for r in runs), runs
 
-    small = _thinned(layout, settings.PHASE_POINTS)
+    small = thinned(layout, settings.PHASE_POINTS)
 
     def polished(q):
-        q, cur, _, _ = _solve_fused(small, q, max_iter=15, step_tol=1e-6, final_step=1e-4,
-                                    canonical=_canonical)
+        q, cur, _, _ = solve_fused(small, q, max_iter=15, step_tol=1e-6, final_step=1e-4,
+                                    canonical=canonical_form)
         return cur.rss, q
 
     local = polished(p)[0]       # the local fit's basin, on the same thinned runs
@@ -312,25 +312,25 @@ def _phase_search(layout, p, pairs):
     return best[1] if best is not None and best[0] < local * (1 - settings.PHASE_GAIN) else None
 
 
-def _multistart(layout, max_points=20000, max_refs=4, method="fast"):
+def multistart(layout, max_points=20000, max_refs=4, method="fast"):
     """Best start over every choice of reference run, judged on decimated data.
 
     Short runs see less than a period of the 4theta harmonic, so the readout
     guessed from one run can put the fit in a wrong basin; trying each run as
     the reference and keeping the lowest residual avoids that.
     """
-    small_layout = _thinned(layout, max_points)
+    small_layout = thinned(layout, max_points)
     small = small_layout.runs
     coverage = [abs(np.polyfit(r.t, r.theta_obs, 1)[0]) * (r.t[-1] - r.t[0]) for r in small]
     best = None
     first = [_initial_run(run) for run in small]
     floor = _noise_floor_rss(layout, small_layout)
     for ref in list(np.argsort(coverage)[::-1][:max_refs]):
-        p0 = _initial_values(small_layout, ref_index=ref, first=first)
+        p0 = initial_values(small_layout, ref_index=ref, first=first)
         if method == "full":
-            p, _, rss, _, _ = _solve(small_layout, p0, max_iter=15)
+            p, _, rss, _, _ = solve_lm(small_layout, p0, max_iter=15)
         else:
-            p, cur, _, _ = _solve_fused(small_layout, p0, max_iter=15, step_tol=1e-6,
+            p, cur, _, _ = solve_fused(small_layout, p0, max_iter=15, step_tol=1e-6,
                                         final_step=1e-4)
             rss = cur.rss
         if best is None or rss < best[0]:
@@ -343,12 +343,12 @@ def _multistart(layout, max_points=20000, max_refs=4, method="fast"):
         if name in small_names:
             full[i] = best[1][small_names.index(name)]
     if layout.radius:
-        full[layout.shared.index("A_ch")] = _initial_amplitude(layout.runs)
+        full[layout.shared.index("A_ch")] = initial_amplitude(layout.runs)
     return full
 
 
 def _noise_floor_rss(layout, small_layout):
-    """The RSS on ``small_layout`` (``_multistart``'s decimated runs) below which a
+    """The RSS on ``small_layout`` (``multistart``'s decimated runs) below which a
     start is at the white-noise floor (``_at_white_floor``; the noise power from the
     second differences of every run's first MULTISTART_NOISE_ROWS samples at the full
     rate, ``_d2_power``).  Colored noise or an unmodelled effect puts the residual
@@ -362,6 +362,6 @@ def _noise_floor_rss(layout, small_layout):
     return (rows - small_layout.size) * noise * _white_bound(n)
 
 
-def _initial_amplitude(runs):
+def initial_amplitude(runs):
     """Channel amplitude A_avg ~ mean radius of the Lissajous figure."""
     return float(np.mean(np.concatenate([r.rho for r in runs])))

@@ -5,7 +5,7 @@ import numpy as np
 
 from .angle import TERMS
 from .reml import refine_colored_terms
-from .whittle import _estimate, _run_geometry, _spectrum
+from .whittle import estimate, run_geometry, spectrum
 
 
 def estimate_noise(residuals, runs, terms=TERMS):
@@ -19,11 +19,11 @@ def estimate_noise(residuals, runs, terms=TERMS):
     colored term stays only when dropping it lowers 2 log L by more than
     ln n_bands (BIC).  Returns (AngleNoise, log L of the white-only model).
     """
-    geometry = _run_geometry(runs)
-    spectra = [_spectrum(r, T, dur) for r, (T, dur) in zip(residuals, geometry) if len(r) > 16]
+    geometry = run_geometry(runs)
+    spectra = [spectrum(r, T, dur) for r, (T, dur) in zip(residuals, geometry) if len(r) > 16]
     if not spectra:
         raise ValueError("runs too short to estimate a noise model")
-    return _estimate(spectra, terms)
+    return estimate(spectra, terms)
 
 
 def structure_free_residuals(fit, residuals=None):

@@ -10,7 +10,7 @@ import numpy as np
 from .angle import FLICKER_PER_DECADE, TERMS, AngleNoise, flicker_time_constants
 
 
-def _run_geometry(runs):
+def run_geometry(runs):
     out = []
     for r in runs:
         t = np.asarray(r.t, dtype=float)
@@ -41,7 +41,7 @@ def _bands(n, m=None):
     """What the spectrum of n samples shares with every run of that length: the
     Hann taper (and its power), the frequencies kept and their log-spaced bands
     (start index, count and mean frequency of each non-empty band).  ``m`` >= n:
-    the length of the transform (the n samples zero-padded, ``_spectrum``), whose
+    the length of the transform (the n samples zero-padded, ``spectrum``), whose
     frequencies k/m are the ones kept; n by default."""
     m = n if m is None else m
     w = np.hanning(n + 2)[1:-1]
@@ -79,7 +79,7 @@ def _fast_length(n):
     return best
 
 
-def _spectrum(residual, T, duration):
+def spectrum(residual, T, duration):
     r = np.asarray(residual, dtype=float)
     n = len(r) - 1                      # the differences, written into the padded buffer
     # The tapered periodogram is evaluated at the frequencies k/m of a transform
@@ -142,7 +142,7 @@ def differenced_psd(model, nu, T, duration):
 ALL_TERMS = ("white",) + TERMS
 
 
-def _estimate(spectra, terms):
+def estimate(spectra, terms):
     G = np.vstack([_psd_basis(sp.nu, sp.T, sp.duration) for sp in spectra])
     level = np.concatenate([sp.level for sp in spectra])
     count = np.concatenate([sp.count for sp in spectra]).astype(float)

@@ -15,7 +15,7 @@ FORMATS = {"csv": "CSV text (the recording format)", "hdf5": "HDF5 (h5py)",
 #: file name ending -> the format written there (``.mat`` is v5 unless asked for 7.3)
 SUFFIXES = {".csv": "csv", ".h5": "hdf5", ".hdf5": "hdf5", ".mat": "mat5",
             ".parquet": "parquet", ".pq": "parquet"}
-_MATLAB_NAME = re.compile(r"[A-Za-z]\w{0,62}")
+MATLAB_NAME = re.compile(r"[A-Za-z]\w{0,62}")
 _VERSION_KEYS = ("hrg-recording", "hrg_recording")
 _CANONICAL = {c.lower(): c for c in COLUMNS}
 

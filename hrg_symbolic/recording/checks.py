@@ -7,24 +7,24 @@ import numpy as np
 
 from ..tracker import max_safe_step
 from .record import (
-    _JITTER,
-    _K_MAX,
-    _MAX_RADIUS_RATIO,
-    _PERIOD_ERROR,
-    _PERIOD_WARN,
+    JITTER,
+    K_MAX,
+    MAX_RADIUS_RATIO,
+    PERIOD_ERROR,
+    PERIOD_WARN,
     ZERO_RATE_TOLERANCE,
     RecordingError,
 )
 
 
-def _check_time(path, head, t, period, max_missing_fraction):
+def check_time(path, head, t, period, max_missing_fraction):
     """Validate time stamps; return (gap steps, index array of gaps, warnings)."""
     first = head.header_line + 1
     if len(t) < 2:
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), []
     dt = np.diff(t)
     lo, hi = float(dt.min()), float(dt.max())
-    if 0 < lo and hi <= 1.2 * lo and max(abs(lo / period - 1), abs(hi / period - 1)) <= _PERIOD_WARN:
+    if 0 < lo and hi <= 1.2 * lo and max(abs(lo / period - 1), abs(hi / period - 1)) <= PERIOD_WARN:
         # Every step within 20 % of every other and of the metadata's period: whatever
         # the median, no step is irregular or a gap and the period is right (the checks
         # below would find nothing; three passes over the steps instead of a dozen)
@@ -41,17 +41,17 @@ def _check_time(path, head, t, period, max_missing_fraction):
     median = float(np.median(dt))
     rel = median / period - 1
     where = head.meta_lines.get("sample_period", head.meta_lines.get("sample_rate"))
-    if abs(rel) > _PERIOD_ERROR:
+    if abs(rel) > PERIOD_ERROR:
         raise RecordingError(path, f"sample period {period:.9g} s contradicts the time column "
                                    f"(median step {median:.9g} s, {1 / median:.6g} Hz)", where)
-    if abs(rel) > _PERIOD_WARN:
+    if abs(rel) > PERIOD_WARN:
         warnings.append(f"the time column runs at {1 / median:.7g} Hz, the metadata say "
                         f"{1 / period:.7g} Hz ({100 * rel:+.2f} %); t is used as given")
     with np.errstate(over="ignore", invalid="ignore"):   # a step beyond 1e308 periods: off
         steps = dt / median
         k = np.rint(steps)
         np.subtract(steps, k, out=dt)      # dt is not needed below: its memory is reused
-        off = np.abs(dt, out=dt) > _JITTER
+        off = np.abs(dt, out=dt) > JITTER
     off |= k < 1
     off |= ~np.isfinite(k)
     if off.any():
@@ -71,7 +71,7 @@ def _check_time(path, head, t, period, max_missing_fraction):
     return missing.astype(np.int64), gap_idx, warnings
 
 
-def _classify_gap(dpsi, i, k):
+def classify_gap(dpsi, i, k):
     """Does dpsi[i] (after k - 1 dropped samples) span the gap or cover its own cycle?"""
     lo, hi = max(0, i - 20), min(len(dpsi), i + 21)
     around = np.concatenate((dpsi[lo:i], dpsi[i + 1:hi]))
@@ -90,7 +90,7 @@ def _classify_gap(dpsi, i, k):
     return "unknown"
 
 
-_GAP_TEXT = {
+GAP_TEXT = {
     "spanning": "the next dpsi spans the gap (psi_meas stays continuous)",
     "own_cycle": "the next dpsi covers its own cycle only: the dropped increments are lost "
                  "(psi_meas has a segment break)",
@@ -99,7 +99,7 @@ _GAP_TEXT = {
 }
 
 
-def _meta_text(path, key, value):
+def meta_text(path, key, value):
     """A metadata value as the text after ``key:`` in a CSV file (numbers: SI, exact)."""
     if isinstance(value, np.ndarray) and value.size == 1:
         value = value.reshape(()).item()
@@ -120,9 +120,9 @@ def _meta_text(path, key, value):
     return value.strip()
 
 
-def _check_plausible(path, head, meta, period, dpsi, cols, gap_idx):
+def check_plausible(path, head, meta, period, dpsi, cols, gap_idx):
     """Refuse what the section-3 tracker cannot have output (module docstring)."""
-    K = meta.get("K_nominal", _K_MAX)
+    K = meta.get("K_nominal", K_MAX)
     K_text = f"K_nominal = {K:.6g}" if "K_nominal" in meta else "K <= 1 (no K_nominal)"
     bound = max_safe_step(0.0)          # pi/4, the widest bound of any Pi >= 0
     rate = meta["table_rate"]
@@ -174,9 +174,9 @@ def _check_plausible(path, head, meta, period, dpsi, cols, gap_idx):
             radius = np.hypot(cols["As"], cols["Ac"])
         typical = float(np.median(radius))
         worst = int(np.argmax(radius))
-        if not radius[worst] <= _MAX_RADIUS_RATIO * typical:
+        if not radius[worst] <= MAX_RADIUS_RATIO * typical:
             raise RecordingError(path, f"columns As, Ac: a sample of radius {radius[worst]:.4g}, "
-                                       f"more than {_MAX_RADIUS_RATIO:g} times the median Lissajous "
+                                       f"more than {MAX_RADIUS_RATIO:g} times the median Lissajous "
                                        f"radius {typical:.4g} (a spike, or a unit mistake)",
                                  first + worst)
     if "As" in cols:
@@ -186,7 +186,7 @@ def _check_plausible(path, head, meta, period, dpsi, cols, gap_idx):
                                        "curve)", first + int(np.argmax(zero)))
 
 
-def _check_omega(omega, dpsi, period, warnings):
+def check_omega(omega, dpsi, period, warnings):
     scale = math.sqrt(float(dpsi @ dpsi) / len(dpsi)) or 1.0
     diff = 0.0
     for a in range(0, len(dpsi), 65536):      # pieces in cache, no run-sized temporary
@@ -198,7 +198,7 @@ def _check_omega(omega, dpsi, period, warnings):
                         f"{diff / scale:.2g} of the rms increment); dpsi is used")
 
 
-def _check_mean_rate(table_rate, dpsi, t, period, gaps, warnings):
+def check_mean_rate(table_rate, dpsi, t, period, gaps, warnings):
     span = float(t[-1] - t[0] + period)
     mean = float(np.sum(dpsi)) / span
     if gaps and any(g.kind != "spanning" for g in gaps):

@@ -10,9 +10,9 @@ import numpy as np
 
 from ..units import UnitError, factor, parse_column_name, split_value_unit
 from .record import (
-    _K_MAX,
-    _MAX_HEADER_LINES,
-    _VOLTAGE,
+    K_MAX,
+    MAX_HEADER_LINES,
+    VOLTAGE,
     COLUMNS,
     FORMAT_VERSION,
     MAX_CELL,
@@ -22,13 +22,13 @@ from .record import (
     METADATA,
     MIN_SAMPLE_PERIOD,
     RecordingError,
-    _q,
+    q,
 )
 
 # --- reading the head ----------------------------------------------------------
 
 @dataclass
-class _Head:
+class Head:
     meta: dict
     meta_lines: dict
     header_line: int          # 1-based line number of the header row
@@ -40,7 +40,7 @@ class _Head:
 
 
 _CANONICAL = {name.lower(): name for name in COLUMNS}
-_KEY = re.compile(r"([A-Za-z][\w.\-]*)\s*:\s*(.*)")
+KEY = re.compile(r"([A-Za-z][\w.\-]*)\s*:\s*(.*)")
 
 
 def _decode(raw: bytes, path, lineno):
@@ -50,7 +50,7 @@ def _decode(raw: bytes, path, lineno):
         raise RecordingError(path, "not UTF-8 text", lineno) from None
 
 
-def _read_head(fh, path) -> _Head:
+def read_head(fh, path) -> Head:
     meta, meta_lines, warnings = {}, {}, []
     lineno, header, seen_text = 0, None, False
     while header is None:
@@ -71,25 +71,25 @@ def _read_head(fh, path) -> _Head:
         seen_text = True
         if not text.startswith("#"):
             header = text
-        elif lineno > _MAX_HEADER_LINES:
-            raise RecordingError(path, f"not a recording: more than {_MAX_HEADER_LINES} "
+        elif lineno > MAX_HEADER_LINES:
+            raise RecordingError(path, f"not a recording: more than {MAX_HEADER_LINES} "
                                        "comment lines before the header", lineno)
         else:
-            _parse_meta_line(text[1:].strip(), meta, meta_lines, path, lineno)
+            parse_meta_line(text[1:].strip(), meta, meta_lines, path, lineno)
     if not seen_text:
         raise RecordingError(path, "empty file")
     if "hrg-recording" not in meta:
-        seen = f" (line {lineno} reads {_q(header)})" if header is not None else ""
+        seen = f" (line {lineno} reads {q(header)})" if header is not None else ""
         raise RecordingError(path, "not a recording: no '# hrg-recording: 1' line before "
                                    "the header" + seen)
     if header is None:
         raise RecordingError(path, "no header row after the metadata", lineno)
-    names, raw_names, units = _parse_header(header, path, lineno, warnings)
-    return _Head(meta, meta_lines, lineno, names, raw_names, units, warnings)
+    names, raw_names, units = parse_header(header, path, lineno, warnings)
+    return Head(meta, meta_lines, lineno, names, raw_names, units, warnings)
 
 
-def _parse_meta_line(body, meta, meta_lines, path, lineno):
-    m = _KEY.fullmatch(body)
+def parse_meta_line(body, meta, meta_lines, path, lineno):
+    m = KEY.fullmatch(body)
     if m is None:
         return                      # a free comment
     key, value = m.group(1), m.group(2).strip()
@@ -101,7 +101,7 @@ def _parse_meta_line(body, meta, meta_lines, path, lineno):
         try:
             version = float(value)
         except ValueError:
-            raise RecordingError(path, f"format version {_q(value)} is not a number",
+            raise RecordingError(path, f"format version {q(value)} is not a number",
                                  lineno) from None
         if version != FORMAT_VERSION:
             raise RecordingError(path, f"unknown format version {value[:40]} (this reader knows "
@@ -112,22 +112,22 @@ def _parse_meta_line(body, meta, meta_lines, path, lineno):
         try:
             number, unit = split_value_unit(value)
         except ValueError:
-            raise RecordingError(path, f"{key}: not a number ({_q(value)})", lineno) from None
+            raise RecordingError(path, f"{key}: not a number ({q(value)})", lineno) from None
         try:
             number *= factor(unit, kind)
         except UnitError as exc:
             raise RecordingError(path, f"{key}: {_short_exc(exc)}", lineno) from None
         if not math.isfinite(number):
-            raise RecordingError(path, f"{key}: must be finite, got {_q(value)}", lineno)
+            raise RecordingError(path, f"{key}: must be finite, got {q(value)}", lineno)
         if key != "table_rate" and number <= 0:
-            raise RecordingError(path, f"{key}: must be > 0, got {_q(value)}", lineno)
-        if key == "K_nominal" and number >= _K_MAX:
+            raise RecordingError(path, f"{key}: must be > 0, got {q(value)}", lineno)
+        if key == "K_nominal" and number >= K_MAX:
             raise RecordingError(path, f"K_nominal: must be < 1 (the scale coefficient of a "
-                                       f"resonator, about 0.3), got {_q(value)}", lineno)
+                                       f"resonator, about 0.3), got {q(value)}", lineno)
         if key in ("sample_period", "sample_rate"):
             period = number if key == "sample_period" else 1.0 / number
             if not MIN_SAMPLE_PERIOD <= period <= MAX_SAMPLE_PERIOD:
-                raise RecordingError(path, f"{key}: {_q(value)} is not a plausible output cycle "
+                raise RecordingError(path, f"{key}: {q(value)} is not a plausible output cycle "
                                            f"(the period must be within {MIN_SAMPLE_PERIOD:g} .. "
                                            f"{MAX_SAMPLE_PERIOD:g} s)", lineno)
         meta[key] = number
@@ -135,7 +135,7 @@ def _parse_meta_line(body, meta, meta_lines, path, lineno):
         meta[key] = value
 
 
-def _parse_header(text, path, lineno, warnings):
+def parse_header(text, path, lineno, warnings):
     if "," not in text and (";" in text or "\t" in text):
         raise RecordingError(path, "header row: columns must be separated by commas", lineno)
     names, raw_names, units = [], [], []
@@ -150,12 +150,12 @@ def _parse_header(text, path, lineno, warnings):
         if canon is not None and canon in names:
             raise RecordingError(path, f"header row: column {canon!r} appears twice", lineno)
         if canon is None:
-            warnings.append(f"column {_q(name)} is not part of the format; ignored")
+            warnings.append(f"column {q(name)} is not part of the format; ignored")
         names.append(canon)
         raw_names.append(name)
         units.append(unit)
     if not any(n in ("dpsi", "omega", "t", "As", "Ac", "theta") for n in names):
-        raise RecordingError(path, f"not a recording: the header row {_q(text)} has none "
+        raise RecordingError(path, f"not a recording: the header row {q(text)} has none "
                                    "of the columns t, dpsi, omega", lineno)
     if "t" not in names:
         raise RecordingError(path, "missing column 't' (time)", lineno)
@@ -168,7 +168,7 @@ def _parse_header(text, path, lineno, warnings):
     return names, raw_names, units
 
 
-def _column_factors(head: _Head, path):
+def column_factors(head: Head, path):
     """SI factor per recorded column; channel units converted only between voltages."""
     factors = {}
     for name, unit in zip(head.names, head.units):
@@ -184,7 +184,7 @@ def _column_factors(head: _Head, path):
     if "As" in head.names:
         us = head.units[head.names.index("As")]
         uc = head.units[head.names.index("Ac")]
-        vs, vc = _VOLTAGE.get(us.lower()), _VOLTAGE.get(uc.lower())
+        vs, vc = VOLTAGE.get(us.lower()), VOLTAGE.get(uc.lower())
         if vs is not None and vc is not None:
             factors["As"], factors["Ac"] = vs, vc
         elif us != uc:
@@ -217,24 +217,24 @@ def _lines_from(path, first_line):
                 yield lineno, raw.decode("utf-8", errors="replace").rstrip("\r\n")
 
 
-def _describe_cell(cell: str) -> str | None:
+def describe_cell(cell: str) -> str | None:
     c = cell.strip()
     if c == "":
         return "empty cell"
     if len(c) > MAX_CELL:
-        return f"cell of {len(c)} characters (at most {MAX_CELL}): {_q(c, 30)}"
+        return f"cell of {len(c)} characters (at most {MAX_CELL}): {q(c, 30)}"
     try:
         value = float(c)
     except ValueError:
-        return f"not a number ({_q(c, 30)})"
+        return f"not a number ({q(c, 30)})"
     if math.isnan(value) or c.lower() in ("na", "n/a", "null", "none", "nan", "-nan"):
-        return f"not a number ({_q(c, 30)})"
+        return f"not a number ({q(c, 30)})"
     if math.isinf(value):
-        return f"infinite value ({_q(c, 30)})"
+        return f"infinite value ({q(c, 30)})"
     return None
 
 
-def _first_bad_line(path, head: _Head, start_row=0):
+def _first_bad_line(path, head: Head, start_row=0):
     """Scan the data lines for the first one that is not a full row of numbers."""
     ncol = len(head.names)
     first = head.header_line + 1 + start_row
@@ -253,13 +253,13 @@ def _first_bad_line(path, head: _Head, start_row=0):
         for name, raw, cell in zip(head.names, head.raw_names, cells):
             if name is None:
                 continue
-            problem = _describe_cell(cell)
+            problem = describe_cell(cell)
             if problem:
                 return lineno, f"column {raw}: {problem}"
     return None, None
 
 
-def _parse_data(path, fh, head: _Head):
+def parse_data(path, fh, head: Head):
     # (pyarrow's CSV reader was tried for speed: in a fresh process on the shared
     # 2-core machine it took 4.0-5.1 s for bench_fit's 17.3 M rows, pandas 3.2-3.4 s)
     import pandas as pd  # imported here: importing this module stays cheap
@@ -283,7 +283,7 @@ def _parse_data(path, fh, head: _Head):
     return cols
 
 
-def _check_finite(path, head, cols):
+def check_finite(path, head, cols):
     n = len(cols["t"])
     if all(math.isfinite(float(np.sum(a))) for a in cols.values()):
         return cols, n        # a NaN or an infinity anywhere would make its sum one
@@ -312,15 +312,15 @@ def _check_finite(path, head, cols):
     raise RecordingError(path, problem, line)
 
 
-def _check_cell_lengths(path, head: _Head):
+def check_cell_lengths(path, head: Head):
     for lineno, text in _lines_from(path, head.header_line + 1):
         for cell in text.split(","):
             if len(cell.strip()) > MAX_CELL:
                 raise RecordingError(path, f"cell of {len(cell.strip())} characters (at most "
-                                           f"{MAX_CELL}): {_q(cell.strip(), 30)}", lineno)
+                                           f"{MAX_CELL}): {q(cell.strip(), 30)}", lineno)
 
 
-def _sample_period(path, head: _Head):
+def header_sample_period(path, head: Head):
     meta, lines = head.meta, head.meta_lines
     period = meta.get("sample_period")
     rate = meta.get("sample_rate")
@@ -344,7 +344,7 @@ def _format_value(key, value):
     return text
 
 
-def _meta_lines(path, meta):
+def metadata_lines(path, meta):
     if "table_rate" not in meta:
         raise ValueError(f"{path}: write_recording needs meta 'table_rate' [rad/s]")
     if "sample_period" not in meta and "sample_rate" not in meta:
@@ -363,13 +363,13 @@ def _meta_lines(path, meta):
         if key in ("hrg-recording", "table_rate", "sample_period", "sample_rate",
                    "K_nominal") or value is None:
             continue
-        if not _KEY.fullmatch(f"{key}: x"):
+        if not KEY.fullmatch(f"{key}: x"):
             raise ValueError(f"{path}: metadata key {key!r} is not a plain word")
         lines.append(f"# {key}: {_format_value(key, value)}")
     return lines
 
 
-def _check_arrays(path, names, data):
+def check_arrays(path, names, data):
     if "t" not in names or not ({"dpsi", "omega"} & set(names)):
         raise ValueError(f"{path}: write_recording needs arrays 't' and 'dpsi' or 'omega'")
     if ("As" in names) != ("Ac" in names):

@@ -53,7 +53,7 @@ import tempfile
 import numpy as np
 
 from .. import safe_io
-from .binary import _MATLAB_NAME, FORMATS, SUFFIXES, format_of
+from .binary import MATLAB_NAME, FORMATS, SUFFIXES, format_of
 from .loader import Recording, write_recording
 from .record import COLUMNS, FORMAT_VERSION, RecordingError
 
@@ -97,7 +97,7 @@ def _matlab_names(path, meta, columns):
     out = {}
     for key in list(meta) + list(columns):
         name = "hrg_recording" if key == "hrg-recording" else key
-        if not _MATLAB_NAME.fullmatch(name):
+        if not MATLAB_NAME.fullmatch(name):
             raise RecordingError(path, f"metadata key {key!r} is not a MATLAB variable name "
                                        "(letters, digits, _; at most 63 characters); rename it")
         out[key] = name

@@ -10,30 +10,30 @@ import numpy as np
 from .. import safe_io
 from .binary import read_columns
 from .checks import (
-    _GAP_TEXT,
-    _check_mean_rate,
-    _check_omega,
-    _check_plausible,
-    _check_time,
-    _classify_gap,
-    _meta_text,
+    GAP_TEXT,
+    check_mean_rate,
+    check_omega,
+    check_plausible,
+    check_time,
+    classify_gap,
+    meta_text,
 )
 from .csv import (
-    _KEY,
-    _check_arrays,
-    _check_cell_lengths,
-    _check_finite,
-    _column_factors,
-    _describe_cell,
-    _Head,
-    _meta_lines,
-    _parse_data,
-    _parse_header,
-    _parse_meta_line,
-    _read_head,
-    _sample_period,
+    KEY,
+    check_arrays,
+    check_cell_lengths,
+    check_finite,
+    column_factors,
+    describe_cell,
+    Head,
+    metadata_lines,
+    parse_data,
+    parse_header,
+    parse_meta_line,
+    read_head,
+    header_sample_period,
 )
-from .record import _VOLTAGE, COLUMNS, FORMAT_VERSION, SI_UNITS, Gap, RecordingError, _q
+from .record import VOLTAGE, COLUMNS, FORMAT_VERSION, SI_UNITS, Gap, RecordingError, q
 
 
 @dataclass(eq=False)
@@ -142,7 +142,7 @@ class Recording:
         if kind != "signal":
             return SI_UNITS[kind]
         unit = self.units.get(column, "")
-        return "V" if unit.lower() in _VOLTAGE else unit
+        return "V" if unit.lower() in VOLTAGE else unit
 
     def to_pandas(self):
         """The recorded columns as a ``pandas.DataFrame`` (SI units).
@@ -201,19 +201,19 @@ def load_recording(path, *, max_missing_fraction: float = 0.01) -> Recording:
             raise RecordingError(path, "lines end in CR only (old Mac text); convert the line "
                                        "endings to LF or CR LF", 1)
         fh.seek(0)
-        head = _read_head(fh, path)
+        head = read_head(fh, path)
         data_bytes = size - fh.tell()
-        factors = _column_factors(head, path)
-        period = _sample_period(path, head)
+        factors = column_factors(head, path)
+        period = header_sample_period(path, head)
         if "table_rate" not in head.meta:
             raise RecordingError(path, "missing metadata 'table_rate' (the commanded rate, "
                                        "e.g. '# table_rate: 8 deg/s')")
-        cols = _parse_data(path, fh, head)
-    cols, n = _check_finite(path, head, cols)
+        cols = parse_data(path, fh, head)
+    cols, n = check_finite(path, head, cols)
     if n == 0:
         raise RecordingError(path, "no data rows after the header", head.header_line)
     if data_bytes > 200 * n:       # rows are < 200 characters unless a cell is absurd
-        _check_cell_lengths(path, head)
+        check_cell_lengths(path, head)
     rec = _finish(path, head, cols, factors, period, max_missing_fraction)
     safe_io.register_input(path)
     return rec
@@ -231,25 +231,25 @@ def _finish(path, head, cols, factors, period, max_missing_fraction):
                                            "SI units", head.header_line + 1 + row)
     warnings = list(head.warnings)
     t = cols["t"]
-    missing, gap_idx, w = _check_time(path, head, t, period, max_missing_fraction)
+    missing, gap_idx, w = check_time(path, head, t, period, max_missing_fraction)
     warnings += w
     if "dpsi" in cols:
         dpsi = cols["dpsi"]
         if "omega" in cols:
-            _check_omega(cols["omega"], dpsi, period, warnings)
+            check_omega(cols["omega"], dpsi, period, warnings)
     else:
         dpsi = cols["omega"] * period
     gaps = []
     first = head.header_line + 1
     for i, m in zip(gap_idx.tolist(), missing.tolist()):
-        kind = _classify_gap(dpsi, i, m + 1)
+        kind = classify_gap(dpsi, i, m + 1)
         gaps.append(Gap(i, first + i, float(t[i - 1]), float(t[i]), m, kind))
         warnings.append(f"{head.row_word} {first + i}: {m} dropped sample{'s' if m > 1 else ''} "
-                        f"(t = {t[i - 1]:.9g} s -> {t[i]:.9g} s); {_GAP_TEXT[kind]}")
+                        f"(t = {t[i - 1]:.9g} s -> {t[i]:.9g} s); {GAP_TEXT[kind]}")
     meta = dict(head.meta)
-    _check_plausible(path, head, meta, period, dpsi, cols, gap_idx)
+    check_plausible(path, head, meta, period, dpsi, cols, gap_idx)
     doubts = []
-    _check_mean_rate(meta["table_rate"], dpsi, t, period, gaps, doubts)
+    check_mean_rate(meta["table_rate"], dpsi, t, period, gaps, doubts)
     warnings += doubts
     units = {n: u for n, u in zip(head.names, head.units) if n is not None}
     rec = Recording(path=path, meta=meta, table_rate=meta["table_rate"], sample_period=period,
@@ -285,9 +285,9 @@ def recording_from_columns(path, meta, columns, *, max_missing_fraction: float =
     """
     parsed, lines = {}, {}
     for key, value in meta.items():
-        if not isinstance(key, str) or not _KEY.fullmatch(f"{key}: x"):
-            raise RecordingError(path, f"metadata key {_q(key)} is not a plain word")
-        _parse_meta_line(f"{key}: {_meta_text(path, key, value)}", parsed, lines, path, None)
+        if not isinstance(key, str) or not KEY.fullmatch(f"{key}: x"):
+            raise RecordingError(path, f"metadata key {q(key)} is not a plain word")
+        parse_meta_line(f"{key}: {meta_text(path, key, value)}", parsed, lines, path, None)
     if "hrg-recording" not in parsed:
         raise RecordingError(path, "not a recording: no 'hrg-recording: 1' metadata")
     if not columns:
@@ -297,15 +297,15 @@ def recording_from_columns(path, meta, columns, *, max_missing_fraction: float =
         array, unit = value if isinstance(value, tuple) else (value, "")
         if not isinstance(name, str) or any(c in name for c in ",[]\n") or \
                 any(c in (unit or "") for c in ",[]\n"):
-            raise RecordingError(path, f"column name {_q(name)}: no commas, brackets or line "
+            raise RecordingError(path, f"column name {q(name)}: no commas, brackets or line "
                                        "breaks")
         cells.append(f"{name}[{unit}]" if unit else name)
         arrays.append(array)
     warnings = []
-    names, raw_names, units = _parse_header(",".join(cells), path, None, warnings)
-    head = _Head(parsed, lines, 0, names, raw_names, units, warnings, row_word="row")
-    factors = _column_factors(head, path)
-    period = _sample_period(path, head)
+    names, raw_names, units = parse_header(",".join(cells), path, None, warnings)
+    head = Head(parsed, lines, 0, names, raw_names, units, warnings, row_word="row")
+    factors = column_factors(head, path)
+    period = header_sample_period(path, head)
     if "table_rate" not in parsed:
         raise RecordingError(path, "missing metadata 'table_rate' (the commanded rate, "
                                    "e.g. '# table_rate: 8 deg/s')")
@@ -336,7 +336,7 @@ def recording_from_columns(path, meta, columns, *, max_missing_fraction: float =
         for name, raw in zip(names, raw_names):
             if name is not None and not math.isfinite(cols[name][row]):
                 raise RecordingError(path, f"column {raw}: "
-                                           f"{_describe_cell(str(cols[name][row]))}", row + 1)
+                                           f"{describe_cell(str(cols[name][row]))}", row + 1)
     return _finish(path, head, cols, factors, period, max_missing_fraction)
 
 
@@ -417,10 +417,10 @@ def write_recording(path, rec_or_arrays, meta=None, *, overwrite: bool = False,
                              f"(known: {', '.join(COLUMNS)})")
         full_meta = {}
     full_meta.update(meta or {})
-    lines = _meta_lines(path, full_meta)
+    lines = metadata_lines(path, full_meta)
     names = [c for c in COLUMNS if arrays[c] is not None]
     data = [np.asarray(arrays[c], dtype=np.float64) for c in names]
-    _check_arrays(path, names, data)
+    check_arrays(path, names, data)
     lines.append(",".join(names))
     try:
         with safe_io.open_atomic(path, force=overwrite) as out:

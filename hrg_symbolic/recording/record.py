@@ -15,11 +15,11 @@ METADATA = {"table_rate": "rate", "sample_period": "time", "sample_rate": "frequ
             "K_nominal": "dimensionless"}
 TEXT_METADATA = ("instrument", "channel", "date")
 
-_VOLTAGE = {"v": 1.0, "mv": 1e-3, "uv": 1e-6, "µv": 1e-6, "μv": 1e-6, "kv": 1e3}
-_MAX_HEADER_LINES = 10000
-_JITTER = 0.25          # a time step must be within 0.25 T_c of a whole number of periods
-_PERIOD_ERROR = 1e-2    # median time step vs sample_period: error above 1 %
-_PERIOD_WARN = 1e-3     # ... warning above 0.1 %
+VOLTAGE = {"v": 1.0, "mv": 1e-3, "uv": 1e-6, "µv": 1e-6, "μv": 1e-6, "kv": 1e3}
+MAX_HEADER_LINES = 10000
+JITTER = 0.25          # a time step must be within 0.25 T_c of a whole number of periods
+PERIOD_ERROR = 1e-2    # median time step vs sample_period: error above 1 %
+PERIOD_WARN = 1e-3     # ... warning above 0.1 %
 MAX_LINE = 65536        # characters per line (metadata, header and data)
 MAX_CELL = 100          # characters per data cell (a float needs < 30)
 MAX_COLUMNS = 64        # the format has 6 columns; extra ones are ignored, within reason
@@ -30,11 +30,11 @@ MAX_SAMPLE_PERIOD = 1e3    # s: one sample per 17 min
 ZERO_RATE_TOLERANCE = 1e-3
 # the Lissajous radius A_avg |Z(2 theta)| varies by the ratio a1/a2 = (2 + gamma)/(2 - gamma)
 # at most: a ratio of 100 would need |gamma| > 1.96
-_MAX_RADIUS_RATIO = 100.0
-_K_MAX = 1.0            # K < 1 for any resonator (Bryan's factor); used without K_nominal
+MAX_RADIUS_RATIO = 100.0
+K_MAX = 1.0            # K < 1 for any resonator (Bryan's factor); used without K_nominal
 
 
-def _q(text, limit=40):
+def q(text, limit=40):
     """repr of a piece of the file, cut so that a message stays one short line."""
     text = str(text)
     if len(text) <= limit:
