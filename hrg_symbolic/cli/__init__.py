@@ -114,7 +114,7 @@ def short(text, limit: int = 40) -> str:
 def print_warnings(warnings) -> None:
     """Each warning as one line ``hrg: warning: ...`` on stderr."""
     for w in warnings:
-        print(f"hrg: warning: {_one_line(str(w))}", file=sys.stderr)
+        print(f"hrg: warning: {one_line(str(w))}", file=sys.stderr)
 
 
 def recording_warnings(recordings):
@@ -136,11 +136,11 @@ def recording_warnings(recordings):
 def fit_failure(recordings, exc) -> str:
     """One line for a fit that raised: names the files (exit status 3)."""
     names = ", ".join(str(r.path or r.name) for r in recordings[:3]) + (", ..." if len(recordings) > 3 else "")
-    return _one_line(f"hrg: error: {names}: the article's model could not be fitted to these "
+    return one_line(f"hrg: error: {names}: the article's model could not be fitted to these "
                      f"recordings ({exc}); the result is not trustworthy")
 
 
-def _one_line(text: str) -> str:
+def one_line(text: str) -> str:
     text = " ".join(text.split())
     return text if len(text) <= MAX_MESSAGE else text[:MAX_MESSAGE - 1] + "…"
 
@@ -198,7 +198,7 @@ def main(argv=None) -> int:
               "--sample-rate, --order)", file=sys.stderr)
         return 2
     except (UsageError, ValueError, OSError, ArithmeticError) as exc:
-        print(f"hrg: error: {_one_line(_describe(exc))}", file=sys.stderr)
+        print(f"hrg: error: {one_line(_describe(exc))}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("hrg: interrupted", file=sys.stderr)

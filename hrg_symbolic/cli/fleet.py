@@ -66,8 +66,8 @@ def run(args) -> int:
         print(f"wrote {path}")
     if result.errors:       # exit 2: one error line on stderr, the campaigns listed above
         import sys
-        from . import _one_line
+        from . import one_line
         label, message = sorted(result.errors.items())[0]
-        print(_one_line(f"hrg: error: {len(result.errors)} of {n} campaigns refused or failed "
+        print(one_line(f"hrg: error: {len(result.errors)} of {n} campaigns refused or failed "
                         f"(listed on stdout), first {label}: {message}"), file=sys.stderr)
     return 2 if result.errors else 0
