@@ -53,7 +53,7 @@ MIN_PERIODS = 1.5
 #: A longer run is fitted on block means of m consecutive samples (at the blocks' mean
 #: times), about this many: a line's block mean is the same line, its amplitude times
 #: sinc(π f m T) and its frequency unchanged, the trend is unchanged, and white noise drops
-#: by √m — the frequency's information is kept (issue 18).  m keeps >= 8 blocks a period
+#: by √m — the frequency's information is kept.  m keeps >= 8 blocks a period
 #: of the fastest line, kmax·ω at the largest K of the range.
 RIPPLE_POINTS = 50_000
 

@@ -27,15 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 # Modules being split into smaller ones: their remaining offences are listed by
 # test_excluded_modules_offences_are_listed (not failed) until they are scrubbed.
 # The list is to be emptied; an entry "x.py" also covers a package "x/" that replaces it.
-EXCLUDED = [
-    "hrg_symbolic/fit.py", "hrg_symbolic/fit_model.py", "hrg_symbolic/fit_parameters.py",
-    "hrg_symbolic/diagnose.py", "hrg_symbolic/diagnose_report.py", "hrg_symbolic/discover.py",
-    "hrg_symbolic/locate.py", "hrg_symbolic/recording.py", "hrg_symbolic/formats.py",
-    "hrg_symbolic/whitening.py", "hrg_symbolic/gyro_noise.py", "hrg_symbolic/noise_reml.py",
-    "hrg_symbolic/allan.py", "hrg_symbolic/ieee1431.py", "hrg_symbolic/ripple.py",
-    "hrg_symbolic/units.py",
-    "paper_check/perturb.py",      # outside this pass's files: its module docstring cites an issue
-]
+EXCLUDED: list[str] = []
 
 _DIGITS = r"\d+(?![.,/]?\d)"       # a whole number, not the start of a decimal or a count n/m
 PATTERNS = {

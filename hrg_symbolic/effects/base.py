@@ -160,7 +160,7 @@ def polar_physical(cname, sname, amp, angle, angle_scale, sign_s=1.0):
         return ({amp: a, angle: (ang / angle_scale) % period},
                 {amp: math.sqrt(max(va, 0.0)), angle: math.sqrt(max(vang, 0.0)) / angle_scale})
     # the coefficients whose phase is the periodic parameter: searched globally by the
-    # fit (``fit._phase_search``, issue 10 item 6)
+    # fit (``fit.start.phase_search``)
     physical.phasor = (cname, sname)
     return physical
 
