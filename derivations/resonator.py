@@ -667,8 +667,9 @@ def _controls(Zx, Zy, integ, p):
     root = np.sqrt(max(E_ * E_ - Q_ * Q_, 0.0))
     rr = Q_ / (E_ + root)                      # q/a: Q/(E + sqrt(E^2 - Q^2)) = 2aq/(2a^2)
     u_a = p.get("g0", 0.0) + p.get("k_a", 0.0) * (1.0 - E_ / p.get("E0", 1.0))
-    dwc = 2.0 * (p.get("k_p", 0.0) * rr + p.get("k_i", 0.0) * integ) if p.get("qloop") else 0.0
-    return u_a, dwc, (four + np.pi / 2) / 4, rr
+    err = rr - p.get("q_offset", 0.0)              # the loop holds r at its offset
+    dwc = 2.0 * (p.get("k_p", 0.0) * err + p.get("k_i", 0.0) * integ) if p.get("qloop") else 0.0
+    return u_a, dwc, (four + np.pi / 2) / 4, err
 
 
 def _params_tuple(p):
@@ -708,7 +709,7 @@ def _slow(Zx, Zy, theta0):
     th = np.unwrap(four) / 4
     th += np.round((theta0 - th[0]) / (np.pi / 2)) * (np.pi / 2)
     root = np.sqrt(np.maximum(E_ * E_ - Q_ * Q_, 0.0))
-    return {"theta": th, "r": Q_ / (E_ + root), "E": E_}
+    return {"theta": th, "r": Q_ / (E_ + root), "E": E_, "a": np.sqrt((E_ + root) / 2)}
 
 
 def direct_solution(p, times, carrier, theta0=0.0, a0=1.0, rtol=1e-11, atol=1e-13):

@@ -403,7 +403,7 @@ _NOISE_STREAM = 0x6E6F697365
 
 def simulate_run(instr: InstrumentParams, run: RunSpec, effects=(), record_channels=False,
                  dpsi_lsb=None, *, record_theta=False, oversample=None, Pi=SWITCH_MARGIN, n0=None,
-                 noise=None):
+                 noise=None, model=None):
     """Simulate one run; return (Recording, truth).
 
     The Recording (``path=None``) holds the rows t_1..t_N: dpsi, omega and,
@@ -419,6 +419,10 @@ def simulate_run(instr: InstrumentParams, run: RunSpec, effects=(), record_chann
     ``dpsi_lsb`` (giving both is an error).  truth then also has
     ``noise_angle`` (t_0..t_N, case-rate units, from 0) and ``noise_start``
     (the run's start on the campaign clock).
+
+    ``model``: None (the article's kinematics, steps 2-3) or a
+    ``resonator.ResonatorParams``: the averaged two-mode resonator with its loops
+    (``resonator``); truth then also has ``r`` (q/a) and ``E``.
     """
     effects = _effects_list(effects)
     check_trackable(instr, run, Pi)
@@ -433,9 +437,9 @@ def simulate_run(instr: InstrumentParams, run: RunSpec, effects=(), record_chann
     rng = np.random.default_rng(seed)
     T_c = 1.0 / run.sample_rate
     if not isinstance(noise, RunNoise):
-        model = _noise_model(noise)
-        noise = None if model is None else campaign_noise(
-            model, [(run.n, T_c)], seed=np.random.SeedSequence([seed, _NOISE_STREAM]))[0]
+        noise_model = _noise_model(noise)
+        noise = None if noise_model is None else campaign_noise(
+            noise_model, [(run.n, T_c)], seed=np.random.SeedSequence([seed, _NOISE_STREAM]))[0]
     if noise is not None:
         if len(noise.angle) != run.n + 1 or abs(noise.sample_period - T_c) > 1e-12 * T_c:
             raise ValueError("noise: the noise path does not match the run's sample grid")
@@ -448,9 +452,16 @@ def simulate_run(instr: InstrumentParams, run: RunSpec, effects=(), record_chann
         else int(oversample)
     if m < 1:
         raise ValueError(f"oversample: must be >= 1, got {oversample!r}")
-    psi, theta = _motion(instr, run, effects, m,
-                         None if noise is None or not noise.angle.any() else noise.angle)
-    As, Ac = _channels(theta, p, instr, effects, rng)
+    extra = {}
+    if model is None:
+        psi, theta = _motion(instr, run, effects, m,
+                             None if noise is None or not noise.angle.any() else noise.angle)
+        As, Ac = _channels(theta, p, instr, effects, rng)
+    else:
+        from .resonator import resonator_motion
+        if noise is not None and noise.angle.any():
+            raise ValueError("noise: rate noise is not a parameter of the resonator model")
+        psi, theta, As, Ac, extra = resonator_motion(instr, run, effects, p, rng, model)
     atan = next((e for e in effects if e.arctangent is not None), None)
     if atan is None:
         from .tracker import switching_tracker
@@ -482,6 +493,7 @@ def simulate_run(instr: InstrumentParams, run: RunSpec, effects=(), record_chann
     if noise is not None:
         truth.update(noise_angle=noise.angle, noise_start=noise.start,
                      noise_mean_rate=noise.mean_rate)
+    truth.update(extra)
     return rec, truth
 
 
@@ -553,7 +565,7 @@ def _truth_document(instr, runs, effects, files, truths, dpsi_lsb, Pi, noise=Non
 def simulate_campaign(instr: InstrumentParams, runs, effects=(), outdir=".", *,
                       record_channels=False, record_theta=False, dpsi_lsb=None,
                       overwrite=False, Pi=SWITCH_MARGIN, progress=None, truth_extra=None,
-                      noise=None, gap=30.0, order=None, noise_seed=None):
+                      noise=None, gap=30.0, order=None, noise_seed=None, model=None):
     """Simulate several runs and write them as a campaign directory.
 
     One CSV per run (``run_file_name``; a repeated rate gets ``_2``, ...) and
@@ -571,20 +583,21 @@ def simulate_campaign(instr: InstrumentParams, runs, effects=(), outdir=".", *,
     noise continuing from run to run; drawn from ``noise_seed`` (default: from
     the runs' seeds).  truth.json then has a ``noise`` block (field units,
     gap, execution order, campaign length) and each run's ``start_s`` and
-    ``noise_mean_rate`` [rad/s].
+    ``noise_mean_rate`` [rad/s].  ``model``: as in ``simulate_run`` (truth.json
+    then names it and holds its settings).
     """
     effects = _effects_list(effects)
     runs = list(runs)
     if not runs:
         raise ValueError("simulate_campaign: no runs")
-    model = _noise_model(noise)
+    noise_model = _noise_model(noise)
     paths = [None] * len(runs)
-    if model is not None:
+    if noise_model is not None:
         order = list(range(len(runs))) if order is None else list(order)
         if noise_seed is None:
             noise_seed = np.random.SeedSequence(
                 [_NOISE_STREAM] + [0 if r.seed is None else int(r.seed) for r in runs])
-        paths = campaign_noise(model, [(r.n, 1.0 / r.sample_rate) for r in runs], gap=gap,
+        paths = campaign_noise(noise_model, [(r.n, 1.0 / r.sample_rate) for r in runs], gap=gap,
                                order=order, seed=noise_seed)
     outdir = os.fspath(outdir)
     if os.path.lexists(outdir) and not os.path.isdir(outdir):
@@ -602,7 +615,7 @@ def simulate_campaign(instr: InstrumentParams, runs, effects=(), outdir=".", *,
             name, k = f"{base}_{k}.csv", k + 1
         used.add(name)
         rec, truth = simulate_run(instr, run, effects, record_channels, dpsi_lsb,
-                                  record_theta=record_theta, Pi=Pi, noise=paths[i])
+                                  record_theta=record_theta, Pi=Pi, noise=paths[i], model=model)
         path = os.path.join(outdir, name)
         write_recording(path, rec, overwrite=overwrite)
         files.append(name)
@@ -610,7 +623,11 @@ def simulate_campaign(instr: InstrumentParams, runs, effects=(), outdir=".", *,
         if progress is not None:
             progress(i + 1, len(runs), path)
     doc = _truth_document(instr, runs, effects, files, truths, dpsi_lsb, Pi,
-                          None if model is None else (model, gap, order))
+                          None if noise_model is None else (noise_model, gap, order))
+    if model is not None:
+        doc["model"] = {"name": "resonator", **asdict(model)}
+        for entry, tr in zip(doc["runs"], truths):
+            entry["q_over_a_max"] = float(np.max(np.abs(tr["r"])))
     doc.update(truth_extra or {})
     truth_path = os.path.join(outdir, "truth.json")
     safe_io.write_text(truth_path, json.dumps(doc, indent=2) + "\n", force=overwrite)

@@ -24,7 +24,7 @@ import os
 import numpy as np
 
 from . import UsageError
-from ..effects import EFFECTS, parse_effect_spec
+from ..effects import EFFECTS, OPT_IN, parse_effect_spec
 from ..units import UnitError, parse_quantities, parse_quantity, split_value_unit
 
 __all__ = ["add_arguments", "run", "parse_rates", "parse_noise_option"]
@@ -75,9 +75,20 @@ def add_arguments(parser):
     i.add_argument("--bias", default="0", help="constant case-rate bias, a unit allowed ('5deg/h'; a bare number is rad/s) (default 0)")
     e = parser.add_argument_group("effects")
     e.add_argument("--effect", action="extend", nargs="+", default=[], metavar="NAME:p=v,...",
-                   help="add an effect (repeatable); names: " + ", ".join(EFFECTS))
+                   help="add an effect (repeatable); names: " + ", ".join([*EFFECTS, *OPT_IN]))
     e.add_argument("--list-effects", action="store_true",
                    help="print the effects with their parameters and exit")
+    m = parser.add_argument_group("model")
+    m.add_argument("--model", choices=("article", "resonator"), default="article",
+                   help="article: the wave angle from theta_dot = -K psi_dot and the effects' "
+                        "drifts (default); resonator: the averaged two-mode resonator with "
+                        "amplitude and quadrature loops (damping_anisotropy, "
+                        "frequency_anisotropy, demodulator_phase are its parameters)")
+    m.add_argument("--tau", default="500", help="resonator: time constant [s] (default 500)")
+    m.add_argument("--q-offset", default="0",
+                   help="resonator: quadrature q/a the quadrature loop holds (default 0)")
+    m.add_argument("--no-quadrature-loop", action="store_true",
+                   help="resonator: no quadrature control")
 
 
 def _number(option, text, kind="dimensionless"):
@@ -204,13 +215,26 @@ def _effects(args):
     return out
 
 
+def _model(args):
+    """--model and its settings -> None (article) or resonator.ResonatorParams."""
+    if args.model == "article":
+        return None
+    from ..resonator import ResonatorParams
+    try:
+        return ResonatorParams(tau=_number("--tau", args.tau, "time"),
+                               q_offset=_number("--q-offset", args.q_offset),
+                               qloop=not args.no_quadrature_loop)
+    except ValueError as exc:
+        raise UsageError(f"--tau/--q-offset: {exc}") from None
+
+
 def run(args) -> int:
     from ..readout import OutsideDomainError
     from ..simulator import check_trackable, simulate_campaign
     from ..tracker import RangeLossError
 
     if args.list_effects:
-        for effect in EFFECTS.values():
+        for effect in [*EFFECTS.values(), *OPT_IN.values()]:
             print(effect.describe())
         return 0
     if not args.out:
@@ -218,6 +242,7 @@ def run(args) -> int:
     instr = _instrument(args)
     runs = _runs(args)
     effects = _effects(args)
+    model = _model(args)
     lsb = None if args.dpsi_lsb is None else _number("--dpsi-lsb", args.dpsi_lsb, "angle")
     if lsb is not None and lsb <= 0:
         raise UsageError(f"--dpsi-lsb: must be > 0, got {args.dpsi_lsb!r}")
@@ -244,7 +269,8 @@ def run(args) -> int:
                                   record_theta=args.theta, dpsi_lsb=lsb, overwrite=args.force,
                                   progress=progress, truth_extra={"seed": args.seed},
                                   noise=noise, gap=gap,
-                                  noise_seed=None if noise is None else [args.seed, 0x6E6F697365])
+                                  noise_seed=None if noise is None else [args.seed, 0x6E6F697365],
+                                  model=model)
     except RangeLossError as exc:
         raise UsageError(f"--noise/--adc-lsb/--rates: the tracker lost its range ({exc})") \
             from None
@@ -252,6 +278,10 @@ def run(args) -> int:
         raise UsageError(f"--gamma/--u1/--u2/--eps/--effect: {exc}") from None
     except ArithmeticError as exc:
         raise UsageError(f"--effect/--rates/--bias: {exc}") from None
+    except ValueError as exc:
+        if model is None:
+            raise
+        raise UsageError(f"--model resonator: {exc}") from None
     names = ", ".join(e.name for e in effects) or "none"
     if noise is not None:
         terms = ", ".join(f"{k}={v:g}" for k, v in noise.to_dict().items() if v)

@@ -9,11 +9,15 @@ registry, discovered from the files at import and ordered by ``Effect.rank``;
 every entry is checked for completeness (``base.check_effect``), so an effect
 that lacks a part is refused at import with a message naming the part.  The
 simulator, the fit, the mismatch finder and the benchmark loop over this
-registry and never name an effect.
+registry and never name an effect.  A module that sets ``DEFAULT = False`` is
+checked alike but kept in ``OPT_IN``: the simulator and ``make`` know it, the
+finder and the benchmark (which loop over ``EFFECTS``) do not.
 
 >>> sorted(EFFECTS)  # doctest: +NORMALIZE_WHITESPACE
 ['atan_approximation', 'bias_drift', 'channel_skew', 'damping_anisotropy',
  'pickoff_nonlinearity', 'rate_ripple', 'scale_factor_drift']
+>>> sorted(OPT_IN)
+['demodulator_phase', 'frequency_anisotropy']
 >>> e = make("damping_anisotropy", b=2e-4)
 >>> e.values
 {'b': 0.0002, 'theta_b': 0.0}
@@ -34,7 +38,7 @@ from .base import (BenchSpec, CompensationSpec, Effect, FitEffect, IncompleteEff
                    check_effect)
 
 __all__ = ["Param", "Effect", "FitEffect", "BenchSpec", "CompensationSpec", "IncompleteEffectError",
-           "EFFECTS",
+           "EFFECTS", "OPT_IN",
            "get_effect", "get_fit_effect", "make", "parse_effect_spec", "check_registry",
            "discover", "separation", "atan_coefficients", "atan_approx", "atan_max_error",
            "SWITCH_MARGIN"]
@@ -69,11 +73,12 @@ def check_registry(effects) -> dict:
     return dict(sorted(by_name.items(), key=lambda kv: kv[1].rank))
 
 
-def discover(package=__name__, path=None) -> dict:
+def discover(package=__name__, path=None, opt_in=False) -> dict:
     """Import every effect module of ``package`` (all but ``base`` and ``_private`` ones)
-    and return the checked registry (``check_registry``)."""
+    and return the checked registry (``check_registry``): the default set, or with
+    ``opt_in`` the effects whose module sets ``DEFAULT = False``."""
     path = __path__ if path is None else path
-    found = []
+    found, default = [], {}
     for info in sorted(pkgutil.iter_modules(path), key=lambda i: i.name):
         if info.name == "base" or info.name.startswith("_"):
             continue
@@ -85,18 +90,22 @@ def discover(package=__name__, path=None) -> dict:
             raise IncompleteEffectError(f"{where}: EFFECT.name must be the module's name "
                                         f"{info.name!r}, got {getattr(module.EFFECT, 'name', None)!r}")
         found.append((module.EFFECT, where))
-    return check_registry(found)
+        default[info.name] = bool(getattr(module, "DEFAULT", True))
+    registry = check_registry(found)       # names and ranks unique over both sets
+    return {k: e for k, e in registry.items() if default[k] != opt_in}
 
 
 EFFECTS: dict = discover()
+OPT_IN: dict = discover(opt_in=True)
 
 
 def get_effect(name: str) -> Effect:
     """The registry entry (default parameters) for ``name``."""
     try:
-        return EFFECTS[name]
+        return EFFECTS[name] if name in EFFECTS else OPT_IN[name]
     except KeyError:
-        raise ValueError(f"unknown effect {name!r} (known: {', '.join(EFFECTS)})") from None
+        raise ValueError(f"unknown effect {name!r} (known: {', '.join([*EFFECTS, *OPT_IN])})") \
+            from None
 
 
 def get_fit_effect(name: str) -> FitEffect:

@@ -15,7 +15,9 @@ def _readout(p):
 EFFECT = Effect(
     name="channel_skew", rank=0,
     physics=("The two pick-off channels are not exactly orthogonal in the wave's "
-             "2-theta frame (electrode placement or a phase error of the demodulator), "
+             "2-theta frame (electrode placement, or quadrature with unequal demodulator "
+             "phases: a constant q/a = r read with phases delta_s, delta_c gives "
+             "tan eps = r (tan delta_c - tan delta_s)/(1 + r^2 tan delta_c tan delta_s)), "
              "so the sine channel reads As = A1 sin(2 theta + eps) + c1."),
     params={"eps": Param(0.005, "rad", "skew of the As channel, in 2 theta", (1e-6, 1e-2))},
     signature=("wave angle theta: Delta theta gets (eps/4) cos 4 theta, a 4 theta term in "
