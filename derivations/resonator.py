@@ -677,11 +677,13 @@ def _params_tuple(p):
             p.get("dw", 0.0), p.get("theta_w", 0.0))
 
 
-def averaged_solution(p, times, theta0=0.0, a0=1.0, rtol=1e-11, atol=1e-13):
-    """theta(t), r(t), E(t) of the averaged equations Z' = M Z with the loops (``p`` a dict).
+def averaged_solution(p, times, theta0=0.0, a0=1.0, rtol=1e-11, atol=1e-13, q0=0.0, integ0=0.0):
+    """theta(t), r(t), E(t), a(t) of the averaged equations Z' = M Z with the loops.
 
-    ``p``: K, Omega, g0, dtau, theta_tau, dw, theta_w; loops: k_a, E0 (amplitude,
-    u_a = g0 + k_a (1 - E/E0)), qloop, k_p, k_i (quadrature, dw_c = 2(k_p r + k_i int r)).
+    ``p`` (a dict): K, Omega, g0, dtau, theta_tau, dw, theta_w; loops: k_a, E0
+    (amplitude, u_a = g0 + k_a (1 - E/E0)), qloop, k_p, k_i, q_offset (quadrature,
+    with e = r - q_offset: dw_c = 2(k_p e + k_i int e)).  The wave starts at
+    (a0, q0, theta0), the quadrature integrator at ``integ0``.
     """
     from scipy.integrate import solve_ivp
     Mf, _ = _matrix_function()
@@ -695,7 +697,8 @@ def averaged_solution(p, times, theta0=0.0, a0=1.0, rtol=1e-11, atol=1e-13):
         M += np.array(Mf(0.0, 0.0, -u_a, 0.0, 0.0, dwc, th_c), dtype=complex)
         dZ = M @ np.array([Zx, Zy])
         return [dZ[0].real, dZ[0].imag, dZ[1].real, dZ[1].imag, rr]
-    y0 = [a0 * np.cos(2 * theta0), 0.0, a0 * np.sin(2 * theta0), 0.0, 0.0]
+    c2, s2 = np.cos(2 * theta0), np.sin(2 * theta0)
+    y0 = [a0 * c2, q0 * s2, a0 * s2, -q0 * c2, integ0]      # Z = e^{i phi} R(2 theta) (a, -i q)
     sol = solve_ivp(rhs, (times[0], times[-1]), y0, t_eval=times, rtol=rtol, atol=atol,
                     method="DOP853")
     if not sol.success:

@@ -1,5 +1,6 @@
 """frequency_anisotropy and demodulator_phase: complete opt-in plug-ins whose hooks are the
 derived formulas of derivations/resonator.py."""
+import json
 import math
 
 import numpy as np
@@ -10,6 +11,7 @@ from hrg_symbolic.derivations import resonator as R
 from hrg_symbolic.effects import EFFECTS, OPT_IN, check_effect, get_effect, make, parse_effect_spec
 from hrg_symbolic.effects import frequency_anisotropy as FA
 from hrg_symbolic.effects import demodulator_phase as DP
+from hrg_symbolic.resonator import loop_response
 from hrg_symbolic.simulator import InstrumentParams, RunSpec, simulate_run
 
 
@@ -26,7 +28,7 @@ def test_loop_response_is_the_derived_transfer_function():
     H = sp.lambdify((s, R.k_p, R.k_i), R.loop_transfer(), "numpy")
     p = {"k_p": 5.4, "k_i": 7.2}
     for nu in (-0.3, -0.02, 0.05, 0.21, 2.0):
-        assert abs(FA.loop_response(nu, p) - H(1j * nu, 5.4, 7.2)) < 1e-15
+        assert abs(loop_response(nu, p) - H(1j * nu, 5.4, 7.2)) < 1e-15
 
 
 def test_wave_drift_is_the_derived_harmonics():
@@ -59,7 +61,7 @@ def test_simulated_split_has_the_pi_drift_fixed_in_theta():
     cols = np.column_stack([np.ones_like(t), t, np.sin(8 * th), np.cos(8 * th)])
     coef, *_ = np.linalg.lstsq(cols, th, rcond=None)
     nu = -4 * 0.3 * W
-    h = FA.loop_response(nu, p)
+    h = loop_response(nu, p)
     amp_theta = (p["dw"] ** 2 / 8) * abs(h) / (2 * abs(nu))
     assert abs(math.hypot(coef[2], coef[3]) - amp_theta) < 1e-3 * amp_theta
     assert abs(amp_theta - p["dw"] ** 2 / (16 * p["k_i"])) < 0.01 * amp_theta
@@ -78,13 +80,17 @@ def test_fit_columns_and_physical_round_trip():
     p = {"dw": 0.06, "theta_w": 0.5, "k_p": 5.0, "k_i": 7.0}
     fw_c, fw_s = p["dw"] ** 2 * math.cos(8 * p["theta_w"]), p["dw"] ** 2 * math.sin(8 * p["theta_w"])
     drift8 = FA.EFFECT.wave_drift(0, th, 0.3, -rate / 0.3, 0, p) + p["dw"] ** 2 / 8 * \
-        FA.loop_response(4 * rate, p).imag
+        loop_response(4 * rate, p).imag
     from hrg_symbolic.fit_model import cumulative_integral
     assert np.max(np.abs(fw_c * cols["fw_c"] + fw_s * cols["fw_s"]
                          - cumulative_integral(Run.t, drift8))) < 1e-15
     cov = {"fw_c": {"fw_c": 1e-12, "fw_s": 0.0}, "fw_s": {"fw_c": 0.0, "fw_s": 1e-12}}
     phys, err = FA.EFFECT.fit.physical({"fw_c": fw_c, "fw_s": fw_s}, cov)
     assert abs(phys["dw"] - 0.06) < 1e-12 and abs(phys["theta_w"] - (0.5 % (math.pi / 4))) < 1e-12
+    # the fit's runs carry the recording's metadata in extra["meta"]
+    class FitRun:
+        extra = {"meta": {"quadrature_kp": "4 1/s", "quadrature_ki": "9 1/s^2"}}
+    assert FA._gains(FitRun) == {"k_p": 4.0, "k_i": 9.0}
     # without the gains in the metadata the columns use the effect's default gains
     Run.meta = {}
     assert FA._gains(Run) == {"k_p": FA.EFFECT.params["k_p"].default,
@@ -126,3 +132,75 @@ def test_constant_quadrature_with_unequal_phases_is_a_skew():
     assert np.max(np.abs(As - np.sin(two + eps))) < 1e-15
     # and the bench's main value is that tan eps
     assert DP.EFFECT.main_value() == pytest.approx(math.tan(DP.skew_of(DP.EFFECT.values)), rel=1e-15)
+
+
+# --- the simulator's resonator model ------------------------------------------------------------
+
+from hrg_symbolic.resonator import ResonatorParams  # noqa: E402
+
+_INSTR = InstrumentParams(K=0.3, A_avg=1.0, gamma=0.0, u1=0.0, u2=0.0)
+
+
+def _both(effects, W=math.radians(-8), T=30.0, model=ResonatorParams(tau=1e9, k_a=4.0)):
+    run = RunSpec(table_rate=W, duration=T, sample_rate=20.0, theta0=0.4, seed=2)
+    _, art = simulate_run(_INSTR, run, effects)
+    _, res = simulate_run(_INSTR, run, effects, model=model)
+    return art, res
+
+
+@pytest.mark.parametrize("spec", ["frequency_anisotropy:dw=0.08,theta_w=0.3,k_p=5,k_i=7",
+                                  "damping_anisotropy:b=2e-4,theta_b=0.2"])
+def test_both_fidelities_agree(spec):
+    """The article model with the effect's drift hook and the resonator model with the effect
+    as its parameter give the same wave angle (to the averaging's neglected order)."""
+    e = parse_effect_spec(spec)
+    art, res = _both([e])
+    base = 0.4 - 0.3 * math.radians(-8) * art["t"]
+    drift = np.max(np.abs(art["theta"] - base))
+    assert drift > 1e-5                                  # the effect moves the wave ...
+    assert np.max(np.abs(res["theta"] - art["theta"])) < 0.01 * drift   # ... alike in both
+
+
+def test_resonator_quadrature_is_the_derived_response():
+    p = {"dw": 0.08, "theta_w": 0.3, "k_p": 5.0, "k_i": 7.0}
+    W = math.radians(-8)
+    _, res = _both([make("frequency_anisotropy", **p)], W=W)
+    h = loop_response(-4 * 0.3 * W, p)
+    want = 0.5 * p["dw"] * np.imag(h * np.exp(4j * (res["theta"] - p["theta_w"])))
+    assert np.max(np.abs(res["r"] - want)) < 0.01 * 0.5 * p["dw"] * abs(h)
+    assert np.max(np.abs(res["E"] - 1.0)) < 1e-6
+
+
+def test_resonator_demodulator_phase_with_offset_is_a_skew():
+    """A quadrature offset read with a demodulator phase: the recorded channels are the
+    derived ellipse (tan eps = r tan delta)."""
+    model = ResonatorParams(tau=1e9, q_offset=0.003)
+    run = RunSpec(table_rate=math.radians(5), duration=5.0, sample_rate=20.0, theta0=0.1, seed=1)
+    d = make("demodulator_phase", delta_s=0.0, delta_c=0.04)
+    rec, res = simulate_run(_INSTR, run, [d], record_channels=True, model=model)
+    assert np.max(np.abs(res["r"] - 0.003)) < 1e-9
+    th = res["theta"][1:]
+    a = 1 / math.sqrt(1 + 0.003 ** 2)
+    want_c = a * (np.cos(2 * th) * math.cos(0.04) + 0.003 * np.sin(2 * th) * math.sin(0.04))
+    assert np.max(np.abs(rec.Ac - want_c)) < 1e-9 and np.max(np.abs(rec.As - a * np.sin(2 * th))) < 1e-9
+
+
+def test_resonator_model_refuses_a_table_motion_effect():
+    run = RunSpec(table_rate=0.1, duration=1.0, sample_rate=20.0)
+    with pytest.raises(ValueError, match="not a parameter of the resonator model"):
+        simulate_run(_INSTR, run, [make("rate_ripple")], model=ResonatorParams())
+
+
+def test_cli_resonator_model(tmp_path, capsys):
+    from hrg_symbolic.cli import main
+    out = tmp_path / "c"
+    assert main(["simulate", "--model", "resonator", "--out", str(out), "--rates=-10,10",
+                 "--duration", "5", "--sample-rate", "50", "--channels", "--seed", "1",
+                 "--effect", "frequency_anisotropy:dw=0.05"]) == 0
+    doc = json.loads((out / "truth.json").read_text())
+    assert doc["model"]["name"] == "resonator" and doc["effects"] == ["frequency_anisotropy"]
+    assert main(["simulate", "--model", "resonator", "--out", str(tmp_path / "d"),
+                 "--tau", "-1"]) == 2
+    assert not (tmp_path / "d").exists()
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--tau" in err[0]

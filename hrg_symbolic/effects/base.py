@@ -28,6 +28,10 @@ that defines ``EFFECT``, an ``Effect`` holding
       numbers derived from the parameters that truth.json records;
   ``validate(p)``
       extra checks of a parameter set (raise ValueError);
+  ``resonator(p)``
+      the effect as parameters of the simulator's resonator model (``resonator``:
+      keys of ``derivations.resonator.averaged_solution`` and the demodulator
+      phases delta_s, delta_c); None: it is not a parameter of that model;
 
 * the **fit terms** (``FitEffect``): what the effect adds to the article's
   model in ``fit`` - readout parameters of the channel phasor, motion columns
@@ -287,6 +291,7 @@ class Effect:
     lipschitz: Callable | None = None
     derived: Callable | None = None
     validate: Callable | None = None
+    resonator: Callable | None = None
     fit: FitEffect | None = None
     fit_variants: tuple = ()
     bench: BenchSpec | None = None

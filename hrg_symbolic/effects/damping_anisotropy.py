@@ -89,6 +89,8 @@ EFFECT = Effect(
                  "scaling, sign flip with direction) separates a drift of the wave from "
                  "a readout error."),
     wave_drift=_drift, lipschitz=_lipschitz,
+    # theta_dot gets (d(1/tau)/4) sin 4(theta - theta_tau) (derivations.resonator)
+    resonator=lambda p: {"dtau": 4 * p["b"], "theta_tau": p["theta_b"]},
     # linear coefficients (b_s, b_c) = b (cos 4 theta_b, -sin 4 theta_b): the score test
     # starts at b = 0, where (b, theta_b) is singular
     fit=FitEffect("damping_anisotropy", motion=("b_s", "b_c"), motion_columns=_columns,

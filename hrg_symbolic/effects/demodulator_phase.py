@@ -18,6 +18,7 @@ import math
 
 import numpy as np
 
+from ..resonator import demodulated
 from .base import BenchSpec, Effect, FitEffect, Param
 
 
@@ -27,10 +28,7 @@ def skew_of(p) -> float:
 
 
 def _channels(xs, xc, A_avg, p):
-    # q sin 2theta = r0 xs, q cos 2theta = r0 xc (a = the channel amplitude, to first order in gamma)
-    ds, dc, r0 = p["delta_s"], p["delta_c"], p["r0"]
-    return (xs * math.cos(ds) - r0 * xc * math.sin(ds),
-            xc * math.cos(dc) + r0 * xs * math.sin(dc))
+    return demodulated(xs, xc, p["r0"], p["delta_s"], p["delta_c"])
 
 
 def _physical(values, cov):
@@ -64,6 +62,7 @@ EFFECT = Effect(
                  "only the quadrature channel (or changing the quadrature loop's offset) "
                  "separates a demodulator phase from electrode skew."),
     channel_signals=_channels,
+    resonator=lambda p: {"delta_s": p["delta_s"], "delta_c": p["delta_c"]},
     fit=FitEffect("demodulator_phase", readout=("eps",), physical=_physical,
                   needs_absolute_angle=True, degenerate_with="channel skew",
                   degenerate_without_channels=(

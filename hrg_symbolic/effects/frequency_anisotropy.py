@@ -20,16 +20,11 @@ import math
 import numpy as np
 
 from ..fit_model import cumulative_integral
+from ..resonator import ResonatorParams, loop_response
 from .base import BenchSpec, CompensationSpec, Effect, FitEffect, Param, polar_physical
 
 #: recording metadata keys of the quadrature loop's gains (instrument settings)
 GAIN_KEYS = ("quadrature_kp", "quadrature_ki")
-
-
-def loop_response(nu, p):
-    """H(i nu) of the PI quadrature loop (``derivations.resonator.loop_transfer``); nu = 4 theta_dot."""
-    s = 1j * np.asarray(nu, dtype=float)
-    return s / (s * s + p["k_p"] * s + p["k_i"])
 
 
 def _drift(t, theta, K, Omega_p, psi_dot, p):
@@ -51,8 +46,9 @@ def _validate(p):
 
 
 def _gains(run):
-    """The loop's gains from the recording's metadata (``GAIN_KEYS``), else the defaults."""
-    meta = getattr(run, "meta", None) or {}
+    """The loop's gains from the recording's metadata (``GAIN_KEYS``; a Recording's
+    ``meta``, or ``extra["meta"]`` of the fit's run), else the defaults."""
+    meta = getattr(run, "meta", None) or (getattr(run, "extra", None) or {}).get("meta") or {}
     out = {}
     for key, name in zip(GAIN_KEYS, ("k_p", "k_i")):
         try:
@@ -111,8 +107,8 @@ EFFECT = Effect(
              "wave: theta_dot gets -(dw^2/8)|H| [sin(8(theta - theta_w) + arg H) + sin arg H]."),
     params={"dw": Param(0.05, "rad/s", "frequency split of the two modes", (1e-3, 0.3)),
             "theta_w": Param(0.0, "rad", "axis of the higher frequency"),
-            "k_p": Param(5.0, "1/s", "proportional gain of the quadrature loop"),
-            "k_i": Param(7.0, "1/s^2", "integral gain of the quadrature loop")},
+            "k_p": Param(ResonatorParams.k_p, "1/s", "proportional gain of the quadrature loop"),
+            "k_i": Param(ResonatorParams.k_i, "1/s^2", "integral gain of the quadrature loop")},
     signature=("wave angle theta: an 8 theta drift, with a PI loop fixed in theta "
                "(amplitude dw^2/(16 k_i) rad at slow rates), and a scale-factor shift "
                "-dw^2/(2 k_i) (relative); the raw channels' quadrature is not recorded, but "
@@ -122,6 +118,7 @@ EFFECT = Effect(
                  "several rates (the drift in rate scales with |H(i nu)|, the readout terms do "
                  "not) and the loop's gains separate it."),
     wave_drift=_drift, lipschitz=_lipschitz, validate=_validate, derived=_derived,
+    resonator=lambda p: dict(p),
     fit=FitEffect("frequency_anisotropy", motion=("fw_c", "fw_s"), motion_columns=_columns,
                   depends_on_theta=True, physical=_physical,
                   extra={"gain_keys": GAIN_KEYS}),
