@@ -87,7 +87,7 @@ def demodulated(xs, xc, r, delta_s, delta_c):
 
 
 class _Modifier(NamedTuple):
-    """A channel hook with its values (the shape ``simulator._channels`` calls)."""
+    """A channel hook with its values (the shape ``simulator.readout_channels`` calls)."""
     channel_signals: object
     values: dict
 
@@ -125,7 +125,7 @@ def steady_start(p, theta0) -> dict:
 def resonator_motion(instr, run, effects, readout, rng, model: ResonatorParams):
     """(psi, theta, As, Ac, extra truth) of one run of the resonator model at t_0..t_N."""
     from .derivations.resonator import averaged_solution
-    from .simulator import _channels
+    from .simulator import readout_channels
 
     bad = [e.name for e in effects if e.resonator is None
            and (e.wave_drift is not None or e.table_rate is not None)]
@@ -141,6 +141,6 @@ def resonator_motion(instr, run, effects, readout, rng, model: ResonatorParams):
     modifier = _Modifier(lambda xs, xc, A, v: tuple(
         scale * c for c in demodulated(xs, xc, sol["r"], v["delta_s"], v["delta_c"])), p)
     others = [e for e in effects if e.resonator is None]
-    As, Ac = _channels(sol["theta"], readout, instr, [modifier] + others, rng)
+    As, Ac = readout_channels(sol["theta"], readout, instr, [modifier] + others, rng)
     extra = {"model": "resonator", "r": sol["r"], "E": sol["E"], "resonator_params": p}
     return psi, sol["theta"], As, Ac, extra

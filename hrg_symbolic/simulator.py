@@ -59,7 +59,7 @@ from .readout import SWITCH_MARGIN, ReadoutParams, pickoff_signals, require_fini
 from .recording import FORMAT_VERSION, Recording, RecordingError, write_recording
 
 __all__ = ["InstrumentParams", "RunSpec", "simulate_run", "simulate_campaign",
-           "tracker_with_arctangent", "run_file_name", "integrate_picard"]
+           "tracker_with_arctangent", "run_file_name", "integrate_picard", "readout_channels"]
 
 
 @dataclass(frozen=True)
@@ -361,7 +361,9 @@ def _motion(instr, run, effects, m, noise_angle=None):
     return psi, theta
 
 
-def _channels(theta, p: ReadoutParams, instr, effects, rng):
+def readout_channels(theta, p: ReadoutParams, instr, effects, rng):
+    """Step 3: the channels of the wave angle theta, with the effects' channel hooks, the
+    offsets c1, c2, white noise and ADC quantisation (in place)."""
     xs, xc = pickoff_signals(theta, p)
     for e in effects:
         if e.channel_signals is not None:
@@ -456,7 +458,7 @@ def simulate_run(instr: InstrumentParams, run: RunSpec, effects=(), record_chann
     if model is None:
         psi, theta = _motion(instr, run, effects, m,
                              None if noise is None or not noise.angle.any() else noise.angle)
-        As, Ac = _channels(theta, p, instr, effects, rng)
+        As, Ac = readout_channels(theta, p, instr, effects, rng)
     else:
         from .resonator import resonator_motion
         if noise is not None and noise.angle.any():
