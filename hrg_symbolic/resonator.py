@@ -1,6 +1,6 @@
 """The simulator's second model: the averaged two-mode resonator with its loops.
 
-``hrg simulate --model resonator`` replaces steps 2-3 of ``simulator`` (the wave
+``hrg simulate --model resonator`` replaces stages 2-3 of ``simulator`` (the wave
 angle from theta_dot = -K psi_dot plus drifts, the channels from theta alone)
 by the averaged equations of the resonator (``derivations.resonator``: Z' = M Z
 in the osculating amplitudes, Lynch's principal-axis form) with
@@ -122,10 +122,11 @@ def steady_start(p, theta0) -> dict:
     return {"a0": a0, "q0": r0 * a0, "integ0": i0}
 
 
-def resonator_motion(instr, run, effects, readout, rng, model: ResonatorParams):
-    """(psi, theta, As, Ac, extra truth) of one run of the resonator model at t_0..t_N."""
+def resonator_motion(instr, run, effects, readout, rng, model: ResonatorParams, readout_channels):
+    """(psi, theta, As, Ac, extra truth) of one run of the resonator model at t_0..t_N;
+    ``readout_channels``: the simulator's channel stage (``simulator.readout_channels``), passed
+    in so that the resonator model does not import the simulator that calls it."""
     from .derivations.resonator import averaged_solution
-    from .simulator import readout_channels
 
     bad = [e.name for e in effects if e.resonator is None
            and (e.wave_drift is not None or e.table_rate is not None)]

@@ -364,7 +364,7 @@ def _motion(instr, run, effects, m, noise_angle=None):
 
 
 def readout_channels(theta, p: ReadoutParams, instr, effects, rng):
-    """Step 3: the channels of the wave angle theta, with the effects' channel hooks, the
+    """Stage 3: the channels of the wave angle theta, with the effects' channel hooks, the
     offsets c1, c2, white noise and ADC quantisation (in place)."""
     xs, xc = pickoff_signals(theta, p)
     for e in effects:
@@ -424,7 +424,7 @@ def simulate_run(instr: InstrumentParams, run: RunSpec, effects=(), record_chann
     ``noise_angle`` (t_0..t_N, case-rate units, from 0) and ``noise_start``
     (the run's start on the campaign clock).
 
-    ``model``: None (the article's kinematics, steps 2-3) or a
+    ``model``: None (the article's kinematics, stages 2-3) or a
     ``resonator.ResonatorParams``: the averaged two-mode resonator with its loops
     (``resonator``); truth then also has ``r`` (q/a) and ``E``.
     """
@@ -465,7 +465,7 @@ def simulate_run(instr: InstrumentParams, run: RunSpec, effects=(), record_chann
         from .resonator import resonator_motion
         if noise is not None and noise.angle.any():
             raise ValueError("noise: rate noise is not a parameter of the resonator model")
-        psi, theta, As, Ac, extra = resonator_motion(instr, run, effects, p, rng, model)
+        psi, theta, As, Ac, extra = resonator_motion(instr, run, effects, p, rng, model, readout_channels)
     atan = next((e for e in effects if e.arctangent is not None), None)
     if atan is None:
         from .tracker import switching_tracker

@@ -10,7 +10,7 @@ from scipy import integrate
 
 from hrg_symbolic.fit import fit_runs, likelihood_jacobians, runs_from_recordings
 from hrg_symbolic.gyro_noise import NoiseModel, campaign_noise
-from hrg_symbolic.noise_reml import RestrictedLikelihood, _knot_covariances, refine_colored_terms
+from hrg_symbolic.noise.reml import RestrictedLikelihood, _knot_covariances, refine_colored_terms
 from hrg_symbolic.simulator import InstrumentParams, RunSpec, simulate_run
 from hrg_symbolic.whitening import FLICKER_PER_DECADE, AngleNoise, flicker_time_constants, \
     noise_of_fit

@@ -23,7 +23,7 @@ def _restore_mp():
     mpmath.mp.dps = dps
 
 
-# --- step 1-2: averaging and Lynch's principal-axis form ----------------------------------
+# --- averaging and Lynch's principal-axis form ----------------------------------
 
 def test_averaged_matrix_is_the_period_mean_of_the_forces():
     """M = -(G + D)/2 + i (S - w^2)/(2 w): the averaging of the derivation, by its known result."""
@@ -66,7 +66,7 @@ def test_loops_as_resonator_terms():
     assert sp.expand(forcing - R.dw * R.s_w / 2) == 0 and sp.expand(control + dw_c / 2) == 0
 
 
-# --- step 3: the harmonics under a loop, compared with the issue's stated forms ------------
+# --- the harmonics under a loop, compared with the issue's stated forms ------------
 
 def test_loop_transfer_functions():
     s = sp.Symbol("s")

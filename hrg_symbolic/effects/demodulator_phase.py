@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 
 from ..resonator import demodulated
 from .base import BenchSpec, Effect, FitEffect, Param

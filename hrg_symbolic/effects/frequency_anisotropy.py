@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from ..fit_model import cumulative_integral
+from ..quadrature import cumulative_integral
 from ..resonator import ResonatorParams, loop_response
 from .base import BenchSpec, CompensationSpec, Effect, FitEffect, Param, polar_physical
 
