@@ -192,6 +192,9 @@ def write_bytes(path, data: bytes, force: bool = False) -> None:
 def ensure_dir(path) -> str:
     """Create directory ``path`` if needed; refuse when it exists as something else."""
     path = os.fspath(path)
+    if os.path.islink(path):
+        raise UnsafeWriteError(f"{path}: is a symbolic link; refusing to write through it "
+                               "(give the directory itself)")
     if os.path.lexists(path) and not os.path.isdir(path):
         raise UnsafeWriteError(f"{path}: exists and is not a directory")
     if is_input(path) is not None:

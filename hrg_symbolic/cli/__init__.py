@@ -22,7 +22,8 @@ import sys
 import warnings
 
 __all__ = ["main", "UsageError", "EXIT_OK", "EXIT_BAD_INPUT", "EXIT_UNTRUSTWORTHY",
-           "print_warnings", "short", "recording_warnings", "fit_failure"]
+           "print_warnings", "short", "recording_warnings", "fit_failure", "INPUT_FORMATS",
+           "add_recordings_argument", "add_output_option", "add_deprecated_alias", "verbose"]
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_UNTRUSTWORTHY = 0, 2, 3
 MAX_MESSAGE = 300      # a refusal is one line of at most this many characters
@@ -49,6 +50,54 @@ class UsageError(Exception):
     """A one-line, user-fixable error: printed without traceback, exit 2."""
 
 
+#: The formats every command that reads recordings reads (``formats``: the file's first
+#: bytes decide, whatever its name ends in).
+INPUT_FORMATS = "CSV, HDF5, MATLAB v5/v7.3, Parquet"
+
+
+def add_recordings_argument(p, help_text: str = "", metavar: str = "PATH") -> None:
+    """The required recordings of a command: one or more files or campaign directories."""
+    p.add_argument("paths", nargs="+", metavar=metavar,
+                   help=help_text or f"recording files ({INPUT_FORMATS}) or campaign directories")
+
+
+class _DeprecatedSpelling(argparse.Action):
+    """An old option spelling: stores into the new option's ``dest`` and says so on stderr."""
+
+    def __init__(self, option_strings, dest, new="", **kwargs):
+        self.new = new
+        super().__init__(option_strings, dest, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(f"{parser.prog}: warning: {option_string} is deprecated, use {self.new} "
+              "(the old spelling is removed in the next version)", file=sys.stderr)
+        setattr(namespace, self.dest, values)
+
+
+def add_deprecated_alias(p, old: str, dest: str, new: str, metavar: str | None = None) -> None:
+    """``old`` (hidden from ``--help``) sets ``dest`` as ``new`` does, with a warning."""
+    p.add_argument(old, dest=dest, action=_DeprecatedSpelling, new=new, metavar=metavar,
+                   default=argparse.SUPPRESS, help=argparse.SUPPRESS)
+
+
+def add_output_option(p, metavar: str, help_text: str, *, required: bool = False,
+                      old: tuple = ()) -> None:
+    """``-o/--output METAVAR``: what the command makes (a file, or a folder where it makes
+    several); ``old`` spellings (e.g. ``--out``) still set it, with a deprecation warning."""
+    g = p.add_mutually_exclusive_group(required=required) if required else p
+    g.add_argument("-o", "--output", metavar=metavar, default=None, help=help_text)
+    for spelling in old:
+        add_deprecated_alias(g, spelling, "output", "-o/--output", metavar)
+
+
+def verbose() -> bool:
+    """True under ``-v/--verbose`` (progress as lines on a non-terminal, tracebacks of errors)."""
+    return _VERBOSE[0]
+
+
+_VERBOSE = [False]
+
+
 # A value that looks like a negative number ("-1e-3", "-1e-400", "-8,4,8" for
 # --rates, "-inf") is an option's value, not an option: none of hrg's options
 # looks like a number.  argparse's own matcher knows only "-5" and "-.5".
@@ -62,7 +111,8 @@ class _Parser(argparse.ArgumentParser):
             self._negative_number_matcher = _NEGATIVE_NUMBER
 
     def error(self, message):
-        raise UsageError(f"{self.prog}: {message}")
+        # "argument --kmax: ..." -> "--kmax: ..." (the program is named once, by main)
+        raise UsageError(re.sub(r"^argument ", "", message))
 
 
 def noise_floor_spec(text):
@@ -145,24 +195,75 @@ def _one_line(text: str) -> str:
     return text if len(text) <= MAX_MESSAGE else text[:MAX_MESSAGE - 1] + "…"
 
 
-def _build_parser(command: str | None):
+def epilog(examples: str) -> str:
+    """The ``--help`` epilog: ``examples:`` and each example command on its own line."""
+    lines = [ln.strip() for ln in examples.strip().splitlines() if ln.strip()]
+    return "examples:\n" + "\n".join(f"  {ln}" for ln in lines)
+
+
+def _leaf_parsers(p):
+    subs = [a for a in p._actions if isinstance(a, argparse._SubParsersAction)]
+    if not subs:
+        return [p]
+    return [leaf for a in subs for child in a.choices.values() for leaf in _leaf_parsers(child)]
+
+
+def _add_verbosity(p) -> None:
+    from .progress import add_quiet_option
+    for leaf in _leaf_parsers(p):
+        if "--quiet" not in leaf._option_string_actions:
+            add_quiet_option(leaf)
+
+
+def build_parser(command: str | None = None, *, every: bool = False):
+    """The ``hrg`` parser with the arguments of ``command`` (of every command if ``every``)."""
     parser = _Parser(prog="hrg", description="hrg-symbolic: audit the article, derive and tabulate the "
-                     "exact readout error, simulate, fit and diagnose recordings")
+                     "exact readout error, simulate, fit and diagnose recordings",
+                     formatter_class=argparse.RawDescriptionHelpFormatter,
+                     epilog=epilog("hrg simulate -o camp --rates -8,8 --duration 20 --channels\n"
+                                   "hrg fit camp --report fit-report"))
     from .. import __version__
     parser.add_argument("--version", action="version", version=f"hrg {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name, help_text in COMMANDS.items():
-        p = sub.add_parser(name, help=help_text, description=help_text)
-        if name == command:  # import only the module that will run
-            importlib.import_module(f"hrg_symbolic.cli.{name}").add_arguments(p)
+        p = sub.add_parser(name, help=help_text, description=help_text,
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
+        if every or name == command:  # import only the module that will run
+            module = importlib.import_module(f"hrg_symbolic.cli.{name}")
+            module.add_arguments(p)
+            _add_verbosity(p)
+            p.epilog = epilog(module.EXAMPLES)
     return parser
+
+
+_build_parser = build_parser
+
+
+def _bare_json(argv: list, prog: str) -> list:
+    """``--json`` with no FILE (last on the line, or before another option): standard output,
+    as before ``--json`` took a value; kept for one version, with a deprecation warning."""
+    out = []
+    for i, a in enumerate(argv):
+        out.append(a)
+        if a == "--json":
+            nxt = argv[i + 1] if i + 1 < len(argv) else None
+            if nxt is None or (nxt.startswith("-") and nxt != "-" and nxt != "--"
+                               and not _NEGATIVE_NUMBER.match(nxt)):
+                print(f"{prog}: warning: --json without FILE is deprecated, use --json - for "
+                      "standard output (the old spelling is removed in the next version)",
+                      file=sys.stderr)
+                out.append("-")
+    return out
 
 
 def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     command = next((a for a in argv if not a.startswith("-")), None)
+    prog = f"hrg {command}" if command in COMMANDS else "hrg"
+    _VERBOSE[0] = any(a in ("-v", "--verbose") for a in argv)
     try:
-        parser = _build_parser(command if command in COMMANDS else None)
+        argv = _bare_json(argv, prog)
+        parser = build_parser(command if command in COMMANDS else None)
         args = parser.parse_args(argv)
         if not args.command:
             parser.print_help()
@@ -179,18 +280,26 @@ def main(argv=None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
     except MemoryError:
-        print("hrg: error: out of memory (reduce the size options, e.g. --duration, "
+        print(f"{prog}: error: out of memory (reduce the size options, e.g. --duration, "
               "--sample-rate, --order)", file=sys.stderr)
         return 2
     except (UsageError, ValueError, OSError, ArithmeticError) as exc:
-        print(f"hrg: error: {_one_line(_describe(exc))}", file=sys.stderr)
+        print(f"{prog}: error: {_one_line(_describe(exc, prog))}", file=sys.stderr)
+        if verbose():
+            import traceback
+            traceback.print_exc()
         return 2
     except KeyboardInterrupt:
         print("hrg: interrupted", file=sys.stderr)
         return 130
 
 
-def _describe(exc) -> str:
+def _describe(exc, prog: str = "hrg") -> str:
     if isinstance(exc, OSError) and exc.filename is not None and exc.strerror:
         return f"{exc.filename}: {exc.strerror}"
-    return str(exc) or type(exc).__name__
+    text = str(exc) or type(exc).__name__
+    # the program is named once, in front: a message's own "hrg fit: " or "fit: " goes
+    for head in (f"{prog}: ", "hrg: ", f"{prog.split()[-1]}: "):
+        if text.startswith(head):
+            text = text[len(head):]
+    return text

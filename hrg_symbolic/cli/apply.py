@@ -1,4 +1,4 @@
-"""``hrg apply comp.json RECORDING... --out DIR``: corrected recordings and their ripple.
+"""``hrg apply comp.json RECORDING... -o DIR``: corrected recordings and their ripple.
 
 Each recording is corrected with the compensation of ``hrg compensate`` and written
 to DIR under its own name, in the recording format (never over an input: the
@@ -15,12 +15,18 @@ import os
 
 from . import UsageError
 
+EXAMPLES = """
+hrg apply comp.json camp -o corrected
+hrg apply comp.json camp -o corrected --json apply.json
+"""
+
 
 def add_arguments(p):
     p.add_argument("comp", metavar="COMP.json", help="compensation written by hrg compensate")
-    p.add_argument("paths", nargs="+", metavar="RECORDING",
-                   help="recording files (CSV) or campaign directories to correct")
-    p.add_argument("--out", required=True, metavar="DIR", help="directory for the corrected files")
+    from . import add_output_option, add_recordings_argument
+    add_recordings_argument(p, metavar="RECORDING")
+    add_output_option(p, "DIR", "directory for the corrected files", required=True,
+                      old=("--out",))
     p.add_argument("--force", action="store_true",
                    help="overwrite earlier outputs of the same names in DIR (never an input)")
     p.add_argument("--kmax", type=int, default=6, help="harmonics 2theta .. 2*kmax theta (default 6)")
@@ -39,11 +45,11 @@ def run(args) -> int:
     comp = load_compensation(args.comp)
     recordings = load_campaign(args.paths)
     inputs = {os.path.realpath(str(r.path)) for r in recordings} | {os.path.realpath(args.comp)}
-    out = args.out
+    out = args.output
     if os.path.exists(out) and not os.path.isdir(out):
-        raise UsageError(f"--out {out}: exists and is not a directory")
+        raise UsageError(f"-o {out}: exists and is not a directory")
     if os.path.realpath(out) in inputs:
-        raise UsageError(f"--out {out}: is an input; refusing to write into it")
+        raise UsageError(f"-o {out}: is an input; refusing to write into it")
     from .compensate import check_output_path
     targets = []
     for rec in recordings:
@@ -55,10 +61,11 @@ def run(args) -> int:
         check_output_path(args.json, list(inputs), args.force)
     if len(set(targets)) != len(targets):
         raise UsageError("recordings of the same file name would be written to one output; "
-                         "correct them into separate --out directories")
+                         "correct them into separate -o directories")
     results = [comp.correct(rec, kmax=args.kmax, use_channels=not args.no_channels)
                for rec in recordings]
-    os.makedirs(out, exist_ok=True)
+    from .. import safe_io
+    safe_io.ensure_dir(out)
     for res, path in zip(results, targets):
         write_recording(path, res.recording, overwrite=args.force)
     if args.json != "-":

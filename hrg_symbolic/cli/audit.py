@@ -4,12 +4,12 @@ With no arguments every claim of the registry (``paper_check``) is checked on
 the article's own figures and a table (claim, verdict, one-line evidence) with
 summary counts is printed.  ``--json`` prints
 ``{"claims": [{"id": ..., "verdict": ..., "evidence": ...}, ...], "summary": {...}}``;
-``--out DIR`` also writes ``DIR/report.md`` (with figures in ``DIR/figures``)
+``--report DIR`` also writes ``DIR/report.md`` (with figures in ``DIR/figures``)
 and ``DIR/audit.json``.
 
 >>> import argparse
 >>> p = argparse.ArgumentParser(); add_arguments(p)
->>> p.parse_args(["--json", "--claim", "4.20"]).claim
+>>> p.parse_args(["--json", "-", "--claim", "4.20"]).claim
 ['4.20']
 """
 from __future__ import annotations
@@ -18,22 +18,31 @@ import json
 import shutil
 import sys
 
-__all__ = ["add_arguments", "run"]
+__all__ = ["add_arguments", "run", "EXAMPLES"]
+
+EXAMPLES = """
+hrg audit --section 4
+hrg audit --claim 4.20 --report audit-report --json audit.json
+"""
 
 
 def add_arguments(parser):
     from .jsonout import add_json_option
     add_json_option(parser, "the verdicts")
-    parser.add_argument("--out", metavar="DIR", help="also write report.md, audit.json and figures into DIR")
+    parser.add_argument("--report", metavar="DIR",
+                        help="also write report.md, audit.json and figures into DIR")
+    from . import add_deprecated_alias
+    add_deprecated_alias(parser, "--out", "report", "--report", "DIR")
     parser.add_argument("--claim", action="append", metavar="ID",
                         help="check only this claim (repeatable), e.g. --claim 4.20")
     parser.add_argument("--section", action="append", metavar="S",
                         help="check only this section (abstract, 1 … 7; repeatable)")
     parser.add_argument("--width", type=int, default=None,
                         help="width of the table (default: the terminal's, at least 100)")
-    parser.add_argument("--no-figures", action="store_true", help="with --out: skip the figures")
+    parser.add_argument("--no-figures", action="store_true",
+                        help="with --report: skip the figures")
     parser.add_argument("--force", action="store_true",
-                        help="with --out: replace existing report files")
+                        help="replace existing report files or the --json FILE (never an input)")
 
 
 def _write_out(result, out, figures, force):
@@ -74,14 +83,13 @@ def run(args) -> int:
                          else f"--claim/--section: {text}") from None
     if not result.rows:
         raise ValueError("--section/--claim: no claim selected")
-    if args.out:
-        path = _write_out(result, args.out, not args.no_figures, args.force)
+    from .jsonout import check_json_target, emit_json
+    check_json_target(args.json, args.force)
+    if args.report:
+        path = _write_out(result, args.report, not args.no_figures, args.force)
         print(f"hrg audit: wrote {path}", file=sys.stderr)
     if args.json:
-        from .jsonout import check_json_target, emit_json
-        check_json_target(args.json, getattr(args, "force", False))
-        emit_json(args.json, to_json_dict(result), "audit", force=getattr(args, "force", False),
-                  indent=1)
+        emit_json(args.json, to_json_dict(result), "audit", force=args.force, indent=1)
     if args.json != "-":
         width = args.width or max(shutil.get_terminal_size((140, 24)).columns, 100)
         if width < 60:

@@ -1,6 +1,6 @@
-"""``hrg bench generate|run``: the blind benchmark of the mismatch finder (issue 7).
+"""``hrg bench generate|run|oor``: the blind benchmark of the mismatch finder.
 
-``hrg bench generate --out DIR`` writes a suite of concealed-effect campaigns
+``hrg bench generate -o DIR`` writes a suite of concealed-effect campaigns
 (case folders with CSVs and truth.json); ``hrg bench run`` generates a suite
 from a fresh seed (or ``--seed``), runs ``hrg diagnose``'s finder on the CSV
 files only, scores it against truth.json, prints a table and writes JSON;
@@ -11,6 +11,11 @@ from __future__ import annotations
 
 import json
 import os
+
+EXAMPLES = """
+hrg bench generate -o suite --quick --n-single 1 --n-controls 1 --n-double 0 --seed 1
+hrg bench run --cases suite --json bench.json
+"""
 
 
 def _counts(p):
@@ -27,7 +32,6 @@ def _counts(p):
     p.add_argument("--noise", choices=("white", "colored"), default="white",
                    help="white channel noise only (default), or gyro noise added: angle random "
                         "walk and bias instability, controls of 60-3600 s runs")
-    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
 
 
 MAX_CASES = 10_000     # campaigns of one kind in a suite (the full suite has 210)
@@ -36,13 +40,19 @@ MAX_JOBS = 256
 
 def add_arguments(p):
     sub = p.add_subparsers(dest="action", metavar="ACTION", required=True)
+    import argparse
+
+    from . import add_output_option, epilog
+    raw = argparse.RawDescriptionHelpFormatter
     g = sub.add_parser("generate", help="write a suite of concealed-effect campaigns",
-                       description="write a suite of concealed-effect campaigns")
-    g.add_argument("--out", required=True, metavar="DIR", help="new (or empty) directory")
+                       description="write a suite of concealed-effect campaigns",
+                       formatter_class=raw, epilog=epilog(EXAMPLES.strip().splitlines()[0]))
+    add_output_option(g, "DIR", "new (or empty) directory", required=True, old=("--out",))
     g.add_argument("--seed", type=int, metavar="S", help="suite seed (default: fresh)")
     _counts(g)
     r = sub.add_parser("run", help="generate a suite, run the finder blind, score it",
-                       description="generate a suite, run the finder blind, score it")
+                       description="generate a suite, run the finder blind, score it",
+                       formatter_class=raw, epilog=epilog(EXAMPLES.strip().splitlines()[1]))
     r.add_argument("--seed", type=int, metavar="S",
                    help="suite seed (default: a fresh one, printed with the results)")
     from .jsonout import add_json_option
@@ -53,19 +63,21 @@ def add_arguments(p):
     r.add_argument("--cases", metavar="DIR",
                    help="score the case folders in DIR (each with truth.json) instead")
     _counts(r)
-    o = sub.add_parser("oor", help="the out-of-registry suite (issue 11): physics no registry "
+    o = sub.add_parser("oor", help="the out-of-registry suite: physics no registry "
                        "effect describes, scored blind",
                        description="generate the out-of-registry suite, run the finder blind, "
-                       "score its proposed terms")
+                       "score its proposed terms", formatter_class=raw,
+                       epilog=epilog("hrg bench oor --per-kind 1 --kinds "
+                                     "bias_step --json oor.json --seed 1"))
     o.add_argument("--per-kind", type=int, default=15, metavar="N",
                    help="campaigns per kind of physics (default 15: 150 campaigns)")
     o.add_argument("--seed", type=int, metavar="S", help="suite seed (default: fresh)")
     o.add_argument("--jobs", type=int, metavar="J", help="worker processes (default 2)")
-    o.add_argument("--json", metavar="FILE", help="write the scored records as JSON (a new file)")
+    o.add_argument("--json", metavar="FILE", help="the scored records as JSON to FILE (a new "
+                   "file; '-': standard output)")
     o.add_argument("--force", action="store_true", help="with --json: replace an existing FILE")
     o.add_argument("--workdir", metavar="DIR", help="keep the generated suite in DIR")
     o.add_argument("--kinds", metavar="K,K", help="only these kinds (comma-separated)")
-    o.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
 
 
 def _oor(args):
@@ -75,16 +87,19 @@ def _oor(args):
 
     if not 1 <= args.per_kind <= MAX_CASES:
         raise ValueError(f"--per-kind: must be in 1..{MAX_CASES}, got {args.per_kind}")
-    if args.json:
-        safe_io.check_target(args.json, args.force)
+    from .jsonout import check_json_target
+    check_json_target(args.json, args.force)
     if args.workdir and os.path.exists(args.workdir) and os.listdir(args.workdir):
         raise ValueError(f"--workdir {args.workdir}: exists and is not empty")
     jobs = default_jobs() if _jobs(args) is None else args.jobs
     kinds = [k for k in args.kinds.split(",") if k] if args.kinds else None
     result = run_out_of_registry(args.per_kind, args.seed, jobs, args.workdir, kinds,
                                  stderr_progress(args.quiet))
-    print(format_oor_report(result))
-    if args.json:
+    if args.json != "-":
+        print(format_oor_report(result))
+    if args.json == "-":
+        print(json.dumps(result, indent=1))
+    elif args.json:
         safe_io.write_text(args.json, json.dumps(result, indent=1) + "\n", args.force)
         print(f"json: {args.json}")
     return 0
@@ -125,9 +140,9 @@ def run(args) -> int:
         import secrets
 
         seed = secrets.randbits(32) if args.seed is None else args.seed
-        out = args.out
+        out = args.output
         if os.path.exists(out) and (not os.path.isdir(out) or os.listdir(out)):
-            raise ValueError(f"--out {out}: exists and is not an empty directory")
+            raise ValueError(f"-o {out}: exists and is not an empty directory")
         spec = _spec(args)
         jobs = bench.default_jobs() if _jobs(args) is None else args.jobs
         m = bench.generate_suite(out, seed, spec, jobs, bench.stderr_progress(args.quiet))
@@ -135,8 +150,8 @@ def run(args) -> int:
               f"{m['samples']['total']} samples, at most {m['samples']['max']} per campaign; "
               f"{m['redraws']['total']} designs redrawn for concealment/identifiability")
         return 0
-    if args.json and args.json != "-":
-        safe_io.check_target(args.json, args.force)     # before the (long) run
+    from .jsonout import check_json_target
+    check_json_target(args.json, args.force)     # before the (long) run
     if args.cases:
         result = bench.run_external(args.cases, _jobs(args), quiet=args.quiet)
     else:

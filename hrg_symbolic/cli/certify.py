@@ -1,6 +1,6 @@
 """``hrg certify``: a proved bound of the order-N table's truncation error over a box.
 
-    hrg certify --order N [--inverse] [--skew] --box gamma=G,u1=U1,u2=U2[,eps=E] [--json]
+    hrg certify --order N [--inverse] [--skew] --box gamma=G,u1=U1,u2=U2[,eps=E] [--json FILE]
 
 Prints an upper bound, valid at every angle θ and every parameter point of
 the box (``G`` alone means |γ| <= G; ``lo:hi`` an interval), of
@@ -18,7 +18,12 @@ from __future__ import annotations
 
 import json
 
-__all__ = ["add_arguments", "run", "format_certificate"]
+__all__ = ["add_arguments", "run", "format_certificate", "EXAMPLES"]
+
+EXAMPLES = """
+hrg certify --order 3 --box gamma=0.02,u1=0.01,u2=0.01
+hrg certify --order 3 --inverse --box gamma=0.02,u1=0.01,u2=0.01 --json certificate.json
+"""
 
 
 def add_arguments(parser) -> None:

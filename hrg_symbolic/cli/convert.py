@@ -1,10 +1,11 @@
-"""``hrg convert IN... OUT [--to FORMAT] [--force]``: recordings in another file format.
+"""``hrg convert IN... -o OUT [--to FORMAT] [--force]``: recordings in another file format.
 
 IN: recording files or campaign directories, in any format the loader reads
 (CSV, HDF5, MATLAB v5/v7.3, Parquet: the file's first bytes decide).  OUT: a
 file (one recording; the format from its ending, or ``--to``) or a directory
 (a campaign: one file per recording, ``<stem>.<ending>``, ``--to`` needed
-when OUT has no format ending).  Every input is validated as a recording
+when OUT has no format ending).  ``hrg convert IN... OUT`` (OUT last, as ``cp``
+takes it) means the same.  Every input is validated as a recording
 first; the copy holds the same float64 values and metadata bit for bit
 (``formats.same_recording``, checked on the written files unless
 ``--no-check``).  Never writes into or through an input, over a symbolic link, or
@@ -13,22 +14,29 @@ over an existing file without ``--force``.
 from __future__ import annotations
 
 from . import UsageError
-from .progress import Stages, add_quiet_option
+from .progress import Stages
 
-__all__ = ["add_arguments", "run"]
+__all__ = ["add_arguments", "run", "EXAMPLES"]
+
+EXAMPLES = """
+hrg convert camp -o camp-h5 --to hdf5
+hrg convert camp/rate_p8dps.csv -o run.parquet
+"""
 
 
 def add_arguments(p):
     from ..formats import FORMATS
+    from . import INPUT_FORMATS, add_output_option
     p.add_argument("paths", nargs="+", metavar="PATH",
-                   help="input recordings or campaign directories, then OUT (file or directory)")
+                   help=f"input recordings ({INPUT_FORMATS}) or campaign directories (and "
+                        "OUT last when -o is not given)")
+    add_output_option(p, "OUT", "the file (one recording) or directory (a campaign) to write")
     p.add_argument("--to", choices=list(FORMATS), default=None,
                    help="output format (default: from OUT's ending; .mat is MATLAB v5, "
                         "mat7.3 the HDF5-based MATLAB format)")
     p.add_argument("--force", action="store_true", help="replace existing output files (never an input)")
     p.add_argument("--no-check", action="store_true",
                    help="do not read the written files back to check they are bit-exact")
-    add_quiet_option(p)
 
 
 def run(args) -> int:
@@ -37,11 +45,14 @@ def run(args) -> int:
     from ..formats import convert, same_recording
     from ..recording import RecordingError, load_campaign, load_recording
 
-    if len(args.paths) < 2:
-        raise UsageError("hrg convert: give the inputs and then OUT (a file or a directory)")
-    *inputs, out = args.paths
+    if args.output:
+        inputs, out = list(args.paths), args.output
+    elif len(args.paths) < 2:
+        raise UsageError("give the inputs and -o OUT (a file or a directory)")
+    else:
+        *inputs, out = args.paths
     if out in inputs:
-        raise UsageError(f"hrg convert: OUT {out} is also an input")
+        raise UsageError(f"-o {out}: is also an input")
     with Stages(["load", "write", "check"], args.quiet, "hrg convert") as st:
         recordings = load_campaign(inputs)
         st.next()

@@ -14,9 +14,15 @@ import sys
 from . import EXIT_OK, EXIT_UNTRUSTWORTHY, fit_failure, print_warnings, recording_warnings
 
 
+EXAMPLES = """
+hrg diagnose camp
+hrg diagnose camp --report diagnosis-report --json diagnosis.json
+"""
+
+
 def add_arguments(p):
-    from .jsonout import add_paths_argument
-    add_paths_argument(p, "recording files (CSV) or campaign directories")
+    from . import add_recordings_argument
+    add_recordings_argument(p)
     from .jsonout import add_json_option
     add_json_option(p, "the diagnosis")
     p.add_argument("--report", metavar="DIR", help="write a Markdown report with plots to DIR")
@@ -24,7 +30,6 @@ def add_arguments(p):
                    help="replace an existing JSON file or report files (never an input)")
     p.add_argument("--no-channels", action="store_true",
                    help="ignore the absolute angle (raw channels As, Ac or a theta column) even when recorded")
-    p.add_argument("--quiet", action="store_true", help="no progress bar or messages on stderr")
     from . import add_noise_floor_option
     add_noise_floor_option(p)
 
@@ -32,9 +37,6 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    from .jsonout import resolve_paths
-    resolve_paths(args, "diagnose")
-    from .. import safe_io
     from ..diagnose_report import check_report_dir, diagnosis_document, write_report
     from ..ripple import K_from_ripple_or_note
     from ..recording import load_campaign
@@ -43,8 +45,8 @@ def run(args) -> int:
     recordings = load_campaign(args.paths)
     inputs = [str(r.path) for r in recordings]
     # refuse the outputs before the (long) work
-    if args.json and args.json != "-":
-        safe_io.check_target(args.json, args.force)   # (jsonout.check_json_target)
+    from .jsonout import check_json_target
+    check_json_target(args.json, args.force)
     if args.report:
         check_report_dir(args.report, args.force, inputs)
     require_fit_data(recordings)

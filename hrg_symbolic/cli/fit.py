@@ -1,4 +1,4 @@
-"""``hrg fit PATH... [--json [FILE]] [--report DIR]``: the article's model fitted to a campaign.
+"""``hrg fit PATH... [--json FILE] [--report DIR]``: the article's model fitted to a campaign.
 
 The text output gives the fit and the rate test (``ieee1431``: scale factor,
 asymmetry, nonlinearity, bias, the 2kθ terms, noise terms, reduced χ²,
@@ -19,16 +19,21 @@ import tempfile
 
 from . import EXIT_OK, EXIT_UNTRUSTWORTHY, fit_failure, print_warnings, recording_warnings
 from .jsonout import add_json_option, check_json_target, emit_json
-from .progress import Stages, add_quiet_option
+from .progress import Stages
 
-__all__ = ["add_arguments", "run", "REPORT_FILES"]
+__all__ = ["add_arguments", "run", "REPORT_FILES", "EXAMPLES"]
 
 REPORT_FILES = ("report.md", "residual.png", "allan.png")
 
+EXAMPLES = """
+hrg fit camp
+hrg fit camp --report fit-report --json fit.json
+"""
+
 
 def add_arguments(p):
-    from .jsonout import add_paths_argument
-    add_paths_argument(p, "recording files (CSV, HDF5, MAT, Parquet) or campaign directories")
+    from . import add_recordings_argument
+    add_recordings_argument(p)
     add_json_option(p, "the fit and the rate test")
     p.add_argument("--report", metavar="DIR",
                    help="write report.md (rate test in field units) with the residual and Allan plots")
@@ -36,14 +41,11 @@ def add_arguments(p):
                    help="replace an existing JSON file or report files (never an input)")
     p.add_argument("--no-channels", action="store_true",
                    help="ignore the absolute angle (raw channels As, Ac or a theta column) even when recorded")
-    add_quiet_option(p)
     from . import add_noise_floor_option
     add_noise_floor_option(p)
 
 
 def run(args) -> int:
-    from .jsonout import resolve_paths
-    resolve_paths(args, "fit")
     from ..fit import fit_campaign
     from ..ieee1431 import rate_test_report
     from ..ripple import K_from_ripple_or_note

@@ -1,8 +1,8 @@
-"""``hrg fleet DIR... [--scheduler ADDRESS] [--workers N] [--out DIR] [--force]``.
+"""``hrg fleet DIR... [--scheduler ADDRESS] [--workers N] [-o DIR] [--force]``.
 
 Diagnose every campaign folder below the DIRs on Dask (``hrg_symbolic.fleet``):
 one JSON per campaign (as ``hrg diagnose --json``), ``summary.csv``,
-``summary.parquet`` and fleet plots in ``--out``.  Re-running the same command
+``summary.parquet`` and fleet plots in ``-o/--output``.  Re-running the same command
 resumes: campaigns already done are skipped.
 """
 from __future__ import annotations
@@ -11,12 +11,18 @@ import os
 
 from . import UsageError
 
+EXAMPLES = """
+hrg fleet fleet-data -o fleet-out --workers 1
+"""
+
 
 def add_arguments(p):
     p.add_argument("dirs", nargs="+", metavar="DIR",
-                   help="folders searched (recursively) for campaign folders of recording CSVs")
-    p.add_argument("--out", metavar="DIR", default="hrg-fleet",
-                   help="output folder (default ./hrg-fleet); re-using it resumes the run")
+                   help="folders searched (recursively) for campaign folders of recording "
+                        "CSV files")
+    from . import add_output_option
+    add_output_option(p, "DIR", "output folder (default ./hrg-fleet); re-using it resumes the "
+                      "run", old=("--out",))
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="address of a running dask scheduler (e.g. tcp://127.0.0.1:8786); "
                         "default: a local cluster")
@@ -25,12 +31,33 @@ def add_arguments(p):
                         "(default: the number of CPUs)")
     p.add_argument("--force", action="store_true",
                    help="diagnose every campaign again, and write into a non-empty --out "
-                        "that is not an hrg fleet folder")
+                        "that is not an hrg fleet folder (never replaces an input)")
     p.add_argument("--no-channels", action="store_true",
                    help="ignore the absolute angle (raw channels As, Ac or a theta column)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
     from . import add_noise_floor_option
     add_noise_floor_option(p)
+
+
+def check_fleet_folder(out) -> None:
+    """Refuse, before the (long) run, a fleet folder whose entries would be written through
+    a link: a symbolic link there, or a file with a second hard link (the fleet replaces
+    its own files, which have one name each)."""
+    import stat
+    from .. import safe_io
+    for folder in (out, os.path.join(out, "campaigns")):
+        if os.path.islink(folder):
+            safe_io.ensure_dir(folder)           # refuses it, in one line
+        if not os.path.isdir(folder):
+            continue
+        for name in os.listdir(folder):
+            path = os.path.join(folder, name)
+            st = os.lstat(path)
+            if stat.S_ISLNK(st.st_mode):
+                raise safe_io.UnsafeWriteError(f"{path}: is a symbolic link; refusing to write "
+                                               "through it")
+            if stat.S_ISREG(st.st_mode) and st.st_nlink > 1:
+                raise safe_io.UnsafeWriteError(f"{path}: has another hard link; not an hrg "
+                                               "fleet file, not replaced")
 
 
 def run(args) -> int:
@@ -41,8 +68,9 @@ def run(args) -> int:
     if args.scheduler and args.workers is not None:
         raise UsageError("--workers: only for the local cluster, not with --scheduler")
     workers = args.workers or os.cpu_count() or 1
+    check_fleet_folder(args.output or "hrg-fleet")
     try:
-        result = run_fleet(args.dirs, args.out, scheduler=args.scheduler, workers=workers,
+        result = run_fleet(args.dirs, args.output or "hrg-fleet", scheduler=args.scheduler, workers=workers,
                            force=args.force, use_channels=not args.no_channels,
                            noise_floor=args.noise_floor,
                            progress=not args.quiet)

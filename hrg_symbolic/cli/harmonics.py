@@ -1,7 +1,7 @@
 """``hrg harmonics``: Fourier coefficients of the exact readout error dtheta(theta), in radians.
 
     hrg harmonics --A1 V --A2 V --c1 V --c2 V [--eps V] [--kmax N] [--dps D]
-                  [--method closed|numeric] [--json]
+                  [--method closed|numeric] [--json FILE]
     hrg harmonics --gamma V [--u1 V] [--u2 V] [--A V] [--eps V] ...
 
 Prints ``dtheta(theta) = sum_k S_k sin 2k theta + C_k cos 2k theta`` for
@@ -10,7 +10,7 @@ accuracy estimate) or, with ``--json``, as one JSON object whose coefficients
 are decimal strings with all D significant digits.
 
 >>> from hrg_symbolic.cli import main
->>> main(["harmonics", "--gamma", "0.013", "--kmax", "2", "--dps", "15", "--json"])  # doctest: +ELLIPSIS
+>>> main(["harmonics", "--gamma", "0.013", "--kmax", "2", "--dps", "15", "--json", "-"])  # doctest: +ELLIPSIS
 {"schema_version": 1, "command": "harmonics", "params": {...}, "dps": 15, "method": "closed", ..."harmonics": [{"k": 0, "sin": "0.0", "cos": "0.0"}, {"k": 1, "sin": "0.0", "cos": "0.0"}, {"k": 2, "sin": "0.00325000000000000", "cos": "0.0"}], "units": {...}}
 0
 """
@@ -26,7 +26,12 @@ from ..exact_error import (GUARD_DIGITS, auto_samples, closed_form_harmonics, mp
                           numeric_harmonics)
 from ..readout import OutsideDomainError, ReadoutParams
 
-__all__ = ["add_arguments", "run", "parse_number", "params_from_args", "alpha_mp"]
+__all__ = ["add_arguments", "run", "parse_number", "params_from_args", "alpha_mp", "EXAMPLES"]
+
+EXAMPLES = """
+hrg harmonics --gamma 0.013 --u1 0.004 --u2 -0.002 --kmax 4
+hrg harmonics --A1 101 --A2 99 --c1 0.5 --c2 -0.3 --json harmonics.json
+"""
 
 CHANNEL = ("A1", "A2", "c1", "c2")
 NORMALISED = ("gamma", "u1", "u2", "A")

@@ -1,46 +1,51 @@
-"""``--json`` the same way in every sub-command: ``--json`` or ``--json -`` prints the
-document on standard output, ``--json FILE`` writes it to FILE (a new file, through
-``safe_io``: never over or through an input, an existing file only with ``--force``).
+"""``--json FILE`` the same way in every sub-command: ``--json -`` prints the document on
+standard output, ``--json FILE`` writes it to FILE (a new file, through ``safe_io``: never
+over or through an input, an existing file only with ``--force``).  A bare ``--json``
+(last on the line) still means standard output for one version, with a deprecation
+warning (``cli._bare_json``).  FILE is never a recording or a directory: ``hrg fit --json
+a.h5 b.h5`` is refused, whatever ``--force`` says, instead of taking ``a.h5`` for the
+JSON file.
 The documents themselves (version, units, schemas): ``hrg_symbolic.json_document``.
 """
 from __future__ import annotations
 
+import os
+
 from ..json_document import SCHEMA_VERSION, UNITS, document_text, schema_path
 
-__all__ = ["SCHEMA_VERSION", "UNITS", "add_json_option", "add_paths_argument", "check_json_target",
-           "emit_json", "resolve_paths", "schema_path"]
+__all__ = ["SCHEMA_VERSION", "UNITS", "add_json_option", "check_json_target", "emit_json",
+           "schema_path"]
 
 
 def add_json_option(parser, what: str) -> None:
-    parser.add_argument("--json", nargs="?", const="-", default=None, metavar="FILE",
-                        help=f"{what} as JSON: to FILE, or to standard output with '-' "
-                             "(or no FILE; put --json after the paths then)")
-
-
-def add_paths_argument(parser, help_text: str) -> None:
-    """The recordings of a command with ``--json [FILE]``: ``hrg fit --json camp`` means
-    stdout and the campaign ``camp`` (``resolve_paths``), as it did when ``--json`` took
-    no value."""
-    parser.add_argument("paths", nargs="*", metavar="PATH", help=help_text)
-
-
-def resolve_paths(args, command: str) -> None:
-    """No PATH but ``--json X``: X was the recordings, the JSON goes to stdout."""
-    import os
-
-    from . import UsageError
-    if not args.paths:
-        if args.json not in (None, "-") and os.path.exists(args.json):
-            args.paths, args.json = [args.json], "-"
-        else:
-            raise UsageError(f"hrg {command}: the following arguments are required: PATH")
+    parser.add_argument("--json", default=None, metavar="FILE",
+                        help=f"{what} as JSON to FILE ('-': standard output)")
 
 
 def check_json_target(target, force: bool = False) -> None:
-    """Refuse the JSON file before the work (an input, a link, an existing file)."""
-    if target and target != "-":
-        from .. import safe_io
-        safe_io.check_target(target, force)
+    """Refuse the JSON file before the work: a directory, a recording (by its name's
+    ending or its first bytes), an input, a link, an existing file without ``force``."""
+    if not target or target == "-":
+        return
+    from .. import safe_io
+    from ..recording import RECORDING_SUFFIXES, binary_format
+    why = None
+    if os.path.isdir(target):
+        why = "is a directory"
+    elif os.path.splitext(target)[1].lower() in RECORDING_SUFFIXES:
+        why = "names a recording"
+    elif os.path.isfile(target) and not os.path.islink(target):
+        try:
+            with open(target, "rb") as fh:
+                start = fh.read(520)
+        except OSError:
+            start = b""
+        if binary_format(start) or start.lstrip().startswith(b"# hrg-recording"):
+            why = "is a recording"
+    if why:
+        raise ValueError(f"--json {target}: {why}; --json takes the name of the JSON file to "
+                         "write ('-' for standard output), then the recordings")
+    safe_io.check_target(target, force)
 
 
 def emit_json(target, doc: dict, command: str, units: dict | None = None, force: bool = False,
@@ -50,6 +55,7 @@ def emit_json(target, doc: dict, command: str, units: dict | None = None, force:
     if target == "-":
         print(text, end="")
     else:
+        check_json_target(target, force)
         from .. import safe_io
         safe_io.write_text(target, text, force)
     return text

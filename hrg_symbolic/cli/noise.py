@@ -1,57 +1,47 @@
-"""``hrg noise PATH... [--plot PNG] [--json FILE]``: the gyro noise model of a campaign.
+"""``hrg noise PATH... [-o PNG] [--json FILE]``: the gyro noise model of a campaign.
 
 Fits the article's model (``fit.fit_campaign``), takes each run's angle
 residual (theta units; pieces between breaks of psi_meas kept apart, dropped
 samples as gaps) and estimates the IEEE 952 terms by Allan variance
 (``allan.estimate_noise_model``) with the fitted K, so the figures are in
-case-rate (output) units.  ``--plot`` writes the Allan deviation plot.
+case-rate (output) units.  ``-o/--output`` writes the Allan deviation plot (through
+``safe_io``, as every output).
 """
 from __future__ import annotations
 
-import json
 import os
 
 
+EXAMPLES = """
+hrg noise camp
+hrg noise camp -o allan.png --json noise.json
+"""
+
+
 def add_arguments(p):
-    from .jsonout import add_paths_argument
-    add_paths_argument(p, "recording files (CSV) or campaign directories")
-    p.add_argument("--plot", metavar="PNG", help="write the Allan deviation plot to PNG")
+    from . import add_output_option, add_recordings_argument
+    add_recordings_argument(p)
+    add_output_option(p, "PNG", "write the Allan deviation plot to PNG", old=("--plot",))
     from .jsonout import add_json_option
     add_json_option(p, "noise_model, noise_model_runs and the Allan deviation")
     p.add_argument("--force", action="store_true",
-                   help="replace an existing --json or --plot file (never an input)")
-    from .progress import add_quiet_option
-    add_quiet_option(p)
+                   help="replace an existing --json or -o file (never an input)")
     p.add_argument("--no-channels", action="store_true",
                    help="ignore the absolute angle (raw channels As, Ac or a theta column)")
 
 
-def _is_input(path, inputs) -> bool:
-    real = os.path.realpath(path)
-    for i in inputs:
-        if os.path.realpath(i) == real or (os.path.exists(path) and os.path.samefile(path, i)):
-            return True
-    return False
-
-
-
-
 def run(args) -> int:
-    from .jsonout import resolve_paths
-    resolve_paths(args, "noise")
+    from .. import safe_io
     from ..allan import estimate_noise_model, plot_allan, quantization_step, residual_pieces
     from ..fit import fit_campaign
     from ..recording import load_campaign
 
     recordings = load_campaign(args.paths)
-    inputs = [str(r.path) for r in recordings]
-    for option, path in (("--plot", args.plot), ("--json", args.json)):
-        if path and path != "-" and _is_input(path, inputs):
-            raise ValueError(f"{option} {path}: is one of the input recordings; refusing to "
-                             "overwrite it")
     from .jsonout import check_json_target
     from .progress import Stages
     check_json_target(args.json, args.force)
+    if args.output:
+        safe_io.check_target(args.output, args.force)      # before the work
     with Stages(["fit", "Allan deviation"], args.quiet, "hrg noise") as st:
         fit = fit_campaign(recordings, use_channels=not args.no_channels)
         st.next()
@@ -77,9 +67,14 @@ def run(args) -> int:
             d = {} if r is None else r.to_dict()
             terms = ", ".join(f"{k}={v:.3g}" for k, v in d.items() if v is not None) or "none"
             print(f"  run {getattr(rec, 'name', rec.path)}: {terms}")
-    if args.plot:
+    if args.output:
+        import tempfile
         names = ", ".join(os.path.basename(os.path.normpath(p)) for p in args.paths)
-        plot_allan(est, args.plot, title=f"Allan deviation of the base-fit residual: {names}")
+        with tempfile.TemporaryDirectory(prefix="hrg-noise-") as tmp:
+            drawn = plot_allan(est, os.path.join(tmp, "allan.png"),
+                               title=f"Allan deviation of the base-fit residual: {names}")
+            with open(drawn, "rb") as fh:
+                safe_io.write_bytes(args.output, fh.read(), args.force)
         if args.json != "-":
-            print(f"plot: {args.plot}")
+            print(f"plot: {args.output}")
     return 0

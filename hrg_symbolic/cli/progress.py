@@ -1,5 +1,6 @@
-"""A tqdm progress bar over a command's stages, on stderr; off with ``--quiet`` or when
-stderr is not a terminal (so pipes, logs and tests see no bar)."""
+"""A tqdm progress bar over a command's stages, on stderr; off with ``-q/--quiet`` or when
+stderr is not a terminal (so pipes, logs and tests see no bar); with ``-v/--verbose`` and
+no terminal, each stage as one line ``hrg fit: fit`` on stderr instead."""
 from __future__ import annotations
 
 import sys
@@ -8,7 +9,12 @@ __all__ = ["Stages", "add_quiet_option"]
 
 
 def add_quiet_option(parser) -> None:
-    parser.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+    """``-q/--quiet`` and ``-v/--verbose``, the same in every command."""
+    parser.add_argument("-q", "--quiet", action="store_true",
+                        help="no progress bar or progress messages on stderr")
+    parser.add_argument("-v", "--verbose", action="store_true",
+                        help="progress as lines on stderr when it is not a terminal, and the "
+                             "traceback after an error's one line (for a bug report)")
 
 
 class Stages:
@@ -23,14 +29,21 @@ class Stages:
                         desc=desc, leave=False, unit="step",
                         bar_format="{desc}: {n_fmt}/{total_fmt} {bar} {elapsed}")
         self.desc = desc
+        from . import verbose
+        self.lines = not quiet and not self.enabled and verbose()
         if self.names:
-            self.bar.set_description_str(f"{desc}: {self.names[0]}")
+            self._start(self.names[0])
+
+    def _start(self, name):
+        self.bar.set_description_str(f"{self.desc}: {name}")
+        if self.lines:
+            print(f"{self.desc}: {name}", file=sys.stderr, flush=True)
 
     def next(self, name: str | None = None) -> None:
         """The current stage is done; ``name`` (or the next listed one) starts."""
         self.bar.update(1)
         i = min(self.bar.n, len(self.names) - 1)
-        self.bar.set_description_str(f"{self.desc}: {name or self.names[i]}")
+        self._start(name or self.names[i])
 
     def __enter__(self):
         return self

@@ -2,14 +2,14 @@
 
 Example::
 
-    hrg simulate --out camp --rates "-8,4,8,16" --duration 90 --sample-rate 200 \\
+    hrg simulate -o camp --rates "-8,4,8,16" --duration 90 --sample-rate 200 \\
         --gamma 0.012 --u1 0.006 --u2 -0.005 --channels \\
         --effect damping_anisotropy:b=1.5e-4,theta_b=0.3
 
 Gyro noise (IEEE 952 terms, in output-rate units, one path across the runs
 recorded ``--gap`` apart in the order of ``--rates``)::
 
-    hrg simulate --out camp --duration 600 --channels \
+    hrg simulate -o camp --duration 600 --channels \
         --noise "arw=0.01deg/sqrt(h),bias_instability=0.05deg/h,rrw=0.001deg/h/sqrt(h)"
 
 Numbers with a dimension accept a unit (``--bias "5 deg/h"``,
@@ -27,7 +27,12 @@ from . import UsageError
 from ..effects import EFFECTS, parse_effect_spec
 from ..units import UnitError, parse_quantities, parse_quantity, split_value_unit
 
-__all__ = ["add_arguments", "run", "parse_rates", "parse_noise_option"]
+__all__ = ["add_arguments", "run", "parse_rates", "parse_noise_option", "EXAMPLES"]
+
+EXAMPLES = """
+hrg simulate -o camp --rates -8,4,8 --duration 30 --sample-rate 50 --channels
+hrg simulate -o noisy --duration 60 --noise "arw=0.01deg/sqrt(h),bias_instability=0.05deg/h"
+"""
 
 MAX_ANGLE = 1e6     # rad: beyond it 2 theta0 in float keeps no digit of the angle
 
@@ -35,7 +40,9 @@ MAX_ANGLE = 1e6     # rad: beyond it 2 theta0 in float keeps no digit of the ang
 def add_arguments(parser):
     # "--rates -8,4,8,16": negative-number values are let through by cli._Parser
     g = parser.add_argument_group("campaign")
-    g.add_argument("--out", metavar="DIR", help="output directory (new or empty)")
+    from . import add_output_option
+    add_output_option(g, "DIR", "output directory (new or empty); required but with "
+                      "--list-effects", old=("--out",))
     g.add_argument("--force", action="store_true",
                    help="write into an existing non-empty directory (overwrites same names)")
     g.add_argument("--rates", default="-8,4,8,16",
@@ -213,8 +220,8 @@ def run(args) -> int:
         for effect in EFFECTS.values():
             print(effect.describe())
         return 0
-    if not args.out:
-        raise UsageError("simulate: --out DIR is required")
+    if not args.output:
+        raise UsageError("-o/--output DIR is required")
     instr = _instrument(args)
     runs = _runs(args)
     effects = _effects(args)
@@ -228,8 +235,8 @@ def run(args) -> int:
     if noise is not None and noise.quantization and lsb is not None:
         raise UsageError("--noise quantization=... and --dpsi-lsb both quantise psi_meas; "
                          "give one")
-    if os.path.isdir(args.out) and os.listdir(args.out) and not args.force:
-        raise UsageError(f"{args.out}: directory is not empty (use --force to write into it)")
+    if os.path.isdir(args.output) and os.listdir(args.output) and not args.force:
+        raise UsageError(f"{args.output}: directory is not empty (use --force to write into it)")
 
     def progress(i, n, path):
         print(f"[{i}/{n}] wrote {path}", flush=True)
@@ -240,7 +247,7 @@ def run(args) -> int:
         except ValueError as exc:
             raise UsageError(f"--rates/--sample-rate/--bias: {exc}") from None
     try:
-        paths = simulate_campaign(instr, runs, effects, args.out, record_channels=args.channels,
+        paths = simulate_campaign(instr, runs, effects, args.output, record_channels=args.channels,
                                   record_theta=args.theta, dpsi_lsb=lsb, overwrite=args.force,
                                   progress=progress, truth_extra={"seed": args.seed},
                                   noise=noise, gap=gap,
@@ -257,5 +264,5 @@ def run(args) -> int:
         terms = ", ".join(f"{k}={v:g}" for k, v in noise.to_dict().items() if v)
         names += f"; gyro noise: {terms}"
     print(f"{len(paths)} runs, {runs[0].n} samples each; effects: {names}; "
-          f"truth: {os.path.join(args.out, 'truth.json')}")
+          f"truth: {os.path.join(args.output, 'truth.json')}")
     return 0

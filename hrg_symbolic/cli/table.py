@@ -18,7 +18,12 @@ from __future__ import annotations
 
 from . import UsageError
 
-__all__ = ["add_arguments", "run", "MAX_ORDER", "check_order"]
+__all__ = ["add_arguments", "run", "MAX_ORDER", "check_order", "EXAMPLES"]
+
+EXAMPLES = """
+hrg table --order 3
+hrg table --order 4 --inverse --format json -o inverse.json
+"""
 
 # Largest order per kind of table, so that a table takes well under a minute on
 # one core (measured: order 40 forward 3.9 s, 16 with skew 6 s, 12 inverse

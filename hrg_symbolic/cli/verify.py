@@ -2,7 +2,7 @@
 
 The checks themselves are ``verification.verify``; this module parses and prints.
 
-    hrg verify --order N [--dps D] [--points P] [--seed S] [--json]
+    hrg verify --order N [--dps D] [--points P] [--seed S] [--json FILE]
                [--skew] [--inverse] [--angles M] [--scales K]
 
 At P random parameter points (γ ∈ ±0.1, u1, u2 ∈ ±0.05, with ``--skew``
@@ -38,7 +38,12 @@ from . import UsageError
 from ..verification import ORDER_TOLERANCE, verify
 
 __all__ = ["add_arguments", "run", "verify", "check_size_options", "ORDER_TOLERANCE",
-           "WORK_LIMIT"]
+           "WORK_LIMIT", "EXAMPLES"]
+
+EXAMPLES = """
+hrg verify --order 2 --points 1 --angles 8 --scales 3 --dps 20
+hrg verify --order 2 --points 1 --angles 8 --scales 3 --dps 20 --json verify.json
+"""
 
 # caps of the size options: each alone, and their product (the number of tracker runs,
 # weighted by the precision): WORK_LIMIT is about 8x the default run (~20 s on one core)
