@@ -40,13 +40,19 @@ def _label(run):
 PLOT_FILES = ("residual_theta.png", "residual_psi.png", "residual_time.png", "spectrum.png")
 
 
-def write_diagnosis_plots(diagnosis, outdir):
-    """Write residual_theta.png, residual_psi.png, residual_time.png, spectrum.png."""
+def write_diagnosis_plots(diagnosis, outdir, force=False):
+    """Write residual_theta.png, residual_psi.png, residual_time.png, spectrum.png
+    (through ``safe_io``: never through a link or over an input; an existing file only
+    with ``force``)."""
+    import io
+
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    os.makedirs(outdir, exist_ok=True)
+    from . import safe_io
+
+    safe_io.ensure_dir(outdir)
     fits = [("base fit (article's model)", diagnosis.base), ("final fit", diagnosis.final)]
     data = []
     for title, fit in fits:
@@ -65,8 +71,10 @@ def write_diagnosis_plots(diagnosis, outdir):
         axes[1].legend(fontsize=7, loc="upper right")
         fig.tight_layout()
         path = os.path.join(outdir, name)
-        fig.savefig(path, dpi=110)
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=110)
         plt.close(fig)
+        safe_io.write_bytes(path, buf.getvalue(), force)
         files[name] = path
 
     def vs_theta(ax, run, r, th):

@@ -137,6 +137,8 @@ def noise_floor_spec(text):
             "give arw, bias_instability or rrw")
     if model.is_zero:
         raise argparse.ArgumentTypeError(f"{short(text)}: every level is zero")
+    from .values import check_noise_floor
+    check_noise_floor(model, text)
     return model
 
 

@@ -21,6 +21,8 @@ hrg apply comp.json camp -o corrected --json apply.json
 """
 
 
+from .values import integer
+
 def add_arguments(p):
     p.add_argument("comp", metavar="COMP.json", help="compensation written by hrg compensate")
     from . import add_output_option, add_recordings_argument
@@ -29,7 +31,7 @@ def add_arguments(p):
                       old=("--out",))
     p.add_argument("--force", action="store_true",
                    help="overwrite earlier outputs of the same names in DIR (never an input)")
-    p.add_argument("--kmax", type=int, default=6, help="harmonics 2theta .. 2*kmax theta (default 6)")
+    p.add_argument("--kmax", type=integer(1, 32), default=6, help="harmonics 2theta .. 2*kmax theta (default 6)")
     from .jsonout import add_json_option
     add_json_option(p, "the figures")
     p.add_argument("--no-channels", action="store_true",

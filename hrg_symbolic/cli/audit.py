@@ -26,6 +26,8 @@ hrg audit --claim 4.20 --report audit-report --json audit.json
 """
 
 
+from .values import integer
+
 def add_arguments(parser):
     from .jsonout import add_json_option
     add_json_option(parser, "the verdicts")
@@ -37,7 +39,7 @@ def add_arguments(parser):
                         help="check only this claim (repeatable), e.g. --claim 4.20")
     parser.add_argument("--section", action="append", metavar="S",
                         help="check only this section (abstract, 1 … 7; repeatable)")
-    parser.add_argument("--width", type=int, default=None,
+    parser.add_argument("--width", type=integer(60, 10_000), default=None,
                         help="width of the table (default: the terminal's, at least 100)")
     parser.add_argument("--no-figures", action="store_true",
                         help="with --report: skip the figures")

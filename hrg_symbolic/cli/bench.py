@@ -18,16 +18,18 @@ hrg bench run --cases suite --json bench.json
 """
 
 
+from .values import integer
+
 def _counts(p):
-    p.add_argument("--n-single", type=int, metavar="N",
+    p.add_argument("--n-single", type=integer(0, MAX_CASES), metavar="N",
                    help="single-effect campaigns (default 210; --quick: 7)")
-    p.add_argument("--n-controls", type=int, metavar="N",
+    p.add_argument("--n-controls", type=integer(0, MAX_CASES), metavar="N",
                    help="base-model-only controls (default 100; --quick: 4)")
-    p.add_argument("--n-double", type=int, metavar="N",
+    p.add_argument("--n-double", type=integer(0, MAX_CASES), metavar="N",
                    help="two-effect campaigns (default 42; --quick: 4)")
     p.add_argument("--quick", action="store_true",
                    help="short runs and few campaigns (CI: under a minute)")
-    p.add_argument("--jobs", type=int, metavar="J",
+    p.add_argument("--jobs", type=integer(1, MAX_JOBS), metavar="J",
                    help="worker processes (default: 2, or the number of cores if fewer)")
     p.add_argument("--noise", choices=("white", "colored"), default="white",
                    help="white channel noise only (default), or gyro noise added: angle random "
@@ -48,12 +50,12 @@ def add_arguments(p):
                        description="write a suite of concealed-effect campaigns",
                        formatter_class=raw, epilog=epilog(EXAMPLES.strip().splitlines()[0]))
     add_output_option(g, "DIR", "new (or empty) directory", required=True, old=("--out",))
-    g.add_argument("--seed", type=int, metavar="S", help="suite seed (default: fresh)")
+    g.add_argument("--seed", type=integer(0, 2 ** 63 - 1), metavar="S", help="suite seed (default: fresh)")
     _counts(g)
     r = sub.add_parser("run", help="generate a suite, run the finder blind, score it",
                        description="generate a suite, run the finder blind, score it",
                        formatter_class=raw, epilog=epilog(EXAMPLES.strip().splitlines()[1]))
-    r.add_argument("--seed", type=int, metavar="S",
+    r.add_argument("--seed", type=integer(0, 2 ** 63 - 1), metavar="S",
                    help="suite seed (default: a fresh one, printed with the results)")
     from .jsonout import add_json_option
     add_json_option(r, "the full result")
@@ -69,10 +71,10 @@ def add_arguments(p):
                        "score its proposed terms", formatter_class=raw,
                        epilog=epilog("hrg bench oor --per-kind 1 --kinds "
                                      "bias_step --json oor.json --seed 1"))
-    o.add_argument("--per-kind", type=int, default=15, metavar="N",
+    o.add_argument("--per-kind", type=integer(1, MAX_CASES), default=15, metavar="N",
                    help="campaigns per kind of physics (default 15: 150 campaigns)")
-    o.add_argument("--seed", type=int, metavar="S", help="suite seed (default: fresh)")
-    o.add_argument("--jobs", type=int, metavar="J", help="worker processes (default 2)")
+    o.add_argument("--seed", type=integer(0, 2 ** 63 - 1), metavar="S", help="suite seed (default: fresh)")
+    o.add_argument("--jobs", type=integer(1, MAX_JOBS), metavar="J", help="worker processes (default 2)")
     o.add_argument("--json", metavar="FILE", help="the scored records as JSON to FILE (a new "
                    "file; '-': standard output)")
     o.add_argument("--force", action="store_true", help="with --json: replace an existing FILE")

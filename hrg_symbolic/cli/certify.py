@@ -26,8 +26,11 @@ hrg certify --order 3 --inverse --box gamma=0.02,u1=0.01,u2=0.01 --json certific
 """
 
 
+from .values import integer
+from .table import MAX_ORDER
+
 def add_arguments(parser) -> None:
-    parser.add_argument("--order", type=int, required=True, metavar="N",
+    parser.add_argument("--order", type=integer(1, max(MAX_ORDER.values())), required=True, metavar="N",
                         help="order N of the table (total degree in gamma, u1, u2[, eps]), >= 1")
     parser.add_argument("--inverse", action="store_true",
                         help="the compensation series theta - theta_meas (hrg table --inverse)")
@@ -63,6 +66,8 @@ def run(args) -> int:
     from ..certify import Box, BoxOutsideDomain, certify
     from .table import check_order
     check_order(args.order, args.skew, args.inverse)     # the tables' caps: certify builds them
+    from .values import check_box_text
+    check_box_text(args.box)                             # before any exact arithmetic
     box = Box.parse(args.box, skew=args.skew)
     try:
         cert = certify(args.order, box, inverse=args.inverse)

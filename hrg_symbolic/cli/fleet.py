@@ -16,6 +16,8 @@ hrg fleet fleet-data -o fleet-out --workers 1
 """
 
 
+from .values import integer
+
 def add_arguments(p):
     p.add_argument("dirs", nargs="+", metavar="DIR",
                    help="folders searched (recursively) for campaign folders of recording "
@@ -26,7 +28,7 @@ def add_arguments(p):
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="address of a running dask scheduler (e.g. tcp://127.0.0.1:8786); "
                         "default: a local cluster")
-    p.add_argument("--workers", type=int, default=None, metavar="N",
+    p.add_argument("--workers", type=integer(1, 1024), default=None, metavar="N",
                    help="worker processes of the local cluster, one thread each "
                         "(default: the number of CPUs)")
     p.add_argument("--force", action="store_true",

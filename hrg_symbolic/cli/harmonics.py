@@ -40,6 +40,8 @@ MAX_MAGNITUDE = 1e30    # no channel value or normalised parameter is larger
 MAX_NUMERIC_COST = 200_000   # samples x (kmax + 10) x dps/30: about 6 s
 
 
+from .values import integer
+
 def add_arguments(parser):
     g = parser.add_argument_group("channel parameters (4.1)-(4.2), all four required")
     g.add_argument("--A1", metavar="V", help="sine-channel scale A1 > 0 [mV]")
@@ -54,8 +56,8 @@ def add_arguments(parser):
     parser.add_argument("--eps", metavar="V", default="0",
                         help="channel skew eps, a unit allowed ('0.1deg'; a bare number is rad): "
                              "As = A1 sin(2 theta + eps) + c1 (default 0)")
-    parser.add_argument("--kmax", type=int, default=8, help="highest harmonic k (default 8)")
-    parser.add_argument("--dps", type=int, default=30, help="decimal digits, >= 15 (default 30)")
+    parser.add_argument("--kmax", type=integer(0, MAX_KMAX), default=8, help="highest harmonic k (default 8)")
+    parser.add_argument("--dps", type=integer(15, MAX_DPS), default=30, help="decimal digits, >= 15 (default 30)")
     parser.add_argument("--method", choices=("closed", "numeric"), default="closed",
                         help="closed: all-order closed form; numeric: brute-force tracker "
                              "+ Fourier sums (default closed)")

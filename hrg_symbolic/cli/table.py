@@ -31,6 +31,8 @@ hrg table --order 4 --inverse --format json -o inverse.json
 MAX_ORDER = {(False, False): 40, (True, False): 16, (False, True): 12, (True, True): 8}
 
 
+from .values import integer
+
 def check_order(order: int, skew: bool = False, inverse: bool = False) -> None:
     """Refuse an order outside 1 .. MAX_ORDER[(skew, inverse)] with a one-line UsageError.
 
@@ -49,7 +51,7 @@ def check_order(order: int, skew: bool = False, inverse: bool = False) -> None:
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("--order", type=int, required=True, metavar="N",
+    parser.add_argument("--order", type=integer(1, max(MAX_ORDER.values())), required=True, metavar="N",
                         help="total degree N in the small parameters (>= 1)")
     parser.add_argument("--skew", action="store_true",
                         help="include the channel skew eps: As = A1 sin(2 theta + eps) + c1")
@@ -82,6 +84,9 @@ def run(args) -> int:
                          "--certify: not with --format csv (use md, latex or json)")
     if args.box is not None and not args.certify:
         raise ValueError("--box: only with --certify")
+    if args.box is not None:
+        from .values import check_box_text
+        check_box_text(args.box)                         # before any exact arithmetic
     if args.output:
         safe_io.check_target(args.output, args.force)     # refuse before the work
     build = inverse_table if args.inverse else harmonic_table

@@ -51,6 +51,9 @@ MAX_DPS, MAX_POINTS, MAX_ANGLES, MAX_SCALES = 1000, 100, 1000, 20
 WORK_LIMIT = 6000
 
 
+from .values import integer
+from .table import MAX_ORDER
+
 def check_size_options(order, dps, points, angles, scales, skew=False, inverse=False):
     """Refuse, in one line naming the option, sizes out of range or whose run would take minutes.
 
@@ -76,19 +79,19 @@ def check_size_options(order, dps, points, angles, scales, skew=False, inverse=F
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("--order", type=int, required=True, metavar="N", help="table order N (>= 1)")
-    parser.add_argument("--dps", type=int, default=50, metavar="D", help="decimal digits (default 50)")
-    parser.add_argument("--points", type=int, default=4, metavar="P",
+    parser.add_argument("--order", type=integer(1, max(MAX_ORDER.values())), required=True, metavar="N", help="table order N (>= 1)")
+    parser.add_argument("--dps", type=integer(15, MAX_DPS), default=50, metavar="D", help="decimal digits (default 50)")
+    parser.add_argument("--points", type=integer(1, MAX_POINTS), default=4, metavar="P",
                         help="random parameter points (default 4)")
-    parser.add_argument("--seed", type=int, default=0, metavar="S", help="random seed (default 0)")
+    parser.add_argument("--seed", type=integer(0, 2 ** 63 - 1), default=0, metavar="S", help="random seed (default 0)")
     from .jsonout import add_json_option
     add_json_option(parser, "the report")
     parser.add_argument("--skew", action="store_true", help="include the channel skew eps")
     parser.add_argument("--inverse", action="store_true",
                         help="verify the compensation (inverse) series instead")
-    parser.add_argument("--angles", type=int, default=24, metavar="M",
+    parser.add_argument("--angles", type=integer(4, MAX_ANGLES), default=24, metavar="M",
                         help="angles theta per point, one period (default 24)")
-    parser.add_argument("--scales", type=int, default=6, metavar="K",
+    parser.add_argument("--scales", type=integer(3, MAX_SCALES), default=6, metavar="K",
                         help="scale factors t = 2^-1 .. 2^-K (default 6)")
 
 
