@@ -230,7 +230,7 @@ def define_cases():
     case("table --output new file", ["table", "--order", "2", "--output", "new.md"], "ok")
     for rate in ("60000", "61000", "-60000", "8000"):
         case(f"issue: simulate aliased rate {rate}",
-             ["simulate", "--out", "o", "--rates", rate, "--duration", "10", "--sample-rate", "100", "--channels"],
+             ["simulate", "-o", "o", "--rates", rate, "--duration", "10", "--sample-rate", "100", "--channels"],
              "refuse", ("--rates",))
     case("issue: recording with an aliased table rate (60000 deg/s at 100 Hz)", ["diagnose", "a.csv", "--quiet"],
          "refuse", ("a.csv",), recording("a.csv", good_lines(rate_deg=0.0003, period=0.01)[:1] + [
@@ -239,7 +239,7 @@ def define_cases():
          seq(camp, mutate("camp/rate_p8dps.csv", set_meta("table_rate", "-8 deg/s"))))
     case("issue: wrong-sign table_rate, fit", ["fit", "camp"], "untrust", (),
          seq(camp, mutate("camp/rate_p8dps.csv", set_meta("table_rate", "-8 deg/s"))))
-    case("issue: every table_rate flipped, fit --json", ["fit", "camp", "--json"], "untrust", (),
+    case("issue: every table_rate flipped, fit --json", ["fit", "camp", "--json", "-"], "untrust", (),
          seq(camp, *[mutate(f"camp/{f}", set_meta("table_rate", v), src=f"camp/{f}")
                      for f, v in (("rate_p8dps.csv", "-8 deg/s"), ("rate_p4dps.csv", "-4 deg/s"),
                                   ("rate_m8dps.csv", "8 deg/s"))]))
@@ -266,11 +266,11 @@ def define_cases():
          seq(lambda d: os.mkfifo(d / "p"), lambda d: os.symlink("p", d / "l.csv")))
     case("fit /dev/zero", ["fit", "/dev/zero"], "refuse", ("/dev/zero",))
     case("fit /dev/null", ["fit", "/dev/null"], "refuse", ("/dev/null",))
-    case("issue: simulate --duration 1e9", ["simulate", "--out", "o", "--duration", "1e9", "--sample-rate", "100"],
+    case("issue: simulate --duration 1e9", ["simulate", "-o", "o", "--duration", "1e9", "--sample-rate", "100"],
          "refuse", ("--duration",))
     case("issue: CR-only line endings", ["fit", "cr.csv"], "refuse", ("cr.csv",),
          lambda d: (d / "cr.csv").write_bytes((BASE / "camp/rate_p8dps.csv").read_bytes().replace(b"\n", b"\r")))
-    case("CRLF line endings are valid", ["fit", "crlf.csv", "--json"], "ok_or_untrust", (),
+    case("CRLF line endings are valid", ["fit", "crlf.csv", "--json", "-"], "ok_or_untrust", (),
          lambda d: (d / "crlf.csv").write_bytes((BASE / "camp/rate_p8dps.csv").read_bytes().replace(b"\n", b"\r\n")))
     case("issue: 5,000,000-digit cell", ["fit", "big.csv"], "refuse", ("big.csv",),
          mutate("big.csv", set_cell(3, 1, "1" * 5_000_000)), line=True)
@@ -298,18 +298,18 @@ def define_cases():
     case("issue: --eps pi/2 --method numeric",
          ["harmonics", "--gamma", "0.01", "--eps", "1.5707963267948966", "--method", "numeric", "--dps", "15", "--kmax", "2"],
          "refuse", ("--eps",))
-    case("issue: simulate --seed -1", ["simulate", "--out", "o", "--seed", "-1", "--duration", "2"], "refuse", ("--seed",))
+    case("issue: simulate --seed -1", ["simulate", "-o", "o", "--seed", "-1", "--duration", "2"], "refuse", ("--seed",))
     case("issue: valid harmonics --gamma 0.01 --u1 -1e-3",
-         ["harmonics", "--gamma", "0.01", "--u1", "-1e-3", "--kmax", "2", "--json"], "ok",
+         ["harmonics", "--gamma", "0.01", "--u1", "-1e-3", "--kmax", "2", "--json", "-"], "ok",
          check=harmonic_is(1, "cos", -5e-4))
-    case("issue: valid harmonics --gamma -1e-400", ["harmonics", "--gamma", "-1e-400", "--kmax", "2", "--json"], "ok",
+    case("issue: valid harmonics --gamma -1e-400", ["harmonics", "--gamma", "-1e-400", "--kmax", "2", "--json", "-"], "ok",
          check=harmonic_is(2, "sin", 0.0))
     case("valid harmonics --gamma -0.02 --u2 -1e-3 --eps -1e-4",
          ["harmonics", "--gamma", "-0.02", "--u2", "-1e-3", "--eps", "-1e-4", "--kmax", "3"], "ok")
-    case("valid simulate --rates -8,4", ["simulate", "--out", "o", "--rates", "-8,4", "--duration", "2"], "ok")
-    case("valid simulate --bias -1e-5", ["simulate", "--out", "o", "--bias", "-1e-5", "--duration", "2"], "ok")
+    case("valid simulate --rates -8,4", ["simulate", "-o", "o", "--rates", "-8,4", "--duration", "2"], "ok")
+    case("valid simulate --bias -1e-5", ["simulate", "-o", "o", "--bias", "-1e-5", "--duration", "2"], "ok")
     # --- valid campaigns: the right answer ---------------------------------------------------
-    case("valid fit with channels: close to the truth", ["fit", "camp", "--json"], "ok", setup=camp,
+    case("valid fit with channels: close to the truth", ["fit", "camp", "--json", "-"], "ok", setup=camp,
          check=fit_close_to_truth)
     case("valid fit without channels", ["fit", "nochan"], "ok", setup=copy_camp("nochan", "nochan"))
     case("valid diagnose with json and report",
@@ -321,7 +321,7 @@ def define_cases():
                       ("fleet", ""), ("diagnose", "arw=nan deg/sqrt(h)"),
                       ("fit", "flicker=0.1deg/h"), ("diagnose", "arw=0deg/sqrt(h)")):
         case(f"{cmd} --noise-floor {spec!r}", [cmd, "camp", "--noise-floor", spec, "--quiet"]
-             if cmd != "fleet" else [cmd, "camp", "--out", "fl", "--noise-floor", spec, "--quiet"],
+             if cmd != "fleet" else [cmd, "camp", "-o", "fl", "--noise-floor", spec, "--quiet"],
              "refuse", ("--noise-floor",), camp)
     case("diagnose --json over an existing non-input file without --force",
          ["diagnose", "camp", "--json", "old.json", "--quiet"], "refuse", ("old.json",),
@@ -346,28 +346,28 @@ def define_cases():
          ["diagnose", "camp", "--report", "lnk", "--force", "--quiet"], "refuse", ("lnk",),
          seq(camp, lambda d: os.symlink("camp", d / "lnk")))
     case("diagnose --json - to stdout", ["diagnose", "camp", "--json", "-", "--quiet"], "ok", setup=camp)
-    case("fit the same file twice (hard link in the list)", ["fit", "camp/rate_p8dps.csv", "h.csv", "--json"],
+    case("fit the same file twice (hard link in the list)", ["fit", "camp/rate_p8dps.csv", "h.csv", "--json", "-"],
          "ok_or_untrust", (), seq(camp, lambda d: os.link(d / "camp/rate_p8dps.csv", d / "h.csv")))
-    case("audit --out into a new dir", ["audit", "--claim", "4.20", "--out", "aud", "--no-figures"], "ok")
-    case("audit --out over a symlinked report.md", ["audit", "--claim", "4.20", "--out", "aud", "--no-figures", "--force"],
+    case("audit --out into a new dir", ["audit", "--claim", "4.20", "--report", "aud", "--no-figures"], "ok")
+    case("audit --out over a symlinked report.md", ["audit", "--claim", "4.20", "--report", "aud", "--no-figures", "--force"],
          "refuse", ("report.md",),
          seq(recording("rec.csv", good_lines()), lambda d: (d / "aud").mkdir(),
              lambda d: os.symlink("../rec.csv", d / "aud/report.md")))
-    case("audit --out existing files without --force", ["audit", "--claim", "4.20", "--out", "aud", "--no-figures"],
+    case("audit --out existing files without --force", ["audit", "--claim", "4.20", "--report", "aud", "--no-figures"],
          "refuse", ("aud",), seq(lambda d: (d / "aud").mkdir(), text_file("aud/audit.json", "{}")))
-    case("audit --out is a file", ["audit", "--claim", "4.20", "--out", "f.txt"], "refuse", ("f.txt",),
+    case("audit --out is a file", ["audit", "--claim", "4.20", "--report", "f.txt"], "refuse", ("f.txt",),
          text_file("f.txt", "x"))
-    case("simulate --out over a symlinked file", ["simulate", "--out", "o", "--force", "--duration", "2", "--rates", "8"],
+    case("simulate --out over a symlinked file", ["simulate", "-o", "o", "--force", "--duration", "2", "--rates", "8"],
          "refuse", ("rate_p8dps.csv",),
          seq(recording("keep.csv", good_lines()), lambda d: (d / "o").mkdir(),
              lambda d: os.symlink("../keep.csv", d / "o/rate_p8dps.csv")))
-    case("simulate --out over a symlinked truth.json", ["simulate", "--out", "o", "--force", "--duration", "2", "--rates", "8"],
+    case("simulate --out over a symlinked truth.json", ["simulate", "-o", "o", "--force", "--duration", "2", "--rates", "8"],
          "refuse", ("truth.json",),
          seq(recording("keep.csv", good_lines()), lambda d: (d / "o").mkdir(),
              lambda d: os.symlink("../keep.csv", d / "o/truth.json")))
-    case("simulate --out existing non-empty dir", ["simulate", "--out", "o", "--duration", "2"], "refuse", ("o",),
+    case("simulate --out existing non-empty dir", ["simulate", "-o", "o", "--duration", "2"], "refuse", ("o",),
          text_file("o/x.txt", "x"))
-    case("simulate --out is a file", ["simulate", "--out", "f.txt", "--duration", "2"], "refuse", ("f.txt",),
+    case("simulate --out is a file", ["simulate", "-o", "f.txt", "--duration", "2"], "refuse", ("f.txt",),
          text_file("f.txt", "x"))
     case("bench run --cases with a FIFO truth.json", ["bench", "run", "--cases", "cases"], "refuse", ("cases",),
          seq(lambda d: (d / "cases").mkdir(), copy_camp("camp", "cases/c1"),
@@ -454,9 +454,9 @@ def define_cases():
         case(f"loader: {title}", ["fit", "e.csv"], "refuse", ("e.csv",), setup, line=line)
     for title, setup, line in loader[::4]:
         case(f"loader via diagnose: {title}", ["diagnose", "e.csv", "--quiet"], "refuse", ("e.csv",), setup, line=line)
-    case("loader: omega contradicting dpsi (dpsi used, warned)", ["fit", "e.csv", "--json"], "ok_or_untrust", (),
+    case("loader: omega contradicting dpsi (dpsi used, warned)", ["fit", "e.csv", "--json", "-"], "ok_or_untrust", (),
          mutate("e.csv", set_cell(12, 2, "1e5")))
-    case("loader: quoted cells (read as numbers)", ["fit", "q.csv", "--json"], "ok_or_untrust", (),
+    case("loader: quoted cells (read as numbers)", ["fit", "q.csv", "--json", "-"], "ok_or_untrust", (),
          mutate("q.csv", lambda ls: [ln if ln.startswith("#") else ",".join(f'"{c}"' for c in ln.split(",")) for ln in ls]))
     case("loader: a directory without recordings", ["fit", "emptydir"], "refuse", ("emptydir",),
          lambda d: (d / "emptydir").mkdir())
@@ -467,13 +467,13 @@ def define_cases():
          seq(mutate("u.csv", lambda ls: ls), lambda d: os.chmod(d / "u.csv", 0)))
     case("loader: campaign with a bad file among good ones", ["fit", "camp"], "refuse", ("bad.csv",),
          seq(camp, text_file("camp/bad.csv", "# hrg-recording: 1\n")))
-    case("loader: K_nominal differs between runs", ["fit", "camp", "--json"], "ok_or_untrust", (),
+    case("loader: K_nominal differs between runs", ["fit", "camp", "--json", "-"], "ok_or_untrust", (),
          seq(camp, mutate("camp/rate_p8dps.csv", set_meta("K_nominal", "0.31"))))
-    case("loader: omega only (valid)", ["fit", "om.csv", "--json"], "ok_or_untrust", (),
+    case("loader: omega only (valid)", ["fit", "om.csv", "--json", "-"], "ok_or_untrust", (),
          mutate("om.csv", lambda ls: [",".join(ln.split(",")[:1] + ln.split(",")[2:]) if not ln.startswith("#") else ln for ln in ls]))
-    case("loader: extra column (valid, warned)", ["fit", "x.csv", "--json"], "ok_or_untrust", (),
+    case("loader: extra column (valid, warned)", ["fit", "x.csv", "--json", "-"], "ok_or_untrust", (),
          mutate("x.csv", lambda ls: [ln + (",temp" if ln.startswith("t,") else ",20.5") if not ln.startswith("#") else ln for ls_ in [0] for ln in ls]))
-    case("loader: UTF-8 BOM (valid)", ["fit", "bom.csv", "--json"], "ok_or_untrust", (),
+    case("loader: UTF-8 BOM (valid)", ["fit", "bom.csv", "--json", "-"], "ok_or_untrust", (),
          lambda d: (d / "bom.csv").write_bytes(b"\xef\xbb\xbf" + (BASE / "camp/rate_p8dps.csv").read_bytes()))
     case("loader: table_rate 10 % off (units?)", ["fit", "camp"], "untrust", (),
          seq(camp, mutate("camp/rate_p8dps.csv", set_meta("table_rate", "9.5 deg/s"))))
@@ -499,7 +499,7 @@ def define_cases():
     ]:
         case(f"harmonics {' '.join(opts)[:40]}", h + opts, "refuse", (name, "--gamma/--u1", "--A1/--A2", "harmonics"))
     case("harmonics --u1 0.99 (origin still inside: valid)", h + ["--gamma", "0.01", "--u1", "0.99", "--kmax", "2"], "ok")
-    case("simulate --bias 100 rad/s (absurd but trackable)", ["simulate", "--out", "o", "--bias", "100", "--duration", "2"],
+    case("simulate --bias 100 rad/s (absurd but trackable)", ["simulate", "-o", "o", "--bias", "100", "--duration", "2"],
          "refuse_or_ok", ("--bias",))
     case("harmonics numeric (valid)", h + ["--gamma", "0.013", "--method", "numeric", "--dps", "15", "--kmax", "4"], "ok")
     case("harmonics channels (valid)", h + ["--A1", "101", "--A2", "99", "--c1", "-0.5", "--c2", "0.3", "--kmax", "4"], "ok")
@@ -525,7 +525,7 @@ def define_cases():
     for box in ("gamma=nan,u1=0,u2=0", "gamma=1e308,u1=0,u2=0", "gamma=0.01,u1=0.9,u2=0.9", "gamma=abc",
                 "gamma=1:0,u1=0,u2=0", "", "gamma=0.01,u1=0.005,u2=0.005,eps=0.01", "gamma=-1e-400,u1=0,u2=0"):
         case(f"certify --box {box[:40]!r}", ["certify", "--order", "2", "--box", box], "refuse_or_ok", ("--box",))
-    case("certify valid", c + ["--order", "4", "--json"], "ok")
+    case("certify valid", c + ["--order", "4", "--json", "-"], "ok")
     case("table --certify valid", ["table", "--order", "2", "--certify", "--box", "gamma=0.01,u1=0.005,u2=0.005"], "ok")
     v = ["verify"]
     for opts, name in [
@@ -537,7 +537,7 @@ def define_cases():
     ]:
         case(f"verify {' '.join(opts)[:40]}", v + opts, "refuse", (name, "--points/--angles"))
     case("verify valid --order 2 --seed -5", v + ["--order", "2", "--seed", "-5", "--points", "1"], "ok_or_fail")
-    s = ["simulate", "--out", "o"]
+    s = ["simulate", "-o", "o"]
     for opts, name in [
         ([], None), (["--rates", ""], "--rates"), (["--rates", "0"], "--rates"), (["--rates", "nan"], "--rates"),
         (["--rates", "1e308"], "--rates"), (["--rates", "abc"], "--rates"), (["--rates", "8 furlong/s"], "--rates"),
@@ -570,7 +570,7 @@ def define_cases():
     for opts, name in [(["run", "--n-single", "-1", "--quick"], "--n-single"),
                        (["run", "--n-single", "1000000000", "--quick"], "--n-single"),
                        (["run", "--jobs", "0", "--quick"], "--jobs"), (["run", "--jobs", "1000000", "--quick"], "--jobs"),
-                       (["generate", "--out", "f.txt"], "f.txt"), (["run", "--cases", "nope"], "nope"), ([], "ACTION")]:
+                       (["generate", "-o", "f.txt"], "f.txt"), (["run", "--cases", "nope"], "nope"), ([], "ACTION")]:
         case(f"bench {' '.join(opts)[:40]}", b + opts, "refuse", (name, "action"),
              text_file("f.txt", "x") if "f.txt" in opts else None)
     for opts, name in [([], None), (["bogus"], "bogus"), (["fit"], "PATH"), (["fit", "--bogus", "x.csv"], "--bogus"),
@@ -642,7 +642,7 @@ def run_case(c: Case, workdir: Path, timeout: float) -> dict:
     elif modified:
         kind = "modified"
     else:
-        errors = [ln for ln in err.splitlines() if ln.startswith("hrg: error:") or "error:" in ln[:40]]
+        errors = [ln for ln in err.splitlines() if re.match(r"hrg( \w+)?: error:", ln)]
         warns = [ln for ln in err.splitlines() if ln.startswith("hrg: warning:")]
         long_lines = [ln for ln in err.splitlines() if len(ln) > MAX_MESSAGE]
         if c.expect in ("refuse", "untrust", "refuse_or_untrust") and rc == 0:

@@ -56,7 +56,7 @@ def test_claim_filter(capsys):
 def test_bad_arguments_exit_2(argv, message, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err
-    assert err.startswith("hrg: error:") and message in err and "Traceback" not in err
+    assert err.startswith("hrg audit: error:") and message in err and "Traceback" not in err
 
 
 def test_console_script_runs_in_a_fresh_process():

@@ -7,7 +7,7 @@ import pytest
 from hrg_symbolic.cli import main
 
 ISSUE = ["harmonics", "--A1", "103", "--A2", "97", "--c1", "2.5", "--c2", "-1.7", "--eps", "0.02",
-         "--kmax", "8", "--dps", "40", "--json"]
+         "--kmax", "8", "--dps", "40", "--json", "-"]
 
 
 def _run(capsys, argv):
@@ -46,7 +46,7 @@ def test_json_carries_all_digits(capsys):
     assert len(mantissa) == 40
     assert doc["harmonics"][0]["sin"] == "0.0"           # S_0 = 0 by definition
     # first harmonic: S_1 = Re(p_1)/2 with p_1 = -(u2 + i u1)/P; at eps = 0 exactly -u2/2
-    flat = _json(capsys, ISSUE[:9] + ["--eps", "0", "--kmax", "1", "--dps", "40", "--json"])
+    flat = _json(capsys, ISSUE[:9] + ["--eps", "0", "--kmax", "1", "--dps", "40", "--json", "-"])
     assert Decimal(flat["harmonics"][1]["sin"]) == Decimal("0.0085")
     assert Decimal(flat["harmonics"][1]["cos"]) == Decimal("0.0125")
 
@@ -54,7 +54,7 @@ def test_json_carries_all_digits(capsys):
 def test_normalised_input_matches_channel_input(capsys):
     a = _json(capsys, ISSUE)
     b = _json(capsys, ["harmonics", "--gamma", "0.06", "--u1", "0.025", "--u2", "-0.017",
-                       "--A", "100", "--eps", "0.02", "--kmax", "8", "--dps", "40", "--json"])
+                       "--A", "100", "--eps", "0.02", "--kmax", "8", "--dps", "40", "--json", "-"])
     assert max(abs(x - y) for x, y in zip(_coefficients(a), _coefficients(b))) < Decimal("1e-39")
 
 
@@ -95,7 +95,7 @@ def test_bad_input_is_one_line_exit_2(capsys, args, name):
     argv = ["harmonics"] + [x for kv in opts.items() for x in kv] + extra
     code, out, err = _run(capsys, argv)
     assert code == 2 and out == ""
-    assert err.count("\n") == 1 and err.startswith("hrg: error: ") and name in err
+    assert err.count("\n") == 1 and err.startswith("hrg harmonics: error: ") and name in err
 
 
 def test_missing_and_mixed_inputs(capsys):

@@ -46,7 +46,7 @@ def test_output_file(capsys, tmp_path):
 
 def test_user_errors_are_one_line(capsys):
     rc, out, err = _run(capsys, "--order", "0")
-    assert rc == 2 and err.strip() == "hrg: error: --order: must be >= 1, got 0"
+    assert rc == 2 and err.strip() == "hrg table: error: --order: must be >= 1, got 0"
     rc, out, err = _run(capsys, "--order", "2", "--format", "html")
     assert rc == 2 and "--format" in err and "Traceback" not in err
     rc, out, err = _run(capsys, "--format", "md")

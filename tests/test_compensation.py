@@ -1,6 +1,7 @@
 """Compensation (issue 15): inverse series, C header, corrected recordings, refusals."""
 from __future__ import annotations
 
+import re
 import json
 import math
 import os
@@ -238,7 +239,7 @@ def test_apply_without_absolute_angle_estimates_offset(campaigns, comp_json, tmp
 def _one_line_error(capsys, argv):
     code = main(argv)
     err = capsys.readouterr().err
-    assert code == 2 and err.startswith("hrg: error: ") and err.count("\n") == 1, (code, err)
+    assert code == 2 and re.match(r"hrg \w+: error: ", err) and err.count("\n") == 1, (code, err)
     return err
 
 

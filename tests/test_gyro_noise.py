@@ -70,9 +70,9 @@ def test_field_dict_round_trip_and_one_conversion_table():
 ])
 def test_bad_noise_spec_refused_in_one_line(tmp_path, capsys, spec, words):
     out = tmp_path / "camp"
-    assert main(["simulate", "--out", str(out), "--noise", spec]) == 2
+    assert main(["simulate", "-o", str(out), "--noise", spec]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and err.startswith("hrg: error: --noise") and words in err
+    assert err.count("\n") == 1 and err.startswith("hrg simulate: error: --noise") and words in err
     assert not out.exists()
 
 

@@ -312,10 +312,10 @@ def test_cli_simulate(tmp_path, capsys):
     (["--K", "-1"], "--K: must be > 0"),
 ])
 def test_cli_simulate_bad_parameters_one_line(tmp_path, capsys, extra, message):
-    argv = ["simulate", "--out", str(tmp_path / "c"), "--duration", "1"] + extra
+    argv = ["simulate", "-o", str(tmp_path / "c"), "--duration", "1"] + extra
     assert main(argv) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and err.startswith("hrg: error: ") and message in err
+    assert err.count("\n") == 1 and err.startswith("hrg simulate: error: ") and message in err
     assert not os.path.exists(tmp_path / "c") or not os.listdir(tmp_path / "c")
 
 

@@ -18,7 +18,7 @@ hrg bench run --cases suite --json bench.json
 """
 
 
-from .values import integer
+from .values import SEED, integer
 
 def _counts(p):
     p.add_argument("--n-single", type=integer(0, MAX_CASES), metavar="N",
@@ -50,12 +50,12 @@ def add_arguments(p):
                        description="write a suite of concealed-effect campaigns",
                        formatter_class=raw, epilog=epilog(EXAMPLES.strip().splitlines()[0]))
     add_output_option(g, "DIR", "new (or empty) directory", required=True, old=("--out",))
-    g.add_argument("--seed", type=integer(0, 2 ** 63 - 1), metavar="S", help="suite seed (default: fresh)")
+    g.add_argument("--seed", type=SEED, metavar="S", help="suite seed (default: fresh)")
     _counts(g)
     r = sub.add_parser("run", help="generate a suite, run the finder blind, score it",
                        description="generate a suite, run the finder blind, score it",
                        formatter_class=raw, epilog=epilog(EXAMPLES.strip().splitlines()[1]))
-    r.add_argument("--seed", type=integer(0, 2 ** 63 - 1), metavar="S",
+    r.add_argument("--seed", type=SEED, metavar="S",
                    help="suite seed (default: a fresh one, printed with the results)")
     from .jsonout import add_json_option
     add_json_option(r, "the full result")
@@ -73,7 +73,7 @@ def add_arguments(p):
                                      "bias_step --json oor.json --seed 1"))
     o.add_argument("--per-kind", type=integer(1, MAX_CASES), default=15, metavar="N",
                    help="campaigns per kind of physics (default 15: 150 campaigns)")
-    o.add_argument("--seed", type=integer(0, 2 ** 63 - 1), metavar="S", help="suite seed (default: fresh)")
+    o.add_argument("--seed", type=SEED, metavar="S", help="suite seed (default: fresh)")
     o.add_argument("--jobs", type=integer(1, MAX_JOBS), metavar="J", help="worker processes (default 2)")
     o.add_argument("--json", metavar="FILE", help="the scored records as JSON to FILE (a new "
                    "file; '-': standard output)")

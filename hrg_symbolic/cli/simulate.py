@@ -37,7 +37,7 @@ hrg simulate -o noisy --duration 60 --noise "arw=0.01deg/sqrt(h),bias_instabilit
 MAX_ANGLE = 1e6     # rad: beyond it 2 theta0 in float keeps no digit of the angle
 
 
-from .values import integer
+from .values import SEED, integer
 
 def add_arguments(parser):
     # "--rates -8,4,8,16": negative-number values are let through by cli._Parser
@@ -52,7 +52,7 @@ def add_arguments(parser):
                         "(default: -8,4,8,16)")
     g.add_argument("--duration", default="90", help="duration of each run [s] (default 90)")
     g.add_argument("--sample-rate", default="200", help="output rate [Hz] (default 200)")
-    g.add_argument("--seed", type=integer(0, 2 ** 63 - 1), default=1, help="random seed of the campaign (default 1)")
+    g.add_argument("--seed", type=SEED, default=1, help="random seed of the campaign (default 1)")
     g.add_argument("--theta0", default="random",
                    help="initial wave angle of every run [rad], or 'random' (default: a "
                         "random angle per run)")

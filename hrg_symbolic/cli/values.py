@@ -24,14 +24,14 @@ import re
 
 from . import UsageError, short
 
-__all__ = ["integer", "decimal", "check_box_text", "check_noise_floor", "MAX_MAGNITUDE",
+__all__ = ["integer", "SEED", "decimal", "check_box_text", "check_noise_floor", "MAX_MAGNITUDE",
            "NOISE_FLOOR_CEILING"]
 
 #: no numeric option of hrg is larger in size (the harmonics rule)
 MAX_MAGNITUDE = 1e30
 #: at most this many characters in one numeric value, and this exponent (decimal digits)
 MAX_CHARACTERS, MAX_EXPONENT = 200, 400
-_INTEGER = re.compile(r"[+-]?\d{1,30}")
+_INTEGER = re.compile(r"[+-]?\d{1,40}")
 _DECIMAL = re.compile(r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE]([+-]?\d+))?")
 _RATIO = re.compile(r"[+-]?\d{1,60}/\d{1,60}")
 
@@ -50,6 +50,10 @@ def integer(lo: int, hi: int, option: str = ""):
         return value
     parse.__name__ = option.lstrip("-") or "integer"
     return parse
+
+
+#: the argparse ``type`` of every ``--seed``: what numpy's generators take
+SEED = integer(0, 2 ** 128 - 1, "--seed")
 
 
 def decimal(option: str, text, lo: float = -MAX_MAGNITUDE, hi: float = MAX_MAGNITUDE) -> float:
