@@ -106,18 +106,33 @@ def _command_examples(name):
 
 
 SLOW = {"bench", "fleet", "audit"}
+_MAKES = ("-o", "--output", "--json", "--report")
+
+
+def _top_examples():
+    return _examples(build_parser().format_help())
 
 
 @pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in SLOW else n
-                                  for n in COMMANDS])
+                                  for n in COMMANDS] + ["hrg"])
 def test_help_examples_run_as_written(name, inputs, tmp_path):
+    """Each command's examples, in order, in a copy of the inputs they read; an input of
+    the same name as what an example makes (camp/, comp.json) is taken away first."""
     work = tmp_path / "w"
-    shutil.copytree(inputs, work)
-    examples = _command_examples(name)
+    if name == "hrg":
+        work.mkdir()
+        examples = _top_examples()
+    else:
+        shutil.copytree(inputs, work)
+        examples = _command_examples(name)
     assert examples
     for line in examples:
         argv = shlex.split(line)
         assert argv[0] == "hrg"
+        for option, target in zip(argv, argv[1:]):
+            if option in _MAKES and (inputs / target).exists() and (work / target).exists():
+                shutil.rmtree(work / target) if (work / target).is_dir() \
+                    else (work / target).unlink()
         p = subprocess.run([sys.executable, "-m", "hrg_symbolic.cli", *argv[1:]], cwd=work,
                            capture_output=True, text=True, env=_env(), timeout=600)
         assert p.returncode == 0, (line, p.stderr[-500:])
@@ -297,6 +312,7 @@ def test_every_output_option_refuses_a_link(key, link, inputs, tmp_path, capsys)
         os.chdir(cwd)
     assert code == 2, (argv, err)
     line = err.strip().splitlines()[-1]
-    assert line.startswith(f"{prog}: error: ") and str(where) in line, line
+    command = " ".join(prog.split()[:2])          # hrg bench run: "hrg bench: error: ..."
+    assert line.startswith(f"{command}: error: ") and str(where) in line, line
     assert victim.read_text() == "precious\n"
     assert os.path.islink(target) == (link == "symlink")

@@ -17,7 +17,7 @@ from . import UsageError
 
 EXAMPLES = """
 hrg apply comp.json camp -o corrected
-hrg apply comp.json camp -o corrected --json apply.json
+hrg apply comp.json camp/rate_p8dps.csv -o corrected-run --json apply.json
 """
 
 

@@ -104,6 +104,8 @@ def load_diagnosis(path) -> dict:
         raise ValueError(f"{where}:{exc.lineno}: not valid JSON ({exc.msg})") from None
     except RecursionError:
         raise ValueError(f"{where}: nested too deeply to be a diagnosis") from None
+    except ValueError as exc:                 # NaN, Infinity (_no_constant)
+        raise ValueError(f"{where}: {exc}") from None
     import jsonschema
     with open(schema_path("diagnose"), encoding="utf-8") as fh:
         schema = json.load(fh)
