@@ -578,6 +578,76 @@ def define_cases():
         case(f"global {' '.join(opts) or '(nothing)'}", opts, "refuse", (name or "COMMAND", "hrg", "usage"))
     case("global --help", ["--help"], "ok")
     case("fit --help", ["fit", "--help"], "ok")
+    # --- the CLI convention: -o/--output, --json FILE, --from, values checked -----------------
+    link = lambda src, dst: lambda d: os.symlink(src, d / dst)
+    hard = lambda src, dst: lambda d: os.link(d / src, d / dst)
+    keep = recording("keep.csv", good_lines())
+    case("fit --json names an input (was swallowed)", ["fit", "--json", "camp/rate_p8dps.csv", "camp",
+         "--force"], "refuse", ("--json",), camp)
+    case("fit --json names a recording of another format", ["fit", "--json", "a.h5", "camp"], "refuse",
+         ("--json",), camp)
+    case("fit --json is a directory", ["fit", "--json", "camp", "camp"], "refuse", ("--json",), camp)
+    case("fit bare --json before another option (deprecated)", ["fit", "camp", "--json", "--quiet"],
+         "ok_or_untrust", (), camp)
+    case("noise -o through a symlink with --force", ["noise", "camp", "-o", "p.png", "--force"], "refuse",
+         ("p.png",), seq(camp, keep, link("keep.csv", "p.png")))
+    case("noise -o a hard link to another file", ["noise", "camp", "-o", "p.png"], "refuse", ("p.png",),
+         seq(camp, keep, hard("keep.csv", "p.png")))
+    case("noise -o a hard link to an input, --force", ["noise", "camp", "-o", "p.png", "--force"],
+         "refuse", ("p.png",), seq(camp, hard("camp/rate_p8dps.csv", "p.png")))
+    case("noise --plot (deprecated) through a symlink", ["noise", "camp", "--plot", "p.png", "--force"],
+         "refuse", ("p.png",), seq(camp, keep, link("keep.csv", "p.png")))
+    case("compensate -o a C header through a symlink", ["compensate", "camp", "--fit-only", "--format", "c",
+         "-o", "c.h", "--force"], "refuse", ("c.h",), seq(camp, keep, link("keep.csv", "c.h")))
+    case("compensate without -o", ["compensate", "camp", "--fit-only"], "refuse", ("-o/--output",), camp)
+    case("compensate --from not JSON", ["compensate", "camp", "--from", "keep.csv", "-o", "c.json"],
+         "refuse", ("--from",), seq(camp, keep))
+    case("compensate --from a FIFO", ["compensate", "camp", "--from", "fifo", "-o", "c.json"], "refuse",
+         ("--from", "fifo"), seq(camp, lambda d: os.mkfifo(d / "fifo")))
+    case("compensate --from a fit document", ["compensate", "camp", "--from", "f.json", "-o", "c.json"],
+         "refuse", ("--from",), seq(camp, text_file("f.json", '{"schema_version": 1, "command": "fit"}')))
+    case("compensate --from NaN", ["compensate", "camp", "--from", "f.json", "-o", "c.json"], "refuse",
+         ("--from",), seq(camp, text_file("f.json", '{"verdict": NaN}')))
+    case("compensate --from deeply nested", ["compensate", "camp", "--from", "f.json", "-o", "c.json"],
+         "refuse", ("--from",), seq(camp, text_file("f.json", "[" * 100000 + "]" * 100000)))
+    case("compensate --from over itself", ["compensate", "camp", "--from", "f.json", "-o", "f.json",
+         "--force"], "refuse", ("f.json",), seq(camp, text_file("f.json", "{}")))
+    case("apply -o a file", ["apply", "c.json", "camp", "-o", "keep.csv"], "refuse", ("keep.csv", "c.json"),
+         seq(camp, keep, text_file("c.json", "{}")))
+    case("fleet -o with a symlinked summary", ["fleet", "camp", "-o", "fl", "--workers", "1"], "refuse",
+         ("summary.csv",), seq(camp, keep, lambda d: (d / "fl").mkdir(), link("../keep.csv", "fl/summary.csv")))
+    case("fleet -o with a hard-linked file", ["fleet", "camp", "-o", "fl", "--workers", "1"], "refuse",
+         ("fl",), seq(camp, keep, lambda d: (d / "fl").mkdir(), hard("keep.csv", "fl/summary.csv")))
+    case("table -o through a symlink", ["table", "--order", "2", "-o", "t.md", "--force"], "refuse", ("t.md",),
+         seq(keep, link("keep.csv", "t.md")))
+    case("convert -o a hard link to another file", ["convert", "camp/rate_p8dps.csv", "-o", "o.h5"],
+         "refuse", ("o.h5",), seq(camp, text_file("x.h5", "x"), hard("x.h5", "o.h5")))
+    case("simulate --out (deprecated) still works", ["simulate", "--out", "o", "--duration", "2"], "ok")
+    case("audit --out (deprecated) into a symlinked dir", ["audit", "--claim", "4.20", "--out", "lnk",
+         "--no-figures"], "refuse", ("lnk",), seq(lambda d: (d / "real").mkdir(), link("real", "lnk")))
+    for opts, name in [(["--box", "gamma=1e999999999,u1=0,u2=0"], "--box gamma"),
+                       (["--box", "gamma=1e-999999999,u1=0,u2=0"], "--box gamma"),
+                       (["--box", "gamma=0." + "1" * 5000 + ",u1=0,u2=0"], "--box gamma"),
+                       (["--box", "gamma=0.01,u1=1/0,u2=0"], "--box u1"),
+                       (["--box", "gamma=0.01,u1=0,u2=-inf:0"], "--box u2"),
+                       (["--order", "99999999999999999999999999999999999999999999"], "--order")]:
+        case(f"certify {' '.join(opts)[:50]}", ["certify", "--order", "3"] + opts + (
+            ["--box", "gamma=0.01,u1=0,u2=0"] if "--box" not in opts else []), "refuse", (name,))
+    case("table --certify --box 1e999999999", ["table", "--order", "2", "--certify", "--box",
+         "gamma=1e999999999,u1=0,u2=0"], "refuse", ("--box gamma",))
+    for cmd, opts, name in [("harmonics", ["--gamma", "0.01", "--kmax", "1e9"], "--kmax"),
+                            ("harmonics", ["--gamma", "0.01", "--dps", "9" * 50], "--dps"),
+                            ("verify", ["--order", "2", "--seed", "-1"], "--seed"),
+                            ("verify", ["--order", "2", "--points", "0x10"], "--points"),
+                            ("apply", ["c.json", "camp", "-o", "o", "--kmax", "nan"], "--kmax"),
+                            ("fleet", ["camp", "--workers", "1e3"], "--workers"),
+                            ("bench", ["oor", "--per-kind", "0"], "--per-kind")]:
+        case(f"{cmd} {' '.join(opts)[:40]}", [cmd] + opts, "refuse", (name,))
+    for spec in ("rrw=1e6deg/h/sqrt(h)", "arw=1e4deg/sqrt(h)", "bias_instability=1e9deg/h"):
+        case(f"fit --noise-floor implausible {spec}", ["fit", "camp", "--noise-floor", spec], "refuse",
+             ("--noise-floor",), camp)
+    case("fit -v on an error: one line and a detail line, no traceback", ["fit", "nope.csv", "-v"],
+         "refuse", ("nope.csv",))
 
 
 def seq_fn(*fns):

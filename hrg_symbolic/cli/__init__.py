@@ -288,12 +288,25 @@ def main(argv=None) -> int:
     except (UsageError, ValueError, OSError, ArithmeticError) as exc:
         print(f"{prog}: error: {_one_line(_describe(exc, prog))}", file=sys.stderr)
         if verbose():
-            import traceback
-            traceback.print_exc()
+            print(f"{prog}: detail: {_where(exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("hrg: interrupted", file=sys.stderr)
         return 130
+
+
+def _where(exc) -> str:
+    """``ValueError raised at hrg_symbolic/fit.py:123 (in fit_runs)``: the innermost frame,
+    its path relative to the package's folder (for a bug report; no traceback)."""
+    import traceback
+    frames = traceback.extract_tb(exc.__traceback__)
+    if not frames:
+        return type(exc).__name__
+    f = frames[-1]
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    path = os.path.relpath(f.filename, root) if f.filename.startswith(root) else \
+        os.path.basename(f.filename)
+    return f"{type(exc).__name__} raised at {path}:{f.lineno} (in {f.name})"
 
 
 def _describe(exc, prog: str = "hrg") -> str:

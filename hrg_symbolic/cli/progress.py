@@ -13,8 +13,8 @@ def add_quiet_option(parser) -> None:
     parser.add_argument("-q", "--quiet", action="store_true",
                         help="no progress bar or progress messages on stderr")
     parser.add_argument("-v", "--verbose", action="store_true",
-                        help="progress as lines on stderr when it is not a terminal, and the "
-                             "traceback after an error's one line (for a bug report)")
+                        help="progress as lines on stderr when it is not a terminal, and "
+                             "after an error's line where it was raised (for a bug report)")
 
 
 class Stages:

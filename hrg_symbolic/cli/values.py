@@ -68,6 +68,8 @@ def decimal(option: str, text, lo: float = -MAX_MAGNITUDE, hi: float = MAX_MAGNI
     if exponent < -MAX_EXPONENT:
         raise UsageError(f"{option}: exponent below -{MAX_EXPONENT}, got {short(text)}")
     num, _, den = text.partition("/")
+    if den and not int(den):
+        raise UsageError(f"{option}: not a number (division by zero): {short(text)}")
     value = math.inf if exponent > MAX_EXPONENT else \
         (float(num) / float(den) if den else float(text))
     if not math.isfinite(value) or abs(value) > MAX_MAGNITUDE:
