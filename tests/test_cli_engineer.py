@@ -220,14 +220,14 @@ def test_single_rate_fit_says_why_the_bias_is_missing(tmp_path, capsys, campaign
 
 def test_units_on_the_command_line(tmp_path, capsys):
     out = tmp_path / "sim"
-    rc, _, err = run_cli(capsys, "simulate", "--out", out, "--rates", "10deg/s,-0.2rad/s",
+    rc, _, err = run_cli(capsys, "simulate", "-o", out, "--rates", "10deg/s,-0.2rad/s",
                          "--duration", "2", "--bias", "5deg/h", "--seed", "3")
     assert rc == 0, err
     recs = load_campaign(str(out))
     assert sorted(r.table_rate for r in recs) == pytest.approx([-0.2, math.radians(10)])
     truth = json.loads((out / "truth.json").read_text())
     assert truth["params"]["bias"] == pytest.approx(math.radians(5) / 3600, rel=1e-12)
-    rc, _, err = run_cli(capsys, "simulate", "--out", tmp_path / "s2", "--bias", "5 m/s")
+    rc, _, err = run_cli(capsys, "simulate", "-o", tmp_path / "s2", "--bias", "5 m/s")
     assert rc == 2 and "--bias: unknown unit 'm/s'" in err and err.count("\n") == 1
 
 

@@ -59,7 +59,7 @@ def test_normalised_input_matches_channel_input(capsys):
 
 
 def test_table(capsys):
-    code, out, err = _run(capsys, ISSUE[:-1])
+    code, out, err = _run(capsys, ISSUE[:-2])
     assert code == 0 and err == ""
     lines = out.splitlines()
     assert "gamma=0.06" in out and "u1=0.025" in out and "u2=-0.017" in out and "alpha=" in out

@@ -86,7 +86,7 @@ def test_python_m_cli_gives_one_line_not_a_traceback(tmp_path):
     import subprocess
     import sys
     env = dict(os.environ, PYTHONPATH=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-    p = subprocess.run([sys.executable, "-m", "hrg_symbolic.cli", "simulate", "--out",
+    p = subprocess.run([sys.executable, "-m", "hrg_symbolic.cli", "simulate", "-o",
                         str(tmp_path / "c"), "--noise", "arw=1deg/h"],
                        capture_output=True, text=True, env=env, timeout=120)
     assert p.returncode == 2 and p.stderr.count("\n") == 1 and "Traceback" not in p.stderr

@@ -32,7 +32,7 @@ def add_arguments(p):
                    help="worker processes of the local cluster, one thread each "
                         "(default: the number of CPUs)")
     p.add_argument("--force", action="store_true",
-                   help="diagnose every campaign again, and write into a non-empty --out "
+                   help="diagnose every campaign again, and write into a non-empty -o folder "
                         "that is not an hrg fleet folder (never replaces an input)")
     p.add_argument("--no-channels", action="store_true",
                    help="ignore the absolute angle (raw channels As, Ac or a theta column)")
