@@ -247,37 +247,37 @@ def test_refusals(campaigns, comp_json, tmp_path, capsys):
     _, fit_dir, held_dir = campaigns
     inp = str(held_dir / "rate_p12dps.csv")
     text = (held_dir / "rate_p12dps.csv").read_bytes()
-    assert "--residual" in _one_line_error(capsys, ["compensate", str(fit_dir), "--out",
+    assert "--residual" in _one_line_error(capsys, ["compensate", str(fit_dir), "-o",
                                                     str(tmp_path / "a.json"), "--residual", "-1"])
-    assert "--residual" in _one_line_error(capsys, ["compensate", str(fit_dir), "--out",
+    assert "--residual" in _one_line_error(capsys, ["compensate", str(fit_dir), "-o",
                                                     str(tmp_path / "a.json"), "--residual", "abc"])
-    assert "exists" in _one_line_error(capsys, ["compensate", str(fit_dir), "--out",
+    assert "exists" in _one_line_error(capsys, ["compensate", str(fit_dir), "-o",
                                                 str(comp_json), "--fit-only"])
-    assert "input" in _one_line_error(capsys, ["compensate", inp, "--out", inp, "--force"])
-    assert "unknown effect" in _one_line_error(capsys, ["compensate", str(fit_dir), "--out",
+    assert "input" in _one_line_error(capsys, ["compensate", inp, "-o", inp, "--force"])
+    assert "unknown effect" in _one_line_error(capsys, ["compensate", str(fit_dir), "-o",
                                                         str(tmp_path / "b.json"), "--effect", "x"])
     # apply: output over its inputs, bad comp files
-    assert "input" in _one_line_error(capsys, ["apply", str(comp_json), inp, "--out",
+    assert "input" in _one_line_error(capsys, ["apply", str(comp_json), inp, "-o",
                                                str(held_dir), "--force"])
     assert (held_dir / "rate_p12dps.csv").read_bytes() == text
     bad = tmp_path / "bad.json"
     bad.write_text("{not json")
-    assert "bad.json:1" in _one_line_error(capsys, ["apply", str(bad), inp, "--out",
+    assert "bad.json:1" in _one_line_error(capsys, ["apply", str(bad), inp, "-o",
                                                     str(tmp_path / "o1")])
     d = json.loads(comp_json.read_text())
     d["schema_version"] = 99
     bad.write_text(json.dumps(d))
-    assert "schema_version" in _one_line_error(capsys, ["apply", str(bad), inp, "--out",
+    assert "schema_version" in _one_line_error(capsys, ["apply", str(bad), inp, "-o",
                                                         str(tmp_path / "o2")])
     d = json.loads(comp_json.read_text())
     d["series"]["coefficients"][0]["value"] = "x"
     bad.write_text(json.dumps(d))
-    assert "coefficients[0].value" in _one_line_error(capsys, ["apply", str(bad), inp, "--out",
+    assert "coefficients[0].value" in _one_line_error(capsys, ["apply", str(bad), inp, "-o",
                                                                str(tmp_path / "o3")])
     d = json.loads(comp_json.read_text())
     d["scale"]["K"] = -1
     bad.write_text(json.dumps(d))
-    assert "scale.K" in _one_line_error(capsys, ["apply", str(bad), inp, "--out",
+    assert "scale.K" in _one_line_error(capsys, ["apply", str(bad), inp, "-o",
                                                  str(tmp_path / "o4")])
     assert not any((tmp_path / f"o{i}").exists() for i in range(1, 5))
 

@@ -29,6 +29,8 @@ def check_json_target(target, force: bool = False) -> None:
         return
     from .. import safe_io
     from ..recording import RECORDING_SUFFIXES, binary_format
+    if safe_io.is_input(target):
+        safe_io.check_target(target, force)          # "is the input ...": refused
     why = None
     if os.path.isdir(target):
         why = "is a directory"
