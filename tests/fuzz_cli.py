@@ -582,11 +582,12 @@ def define_cases():
     link = lambda src, dst: lambda d: os.symlink(src, d / dst)
     hard = lambda src, dst: lambda d: os.link(d / src, d / dst)
     keep = recording("keep.csv", good_lines())
-    case("fit --json names an input (was swallowed)", ["fit", "--json", "camp/rate_p8dps.csv", "camp",
-         "--force"], "refuse", ("--json",), camp)
-    case("fit --json names a recording of another format", ["fit", "--json", "a.h5", "camp"], "refuse",
+    case("fit --json before an input (was swallowed; now the old bare --json)",
+         ["fit", "--json", "camp/rate_p8dps.csv", "camp/rate_m8dps.csv", "--force"], "ok_or_untrust", (), camp)
+    case("fit --json names a new recording file", ["fit", "camp", "--json", "a.h5"], "refuse",
          ("--json",), camp)
-    case("fit --json is a directory", ["fit", "--json", "camp", "camp"], "refuse", ("--json",), camp)
+    case("fit --json before a campaign (the old bare --json)", ["fit", "--json", "camp"], "ok_or_untrust",
+         (), camp)
     case("fit bare --json before another option (deprecated)", ["fit", "camp", "--json", "--quiet"],
          "ok_or_untrust", (), camp)
     case("noise -o through a symlink with --force", ["noise", "camp", "-o", "p.png", "--force"], "refuse",

@@ -171,19 +171,29 @@ def h5_pair(inputs, tmp_path_factory):
 
 @pytest.mark.parametrize("force", [[], ["--force"]])
 def test_json_never_swallows_an_input(capsys, h5_pair, force):
-    """``hrg fit --json a.h5 b.h5``: once ``a.h5`` was taken for the JSON file; now the
-    JSON target is refused as a recording, even with --force, and a.h5 is untouched."""
-    a = h5_pair / "a.h5"
+    """``hrg fit --json a.h5 b.h5``: once ``a.h5`` was taken for the JSON file (and, with
+    --force, overwritten); now both files are fitted, the JSON goes to standard output
+    (the old bare ``--json``, with its deprecation warning) and a.h5 is untouched."""
+    a, b = h5_pair / "a.h5", h5_pair / "b.h5"
     before = a.read_bytes()
-    code, out, err = _run(capsys, "fit", "--json", str(a), str(h5_pair / "b.h5"), *force)
-    assert code == 2 and out == ""
-    assert err.startswith("hrg fit: error: --json ") and "recording" in err and err.count("\n") == 1
+    code, out, err = _run(capsys, "fit", "--json", str(a), str(b), *force)
+    assert code in (0, 3), err
+    assert [r["file"] for r in json.loads(out)["runs"]] == ["a.h5", "b.h5"]
+    assert "--json without FILE is deprecated" in err
     assert a.read_bytes() == before
 
 
-def test_json_refuses_a_directory(capsys, inputs):
-    code, _, err = _run(capsys, "fit", "--json", str(inputs / "camp"), str(inputs / "camp"))
-    assert code == 2 and "is a directory" in err and "--json" in err
+@pytest.mark.parametrize("name", ["new.csv", "new.h5", "new.mat", "new.parquet"])
+def test_json_file_never_names_a_recording(capsys, inputs, tmp_path, name):
+    code, _, err = _run(capsys, "fit", str(inputs / "camp"), "--json", str(tmp_path / name))
+    assert code == 2 and err.startswith("hrg fit: error: --json ") and "names a recording" in err
+    assert not (tmp_path / name).exists()
+
+
+def test_json_before_a_campaign_is_the_old_bare_json(capsys, inputs):
+    code, out, err = _run(capsys, "fit", "--json", str(inputs / "camp"))
+    assert code in (0, 3) and json.loads(out)["command"] == "fit"
+    assert "deprecated" in err
 
 
 def test_json_dash_is_stdout_and_bare_json_is_deprecated(capsys):

@@ -242,20 +242,30 @@ _build_parser = build_parser
 
 
 def _bare_json(argv: list, prog: str) -> list:
-    """``--json`` with no FILE (last on the line, or before another option): standard output,
-    as before ``--json`` took a value; kept for one version, with a deprecation warning."""
+    """``--json`` with no FILE (last on the line, before another option, or before an
+    existing recording or directory): standard output, as before ``--json`` took a value;
+    kept for one version, with a deprecation warning.  So ``--json a.h5 b.h5`` never takes
+    the recording ``a.h5`` for the JSON file."""
     out = []
     for i, a in enumerate(argv):
         out.append(a)
         if a == "--json":
             nxt = argv[i + 1] if i + 1 < len(argv) else None
             if nxt is None or (nxt.startswith("-") and nxt != "-" and nxt != "--"
-                               and not _NEGATIVE_NUMBER.match(nxt)):
+                               and not _NEGATIVE_NUMBER.match(nxt)) or _is_recording(nxt):
                 print(f"{prog}: warning: --json without FILE is deprecated, use --json - for "
                       "standard output (the old spelling is removed in the next version)",
                       file=sys.stderr)
                 out.append("-")
     return out
+
+
+def _is_recording(path) -> bool:
+    import os.path
+    if not os.path.lexists(path):
+        return False
+    from .jsonout import not_a_json_file
+    return not_a_json_file(path) is not None
 
 
 def main(argv=None) -> int:

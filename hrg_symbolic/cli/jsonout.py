@@ -1,10 +1,11 @@
 """``--json FILE`` the same way in every sub-command: ``--json -`` prints the document on
 standard output, ``--json FILE`` writes it to FILE (a new file, through ``safe_io``: never
 over or through an input, an existing file only with ``--force``).  A bare ``--json``
-(last on the line) still means standard output for one version, with a deprecation
-warning (``cli._bare_json``).  FILE is never a recording or a directory: ``hrg fit --json
-a.h5 b.h5`` is refused, whatever ``--force`` says, instead of taking ``a.h5`` for the
-JSON file.
+(last on the line, or before another option or an existing recording or directory)
+still means standard output for one version, with a deprecation warning
+(``cli._bare_json``): ``hrg fit --json a.h5 b.h5`` fits both files, as ``hrg fit a.h5
+b.h5 --json -`` does, and never takes ``a.h5`` for the JSON file.  FILE is never a
+recording or a directory, whatever ``--force`` says.
 The documents themselves (version, units, schemas): ``hrg_symbolic.json_document``.
 """
 from __future__ import annotations
@@ -14,7 +15,7 @@ import os
 from ..json_document import SCHEMA_VERSION, UNITS, document_text, schema_path
 
 __all__ = ["SCHEMA_VERSION", "UNITS", "add_json_option", "check_json_target", "emit_json",
-           "schema_path"]
+           "not_a_json_file", "schema_path"]
 
 
 def add_json_option(parser, what: str) -> None:
@@ -22,28 +23,34 @@ def add_json_option(parser, what: str) -> None:
                         help=f"{what} as JSON to FILE ('-': standard output)")
 
 
-def check_json_target(target, force: bool = False) -> None:
-    """Refuse the JSON file before the work: a directory, a recording (by its name's
-    ending or its first bytes), an input, a link, an existing file without ``force``."""
-    if not target or target == "-":
-        return
-    from .. import safe_io
+def not_a_json_file(target) -> str | None:
+    """Why ``target`` cannot be the JSON file (a directory, a recording by its name's
+    ending or its first bytes), or None."""
     from ..recording import RECORDING_SUFFIXES, binary_format
-    if safe_io.is_input(target):
-        safe_io.check_target(target, force)          # "is the input ...": refused
-    why = None
     if os.path.isdir(target):
-        why = "is a directory"
-    elif os.path.splitext(target)[1].lower() in RECORDING_SUFFIXES:
-        why = "names a recording"
-    elif os.path.isfile(target) and not os.path.islink(target):
+        return "is a directory"
+    if os.path.splitext(target)[1].lower() in RECORDING_SUFFIXES:
+        return "names a recording"
+    if os.path.isfile(target) and not os.path.islink(target):
         try:
             with open(target, "rb") as fh:
                 start = fh.read(520)
         except OSError:
             start = b""
         if binary_format(start) or start.lstrip().startswith(b"# hrg-recording"):
-            why = "is a recording"
+            return "is a recording"
+    return None
+
+
+def check_json_target(target, force: bool = False) -> None:
+    """Refuse the JSON file before the work: an input, a directory, a recording, a link,
+    an existing file without ``force``."""
+    if not target or target == "-":
+        return
+    from .. import safe_io
+    if safe_io.is_input(target):
+        safe_io.check_target(target, force)          # "is the input ...": refused
+    why = not_a_json_file(target)
     if why:
         raise ValueError(f"--json {target}: {why}; --json takes the name of the JSON file to "
                          "write ('-' for standard output), then the recordings")
