@@ -64,9 +64,16 @@ def test_help_has_examples_quiet_verbose_and_names_the_formats(prog, parser):
             assert action.nargs is None and action.const is None, prog
 
 
-def test_required_output_is_shown_as_required():
-    text = dict(LEAVES)["hrg compensate"].format_usage()
-    assert re.search(r" -o FILE ", text) and "[-o FILE]" not in text
+@pytest.mark.parametrize("prog,metavar", [("hrg compensate", "FILE"), ("hrg apply", "DIR"),
+                                          ("hrg simulate", "DIR"), ("hrg bench generate", "DIR")])
+def test_required_output_is_shown_as_required(prog, metavar):
+    text = " ".join(dict(LEAVES)[prog].format_usage().split())
+    assert f" -o {metavar} " in text and f"[-o {metavar}]" not in text
+
+
+def test_list_effects_needs_no_output(capsys):
+    assert main(["simulate", "--list-effects"]) == 0
+    assert "damping_anisotropy" in capsys.readouterr().out
 
 
 # --- the examples, run as written ---------------------------------------------------

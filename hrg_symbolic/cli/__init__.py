@@ -3,7 +3,16 @@
 Each such module parses and prints only (the work is done by library modules)
 and defines ``add_arguments(parser)`` and ``run(args) -> int``.
 Errors the user can fix (bad parameters, bad files) are raised as
-``UsageError`` (or ValueError/OSError) and printed as one line, exit status 2.
+``UsageError`` (or ValueError/OSError) and printed as one line ``hrg COMMAND:
+error: ...`` (the program named once), exit status 2; with ``-v/--verbose`` a
+second line says where it was raised.
+
+One convention in every command: ``-o/--output`` for what it makes (a file, or a
+folder where it makes several), ``--report DIR`` for a report folder, ``--json
+FILE`` (``-``: standard output), ``-q/--quiet``, ``-v/--verbose``, ``--force`` to
+replace an earlier output (never an input, never through a link: ``safe_io``); each
+``--help`` ends with examples.  Old spellings (``--out``, ``--plot``, a bare
+``--json``) still work for one version, with a deprecation warning on stderr.
 
 Exit status: 0 success; 1 a check that ``hrg verify`` computed failed; 2 bad
 input (a one-line message naming the file and line or the option); 3 a
@@ -48,6 +57,11 @@ COMMANDS = {
 
 class UsageError(Exception):
     """A one-line, user-fixable error: printed without traceback, exit 2."""
+
+
+class Done(Exception):
+    """Raised by an option that does its whole job while parsing (``simulate
+    --list-effects``): ``main`` returns 0, before the required arguments are asked for."""
 
 
 #: The formats every command that reads recordings reads (``formats``: the file's first
@@ -287,6 +301,8 @@ def main(argv=None) -> int:
             # matters is checked for finiteness and refused in one line where it enters
             warnings.simplefilter("ignore", RuntimeWarning)
             return int(module.run(args) or 0)
+    except Done:
+        return 0
     except BrokenPipeError:
         # output piped into e.g. `head`, which stopped reading: not an error of ours
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())

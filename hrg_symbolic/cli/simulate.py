@@ -18,6 +18,7 @@ unless a unit follows the list (``--rates "0.1,0.2 rad/s"``).
 """
 from __future__ import annotations
 
+import argparse
 import math
 import os
 
@@ -43,8 +44,8 @@ def add_arguments(parser):
     # "--rates -8,4,8,16": negative-number values are let through by cli._Parser
     g = parser.add_argument_group("campaign")
     from . import add_output_option
-    add_output_option(g, "DIR", "output directory (new or empty); required but with "
-                      "--list-effects", old=("--out",))
+    add_output_option(g, "DIR", "output directory (new or empty)", required=True,
+                      old=("--out",))
     g.add_argument("--force", action="store_true",
                    help="write into an existing non-empty directory (overwrites same names)")
     g.add_argument("--rates", default="-8,4,8,16",
@@ -85,8 +86,21 @@ def add_arguments(parser):
     e = parser.add_argument_group("effects")
     e.add_argument("--effect", action="extend", nargs="+", default=[], metavar="NAME:p=v,...",
                    help="add an effect (repeatable); names: " + ", ".join(EFFECTS))
-    e.add_argument("--list-effects", action="store_true",
+    e.add_argument("--list-effects", action=_ListEffects,
                    help="print the effects with their parameters and exit")
+
+
+class _ListEffects(argparse.Action):
+    """``--list-effects``: print the effects and exit, like ``--help`` (no -o needed)."""
+
+    def __init__(self, option_strings, dest, **kwargs):
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from . import Done
+        for effect in EFFECTS.values():
+            print(effect.describe())
+        raise Done
 
 
 def _number(option, text, kind="dimensionless"):
@@ -218,10 +232,6 @@ def run(args) -> int:
     from ..simulator import check_trackable, simulate_campaign
     from ..tracker import RangeLossError
 
-    if args.list_effects:
-        for effect in EFFECTS.values():
-            print(effect.describe())
-        return 0
     if not args.output:
         raise UsageError("-o/--output DIR is required")
     instr = _instrument(args)
