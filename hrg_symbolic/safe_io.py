@@ -1,6 +1,6 @@
 """The one guarded writer: every file ``hrg`` writes goes through this module.
 
-Rules (issue 12), checked for every target before anything is written:
+Rules, checked for every target before anything is written:
 
 * **never into or through an input**: a target that is, or links to, a file
   this process has read as an input (same device and inode, so hard links and

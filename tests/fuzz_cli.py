@@ -623,6 +623,10 @@ def define_cases():
          seq(keep, link("keep.csv", "t.md")))
     case("convert -o a hard link to another file", ["convert", "camp/rate_p8dps.csv", "-o", "o.h5"],
          "refuse", ("o.h5",), seq(camp, text_file("x.h5", "x"), hard("x.h5", "o.h5")))
+    case("bench generate -o a symlink to an empty folder", ["bench", "generate", "-o", "lnk", "--quick"],
+         "refuse", ("lnk",), seq(lambda d: (d / "real").mkdir(), link("real", "lnk")))
+    case("bench run --workdir a symlink to an empty folder", ["bench", "run", "--quick", "--workdir", "lnk"],
+         "refuse", ("lnk",), seq(lambda d: (d / "real").mkdir(), link("real", "lnk")))
     case("simulate --out (deprecated) still works", ["simulate", "--out", "o", "--duration", "2"], "ok")
     case("audit --out (deprecated) into a symlinked dir", ["audit", "--claim", "4.20", "--out", "lnk",
          "--no-figures"], "refuse", ("lnk",), seq(lambda d: (d / "real").mkdir(), link("real", "lnk")))

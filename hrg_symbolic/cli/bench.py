@@ -82,6 +82,16 @@ def add_arguments(p):
     o.add_argument("--kinds", metavar="K,K", help="only these kinds (comma-separated)")
 
 
+def _check_new_folder(option, path):
+    """A suite folder must be new or empty, and not a symbolic link (never written through)."""
+    if not path:
+        return
+    if os.path.islink(path):
+        raise ValueError(f"{option} {path}: is a symbolic link; give the folder itself")
+    if os.path.exists(path) and (not os.path.isdir(path) or os.listdir(path)):
+        raise ValueError(f"{option} {path}: exists and is not an empty directory")
+
+
 def _oor(args):
     from .. import safe_io
     from ..bench import default_jobs, stderr_progress
@@ -91,8 +101,7 @@ def _oor(args):
         raise ValueError(f"--per-kind: must be in 1..{MAX_CASES}, got {args.per_kind}")
     from .jsonout import check_json_target
     check_json_target(args.json, args.force)
-    if args.workdir and os.path.exists(args.workdir) and os.listdir(args.workdir):
-        raise ValueError(f"--workdir {args.workdir}: exists and is not empty")
+    _check_new_folder("--workdir", args.workdir)
     jobs = default_jobs() if _jobs(args) is None else args.jobs
     kinds = [k for k in args.kinds.split(",") if k] if args.kinds else None
     result = run_out_of_registry(args.per_kind, args.seed, jobs, args.workdir, kinds,
@@ -143,8 +152,7 @@ def run(args) -> int:
 
         seed = secrets.randbits(32) if args.seed is None else args.seed
         out = args.output
-        if os.path.exists(out) and (not os.path.isdir(out) or os.listdir(out)):
-            raise ValueError(f"-o {out}: exists and is not an empty directory")
+        _check_new_folder("-o", out)
         spec = _spec(args)
         jobs = bench.default_jobs() if _jobs(args) is None else args.jobs
         m = bench.generate_suite(out, seed, spec, jobs, bench.stderr_progress(args.quiet))
@@ -157,8 +165,7 @@ def run(args) -> int:
     if args.cases:
         result = bench.run_external(args.cases, _jobs(args), quiet=args.quiet)
     else:
-        if args.workdir and os.path.exists(args.workdir) and os.listdir(args.workdir):
-            raise ValueError(f"--workdir {args.workdir}: exists and is not empty")
+        _check_new_folder("--workdir", args.workdir)
         result = bench.run_bench(args.seed, _spec(args), args.workdir, _jobs(args),
                                  quiet=args.quiet)
     if args.json != "-":
