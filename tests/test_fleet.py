@@ -224,14 +224,14 @@ def test_robust_z_flags_only_the_outlier():
 def test_bad_options_and_outputs_refused(fleet_root, tmp_path, capsys):
     inside = find_campaigns([fleet_root])[0].path
     before = sorted(os.listdir(inside))
-    cases = [(["--out", os.path.join(inside, "res")], "refusing to write into an input"),
+    cases = [(["-o", os.path.join(inside, "res")], "refusing to write into an input"),
              (["--workers", "0"], "--workers"),
-             (["--out", str(tmp_path / "o"), "--scheduler", "tcp://127.0.0.1:1", "--workers", "2"],
+             (["-o", str(tmp_path / "o"), "--scheduler", "tcp://127.0.0.1:1", "--workers", "2"],
               "--workers")]
     other = tmp_path / "other"
     other.mkdir()
     (other / "keep.txt").write_text("x")
-    cases.append((["--out", str(other)], "not an hrg fleet output"))
+    cases.append((["-o", str(other)], "not an hrg fleet output"))
     for extra, text in cases:
         assert cli.main(["fleet", str(fleet_root), "--quiet"] + extra) == 2
         err = capsys.readouterr().err.strip()
