@@ -7,6 +7,12 @@ identifier): ``theta0[2]`` is ``theta0_2``.  ``FitResult.params`` gives the
 fitted values with their standard errors and correlations; set ``vary=False``
 to hold a parameter at ``value`` or ``min``/``max`` to bound it, and pass the
 object to ``fit.fit_campaign(recordings, params=...)`` (or ``fit_runs``).
+``params`` also holds the scale coefficient ``K`` and the rate ``bias`` of
+``rate_j = -K (Omega_j + bias)`` (section 6; ``FitResult.scale_coefficient``) with
+their standard errors, as lmfit gives derived parameters: ``vary=False``, and
+marked derived (``user_data``); they are results of the runs' rates, so a fit
+given them back ignores them, and refuses them changed (fix or bound the rates
+instead).
 
 How the bounds are honoured: the fit's own solver (Levenberg-Marquardt on
 normal equations accumulated run by run) is kept; its steps are projected
@@ -38,7 +44,10 @@ import re
 
 import numpy as np
 
-__all__ = ["lmfit_name", "constraint_arrays", "to_parameters", "fit_html", "plot_fit"]
+__all__ = ["lmfit_name", "constraint_arrays", "to_parameters", "fit_html", "plot_fit", "DERIVED"]
+
+#: the derived entries of ``FitResult.params``: name -> (scale_coefficient key, stderr key)
+DERIVED = {"K": ("K", "K_stderr"), "bias": ("bias", "bias_stderr")}
 
 _RUN = re.compile(r"(\w+)\[(\d+)\]")
 
@@ -60,6 +69,7 @@ def constraint_arrays(params, names, start):
     otherwise); names not in ``params`` are free and unbounded.
     """
     index = {lmfit_name(n): i for i, n in enumerate(names)}
+    params = {k: p for k, p in params.items() if not _derived(k, p)}
     unknown = [k for k in params if k not in index]
     if unknown:
         raise ValueError(f"params: unknown parameter(s) {', '.join(unknown[:5])} (this fit has "
@@ -101,7 +111,28 @@ def to_parameters(fit):
         params[lmfit_name(fit.names[i])].correl = {
             lmfit_name(fit.names[j]): float(fit.cov[i, j] / (se[i] * se[j]))
             for j in free if j != i}
+    scale = fit.scale_coefficient()
+    for name, (value_key, stderr_key) in DERIVED.items():
+        if name in params:                    # a fit parameter of that name comes first
+            continue
+        value, err = float(scale[value_key]), float(scale[stderr_key])
+        params.add(name, value=value, vary=False)
+        params[name].stderr = err if math.isfinite(err) else None
+        params[name].user_data = {"derived": "rate_j = -K (Omega_j + bias)", "value": value}
     return params
+
+
+def _derived(key, par) -> bool:
+    """True for ``K``/``bias`` as ``to_parameters`` made them (skipped by a fit); a
+    ValueError when such an entry was changed (a derived value cannot be fixed or bounded)."""
+    data = getattr(par, "user_data", None)
+    if key not in DERIVED or not isinstance(data, dict) or "derived" not in data:
+        return False
+    if par.value != data["value"] or par.vary or par.expr or par.min not in (None, -np.inf) \
+            or par.max not in (None, np.inf):
+        raise ValueError(f"params: {key}: derived from the runs' rates ({data['derived']}), "
+                         "not a fit parameter; fix or bound the rates rate_j instead")
+    return True
 
 
 def fit_html(fit) -> str:
