@@ -197,6 +197,13 @@ def test_json_file_never_names_a_recording(capsys, inputs, tmp_path, name):
     assert not (tmp_path / name).exists()
 
 
+def test_json_over_an_input_named_elsewhere_is_still_refused(capsys, h5_pair):
+    a = h5_pair / "a.h5"
+    before = a.read_bytes()
+    code, out, err = _run(capsys, "fit", str(a), "--json", str(a), "--force")
+    assert code == 2 and out == "" and "is the input" in err and a.read_bytes() == before
+
+
 def test_json_before_a_campaign_is_the_old_bare_json(capsys, inputs):
     code, out, err = _run(capsys, "fit", "--json", str(inputs / "camp"))
     assert code in (0, 3) and json.loads(out)["command"] == "fit"

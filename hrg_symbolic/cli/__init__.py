@@ -257,21 +257,35 @@ _build_parser = build_parser
 
 def _bare_json(argv: list, prog: str) -> list:
     """``--json`` with no FILE (last on the line, before another option, or before an
-    existing recording or directory): standard output, as before ``--json`` took a value;
-    kept for one version, with a deprecation warning.  So ``--json a.h5 b.h5`` never takes
-    the recording ``a.h5`` for the JSON file."""
+    existing recording or directory not named elsewhere on the line): standard output, as
+    before ``--json`` took a value; kept for one version, with a deprecation warning.  So
+    ``--json a.h5 b.h5`` never takes the recording ``a.h5`` for the JSON file, and
+    ``diagnose X --json X`` is still refused as a write over the input X."""
     out = []
     for i, a in enumerate(argv):
         out.append(a)
         if a == "--json":
             nxt = argv[i + 1] if i + 1 < len(argv) else None
             if nxt is None or (nxt.startswith("-") and nxt != "-" and nxt != "--"
-                               and not _NEGATIVE_NUMBER.match(nxt)) or _is_recording(nxt):
+                               and not _NEGATIVE_NUMBER.match(nxt)) or \
+                    (_is_recording(nxt) and not _named_elsewhere(nxt, argv[:i] + argv[i + 2:])):
                 print(f"{prog}: warning: --json without FILE is deprecated, use --json - for "
                       "standard output (the old spelling is removed in the next version)",
                       file=sys.stderr)
                 out.append("-")
     return out
+
+
+def _named_elsewhere(path, others) -> bool:
+    """``path`` is also among ``others`` (the same file): ``diagnose X --json X`` is a
+    JSON file over an input, refused as such, not the old bare ``--json``."""
+    for other in others:
+        try:
+            if os.path.samefile(path, other):
+                return True
+        except OSError:
+            continue
+    return False
 
 
 def _is_recording(path) -> bool:
