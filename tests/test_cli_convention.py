@@ -117,7 +117,7 @@ _MAKES = ("-o", "--output", "--json", "--report")
 
 
 def _top_examples():
-    return _examples(build_parser().format_help())
+    return _examples(build_parser(every=False).format_help())
 
 
 @pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in SLOW else n

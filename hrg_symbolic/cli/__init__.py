@@ -30,7 +30,7 @@ import re
 import sys
 import warnings
 
-__all__ = ["main", "UsageError", "EXIT_OK", "EXIT_BAD_INPUT", "EXIT_UNTRUSTWORTHY",
+__all__ = ["main", "build_parser", "UsageError", "EXIT_OK", "EXIT_BAD_INPUT", "EXIT_UNTRUSTWORTHY",
            "print_warnings", "short", "recording_warnings", "fit_failure", "INPUT_FORMATS",
            "add_recordings_argument", "add_output_option", "add_deprecated_alias", "verbose"]
 
@@ -231,8 +231,16 @@ def _add_verbosity(p) -> None:
             add_quiet_option(leaf)
 
 
-def build_parser(command: str | None = None, *, every: bool = False):
-    """The ``hrg`` parser with the arguments of ``command`` (of every command if ``every``)."""
+def build_parser(command: str | None = None, *, every: bool | None = None):
+    """The ``hrg`` parser: with no argument (or ``every=True``) every subcommand's
+    arguments added (the CLI reference of the documentation is generated from it);
+    with ``command`` only that one's (``main`` imports only the module that runs).
+
+    >>> sorted(build_parser()._subparsers._group_actions[0].choices) == sorted(COMMANDS)
+    True
+    """
+    if every is None:
+        every = command is None
     parser = _Parser(prog="hrg", description="hrg-symbolic: audit the article, derive and tabulate the "
                      "exact readout error, simulate, fit and diagnose recordings",
                      formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -252,7 +260,8 @@ def build_parser(command: str | None = None, *, every: bool = False):
     return parser
 
 
-_build_parser = build_parser
+def _build_parser(command: str | None):
+    return build_parser(command, every=False)
 
 
 def _bare_json(argv: list, prog: str) -> list:
