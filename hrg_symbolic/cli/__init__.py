@@ -310,6 +310,8 @@ def main(argv=None) -> int:
     command = next((a for a in argv if not a.startswith("-")), None)
     prog = f"hrg {command}" if command in COMMANDS else "hrg"
     _VERBOSE[0] = any(a in ("-v", "--verbose") for a in argv)
+    from .. import safe_io
+    safe_io.forget_inputs()          # the inputs of this command only (main is one run)
     try:
         argv = _bare_json(argv, prog)
         parser = build_parser(command if command in COMMANDS else None)
