@@ -642,7 +642,7 @@ def define_cases():
          "gamma=1e999999999,u1=0,u2=0"], "refuse", ("--box gamma",))
     for cmd, opts, name in [("harmonics", ["--gamma", "0.01", "--kmax", "1e9"], "--kmax"),
                             ("harmonics", ["--gamma", "0.01", "--dps", "9" * 50], "--dps"),
-                            ("verify", ["--order", "2", "--seed", "-1"], "--seed"),
+                            ("verify", ["--order", "2", "--seed", "1" * 60], "--seed"),
                             ("verify", ["--order", "2", "--points", "0x10"], "--points"),
                             ("apply", ["c.json", "camp", "-o", "o", "--kmax", "nan"], "--kmax"),
                             ("fleet", ["camp", "--workers", "1e3"], "--workers"),

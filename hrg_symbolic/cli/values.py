@@ -24,7 +24,7 @@ import re
 
 from . import UsageError, short
 
-__all__ = ["integer", "SEED", "decimal", "check_box_text", "check_noise_floor", "MAX_MAGNITUDE",
+__all__ = ["integer", "SEED", "SIGNED_SEED", "decimal", "check_box_text", "check_noise_floor", "MAX_MAGNITUDE",
            "NOISE_FLOOR_CEILING"]
 
 #: no numeric option of hrg is larger in size (the harmonics rule)
@@ -52,8 +52,10 @@ def integer(lo: int, hi: int, option: str = ""):
     return parse
 
 
-#: the argparse ``type`` of every ``--seed``: what numpy's generators take
+#: the argparse ``type`` of a ``--seed`` of numpy's generators (>= 0), and of Python's
+#: ``random.Random`` (any sign; ``hrg verify``)
 SEED = integer(0, 2 ** 128 - 1, "--seed")
+SIGNED_SEED = integer(-(2 ** 128 - 1), 2 ** 128 - 1, "--seed")
 
 
 def decimal(option: str, text, lo: float = -MAX_MAGNITUDE, hi: float = MAX_MAGNITUDE) -> float:

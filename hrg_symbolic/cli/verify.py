@@ -51,7 +51,7 @@ MAX_DPS, MAX_POINTS, MAX_ANGLES, MAX_SCALES = 1000, 100, 1000, 20
 WORK_LIMIT = 6000
 
 
-from .values import SEED, integer
+from .values import SIGNED_SEED, integer
 from .table import MAX_ORDER
 
 def check_size_options(order, dps, points, angles, scales, skew=False, inverse=False):
@@ -83,7 +83,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--dps", type=integer(15, MAX_DPS), default=50, metavar="D", help="decimal digits (default 50)")
     parser.add_argument("--points", type=integer(1, MAX_POINTS), default=4, metavar="P",
                         help="random parameter points (default 4)")
-    parser.add_argument("--seed", type=SEED, default=0, metavar="S", help="random seed (default 0)")
+    parser.add_argument("--seed", type=SIGNED_SEED, default=0, metavar="S", help="random seed (default 0)")
     from .jsonout import add_json_option
     add_json_option(parser, "the report")
     parser.add_argument("--skew", action="store_true", help="include the channel skew eps")
