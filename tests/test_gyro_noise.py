@@ -69,9 +69,9 @@ def test_field_dict_round_trip_and_one_conversion_table():
 ])
 def test_bad_noise_spec_refused_in_one_line(tmp_path, capsys, spec, words):
     out = tmp_path / "camp"
-    assert main(["simulate", "--out", str(out), "--noise", spec]) == 2
+    assert main(["simulate", "-o", str(out), "--noise", spec]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and err.startswith("hrg: error: --noise") and words in err
+    assert err.count("\n") == 1 and err.startswith("hrg simulate: error: --noise") and words in err
     assert not out.exists()
 
 
@@ -85,7 +85,7 @@ def test_python_m_cli_gives_one_line_not_a_traceback(tmp_path):
     import subprocess
     import sys
     env = dict(os.environ, PYTHONPATH=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-    p = subprocess.run([sys.executable, "-m", "hrg_symbolic.cli", "simulate", "--out",
+    p = subprocess.run([sys.executable, "-m", "hrg_symbolic.cli", "simulate", "-o",
                         str(tmp_path / "c"), "--noise", "arw=1deg/h"],
                        capture_output=True, text=True, env=env, timeout=120)
     assert p.returncode == 2 and p.stderr.count("\n") == 1 and "Traceback" not in p.stderr

@@ -1,6 +1,6 @@
 """``hrg certify``: a proved bound of the order-N table's truncation error over a box.
 
-    hrg certify --order N [--inverse] [--skew] --box gamma=G,u1=U1,u2=U2[,eps=E] [--json]
+    hrg certify --order N [--inverse] [--skew] --box gamma=G,u1=U1,u2=U2[,eps=E] [--json FILE]
 
 Prints an upper bound, valid at every angle θ and every parameter point of
 the box (``G`` alone means |γ| <= G; ``lo:hi`` an interval), of
@@ -17,11 +17,19 @@ JSON: {"schema_version", "order", "inverse", "skew", "box": {name: [lo, hi]},
 from __future__ import annotations
 
 
-__all__ = ["add_arguments", "run", "format_certificate"]
+__all__ = ["add_arguments", "run", "format_certificate", "EXAMPLES"]
 
+EXAMPLES = """
+hrg certify --order 3 --box gamma=0.02,u1=0.01,u2=0.01
+hrg certify --order 3 --inverse --box gamma=0.02,u1=0.01,u2=0.01 --json certificate.json
+"""
+
+
+from .values import integer
+from .table import MAX_ORDER
 
 def add_arguments(parser) -> None:
-    parser.add_argument("--order", type=int, required=True, metavar="N",
+    parser.add_argument("--order", type=integer(1, max(MAX_ORDER.values())), required=True, metavar="N",
                         help="order N of the table (total degree in gamma, u1, u2[, eps]), >= 1")
     parser.add_argument("--inverse", action="store_true",
                         help="the compensation series theta - theta_meas (hrg table --inverse)")
@@ -57,6 +65,8 @@ def run(args) -> int:
     from ..certify import Box, BoxOutsideDomain, certify
     from .table import check_order
     check_order(args.order, args.skew, args.inverse)     # the tables' caps: certify builds them
+    from .values import check_box_text
+    check_box_text(args.box)                             # before any exact arithmetic
     box = Box.parse(args.box, skew=args.skew)
     try:
         cert = certify(args.order, box, inverse=args.inverse)

@@ -1,7 +1,7 @@
 """``hrg harmonics``: Fourier coefficients of the exact readout error dtheta(theta), in radians.
 
     hrg harmonics --A1 V --A2 V --c1 V --c2 V [--eps V] [--kmax N] [--dps D]
-                  [--method closed|numeric] [--json]
+                  [--method closed|numeric] [--json FILE]
     hrg harmonics --gamma V [--u1 V] [--u2 V] [--A V] [--eps V] ...
 
 Prints ``dtheta(theta) = sum_k S_k sin 2k theta + C_k cos 2k theta`` for
@@ -10,7 +10,7 @@ accuracy estimate) or, with ``--json``, as one JSON object whose coefficients
 are decimal strings with all D significant digits.
 
 >>> from hrg_symbolic.cli import main
->>> main(["harmonics", "--gamma", "0.013", "--kmax", "2", "--dps", "15", "--json"])  # doctest: +ELLIPSIS
+>>> main(["harmonics", "--gamma", "0.013", "--kmax", "2", "--dps", "15", "--json", "-"])  # doctest: +ELLIPSIS
 {"schema_version": 1, "command": "harmonics", "params": {...}, "dps": 15, "method": "closed", ..."harmonics": [{"k": 0, "sin": "0.0", "cos": "0.0"}, {"k": 1, "sin": "0.0", "cos": "0.0"}, {"k": 2, "sin": "0.00325000000000000", "cos": "0.0"}], "units": {...}}
 0
 """
@@ -25,7 +25,12 @@ from ..exact_error import (GUARD_DIGITS, auto_samples, closed_form_harmonics, mp
                           numeric_harmonics)
 from ..readout import OutsideDomainError, ReadoutParams
 
-__all__ = ["add_arguments", "run", "parse_number", "params_from_args", "alpha_mp"]
+__all__ = ["add_arguments", "run", "parse_number", "params_from_args", "alpha_mp", "EXAMPLES"]
+
+EXAMPLES = """
+hrg harmonics --gamma 0.013 --u1 0.004 --u2 -0.002 --kmax 4
+hrg harmonics --A1 101 --A2 99 --c1 0.5 --c2 -0.3 --json harmonics.json
+"""
 
 CHANNEL = ("A1", "A2", "c1", "c2")
 NORMALISED = ("gamma", "u1", "u2", "A")
@@ -33,6 +38,8 @@ MAX_DPS, MAX_KMAX = 2000, 5000
 MAX_MAGNITUDE = 1e30    # no channel value or normalised parameter is larger
 MAX_NUMERIC_COST = 200_000   # samples x (kmax + 10) x dps/30: about 6 s
 
+
+from .values import integer
 
 def add_arguments(parser):
     g = parser.add_argument_group("channel parameters (4.1)-(4.2), all four required")
@@ -48,8 +55,8 @@ def add_arguments(parser):
     parser.add_argument("--eps", metavar="V", default="0",
                         help="channel skew eps, a unit allowed ('0.1deg'; a bare number is rad): "
                              "As = A1 sin(2 theta + eps) + c1 (default 0)")
-    parser.add_argument("--kmax", type=int, default=8, help="highest harmonic k (default 8)")
-    parser.add_argument("--dps", type=int, default=30, help="decimal digits, >= 15 (default 30)")
+    parser.add_argument("--kmax", type=integer(0, MAX_KMAX), default=8, help="highest harmonic k (default 8)")
+    parser.add_argument("--dps", type=integer(15, MAX_DPS), default=30, help="decimal digits, >= 15 (default 30)")
     parser.add_argument("--method", choices=("closed", "numeric"), default="closed",
                         help="closed: all-order closed form; numeric: brute-force tracker "
                              "+ Fourier sums (default closed)")
@@ -65,7 +72,7 @@ def parse_number(name: str, text, dps: int):
     >>> parse_number("c1", "nan", 20)
     Traceback (most recent call last):
         ...
-    hrg_symbolic.cli.UsageError: --c1: must be a finite number, got 'nan'
+    hrg_symbolic.cli.messages.UsageError: --c1: must be a finite number, got 'nan'
     """
     with mpmath.workdps(dps):
         try:

@@ -2,14 +2,14 @@
 
 Example::
 
-    hrg simulate --out camp --rates "-8,4,8,16" --duration 90 --sample-rate 200 \\
+    hrg simulate -o camp --rates "-8,4,8,16" --duration 90 --sample-rate 200 \\
         --gamma 0.012 --u1 0.006 --u2 -0.005 --channels \\
         --effect damping_anisotropy:b=1.5e-4,theta_b=0.3
 
 Gyro noise (IEEE 952 terms, in output-rate units, one path across the runs
 recorded ``--gap`` apart in the order of ``--rates``)::
 
-    hrg simulate --out camp --duration 600 --channels \
+    hrg simulate -o camp --duration 600 --channels \
         --noise "arw=0.01deg/sqrt(h),bias_instability=0.05deg/h,rrw=0.001deg/h/sqrt(h)"
 
 Numbers with a dimension accept a unit (``--bias "5 deg/h"``,
@@ -18,6 +18,7 @@ unless a unit follows the list (``--rates "0.1,0.2 rad/s"``).
 """
 from __future__ import annotations
 
+import argparse
 import math
 import os
 
@@ -27,15 +28,24 @@ from . import UsageError
 from ..effects import EFFECTS, OPT_IN, parse_effect_spec
 from ..units import UnitError, parse_quantities, parse_quantity, split_value_unit
 
-__all__ = ["add_arguments", "run", "parse_rates", "parse_noise_option"]
+__all__ = ["add_arguments", "run", "parse_rates", "parse_noise_option", "EXAMPLES"]
+
+EXAMPLES = """
+hrg simulate -o camp --rates -8,4,8 --duration 30 --sample-rate 50 --channels
+hrg simulate -o noisy --duration 60 --noise "arw=0.01deg/sqrt(h),bias_instability=0.05deg/h"
+"""
 
 MAX_ANGLE = 1e6     # rad: beyond it 2 theta0 in float keeps no digit of the angle
 
 
+from .values import SEED
+
 def add_arguments(parser):
     # "--rates -8,4,8,16": negative-number values are let through by cli._Parser
     g = parser.add_argument_group("campaign")
-    g.add_argument("--out", metavar="DIR", help="output directory (new or empty)")
+    from . import add_output_option
+    add_output_option(g, "DIR", "output directory (new or empty)", required=True,
+                      old=("--out",))
     g.add_argument("--force", action="store_true",
                    help="write into an existing non-empty directory (overwrites same names)")
     g.add_argument("--rates", default="-8,4,8,16",
@@ -43,7 +53,7 @@ def add_arguments(parser):
                         "(default: -8,4,8,16)")
     g.add_argument("--duration", default="90", help="duration of each run [s] (default 90)")
     g.add_argument("--sample-rate", default="200", help="output rate [Hz] (default 200)")
-    g.add_argument("--seed", type=int, default=1, help="random seed of the campaign (default 1)")
+    g.add_argument("--seed", type=SEED, default=1, help="random seed of the campaign (default 1)")
     g.add_argument("--theta0", default="random",
                    help="initial wave angle of every run [rad], or 'random' (default: a "
                         "random angle per run)")
@@ -76,7 +86,7 @@ def add_arguments(parser):
     e = parser.add_argument_group("effects")
     e.add_argument("--effect", action="extend", nargs="+", default=[], metavar="NAME:p=v,...",
                    help="add an effect (repeatable); names: " + ", ".join([*EFFECTS, *OPT_IN]))
-    e.add_argument("--list-effects", action="store_true",
+    e.add_argument("--list-effects", action=_ListEffects,
                    help="print the effects with their parameters and exit")
     m = parser.add_argument_group("model")
     m.add_argument("--model", choices=("article", "resonator"), default="article",
@@ -89,6 +99,19 @@ def add_arguments(parser):
                    help="resonator: quadrature q/a the quadrature loop holds (default 0)")
     m.add_argument("--no-quadrature-loop", action="store_true",
                    help="resonator: no quadrature control")
+
+
+class _ListEffects(argparse.Action):
+    """``--list-effects``: print the effects and exit, like ``--help`` (no -o needed)."""
+
+    def __init__(self, option_strings, dest, **kwargs):
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from . import Done
+        for effect in [*EFFECTS.values(), *OPT_IN.values()]:
+            print(effect.describe())
+        raise Done
 
 
 def _number(option, text, kind="dimensionless"):
@@ -233,12 +256,8 @@ def run(args) -> int:
     from ..simulator import check_trackable, simulate_campaign
     from ..tracker import RangeLossError
 
-    if args.list_effects:
-        for effect in [*EFFECTS.values(), *OPT_IN.values()]:
-            print(effect.describe())
-        return 0
-    if not args.out:
-        raise UsageError("simulate: --out DIR is required")
+    if not args.output:
+        raise UsageError("-o/--output DIR is required")
     instr = _instrument(args)
     runs = _runs(args)
     effects = _effects(args)
@@ -253,8 +272,8 @@ def run(args) -> int:
     if noise is not None and noise.quantization and lsb is not None:
         raise UsageError("--noise quantization=... and --dpsi-lsb both quantise psi_meas; "
                          "give one")
-    if os.path.isdir(args.out) and os.listdir(args.out) and not args.force:
-        raise UsageError(f"{args.out}: directory is not empty (use --force to write into it)")
+    if os.path.isdir(args.output) and os.listdir(args.output) and not args.force:
+        raise UsageError(f"{args.output}: directory is not empty (use --force to write into it)")
 
     def progress(i, n, path):
         print(f"[{i}/{n}] wrote {path}", flush=True)
@@ -265,7 +284,7 @@ def run(args) -> int:
         except ValueError as exc:
             raise UsageError(f"--rates/--sample-rate/--bias: {exc}") from None
     try:
-        paths = simulate_campaign(instr, runs, effects, args.out, record_channels=args.channels,
+        paths = simulate_campaign(instr, runs, effects, args.output, record_channels=args.channels,
                                   record_theta=args.theta, dpsi_lsb=lsb, overwrite=args.force,
                                   progress=progress, truth_extra={"seed": args.seed},
                                   noise=noise, gap=gap,
@@ -287,5 +306,5 @@ def run(args) -> int:
         terms = ", ".join(f"{k}={v:g}" for k, v in noise.to_dict().items() if v)
         names += f"; gyro noise: {terms}"
     print(f"{len(paths)} runs, {runs[0].n} samples each; effects: {names}; "
-          f"truth: {os.path.join(args.out, 'truth.json')}")
+          f"truth: {os.path.join(args.output, 'truth.json')}")
     return 0

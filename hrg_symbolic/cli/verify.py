@@ -2,7 +2,7 @@
 
 The checks themselves are ``verification.verify``; this module parses and prints.
 
-    hrg verify --order N [--dps D] [--points P] [--seed S] [--json]
+    hrg verify --order N [--dps D] [--points P] [--seed S] [--json FILE]
                [--skew] [--inverse] [--angles M] [--scales K]
 
 At P random parameter points (γ ∈ ±0.1, u1, u2 ∈ ±0.05, with ``--skew``
@@ -37,7 +37,12 @@ from . import UsageError
 from ..verification import ORDER_TOLERANCE, verify
 
 __all__ = ["add_arguments", "run", "verify", "check_size_options", "ORDER_TOLERANCE",
-           "WORK_LIMIT"]
+           "WORK_LIMIT", "EXAMPLES"]
+
+EXAMPLES = """
+hrg verify --order 2 --points 1 --angles 8 --scales 3 --dps 20
+hrg verify --order 2 --points 1 --angles 8 --scales 3 --dps 20 --json verify.json
+"""
 
 # caps of the size options: each alone, and their product (the number of tracker runs,
 # weighted by the precision): WORK_LIMIT is about 8x the default run (~20 s on one core)
@@ -45,13 +50,16 @@ MAX_DPS, MAX_POINTS, MAX_ANGLES, MAX_SCALES = 1000, 100, 1000, 20
 WORK_LIMIT = 6000
 
 
+from .values import SIGNED_SEED, integer
+from .table import MAX_ORDER
+
 def check_size_options(order, dps, points, angles, scales, skew=False, inverse=False):
     """Refuse, in one line naming the option, sizes out of range or whose run would take minutes.
 
     >>> check_size_options(2, 50, 1000000, 24, 6)
     Traceback (most recent call last):
         ...
-    hrg_symbolic.cli.UsageError: --points: at most 100, got 1000000
+    hrg_symbolic.cli.messages.UsageError: --points: at most 100, got 1000000
     """
     from .table import check_order
     check_order(order, skew, inverse)
@@ -70,19 +78,19 @@ def check_size_options(order, dps, points, angles, scales, skew=False, inverse=F
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("--order", type=int, required=True, metavar="N", help="table order N (>= 1)")
-    parser.add_argument("--dps", type=int, default=50, metavar="D", help="decimal digits (default 50)")
-    parser.add_argument("--points", type=int, default=4, metavar="P",
+    parser.add_argument("--order", type=integer(1, max(MAX_ORDER.values())), required=True, metavar="N", help="table order N (>= 1)")
+    parser.add_argument("--dps", type=integer(15, MAX_DPS), default=50, metavar="D", help="decimal digits (default 50)")
+    parser.add_argument("--points", type=integer(1, MAX_POINTS), default=4, metavar="P",
                         help="random parameter points (default 4)")
-    parser.add_argument("--seed", type=int, default=0, metavar="S", help="random seed (default 0)")
+    parser.add_argument("--seed", type=SIGNED_SEED, default=0, metavar="S", help="random seed (default 0)")
     from .jsonout import add_json_option
     add_json_option(parser, "the report")
     parser.add_argument("--skew", action="store_true", help="include the channel skew eps")
     parser.add_argument("--inverse", action="store_true",
                         help="verify the compensation (inverse) series instead")
-    parser.add_argument("--angles", type=int, default=24, metavar="M",
+    parser.add_argument("--angles", type=integer(4, MAX_ANGLES), default=24, metavar="M",
                         help="angles theta per point, one period (default 24)")
-    parser.add_argument("--scales", type=int, default=6, metavar="K",
+    parser.add_argument("--scales", type=integer(3, MAX_SCALES), default=6, metavar="K",
                         help="scale factors t = 2^-1 .. 2^-K (default 6)")
 
 
