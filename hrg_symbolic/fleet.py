@@ -358,7 +358,7 @@ def _prepare_out(out, campaigns, force):
     for c in campaigns:
         if _inside(out, c.path):
             raise ValueError(f"{out}: is inside the campaign folder {c.path}; refusing to write "
-                             f"into an input (choose another --out)")
+                             f"into an input (choose another -o/--output)")
     manifest = os.path.join(out, "fleet.json")
     if os.path.lexists(out) and not os.path.isdir(out):
         raise ValueError(f"{out}: exists and is not a directory")
