@@ -335,7 +335,8 @@ def field_beside(value, stderr, si_unit: str) -> str:
 
 _UNIT_EXAMPLES = {0.0: "rad, arcsec, deg", 0.5: "deg/sqrt(h), deg/rt-h, °/√h, deg/h/sqrt(Hz), "
                   "rad/sqrt(s)", 1.0: "deg/h, deg/s, rad/s",
-                  1.5: "deg/h/sqrt(h), deg/h/rt-h, °/h/√h, rad/s/sqrt(s)"}
+                  1.5: "deg/h/sqrt(h), deg/h/rt-h, °/h/√h, rad/s/sqrt(s)",
+                  2.0: "deg/h/h, deg/h^2, °/h², rad/s^2"}
 _SQRT = re.compile(r"^(?:sqrt\((.+)\)|√\(?(.+?)\)?|rt-?\(?(.+?)\)?)$", re.IGNORECASE)
 _POWER = re.compile(r"^(.+?)(?:\^\(?([0-9.]+(?:/[0-9]+)?)\)?|(²|³))$")
 

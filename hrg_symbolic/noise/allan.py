@@ -72,8 +72,14 @@ TERMS = {
     "arw": (lambda tau: 1.0 / tau, 0),                     # white rate, slope -1/2
     "bias_instability": (lambda tau: FLOOR_FACTOR ** 2 + 0 * tau, -1),   # flicker rate, 0
     "rate_random_walk": (lambda tau: tau / 3.0, -2),       # random-walk rate, +1/2
+    # a deterministic drift (slope +1): its own estimate has no scatter; the edf of the
+    # random-walk rate (Greenhall's lowest alpha for the AVAR) is the conservative stand-in
+    "rate_ramp": (lambda tau: tau ** 2 / 2.0, -2),
 }
-_NAMES = tuple(TERMS)
+#: the terms fitted to the residual of a rate fit (a ramp there is absorbed by the fit)
+_NAMES = ("white_angle", "arw", "bias_instability", "rate_random_walk")
+#: the terms of a static (zero-rate) record, IEEE 952 with the rate ramp
+STATIC_TERMS = tuple(TERMS)
 _ONE_SIGMA = math.erf(1 / math.sqrt(2))
 STOP_RATIO = 2          # largest tau = (run length - T_c) / 2: the last tau with a second difference
 
@@ -114,7 +120,7 @@ class _Segment:
     n: np.ndarray
 
 
-def _pieces(run, dt, K, t=None):
+def angle_pieces(run, dt, K, t=None):
     """A run -> its pieces of continuous angle (psi units), NaN at missing samples.
 
     ``run``: one array, or a list of arrays when the angle has breaks (an
@@ -185,13 +191,14 @@ def _segment_avar(x, dt) -> _Segment:
                     avar=np.array(avar), n=np.array(n, dtype=float))
 
 
-def _edf(alpha, m, N):
-    """Greenhall's edf of the overlapping AVAR; edf_simple where Greenhall's case is not coded."""
+def _edf(alpha, m, N, d=2, modified=False):
+    """Greenhall's edf of the overlapping AVAR (``d`` = 3: Hadamard, ``modified``: MVAR);
+    edf_simple where Greenhall's case is not coded."""
     import allantools
 
     try:
-        return float(allantools.edf_greenhall(alpha=alpha, d=2, m=m, N=N, overlapping=True,
-                                              modified=False))
+        return float(allantools.edf_greenhall(alpha=alpha, d=d, m=m, N=N, overlapping=True,
+                                              modified=modified))
     except NotImplementedError:     # white phase with fewer than ~2 tau of data left
         return float(allantools.edf_simple(N, m, alpha))
 
@@ -208,12 +215,12 @@ def _pool(segments, model=None):
     shape); the first is used, so edf = 1 / (sum_k p_k^2/edf_k + ...).
     Without a model: white rate noise (alpha = 0).
     """
-    coeffs = None if model is None else _coefficients(model)
+    coeffs = None if model is None else coefficients(model)
     groups = {}
     for s in segments:
         for m, avar, n in zip(s.m, s.avar, s.n):
             tau = m * s.dt
-            edf = _mixture_edf(coeffs, tau, int(m), s.N)
+            edf = mixture_edf(coeffs, tau, int(m), s.N)
             key = round(math.log(tau), 9)
             g = groups.setdefault(key, [tau, 0.0, 0.0, 0.0])
             g[1] += edf * avar
@@ -227,14 +234,16 @@ def _pool(segments, model=None):
     return tau, avar, edf, n
 
 
-def _mixture_edf(coeffs, tau, m, N):
+def mixture_edf(coeffs, tau, m, N, d=2, modified=False):
+    """edf of a deviation at tau = m T_c from N samples for the mixture of noise types
+    with AVAR variances ``coeffs`` (term -> c_k; see ``_pool``), or white rate noise."""
     if coeffs is None:
-        return _edf(0, m, N)
-    parts = {k: coeffs[k] * float(TERMS[k][0](tau)) for k in _NAMES}
+        return _edf(0, m, N, d, modified)
+    parts = {k: c * float(TERMS[k][0](tau)) for k, c in coeffs.items()}
     total = sum(parts.values())
     if total <= 0:
-        return _edf(0, m, N)
-    share = [(p / total, _edf(TERMS[k][1], m, N)) for k, p in parts.items() if p > 0]
+        return _edf(0, m, N, d, modified)
+    share = [(p / total, _edf(TERMS[k][1], m, N, d, modified)) for k, p in parts.items() if p > 0]
     var = sum(p * p / e for p, e in share)
     for i, (pa, ea) in enumerate(share):
         for pb, eb in share[i + 1:]:
@@ -243,9 +252,15 @@ def _mixture_edf(coeffs, tau, m, N):
 
 
 def _allan(tau, avar, edf, n, ci) -> AllanDeviation:
+    return deviation_with_intervals(tau, np.sqrt(avar), edf, n, ci)
+
+
+def deviation_with_intervals(tau, dev, edf, n, ci=_ONE_SIGMA) -> AllanDeviation:
+    """A deviation with its chi-square confidence interval from the edf
+    (``allantools.confidence_interval``)."""
     import allantools
 
-    adev = np.sqrt(avar)
+    adev = np.asarray(dev, dtype=float)
     lo, hi = np.empty_like(adev), np.empty_like(adev)
     for i, (d, e) in enumerate(zip(adev, edf)):
         lo[i], hi[i] = allantools.confidence_interval(d, e, ci)
@@ -288,16 +303,17 @@ def allan_deviation(residuals, dt, K: float = 1.0, *, t=None, ci: float = _ONE_S
     True
     """
     runs, dts, ts = _runs_list(residuals, dt, t)
-    segs = [_segment_avar(p, d) for r, d, tt in zip(runs, dts, ts) for p in _pieces(r, d, K, tt)]
+    segs = [_segment_avar(p, d) for r, d, tt in zip(runs, dts, ts) for p in angle_pieces(r, d, K, tt)]
     if not segs:
         raise ValueError("residuals: no piece of at least 9 samples")
     return _allan(*_pool(segs, model), ci)
 
 
-def _coefficients(model: NoiseModel) -> dict:
+def coefficients(model: NoiseModel) -> dict:
+    """The AVAR variance of each term of ``TERMS`` (white angle and quantisation as one)."""
     return {"white_angle": model.white_angle ** 2 + model.quantization ** 2,
             "arw": model.arw ** 2, "bias_instability": model.bias_instability ** 2,
-            "rate_random_walk": model.rate_random_walk ** 2}
+            "rate_random_walk": model.rate_random_walk ** 2, "rate_ramp": model.rate_ramp ** 2}
 
 
 # --- the fit -----------------------------------------------------------------------------
@@ -327,6 +343,7 @@ class NoiseModelEstimate:
     K: float
     quantization_known: bool = False
     runs: list = field(default_factory=list)
+    terms: tuple = _NAMES
 
     def to_dict(self) -> dict:
         """The five fields in field units; null where not detected."""
@@ -335,8 +352,10 @@ class NoiseModelEstimate:
             d["white_angle_rad"] = None
         if not self.quantization_known:
             d["quantization_rad"] = None
-        for name in ("arw", "bias_instability", "rate_random_walk"):
-            if not self.detected[name]:
+        for name in ("arw", "bias_instability", "rate_random_walk", "rate_ramp"):
+            if name not in self.terms:
+                d.pop(FIELD_UNITS[name][0])         # not fitted: not a field of the result
+            elif not self.detected[name]:
                 d[FIELD_UNITS[name][0]] = None
         return d
 
@@ -391,7 +410,7 @@ class NoiseModelEstimate:
         lines = [f"noise model (IEEE 952, output-rate units; Allan deviation at "
                  f"{len(self.allan.tau)} taus {self.allan.tau[0]:.3g}-{self.allan.tau[-1]:.3g} s, "
                  f"chi2 {self.chi2:.1f} / {self.dof} dof)"]
-        for name in _NAMES:
+        for name in self.terms:
             key = FIELD_UNITS[name][0]
             if d[key] is None:
                 lines.append(f"  {key:42s} not detected (deviance drop {self.delta_deviance[name]:.1f})")
@@ -457,18 +476,18 @@ def _deviance(avar, model, edf):
     return float(np.sum(edf * (r - 1.0 - np.log(r))))
 
 
-def _model_of(c) -> NoiseModel:
-    return NoiseModel(**{k: math.sqrt(max(float(v), 0.0)) for k, v in zip(_NAMES, c)})
+def _model_of(c, names=_NAMES) -> NoiseModel:
+    return NoiseModel(**{k: math.sqrt(max(float(v), 0.0)) for k, v in zip(names, c)})
 
 
-def _fit(segments, quant_var, detect=DETECT_CHI2, outer=6):
-    """Fit the four terms; detect each by the likelihood ratio of dropping it."""
+def _fit(segments, quant_var, detect=DETECT_CHI2, outer=6, names=_NAMES):
+    """Fit the terms ``names``; detect each by the likelihood ratio of dropping it."""
     model, c = None, None
     for _ in range(outer):
         tau, avar, edf, n = _pool(segments, model)
-        A = np.column_stack([TERMS[k][0](tau) for k in _NAMES])
+        A = np.column_stack([TERMS[k][0](tau) for k in names])
         c_new, mvar = _irls(A, avar, edf, c)
-        new = _model_of(c_new)
+        new = _model_of(c_new, names)
         same = c is not None and np.allclose(c_new, c, rtol=1e-7, atol=0)
         c, model = c_new, new
         if same:
@@ -476,7 +495,7 @@ def _fit(segments, quant_var, detect=DETECT_CHI2, outer=6):
     dev = _deviance(avar, mvar, edf)
     w = edf / (2.0 * mvar ** 2)
     chi2 = float(np.sum(w * (avar - mvar) ** 2))
-    active = [j for j in range(len(_NAMES)) if c[j] > 0]
+    active = [j for j in range(len(names)) if c[j] > 0]
     cov = None
     if active:
         Aa = A[:, active] * np.sqrt(w)[:, None]
@@ -485,11 +504,11 @@ def _fit(segments, quant_var, detect=DETECT_CHI2, outer=6):
         except np.linalg.LinAlgError:
             cov = None
     delta, detected, stderr = {}, {}, {}
-    for j, name in enumerate(_NAMES):
+    for j, name in enumerate(names):
         if c[j] <= 0:
             delta[name], detected[name], stderr[name] = 0.0, False, None
             continue
-        keep = [k for k in range(len(_NAMES)) if k != j]
+        keep = [k for k in range(len(names)) if k != j]
         _, m_without = _irls(A[:, keep], avar, edf, c[keep])
         delta[name] = _deviance(avar, m_without, edf) - dev
         detected[name] = delta[name] >= detect
@@ -510,12 +529,12 @@ def _fit(segments, quant_var, detect=DETECT_CHI2, outer=6):
         white, q = math.sqrt(w_total), 0.0
     model = NoiseModel(white_angle=white, quantization=q,
                        **{k: getattr(fitted, k) if detected[k] else 0.0
-                          for k in ("arw", "bias_instability", "rate_random_walk")})
+                          for k in names if k != "white_angle"})
     # the slow terms together: the record may show a flattening beyond ARW without telling
     # bias instability from rate random walk
-    slow = [j for j, k in enumerate(_NAMES) if k in ("bias_instability", "rate_random_walk")]
+    slow = [j for j, k in enumerate(names) if k in ("bias_instability", "rate_random_walk")]
     if any(c[j] > 0 for j in slow):
-        keep = [k for k in range(len(_NAMES)) if k not in slow]
+        keep = [k for k in range(len(names)) if k not in slow]
         _, m_fast = _irls(A[:, keep], avar, edf, c[keep])
         delta["slow_terms"] = _deviance(avar, m_fast, edf) - dev
     else:
@@ -527,7 +546,7 @@ def _fit(segments, quant_var, detect=DETECT_CHI2, outer=6):
 
 def estimate_noise_model(residuals, dt, K: float = 1.0, *, t=None, quantization_step=None,
                          ci: float = _ONE_SIGMA, per_run: bool = True,
-                         detect: float = DETECT_CHI2) -> NoiseModelEstimate:
+                         detect: float = DETECT_CHI2, terms=_NAMES) -> NoiseModelEstimate:
     """Estimate the IEEE 952 terms from angle residuals of one run or a campaign.
 
     ``residuals``: an array (one run) or a list of arrays (the runs of a
@@ -540,7 +559,8 @@ def estimate_noise_model(residuals, dt, K: float = 1.0, *, t=None, quantization_
     ``quantization_step`` [rad, psi units]: the output angle's step S when
     known (``quantization_step(rec.dpsi)``), to split quantisation Q = S/sqrt(12)
     from white angle noise.  ``detect``: the deviance drop a term needs to be
-    reported (default ``DETECT_CHI2`` = 9).  Returns a ``NoiseModelEstimate``
+    reported (default ``DETECT_CHI2`` = 9).  ``terms``: the terms fitted (default
+    the four of a rate fit's residual; ``STATIC_TERMS`` adds the rate ramp).  Returns a ``NoiseModelEstimate``
     (per-run estimates in ``.runs`` when there are several runs and ``per_run``).
     """
     if not (math.isfinite(K) and K > 0):
@@ -553,23 +573,29 @@ def estimate_noise_model(residuals, dt, K: float = 1.0, *, t=None, quantization_
         quant_var = quantization_step ** 2 / 12.0
     per = []
     for r, d, tt in zip(runs, dts, ts):
-        per.append([_segment_avar(p, d) for p in _pieces(r, d, K, tt)])
+        per.append([_segment_avar(p, d) for p in angle_pieces(r, d, K, tt)])
     segs = [s for p in per for s in p]
     if not segs:
         raise ValueError("residuals: no piece of at least 9 samples")
     if not (math.isfinite(detect) and detect >= 0):
         raise ValueError(f"detect: must be >= 0, got {detect!r}")
-    out = _estimate(segs, quant_var, K, ci, detect)
+    unknown = [k for k in terms if k not in TERMS]
+    if unknown or "white_angle" not in terms:
+        raise ValueError(f"terms: {unknown or terms} (known: {', '.join(TERMS)}; "
+                         "white_angle always fitted)")
+    terms = tuple(terms)
+    out = _estimate(segs, quant_var, K, ci, detect, terms)
     if per_run and len(runs) > 1:
-        out.runs = [_estimate(p, quant_var, K, ci, detect) if p else None for p in per]
+        out.runs = [_estimate(p, quant_var, K, ci, detect, terms) if p else None for p in per]
     return out
 
 
-def _estimate(segs, quant_var, K, ci, detect=DETECT_CHI2):
-    model, fitted, detected, stderr, delta, pooled, chi2, dof = _fit(segs, quant_var, detect)
+def _estimate(segs, quant_var, K, ci, detect=DETECT_CHI2, terms=_NAMES):
+    model, fitted, detected, stderr, delta, pooled, chi2, dof = _fit(segs, quant_var, detect,
+                                                                     names=terms)
     return NoiseModelEstimate(model=model, fitted=fitted, detected=detected, stderr=stderr,
                               delta_deviance=delta, allan=_allan(*pooled, ci), chi2=chi2, dof=dof,
-                              K=float(K), quantization_known=quant_var is not None)
+                              K=float(K), quantization_known=quant_var is not None, terms=terms)
 
 
 def quantization_step(values, rel_tol: float = 1e-6):
@@ -603,12 +629,40 @@ def quantization_step(values, rel_tol: float = 1e-6):
 
 # --- the plot ------------------------------------------------------------------------------
 
-def plot_allan(result: NoiseModelEstimate, path_or_ax, title: str | None = None):
-    """Log-log Allan deviation: data with confidence bars, each fitted term and their sum.
+#: each term as IEEE Std 952 names it, its slope in ADEV, the unit of the text and plot
+IEEE_NAMES = {
+    "white_angle": ("quantization noise", "slope −1", "arcsec"),
+    "arw": ("angle random walk", "slope −½", "deg/sqrt(h)"),
+    "bias_instability": ("bias instability", "floor 0.664 × value", "deg/h"),
+    "rate_random_walk": ("rate random walk", "slope +½", "deg/h/sqrt(h)"),
+    "rate_ramp": ("rate ramp", "slope +1", "deg/h/h"),
+}
+#: the field units as printed (text and plot)
+UNIT_TEXT = {"arcsec": "″", "deg/sqrt(h)": "°/√h", "deg/h": "°/h", "deg/h/sqrt(h)": "°/h/√h",
+             "deg/h/h": "°/h²"}
+_COLORS = {"white_angle": "tab:purple", "arw": "tab:blue", "bias_instability": "tab:green",
+           "rate_random_walk": "tab:red", "rate_ramp": "tab:brown"}
 
-    In field units (tau [s], sigma [deg/h]); the legend gives each term's
-    value.  ``path_or_ax``: a file path (a PNG is written, the path returned)
-    or a matplotlib Axes (drawn into, returned).
+
+def term_value(name: str, coefficient: float) -> str:
+    """A term's coefficient [SI] in its field unit, e.g. ``'0.0100 °/√h'``.
+
+    >>> term_value("arw", 2.908882086657216e-06)
+    '0.01 °/√h'
+    """
+    unit = IEEE_NAMES[name][2]
+    p = {"arcsec": 0.0, "deg/sqrt(h)": 0.5, "deg/h": 1.0, "deg/h/sqrt(h)": 1.5, "deg/h/h": 2.0}[unit]
+    return f"{coefficient / noise_unit_factor(unit, p):.3g} {UNIT_TEXT[unit]}"
+
+
+def plot_allan(result: NoiseModelEstimate, path_or_ax, title: str | None = None,
+               force: bool = False):
+    """Log-log Allan deviation: data with edf confidence bars, each fitted term and their sum.
+
+    In field units (tau [s], sigma [deg/h]); each term's line is labelled with
+    its IEEE Std 952 name and value (``IEEE_NAMES``).  ``path_or_ax``: a file
+    path (a PNG is written through ``safe_io``, replaced only with ``force``;
+    the path returned) or a matplotlib Axes (drawn into, returned).
     """
     import matplotlib
     if not hasattr(path_or_ax, "plot"):
@@ -619,68 +673,71 @@ def plot_allan(result: NoiseModelEstimate, path_or_ax, title: str | None = None)
     a = result.allan
     own = not hasattr(path_or_ax, "plot")
     if own:
-        fig, ax = plt.subplots(figsize=(7.5, 5.2), dpi=100)
+        fig, ax = plt.subplots(figsize=(8.0, 6.4), dpi=150)
     else:
         ax = path_or_ax
     yerr = np.vstack([(a.adev - a.lo) / f, (a.hi - a.adev) / f])
     ax.errorbar(a.tau, a.adev / f, yerr=yerr, fmt="o", ms=4, color="k", ecolor="0.45",
-                capsize=2, lw=1, label=f"overlapping ADEV ({a.ci * 100:.0f} % CI)", zorder=3)
+                capsize=2, lw=1, label=f"overlapping ADEV, {a.ci * 100:.0f} % interval (edf)",
+                zorder=3)
     tt = np.logspace(math.log10(a.tau[0]) - 0.15, math.log10(a.tau[-1]) + 0.15, 200)
-    d = result.to_dict()
-    coeffs = _coefficients(result.model)
-    labels = {
-        "white_angle": ("white angle / quantisation (slope -1)",
-                        lambda: f"{'sqrt(w² + Q²)' if result.quantization_known else 'w'} = "
-                                f"{math.sqrt(coeffs['white_angle']):.3g} rad"
-                                f" = {math.sqrt(coeffs['white_angle']) * 648000 / math.pi:.3g}″"),
-        "arw": ("ARW (slope -1/2)", lambda: f"N = {d['arw_deg_per_sqrt_h']:.3g} °/√h"),
-        "bias_instability": ("bias instability (floor 0.664 B)",
-                             lambda: f"B = {d['bias_instability_deg_per_h']:.3g} °/h"),
-        "rate_random_walk": ("RRW (slope +1/2)",
-                             lambda: f"K = {d['rate_random_walk_deg_per_h_per_sqrt_h']:.3g} °/h/√h"),
-    }
-    colors = {"white_angle": "tab:purple", "arw": "tab:blue", "bias_instability": "tab:green",
-              "rate_random_walk": "tab:red"}
+    coeffs = coefficients(result.model)
     total = np.zeros_like(tt)
-    for name in _NAMES:
+    for name in result.terms:
         # the slope -1 line is white angle noise and/or the known quantisation
         shown = coeffs[name] > 0 and (result.detected[name] or name == "white_angle")
         if not shown:
             continue
         part = coeffs[name] * TERMS[name][0](tt)
         total += part
-        head, value = labels[name]
-        ax.plot(tt, np.sqrt(part) / f, "--", color=colors[name], lw=1.3, label=f"{head}: {value()}")
+        head, slope, _ = IEEE_NAMES[name]
+        ax.plot(tt, np.sqrt(part) / f, "--", color=_COLORS[name], lw=1.4,
+                label=f"{head} ({slope}): {term_value(name, math.sqrt(coeffs[name]))}")
     if result.slow_terms_ambiguous:
         fm = result.fitted
         part = (fm.bias_instability ** 2 * TERMS["bias_instability"][0](tt)
                 + fm.rate_random_walk ** 2 * TERMS["rate_random_walk"][0](tt))
         total += part
         ax.plot(tt, np.sqrt(part) / f, ":", color="tab:green", lw=1.6,
-                label="bias instability or RRW: present, not separable (fitted split)")
+                label="bias instability or rate random walk: present, not separable")
     if total.any():
         ax.plot(tt, np.sqrt(total) / f, "-", color="tab:orange", lw=2, alpha=0.9,
                 label="sum of the fitted terms")
-    missing = [FIELD_UNITS[n][0].split("_deg")[0].split("_rad")[0] for n in _NAMES
+    missing = [IEEE_NAMES[n][0] for n in result.terms
                if not result.detected[n] and not (n == "white_angle" and coeffs[n] > 0)
                and not (result.slow_terms_ambiguous and n in ("bias_instability",
                                                                "rate_random_walk"))]
     ax.set_xscale("log")
     ax.set_yscale("log")
+    ax.set_xlim(tt[0], tt[-1])
+    lo = float(np.min(a.lo[a.lo > 0])) if np.any(a.lo > 0) else float(np.min(a.adev))
+    ax.set_ylim(lo / f / 2.0, float(np.max(a.hi)) / f * 2.0)
     ax.set_xlabel("averaging time τ [s]")
-    ax.set_ylabel("Allan deviation σ(τ) of the output rate [°/h]")
+    ax.set_ylabel("Allan deviation σ(τ) [°/h]")
     ax.grid(True, which="both", alpha=0.3)
-    ax.set_title(title or "Allan deviation (IEEE Std 952)", fontsize=11)
-    if missing:
-        ax.text(0.02, 0.02, "not detected: " + ", ".join(missing), transform=ax.transAxes,
-                fontsize=8, color="0.35")
-    ax.legend(fontsize=8, loc="upper right")
+    ax.set_title(_fit_title(title or "Allan deviation (IEEE Std 952)"), fontsize=11)
+    legend_title = "not detected: " + ", ".join(missing) if missing else None
     if own:
+        ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2,
+                  title=legend_title, title_fontsize=8, frameon=False)
         fig.tight_layout()
-        fig.savefig(path_or_ax, dpi=100)
+        import io
+
+        from .. import safe_io
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=150)
         plt.close(fig)
+        safe_io.write_bytes(path_or_ax, buf.getvalue(), force=force)
         return path_or_ax
+    ax.legend(fontsize=8, loc="best", title=legend_title, title_fontsize=8)
     return ax
+
+
+def _fit_title(text: str, limit: int = 80) -> str:
+    """A title of at most ``limit`` characters (cut at a word, with an ellipsis)."""
+    if len(text) <= limit:
+        return text
+    return text[:limit - 1].rsplit(" ", 1)[0] + " …"
 
 
 def residual_pieces(fit, recordings):

@@ -8,29 +8,32 @@ output rate is, at averaging time tau (C.2)-(C.11)::
     angle random walk  (ARW)    N^2 / tau             (slope -1/2)
     bias instability   (flicker) 2 B^2 ln2 / pi       (slope 0: the floor 0.664 B)
     rate random walk   (RRW)    K^2 tau / 3           (slope +1/2)
+    rate ramp                   R^2 tau^2 / 2         (slope +1)
 
-``NoiseModel`` holds them in SI (rad, rad/sqrt(s), rad/s, rad/s/sqrt(s)), in
+``NoiseModel`` holds them in SI (rad, rad/sqrt(s), rad/s, rad/s/sqrt(s), rad/s^2), in
 **case-rate (psi) units**: the figures are those of the output rate
 Omega_meas, as gyro data sheets state them.  ``to_dict``/``from_dict`` use the
-field's units (rad, deg/sqrt(h), deg/h, deg/h/sqrt(h)), with the keys of the
-estimated noise model (``hrg_symbolic.allan``)::
+field's units (rad, deg/sqrt(h), deg/h, deg/h/sqrt(h), deg/h/h), with the keys of the
+estimated noise model (``noise.allan``)::
 
     white_angle_rad, quantization_rad, arw_deg_per_sqrt_h,
-    bias_instability_deg_per_h, rate_random_walk_deg_per_h_per_sqrt_h
+    bias_instability_deg_per_h, rate_random_walk_deg_per_h_per_sqrt_h,
+    rate_ramp_deg_per_h_per_h
 
 ``parse_noise_spec`` reads the command line form
 ``arw=0.01deg/sqrt(h),bias_instability=0.05deg/h,rrw=0.001deg/h/sqrt(h)``
 (``noise_unit_factor`` is the one place where noise units are converted).
 
-Where the noise enters the simulator (``simulator``): ARW, bias instability
-and RRW are physical rate noise n(t) of the wave, in case-rate units like the
+Where the noise enters the simulator (``simulator``): ARW, bias instability,
+RRW and the rate ramp are physical rate noise n(t) of the wave, in case-rate units like the
 instrument's constant ``bias``: theta_dot gets -K n(t), so the output rate
 Omega_meas carries (K/K_nominal) n(t), i.e. n(t) itself when K_nominal = K.
 White angle noise and quantisation are noise of the output angle psi_meas
 (after the tracker): white noise w_i of standard deviation ``white_angle`` is
 added to psi_meas (and -K_nominal w_i to the recorded theta_meas), and
 quantisation rounds psi_meas to the step S = sqrt(12) Q, the remainder
-carried (IEEE 952: Q = S/sqrt(12)).
+carried (IEEE 952: Q = S/sqrt(12)).  The rate ramp is the deterministic drift
+R t of the rate on the campaign clock (IEEE 952 C.12: AVAR R^2 tau^2 / 2).
 
 Bias instability is generated as flicker (1/f) rate noise, two-sided PSD
 S(f) = B^2 / (2 pi f) (C.8), by a bank of first-order Gauss-Markov rate
@@ -72,6 +75,7 @@ FIELD_UNITS = {
     "arw": ("arw_deg_per_sqrt_h", "deg/sqrt(h)", 0.5),
     "bias_instability": ("bias_instability_deg_per_h", "deg/h", 1.0),
     "rate_random_walk": ("rate_random_walk_deg_per_h_per_sqrt_h", "deg/h/sqrt(h)", 1.5),
+    "rate_ramp": ("rate_ramp_deg_per_h_per_h", "deg/h/h", 2.0),
 }
 _SPEC_KEYS = {
     "white": "white_angle", "white_angle": "white_angle",
@@ -79,6 +83,7 @@ _SPEC_KEYS = {
     "arw": "arw", "angle_random_walk": "arw",
     "bias_instability": "bias_instability", "bi": "bias_instability",
     "rrw": "rate_random_walk", "rate_random_walk": "rate_random_walk",
+    "rate_ramp": "rate_ramp", "ramp": "rate_ramp", "rr": "rate_ramp",
 }
 
 
@@ -91,13 +96,15 @@ class NoiseModel:
     ``white_angle`` [rad] standard deviation per sample of white output-angle
     noise; ``quantization`` [rad] IEEE 952 quantisation coefficient Q (step
     S = sqrt(12) Q); ``arw`` N [rad/sqrt(s)]; ``bias_instability`` B [rad/s]
-    (ADEV floor 0.664 B); ``rate_random_walk`` K [rad/s/sqrt(s)].
+    (ADEV floor 0.664 B); ``rate_random_walk`` K [rad/s/sqrt(s)]; ``rate_ramp``
+    R [rad/s^2].
     """
     white_angle: float = 0.0
     quantization: float = 0.0
     arw: float = 0.0
     bias_instability: float = 0.0
     rate_random_walk: float = 0.0
+    rate_ramp: float = 0.0
 
     def __post_init__(self):
         for f in fields(self):
@@ -116,8 +123,9 @@ class NoiseModel:
 
     @property
     def motion(self) -> bool:
-        """True when a term moves the wave (ARW, bias instability, RRW)."""
-        return bool(self.arw or self.bias_instability or self.rate_random_walk)
+        """True when a term moves the wave (ARW, bias instability, RRW, rate ramp)."""
+        return bool(self.arw or self.bias_instability or self.rate_random_walk
+                    or self.rate_ramp)
 
     def to_dict(self) -> dict:
         """Field units, keys as in the estimated noise model (``FIELD_UNITS``)."""
@@ -152,7 +160,7 @@ def parse_noise_spec(text: str) -> NoiseModel:
     """``'arw=0.01deg/sqrt(h),bias_instability=0.05deg/h'`` -> NoiseModel (SI).
 
     Keys: ``white`` (white angle noise, angle), ``quantization`` (IEEE Q, angle),
-    ``arw``, ``bias_instability`` (or ``bi``), ``rrw``.  A term given twice,
+    ``arw``, ``bias_instability`` (or ``bi``), ``rrw``, ``rate_ramp`` (or ``ramp``).  A term given twice,
     an unknown key, a unit of the wrong dimension or a negative value raise
     ValueError with a one-line message.
 
@@ -177,7 +185,7 @@ def parse_noise_spec(text: str) -> NoiseModel:
         name = _SPEC_KEYS.get(key)
         if name is None:
             raise ValueError(f"{key!r}: unknown noise term (known: white, quantization, arw, "
-                             f"bias_instability, rrw)")
+                             f"bias_instability, rrw, rate_ramp)")
         if name in kw:
             raise ValueError(f"{item}: {name} given twice")
         try:
@@ -199,7 +207,7 @@ def parse_noise_spec(text: str) -> NoiseModel:
 def allan_variance(model: NoiseModel, tau):
     """AVAR [(rad/s)^2] of the output rate of the IEEE 952 terms at averaging time tau [s].
 
-    3 (w^2 + Q^2)/tau^2 + N^2/tau + 2 B^2 ln2/pi + K^2 tau/3: white angle noise of
+    3 (w^2 + Q^2)/tau^2 + N^2/tau + 2 B^2 ln2/pi + K^2 tau/3 + R^2 tau^2/2: white angle noise of
     standard deviation w per sample has the second difference variance 6 w^2,
     the same as quantisation with Q = w, so the two share the slope -1 in ADEV
     (exact at every tau = m T_c); the flicker term is its floor (tau >> 1/f0).
@@ -208,7 +216,7 @@ def allan_variance(model: NoiseModel, tau):
     w2 = model.white_angle ** 2 + model.quantization ** 2
     return (3.0 * w2 / tau ** 2 + model.arw ** 2 / tau
             + 2.0 * math.log(2.0) / math.pi * model.bias_instability ** 2
-            + model.rate_random_walk ** 2 * tau / 3.0)
+            + model.rate_random_walk ** 2 * tau / 3.0 + model.rate_ramp ** 2 * tau ** 2 / 2.0)
 
 
 # --- flicker as a bank of Gauss-Markov processes ----------------------------------------

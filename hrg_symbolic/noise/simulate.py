@@ -36,7 +36,7 @@ def _gm_step(h, tc, var):
 class RunNoise:
     """The noise of one run on its sample grid t_0..t_N (N + 1 values).
 
-    ``angle`` [rad, psi units]: the wave's noise angle (ARW + flicker + RRW)
+    ``angle`` [rad, psi units]: the wave's noise angle (ARW + flicker + RRW + rate ramp)
     from t_0, ``angle[0] = 0``; ``white`` [rad, psi units]: output-angle white
     noise per sample; ``quantization_step`` [rad] S = sqrt(12) Q (0: none);
     ``start`` [s] the run's start on the campaign clock.
@@ -126,7 +126,8 @@ def campaign_noise(model: NoiseModel, runs, gap: float = 30.0, order=None, seed=
     (indices into ``runs``; default as given), ``gap`` [s] apart on one campaign
     clock.  The slow states (flicker, RRW rate) continue from run to run: the
     flicker processes start from their stationary distribution (so a campaign
-    has its own turn-on bias), the RRW rate from 0 at the campaign's start.
+    has its own turn-on bias), the RRW rate from 0 at the campaign's start, the
+    rate ramp R t from t = 0 at the campaign's start.
     Returns a list of ``RunNoise`` in the order of ``runs``.  Deterministic in
     ``seed`` (an int, a SeedSequence or a Generator).
 
@@ -161,6 +162,10 @@ def campaign_noise(model: NoiseModel, runs, gap: float = 30.0, order=None, seed=
         angle = np.zeros(n + 1)
         if model.motion:
             np.cumsum(state.run(n, h), out=angle[1:])
+        if model.rate_ramp:
+            # the rate R t on the campaign clock: the angle from t_0 of the run
+            tk = np.arange(n + 1) * h
+            angle += model.rate_ramp * tk * (clock + 0.5 * tk)
         white = rng.standard_normal(n + 1) * model.white_angle if model.white_angle else None
         out[i] = RunNoise(angle=angle, white=white,
                           quantization_step=math.sqrt(12.0) * model.quantization,
