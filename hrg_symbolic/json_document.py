@@ -46,6 +46,15 @@ UNITS = {
     "noise": {**{f"noise_model.{k}": v for k, v in _NOISE_TERMS.items()},
               "K": "1", "allan.tau_s": "s", "allan.adev_deg_per_h": "deg/h",
               "allan.lo_deg_per_h": "deg/h", "allan.hi_deg_per_h": "deg/h"},
+    # a static record (``noise.static``): SI throughout
+    "noise_static": {**{f"terms.{k}.{f}": v for k, v in {
+        "white_angle": "rad", "arw": "rad/sqrt(s)", "bias_instability": "rad/s",
+        "rate_random_walk": "rad/s/sqrt(s)", "rate_ramp": "rad/s^2"}.items()
+        for f in ("value", "fitted", "stderr", "lo", "hi")},
+        "quantization_step_rad": "rad", "deviations.*.tau_s": "s",
+        **{f"deviations.{d}.{f}": u for d, u in (("adev", "rad/s"), ("mdev", "rad/s"),
+                                                  ("hdev", "rad/s"), ("tdev", "rad"))
+           for f in ("dev", "lo", "hi")}},
     "apply": {"runs[].table_rate": "rad/s", "runs[].predicted_psi": "rad",
               "runs[].predicted_psi_total": "rad", "runs[].predicted_omega_total": "rad/s",
               "runs[].after_upper_99": "rad"},

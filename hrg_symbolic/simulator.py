@@ -490,12 +490,15 @@ def simulate_run(instr: InstrumentParams, run: RunSpec, effects=(), record_chann
 # --- a campaign -------------------------------------------------------------------------
 
 def run_file_name(table_rate: float) -> str:
-    """File name of a run, as in the example campaigns: ``rate_p8dps.csv``, ``rate_m2.5dps.csv``.
+    """File name of a run, as in the example campaigns: ``rate_p8dps.csv``, ``rate_m2.5dps.csv``
+    (a static run: ``static_0dps.csv``).
 
     >>> run_file_name(math.radians(-4)), run_file_name(math.radians(2.5))
     ('rate_m4dps.csv', 'rate_p2.5dps.csv')
     """
     deg = math.degrees(table_rate)
+    if deg == 0:
+        return "static_0dps.csv"
     text = f"{abs(deg):.6g}"
     return f"rate_{'m' if deg < 0 else 'p'}{text}dps.csv"
 

@@ -27,13 +27,19 @@ errors are not trustworthy (empty when there is none):
   on stayed within 3 (``python tests/bench_trust_coverage.py`` repeats it).
 
 ``require_fit_data`` refuses (one line naming the file) recordings too short
-to fit at all.
+to fit at all, and a campaign of static runs only (table rate 0 in every
+file): no wave angle is swept, so there is no readout error to fit; the
+noise of such a record is ``hrg noise``'s.
 
 >>> from types import SimpleNamespace
 >>> require_fit_data([SimpleNamespace(path="run.csv", t=[0.01] * 5, name="run.csv")])
 Traceback (most recent call last):
     ...
 ValueError: run.csv: 5 samples; a fit needs at least 20 per run
+>>> require_fit_data([SimpleNamespace(path="s.csv", t=[0.01] * 50, name="s.csv", table_rate=0.0)])
+Traceback (most recent call last):
+    ...
+ValueError: s.csv: every run is static (table rate 0): no wave angle is swept, so the article's model has nothing to fit; for the noise of a static record use 'hrg noise'
 """
 from __future__ import annotations
 
@@ -53,12 +59,18 @@ SINGULAR_CORRELATION = 1e-6      # |corr| > 1 - this
 
 def require_fit_data(recordings) -> None:
     """Refuse a recording with fewer than ``MIN_SAMPLES`` samples (a fit needs more data
-    than its per-run and shared parameters)."""
+    than its per-run and shared parameters), and a static-only campaign."""
     for rec in recordings:
         n = len(rec.t)
         if n < MIN_SAMPLES:
             raise ValueError(f"{rec.path or rec.name}: {n} sample{'s' if n != 1 else ''}; a fit "
                              f"needs at least {MIN_SAMPLES} per run")
+    if recordings and all(float(getattr(r, "table_rate", 1.0)) == 0.0 for r in recordings):
+        names = ", ".join(str(r.path or r.name) for r in recordings[:2]) + \
+            (", ..." if len(recordings) > 2 else "")
+        raise ValueError(f"{names}: every run is static (table rate 0): no wave angle is swept, "
+                         "so the article's model has nothing to fit; for the noise of a static "
+                         "record use 'hrg noise'")
 
 
 def _coverage(run, K_fit) -> float:

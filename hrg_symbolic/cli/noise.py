@@ -1,6 +1,11 @@
 """``hrg noise PATH... [--plot PNG] [--json FILE]``: the gyro noise model of a campaign.
 
-Fits the article's model (``fit.fit_campaign``), takes each run's angle
+Static records (table rate 0 in every file): the output rate itself is
+analysed (``noise.static``): ADEV, MDEV, HDEV, TDEV and the five IEEE 952
+terms, quantisation, angle random walk, bias instability, rate random walk
+and rate ramp, in field units on the terminal and SI in the JSON.
+
+Rate runs: fits the article's model (``fit.fit_campaign``), takes each run's angle
 residual (theta units; pieces between breaks of psi_meas kept apart, dropped
 samples as gaps) and estimates the IEEE 952 terms by Allan variance
 (``allan.estimate_noise_model``) with the fitted K, so the figures are in
@@ -39,7 +44,6 @@ def run(args) -> int:
     from .jsonout import resolve_paths
     resolve_paths(args, "noise")
     from ..noise.allan import estimate_noise_model, plot_allan, quantization_step, residual_pieces
-    from ..fit.fitter import fit_campaign
     from ..recording.loader import load_campaign
 
     recordings = load_campaign(args.paths)
@@ -48,9 +52,16 @@ def run(args) -> int:
         if path and path != "-" and _is_input(path, inputs):
             raise ValueError(f"{option} {path}: is one of the input recordings; refusing to "
                              "overwrite it")
+    from .. import safe_io
     from .jsonout import check_json_target
     from .progress import Stages
     check_json_target(args.json, args.force)
+    if args.plot:
+        safe_io.check_target(args.plot, args.force)
+    from ..noise.static import is_static
+    if is_static(recordings):
+        return _run_static(args, recordings)
+    from ..fit.fitter import fit_campaign
     with Stages(["fit", "Allan deviation"], args.quiet, "hrg noise") as st:
         fit = fit_campaign(recordings, use_channels=not args.no_channels)
         st.next()
@@ -78,7 +89,33 @@ def run(args) -> int:
             print(f"  run {getattr(rec, 'name', rec.path)}: {terms}")
     if args.plot:
         names = ", ".join(os.path.basename(os.path.normpath(p)) for p in args.paths)
-        plot_allan(est, args.plot, title=f"Allan deviation of the base-fit residual: {names}")
+        plot_allan(est, args.plot, title=f"Allan deviation of the base-fit residual: {names}",
+                   force=args.force)
+        if args.json != "-":
+            print(f"plot: {args.plot}")
+    return 0
+
+
+def _run_static(args, recordings) -> int:
+    """Static (zero-rate) records: the output rate itself (``noise.static``)."""
+    from ..json_document import UNITS
+    from ..noise.allan import plot_allan
+    from ..noise.static import static_noise
+    from .progress import Stages
+
+    with Stages(["Allan deviation"], args.quiet, "hrg noise") as st:
+        result = static_noise(recordings)
+        st.next()
+    if args.json:
+        from .jsonout import emit_json
+        emit_json(args.json, result.to_dict(), "noise", units=UNITS["noise_static"],
+                  force=args.force)
+    if args.json != "-":
+        print(result.report())
+    if args.plot:
+        names = ", ".join(os.path.basename(os.path.normpath(p)) for p in args.paths)
+        plot_allan(result.estimate, args.plot, title=f"Allan deviation, static record: {names}",
+                   force=args.force)
         if args.json != "-":
             print(f"plot: {args.plot}")
     return 0

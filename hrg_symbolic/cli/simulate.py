@@ -7,9 +7,15 @@ Example::
         --effect damping_anisotropy:b=1.5e-4,theta_b=0.3
 
 Gyro noise (IEEE 952 terms, in output-rate units, one path across the runs
-recorded ``--gap`` apart in the order of ``--rates``)::
+recorded ``--gap`` apart in the order of ``--rates``); a rate of 0 is a static
+run, whose output rate ``hrg noise`` analyses (IEEE 952)::
 
-    hrg simulate --out camp --duration 600 --channels \
+    hrg simulate --out static --rates 0 --duration 3600 --sample-rate 20 \\
+        --noise "arw=0.05deg/sqrt(h),bias_instability=0.5deg/h"
+
+and on rate runs::
+
+    hrg simulate --out camp --duration 600 --channels \\
         --noise "arw=0.01deg/sqrt(h),bias_instability=0.05deg/h,rrw=0.001deg/h/sqrt(h)"
 
 Numbers with a dimension accept a unit (``--bias "5 deg/h"``,
@@ -39,8 +45,8 @@ def add_arguments(parser):
     g.add_argument("--force", action="store_true",
                    help="write into an existing non-empty directory (overwrites same names)")
     g.add_argument("--rates", default="-8,4,8,16",
-                   help="table rates, comma separated, deg/s unless a unit follows "
-                        "(default: -8,4,8,16)")
+                   help="table rates, comma separated, deg/s unless a unit follows; "
+                        "0 is a static run (default: -8,4,8,16)")
     g.add_argument("--duration", default="90", help="duration of each run [s] (default 90)")
     g.add_argument("--sample-rate", default="200", help="output rate [Hz] (default 200)")
     g.add_argument("--seed", type=int, default=1, help="random seed of the campaign (default 1)")
@@ -97,14 +103,13 @@ def parse_rates(text: str) -> list:
     [0.1, -0.2]
     >>> [round(r, 6) for r in parse_rates("10deg/s,-0.1rad/s")]
     [0.174533, -0.1]
+    >>> parse_rates("0,0")          # static runs (for ``hrg noise``)
+    [0.0, 0.0]
     """
     try:
         rates = parse_quantities(text, "rate", default_unit="deg/s", option="--rates")
     except UnitError as exc:
         raise UsageError(str(exc)) from None
-    for item, value in zip(text.split(","), rates):
-        if value == 0:
-            raise UsageError(f"--rates: rates must be finite and non-zero, got {item.strip()!r}")
     return rates
 
 

@@ -652,7 +652,8 @@ def term_value(name: str, coefficient: float) -> str:
     """
     unit = IEEE_NAMES[name][2]
     p = {"arcsec": 0.0, "deg/sqrt(h)": 0.5, "deg/h": 1.0, "deg/h/sqrt(h)": 1.5, "deg/h/h": 2.0}[unit]
-    return f"{coefficient / noise_unit_factor(unit, p):.3g} {UNIT_TEXT[unit]}"
+    sep = "" if unit == "arcsec" else " "
+    return f"{coefficient / noise_unit_factor(unit, p):.3g}{sep}{UNIT_TEXT[unit]}"
 
 
 def plot_allan(result: NoiseModelEstimate, path_or_ax, title: str | None = None,
