@@ -39,7 +39,7 @@ ValueError: run.csv: 5 samples; a fit needs at least 20 per run
 >>> require_fit_data([SimpleNamespace(path="s.csv", t=[0.01] * 50, name="s.csv", table_rate=0.0)])
 Traceback (most recent call last):
     ...
-ValueError: s.csv: every run is static (table rate 0): no wave angle is swept, so the article's model has nothing to fit; for the noise of a static record use 'hrg noise'
+ValueError: s.csv: static only (table rate 0): no wave angle is swept, so there is nothing to fit; use 'hrg noise' for the noise of a static record
 """
 from __future__ import annotations
 
@@ -66,11 +66,11 @@ def require_fit_data(recordings) -> None:
             raise ValueError(f"{rec.path or rec.name}: {n} sample{'s' if n != 1 else ''}; a fit "
                              f"needs at least {MIN_SAMPLES} per run")
     if recordings and all(float(getattr(r, "table_rate", 1.0)) == 0.0 for r in recordings):
-        names = ", ".join(str(r.path or r.name) for r in recordings[:2]) + \
-            (", ..." if len(recordings) > 2 else "")
-        raise ValueError(f"{names}: every run is static (table rate 0): no wave angle is swept, "
-                         "so the article's model has nothing to fit; for the noise of a static "
-                         "record use 'hrg noise'")
+        first = recordings[0]
+        more = f" and {len(recordings) - 1} more" if len(recordings) > 1 else ""
+        raise ValueError(f"{first.path or first.name}{more}: static only (table rate 0): no wave "
+                         "angle is swept, so there is nothing to fit; use 'hrg noise' for the "
+                         "noise of a static record")
 
 
 def _coverage(run, K_fit) -> float:

@@ -343,12 +343,13 @@ def test_allan_plot_is_a_png_of_sensible_size(tmp_path):
     data = path.read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n"
     w, h = struct.unpack(">II", data[16:24])
-    assert (w, h) == (750, 520) and 20_000 < len(data) < 300_000
+    assert (w, h) == (1200, 960) and 20_000 < len(data) < 400_000
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots()
     assert plot_allan(res, ax) is ax
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
-    assert any("ARW" in t and "°/√h" in t for t in labels)
+    assert any("angle random walk" in t and "°/√h" in t for t in labels)
+    assert not any("K =" in t for t in labels)      # K is the package's scale coefficient
     assert any("bias instability" in t and "°/h" in t for t in labels)
     assert any("sum" in t for t in labels)
     assert ax.get_xscale() == "log" and ax.get_yscale() == "log"
