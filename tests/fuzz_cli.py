@@ -539,7 +539,7 @@ def define_cases():
     case("verify valid --order 2 --seed -5", v + ["--order", "2", "--seed", "-5", "--points", "1"], "ok_or_fail")
     s = ["simulate", "--out", "o"]
     for opts, name in [
-        ([], None), (["--rates", ""], "--rates"), (["--rates", "0"], "--rates"), (["--rates", "nan"], "--rates"),
+        ([], None), (["--rates", ""], "--rates"), (["--rates", "nan"], "--rates"),
         (["--rates", "1e308"], "--rates"), (["--rates", "abc"], "--rates"), (["--rates", "8 furlong/s"], "--rates"),
         (["--duration", "0"], "--duration"), (["--duration", "-1"], "--duration"), (["--duration", "nan"], "--duration"),
         (["--duration", "10 furlongs"], "--duration"), (["--duration", "0.001"], "--duration"),
@@ -558,7 +558,7 @@ def define_cases():
         case(f"simulate {' '.join(opts)[:40] or 'without --out'}", argv, "refuse", (name or "--out",))
     for opts in (["--rates", "-8,4"], ["--effect", "damping_anisotropy:b=1e-5,theta_b=0.3"], ["--theta0", "0.3"],
                  ["--seed", str(2 ** 70)], ["--dpsi-lsb", "1e-7"], ["--channels", "--theta"],
-                 ["--rates", "0.1,-0.2 rad/s"], ["--duration", "0.5 min"]):
+                 ["--rates", "0.1,-0.2 rad/s"], ["--duration", "0.5 min"], ["--rates", "0"]):
         case(f"simulate valid {' '.join(opts)[:40]}", s + opts + (["--duration", "2"] if "--duration" not in opts else []), "ok")
     case("simulate --dpsi-lsb 1e308 (dpsi all zero: a readable, flagged campaign)", s + ["--dpsi-lsb", "1e308", "--duration", "2"],
          "refuse_or_ok", ("--dpsi-lsb",))

@@ -306,7 +306,7 @@ def test_cli_simulate(tmp_path, capsys):
 @pytest.mark.parametrize("extra, message", [
     (["--gamma", "x"], "--gamma: not a number ('x')"),
     (["--rates", "4,abc"], "--rates: not a number ('abc')"),
-    (["--rates", "0,4"], "--rates: rates must be finite and non-zero"),
+    (["--rates", "nan,4"], "--rates: must be finite"),
     (["--duration", "2 parsec"], "--duration: unknown unit 'parsec' for a time"),
     (["--effect", "warp_drift:x=1"], "unknown effect 'warp_drift'"),
     (["--effect", "damping_anisotropy:b"], "'b' is not param=value"),
@@ -319,6 +319,14 @@ def test_cli_simulate_bad_parameters_one_line(tmp_path, capsys, extra, message):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("hrg: error: ") and message in err
     assert not os.path.exists(tmp_path / "c") or not os.listdir(tmp_path / "c")
+
+
+def test_cli_simulate_a_static_run_beside_a_rate_run(tmp_path, capsys):
+    out = tmp_path / "c"
+    assert main(["simulate", "--out", str(out), "--rates", "0,4", "--duration", "1"]) == 0
+    recs = load_campaign(out)
+    assert sorted(r.name for r in recs) == ["rate_p4dps.csv", "static_0dps.csv"]
+    assert [r.table_rate for r in recs if r.name.startswith("static")] == [0.0]
 
 
 def test_cli_list_effects(capsys):

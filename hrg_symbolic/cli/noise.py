@@ -114,8 +114,11 @@ def _run_static(args, recordings) -> int:
         print(result.report())
     if args.plot:
         names = ", ".join(os.path.basename(os.path.normpath(p)) for p in args.paths)
-        plot_allan(result.estimate, args.plot, title=f"Allan deviation, static record: {names}",
-                   force=args.force)
+        hours = sum(r.duration for r in recordings) / 3600.0
+        rates = sorted({f"{r.sample_rate:.4g}" for r in recordings})
+        plot_allan(result.estimate, args.plot,
+                   title=f"Allan deviation, static record {names} ({hours:.3g} h at "
+                         f"{'/'.join(rates)} Hz)", force=args.force)
         if args.json != "-":
             print(f"plot: {args.plot}")
     return 0

@@ -712,7 +712,7 @@ def plot_allan(result: NoiseModelEstimate, path_or_ax, title: str | None = None,
     ax.set_yscale("log")
     ax.set_xlim(tt[0], tt[-1])
     lo = float(np.min(a.lo[a.lo > 0])) if np.any(a.lo > 0) else float(np.min(a.adev))
-    ax.set_ylim(lo / f / 2.0, float(np.max(a.hi)) / f * 2.0)
+    ax.set_ylim(lo / f / 1.6, float(np.max(a.hi)) / f * 1.6)
     ax.set_xlabel("averaging time τ [s]")
     ax.set_ylabel("Allan deviation σ(τ) [°/h]")
     ax.grid(True, which="both", alpha=0.3)
