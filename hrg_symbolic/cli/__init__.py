@@ -36,7 +36,7 @@ COMMANDS = {
     "simulate": "simulate instrument recordings",
     "fit": "fit the article's model to recordings",
     "diagnose": "find, name and fit physics the article leaves out",
-    "noise": "the gyro noise model (IEEE 952) of a campaign, by Allan variance",
+    "noise": "the gyro noise (IEEE 952) of a campaign or a static record, by Allan variance",
     "bench": "blind benchmark of the mismatch finder",
     "compensate": "numeric compensation (inverse readout series, rate terms) from a diagnosis",
     "apply": "correct recordings with a compensation; ripple before and after",
@@ -75,6 +75,10 @@ def noise_floor_spec(text):
     Traceback (most recent call last):
         ...
     argparse.ArgumentTypeError: 'white=1arcsec': white angle noise and quantization are measured by every record; give arw, bias_instability or rrw
+    >>> noise_floor_spec("rate_ramp=1deg/h/h")
+    Traceback (most recent call last):
+        ...
+    argparse.ArgumentTypeError: 'rate_ramp=1deg/h/h': a rate ramp is a deterministic drift, not a noise level; give arw, bias_instability or rrw
     """
     from ..noise.field import parse_noise_spec
     try:
@@ -85,6 +89,10 @@ def noise_floor_spec(text):
         raise argparse.ArgumentTypeError(
             f"{short(text)}: white angle noise and quantization are measured by every record; "
             "give arw, bias_instability or rrw")
+    if model.rate_ramp:
+        raise argparse.ArgumentTypeError(
+            f"{short(text)}: a rate ramp is a deterministic drift, not a noise level; give arw, "
+            "bias_instability or rrw")
     if model.is_zero:
         raise argparse.ArgumentTypeError(f"{short(text)}: every level is zero")
     return model

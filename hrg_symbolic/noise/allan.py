@@ -346,15 +346,17 @@ class NoiseModelEstimate:
     terms: tuple = _NAMES
 
     def to_dict(self) -> dict:
-        """The five fields in field units; null where not detected."""
+        """The fields of the fitted terms in field units; null where not detected."""
         d = self.model.to_dict()
+        if "rate_ramp" in self.terms:
+            d.setdefault(FIELD_UNITS["rate_ramp"][0], 0.0)
         if not self.detected["white_angle"]:
             d["white_angle_rad"] = None
         if not self.quantization_known:
             d["quantization_rad"] = None
         for name in ("arw", "bias_instability", "rate_random_walk", "rate_ramp"):
             if name not in self.terms:
-                d.pop(FIELD_UNITS[name][0])         # not fitted: not a field of the result
+                d.pop(FIELD_UNITS[name][0], None)   # not fitted: not a field of the result
             elif not self.detected[name]:
                 d[FIELD_UNITS[name][0]] = None
         return d

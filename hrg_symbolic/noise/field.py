@@ -128,9 +128,12 @@ class NoiseModel:
                     or self.rate_ramp)
 
     def to_dict(self) -> dict:
-        """Field units, keys as in the estimated noise model (``FIELD_UNITS``)."""
+        """Field units, keys as in the estimated noise model (``FIELD_UNITS``); the rate
+        ramp, a deterministic drift beside the noise, only when it is not 0."""
         out = {}
         for name, (key, unit, p) in FIELD_UNITS.items():
+            if name == "rate_ramp" and not self.rate_ramp:
+                continue
             out[key] = _round_field(getattr(self, name) / noise_unit_factor(unit, p))
         return out
 
