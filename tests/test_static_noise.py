@@ -128,3 +128,19 @@ def test_fit_and_diagnose_refuse_a_static_only_campaign(tmp_path, capsys, comman
     assert len(err) == 1
     assert "no wave angle is swept" in err[0] and "'hrg noise'" in err[0]
     assert "Traceback" not in err[0]
+
+
+def test_the_other_deviations_follow_their_definitions(tmp_path):
+    devs = static_noise(simulate_static("rate_ramp", 1, tmp_path)).deviations
+    a, m, h, t = devs["adev"], devs["mdev"], devs["hdev"], devs["tdev"]
+    # TDEV = tau MDEV / sqrt(3) (IEEE 1139), pooled the same way
+    common = np.intersect1d(m.tau, t.tau)
+    assert len(common) >= 8
+    mi, ti = np.searchsorted(m.tau, common), np.searchsorted(t.tau, common)
+    assert np.allclose(t.adev[ti], common * m.adev[mi] / np.sqrt(3), rtol=1e-9)
+    # a linear rate drift: ADEV = R tau / sqrt(2), while the Hadamard deviation removes it
+    R = truth_of("rate_ramp")["rate_ramp"]
+    assert np.allclose(a.adev, R * a.tau / np.sqrt(2), rtol=0.01)
+    assert np.all(h.adev < 1e-3 * R * h.tau)
+    for d in (m, h, t):                         # intervals from the edf around every point
+        assert np.all(d.lo <= d.adev) and np.all(d.adev <= d.hi) and np.all(d.edf > 0)
