@@ -79,7 +79,7 @@ def test_list_effects_needs_no_output(capsys):
 
 @pytest.fixture(scope="module")
 def inputs(tmp_path_factory):
-    """The small inputs the examples name: camp/, diagnosis.json, comp.json, fleet-data/."""
+    """The small inputs the examples name: camp/, static/, diagnosis.json, comp.json, fleet-data/."""
     base = tmp_path_factory.mktemp("examples")
     from hrg_symbolic.fleet import simulate_fleet
     run = lambda *argv: subprocess.run([sys.executable, "-m", "hrg_symbolic.cli", *argv],
@@ -87,7 +87,9 @@ def inputs(tmp_path_factory):
     for argv in (["simulate", "-o", "camp", "--rates", "-8,4,8", "--duration", "30",
                   "--sample-rate", "50", "--channels"],
                  ["diagnose", "camp", "--json", "diagnosis.json", "-q"],
-                 ["compensate", "camp", "--fit-only", "-o", "comp.json", "-q"]):
+                 ["compensate", "camp", "--fit-only", "-o", "comp.json", "-q"],
+                 ["simulate", "-o", "static", "--rates", "0", "--duration", "600", "--sample-rate", "10",
+                  "--noise", "arw=0.05deg/sqrt(h)"]):
         p = run(*argv)
         assert p.returncode == 0, p.stderr
     simulate_fleet(str(base / "fleet-data"), instruments=1, campaigns=1, duration=10.0)

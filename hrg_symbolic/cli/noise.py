@@ -1,6 +1,11 @@
 """``hrg noise PATH... [-o PNG] [--json FILE]``: the gyro noise model of a campaign.
 
-Fits the article's model (``fit.fit_campaign``), takes each run's angle
+Static records (table rate 0 in every file): the output rate itself is
+analysed (``noise.static``): ADEV, MDEV, HDEV, TDEV and the five IEEE 952
+terms, quantisation, angle random walk, bias instability, rate random walk
+and rate ramp, in field units on the terminal and SI in the JSON.
+
+Rate runs: fits the article's model (``fit.fit_campaign``), takes each run's angle
 residual (theta units; pieces between breaks of psi_meas kept apart, dropped
 samples as gaps) and estimates the IEEE 952 terms by Allan variance
 (``allan.estimate_noise_model``) with the fitted K, so the figures are in
@@ -15,6 +20,7 @@ import os
 EXAMPLES = """
 hrg noise camp
 hrg noise camp -o allan.png --json noise.json
+hrg noise static -o static-allan.png
 """
 
 
@@ -42,6 +48,9 @@ def run(args) -> int:
     check_json_target(args.json, args.force)
     if args.output:
         safe_io.check_target(args.output, args.force)      # before the work
+    from ..noise.static import is_static
+    if is_static(recordings):
+        return _run_static(args, recordings)
     with Stages(["fit", "Allan deviation"], args.quiet, "hrg noise") as st:
         fit = fit_campaign(recordings, use_channels=not args.no_channels)
         st.next()
@@ -68,13 +77,37 @@ def run(args) -> int:
             terms = ", ".join(f"{k}={v:.3g}" for k, v in d.items() if v is not None) or "none"
             print(f"  run {getattr(rec, 'name', rec.path)}: {terms}")
     if args.output:
-        import tempfile
         names = ", ".join(os.path.basename(os.path.normpath(p)) for p in args.paths)
-        with tempfile.TemporaryDirectory(prefix="hrg-noise-") as tmp:
-            drawn = plot_allan(est, os.path.join(tmp, "allan.png"),
-                               title=f"Allan deviation of the base-fit residual: {names}")
-            with open(drawn, "rb") as fh:
-                safe_io.write_bytes(args.output, fh.read(), args.force)
+        plot_allan(est, args.output, title=f"Allan deviation of the base-fit residual: {names}",
+                   force=args.force)
+        if args.json != "-":
+            print(f"plot: {args.output}")
+    return 0
+
+
+def _run_static(args, recordings) -> int:
+    """Static (zero-rate) records: the output rate itself (``noise.static``)."""
+    from ..json_document import UNITS
+    from ..noise.allan import plot_allan
+    from ..noise.static import static_noise
+    from .progress import Stages
+
+    with Stages(["Allan deviation"], args.quiet, "hrg noise") as st:
+        result = static_noise(recordings)
+        st.next()
+    if args.json:
+        from .jsonout import emit_json
+        emit_json(args.json, result.to_dict(), "noise", units=UNITS["noise_static"],
+                  force=args.force)
+    if args.json != "-":
+        print(result.report())
+    if args.output:
+        names = ", ".join(os.path.basename(os.path.normpath(p)) for p in args.paths)
+        hours = sum(r.duration for r in recordings) / 3600.0
+        rates = sorted({f"{r.sample_rate:.4g}" for r in recordings})
+        plot_allan(result.estimate, args.output,
+                   title=f"Allan deviation, static record {names} ({hours:.3g} h at "
+                         f"{'/'.join(rates)} Hz)", force=args.force)
         if args.json != "-":
             print(f"plot: {args.output}")
     return 0
