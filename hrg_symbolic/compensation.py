@@ -83,7 +83,7 @@ def treatment(effect) -> tuple:
 
     >>> [treatment(e)[0] for e in EFFECTS.values()]  # doctest: +NORMALIZE_WHITESPACE
     ['series', 'rate terms', 'not compensated', 'rate terms', 'not compensated',
-     'rate terms', 'not compensated']
+     'rate terms', 'not compensated', 'not compensated']
     """
     spec = effect.compensation
     if spec is not None and spec.corrects:

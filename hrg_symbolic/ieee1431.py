@@ -11,8 +11,9 @@ figure here is computed from a ``fit.FitResult`` of the article's model:
   ppm) and **bias** B (°/h): the weighted line Omega_out = S (Omega_in + B) of
   ``FitResult.scale_coefficient`` (section 6), with its reduced chi-square;
 * **asymmetry** A = (S+ - S-)/S: the weighted least squares
-  Omega_out = S Omega_in + (A S / 2) |Omega_in| + c, which needs input rates of
-  both signs and three distinct rates;
+  Omega_out = S (Omega_in + B + A |Omega_in| / 2) (the registry's scale-factor
+  asymmetry in the runs' rate line, ``heterogeneity.rate_line``), which needs
+  input rates of both signs and three distinct rates;
 * **nonlinearity**: the largest deviation of an output rate from that
   straight line, in ppm of the full-scale output max |Omega_out| (asymmetry not
   removed), with each run's deviation in ppm of its own output and in sigmas;
@@ -42,7 +43,7 @@ from .fit_model import ReadoutState, readout_meas
 from .harmonic_ripple import omega_factor
 from .units import SI_UNIT, format_field, to_field
 
-__all__ = ["RateTestReport", "rate_test_report", "scale_factor_asymmetry", "HARMONICS"]
+__all__ = ["RateTestReport", "rate_test_report", "direction_asymmetry", "HARMONICS"]
 
 HARMONICS = 4            # 2 theta ... 8 theta
 _GRID = 256              # points over one period (pi) of the readout error
@@ -203,18 +204,25 @@ def _harmonic_amplitudes(fit, kmax):
     return amp, se
 
 
-def scale_factor_asymmetry(w_in, w_out, sig):
-    """(A, stderr) from Omega_out = S w + (A S/2)|w| + c, weighted; None when not estimable."""
-    if not (np.any(w_in > 0) and np.any(w_in < 0)) or len(set(np.round(w_in, 12))) < 3:
+def direction_asymmetry(w_in, w_out, sig):
+    """(A, stderr) from Omega_out = S (w + B + A |w| / 2), weighted (the runs' rate line of
+    ``heterogeneity.rate_line`` with the registry's column of a K by direction); (None,
+    None) when the input rates do not separate A from S and B (both signs and three
+    distinct rates are needed)."""
+    from .effects import EFFECTS
+    from .heterogeneity import rate_line
+    columns = {}
+    for e in EFFECTS.values():
+        if e.fit.rate_columns is not None:
+            columns.update(e.fit.rate_columns(w_in))
+    if "asymmetry" not in columns:
         return None, None
-    X = np.column_stack([w_in, np.abs(w_in), np.ones_like(w_in)]) / sig[:, None]
-    coef, *_ = np.linalg.lstsq(X, w_out / sig, rcond=None)
-    cov = np.linalg.inv(X.T @ X)
-    S, a = coef[0], coef[1]
-    A = 2 * a / S
-    grad = np.array([-2 * a / S ** 2, 2 / S])
-    var = grad @ cov[:2, :2] @ grad
-    return float(A), float(math.sqrt(max(var, 0.0)))
+    line = rate_line(-np.asarray(w_out, dtype=float), np.asarray(sig, dtype=float) ** 2,
+                     w_in, {"asymmetry": columns["asymmetry"]})
+    if line is None:
+        return None, None
+    A, A_se = line[1]["asymmetry"]
+    return float(A), float(A_se)
 
 
 def rate_test_report(fit, harmonics: int = HARMONICS) -> RateTestReport:
@@ -246,7 +254,7 @@ def rate_test_report(fit, harmonics: int = HARMONICS) -> RateTestReport:
     else:
         nonlin = float(np.max(np.abs(dev)) / np.max(np.abs(w_out)))
         nonlin_sigma = float(np.max(np.abs(dev) / sig))
-    A, A_se = scale_factor_asymmetry(w_in, w_out, sig)
+    A, A_se = direction_asymmetry(w_in, w_out, sig)
     if A is None:
         notes.append("asymmetry needs input rates of both signs and three distinct rates")
     amp, amp_se = _harmonic_amplitudes(fit, harmonics)

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from hrg_symbolic.fit import fit_runs
-from hrg_symbolic.ieee1431 import rate_test_report, scale_factor_asymmetry
+from hrg_symbolic.ieee1431 import rate_test_report, direction_asymmetry
 from hrg_symbolic.simulator import InstrumentParams, RunSpec, simulate_run
 
 K_TRUE, K_NOM, BIAS = 0.29, 0.2901, 2e-5           # scale factor error -345 ppm; bias 4.1 deg/h
@@ -51,9 +51,9 @@ def test_asymmetry_is_recovered_from_an_asymmetric_line():
     w = np.radians([-20.0, -10.0, -5.0, 5.0, 10.0, 20.0])
     S, A, c = 1.0002, 300e-6, 1e-5
     out = S * w + A * S / 2 * np.abs(w) + c
-    a, se = scale_factor_asymmetry(w, out, np.full(6, 1e-9))
+    a, se = direction_asymmetry(w, out, np.full(6, 1e-9))
     assert a == pytest.approx(A, rel=1e-9) and se < 1e-6
-    assert scale_factor_asymmetry(np.abs(w), out, np.full(6, 1e-9)) == (None, None)
+    assert direction_asymmetry(np.abs(w), out, np.full(6, 1e-9)) == (None, None)
 
 
 def test_report_is_in_field_units_beside_si_and_json_is_si(fit):

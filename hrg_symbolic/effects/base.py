@@ -31,7 +31,8 @@ that defines ``EFFECT``, an ``Effect`` holding
 
 * the **fit terms** (``FitEffect``): what the effect adds to the article's
   model in ``fit`` - readout parameters of the channel phasor, motion columns
-  or tracker columns - and how the fitted coefficients map back to the
+  or tracker columns, or columns of the runs' rate line (``heterogeneity.rate_line``)
+  for an effect a run's constant rate absorbs whole - and how the fitted coefficients map back to the
   effect's own parameters; ``fit_variants`` the models the mismatch finder
   tries (default: ``fit`` alone);
 * the **benchmark spec** (``BenchSpec``): how it is concealed at one run
@@ -91,7 +92,11 @@ class FitEffect:
     ``readout``: names of channel-phasor parameters it frees (``readout.PHASOR_PARAMETERS``);
     ``motion``: shared coefficients of columns ``motion_columns(run, theta_true, rate)``
     added to the true wave angle; ``tracker``: shared coefficients of columns
-    ``tracker_columns(run, theta_meas)`` added to the measured angle;
+    ``tracker_columns(run, theta_meas)`` added to the measured angle; ``rate``:
+    coefficients c of columns ``rate_columns(omega)`` (the runs' table rates) of the
+    line of the runs' wave rates, rate_j = -K (Omega_j + bias + sum c x(Omega_j))
+    (``heterogeneity.rate_line``: within a run such an effect is a constant rate,
+    which the run's own rate absorbs);
     ``physical(values, cov)``: the fitted coefficients -> (the effect's parameters,
     their standard errors).
     """
@@ -102,6 +107,8 @@ class FitEffect:
     motion_columns: Callable | None = None   # (run, theta_true, rate) -> {name: array}
     theta_derivative: Callable | None = None # (theta_true, values) -> d(theta_dot)/d(theta)
     tracker_columns: Callable | None = None  # (run, theta_meas) -> {name: array}
+    rate: tuple = ()
+    rate_columns: Callable | None = None     # (table rates) -> {name: array over the runs}
     physical: Callable = None                # (values, cov) -> (params, stderr)
     depends_on_theta: bool = False           # motion columns need Picard iteration
     # (e^{2 i theta}, derivative) -> {name: integrand g, or dg/dtheta}: the motion columns
@@ -114,7 +121,13 @@ class FitEffect:
 
     @property
     def parameters(self):
+        """The coefficients of the angle model (``fit.fit_runs``)."""
         return self.readout + self.motion + self.tracker
+
+    @property
+    def all_parameters(self):
+        """Those of the angle model and of the runs' rate line."""
+        return self.parameters + self.rate
 
 
 def no_state_dependence(K, Omega_p, p):
@@ -398,12 +411,14 @@ _PARTS = (
     ("simulator hook", lambda e: any(getattr(e, h) is not None for h in SIMULATOR_HOOKS),
      "one of " + ", ".join(SIMULATOR_HOOKS)),
     ("fit", lambda e: isinstance(e.fit, FitEffect) and e.fit.name == e.name
-     and bool(e.fit.parameters) and callable(e.fit.physical),
+     and bool(e.fit.all_parameters) and callable(e.fit.physical),
      "a FitEffect with parameters and physical() (the fit terms)"),
     ("fit columns", lambda e: not isinstance(e.fit, FitEffect)
      or ((not e.fit.motion or callable(e.fit.motion_columns))
-         and (not e.fit.tracker or callable(e.fit.tracker_columns))),
-     "motion_columns / tracker_columns for its motion / tracker coefficients"),
+         and (not e.fit.tracker or callable(e.fit.tracker_columns))
+         and (not e.fit.rate or callable(e.fit.rate_columns))),
+     "motion_columns / tracker_columns / rate_columns for its motion / tracker / rate "
+     "coefficients"),
     ("fit_variants", lambda e: all(isinstance(v, FitEffect) and v.name == e.name
                                    for v in e.fit_variants),
      "FitEffects of the same name"),
@@ -434,7 +449,7 @@ _PARTS = (
 
 def _physical_names(fit: FitEffect):
     """Names the fit's ``physical`` returns, evaluated at unit coefficients."""
-    names = list(fit.parameters)
+    names = list(fit.all_parameters)
     cov = {a: {b: float(a == b) for b in names} for a in names}
     params, _ = fit.physical({n: 1.0 for n in names}, cov)
     return set(params)
