@@ -56,6 +56,15 @@ BLOCK_PER_PERIOD = 8       # blocks per period of the fastest line the model and
 MIN_BLOCKS = 1000          # every run keeps at least this many blocks (else no copy is made)
 
 
+def is_mismatch(finding) -> bool:
+    """A domain test at ``MISMATCH_SIGMA`` or more; the runs' disagreement on a shared
+    quantity at Cochran's p < ``heterogeneity.MISMATCH_P``."""
+    from . import heterogeneity
+    if finding.domain == heterogeneity.DOMAIN:
+        return finding.significance >= heterogeneity.MISMATCH_SIGMA
+    return finding.significance >= MISMATCH_SIGMA
+
+
 def accept(delta_bic: float, lr_sigma: float) -> bool:
     """The acceptance rule of a candidate effect, on its full joint refit: the BIC drops by
     more than ``DELTA_BIC_MIN`` and the likelihood-ratio test reaches ``MISMATCH_SIGMA``."""
@@ -102,21 +111,24 @@ class Diagnosis:
     noise_settled: bool = True    # the chosen pass's residual gives back its noise model
     selection_copy: dict | None = None   # the block-averaged copy of a long campaign (``Reduced``)
     noise_floor: object = None    # gyro_noise.NoiseModel: the levels every noise model carried
+    noise_ceiling: object = None  # gyro_noise.NoiseModel: the levels no accepted noise exceeds
+    whole_bic: float = float("nan")   # ``model_bic`` with the proposed terms in the model
+    ambiguity: dict | None = None     # ``ambiguity.ambiguity``: noise or physics, undecided
 
     def to_dict(self):
         base = self.base.to_dict()
         final = self.final.to_dict()
         mismatch = [f.to_dict() for f in sorted(self.findings, key=lambda f: -f.significance)
-                    if f.significance >= MISMATCH_SIGMA]
+                    if is_mismatch(f)]
         return {
             "verdict": self.verdict,
             "base_fit": {"params": base["params"], "stderr": base["stderr"],
-                         "stderr_scale_factors": base["stderr_scale_factors"],
+                         "between_runs": base["between_runs"],
                          "rms": base["rms"], "bic": base["bic"]},
             "mismatch": mismatch,
             "left_out": self.left_out,
             "final_fit": {"params": final["params"], "stderr": final["stderr"],
-                          "stderr_scale_factors": final["stderr_scale_factors"],
+                          "between_runs": final["between_runs"],
                           "rms": final["rms"], "bic": final["bic"]},
             "ambiguities": self.ambiguities,
             "candidates": self.candidates,
@@ -133,13 +145,16 @@ class Diagnosis:
             "fit_with_proposed_terms": self.after_terms,
             "domains_tested": [f.to_dict() for f in self.findings],
             "remaining_mismatch": [f.to_dict() for f in self.final_findings
-                                   if f.significance >= MISMATCH_SIGMA],
+                                   if is_mismatch(f)],
             "noise_passes": self.noise_passes,
             "noise_settled": self.noise_settled,
             "warnings": list(self.warnings),
             **({"selection_copy": self.selection_copy} if self.selection_copy else {}),
             "noise_floor": (self.noise_floor.to_dict() if self.noise_floor is not None
                             else None),
+            "noise_ceiling": (self.noise_ceiling.to_dict() if self.noise_ceiling is not None
+                              else None),
+            "noise_or_physics": self.ambiguity,
         }
 
     def noise_model_dict(self, model):
@@ -165,11 +180,12 @@ class Diagnosis:
         if self.allan is not None:
             terms = [f"{k} = {v:.3g}" for k, v in self.allan.to_dict().items() if v is not None]
             lines.append("noise model read off the Allan deviation: " + ", ".join(terms))
-        if not self.noise_settled:
-            lines.append("the noise model did not settle; selections compared as models "
-                         "(BIC with the noise model): " + "; ".join(
+        if len(self.noise_passes) > 1:
+            lines.append("selections under each noise model compared by the whole likelihood "
+                         "(BIC with the noise model and the proposed terms): " + "; ".join(
                              f"{'+'.join(p['noise_terms'])}: "
-                             f"{', '.join(p['effects']) or 'no effect'} {p['bic_with_noise_model']:.1f}"
+                             f"{', '.join(p['effects'] + p['proposed_terms']) or 'no effect'} "
+                             f"{p['bic_with_noise_model']:.1f}"
                              + (" (chosen)" if p["chosen"] else "") for p in self.noise_passes))
         c = self.selection_copy
         if c:
@@ -180,7 +196,7 @@ class Diagnosis:
         if g:
             lines.append(f"goodness of fit: chi2 {g['statistic']:.1f} on {g['dof']} dof, "
                          f"p = {g['p_value']:.3g} ({'passes' if g['passes'] else 'fails'})")
-        mism = [f for f in self.findings if f.significance >= MISMATCH_SIGMA]
+        mism = [f for f in self.findings if is_mismatch(f)]
         if mism:
             lines.append("mismatch located:")
             for f in sorted(mism, key=lambda f: -f.significance)[:8]:
@@ -214,6 +230,14 @@ class Diagnosis:
                          f"{a['dof']} dof (p = {a['p_value']:.3g})")
         for a in self.ambiguities:
             lines.append(f"ambiguity: {a['effects']}: {a['note']}")
+        if self.ambiguity:
+            lines.append(f"noise or physics: {self.ambiguity['note']}")
+        remaining = [f for f in self.final_findings if is_mismatch(f)]
+        if (self.left_out or self.proposed) and remaining:
+            lines.append("remaining mismatch (final fit" + (" with the proposed terms"
+                                                            if self.after_terms else "") + "):")
+            for f in sorted(remaining, key=lambda f: -f.significance):
+                lines.append(f"  [{f.domain}] {f.where}: {f.significance:.1f} sigma - {f.evidence}")
         lines += [f"NOT TRUSTWORTHY: {w}" for w in self.warnings]
         return "\n".join(lines)
 
@@ -381,10 +405,11 @@ def _lr_sigma(fit0, fit1):
 
 
 def _candidates(runs):
-    """{name: [FitEffect variants]} of the effects worth trying on these runs."""
+    """{name: [FitEffect variants]} of the effects of the angle model worth trying on these
+    runs (those of the runs' rate line are tested on it: ``heterogeneity.rate_effect_test``)."""
     absolute = all(r.absolute for r in runs)
     return {name: list(e.fit_candidates) for name, e in EFFECTS.items()
-            if absolute or not e.fit.needs_absolute_angle}
+            if (absolute or not e.fit.needs_absolute_angle) and e.fit.parameters}
 
 
 def _progress(msg, enabled):
@@ -393,7 +418,7 @@ def _progress(msg, enabled):
 
 
 @single_thread_blas
-def diagnose_runs(runs, progress=False, noise_floor=None):
+def diagnose_runs(runs, progress=False, noise_floor=None, noise_ceiling=None):
     """Diagnose RunData (see ``fit.runs_from_recordings``); returns Diagnosis.
 
     The noise model is estimated from the base fit's residual; when effects are
@@ -409,10 +434,19 @@ def diagnose_runs(runs, progress=False, noise_floor=None):
     cannot bound a bias instability that lies below the angle random walk at
     every in-run frequency, yet it moves the runs' mean rates and so K and
     every slow effect: only such a floor makes their errors honest there.
+
+    ``noise_ceiling`` (the same, the datasheet's maxima): a pass whose noise model
+    has a colored term above it is not accepted (``ambiguity.above_ceiling``)
+    unless every pass is.  The passes are compared by the BIC of the whole
+    likelihood with their proposed terms (``Diagnosis.whole_bic``); when two
+    read the residual one by noise and one by a deterministic term within
+    ``ambiguity.DELTA_BIC``, the verdict is ``ambiguous`` (``ambiguity``).
     """
+    from .ambiguity import above_ceiling, ambiguity
     t0 = time.perf_counter()
     white_base = fit_runs(runs)
     floor = floor_of(noise_floor, white_base)
+    ceiling = floor_of(noise_ceiling, white_base)
     # the base model's noise: the Whittle estimate alone, each run's curvature projected
     # out first, so that a slow effect the base model lacks is not taken for rate noise
     base_noise = _noise_model(white_base, refine=False).at_least(floor)
@@ -440,23 +474,30 @@ def diagnose_runs(runs, progress=False, noise_floor=None):
             break
         _progress(f"noise model: {', '.join(new.used)}; selection made again", progress)
         model = new
-    # Each pass is a model of the data: its registry effects under its noise model.
-    # A pass whose residual gives back its own noise model is self-consistent and is
-    # the answer.  When the re-estimation did not settle, the passes are compared as
-    # models, by the BIC of the whole likelihood (the noise model's log-determinant
-    # and its parameters counted): e.g. a scale-factor drift, found under white
-    # noise, then taken for a rate random walk by the noise estimate, then lost
-    # under it.  The proposed data terms are left out of the comparison: under a
-    # white model they can stand in for colored noise (steps, slow harmonics) at a
-    # BIC their search over many trials does not pay for here.
-    best = result if settled else min(results, key=lambda r: r.model_bic)
+    if base_noise.colored and not any(set(r.noise.used) == set(base_noise.used)
+                                      for r in results):
+        # the reading of the residual by noise alone, to be compared with the others
+        results.append(_diagnose_under(runs, white_base, base_noise, progress, t0, reduced))
+    # Each pass is a model of the data: its registry effects and proposed terms under
+    # its noise model, compared by the BIC of the whole likelihood (the noise model's
+    # log-determinant and its parameters counted), whether or not the re-estimation
+    # settled: e.g. a scale-factor drift, found under white noise, then taken for a
+    # rate random walk by the noise estimate, then lost under it.  A pass whose noise
+    # exceeds the datasheet's ceiling is not a reading of the data.
+    allowed = [r for r in results if not above_ceiling(r.noise, ceiling)] or results
+    best = min(allowed, key=lambda r: r.whole_bic)
+    K = best.final.scale_coefficient()["K"]
+    best.ambiguity = ambiguity(best, allowed, K, ceiling)
+    if best.ambiguity is not None and best.verdict in ("consistent", "explained", "discovered"):
+        best.verdict = "ambiguous"
     best.noise_passes = [{"noise_terms": list(r.noise.used),
                           "effects": [e["effect"] for e in r.left_out],
                           "proposed_terms": [t.kind for t in r.proposed], "verdict": r.verdict,
-                          "bic_with_noise_model": round(float(r.model_bic), 2),
+                          "bic_with_noise_model": round(float(r.whole_bic), 2),
+                          "above_noise_ceiling": above_ceiling(r.noise, ceiling),
                           "chosen": r is best} for r in results]
     best.noise_settled = settled
-    best.noise_floor = noise_floor
+    best.noise_floor, best.noise_ceiling = noise_floor, noise_ceiling
     if reduced is not None:
         best.selection_copy = {"block_samples": reduced.m,
                                "samples": int(sum(r.n for r in reduced.runs)),
@@ -604,8 +645,18 @@ def _diagnose_under(runs, white_base, noise, progress, t0, reduced=None):
         current = full
         current_screen = (fit_runs(screen_runs, selected, start=full, noise=screen_noise)
                           if screen_runs is not runs else full)
+    # the effects of the runs' rate line (a K by direction), tested on the final fit's rates
+    from .heterogeneity import rate_effect_test, rate_line_effects
+    in_line = []
+    for name in rate_line_effects():
+        test = rate_effect_test(current, name)
+        if test is not None and test.pop("rates_agree") and accept(test["delta_bic"],
+                                                                   test["lr_sigma"]):
+            in_line.append(test)
+            for f in {id(current): current, id(current_screen): current_screen}.values():
+                f.rate_effects = (*getattr(f, "rate_effects", ()), name)
     timings["selection"] = time.perf_counter() - t0 - timings["base_fit"]
-    if selected:
+    if selected or in_line:
         final_findings, _ = locate(current_screen if reduced is not None else current)
     else:
         final_findings = findings
@@ -624,27 +675,31 @@ def _diagnose_under(runs, white_base, noise, progress, t0, reduced=None):
                          "delta_bic": float(previous.bic_total - nested.bic_total),
                          "lr_sigma": float(_lr_sigma(previous, nested))})
         previous = nested
+    left_out += in_line
     if not all(r.absolute for r in runs):
         for name, e in EFFECTS.items():
             if e.fit.degenerate_without_channels:
                 ambiguities.append({"effects": [name, e.fit.degenerate_with],
                                     "note": e.fit.degenerate_without_channels})
-    significant = [f for f in findings if f.significance >= MISMATCH_SIGMA]
-    remaining = [f for f in final_findings if f.significance >= MISMATCH_SIGMA]
+    significant = [f for f in findings if is_mismatch(f)]
+    remaining = [f for f in final_findings if is_mismatch(f)]
     final_gof = goodness_of_fit(current, noise) if selected else base_gof
-    if not selected:
+    if not (selected or in_line):
         verdict = "unexplained" if significant or not base_gof["passes"] else "consistent"
     else:
         verdict = "unexplained" if remaining or not final_gof["passes"] else "explained"
-    proposed, after_terms, terms_residuals = [], None, None
+    proposed, after_terms, terms_residuals, joint = [], None, None, None
     if verdict != "explained":
         # a structured term the registry lacks can hide under a passing chi2 test
         # (its excess is small against sqrt(2n)): the term library is searched
         # whenever the registry does not account for the data
-        proposed, after_terms, terms_residuals = _discover(
+        proposed, after_terms, terms_residuals, joint = _discover(
             current, noise, final_gof,
             None if reduced is None else (reduced, current_screen, screen_noise))
-        if proposed and after_terms["passes"]:
+        if joint is not None and joint is not current:
+            # the domain tests again, on the joint fit with the proposed terms: what is left
+            final_findings, _ = locate(joint)
+        if proposed and after_terms["passes"] and not any(is_mismatch(f) for f in final_findings):
             verdict = "discovered"
     allan = _allan_estimate(current)
     timings["total"] = time.perf_counter() - t0
@@ -658,12 +713,14 @@ def _diagnose_under(runs, white_base, noise, progress, t0, reduced=None):
                      base_goodness_of_fit=base_gof, rejected=rejected,
                      proposed=proposed, after_terms=after_terms,
                      terms_residuals=terms_residuals, warnings=warnings,
-                     model_bic=model_bic(current))
+                     model_bic=model_bic(current),
+                     whole_bic=model_bic(joint) if joint is not None else model_bic(current))
 
 
 def _discover(fit, noise, gof, reduced=None):
     """Data-driven terms for the excess the registry leaves (``discover``), fitted
-    jointly with the model; returns (terms, the joint fit's statistics, its residual).
+    jointly with the model; returns (terms, the joint fit's statistics, its residual,
+    the joint fit).
 
     ``reduced``: (``Reduced`` copy, the fit of the copy, its noise model): the
     terms are searched on the copy and fitted on all the samples, unless the
@@ -704,15 +761,14 @@ def _discover(fit, noise, gof, reduced=None):
         clear = 3 * math.sqrt(2 * dof + (u * dof) ** 2)
         terms, joint = propose_terms(fit, chi2 - dof, clear, noise, channel_sigma, amplitude)
     if not terms:
-        return [], None, None
+        return [], None, None, None
     joint = joint or fit
     g = goodness_of_fit(joint, noise)
-    only_noise = all(t.kind in ("excess_noise", "rate_power") for t in terms)
     white = noise.white
-    return terms, {**g, "passes": g["passes"] or only_noise, "rms": joint.rms,
+    return terms, {**g, "rms": joint.rms,
                    "rms_before": fit.rms, "noise_white_rad": white,
                    "rms_ratio_to_noise": joint.rms / white if white > 0 else None,
-                   "joint": joint is not fit}, joint.residuals()
+                   "joint": joint is not fit}, joint.residuals(), joint
 
 
 def _noise_model(fit, refine=True, reduced=None):
@@ -783,8 +839,8 @@ def explained_share(before, after, noise):
     return (c0 - c1) / excess
 
 
-def diagnose(recordings, progress=False, use_channels=True, noise_floor=None):
-    """Diagnose loaded recordings (``recording.load_campaign``); ``noise_floor``:
-    see ``diagnose_runs``."""
+def diagnose(recordings, progress=False, use_channels=True, noise_floor=None, noise_ceiling=None):
+    """Diagnose loaded recordings (``recording.load_campaign``); ``noise_floor``,
+    ``noise_ceiling``: see ``diagnose_runs``."""
     return diagnose_runs(runs_from_recordings(recordings, use_channels=use_channels),
-                         progress=progress, noise_floor=noise_floor)
+                         progress=progress, noise_floor=noise_floor, noise_ceiling=noise_ceiling)

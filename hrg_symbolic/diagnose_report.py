@@ -219,14 +219,14 @@ def write_report(diagnosis, outdir, inputs=(), force=False):
 
 @single_thread_blas
 def diagnosis_document(recordings, use_channels=True, progress=False, ripple=None,
-                       noise_floor=None):
+                       noise_floor=None, noise_ceiling=None):
     """Diagnose loaded recordings: (Diagnosis, the document ``--json`` writes, the ripple line).
 
     The one place that builds the ``hrg diagnose --json`` document (``hrg fleet`` writes it too):
     ``"warnings"`` has every loader warning (``file: warning``) and the fits' trust warnings,
     ``"untrustworthy"`` the ones that make the result not trustworthy (exit status 3).
     ``ripple``: the (JSON, line) of ``ripple.K_from_ripple_or_note`` if already computed;
-    ``noise_floor``: see ``diagnose.diagnose_runs``.
+    ``noise_floor``, ``noise_ceiling``: see ``diagnose.diagnose_runs``.
     """
     from .diagnose import diagnose
     from .ripple import K_from_ripple_or_note
@@ -235,7 +235,7 @@ def diagnosis_document(recordings, use_channels=True, progress=False, ripple=Non
     doubts = [f"{rec.path or rec.name}: {w}" for rec in recordings for w in getattr(rec, "doubts", [])]
     ripple, ripple_line = K_from_ripple_or_note(recordings) if ripple is None else ripple
     result = diagnose(recordings, progress=progress, use_channels=use_channels,
-                      noise_floor=noise_floor)
+                      noise_floor=noise_floor, noise_ceiling=noise_ceiling)
     doc = result.to_dict()
     doc["warnings"] = every + list(result.warnings)
     doc["untrustworthy"] = doubts + list(result.warnings)

@@ -7,7 +7,8 @@ lines fixed in Hz (``time_line``), a change of the rate at one instant
 by run (``theta_harmonic`` x {constant, sign of the rate, 1/rate, time, per
 run}), multiples of the table angle (``psi_harmonic``), a curvature or a
 warm-up common to all runs (``time_polynomial``: t^2, t^3, or the angle of a
-rate decaying as exp(-t/tau) from the start of each run) - and, outside the
+rate decaying as exp(-t/tau) from the start of each run), a drift that differs
+between runs (``run_curvature``: each run's own t^2 / 2) - and, outside the
 angle, a scale factor that depends on the rate (``rate_power``, from the runs'
 wave rates) and white angle noise in excess of what the channels imply
 (``excess_noise``).
@@ -90,6 +91,11 @@ MECHANISMS = {
                          "a scale factor changing in time"],
                         "runs at several rates of both signs (a bias drift is independent of "
                         "Omega_p) and a run repeated after the warm-up"),
+    "run_curvature": (["a bias drift that differs between runs (warm-up from different "
+                       "temperatures, a bias instability slower than a run)",
+                       "a rate random walk (the same curvature, random from run to run)"],
+                      "longer or repeated runs (a drift keeps its rate, a random walk wanders "
+                      "as sqrt(t)) and a static run"),
     "rate_power": (["a scale factor that depends on the rate (nonlinearity of the scale "
                     "coefficient, amplitude control against rate)"],
                    "more rates, both directions: the term grows as Omega_p |Omega_p|"),
@@ -250,6 +256,8 @@ def _time_groups(runs):
     """A curvature common to all runs (t^2, t^3 from each run's start), and the angle of
     a rate decaying from each run's start, tau (1 - exp(-t/tau)) (a warm-up)."""
     out = [_curvature_group(runs)]
+    if len(runs) >= 2:
+        out.append(_run_curvature_group(runs))
     T = [float(np.median(np.diff(r.t))) for r in runs]
     longest = max(r.t[-1] - r.t[0] for r in runs)
     taus = np.logspace(math.log10(max(20 * max(T), 1.0)), math.log10(longest), WARMUP_TAUS)
@@ -261,6 +269,12 @@ def _time_groups(runs):
 def _curvature_group(runs):
     return _group("time_polynomial", runs,
                   [[(0, (r.t - r.t[0]) ** 2), (1, (r.t - r.t[0]) ** 3)] for r in runs], k=3)
+
+
+def _run_curvature_group(runs):
+    # each run's own wave-angle acceleration: theta gets c_j (t - t_j0)^2 / 2
+    return _group("run_curvature", runs,
+                  [[(j, (r.t - r.t[0]) ** 2 / 2)] for j, r in enumerate(runs)])
 
 
 def _warmup_group(runs, tau, trials):
@@ -276,6 +290,8 @@ def _same_group(grp, fit):
         return _theta_group(runs, fit.theta_true(), grp.k, grp.modulation)
     if grp.kind == "psi_harmonic":
         return _psi_group(runs, grp.k)
+    if grp.kind == "run_curvature":
+        return _run_curvature_group(runs)
     if grp.kind == "time_polynomial":
         return _curvature_group(runs) if grp.tau_s is None else \
             _warmup_group(runs, grp.tau_s, grp.trials)
@@ -557,6 +573,13 @@ def _select(sc, excess, clear_excess):
 
 def _amplitude(group, coef, cov):
     c = np.asarray(coef, dtype=float)
+    if group.kind == "run_curvature":
+        # the rms of the runs' own accelerations, its error by linear propagation
+        rms = float(math.sqrt(np.mean(c ** 2)))
+        if rms == 0:
+            return 0.0, float(math.sqrt(max(np.mean(np.diag(cov)), 0.0)))
+        grad = c / (len(c) * rms)
+        return rms, float(math.sqrt(max(grad @ cov @ grad, 0.0)))
     if group.width == 1 or group.kind in ("change_point", "time_polynomial"):
         return float(c[0]), float(math.sqrt(max(cov[0, 0], 0.0)))
     pairs = c.reshape(-1, 2)
@@ -772,6 +795,7 @@ _SHOWS = {
     "change_point": "the kink of the angle at t = {t_s:.2f} s in run {run} (top row) before, "
                     "gone after",
     "time_polynomial": "the curvature common to the runs' starts (top row) before, flat after",
+    "run_curvature": "each run's own curvature in time (top row) before, flat after",
     "theta_harmonic": "the {twok}theta pattern against the wave angle (bottom row) before, flat "
                       "after",
     "psi_harmonic": "a {k}psi pattern: against time it repeats at {k} times the table rate "

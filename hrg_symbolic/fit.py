@@ -51,7 +51,7 @@ from .stats import gaussian_aic, gaussian_bic, noise_sigma, single_thread_blas
 from .trust import fit_warnings
 
 __all__ = ["FitResult", "Design", "fit_runs", "fit_campaign", "runs_from_recordings",
-           "likelihood_jacobians", "between_run_scale_factors"]
+           "likelihood_jacobians"]
 
 BASE_READOUT = ("gamma", "u1", "u2")
 
@@ -625,7 +625,8 @@ class FitResult:
     rss_raw: float = float("nan")  # angle RSS in rad^2 (``rss`` is whitened under a noise model)
     noise_model: object = None    # the AngleNoise estimated by ``fit_campaign`` (also when white)
     constraints: dict = field(default_factory=dict)   # name -> "fixed" / "at its lower bound" ...
-    scale_factors: dict = field(default_factory=dict)  # between_run_scale_factors, in cov already
+    scale_factors: dict = field(default_factory=dict)  # from the between-run variance, in cov
+    heterogeneity: dict = field(default_factory=dict)  # heterogeneity.motion_heterogeneity
     _residuals: list | None = field(default=None, repr=False, compare=False)  # see residuals()
 
     # --- notebook API (short repr, HTML, plot, lmfit Parameters) -------------------------
@@ -722,47 +723,10 @@ class FitResult:
         return np.array([self.stderr(f"{name}[{j}]") for j in range(len(self.runs))])
 
     def scale_coefficient(self):
-        """K and the common rate bias from rate_j = -K (Omega_j + bias) (section 6)."""
-        rates = self.run_values("rate")
-        errs = np.maximum(self.run_stderrs("rate"), 1e-300)
-        omega = np.array([r.table_rate for r in self.runs])
-        if len(set(np.round(omega, 12))) < 2:
-            K = -rates / omega
-            return {"K": float(np.mean(K)), "K_stderr": float(np.mean(errs / np.abs(omega))),
-                    "bias": 0.0, "bias_stderr": float("nan"), "chi2_red": float("nan"),
-                    "scale_factor": 1.0}
-        # Generalised least squares with the rates' full covariance: a shared
-        # parameter (a bias drift, a damping) moves every run's rate together, and
-        # that common part goes into the bias, not into K.
-        idx = [self.names.index(f"rate[{j}]") for j in range(len(self.runs))]
-        C = self.cov[np.ix_(idx, idx)]
-        if not np.all(np.isfinite(C)):
-            C = np.diag(errs ** 2)
-        try:
-            L = np.linalg.cholesky(C)
-        except np.linalg.LinAlgError:
-            L = np.diag(errs)
-        A = linalg.solve_triangular(L, np.column_stack([-omega, -np.ones_like(omega)]), lower=True)
-        y = linalg.solve_triangular(L, rates, lower=True)
-        coef, *_ = np.linalg.lstsq(A, y, rcond=None)
-        resid = y - A @ coef
-        dof = max(len(rates) - 2, 1)
-        chi2_red = float(resid @ resid / dof) if len(rates) > 2 else float("nan")
-        # The errors of K and the bias are widened by the PDG scale factor
-        # sqrt(max(1, chi2_red)) (``between_run_scale_factors``): the runs' rates
-        # scatter about the line by more than their errors when a slow noise (a bias
-        # instability the record of one run does not show) moves each run's bias.
-        # chi2_red itself is reported too, and the mismatch finder tests it
-        # (``locate``: "rate bias across runs").
-        factor = math.sqrt(max(1.0, chi2_red)) if len(rates) > 2 else 1.0
-        cov = np.linalg.inv(A.T @ A) * factor ** 2
-        K, Kb = coef
-        varK, varKb, covKKb = cov[0, 0], cov[1, 1], cov[0, 1]
-        bias = Kb / K
-        var_bias = (varKb / K ** 2 + Kb ** 2 * varK / K ** 4 - 2 * Kb * covKKb / K ** 3)
-        return {"K": float(K), "K_stderr": float(math.sqrt(varK)), "bias": float(bias),
-                "bias_stderr": float(math.sqrt(max(var_bias, 0.0))), "chi2_red": chi2_red,
-                "scale_factor": factor}
+        """K and the common rate bias from rate_j = -K (Omega_j + bias) (section 6), with a
+        variance component of each run's rate (``heterogeneity.scale_coefficient``)."""
+        from .heterogeneity import scale_coefficient
+        return scale_coefficient(self)
 
     def residuals(self):
         """Per run, the angle residual theta_obs - model, rad (read-only arrays,
@@ -810,7 +774,7 @@ class FitResult:
             params.update({f"{eff.name}.{k}": v for k, v in pp.items()})
             stderr.update({f"{eff.name}.{k}": v for k, v in ss.items()})
         return {"params": params, "stderr": stderr,
-                "stderr_scale_factors": self.stderr_scale_factors(K),
+                "between_runs": self.between_runs(),
                 "rms": self.rms, "bic": self.bic,
                 "aic": self.aic, "n": self.n, "k": self.k, "sigma": self.sigma,
                 "converged": self.converged, "effects": [e.name for e in self.effects],
@@ -818,24 +782,15 @@ class FitResult:
                 "warnings": list(self.warnings)}
 
     def model_stderr(self, name):
-        """The standard error the noise model alone gives, before the PDG scale
-        factor of ``between_run_scale_factors`` (``stderr`` includes it)."""
+        """The standard error the noise model alone gives, before the between-run variance
+        component (``heterogeneity.motion_heterogeneity``; ``stderr`` includes it)."""
         return self.stderr(name) / self.scale_factors.get(name, 1.0)
 
-    def stderr_scale_factors(self, K=None):
-        """The PDG scale factors (> 1) already in the standard errors, by parameter
-        name as ``to_dict`` writes it: "K" and "bias" (the rates' scatter about
-        -K (Omega + bias)) and each effect's motion parameters
-        (``between_run_scale_factors``)."""
-        K = self.scale_coefficient() if K is None else K
-        out = {}
-        if K.get("scale_factor", 1.0) > 1.0:
-            out["K"] = out["bias"] = K["scale_factor"]
-        for eff in self.effects:
-            for n in eff.parameters:
-                if n in self.scale_factors:
-                    out[f"{eff.name}.{n}"] = self.scale_factors[n]
-        return out
+    def between_runs(self):
+        """Cochran's test of the runs' agreement on each shared quantity, with the
+        between-run variance component (``heterogeneity.between_runs``)."""
+        from .heterogeneity import between_runs
+        return between_runs(self)
 
     def report(self):
         """A readable report of the fit, lmfit style."""
@@ -864,9 +819,8 @@ class FitResult:
                          "(u1, u2) is relative to the first run's wave angle")
         if self.rank_deficient:
             lines.append("    not identifiable with these data: " + ", ".join(self.rank_deficient))
-        if d["stderr_scale_factors"]:
-            lines.append("    standard errors widened by the runs' disagreement (PDG scale factor): "
-                         + ", ".join(f"{n} x{v:.2f}" for n, v in d["stderr_scale_factors"].items()))
+        from .heterogeneity import sentences
+        lines += [f"    between runs: {line}" for line in sentences(self)]
         model = self.likelihood_noise
         if model is not None:
             terms = [f"{k} = {v:.3g}" for k, v in model.field(d["params"]["K"]).items()
@@ -1408,59 +1362,6 @@ def _gn_radius(layout):
     return 10 * math.sqrt(layout.size * (SUBSAMPLE - 1))
 
 
-def between_run_scale_factors(layout, blocks, sigma2, held=None):
-    """PDG scale factors of the motion parameters' standard errors (a drift of the
-    wave or of the bias, shared by every run): S = sqrt(max(1, Q / (m - 1))), Q the
-    chi-square of the m runs' own estimates of the parameter about their weighted
-    mean.
-
-    A run's own estimate is the Gauss-Newton step of that parameter from the fit's
-    values on the run's rows alone, its own theta0, rate and offset free beside it
-    and every other shared parameter held (``blocks``: each run's (indices, J^T J,
-    J^T r) at the fit's values; variance sigma2 (J^T J)^-1 of that system).  A
-    motion parameter draws its information from the slowest part of each run's
-    record (a curvature, a trend against the wave angle), where the noise model is
-    least determined: a bias instability below the angle random walk at every
-    frequency of a run (900-s runs, README) is not detected, yet it moves each
-    run's estimate.  Where the runs then disagree by more than the errors allow,
-    the errors are widened by S, as the Particle Data Group widens an average of
-    inconsistent measurements; they are never narrowed.  Returns {name: S} for the
-    parameters with S > 1 (``held``: a mask of fixed or bound parameters, left out).
-    """
-    names = layout.names()
-    out = {}
-    for name in layout.motion:
-        s = names.index(name)
-        if held is not None and held[s]:
-            continue
-        est, var = [], []
-        for j, (idx, G, g) in enumerate(blocks):
-            idx = list(idx)
-            if s not in idx:
-                continue
-            own = list(range(layout.offsets[j], layout.offsets[j] + len(layout.per_run[j])))
-            cols = [idx.index(s)] + [idx.index(i) for i in own]
-            A = G[np.ix_(cols, cols)]
-            if not np.all(np.isfinite(A)) or A[0, 0] <= 0:
-                continue
-            scale = np.sqrt(np.maximum(np.diag(A), 1e-300))
-            w, V = np.linalg.eigh(A / np.outer(scale, scale))
-            if w.min() <= w.max() * 1e-12:
-                continue                      # the run alone does not fix the parameter
-            inv = (V / w) @ V.T / np.outer(scale, scale)
-            est.append(float(inv[0] @ g[cols]))
-            var.append(float(inv[0, 0]) * sigma2)
-        if len(est) < 2:
-            continue
-        est, weight = np.array(est), 1.0 / np.array(var)
-        mean = float(weight @ est / weight.sum())
-        q = float(weight @ (est - mean) ** 2)
-        factor = math.sqrt(max(1.0, q / (len(est) - 1)))
-        if factor > 1.0:
-            out[name] = factor
-    return out
-
-
 def _held(p, JTr, bounds):
     """Parameters that do not move: fixed, or on a bound with the descent pointing out."""
     lower, upper, fixed = bounds
@@ -1493,7 +1394,7 @@ class _Solution:
     converged: bool
     iterations: int
     cached: _Pass | None  # the fast solver's last pass (its residuals), None for "full"
-    blocks: list          # per run: (indices, J^T J, J^T r) at p (``between_run_scale_factors``)
+    blocks: list          # per run: (indices, J^T J, J^T r) at p (``heterogeneity.motion_heterogeneity``)
 
 
 def _polish(layout, p, bounds, method):
@@ -1755,8 +1656,9 @@ def fit_runs(runs, effects=(), start=None, noise=None, params=None, design=None,
         cov[np.ix_(free, free)] = sub
     else:
         cov, deficient = _covariance(JTJ, sigma2, layout.names())
-    scales = between_run_scale_factors(layout, blocks, sigma2,
-                                       held if bounds is not None else None)
+    from .heterogeneity import error_factors, motion_heterogeneity
+    tests = motion_heterogeneity(layout, blocks, sigma2, held if bounds is not None else None)
+    scales = error_factors(tests)
     for name, factor in scales.items():
         i = layout.names().index(name)
         cov[i, :] *= factor
@@ -1766,7 +1668,7 @@ def fit_runs(runs, effects=(), start=None, noise=None, params=None, design=None,
                        sigma=math.sqrt(sigma2), effects=effects, runs=list(runs),
                        layout=layout, converged=converged, iterations=it,
                        rank_deficient=deficient, noise=noise, constraints=constraints)
-    result.scale_factors = scales
+    result.scale_factors, result.heterogeneity = scales, tests
     if cached is not None:
         for r in cached.residuals:
             r.flags.writeable = False     # shared by every caller of residuals()

@@ -49,10 +49,15 @@ from scipy import stats
 from .stats import sigma_from_chi2
 
 __all__ = ["Heterogeneity", "random_effects", "run_estimates", "motion_heterogeneity",
-           "rate_line", "MIN_RUNS", "MISMATCH_P"]
+           "rate_line", "scale_coefficient", "between_runs", "findings", "sentences",
+           "error_factors", "rate_line_effects", "rate_effect_test", "MIN_RUNS", "MISMATCH_P", "MISMATCH_SIGMA", "DOMAIN"]
 
 MIN_RUNS = 4          # the variance component enters the errors from this many runs
 MISMATCH_P = 1e-3     # Cochran's Q below this p-value: the runs disagree (a mismatch)
+DOMAIN = "between runs"
+#: the Gaussian-equivalent (two-sided) sigmas of MISMATCH_P: a finding of DOMAIN at or above it
+#: is a mismatch
+MISMATCH_SIGMA = float(stats.norm.isf(MISMATCH_P / 2))
 
 
 @dataclass
@@ -114,19 +119,25 @@ class Heterogeneity:
 
     def sentence(self, quantity: str, unit: str = "") -> str:
         """One line for a person: 'the runs disagree on the bias drift: 8.2 sigma (...)'."""
-        u = f" {unit}" if unit else ""
         verb = "disagree" if self.mismatch else "agree"
-        return (f"the runs {verb} on {quantity}: {self.significance:.1f} sigma (Cochran's Q "
-                f"{self.q:.1f} on {self.dof} dof, p = {self.p_value:.2g}; between-run sd "
-                f"{self.tau:.3g}{u} beside a within-run error of {self.within:.3g}{u}"
+        return (f"the runs {verb} on {quantity}: {self.significance:.1f} sigma "
+                f"({self.evidence(unit)})")
+
+    def evidence(self, unit: str = "") -> str:
+        """The test's figures: Cochran's Q, its p-value, the between-run sd beside the
+        runs' own error."""
+        u = f" {unit}" if unit else ""
+        return (f"Cochran's Q {self.q:.1f} on {self.dof} dof, p = {self.p_value:.2g}; "
+                f"between-run sd {self.tau:.3g}{u} beside a within-run error of "
+                f"{self.within:.3g}{u}"
                 + ("" if self.applied or self.m >= MIN_RUNS else
-                   f"; fewer than {MIN_RUNS} runs: not put into the errors") + ")")
+                   f"; fewer than {MIN_RUNS} runs: not put into the errors"))
 
     def finding(self, quantity: str, unit: str = ""):
         """A ``locate.Finding`` of the domain 'between runs'."""
         from .locate import Finding
-        return Finding("between runs", f"the runs disagree on {quantity}", self.significance,
-                       self.sentence(quantity, unit))
+        return Finding(DOMAIN, f"the runs disagree on {quantity}", self.significance,
+                       self.evidence(unit))
 
 
 def random_effects(y, C, X=None) -> Heterogeneity:
@@ -242,3 +253,139 @@ def rate_line(rates, C, omega, columns=None):
         sub = h.cov[np.ix_([0, i], [0, i])]
         out[name] = (ci / K, float(math.sqrt(max(grad @ sub @ grad, 0.0))))
     return h, out
+
+
+RATE_LINE = "their rates about -K (Omega_p + bias) (a bias that differs between runs)"
+
+
+def scale_coefficient(fit) -> dict:
+    """K and the common rate bias of a ``fit.FitResult`` from rate_j = -K (Omega_j + bias)
+    (section 6): generalised least squares with the rates' full covariance (a shared
+    parameter - a bias drift, a damping - moves every run's rate together, and that
+    common part goes into the bias, not into K) and a variance component of each
+    run's rate (``rate_line``; with the columns of the rate-line effects the
+    diagnosis named, ``fit.rate_effects``).  ``chi2_red`` is Cochran's Q / dof of the rates about
+    the line, ``scale_factor`` the ratio of K's error with the variance component to
+    its error without (1 below ``MIN_RUNS`` runs), ``between_runs`` the test."""
+    omega = np.array([r.table_rate for r in fit.runs])
+    if len(set(np.round(omega, 12))) < 2:
+        rates = fit.run_values("rate")
+        errs = np.maximum(fit.run_stderrs("rate"), 1e-300)
+        K = -rates / omega
+        return {"K": float(np.mean(K)), "K_stderr": float(np.mean(errs / np.abs(omega))),
+                "bias": 0.0, "bias_stderr": float("nan"), "chi2_red": float("nan"),
+                "scale_factor": 1.0, "between_runs": None}
+    line = _line(fit, getattr(fit, "rate_effects", ()))
+    if line is None:                  # the rate-line effects are not separated: K alone
+        line = _line(fit)
+    h, values = line
+    (K, K_se), (bias, bias_se) = values["K"], values["bias"]
+    return {"K": K, "K_stderr": K_se, "bias": bias, "bias_stderr": bias_se,
+            "chi2_red": h.q / h.dof if h.dof > 0 else float("nan"),
+            "scale_factor": h.error_factor(0), "between_runs": h}
+
+
+def error_factors(tests: dict) -> dict:
+    """{name: ratio of the random-effects to the fixed-effect error} of the motion
+    parameters whose variance component enters their errors (``motion_heterogeneity``)."""
+    return {n: h.error_factor(0) for n, h in tests.items() if h.error_factor(0) > 1.0}
+
+
+def _quantities(fit):
+    """(label, unit, Heterogeneity) of a fit: the rate line and each shared motion parameter."""
+    out = []
+    K = fit.scale_coefficient()
+    if K.get("between_runs") is not None:
+        out.append((RATE_LINE, "rad/s", K["between_runs"]))
+    tests = getattr(fit, "heterogeneity", None) or {}
+    from .effects import EFFECTS
+    for eff in fit.effects:
+        units = {n: p.unit for n, p in EFFECTS[eff.name].params.items()} if eff.name in EFFECTS else {}
+        for n in eff.motion:
+            if n in tests:
+                label = f"the {eff.name.replace('_', ' ')} ({n})"
+                out.append((label, units.get(n, ""), tests[n]))
+    return out
+
+
+def between_runs(fit) -> list:
+    """The JSON of a fit's between-run tests: one dict per quantity (``Heterogeneity.to_dict``)."""
+    return [h.to_dict(label, unit) for label, unit, h in _quantities(fit)]
+
+
+def findings(fit) -> list:
+    """``locate.Finding``s of the domain 'between runs' of a fit: Cochran's test of the
+    runs' rates about their line and of their own estimates of each shared motion
+    parameter (a finding at any size; a mismatch at p < ``MISMATCH_P``)."""
+    return [h.finding(label, unit) for label, unit, h in _quantities(fit) if h.dof > 0]
+
+
+def sentences(fit) -> list:
+    """One line per between-run test of a fit (``Heterogeneity.sentence``), saying when
+    the variance component is in the standard errors."""
+    return [h.sentence(label, unit)
+            + ("; the standard errors carry it" if h.applied else "")
+            for label, unit, h in _quantities(fit) if h.dof > 0]
+
+
+def rate_line_effects() -> dict:
+    """{name: Effect} of the registry's effects that live in the runs' rate line."""
+    from .effects import EFFECTS
+    return {n: e for n, e in EFFECTS.items() if e.fit.rate_columns is not None}
+
+
+def _line_columns(names, omega):
+    effects = rate_line_effects()
+    columns = {}
+    for name in names:
+        columns.update(effects[name].fit.rate_columns(omega))
+    return columns
+
+
+def _line(fit, names=()):
+    rates = fit.run_values("rate")
+    errs = np.maximum(fit.run_stderrs("rate"), 1e-300)
+    omega = np.array([r.table_rate for r in fit.runs])
+    idx = [fit.names.index(f"rate[{j}]") for j in range(len(fit.runs))]
+    C = fit.cov[np.ix_(idx, idx)]
+    if not np.all(np.isfinite(C)) or np.any(np.linalg.eigvalsh(C) <= 0):
+        C = np.diag(errs ** 2)
+    return rate_line(rates, C, omega, _line_columns(names, omega))
+
+
+def rate_effect_test(fit, name):
+    """The test of a rate-line effect ``name`` (``rate_line_effects``) on a fit: the drop of
+    Cochran's Q of the runs' rates when its columns join the line (chi-square with as
+    many degrees of freedom as columns when it is absent).  Returns the diagnosis'
+    ``left_out`` entry ({"effect", "physics", "params", "stderr", "delta_bic",
+    "lr_sigma", "explains_fraction", "rates_agree"}) or None when the table rates do
+    not separate it from K and the bias.  ``rates_agree``: the line with it leaves no
+    mismatch (with few runs a column of the line soaks up most of any disagreement:
+    only a line that then agrees names the effect).
+
+    >>> from types import SimpleNamespace as NS
+    >>> w = np.radians([-20.0, -10.0, 10.0, 20.0, -5.0, 5.0])
+    >>> K, A = 0.3, 2e-4
+    >>> rates = -K * (w + 1e-6 + A * np.abs(w) / 2)
+    >>> fit = NS(runs=[NS(table_rate=x) for x in w], names=[f"rate[{j}]" for j in range(6)],
+    ...          cov=np.eye(6) * 1e-16, run_values=lambda n: rates,
+    ...          run_stderrs=lambda n: np.full(6, 1e-8))
+    >>> t = rate_effect_test(fit, "scale_factor_asymmetry")
+    >>> round(t["params"]["asymmetry"] / A, 9), t["lr_sigma"] > 5
+    (1.0, True)
+    """
+    effect = rate_line_effects()[name]
+    base = _line(fit, getattr(fit, "rate_effects", ()))
+    ext = _line(fit, (*getattr(fit, "rate_effects", ()), name))
+    if base is None or ext is None:
+        return None
+    (h0, _), (h1, values) = base, ext
+    k = len(effect.fit.rate)
+    drop = max(h0.q - h1.q, 0.0)
+    excess = h0.q - h0.dof
+    return {"effect": name, "physics": effect.physics,
+            "explains_fraction": float(drop / excess) if excess > 0 else None,
+            "params": {p: float(values[p][0]) for p in effect.fit.rate},
+            "stderr": {p: float(values[p][1]) for p in effect.fit.rate},
+            "delta_bic": float(drop - k * math.log(len(fit.runs))),
+            "lr_sigma": float(sigma_from_chi2(drop, k)), "rates_agree": not h1.mismatch}

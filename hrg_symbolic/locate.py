@@ -9,8 +9,9 @@ Gaussian-equivalent number of standard deviations of the chi-square p-value.
 
 Domains: ``wave angle`` (residual harmonics of theta, measured against the
 exact model's prediction), ``operating condition`` (the same 4theta
-coefficient fitted run by run: constant, ~1/Omega_p or ~sign Omega_p; the rate
-bias across runs), ``table angle`` (residual locked to psi), ``time`` (trends
+coefficient fitted run by run: constant, ~1/Omega_p or ~sign Omega_p),
+``between runs`` (the runs' agreement on their rate line and on each shared
+drift, ``heterogeneity``), ``table angle`` (residual locked to psi), ``time`` (trends
 within runs and their rate dependence), ``raw channels`` (the Lissajous figure
 against (4.1)-(4.2)).
 """
@@ -156,14 +157,10 @@ def _operating_condition(fit, res, thetas, whiten):
                                + ", ".join(f"{abs(c):.2e}@{o * 180 / math.pi:+.0f}deg/s"
                                            for c, o in zip(coefs, omegas))
                                + f"; fitted pattern {label}"))
-    K = fit.scale_coefficient()
-    if np.isfinite(K.get("chi2_red", float("nan"))) and len(omegas) > 2:
-        dof = len(omegas) - 2
-        chi2 = K["chi2_red"] * dof
-        out.append(Finding("operating condition", "rate bias across runs",
-                           sigma_from_chi2(chi2, dof),
-                           f"rates fit -K(Omega_p + bias) with reduced chi2 {K['chi2_red']:.2f} "
-                           f"(K = {K['K']:.6f}, bias = {K['bias']:.3e} rad/s)"))
+    # the runs' rates about their line and their own estimates of each shared drift:
+    # Cochran's test with the between-run variance component (``heterogeneity``)
+    from .heterogeneity import findings
+    out += findings(fit)
     return out
 
 

@@ -14,6 +14,7 @@ from hrg_symbolic.cli import main
 from hrg_symbolic.diagnose import DELTA_BIC_MIN, diagnose, diagnose_runs
 from hrg_symbolic.effects import make
 from hrg_symbolic.fit import runs_from_recordings
+from hrg_symbolic.heterogeneity import rate_line_effects
 from hrg_symbolic.simulator import InstrumentParams, RunSpec, simulate_campaign, simulate_run
 
 INSTR = InstrumentParams(K=0.29, A_avg=150, gamma=0.009, u1=0.006, u2=-0.005,
@@ -29,6 +30,7 @@ CASES = {
     "bias_drift": (dict(bias_rate=2e-7), "bias_rate", False),
     "atan_approximation": (dict(order=7, scale=0.05), "scale", False),
     "channel_skew": (dict(eps=0.002), "eps", True),
+    "scale_factor_asymmetry": (dict(asymmetry=5e-5), "asymmetry", False),
 }
 
 
@@ -65,12 +67,19 @@ def test_effect_is_named_fitted_and_improves_the_fit(diagnoses, name):
     value, err = found["params"][main_param], found["stderr"][main_param]
     assert abs(value - params[main_param]) < 3 * err, (value, err)
     assert found["delta_bic"] > DELTA_BIC_MIN and found["lr_sigma"] > 5
-    assert d.final.rms < d.base.rms and d.final.bic < d.base.bic - DELTA_BIC_MIN
     assert any(f.significance >= 5 for f in d.findings)   # the mismatch was located
+    if name in rate_line_effects():
+        # in the runs' rate line: the rates disagree about -K (Omega + bias) before, agree after
+        from hrg_symbolic.heterogeneity import DOMAIN
+        before = [f for f in d.findings if f.domain == DOMAIN and "rates" in f.where]
+        after = [f for f in d.final_findings if f.domain == DOMAIN and "rates" in f.where]
+        assert before[0].significance >= 5 and after[0].significance < 3, d.summary()
+    else:
+        assert d.final.rms < d.base.rms and d.final.bic < d.base.bic - DELTA_BIC_MIN
 
 
 @pytest.mark.parametrize("name", ["damping_anisotropy", "scale_factor_drift", "bias_drift",
-                                  "rate_ripple", "channel_skew"])
+                                  "rate_ripple", "channel_skew", "scale_factor_asymmetry"])
 def test_effect_is_concealed_in_any_single_run(diagnoses, name):
     recs, _ = diagnoses[name]
     for rec in recs:

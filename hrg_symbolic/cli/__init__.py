@@ -90,6 +90,15 @@ def noise_floor_spec(text):
     return model
 
 
+def add_noise_ceiling_option(p):
+    """``--noise-ceiling SPEC`` (``hrg diagnose``): the datasheet's maxima, parsed as
+    ``--noise-floor``'s minima (``noise_floor_spec``)."""
+    p.add_argument("--noise-ceiling", metavar="SPEC", type=noise_floor_spec, default=None,
+                   help="colored noise levels the instrument is known not to exceed (its "
+                        "datasheet maxima, same form as --noise-floor): a fitted level above "
+                        "one is not accepted as noise")
+
+
 def add_noise_floor_option(p):
     """``--noise-floor SPEC`` (``hrg fit``, ``hrg diagnose``, ``hrg fleet``)."""
     p.add_argument("--noise-floor", metavar="SPEC", type=noise_floor_spec, default=None,

@@ -25,8 +25,9 @@ def add_arguments(p):
     p.add_argument("--no-channels", action="store_true",
                    help="ignore the absolute angle (raw channels As, Ac or a theta column) even when recorded")
     p.add_argument("--quiet", action="store_true", help="no progress bar or messages on stderr")
-    from . import add_noise_floor_option
+    from . import add_noise_ceiling_option, add_noise_floor_option
     add_noise_floor_option(p)
+    add_noise_ceiling_option(p)
 
 
 
@@ -58,7 +59,7 @@ def run(args) -> int:
             result, doc, ripple_line = diagnosis_document(
                 recordings, use_channels=not args.no_channels,
                 progress=not args.quiet and not st.enabled and n > 200_000, ripple=ripple,
-                noise_floor=args.noise_floor)
+                noise_floor=args.noise_floor, noise_ceiling=args.noise_ceiling)
     except (ValueError, ArithmeticError) as exc:
         print(fit_failure(recordings, exc), file=sys.stderr)
         return EXIT_UNTRUSTWORTHY
