@@ -68,12 +68,15 @@ def _deterministic_reading(diagnosis, K) -> str:
     from .effects import EFFECTS
     parts = []
     for item in diagnosis.left_out:
-        effect = EFFECTS[item["effect"]]
-        main = effect.bench.main_param
-        value = item["params"].get(main)
+        label = item["effect"].replace("_", " ")
+        effect = EFFECTS.get(item["effect"])
+        main = effect.bench.main_param if effect is not None else None
+        value = item.get("params", {}).get(main)
+        if value is None:
+            parts.append(label)
+            continue
         unit = effect.params[main].unit if main in effect.params else ""
-        parts.append(f"{item['effect'].replace('_', ' ')}, {main} = {value:.3g}"
-                     + (f" {unit}" if unit else ""))
+        parts.append(f"{label}, {main} = {value:.3g}" + (f" {unit}" if unit else ""))
     for term in diagnosis.proposed:
         if term.kind in ("excess_noise", "rate_power"):
             continue

@@ -47,6 +47,14 @@ __all__ = ["RunRipple", "KFromRipple", "run_ripple", "K_from_ripple", "K_from_ri
 #: to pick the harmonic order q when the data leave a choice (the article's argument).
 DEFAULT_K_RANGE = (0.2, 0.5)
 
+#: What else a K_nominal that differs from the ripple's K can mean: the ripple reads the
+#: wave's mean rate, which a drift that depends on theta moves by the same amount in both
+#: directions (theta_dot = nu + b sin 4(theta - theta_b) turns at sqrt(nu^2 - b^2) on
+#: average), so the line theta_dot_j = -K Omega_j + d does not separate it from K.
+RATE_DEPENDENT_DRIFT = ("a K_nominal error, or a rate-dependent drift: a wave drift that "
+                        "depends on theta, e.g. a damping anisotropy b, moves each run's mean "
+                        "rate to sqrt(nu^2 - b^2) in both directions")
+
 #: Fewest periods of the ripple's base line ω a run must span for its frequency to be read.
 MIN_PERIODS = 1.5
 
@@ -117,7 +125,8 @@ class KFromRipple:
             return line + (f"; K_nominal = {K_nominal:.8g}: not comparable in sigma (a wave "
                            "drift d is not separable with one rate)")
         z = (K_nominal - self.value) / self.stderr
-        return line + f"; K_nominal = {K_nominal:.8g} differs by {z:+.1f} sigma"
+        return line + (f"; K_nominal = {K_nominal:.8g} differs by {z:+.1f} sigma "
+                       f"({RATE_DEPENDENT_DRIFT})")
 
 
 def _model(params, tc, kmax):

@@ -182,10 +182,11 @@ def test_a_recorded_absolute_angle_makes_skew_identifiable():
     assert not any("channel_skew" in a["effects"] for a in d.ambiguities)
 
 
-def test_unsettled_noise_passes_are_compared_as_models(monkeypatch):
-    """The selection is made again under each re-estimated noise model.  A pass whose
-    residual gives back its own noise model is the answer; when none settles, the
-    pass with the lowest BIC *with its noise model* (``model_bic``) is chosen."""
+def test_noise_passes_are_compared_by_the_whole_likelihood(monkeypatch):
+    """The selection is made again under each re-estimated noise model, and the pass
+    with the lowest BIC of the whole likelihood (``whole_bic``) is chosen, whether or
+    not a pass's residual gives back its own noise model (no rule lets a settled pass
+    win over a better one)."""
     from types import SimpleNamespace
 
     import hrg_symbolic.diagnose as dg
@@ -201,24 +202,25 @@ def test_unsettled_noise_passes_are_compared_as_models(monkeypatch):
         def under(runs, white_base, noise, progress, t0, reduced=None):
             i = len(seen)
             seen.append(noise)
-            return dg.Diagnosis(verdict="explained", base=None, final=i, findings=[],
+            final = SimpleNamespace(i=i, scale_coefficient=lambda: {"K": 0.3})
+            return dg.Diagnosis(verdict="explained", base=None, final=final, findings=[],
                                 final_findings=[], left_out=[{"effect": f"e{i}"}],
                                 ambiguities=[], candidates={}, noise_sigma=1e-5,
-                                noise=noise, model_bic=bics[i])
+                                noise=noise, model_bic=bics[i], whole_bic=bics[i])
 
         def estimate(final):            # the noise model pass `final`'s residual gives
-            return seen[final] if final == settle_at else models[final % len(models)]
+            return seen[final.i] if final.i == settle_at else models[final.i % len(models)]
         monkeypatch.setattr(dg, "fit_runs", lambda runs: SimpleNamespace(runs=[]))
         monkeypatch.setattr(dg, "_noise_model", lambda fit, refine=True, reduced=None: white
-                            if isinstance(fit, SimpleNamespace) else estimate(fit))
+                            if not hasattr(fit, "i") else estimate(fit))
         monkeypatch.setattr(dg, "_diagnose_under", under)
         return dg.diagnose_runs.__wrapped__([])
 
     d = run([5.0, -3.0, 1.0])                       # never settles: the lowest BIC wins
-    assert d.final == 1 and not d.noise_settled
+    assert d.final.i == 1 and not d.noise_settled
     assert [p["chosen"] for p in d.noise_passes] == [False, True, False]
     assert [p["bic_with_noise_model"] for p in d.noise_passes] == [5.0, -3.0, 1.0]
-    d = run([5.0, -3.0, 1.0], settle_at=2)          # the third settles: it is the answer
-    assert d.final == 2 and d.noise_settled
+    d = run([5.0, -3.0, 1.0], settle_at=2)          # the third settles; the second is better
+    assert d.final.i == 1 and d.noise_settled
     d = run([5.0, -3.0, 1.0], settle_at=0)          # the white pass settles at once
-    assert d.final == 0 and len(d.noise_passes) == 1
+    assert d.final.i == 0 and len(d.noise_passes) == 1
