@@ -179,28 +179,28 @@ def test_theta_true_is_the_picard_fixed_point():
             assert np.max(np.abs(mo.feedback - D)) <= 1e-13 * np.max(np.abs(D))
 
 
-def test_pdg_scale_factor_is_the_runs_disagreement():
-    """``between_run_scale_factors``: a bias drift that differs from run to run (what
-    a bias instability below the record's noise does to each run's curvature) widens
-    its standard error by S = sqrt(Q / (m - 1)), Q the chi-square of the runs' own
-    estimates about their mean; the runs' own estimates are those of single-run
-    fits with the readout held at the campaign's values (computed here
-    independently, by ``fit_runs`` on each run alone).  Runs that agree are not
-    widened much, and never narrowed."""
+def test_the_runs_disagreement_is_a_tested_variance_component():
+    """``heterogeneity.motion_heterogeneity``: a bias drift that differs from run to run
+    (what a bias instability below the record's noise does to each run's curvature)
+    is tested by Cochran's Q of the runs' own estimates about their mean, and its
+    DerSimonian-Laird between-run variance tau^2 enters the standard error (four runs
+    or more); the runs' own estimates are those of single-run fits with the readout
+    held at the campaign's values (computed here independently, by ``fit_runs`` on
+    each run alone).  Runs that agree are no finding."""
     from lmfit import Parameters
     from hrg_symbolic.effects import make
     instr = InstrumentParams(K=0.3, A_avg=1.0, gamma=0.01, u1=0.004, u2=-0.006, noise=2e-5)
 
     def campaign(rates_of_drift):
         recs = []
-        for i, (w, b) in enumerate(zip((-12.0, 7.0, 20.0), rates_of_drift)):
+        for i, (w, b) in enumerate(zip((-12.0, 7.0, 20.0, -5.0), rates_of_drift)):
             rec, _ = simulate_run(instr, RunSpec(table_rate=math.radians(w), duration=60.0,
                                                  sample_rate=100.0, theta0=0.4 * i, seed=70 + i),
                                   [make("bias_drift", bias_rate=b)])
             recs.append(rec)
         return runs_from_recordings(recs)
 
-    runs = campaign((2e-8, 2e-8, -6e-8))
+    runs = campaign((2e-8, 2e-8, -6e-8, 2e-8))
     white = fit_runs(runs)
     fit = fit_runs(runs, ("bias_drift",), start=white)
     est, var = [], []
@@ -215,23 +215,26 @@ def test_pdg_scale_factor_is_the_runs_disagreement():
             def value(name):
                 return fit.value(name.replace("[0]", f"[{j}]"))
         one = fit_runs([run], ("bias_drift",), params=held, start=Start)
-        # the campaign's sigma (the scale factor compares with the campaign's errors)
+        # the campaign's sigma (the test compares with the campaign's errors)
         est.append(one.value("bias_rate"))
         var.append((one.stderr("bias_rate") * fit.sigma / one.sigma) ** 2)
     est, w = np.array(est), 1 / np.array(var)
     q = float(w @ (est - (w @ est) / w.sum()) ** 2)
-    S = math.sqrt(q / 2)
-    assert S > 3                                       # the third run's drift is not the others'
-    assert fit.scale_factors["bias_rate"] == pytest.approx(S, rel=0.02)
-    # the reported error is the noise model's, widened by S (the values are untouched)
-    assert fit.stderr("bias_rate") == pytest.approx(S * fit.model_stderr("bias_rate"), rel=0.02)
+    tau2 = (q - 3) / (w.sum() - (w ** 2).sum() / w.sum())
+    factor = math.sqrt((w.sum()) / (1 / (1 / w + tau2)).sum())
+    h = fit.heterogeneity["bias_rate"]
+    assert h.mismatch and q > 30                   # the third run's drift is not the others'
+    assert h.q == pytest.approx(q, rel=0.04) and h.applied
+    assert fit.scale_factors["bias_rate"] == pytest.approx(factor, rel=0.04)
+    # the reported error is the noise model's with the variance component (values untouched)
+    assert fit.stderr("bias_rate") == pytest.approx(factor * fit.model_stderr("bias_rate"), rel=0.04)
     assert fit.model_stderr("gamma") == fit.stderr("gamma")
-    assert fit.to_dict()["stderr_scale_factors"]["bias_drift.bias_rate"] == fit.scale_factors["bias_rate"]
-    assert "PDG scale factor" in fit.report()
-    # the same campaign with one drift for all runs: at most the spread of chance
-    agree = fit_runs(campaign((2e-8, 2e-8, 2e-8)), ("bias_drift",))
-    assert agree.scale_factors.get("bias_rate", 1.0) < 2.5
-    assert all(v > 1.0 for v in agree.scale_factors.values())
+    tests = {d["quantity"]: d for d in fit.to_dict()["between_runs"]}
+    assert tests["the bias drift (bias_rate)"]["mismatch"]
+    assert "the runs disagree on the bias drift (bias_rate)" in fit.report()
+    # the same campaign with one drift for all runs: no finding
+    agree = fit_runs(campaign((2e-8, 2e-8, 2e-8, 2e-8)), ("bias_drift",))
+    assert not agree.heterogeneity["bias_rate"].mismatch
 
 
 def test_strong_damping_is_searched_out_of_the_base_fits_basin():
