@@ -182,10 +182,12 @@ class Diagnosis:
             lines.append("noise model read off the Allan deviation: " + ", ".join(terms))
         if len(self.noise_passes) > 1:
             lines.append("selections under each noise model compared by the whole likelihood "
-                         "(BIC with the noise model and the proposed terms): " + "; ".join(
+                         "(BIC with the noise model; with the proposed terms): " + "; ".join(
                              f"{'+'.join(p['noise_terms'])}: "
-                             f"{', '.join(p['effects'] + p['proposed_terms']) or 'no effect'} "
+                             f"{', '.join(p['effects']) or 'no effect'} "
                              f"{p['bic_with_noise_model']:.1f}"
+                             + (f"; {', '.join(p['proposed_terms'])} "
+                                f"{p['bic_with_proposed_terms']:.1f}" if p["proposed_terms"] else "")
                              + (" (chosen)" if p["chosen"] else "") for p in self.noise_passes))
         c = self.selection_copy
         if c:
@@ -438,8 +440,8 @@ def diagnose_runs(runs, progress=False, noise_floor=None, noise_ceiling=None):
     ``noise_ceiling`` (the same, the datasheet's maxima): a pass whose noise model
     has a colored term above it is not accepted (``ambiguity.above_ceiling``)
     unless every pass is.  The passes are compared by the BIC of the whole
-    likelihood with their proposed terms (``Diagnosis.whole_bic``); when two
-    read the residual one by noise and one by a deterministic term within
+    likelihood with their proposed terms (``Diagnosis.whole_bic``); when two read
+    the residual one by noise and one by a deterministic term within
     ``ambiguity.DELTA_BIC``, the verdict is ``ambiguous`` (``ambiguity``).
     """
     from .ambiguity import above_ceiling, ambiguity
@@ -480,10 +482,11 @@ def diagnose_runs(runs, progress=False, noise_floor=None, noise_ceiling=None):
         results.append(_diagnose_under(runs, white_base, base_noise, progress, t0, reduced))
     # Each pass is a model of the data: its registry effects and proposed terms under
     # its noise model, compared by the BIC of the whole likelihood (the noise model's
-    # log-determinant and its parameters counted), whether or not the re-estimation
-    # settled: e.g. a scale-factor drift, found under white noise, then taken for a
-    # rate random walk by the noise estimate, then lost under it.  A pass whose noise
-    # exceeds the datasheet's ceiling is not a reading of the data.
+    # log-determinant and its parameters counted, ``whole_bic``), whether or not the
+    # re-estimation settled: e.g. a scale-factor drift, found under white noise, then
+    # taken for a rate random walk by the noise estimate, then lost under it; or a step
+    # of the rate, which a noise model with a rate random walk would absorb.  A pass
+    # whose noise exceeds the datasheet's ceiling is not a reading of the data.
     allowed = [r for r in results if not above_ceiling(r.noise, ceiling)] or results
     best = min(allowed, key=lambda r: r.whole_bic)
     K = best.final.scale_coefficient()["K"]
@@ -493,7 +496,8 @@ def diagnose_runs(runs, progress=False, noise_floor=None, noise_ceiling=None):
     best.noise_passes = [{"noise_terms": list(r.noise.used),
                           "effects": [e["effect"] for e in r.left_out],
                           "proposed_terms": [t.kind for t in r.proposed], "verdict": r.verdict,
-                          "bic_with_noise_model": round(float(r.whole_bic), 2),
+                          "bic_with_noise_model": round(float(r.model_bic), 2),
+                          "bic_with_proposed_terms": round(float(r.whole_bic), 2),
                           "above_noise_ceiling": above_ceiling(r.noise, ceiling),
                           "chosen": r is best} for r in results]
     best.noise_settled = settled
@@ -697,8 +701,12 @@ def _diagnose_under(runs, white_base, noise, progress, t0, reduced=None):
             current, noise, final_gof,
             None if reduced is None else (reduced, current_screen, screen_noise))
         if joint is not None and joint is not current:
-            # the domain tests again, on the joint fit with the proposed terms: what is left
-            final_findings, _ = locate(joint)
+            # the domain tests again, on the joint fit with the proposed terms: what is left.
+            # The terms are columns of the recorded angle, not of the wave angle the raw
+            # channels' tests compare the Lissajous figure with (before the terms, that
+            # angle lacks them too): the raw channels are not tested again for the terms
+            again, _ = locate(joint)
+            final_findings = [f for f in again if f.domain != "raw channels"]
         if proposed and after_terms["passes"] and not any(is_mismatch(f) for f in final_findings):
             verdict = "discovered"
     allan = _allan_estimate(current)
