@@ -239,6 +239,16 @@ def diagnosis_document(recordings, use_channels=True, progress=False, ripple=Non
     doc = result.to_dict()
     doc["warnings"] = every + list(result.warnings)
     doc["untrustworthy"] = doubts + list(result.warnings)
+    drifts = [e.name for e in result.final.effects if e.depends_on_theta]
+    if drifts and ripple is not None and ripple_line:
+        # the ripple reads each run's mean wave rate, which a drift depending on theta
+        # moves in both directions alike (sqrt(nu^2 - b^2)): K of the full fit holds it
+        K = result.final.scale_coefficient()
+        ripple = {**ripple, "K_full_fit": K["K"], "K_full_fit_stderr": K["K_stderr"],
+                  "K_full_fit_with": drifts}
+        ripple_line += (f"; the full fit, with {', '.join(drifts)} (a rate-dependent drift the "
+                        f"ripple's mean rates carry), gives K = {K['K']:.8g} +/- "
+                        f"{K['K_stderr']:.2g}")
     doc["K_from_ripple"] = ripple
     return result, doc, ripple_line
 
