@@ -173,6 +173,10 @@ class Diagnosis:
                          "estimate, slow terms by restricted likelihood): " + ", ".join(terms)
                          + ("; the likelihood is whitened by it" if self.noise.colored else
                             "; white"))
+        if self.noise_ceiling is not None:
+            terms = [f"{k} = {v:.3g}" for k, v in self.noise_ceiling.to_dict().items() if v]
+            lines.append("noise ceiling given (--noise-ceiling; a level above it is not accepted "
+                         "as noise): " + ", ".join(terms))
         if self.noise_floor is not None:
             terms = [f"{k} = {v:.3g}" for k, v in self.noise_floor.to_dict().items() if v]
             lines.append("noise floor given (--noise-floor; each term carried at least at it): "
@@ -188,6 +192,8 @@ class Diagnosis:
                              f"{p['bic_with_noise_model']:.1f}"
                              + (f"; {', '.join(p['proposed_terms'])} "
                                 f"{p['bic_with_proposed_terms']:.1f}" if p["proposed_terms"] else "")
+                             + (f" (its {', '.join(p['above_noise_ceiling'])} above the ceiling)"
+                                if p.get("above_noise_ceiling") else "")
                              + (" (chosen)" if p["chosen"] else "") for p in self.noise_passes))
         c = self.selection_copy
         if c:
