@@ -14,7 +14,7 @@ A datasheet's maxima (``--noise-ceiling``, parsed as ``--noise-floor``'s minima)
 bound the noise: a pass whose fitted colored level exceeds a ceiling is not
 accepted as a reading by noise (``above_ceiling``).
 
->>> from hrg_symbolic.whitening import AngleNoise
+>>> from hrg_symbolic.noise.angle import AngleNoise
 >>> above_ceiling(AngleNoise(white=1e-6, rrw=2e-6), AngleNoise(white=0.0, rrw=1e-6))
 ['rrw']
 >>> above_ceiling(AngleNoise(white=1e-6, rrw=2e-6), None)
@@ -22,7 +22,7 @@ accepted as a reading by noise (``above_ceiling``).
 """
 from __future__ import annotations
 
-from .whitening import TERMS
+from .noise.angle import TERMS
 
 __all__ = ["DELTA_BIC", "SEPARATE_BY", "above_ceiling", "readings", "ambiguity"]
 
@@ -42,7 +42,7 @@ _FIELD_UNITS = {"arw": "°/√h", "flicker": "°/h", "rrw": "°/h/√h"}
 
 def above_ceiling(noise, ceiling) -> list:
     """The colored terms of ``noise`` (an ``AngleNoise``) above ``ceiling``'s (an
-    ``AngleNoise`` of a datasheet's maxima, ``whitening.floor_of``; a term the
+    ``AngleNoise`` of a datasheet's maxima, ``noise.angle.floor_of``; a term the
     ceiling leaves at 0 is not bounded); [] without a ceiling."""
     if ceiling is None:
         return []

@@ -133,11 +133,11 @@ class Heterogeneity:
                 + ("" if self.applied or self.m >= MIN_RUNS else
                    f"; fewer than {MIN_RUNS} runs: not put into the errors"))
 
-    def finding(self, quantity: str, unit: str = ""):
-        """A ``locate.Finding`` of the domain 'between runs'."""
-        from .locate import Finding
-        return Finding(DOMAIN, f"the runs disagree on {quantity}", self.significance,
-                       self.evidence(unit))
+    def finding(self, quantity: str, unit: str = "") -> tuple:
+        """(domain, where, significance, evidence) of a ``diagnose.locate.Finding`` of the
+        domain 'between runs'."""
+        return (DOMAIN, f"the runs disagree on {quantity}", self.significance,
+                self.evidence(unit))
 
 
 def random_effects(y, C, X=None) -> Heterogeneity:
@@ -314,7 +314,8 @@ def between_runs(fit) -> list:
 
 
 def findings(fit) -> list:
-    """``locate.Finding``s of the domain 'between runs' of a fit: Cochran's test of the
+    """The (domain, where, significance, evidence) of the findings of the domain 'between
+    runs' of a fit (``diagnose.locate`` makes them ``Finding``s): Cochran's test of the
     runs' rates about their line and of their own estimates of each shared motion
     parameter (a finding at any size; a mismatch at p < ``MISMATCH_P``)."""
     return [h.finding(label, unit) for label, unit, h in _quantities(fit) if h.dof > 0]

@@ -39,7 +39,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .fit_model import ReadoutState, readout_meas
+from .fit.model import ReadoutState, readout_meas
 from .harmonic_ripple import omega_factor
 from .units import SI_UNIT, format_field, to_field
 
@@ -258,7 +258,7 @@ def rate_test_report(fit, harmonics: int = HARMONICS) -> RateTestReport:
     if A is None:
         notes.append("asymmetry needs input rates of both signs and three distinct rates")
     amp, amp_se = _harmonic_amplitudes(fit, harmonics)
-    T = [float(np.median(np.diff(r.t))) for r in fit.runs]
+    T = [r.sample_period for r in fit.runs]
     harm = []
     for k in range(1, harmonics + 1):
         psi = amp[k - 1] / K_run              # table-angle amplitude = readout error / K_nominal
@@ -276,7 +276,7 @@ def rate_test_report(fit, harmonics: int = HARMONICS) -> RateTestReport:
                  "arw": model.arw / Kabs if "arw" in model.detected else None,
                  "bias_instability": model.flicker / Kabs if "flicker" in model.detected else None,
                  "rate_random_walk": model.rrw / Kabs if "rrw" in model.detected else None}
-        from .diagnose import goodness_of_fit
+        from .fit.compare import goodness_of_fit
         gof = goodness_of_fit(fit, model)
     shared = list(fit.layout.shared)
     idx = [fit.names.index(n) for n in shared]

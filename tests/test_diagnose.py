@@ -57,6 +57,7 @@ def diagnoses():
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(CASES))
 def test_effect_is_named_fitted_and_improves_the_fit(diagnoses, name):
     params, main_param, _ = CASES[name]
@@ -78,6 +79,7 @@ def test_effect_is_named_fitted_and_improves_the_fit(diagnoses, name):
         assert d.final.rms < d.base.rms and d.final.bic < d.base.bic - DELTA_BIC_MIN
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["damping_anisotropy", "scale_factor_drift", "bias_drift",
                                   "rate_ripple", "channel_skew", "scale_factor_asymmetry"])
 def test_effect_is_concealed_in_any_single_run(diagnoses, name):
@@ -88,6 +90,7 @@ def test_effect_is_concealed_in_any_single_run(diagnoses, name):
         assert single.verdict == "consistent", (rec.table_rate, single.summary())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["pickoff_nonlinearity", "atan_approximation"])
 def test_readout_effect_hides_from_the_articles_spectrum(diagnoses, name):
     # fixed in theta, these show above the article's two lines (omega, 2 omega: the 2theta
@@ -104,6 +107,7 @@ def test_readout_effect_hides_from_the_articles_spectrum(diagnoses, name):
     assert higher, "the campaign locates the excess in the higher harmonics"
 
 
+@pytest.mark.slow
 def test_look_alike_effects_coincide_in_one_run(diagnoses):
     # one run cannot tell a drifting bias from a drifting scale coefficient: both
     # bend psi_meas as t^2; only runs at other rates separate them
@@ -116,6 +120,7 @@ def test_look_alike_effects_coincide_in_one_run(diagnoses):
     assert a.bic == pytest.approx(b.bic, abs=1e-6 * abs(a.bic))
 
 
+@pytest.mark.slow
 def test_skew_without_channels_is_reported_as_ambiguous(diagnoses):
     recs, _ = diagnoses["channel_skew"]
     d = diagnose_runs(runs_from_recordings(recs, use_channels=False))
@@ -138,6 +143,7 @@ def test_two_effects_at_once():
     assert sorted(e["effect"] for e in d.left_out) == ["bias_drift", "damping_anisotropy"]
 
 
+@pytest.mark.slow
 def test_cli_diagnose_json_and_report(tmp_path):
     instr_dir = tmp_path / "camp"
     runs = [RunSpec(math.radians(r), 40, 200, theta0=0.5 * i, seed=i) for i, r in enumerate(RATES_DEG)]
@@ -166,6 +172,7 @@ def test_cli_refuses_to_write_json_over_an_input(tmp_path, capsys):
     assert target.read_bytes() == before
 
 
+@pytest.mark.slow
 def test_a_recorded_absolute_angle_makes_skew_identifiable():
     # the instrument's theta column (no raw channels) fixes the absolute angle,
     # which is all it takes to separate a skew from a rotated gain mismatch
@@ -189,7 +196,7 @@ def test_noise_passes_are_compared_by_the_whole_likelihood(monkeypatch):
     win over a better one)."""
     from types import SimpleNamespace
 
-    import hrg_symbolic.diagnose as dg
+    import hrg_symbolic.diagnose.pipeline as dg
     from hrg_symbolic.whitening import AngleNoise
 
     white = AngleNoise(white=1e-5, detected=("white",))

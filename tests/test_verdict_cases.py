@@ -66,7 +66,7 @@ def test_what_remains_is_listed_and_blocks_explained_and_discovered(differing_dr
 
 
 def test_a_drift_that_differs_between_runs_is_a_library_term():
-    from hrg_symbolic.discover import MECHANISMS, _time_groups
+    from hrg_symbolic.diagnose.discover import MECHANISMS, _time_groups
     runs = runs_from_recordings(campaign())
     kinds = [g.kind for g in _time_groups(runs)]
     assert "run_curvature" in kinds
@@ -100,7 +100,7 @@ def test_three_runs_get_no_chi2_factor_and_their_disagreement_is_reported():
 
 def test_ambiguity_says_both_readings_and_what_separates_them():
     from hrg_symbolic.ambiguity import ambiguity
-    from hrg_symbolic.whitening import AngleNoise
+    from hrg_symbolic.noise.angle import AngleNoise
     term = NS(kind="run_curvature", amplitude=0.29 * 1.1e-6,
               mechanisms=lambda: (["a bias drift that differs between runs"], ""))
     white = AngleNoise(white=5e-5)

@@ -4,7 +4,8 @@ Diagnoses the campaign (or fits it: ``--fit-only``, ``--effect NAME``) and write
 numeric compensation of ``compensation.Compensation``: the inverse readout series at
 the fitted gamma, u1, u2 (eps), of the order that keeps its truncation below
 ``--residual`` rad, the diagnosed motion effects as rate terms, K and the bias, and
-the residual ripple the parameters' standard errors predict.
+the residual ripple the parameters' standard errors predict.  The file records the
+campaign's instrument, serial and data hash (``compensation.campaign_identity``).
 """
 from __future__ import annotations
 
@@ -104,9 +105,9 @@ def _write_aside(path, text, force=False):
 
 def run(args) -> int:
     from ..compensation import Compensation, certified_order_chooser, table_order_chooser
-    from ..fit import fit_campaign
+    from ..fit.fitter import fit_campaign
     from ..effects import EFFECTS
-    from ..recording import load_campaign
+    from ..recording.loader import load_campaign
 
     residual = _residual(args.residual)
     if args.fit_only and args.effect:
@@ -118,11 +119,14 @@ def run(args) -> int:
     inputs = [str(r.path) for r in recordings]
     check_output_path(args.out, inputs, args.force)
     use_channels = not args.no_channels
+    from ..plausibility import check_readout
+    check_readout(recordings, use_channels=use_channels)   # exit 2 before the fit
     chooser = certified_order_chooser if args.certified else table_order_chooser
     if args.certified and importlib.util.find_spec("hrg_symbolic.certify") is None:
         raise UsageError("--certified: the certified bounds (hrg certify) are not part of this "
                          "installation")
-    source = {"files": [r.name for r in recordings]}
+    from ..compensation import campaign_identity
+    source = {"files": [r.name for r in recordings], **campaign_identity(recordings)}
     from .progress import Stages
     with Stages(["fit" if (args.fit_only or args.effect) else "diagnose", "compensation"],
                 args.quiet, "hrg compensate") as st:
@@ -133,7 +137,7 @@ def run(args) -> int:
                                         order_chooser=chooser)
             verdict = None
         else:
-            from ..diagnose import diagnose
+            from ..diagnose.pipeline import diagnose
             n = sum(len(r.t) for r in recordings)
             diag = diagnose(recordings, progress=not args.quiet and not st.enabled and n > 200_000,
                             use_channels=use_channels)

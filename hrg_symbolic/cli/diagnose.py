@@ -8,7 +8,6 @@ and listed in the JSON (``"untrustworthy"``).
 """
 from __future__ import annotations
 
-import json
 import sys
 
 from . import EXIT_OK, EXIT_UNTRUSTWORTHY, fit_failure, print_warnings, recording_warnings
@@ -36,9 +35,10 @@ def run(args) -> int:
     from .jsonout import resolve_paths
     resolve_paths(args, "diagnose")
     from .. import safe_io
-    from ..diagnose_report import check_report_dir, diagnosis_document, write_report
+    from ..diagnose.report import check_report_dir, write_report
+    from ..diagnose.pipeline import diagnosis_document
     from ..ripple import K_from_ripple_or_note
-    from ..recording import load_campaign
+    from ..recording.loader import load_campaign
     from ..trust import require_fit_data
 
     recordings = load_campaign(args.paths)
@@ -49,6 +49,8 @@ def run(args) -> int:
     if args.report:
         check_report_dir(args.report, args.force, inputs)
     require_fit_data(recordings)
+    from ..plausibility import check_readout
+    check_readout(recordings, use_channels=not args.no_channels)   # exit 2 before the fit
     recording_warnings(recordings)
     ripple = K_from_ripple_or_note(recordings)      # K_nominal missing and no ripple: exit 2
     n = sum(len(r.t) for r in recordings)

@@ -48,6 +48,8 @@ def run(args) -> int:
                            progress=not args.quiet)
     except TimeoutError as exc:
         raise UsageError(f"--scheduler {args.scheduler}: cannot connect ({exc})") from None
+    from . import print_warnings
+    print_warnings(result.warnings)     # results that did not validate, recomputed
     n = len(result.campaigns)
     print(f"{n} campaigns: {len(result.computed)} diagnosed now, {len(result.skipped)} already "
           f"done, {len(result.errors)} failed; {result.timings['total']:.1f} s")
@@ -62,4 +64,10 @@ def run(args) -> int:
         print(f"hrg fleet: {label}: {message}")
     for name, path in result.files.items():
         print(f"wrote {path}")
+    if result.errors:       # exit 2: one error line on stderr, the campaigns listed above
+        import sys
+        from . import one_line
+        label, message = sorted(result.errors.items())[0]
+        print(one_line(f"hrg: error: {len(result.errors)} of {n} campaigns refused or failed "
+                        f"(listed on stdout), first {label}: {message}"), file=sys.stderr)
     return 2 if result.errors else 0
