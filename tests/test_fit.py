@@ -182,6 +182,7 @@ def test_theta_true_is_the_picard_fixed_point():
             assert np.max(np.abs(mo.feedback - D)) <= 1e-13 * np.max(np.abs(D))
 
 
+@pytest.mark.slow
 def test_the_runs_disagreement_is_a_tested_variance_component():
     """``heterogeneity.motion_heterogeneity``: a bias drift that differs from run to run
     (what a bias instability below the record's noise does to each run's curvature)

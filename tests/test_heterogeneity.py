@@ -46,7 +46,7 @@ def test_a_disagreement_is_said_with_its_size():
     text = h.sentence("the bias drift (bias_rate)", "rad/s^2")
     assert text.startswith("the runs disagree on the bias drift (bias_rate): ")
     assert f"{h.significance:.1f} sigma" in text and h.significance > 8
-    assert h.finding("the bias drift").domain == het.DOMAIN
+    assert h.finding("the bias drift")[0] == het.DOMAIN
     agree = random_effects([1.0, 1.05, 0.95, 1.0], np.full(4, 0.01))
     assert not agree.mismatch and agree.sentence("x").startswith("the runs agree on x")
 
@@ -77,6 +77,7 @@ def test_the_rate_line_reads_k_bias_and_an_asymmetry():
     assert rate_line(w2, np.ones(4), w2, {"asymmetry": np.abs(w2) / 2}) is None
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("m", [4, 8])
 def test_cochran_q_null_is_chi_square(m):
     """Under agreeing runs Q is chi2(m - 1): its p-values are uniform (5000 draws, seed 11)."""

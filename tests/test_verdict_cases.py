@@ -41,6 +41,7 @@ def differing_drifts():
     return diagnose(campaign([1e-6, -2e-6, 1.5e-6, -0.5e-6]))
 
 
+@pytest.mark.slow
 def test_runs_that_disagree_are_a_finding_not_a_consistent_verdict(differing_drifts):
     d = differing_drifts
     assert d.verdict != "consistent", d.summary()
@@ -53,6 +54,7 @@ def test_runs_that_disagree_are_a_finding_not_a_consistent_verdict(differing_dri
     assert any(t["mismatch"] for t in doc["base_fit"]["between_runs"])
 
 
+@pytest.mark.slow
 def test_what_remains_is_listed_and_blocks_explained_and_discovered(differing_drifts):
     d = differing_drifts
     remaining = [f for f in d.final_findings if is_mismatch(f)]
@@ -79,6 +81,7 @@ def test_a_drift_that_differs_between_runs_is_a_library_term():
     assert "static run" in MECHANISMS["run_curvature"][1]
 
 
+@pytest.mark.slow
 def test_asymmetry_is_named_in_the_rate_line_not_as_a_rate_power():
     d = diagnose(campaign(effects=[make("scale_factor_asymmetry", asymmetry=3e-4)]))
     assert [e["effect"] for e in d.left_out] == ["scale_factor_asymmetry"], d.summary()
