@@ -15,7 +15,7 @@ finder and the benchmark (which loop over ``EFFECTS``) do not.
 
 >>> sorted(EFFECTS)  # doctest: +NORMALIZE_WHITESPACE
 ['atan_approximation', 'bias_drift', 'channel_skew', 'damping_anisotropy',
- 'pickoff_nonlinearity', 'rate_ripple', 'scale_factor_drift']
+ 'pickoff_nonlinearity', 'rate_ripple', 'scale_factor_asymmetry', 'scale_factor_drift']
 >>> sorted(OPT_IN)
 ['demodulator_phase', 'frequency_anisotropy']
 >>> e = make("damping_anisotropy", b=2e-4)

@@ -27,7 +27,7 @@ def _rate_columns(omega):
 
 
 EFFECT = Effect(
-    name="scale_factor_asymmetry", rank=7,
+    name="scale_factor_asymmetry", rank=9,
     physics=("The scale coefficient K differs between the two directions of rotation "
              "(IEEE Std 1431 scale-factor asymmetry, e.g. from a rate-dependent feedback "
              "or an asymmetric pick-off gain): K_+/- = K (1 +/- A/2), so "
