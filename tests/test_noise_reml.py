@@ -123,7 +123,7 @@ def test_weak_bias_instability_is_found_and_widens_the_slow_errors():
     for name, model in (("whittle", whittle), ("refined", refined), ("true", true)):
         f = fit_runs(runs, ("bias_drift",), start=white,
                      noise=model if model.colored else None)
-        err[name] = f.model_stderr("bias_rate")    # the noise model's own (no PDG factor)
+        err[name] = f.model_stderr("bias_rate")    # the noise model's own (no between-run component)
         assert f.stderr("bias_rate") >= err[name]
     assert 0.5 < err["refined"] / err["true"] < 2.0, err
     assert err["whittle"] < 0.4 * err["true"], err       # what the refinement mends
@@ -184,7 +184,7 @@ def test_a_noise_floor_carries_the_datasheet_level_the_record_cannot_bound():
     assert math.isclose(floored.noise_model.flicker, true.flicker, rel_tol=1e-5)   # K of the white fit
     assert "flicker" not in floored.noise_model.detected          # carried, not measured
     assert floored.noise_model.arw == est.noise_model.arw          # a measured term stays
-    # the noise models' own errors (the PDG scale factor of the runs' disagreement,
+    # the noise models' own errors (the between-run variance component of the runs' disagreement,
     # which the reported errors carry as well, is the other way in: tests/test_fit.py)
     for name in ("K", "bias_rate"):
         get = (lambda f: f.scale_coefficient()["K_stderr"] / f.scale_coefficient()["scale_factor"]

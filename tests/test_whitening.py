@@ -171,7 +171,7 @@ def test_slow_motion_stderr_is_the_random_walk_bound():
         X = np.column_stack([np.ones_like(t), t, -INSTR.K * r.t ** 2 / 2])
         F = X.T @ np.linalg.solve(cov, X)
         info += 1 / np.linalg.inv(F)[2, 2]
-    # the noise model's own error (a PDG scale factor may widen the reported one)
+    # the noise model's own error (the between-run variance component may widen the reported one)
     assert fit.model_stderr("bias_rate") == pytest.approx(1 / math.sqrt(info), rel=0.05)
 
 
