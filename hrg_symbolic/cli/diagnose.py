@@ -29,8 +29,9 @@ def add_arguments(p):
                    help="replace an existing JSON file or report files (never an input)")
     p.add_argument("--no-channels", action="store_true",
                    help="ignore the absolute angle (raw channels As, Ac or a theta column) even when recorded")
-    from . import add_noise_floor_option
+    from . import add_noise_ceiling_option, add_noise_floor_option
     add_noise_floor_option(p)
+    add_noise_ceiling_option(p)
 
 
 
@@ -62,7 +63,7 @@ def run(args) -> int:
             result, doc, ripple_line = diagnosis_document(
                 recordings, use_channels=not args.no_channels,
                 progress=not args.quiet and not st.enabled and n > 200_000, ripple=ripple,
-                noise_floor=args.noise_floor)
+                noise_floor=args.noise_floor, noise_ceiling=args.noise_ceiling)
     except (ValueError, ArithmeticError) as exc:
         print(fit_failure(recordings, exc), file=sys.stderr)
         return EXIT_UNTRUSTWORTHY

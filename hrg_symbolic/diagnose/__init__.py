@@ -18,10 +18,10 @@ reported with what separates them (``Effect.separates``).
 (True, False, False)
 """
 from .pipeline import diagnose, diagnose_runs
-from .result import Diagnosis
+from .result import Diagnosis, is_mismatch
 from .rules import (ADEQUACY, BLOCK_PER_PERIOD, CONTENT_BAND, DELTA_BIC_MIN, FULL_FITS_PER_STEP,
                     MAX_EFFECTS, MAX_NOISE_PASSES, MIN_BLOCKS, MISMATCH_SIGMA, REDUCED_POINTS,
                     REDUCE_ABOVE, SCREEN_POINTS, accept)
 from .screen import Reduced, block_factor, content_above
 from ..fit.compare import GOF_P_MIN, explained_share, goodness_of_fit, model_bic
-__all__ = ['Diagnosis', 'diagnose', 'diagnose_runs', 'accept', 'DELTA_BIC_MIN', 'MISMATCH_SIGMA', 'Reduced', 'block_factor', 'content_above']
+__all__ = ['Diagnosis', 'is_mismatch', 'diagnose', 'diagnose_runs', 'accept', 'DELTA_BIC_MIN', 'MISMATCH_SIGMA', 'Reduced', 'block_factor', 'content_above']

@@ -6,7 +6,9 @@ import sys
 import time
 
 
+from ..ambiguity import above_ceiling, ambiguity
 from ..effects import EFFECTS, separation
+from ..heterogeneity import rate_effect_test, rate_line_effects
 from ..fit.compare import chi2_of, lr_sigma, explained_share, goodness_of_fit, model_bic
 from ..fit.data import runs_from_recordings
 from ..fit.fitter import fit_runs, predicted_rss_drop
@@ -20,15 +22,16 @@ from . import rules
 from .discover import compare_with_effect, propose_terms
 from .document import diagnosis_json
 from .locate import locate
-from .result import Diagnosis
+from .result import Diagnosis, is_mismatch
 from .screen import Reduced, decimated, block_factor, content_above
 
 
 def _candidates(runs):
-    """{name: [FitEffect variants]} of the effects worth trying on these runs."""
+    """{name: [FitEffect variants]} of the effects of the angle model worth trying on these
+    runs (those of the runs' rate line are tested on it: ``heterogeneity.rate_effect_test``)."""
     absolute = all(r.absolute for r in runs)
     return {name: list(e.fit_candidates) for name, e in EFFECTS.items()
-            if absolute or not e.fit.needs_absolute_angle}
+            if (absolute or not e.fit.needs_absolute_angle) and e.fit.parameters}
 
 
 def _progress(msg, enabled):
@@ -37,7 +40,7 @@ def _progress(msg, enabled):
 
 
 @single_thread_blas
-def diagnose_runs(runs, progress=False, noise_floor=None):
+def diagnose_runs(runs, progress=False, noise_floor=None, noise_ceiling=None):
     """Diagnose RunData (see ``fit.runs_from_recordings``); returns Diagnosis.
 
     The noise model is estimated from the base fit's residual; when effects are
@@ -53,10 +56,18 @@ def diagnose_runs(runs, progress=False, noise_floor=None):
     cannot bound a bias instability that lies below the angle random walk at
     every in-run frequency, yet it moves the runs' mean rates and so K and
     every slow effect: only such a floor makes their errors honest there.
+
+    ``noise_ceiling`` (the same, the datasheet's maxima): a pass whose noise model
+    has a colored term above it is not accepted (``ambiguity.above_ceiling``)
+    unless every pass is.  The passes are compared by the BIC of the whole
+    likelihood with their proposed terms (``Diagnosis.whole_bic``); when two read
+    the residual one by noise and one by a deterministic term within
+    ``ambiguity.DELTA_BIC``, the verdict is ``ambiguous`` (``ambiguity``).
     """
     t0 = time.perf_counter()
     white_base = fit_runs(runs)
     floor = floor_of(noise_floor, white_base)
+    ceiling = floor_of(noise_ceiling, white_base)
     # the base model's noise: the Whittle estimate alone, each run's curvature projected
     # out first, so that a slow effect the base model lacks is not taken for rate noise
     base_noise = _noise_model(white_base, refine=False).at_least(floor)
@@ -84,23 +95,32 @@ def diagnose_runs(runs, progress=False, noise_floor=None):
             break
         _progress(f"noise model: {', '.join(new.used)}; selection made again", progress)
         model = new
-    # Each pass is a model of the data: its registry effects under its noise model.
-    # A pass whose residual gives back its own noise model is self-consistent and is
-    # the answer.  When the re-estimation did not settle, the passes are compared as
-    # models, by the BIC of the whole likelihood (the noise model's log-determinant
-    # and its parameters counted): e.g. a scale-factor drift, found under white
-    # noise, then taken for a rate random walk by the noise estimate, then lost
-    # under it.  The proposed data terms are left out of the comparison: under a
-    # white model they can stand in for colored noise (steps, slow harmonics) at a
-    # BIC their search over many trials does not pay for here.
-    best = result if settled else min(results, key=lambda r: r.model_bic)
+    if base_noise.colored and not any(set(r.noise.used) == set(base_noise.used)
+                                      for r in results):
+        # the reading of the residual by noise alone, to be compared with the others
+        results.append(_diagnose_under(runs, white_base, base_noise, progress, t0, reduced))
+    # Each pass is a model of the data: its registry effects and proposed terms under
+    # its noise model, compared by the BIC of the whole likelihood (the noise model's
+    # log-determinant and its parameters counted, ``whole_bic``), whether or not the
+    # re-estimation settled: e.g. a scale-factor drift, found under white noise, then
+    # taken for a rate random walk by the noise estimate, then lost under it; or a step
+    # of the rate, which a noise model with a rate random walk would absorb.  A pass
+    # whose noise exceeds the datasheet's ceiling is not a reading of the data.
+    allowed = [r for r in results if not above_ceiling(r.noise, ceiling)] or results
+    best = min(allowed, key=lambda r: r.whole_bic)
+    K = best.final.scale_coefficient()["K"]
+    best.ambiguity = ambiguity(best, allowed, K, ceiling)
+    if best.ambiguity is not None and best.verdict in ("consistent", "explained", "discovered"):
+        best.verdict = "ambiguous"
     best.noise_passes = [{"noise_terms": list(r.noise.used),
                           "effects": [e["effect"] for e in r.left_out],
                           "proposed_terms": [t.kind for t in r.proposed], "verdict": r.verdict,
                           "bic_with_noise_model": round(float(r.model_bic), 2),
+                          "bic_with_proposed_terms": round(float(r.whole_bic), 2),
+                          "above_noise_ceiling": above_ceiling(r.noise, ceiling),
                           "chosen": r is best} for r in results]
     best.noise_settled = settled
-    best.noise_floor = noise_floor
+    best.noise_floor, best.noise_ceiling = noise_floor, noise_ceiling
     if reduced is not None:
         best.selection_copy = {"block_samples": reduced.m,
                                "samples": int(sum(r.n for r in reduced.runs)),
@@ -227,8 +247,17 @@ def _diagnose_under(runs, white_base, noise, progress, t0, reduced=None):
         current = full
         current_screen = (fit_runs(screen_runs, selected, start=full, noise=screen_noise)
                           if screen_runs is not runs else full)
+    # the effects of the runs' rate line (a K by direction), tested on the final fit's rates
+    in_line = []
+    for name in rate_line_effects():
+        test = rate_effect_test(current, name)
+        if test is not None and test.pop("rates_agree") and rules.accept(test["delta_bic"],
+                                                                         test["lr_sigma"]):
+            in_line.append(test)
+            for f in {id(current): current, id(current_screen): current_screen}.values():
+                f.rate_effects = (*getattr(f, "rate_effects", ()), name)
     timings["selection"] = time.perf_counter() - t0 - timings["base_fit"]
-    if selected:
+    if selected or in_line:
         final_findings, _ = locate(current_screen if reduced is not None else current)
     else:
         final_findings = findings
@@ -247,27 +276,35 @@ def _diagnose_under(runs, white_base, noise, progress, t0, reduced=None):
                          "delta_bic": float(previous.bic_total - nested.bic_total),
                          "lr_sigma": float(lr_sigma(previous, nested))})
         previous = nested
+    left_out += in_line
     if not all(r.absolute for r in runs):
         for name, e in EFFECTS.items():
             if e.fit.degenerate_without_channels:
                 ambiguities.append({"effects": [name, e.fit.degenerate_with],
                                     "note": e.fit.degenerate_without_channels})
-    significant = [f for f in findings if f.significance >= rules.MISMATCH_SIGMA]
-    remaining = [f for f in final_findings if f.significance >= rules.MISMATCH_SIGMA]
+    significant = [f for f in findings if is_mismatch(f)]
+    remaining = [f for f in final_findings if is_mismatch(f)]
     final_gof = goodness_of_fit(current, noise) if selected else base_gof
-    if not selected:
+    if not (selected or in_line):
         verdict = "unexplained" if significant or not base_gof["passes"] else "consistent"
     else:
         verdict = "unexplained" if remaining or not final_gof["passes"] else "explained"
-    proposed, after_terms, terms_residuals = [], None, None
+    proposed, after_terms, terms_residuals, joint = [], None, None, None
     if verdict != "explained":
         # a structured term the registry lacks can hide under a passing chi2 test
         # (its excess is small against sqrt(2n)): the term library is searched
         # whenever the registry does not account for the data
-        proposed, after_terms, terms_residuals = _discover(
+        proposed, after_terms, terms_residuals, joint = _discover(
             current, noise, final_gof,
             None if reduced is None else (reduced, current_screen, screen_noise))
-        if proposed and after_terms["passes"]:
+        if joint is not None and joint is not current:
+            # the domain tests again, on the joint fit with the proposed terms: what is left.
+            # The terms are columns of the recorded angle, not of the wave angle the raw
+            # channels' tests compare the Lissajous figure with (before the terms, that
+            # angle lacks them too): the raw channels are not tested again for the terms
+            again, _ = locate(joint)
+            final_findings = [f for f in again if f.domain != "raw channels"]
+        if proposed and after_terms["passes"] and not any(is_mismatch(f) for f in final_findings):
             verdict = "discovered"
     allan = _allan_estimate(current)
     timings["total"] = time.perf_counter() - t0
@@ -281,12 +318,14 @@ def _diagnose_under(runs, white_base, noise, progress, t0, reduced=None):
                      base_goodness_of_fit=base_gof, rejected=rejected,
                      proposed=proposed, after_terms=after_terms,
                      terms_residuals=terms_residuals, warnings=warnings,
-                     model_bic=model_bic(current))
+                     model_bic=model_bic(current),
+                     whole_bic=model_bic(joint) if joint is not None else model_bic(current))
 
 
 def _discover(fit, noise, gof, reduced=None):
     """Data-driven terms for the excess the registry leaves (``discover``), fitted
-    jointly with the model; returns (terms, the joint fit's statistics, its residual).
+    jointly with the model; returns (terms, the joint fit's statistics, its residual,
+    the joint fit).
 
     ``reduced``: (``Reduced`` copy, the fit of the copy, its noise model): the
     terms are searched on the copy and fitted on all the samples, unless the
@@ -326,15 +365,14 @@ def _discover(fit, noise, gof, reduced=None):
         clear = 3 * math.sqrt(2 * dof + (u * dof) ** 2)
         terms, joint = propose_terms(fit, chi2 - dof, clear, noise, channel_sigma, amplitude)
     if not terms:
-        return [], None, None
+        return [], None, None, None
     joint = joint or fit
     g = goodness_of_fit(joint, noise)
-    only_noise = all(t.kind in ("excess_noise", "rate_power") for t in terms)
     white = noise.white
-    return terms, {**g, "passes": g["passes"] or only_noise, "rms": joint.rms,
+    return terms, {**g, "rms": joint.rms,
                    "rms_before": fit.rms, "noise_white_rad": white,
                    "rms_ratio_to_noise": joint.rms / white if white > 0 else None,
-                   "joint": joint is not fit}, joint.residuals()
+                   "joint": joint is not fit}, joint.residuals(), joint
 
 
 def _noise_model(fit, refine=True, reduced=None):
@@ -371,25 +409,36 @@ def _allan_estimate(fit):
         return None
 
 
-def diagnose(recordings, progress=False, use_channels=True, noise_floor=None):
-    """Diagnose loaded recordings (``recording.load_campaign``); ``noise_floor``:
-    see ``diagnose_runs``."""
+def diagnose(recordings, progress=False, use_channels=True, noise_floor=None, noise_ceiling=None):
+    """Diagnose loaded recordings (``recording.load_campaign``); ``noise_floor``,
+    ``noise_ceiling``: see ``diagnose_runs``."""
     return diagnose_runs(runs_from_recordings(recordings, use_channels=use_channels),
-                         progress=progress, noise_floor=noise_floor)
+                         progress=progress, noise_floor=noise_floor, noise_ceiling=noise_ceiling)
 
 
 @single_thread_blas
 def diagnosis_document(recordings, use_channels=True, progress=False, ripple=None,
-                       noise_floor=None):
+                       noise_floor=None, noise_ceiling=None):
     """Diagnose loaded recordings: (Diagnosis, the document ``--json`` writes, the ripple line).
 
     The one place that builds the ``hrg diagnose --json`` document (``hrg fleet`` writes it too):
     ``"warnings"`` has every loader warning (``file: warning``) and the fits' trust warnings,
     ``"untrustworthy"`` the ones that make the result not trustworthy (exit status 3).
     ``ripple``: the (JSON, line) of ``ripple.K_from_ripple_or_note`` if already computed;
-    ``noise_floor``: see ``diagnose.diagnose_runs``.
+    ``noise_floor``, ``noise_ceiling``: see ``diagnose_runs``.  When the diagnosis names a
+    wave drift that depends on theta, the ripple's K (which reads each run's mean wave
+    rate, moved by that drift alike in both directions: sqrt(nu^2 - b^2)) is given with
+    the full fit's K beside it (``"K_full_fit"``).
     """
     ripple, ripple_line = K_from_ripple_or_note(recordings) if ripple is None else ripple
     result = diagnose(recordings, progress=progress, use_channels=use_channels,
-                      noise_floor=noise_floor)
+                      noise_floor=noise_floor, noise_ceiling=noise_ceiling)
+    drifts = [e.name for e in result.final.effects if e.depends_on_theta]
+    if drifts and ripple is not None and ripple_line:
+        K = result.final.scale_coefficient()
+        ripple = {**ripple, "K_full_fit": K["K"], "K_full_fit_stderr": K["K_stderr"],
+                  "K_full_fit_with": drifts}
+        ripple_line += (f"; the full fit, with {', '.join(drifts)} (a rate-dependent drift the "
+                        f"ripple's mean rates carry), gives K = {K['K']:.8g} +/- "
+                        f"{K['K_stderr']:.2g}")
     return result, diagnosis_json(result, recordings, ripple), ripple_line

@@ -37,6 +37,7 @@ _SHOWS = {
     "change_point": "the kink of the angle at t = {t_s:.2f} s in run {run} (top row) before, "
                     "gone after",
     "time_polynomial": "the curvature common to the runs' starts (top row) before, flat after",
+    "run_curvature": "each run's own curvature in time (top row) before, flat after",
     "theta_harmonic": "the {twok}theta pattern against the wave angle (bottom row) before, flat "
                       "after",
     "psi_harmonic": "a {k}psi pattern: against time it repeats at {k} times the table rate "

@@ -3,12 +3,21 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from .. import heterogeneity
 from ..effects import get_effect
 from ..units import field_beside
 from . import rules
 from .discover import term_location
 from .plots import plot_diagnosis
 from .report import diagnosis_html, diagnosis_repr
+
+
+def is_mismatch(finding) -> bool:
+    """A domain test at ``rules.MISMATCH_SIGMA`` or more; the runs' disagreement on a
+    shared quantity at Cochran's p < ``heterogeneity.MISMATCH_P``."""
+    if finding.domain == heterogeneity.DOMAIN:
+        return finding.significance >= heterogeneity.MISMATCH_SIGMA
+    return finding.significance >= rules.MISMATCH_SIGMA
 
 
 @dataclass
@@ -48,21 +57,24 @@ class Diagnosis:
     noise_settled: bool = True    # the chosen pass's residual gives back its noise model
     selection_copy: dict | None = None   # the block-averaged copy of a long campaign (``Reduced``)
     noise_floor: object = None    # gyro_noise.NoiseModel: the levels every noise model carried
+    noise_ceiling: object = None  # gyro_noise.NoiseModel: the levels no accepted noise exceeds
+    whole_bic: float = float("nan")   # ``model_bic`` with the proposed terms in the model
+    ambiguity: dict | None = None     # ``ambiguity.ambiguity``: noise or physics, undecided
 
     def to_dict(self):
         base = self.base.to_dict()
         final = self.final.to_dict()
         mismatch = [f.to_dict() for f in sorted(self.findings, key=lambda f: -f.significance)
-                    if f.significance >= rules.MISMATCH_SIGMA]
+                    if is_mismatch(f)]
         return {
             "verdict": self.verdict,
             "base_fit": {"params": base["params"], "stderr": base["stderr"],
-                         "stderr_scale_factors": base["stderr_scale_factors"],
+                         "between_runs": base["between_runs"],
                          "rms": base["rms"], "bic": base["bic"]},
             "mismatch": mismatch,
             "left_out": self.left_out,
             "final_fit": {"params": final["params"], "stderr": final["stderr"],
-                          "stderr_scale_factors": final["stderr_scale_factors"],
+                          "between_runs": final["between_runs"],
                           "rms": final["rms"], "bic": final["bic"]},
             "ambiguities": self.ambiguities,
             "candidates": self.candidates,
@@ -79,13 +91,16 @@ class Diagnosis:
             "fit_with_proposed_terms": self.after_terms,
             "domains_tested": [f.to_dict() for f in self.findings],
             "remaining_mismatch": [f.to_dict() for f in self.final_findings
-                                   if f.significance >= rules.MISMATCH_SIGMA],
+                                   if is_mismatch(f)],
             "noise_passes": self.noise_passes,
             "noise_settled": self.noise_settled,
             "warnings": list(self.warnings),
             **({"selection_copy": self.selection_copy} if self.selection_copy else {}),
             "noise_floor": (self.noise_floor.to_dict() if self.noise_floor is not None
                             else None),
+            "noise_ceiling": (self.noise_ceiling.to_dict() if self.noise_ceiling is not None
+                              else None),
+            "noise_or_physics": self.ambiguity,
         }
 
     def noise_model_dict(self, model):
@@ -104,6 +119,10 @@ class Diagnosis:
                          "estimate, slow terms by restricted likelihood): " + ", ".join(terms)
                          + ("; the likelihood is whitened by it" if self.noise.colored else
                             "; white"))
+        if self.noise_ceiling is not None:
+            terms = [f"{k} = {v:.3g}" for k, v in self.noise_ceiling.to_dict().items() if v]
+            lines.append("noise ceiling given (--noise-ceiling; a level above it is not accepted "
+                         "as noise): " + ", ".join(terms))
         if self.noise_floor is not None:
             terms = [f"{k} = {v:.3g}" for k, v in self.noise_floor.to_dict().items() if v]
             lines.append("noise floor given (--noise-floor; each term carried at least at it): "
@@ -111,11 +130,16 @@ class Diagnosis:
         if self.allan is not None:
             terms = [f"{k} = {v:.3g}" for k, v in self.allan.to_dict().items() if v is not None]
             lines.append("noise model read off the Allan deviation: " + ", ".join(terms))
-        if not self.noise_settled:
-            lines.append("the noise model did not settle; selections compared as models "
-                         "(BIC with the noise model): " + "; ".join(
+        if len(self.noise_passes) > 1:
+            lines.append("selections under each noise model compared by the whole likelihood "
+                         "(BIC with the noise model; with the proposed terms): " + "; ".join(
                              f"{'+'.join(p['noise_terms'])}: "
-                             f"{', '.join(p['effects']) or 'no effect'} {p['bic_with_noise_model']:.1f}"
+                             f"{', '.join(p['effects']) or 'no effect'} "
+                             f"{p['bic_with_noise_model']:.1f}"
+                             + (f"; {', '.join(p['proposed_terms'])} "
+                                f"{p['bic_with_proposed_terms']:.1f}" if p["proposed_terms"] else "")
+                             + (f" (its {', '.join(p['above_noise_ceiling'])} above the ceiling)"
+                                if p.get("above_noise_ceiling") else "")
                              + (" (chosen)" if p["chosen"] else "") for p in self.noise_passes))
         c = self.selection_copy
         if c:
@@ -126,7 +150,7 @@ class Diagnosis:
         if g:
             lines.append(f"goodness of fit: chi2 {g['statistic']:.1f} on {g['dof']} dof, "
                          f"p = {g['p_value']:.3g} ({'passes' if g['passes'] else 'fails'})")
-        mism = [f for f in self.findings if f.significance >= rules.MISMATCH_SIGMA]
+        mism = [f for f in self.findings if is_mismatch(f)]
         if mism:
             lines.append("mismatch located:")
             for f in sorted(mism, key=lambda f: -f.significance)[:8]:
@@ -160,5 +184,13 @@ class Diagnosis:
                          f"{a['dof']} dof (p = {a['p_value']:.3g})")
         for a in self.ambiguities:
             lines.append(f"ambiguity: {a['effects']}: {a['note']}")
+        if self.ambiguity:
+            lines.append(f"noise or physics: {self.ambiguity['note']}")
+        remaining = [f for f in self.final_findings if is_mismatch(f)]
+        if (self.left_out or self.proposed) and remaining:
+            lines.append("remaining mismatch (final fit" + (" with the proposed terms"
+                                                            if self.after_terms else "") + "):")
+            for f in sorted(remaining, key=lambda f: -f.significance):
+                lines.append(f"  [{f.domain}] {f.where}: {f.significance:.1f} sigma - {f.evidence}")
         lines += [f"NOT TRUSTWORTHY: {w}" for w in self.warnings]
         return "\n".join(lines)

@@ -7,6 +7,7 @@ With equal phases the readout turns by -(1/2) atan(r tan delta) ~ -(delta/2) r
 (r = q/a); with a constant quadrature r0 and unequal phases it is a channel skew
 tan eps = r0 (tan delta_c - tan delta_s)/(1 + r0^2 tan delta_c tan delta_s).
 
+>>> import numpy as np
 >>> xs, xc = np.array([0.0, 1.0]), np.array([1.0, 0.0])
 >>> As, Ac = EFFECT.channel_signals(xs, xc, 1.0, {"delta_s": 0.0, "delta_c": 0.1, "r0": 0.01})
 >>> [round(float(v), 9) for v in (*As, *Ac)]

@@ -43,5 +43,5 @@ from .result import FitResult
 from .settings import (CHUNK, MULTISTART_COVERAGE, MULTISTART_NOISE_ROWS, PHASE_AMPLITUDES,
                        PHASE_GAIN, PHASE_POINTS, PHASE_POLISHED, PHASE_STEPS, PHASE_THETA0_GRID,
                        STEP_TOL, SUBSAMPLE, SUBSAMPLE_MIN, WHITE_SIGMAS)
-from .solver import between_run_scale_factors, remaining_step
-__all__ = ['FitResult', 'Design', 'fit_runs', 'fit_campaign', 'runs_from_recordings', 'likelihood_jacobians', 'between_run_scale_factors']
+from .solver import remaining_step
+__all__ = ['FitResult', 'Design', 'fit_runs', 'fit_campaign', 'runs_from_recordings', 'likelihood_jacobians']

@@ -15,7 +15,8 @@ from .data import runs_from_recordings
 from .layout import Layout
 from .parameters import constraint_arrays
 from .result import FitResult
-from .solver import covariance, held_at_bounds, data_pass, polish, between_run_scale_factors
+from ..heterogeneity import error_factors, motion_heterogeneity
+from .solver import covariance, held_at_bounds, data_pass, polish
 from .start import (
     initial_amplitude,
     initial_values,
@@ -103,8 +104,8 @@ def fit_runs(runs, effects=(), start=None, noise=None, params=None, design=None,
         cov[np.ix_(free, free)] = sub
     else:
         cov, deficient = covariance(JTJ, sigma2, layout.names())
-    scales = between_run_scale_factors(layout, blocks, sigma2,
-                                       held if bounds is not None else None)
+    tests = motion_heterogeneity(layout, blocks, sigma2, held if bounds is not None else None)
+    scales = error_factors(tests)
     for name, factor in scales.items():
         i = layout.names().index(name)
         cov[i, :] *= factor
@@ -114,7 +115,7 @@ def fit_runs(runs, effects=(), start=None, noise=None, params=None, design=None,
                        sigma=math.sqrt(sigma2), effects=effects, runs=list(runs),
                        layout=layout, converged=converged, iterations=it,
                        rank_deficient=deficient, noise=noise, constraints=constraints)
-    result.scale_factors = scales
+    result.scale_factors, result.heterogeneity = scales, tests
     if cached is not None:
         for r in cached.residuals:
             r.flags.writeable = False     # shared by every caller of residuals()

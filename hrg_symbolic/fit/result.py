@@ -5,7 +5,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import linalg
 
 from ..stats import gaussian_aic, gaussian_bic
 from ..units import format_field, to_field
@@ -40,7 +39,8 @@ class FitResult:
     rss_raw: float = float("nan")  # angle RSS in rad^2 (``rss`` is whitened under a noise model)
     noise_model: object = None    # the AngleNoise estimated by ``fit_campaign`` (also when white)
     constraints: dict = field(default_factory=dict)   # name -> "fixed" / "at its lower bound" ...
-    scale_factors: dict = field(default_factory=dict)  # between_run_scale_factors, in cov already
+    scale_factors: dict = field(default_factory=dict)  # from the between-run variance, in cov
+    heterogeneity: dict = field(default_factory=dict)  # heterogeneity.motion_heterogeneity
     _residuals: list | None = field(default=None, repr=False, compare=False)  # see residuals()
 
     # --- notebook API (short repr, HTML, plot, lmfit Parameters) -------------------------
@@ -133,47 +133,10 @@ class FitResult:
         return np.array([self.stderr(f"{name}[{j}]") for j in range(len(self.runs))])
 
     def scale_coefficient(self):
-        """K and the common rate bias from rate_j = -K (Omega_j + bias) (section 6)."""
-        rates = self.run_values("rate")
-        errs = np.maximum(self.run_stderrs("rate"), 1e-300)
-        omega = np.array([r.table_rate for r in self.runs])
-        if len(set(np.round(omega, 12))) < 2:
-            K = -rates / omega
-            return {"K": float(np.mean(K)), "K_stderr": float(np.mean(errs / np.abs(omega))),
-                    "bias": 0.0, "bias_stderr": float("nan"), "chi2_red": float("nan"),
-                    "scale_factor": 1.0}
-        # Generalised least squares with the rates' full covariance: a shared
-        # parameter (a bias drift, a damping) moves every run's rate together, and
-        # that common part goes into the bias, not into K.
-        idx = [self.names.index(f"rate[{j}]") for j in range(len(self.runs))]
-        C = self.cov[np.ix_(idx, idx)]
-        if not np.all(np.isfinite(C)):
-            C = np.diag(errs ** 2)
-        try:
-            L = np.linalg.cholesky(C)
-        except np.linalg.LinAlgError:
-            L = np.diag(errs)
-        A = linalg.solve_triangular(L, np.column_stack([-omega, -np.ones_like(omega)]), lower=True)
-        y = linalg.solve_triangular(L, rates, lower=True)
-        coef, *_ = np.linalg.lstsq(A, y, rcond=None)
-        resid = y - A @ coef
-        dof = max(len(rates) - 2, 1)
-        chi2_red = float(resid @ resid / dof) if len(rates) > 2 else float("nan")
-        # The errors of K and the bias are widened by the PDG scale factor
-        # sqrt(max(1, chi2_red)) (``between_run_scale_factors``): the runs' rates
-        # scatter about the line by more than their errors when a slow noise (a bias
-        # instability the record of one run does not show) moves each run's bias.
-        # chi2_red itself is reported too, and the mismatch finder tests it
-        # (``locate``: "rate bias across runs").
-        factor = math.sqrt(max(1.0, chi2_red)) if len(rates) > 2 else 1.0
-        cov = np.linalg.inv(A.T @ A) * factor ** 2
-        K, Kb = coef
-        varK, varKb, covKKb = cov[0, 0], cov[1, 1], cov[0, 1]
-        bias = Kb / K
-        var_bias = (varKb / K ** 2 + Kb ** 2 * varK / K ** 4 - 2 * Kb * covKKb / K ** 3)
-        return {"K": float(K), "K_stderr": float(math.sqrt(varK)), "bias": float(bias),
-                "bias_stderr": float(math.sqrt(max(var_bias, 0.0))), "chi2_red": chi2_red,
-                "scale_factor": factor}
+        """K and the common rate bias from rate_j = -K (Omega_j + bias) (section 6), with a
+        variance component of each run's rate (``heterogeneity.scale_coefficient``)."""
+        from ..heterogeneity import scale_coefficient
+        return scale_coefficient(self)
 
     def residuals(self):
         """Per run, the angle residual theta_obs - model, rad (read-only arrays,
@@ -227,7 +190,7 @@ class FitResult:
             params.update({f"{eff.name}.{k}": v for k, v in pp.items()})
             stderr.update({f"{eff.name}.{k}": v for k, v in ss.items()})
         return {"params": params, "stderr": stderr,
-                "stderr_scale_factors": self.stderr_scale_factors(K),
+                "between_runs": self.between_runs(),
                 "rms": self.rms, "bic": self.bic,
                 "aic": self.aic, "n": self.n, "k": self.k, "sigma": self.sigma,
                 "converged": self.converged, "effects": [e.name for e in self.effects],
@@ -235,24 +198,15 @@ class FitResult:
                 "warnings": list(self.warnings)}
 
     def model_stderr(self, name):
-        """The standard error the noise model alone gives, before the PDG scale
-        factor of ``between_run_scale_factors`` (``stderr`` includes it)."""
+        """The standard error the noise model alone gives, before the between-run variance
+        component (``heterogeneity.motion_heterogeneity``; ``stderr`` includes it)."""
         return self.stderr(name) / self.scale_factors.get(name, 1.0)
 
-    def stderr_scale_factors(self, K=None):
-        """The PDG scale factors (> 1) already in the standard errors, by parameter
-        name as ``to_dict`` writes it: "K" and "bias" (the rates' scatter about
-        -K (Omega + bias)) and each effect's motion parameters
-        (``between_run_scale_factors``)."""
-        K = self.scale_coefficient() if K is None else K
-        out = {}
-        if K.get("scale_factor", 1.0) > 1.0:
-            out["K"] = out["bias"] = K["scale_factor"]
-        for eff in self.effects:
-            for n in eff.parameters:
-                if n in self.scale_factors:
-                    out[f"{eff.name}.{n}"] = self.scale_factors[n]
-        return out
+    def between_runs(self):
+        """Cochran's test of the runs' agreement on each shared quantity, with the
+        between-run variance component (``heterogeneity.between_runs``)."""
+        from ..heterogeneity import between_runs
+        return between_runs(self)
 
     def report(self):
         """A readable report of the fit, lmfit style."""
@@ -279,9 +233,8 @@ class FitResult:
                          "(u1, u2) is relative to the first run's wave angle")
         if self.rank_deficient:
             lines.append("    not identifiable with these data: " + ", ".join(self.rank_deficient))
-        if d["stderr_scale_factors"]:
-            lines.append("    standard errors widened by the runs' disagreement (PDG scale factor): "
-                         + ", ".join(f"{n} x{v:.2f}" for n, v in d["stderr_scale_factors"].items()))
+        from ..heterogeneity import sentences
+        lines += [f"    between runs: {line}" for line in sentences(self)]
         model = self.likelihood_noise
         if model is not None:
             terms = [f"{k} = {v:.3g}" for k, v in model.field(d["params"]["K"]).items()

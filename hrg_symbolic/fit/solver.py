@@ -287,59 +287,6 @@ def _gn_radius(layout):
     return 10 * math.sqrt(layout.size * (settings.SUBSAMPLE - 1))
 
 
-def between_run_scale_factors(layout, blocks, sigma2, held=None):
-    """PDG scale factors of the motion parameters' standard errors (a drift of the
-    wave or of the bias, shared by every run): S = sqrt(max(1, Q / (m - 1))), Q the
-    chi-square of the m runs' own estimates of the parameter about their weighted
-    mean.
-
-    A run's own estimate is the Gauss-Newton step of that parameter from the fit's
-    values on the run's rows alone, its own theta0, rate and offset free beside it
-    and every other shared parameter held (``blocks``: each run's (indices, J^T J,
-    J^T r) at the fit's values; variance sigma2 (J^T J)^-1 of that system).  A
-    motion parameter draws its information from the slowest part of each run's
-    record (a curvature, a trend against the wave angle), where the noise model is
-    least determined: a bias instability below the angle random walk at every
-    frequency of a run (900-s runs, README) is not detected, yet it moves each
-    run's estimate.  Where the runs then disagree by more than the errors allow,
-    the errors are widened by S, as the Particle Data Group widens an average of
-    inconsistent measurements; they are never narrowed.  Returns {name: S} for the
-    parameters with S > 1 (``held``: a mask of fixed or bound parameters, left out).
-    """
-    names = layout.names()
-    out = {}
-    for name in layout.motion:
-        s = names.index(name)
-        if held is not None and held[s]:
-            continue
-        est, var = [], []
-        for j, (idx, G, g) in enumerate(blocks):
-            idx = list(idx)
-            if s not in idx:
-                continue
-            own = list(range(layout.offsets[j], layout.offsets[j] + len(layout.per_run[j])))
-            cols = [idx.index(s)] + [idx.index(i) for i in own]
-            A = G[np.ix_(cols, cols)]
-            if not np.all(np.isfinite(A)) or A[0, 0] <= 0:
-                continue
-            scale = np.sqrt(np.maximum(np.diag(A), 1e-300))
-            w, V = np.linalg.eigh(A / np.outer(scale, scale))
-            if w.min() <= w.max() * 1e-12:
-                continue                      # the run alone does not fix the parameter
-            inv = (V / w) @ V.T / np.outer(scale, scale)
-            est.append(float(inv[0] @ g[cols]))
-            var.append(float(inv[0, 0]) * sigma2)
-        if len(est) < 2:
-            continue
-        est, weight = np.array(est), 1.0 / np.array(var)
-        mean = float(weight @ est / weight.sum())
-        q = float(weight @ (est - mean) ** 2)
-        factor = math.sqrt(max(1.0, q / (len(est) - 1)))
-        if factor > 1.0:
-            out[name] = factor
-    return out
-
-
 def held_at_bounds(p, JTr, bounds):
     """Parameters that do not move: fixed, or on a bound with the descent pointing out."""
     lower, upper, fixed = bounds
@@ -372,7 +319,7 @@ class _Solution:
     converged: bool
     iterations: int
     cached: _Pass | None  # the fast solver's last pass (its residuals), None for "full"
-    blocks: list          # per run: (indices, J^T J, J^T r) at p (``between_run_scale_factors``)
+    blocks: list          # per run: (indices, J^T J, J^T r) at p (``heterogeneity.motion_heterogeneity``)
 
 
 def polish(layout, p, bounds, method):
