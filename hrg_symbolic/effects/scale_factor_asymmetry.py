@@ -4,7 +4,7 @@ K_+ = K (1 + A/2) for a positive input rate, K_- = K (1 - A/2) for a negative
 one, A = (K_+ - K_-)/K the asymmetry of IEEE Std 1431 / 528; the wave rate
 theta_dot = -K_(sign psi_dot) psi_dot gets -K (A/2) |psi_dot|.
 
->>> float(EFFECT.wave_drift(0.0, 0.0, 0.3, -0.1, -0.1, {"asymmetry": 2e-5}))
+>>> round(float(EFFECT.wave_drift(0.0, 0.0, 0.3, -0.1, -0.1, {"asymmetry": 2e-5})), 15)
 -3e-07
 >>> EFFECT.fit.rate_columns(np.array([-0.5, 0.0, 0.5]))["asymmetry"].tolist()
 [0.25, 0.0, 0.25]
