@@ -29,6 +29,7 @@ from scipy import stats
 
 
 from .fit import fit_runs, predicted_rss_drop, runs_from_recordings
+from .gof import GOF_P_MIN, band_test, excess_spread, gof_line
 from .discover import term_location
 from .effects import EFFECTS, get_effect, separation
 from .units import field_beside
@@ -44,7 +45,6 @@ MISMATCH_SIGMA = 5.0       # a domain test above this many sigmas is a mismatch
 MAX_EFFECTS = 3
 MAX_NOISE_PASSES = 3       # selections under successively re-estimated noise models
 ADEQUACY = 0.25            # an effect must remove this share of the clear excess chi2 it is chosen for
-GOF_P_MIN = 1e-3           # the goodness-of-fit test of the whole model passes above this p-value
 SCREEN_POINTS = 400_000    # candidates are screened on at most this many samples
 FULL_FITS_PER_STEP = 3     # candidates ranked by the score test that are fitted in full
 # A campaign of more than REDUCE_ABOVE samples (the term library at full length
@@ -178,8 +178,7 @@ class Diagnosis:
                          "the fits reported are on all samples")
         g = self.goodness_of_fit
         if g:
-            lines.append(f"goodness of fit: chi2 {g['statistic']:.1f} on {g['dof']} dof, "
-                         f"p = {g['p_value']:.3g} ({'passes' if g['passes'] else 'fails'})")
+            lines.append(gof_line(g))
         mism = [f for f in self.findings if f.significance >= MISMATCH_SIGMA]
         if mism:
             lines.append("mismatch located:")
@@ -694,14 +693,12 @@ def _discover(fit, noise, gof, reduced=None):
                 reduced = None
     if reduced is not None:
         chi2, dof = _chi2(fit_copy, noise_copy)
-        u = 2 * noise_copy.white_var_rel_err
-        clear = 3 * math.sqrt(2 * dof + (u * dof) ** 2)
+        clear = 3 * excess_spread(dof, noise_copy)
         terms, joint = propose_terms(fit_copy, chi2 - dof, clear, noise_copy, channel_sigma,
                                      amplitude, full=fit, full_noise=noise)
     else:
         chi2, dof = _chi2(fit, noise)
-        u = 2 * noise.white_var_rel_err
-        clear = 3 * math.sqrt(2 * dof + (u * dof) ** 2)
+        clear = 3 * excess_spread(dof, noise)
         terms, joint = propose_terms(fit, chi2 - dof, clear, noise, channel_sigma, amplitude)
     if not terms:
         return [], None, None
@@ -758,16 +755,10 @@ def _chi2(fit, noise):
 
 
 def goodness_of_fit(fit, noise):
-    """Test of the whole model against the noise model: the angle residual's
-    chi-square (whitened under a colored noise model) against its degrees of
-    freedom, the variance of the statistic widened by the noise model's own
-    uncertainty (its white level is estimated from the same data)."""
-    chi2, dof = _chi2(fit, noise)
-    u = 2 * noise.white_var_rel_err
-    z = (chi2 - dof) / math.sqrt(2 * dof + (u * dof) ** 2)
-    p = float(stats.norm.sf(z))
-    return {"statistic": round(chi2, 3), "dof": int(dof), "p_value": p,
-            "z": round(float(z), 3), "passes": bool(p > GOF_P_MIN)}
+    """Test of the whole model against the noise model: the whitened residual's
+    power in the whole band and in the low band against its power in the top
+    band (``gof.band_test``: the level is never read off the band tested)."""
+    return band_test(fit, noise)
 
 
 def explained_share(before, after, noise):
@@ -775,8 +766,7 @@ def explained_share(before, after, noise):
     ``after`` removes; None when there is no clear excess to share."""
     c0, dof = _chi2(before, noise)
     c1, _ = _chi2(after, noise)
-    u = 2 * noise.white_var_rel_err
-    spread = math.sqrt(2 * dof + (u * dof) ** 2)
+    spread = excess_spread(dof, noise)
     excess = c0 - dof
     if excess <= 3 * spread:
         return None
