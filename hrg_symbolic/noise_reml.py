@@ -50,6 +50,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .stats import single_thread_blas
 from .whitening import FLICKER_PER_DECADE, AngleNoise, flicker_time_constants
 
 __all__ = ["RestrictedLikelihood", "refine_colored_terms", "KNOTS"]
@@ -212,6 +213,7 @@ class RestrictedLikelihood:
 TERM_NAMES = ("arw", "flicker", "rrw")
 
 
+@single_thread_blas
 def refine_colored_terms(fit, start, add_penalty=ADD_PENALTY, sweeps=2):
     """The colored terms of ``start`` (an AngleNoise, the Whittle estimate of
     ``whitening.noise_of_fit``) re-estimated by REML on ``fit``; returns
@@ -220,13 +222,14 @@ def refine_colored_terms(fit, start, add_penalty=ADD_PENALTY, sweeps=2):
     The levels of the bias instability and the rate random walk, and of the
     angle random walk when ``start`` has one, are searched on a log scale
     (``SEARCH_DECADES`` either side of a reference level, and at zero) by
-    coordinate descent.  The angle random walk's presence is the Whittle
-    estimate's (it lives at high frequencies, which the periodogram reads
-    well); a bias instability or rate random walk stays in the likelihood only
-    when it lowers -2 l_R by more than ``add_penalty`` (2, Akaike's: a weak slow
-    term that no test could prove still widens the error bars of slow effects
-    as it should), and counts as ``detected`` above ln m (the BIC's).  The
-    white level is the profiled scale.
+    coordinate descent.  An angle random walk is searched only when the
+    Whittle estimate has one (it lives at high frequencies, which the
+    periodogram reads well), and is tested again here like the others: every
+    colored term stays in the likelihood only when it lowers -2 l_R by more
+    than ``add_penalty`` (2, Akaike's: a weak slow term that no test could
+    prove still widens the error bars of slow effects as it should), and counts
+    as ``detected`` above ln m (the BIC's).  The white level is the profiled
+    scale.
     """
     from scipy.optimize import minimize_scalar
     reml = RestrictedLikelihood(fit)
@@ -253,15 +256,14 @@ def refine_colored_terms(fit, start, add_penalty=ADD_PENALTY, sweeps=2):
                 levels[term], best = 0.0, zero
     gains = {t: value({**levels, t: 0.0}) - best for t in TERM_NAMES if levels[t] > 0}
     for term, gain in sorted(gains.items(), key=lambda kv: kv[1]):
-        if term != "arw" and gain <= add_penalty:
+        if gain <= add_penalty:
             levels[term] = 0.0
             best = value(levels)
             del gains[term]
     noise = AngleNoise(white=white, **levels)
     s = math.sqrt(reml.scale(noise)) / white      # the profiled scale, per unit white
     strong = math.log(reml.m)                     # the BIC's threshold: "detected"
-    detected = tuple(t for t in TERM_NAMES if levels[t] > 0 and (
-        gains.get(t, 0.0) > strong or (t == "arw" and "arw" in start.detected)))
+    detected = tuple(t for t in TERM_NAMES if levels[t] > 0 and gains.get(t, 0.0) > strong)
     out = AngleNoise(white=white * s, arw=levels["arw"] * s, flicker=levels["flicker"] * s,
                      rrw=levels["rrw"] * s, detected=("white",) + detected,
                      white_var_rel_err=start.white_var_rel_err)

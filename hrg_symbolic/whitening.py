@@ -401,7 +401,8 @@ def estimate_noise(residuals, runs, terms=TERMS):
     unmodelled effect do not pass for noise).  The spectral density is linear in
     the four variances (white, N^2, B^2, K^2), which are found by Fisher
     scoring projected on non-negative values; then backward elimination: a
-    colored term stays only when dropping it lowers 2 log L by more than
+    colored term stays only when dropping it lowers 2 log L, divided by
+    ``ESTIMATOR_INFLATION`` as the covariance is multiplied by it, by more than
     ln n_bands (BIC).  Returns (AngleNoise, log L of the white-only model).
     """
     geometry = _run_geometry(runs)
@@ -467,7 +468,9 @@ def _estimate(spectra, terms):
             v, l, e = fit(rest)
             trials.append((ll - l, term, v, l, e))
         gain, term, v, l, e = min(trials, key=lambda e: e[0])
-        if 2 * gain > math.log(n_eff):
+        # the band medians' deviance is ESTIMATOR_INFLATION times the Whittle
+        # likelihood's (as their covariance is): scaled back before the BIC test
+        if 2 * gain / ESTIMATOR_INFLATION > math.log(n_eff):
             break
         active.remove(term)
         var, ll, rel = v, l, e
