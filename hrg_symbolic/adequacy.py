@@ -228,32 +228,22 @@ def assess(fit, noise_ceiling=None):
                        ("refit", "under the noise the residual has without it")):
         t = tests.get(key)
         if t is not None and t["p_value"] < P_MIN / 2 and not evidence:
-            evidence.append("the residual has a structure in the wave angle common to the runs, "
-                            f"which noise cannot make ({t['sigma']:.1f} sigma {under}; "
-                            f"{_strongest(t)})")
+            evidence.append("a structure in the wave angle common to the runs, which noise "
+                            f"cannot make ({t['sigma']:.1f} sigma {under})")
     above = _above_ceiling(fit, noise_ceiling)
     for label, value, top, unit in above:
         evidence.append(f"the fitted {label} {value:.3g} {unit} is above the ceiling "
-                        f"{top:.3g} {unit}: not accepted as noise")
+                        f"{top:.3g} {unit}")
     return {"adequate": not evidence, "evidence": evidence,
             "theta_structure": tests.get("own"), "theta_structure_refit": tests.get("refit"),
             "noise_above_ceiling": [{"term": label, "value": value, "ceiling": top, "unit": unit}
                                     for label, value, top, unit in above]}
 
 
-def _strongest(structure):
-    s = (structure or {}).get("strongest") or {}
-    if not s:
-        return "no single harmonic"
-    what = ("the same drift of the wave in every run, in {k}θ" if s["form"] == "rate"
-            else "the same readout-like term in every run's angle, in {k}θ")
-    return "strongest: " + what.format(k=2 * s["k"]) + f", {s['sigma']:.1f} sigma"
-
-
 def inadequate_line(result):
-    """The one line ``hrg fit`` prints when the model is inadequate (None when adequate)."""
+    """The one line ``hrg fit`` prints (as a warning) when the model is inadequate (None
+    when it is adequate)."""
     if result["adequate"]:
         return None
-    return ("hrg: the model is inadequate: " + "; ".join(result["evidence"])
-            + " - the rate-test table below is not to be trusted; run hrg diagnose on these "
-              "recordings to name what is missing")
+    return ("the model is inadequate: " + "; ".join(result["evidence"])
+            + "; the rate test is not to be trusted: hrg diagnose names what is missing")

@@ -39,6 +39,12 @@ def add_arguments(p):
     add_quiet_option(p)
     from . import add_noise_floor_option
     add_noise_floor_option(p)
+    # the model's adequacy (hrg_symbolic.adequacy)
+    from . import noise_floor_spec
+    p.add_argument("--noise-ceiling", metavar="SPEC", type=noise_floor_spec, default=None,
+                   help="colored noise levels the instrument cannot exceed (its datasheet's "
+                        "maxima), e.g. 'rrw=1deg/h/sqrt(h)': a fitted level above one is not "
+                        "accepted as noise (the model is marked inadequate)")
 
 
 def run(args) -> int:
@@ -69,6 +75,11 @@ def run(args) -> int:
             return EXIT_UNTRUSTWORTHY
         st.next()
         test = rate_test_report(result)
+        # the model's adequacy: one line naming the evidence (hrg_symbolic.adequacy)
+        from ..adequacy import assess, inadequate_line
+        adequacy = assess(result, getattr(args, "noise_ceiling", None))
+        if not adequacy["adequate"]:
+            print_warnings([inadequate_line(adequacy)])
         untrustworthy = doubts + result.warnings
         print_warnings(f"not trustworthy: {w}" for w in result.warnings)
         if args.json:
@@ -86,11 +97,17 @@ def run(args) -> int:
                                            else None)      # as hrg diagnose's
             d["noise_floor"] = args.noise_floor.to_dict() if args.noise_floor is not None else None
             d["rate_test"] = {k: v for k, v in test.to_dict().items() if k != "units"}
+            d["adequate"] = adequacy["adequate"]
+            d["adequacy"] = adequacy
+            d["rate_test"]["trusted"] = adequacy["adequate"]
             emit_json(args.json, d, "fit", force=args.force)
         if args.json != "-":
             print(result.report())
             print(ripple_line)
             print()
+            if not adequacy["adequate"]:
+                print("NOT TO BE TRUSTED (the model is inadequate: see hrg diagnose): the rate "
+                      "test below")
             print(test.markdown(), end="")
         if args.report:
             st.next()
