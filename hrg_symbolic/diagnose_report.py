@@ -177,9 +177,9 @@ def _noise_section(d, plots):
         out += [f"Read off the Allan deviation of the final residual: {terms}.", ""]
     g = d.get("goodness_of_fit")
     if g:
-        out += [f"Goodness of fit of the whole model against the noise model: χ² {g['statistic']:.1f} "
-                f"on {g['dof']} degrees of freedom, p = {g['p_value']:.3g} "
-                f"({'passes' if g['passes'] else 'fails'}).", ""]
+        from .gof import gof_cell
+        out += [f"Goodness of fit of the whole model against the noise model (whitened residual, "
+                f"whole and low band against the top band): {gof_cell(g)}.", ""]
     if plots and "allan.png" in plots:
         out += ["![Allan deviation of the residual](allan.png)", ""]
     return out

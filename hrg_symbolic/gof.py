@@ -56,7 +56,7 @@ import math
 
 import numpy as np
 
-__all__ = ["band_test", "excess_spread", "gof_line", "GOF_P_MIN", "LOW_BAND_HZ",
+__all__ = ["band_test", "excess_spread", "gof_line", "gof_cell", "GOF_P_MIN", "LOW_BAND_HZ",
            "LOW_BAND_MIN_BINS", "LEVERAGE_ROWS", "BOOTSTRAP", "simulate_angle_noise"]
 
 GOF_P_MIN = 1e-3           # the test passes above this p-value (both bands together)
@@ -252,6 +252,15 @@ def _bootstrap(fit, seed):
             rows.append((e, C, np.arange(2), np.linalg.pinv(C.T @ C), T))
         out.append(_ratios(_band_sums(rows)[0]))
     return out
+
+
+def gof_cell(g):
+    """A ``band_test`` result in a table cell: the reduced chi-square, each band's
+    power against the reference band's with its p-value, the verdict."""
+    bands = ", ".join(f"{name} band {b['ratio']:.3g}x (p = {b['p_value']:.3g})"
+                      for name, b in g.get("bands", {}).items())
+    return (f"{'passes' if g['passes'] else 'fails'}: {bands or 'no band to test'}; "
+            f"reduced χ² {g['statistic'] / max(g['dof'], 1):.4f} on {g['dof']} dof")
 
 
 def gof_line(g):

@@ -24,8 +24,8 @@ figure here is computed from a ``fit.FitResult`` of the article's model:
   differencing of (2.2): ``harmonic_ripple.omega_factor``); standard errors by
   linear propagation of the fit's covariance;
 * **noise terms**: the IEEE 952 terms of the noise model the fit estimated
-  (``whitening``), in °/√h, °/h, °/h/√h; the reduced chi-square of the whole fit
-  against it (``diagnose.goodness_of_fit``);
+  (``whitening``), in °/√h, °/h, °/h/√h; the goodness of fit of the whole fit
+  against it (``diagnose.goodness_of_fit``: ``gof.band_test``);
 * **correlations** of the fitted shared parameters.
 
 Everything is SI in ``to_dict()`` (with a ``units`` map); the Markdown shows
@@ -107,9 +107,9 @@ class RateTestReport:
                f"| reduced χ² of the rates about the line | {_num(self.chi2_red_rates, '.3g')} |"]
         g = self.goodness_of_fit
         if g:
-            out.append(f"| reduced χ² of the fit (against its noise model) | "
-                       f"{g['statistic'] / g['dof']:.4f} ({g['statistic']:.1f} on {g['dof']} dof, "
-                       f"p = {g['p_value']:.3g}) |")
+            from .gof import gof_cell
+            out.append(f"| goodness of fit (whitened residual: whole and low band against the "
+                       f"top band) | {gof_cell(g)} |")
         out += _section("Runs", ["run", "input rate", "output rate", "deviation from the line",
                                  "ppm of output", "σ"])
         for r in self.runs:

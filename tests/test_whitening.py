@@ -130,15 +130,17 @@ def test_standard_errors_honest_under_colored_noise():
     assert np.std(white_gamma, ddof=1) / np.mean(white_err) > 2.0   # white errors would lie
 
 
-def test_goodness_of_fit_fails_on_excess_and_adequacy_rejects_slivers():
+def test_goodness_of_fit_passes_its_model_and_adequacy_rejects_slivers():
     recs = _campaign(5, None)
     fit = fit_campaign(recs)
     from hrg_symbolic.diagnose import _noise_model
     noise = _noise_model(fit)
-    assert goodness_of_fit(fit, noise)["passes"]
-    # the same residual level judged against a noise model 10 % too quiet fails
+    g = goodness_of_fit(fit, noise)
+    assert g["passes"]
+    # the level is read off the top band, never the noise model's (an excess in the
+    # low band fails it: test_gof_adequacy)
     quiet = noise.with_terms(white=noise.white / 1.1)
-    assert not goodness_of_fit(fit, quiet)["passes"]
+    assert goodness_of_fit(fit, quiet)["bands"] == g["bands"]
     assert explained_share(fit, fit, noise) is None       # no clear excess: nothing to share
 
 
