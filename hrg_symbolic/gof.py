@@ -66,10 +66,12 @@ LOW_BAND_NYQUIST = 0.1     # ... and at most this fraction of the run's Nyquist 
 REFERENCE_FROM = 0.5       # the reference band: above this fraction of the Nyquist frequency
 # Campaigns of more rows than this are tested without the leverage of the fit's
 # columns (their Jacobian would not fit in memory; the leverage is then a few
-# parameters against thousands of bins: the test errs on the side of passing).
+# parameters against thousands of bins: the test errs on the side of passing),
+# and without the bootstrap (the F distribution, narrower than the null of
+# a ratio whose colored levels were fitted: again on the side of passing).
 LEVERAGE_ROWS = 4_000_000
 BOOTSTRAP = 24             # replicates of the parametric bootstrap under a colored model
-BOOTSTRAP_SAMPLES = 50_000_000   # at most this many samples drawn in all (fewer replicates)
+BOOTSTRAP_SAMPLES = 50_000_000   # at most this many samples drawn in all (fewer replicates, >= 8)
 
 
 def excess_spread(dof, noise):
@@ -180,8 +182,12 @@ def band_test(fit, noise=None, seed=0):
     observed = _ratios(sums)
     null = None
     if fit.noise is not None and fit.noise.colored and observed:
-        null = _bootstrap(fit, seed)
-        out["calibration"] = f"parametric bootstrap ({len(null)} replicates)"
+        if fit.n <= LEVERAGE_ROWS:
+            null = _bootstrap(fit, seed)
+            out["calibration"] = f"parametric bootstrap ({len(null)} replicates)"
+        else:
+            out["calibration"] = ("F distribution (conservative: the colored levels were read "
+                                  "off the same residual)")
     ps = []
     for name, (ratio, E_B, E_R) in observed.items():
         band = {"ratio": round(float(ratio), 5), "dof": round(float(E_B), 1),
