@@ -16,9 +16,12 @@ fit's columns projected out):
 * ``rate`` profiles, the same drift of the wave, theta_dot += sin 2k theta,
   cos 2k theta in every run (its angle: the integral over the run),
 
-k = 1 .. ``KMAX``; profiles the fit's columns already span (the base
-model's 2 theta and 4 theta readout terms) carry nothing after the
-projection and are left out.  The statistic chi2 / (r s^2), s^2 the fit's
+k = 1 .. ``KMAX``, each in the runs whose wave angle sweeps at least
+``MIN_PERIODS`` of its periods (a profile over a fraction of a period is a
+trend in time, which the runs' own wander makes as well), when two runs or
+more do; profiles the fit's columns already span (the base model's 2 theta
+and 4 theta readout terms) carry nothing after the projection and are left
+out.  The statistic chi2 / (r s^2), s^2 the fit's
 whitened residual variance, is F(r, n - k - r) distributed when the model
 holds (r the profiles' rank after the projection); ``P_MIN`` is its bar.
 Binning each run's residual by theta and testing the binned profiles'
@@ -45,15 +48,33 @@ __all__ = ["assess", "theta_structure", "structure_tests", "inadequate_line", "K
 KMAX = 4                   # profiles of 2 theta .. 2 KMAX theta
 P_MIN = 1e-3               # the structure is a finding below this p-value (both tests together)
 PROJECTION_FLOOR = 1e-8    # a profile keeping less of its norm after the projection is spanned
+MIN_PERIODS = 1.0          # a run enters a harmonic's profiles when it sweeps this many periods
 MAX_ROWS = 4_000_000       # larger campaigns are tested on every m-th row (see theta_structure)
 
 
-def _profiles(run, theta, kmax):
-    """The 4 kmax profile columns of one run: (angle sin, angle cos, rate sin, rate cos) per k."""
+def _covered(thetas, kmax):
+    """{k: runs whose wave angle sweeps at least ``MIN_PERIODS`` periods of 2k theta},
+    the harmonics that at least two runs sweep."""
+    spans = [float(np.max(th) - np.min(th)) for th in thetas]
+    out = {}
+    for k in range(1, kmax + 1):
+        runs = [j for j, s in enumerate(spans) if s * k / math.pi >= MIN_PERIODS]
+        if len(runs) >= 2:
+            out[k] = set(runs)
+    return out
+
+
+def _profiles(run, theta, kmax, swept=None):
+    """The 4 kmax profile columns of one run: (angle sin, angle cos, rate sin, rate cos) per
+    k; zero for a harmonic the run does not sweep (``swept``: the k it sweeps)."""
     t = np.asarray(run.t, dtype=float)
     dt = np.diff(t)
     cols, names = [], []
     for k in range(1, kmax + 1):
+        if swept is not None and k not in swept:
+            cols += [np.zeros_like(t)] * 4
+            names += [("angle", k)] * 2 + [("rate", k)] * 2
+            continue
         s, c = np.sin(2 * k * theta), np.cos(2 * k * theta)
         cols += [s, c]
         names += [("angle", k), ("angle", k)]
@@ -75,8 +96,9 @@ def _normal_equations(fit, kmax):
     G, b, C = np.zeros((M, M)), np.zeros(M), np.zeros((P, M))
     JTJ, JTr = np.zeros((P, P)), np.zeros(P)
     rss, rows, names, per_run = 0.0, 0, None, []
+    covered = _covered(thetas, kmax)
     for j, ((idx, r, J, nr), run) in enumerate(zip(likelihood_jacobians(fit), fit.runs)):
-        X, names = _profiles(run, thetas[j], kmax)
+        X, names = _profiles(run, thetas[j], kmax, {k for k, js in covered.items() if j in js})
         if filters is not None and filters[j] is not None:
             X = filters[j].whiten(X / slopes[j][:, None])
         na = len(r) - nr
