@@ -179,6 +179,14 @@ def _without_profiles(white, kmax):
     return [ra - Ja @ delta[idx] - X @ beta for X, ra, Ja, idx in per_run]
 
 
+def _same_noise(a, b, tol=0.25):
+    """The same terms, each level within ``tol`` in log (the refit would be the fit)."""
+    if b is None or set(a.used) != set(b.used):
+        return False
+    return all(abs(math.log(max(getattr(a, t), 1e-300) / max(getattr(b, t), 1e-300))) <= tol
+               for t in a.used)
+
+
 def structure_tests(fit, kmax=KMAX):
     """Two score tests of a structure in theta common to the runs: ``own`` -
     ``theta_structure`` under the fit's noise model; ``refit`` - the same under
@@ -205,7 +213,7 @@ def structure_tests(fit, kmax=KMAX):
     model = noise_of_fit(white, residuals=_without_profiles(white, kmax))
     model = model.with_terms(white=max(model.white, model0.white),
                              arw=max(model.arw, model0.arw))
-    if fit.noise is not None and model == fit.noise:
+    if _same_noise(model, fit.noise if fit.noise is not None else model0):
         under = fit
     else:
         under = (fit_runs(fit.runs, fit.effects, start=fit, noise=model) if model.colored
