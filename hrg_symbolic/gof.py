@@ -70,7 +70,7 @@ REFERENCE_FROM = 0.5       # the reference band: above this fraction of the Nyqu
 # and without the bootstrap (the F distribution, narrower than the null of
 # a ratio whose colored levels were fitted: again on the side of passing).
 LEVERAGE_ROWS = 4_000_000
-BOOTSTRAP = 24             # replicates of the parametric bootstrap under a colored model
+BOOTSTRAP = 32             # replicates of the parametric bootstrap under a colored model
 BOOTSTRAP_SAMPLES = 50_000_000   # at most this many samples drawn in all (fewer replicates, >= 8)
 
 
@@ -151,7 +151,7 @@ def _ratios(sums):
 def band_test(fit, noise=None, seed=0):
     """The band-ratio goodness of fit of ``fit`` (see the module docstring); ``noise``
     (an AngleNoise) only gives the whitened chi-square's white level when the fit is
-    white; ``seed``: of the bootstrap under a colored model.  Returns a dict:
+    white; ``seed``: of the bootstrap under a colored model (with the data's own digest).  Returns a dict:
     ``statistic``, ``dof`` (the whitened chi-square and its degrees of freedom, for
     the reduced chi-square), ``bands`` {"whole", "low"}: each ``ratio`` (F_B), ``dof``
     (E_B), ``p_value``, ``z`` (one-sided normal score), ``band_hz`` and, under a
@@ -183,7 +183,11 @@ def band_test(fit, noise=None, seed=0):
     null = None
     if fit.noise is not None and fit.noise.colored and observed:
         if fit.n <= LEVERAGE_ROWS:
-            null = _bootstrap(fit, seed)
+            # the draws are seeded by the data (and ``seed``): reproducible, and
+            # independent from campaign to campaign
+            import hashlib
+            digest = hashlib.blake2b(rows[0][0].tobytes(), digest_size=8).digest()
+            null = _bootstrap(fit, [int(seed), int.from_bytes(digest, "little")])
             out["calibration"] = f"parametric bootstrap ({len(null)} replicates)"
         else:
             out["calibration"] = ("F distribution (conservative: the colored levels were read "
@@ -241,7 +245,7 @@ def _bootstrap(fit, seed):
                 for run in fit.runs]
     n_total = sum(g[0] for g in geometry)
     reps = int(min(BOOTSTRAP, max(8, BOOTSTRAP_SAMPLES // max(n_total, 1))))
-    rng = np.random.default_rng([int(seed), n_total, len(geometry)])
+    rng = np.random.default_rng(list(seed) + [n_total, len(geometry)])
     out = []
     for _ in range(reps):
         draws = [simulate_angle_noise(model, n, T, d, rng) for n, T, d in geometry]
