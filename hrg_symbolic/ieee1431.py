@@ -25,7 +25,7 @@ figure here is computed from a ``fit.FitResult`` of the article's model:
   linear propagation of the fit's covariance;
 * **noise terms**: the IEEE 952 terms of the noise model the fit estimated
   (``whitening``), in °/√h, °/h, °/h/√h; the goodness of fit of the whole fit
-  against it (``diagnose.goodness_of_fit``: ``gof.band_test``);
+  against it (``fit.compare.goodness_of_fit``: ``fit.gof.band_test``);
 * **correlations** of the fitted shared parameters.
 
 Everything is SI in ``to_dict()`` (with a ``units`` map); the Markdown shows
@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .fit_model import ReadoutState, readout_meas
+from .fit.model import ReadoutState, readout_meas
 from .harmonic_ripple import omega_factor
 from .units import SI_UNIT, format_field, to_field
 
@@ -107,7 +107,7 @@ class RateTestReport:
                f"| reduced χ² of the rates about the line | {_num(self.chi2_red_rates, '.3g')} |"]
         g = self.goodness_of_fit
         if g:
-            from .gof import gof_cell
+            from .fit.gof import gof_cell
             out.append(f"| goodness of fit (whitened residual: whole and low band against the "
                        f"top band) | {gof_cell(g)} |")
         out += _section("Runs", ["run", "input rate", "output rate", "deviation from the line",
@@ -250,7 +250,7 @@ def rate_test_report(fit, harmonics: int = HARMONICS) -> RateTestReport:
     if A is None:
         notes.append("asymmetry needs input rates of both signs and three distinct rates")
     amp, amp_se = _harmonic_amplitudes(fit, harmonics)
-    T = [float(np.median(np.diff(r.t))) for r in fit.runs]
+    T = [r.sample_period for r in fit.runs]
     harm = []
     for k in range(1, harmonics + 1):
         psi = amp[k - 1] / K_run              # table-angle amplitude = readout error / K_nominal
@@ -268,7 +268,7 @@ def rate_test_report(fit, harmonics: int = HARMONICS) -> RateTestReport:
                  "arw": model.arw / Kabs if "arw" in model.detected else None,
                  "bias_instability": model.flicker / Kabs if "flicker" in model.detected else None,
                  "rate_random_walk": model.rrw / Kabs if "rrw" in model.detected else None}
-        from .diagnose import goodness_of_fit
+        from .fit.compare import goodness_of_fit
         gof = goodness_of_fit(fit, model)
     shared = list(fit.layout.shared)
     idx = [fit.names.index(n) for n in shared]

@@ -115,16 +115,20 @@ EVIDENCE_CLAIMS = ("abstract.ripple_scaling", "sec6.attribution", "sec1.hypothes
 def evidence_section() -> list:
     """Markdown lines of "What the article's evidence supports": the attribution test's
     computed outcome and the verdicts it rests on (computed when called)."""
-    from .evidence import attribution_outcome
+    from .evidence import attribution_outcome, indistinct
     supported, text = attribution_outcome()
+    same = indistinct()
     md = ["", "## What the article's evidence supports", "",
           f"**Attribution test: the thesis “the ripple is a readout error, not a drift of the wave” is "
-          f"{'supported' if supported else 'NOT supported'} by the observation the article reports "
-          f"(amplitude and frequency ∝ Ω_п).** {_md_escape(text)}.", ""]
+          f"{'supported' if supported else 'NOT supported'} against a drift of the wave by the "
+          f"observation the article reports (amplitude and frequency ∝ Ω_п)"
+          + (f"; not against {', '.join(same)}, which needs the Lissajous figure of the channels"
+             if same else "") + f".** {_md_escape(text)}.", ""]
     md += ["| claim | verdict | what it adds |", "|---|---|---|"]
     for cid in EVIDENCE_CLAIMS:
         v = verdict_of(cid)
-        md.append(f"| {cid} | {v.display} | {_md_escape(v.one_line)} |")
+        assumes = f" (assumes: {'; '.join(v.assumes)})" if v.assumes else ""
+        md.append(f"| {cid} | {v.display} | {_md_escape(v.one_line + assumes)} |")
     return md + [""]
 
 
@@ -176,6 +180,8 @@ def write_report(result: AuditResult, out_dir, figures: bool = True) -> Path:
             extra.append(f"counterexample: {v.counterexample}")
         if v.correct_form:
             extra.append(f"correct form: {v.correct_form}")
+        if v.assumes:
+            extra.append("assumes: " + "; ".join(v.assumes))
         ev = v.evidence + ("" if not extra else " — " + "; ".join(extra))
         md.append(f"| {c.id} | {v.display} | {_md_escape(c.statement)} | {_md_escape(ev)} |")
     if fig_lines:

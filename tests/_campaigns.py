@@ -2,7 +2,7 @@
 
 ``campaign(seed, ...)`` draws one campaign from ``seed`` alone: each run's
 initial wave angle and noise seed, and one gyro-noise path across the runs
-(``gyro_noise.campaign_noise``, the runs 30 s apart) when ``noise`` is given.
+(``noise.simulate.campaign_noise``, the runs 30 s apart) when ``noise`` is given.
 ``colored_spec(seed)`` draws the colored levels of a null campaign: angle
 random walk 0.01-0.1 deg/sqrt(h), bias instability 0.02-0.5 deg/h and, in
 every third campaign, a rate random walk 0.5-5 deg/h/sqrt(h) (log-uniform).
@@ -14,7 +14,8 @@ import math
 import numpy as np
 
 from hrg_symbolic.effects import parse_effect_spec
-from hrg_symbolic.gyro_noise import campaign_noise, parse_noise_spec
+from hrg_symbolic.noise.field import parse_noise_spec
+from hrg_symbolic.noise.simulate import campaign_noise
 from hrg_symbolic.simulator import InstrumentParams, RunSpec, simulate_run
 
 RATES = (-8.0, 4.0, 16.0)      # deg/s

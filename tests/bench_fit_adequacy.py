@@ -10,7 +10,7 @@ runs -8, 4, 16 deg/s x 20 s at 200 Hz): white (channel noise only, seeds
 four runs -8, 4, 8, 16 deg/s x 40 s with a damping anisotropy b = 1e-5 rad/s
 concealed in colored noise (angle random walk 0.01 deg/sqrt(h), bias
 instability 0.05 deg/h; seeds 500000 + i), which should not be.  Each
-campaign is fitted by ``fit.fit_campaign`` (what ``hrg fit`` fits) and
+campaign is fitted by ``fit.fitter.fit_campaign`` (what ``hrg fit`` fits) and
 assessed as ``hrg fit`` assesses it.
 """
 from __future__ import annotations
@@ -35,8 +35,8 @@ DAMPED = dict(rates=(-8.0, 4.0, 8.0, 16.0), duration=40.0,
 def one(task):
     kind, seed = task
     from _campaigns import campaign, colored_spec
-    from hrg_symbolic.adequacy import assess
-    from hrg_symbolic.fit import fit_campaign
+    from hrg_symbolic.fit.adequacy import assess
+    from hrg_symbolic.fit.fitter import fit_campaign
     if kind == "damped":
         recs = campaign(seed, **DAMPED)
     else:

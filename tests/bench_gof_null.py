@@ -5,9 +5,9 @@
 Campaigns of three runs (-8, 4, 16 deg/s) x 20 s at 200 Hz (``_campaigns``),
 the article's model and nothing else: white campaigns (channel noise only,
 seeds 0 .. n_white - 1) and colored ones (seeds 100000 + i, levels from
-``_campaigns.colored_spec``).  Each is fitted by ``fit.fit_campaign`` (the
+``_campaigns.colored_spec``).  Each is fitted by ``fit.fitter.fit_campaign`` (the
 noise model estimated, the fit made again under it) and tested as the rate
-test of ``hrg fit`` tests it (``ieee1431.rate_test_report``: ``gof.band_test``).
+test of ``hrg fit`` tests it (``ieee1431.rate_test_report``: ``fit.gof.band_test``).
 Printed per kind and band (whole, low): mean and standard deviation of z,
 the Kolmogorov-Smirnov p of the p-values against uniform, and the share
 that fails.
@@ -33,7 +33,7 @@ COLORED_SEED0 = 100_000
 def one(task):
     kind, seed = task
     from _campaigns import campaign, colored_spec
-    from hrg_symbolic.fit import fit_campaign
+    from hrg_symbolic.fit.fitter import fit_campaign
     from hrg_symbolic.ieee1431 import rate_test_report
     noise = colored_spec(seed) if kind == "colored" else None
     t0 = time.perf_counter()

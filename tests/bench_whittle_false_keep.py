@@ -4,9 +4,9 @@
 
 White campaigns (channel noise only; ``_campaigns.campaign``, seeds 0 ..
 n_white - 1: three runs -8, 4, 16 deg/s x 20 s at 200 Hz) are fitted by
-``fit.fit_campaign`` with ``noise="auto"`` (the Whittle estimate,
-``whitening.estimate_noise``) and ``noise="reml"`` (its colored terms tested
-again by the fit's restricted likelihood, ``noise_reml``).  A false keep is a
+``fit.fitter.fit_campaign`` with ``noise="auto"`` (the Whittle estimate,
+``noise.estimate.estimate_noise``) and ``noise="reml"`` (its colored terms tested
+again by the fit's restricted likelihood, ``noise.reml``).  A false keep is a
 colored term the estimate's likelihood uses (``AngleNoise.used``); REML's
 ``detected`` (above its BIC threshold) is printed too.  The power check: on
 campaigns with an angle random walk of 0.03 deg/sqrt(h) (seeds 200000 + i),
@@ -32,7 +32,7 @@ ARW = "arw=0.03deg/sqrt(h)"
 def one(task):
     kind, seed = task
     from _campaigns import campaign
-    from hrg_symbolic.fit import fit_campaign
+    from hrg_symbolic.fit.fitter import fit_campaign
     recs = campaign(seed, noise=ARW if kind == "arw" else None)
     out = {"kind": kind, "seed": seed}
     for how in ("auto", "reml"):

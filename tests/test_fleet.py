@@ -1,5 +1,5 @@
 """hrg fleet on Dask: same results as hrg diagnose, a killed worker and an interrupted run lose
-nothing and count nothing twice, resume skips only whole results (issue 18).
+nothing and count nothing twice, resume skips only whole results.
 
 Small simulated campaigns (``fleet.simulate_fleet``); one LocalCluster of 2 worker processes
 on 127.0.0.1 is shared by the in-process tests, the interruption runs the CLI in a subprocess.
@@ -46,7 +46,7 @@ def reference(fleet_root, tmp_path_factory):
     out = {}
     for c in find_campaigns([fleet_root]):
         path = d / (c.key + ".json")
-        # 3: the small test campaigns' runs are too short to trust (issue 12); the JSON is written
+        # 3: the small test campaigns' runs are too short to trust; the JSON is written
         assert cli.main(["diagnose", c.path, "--json", str(path), "--quiet"]) in (0, 3)
         out[c.label] = path.read_bytes()
     return out
@@ -90,6 +90,7 @@ def test_campaigns_found_and_instruments_named(fleet_root):
     assert find_campaigns([fleet_root / "HRG-001"])[0].folder_instrument() == "HRG-001"
 
 
+@pytest.mark.slow
 def test_killed_worker_reruns_its_campaigns_results_identical(fleet_root, reference, client,
                                                               tmp_path):
     out = tmp_path / "out"
@@ -163,6 +164,7 @@ def test_a_worker_with_a_noise_floor_writes_what_hrg_diagnose_writes(fleet_root,
     assert diagnose_campaign(c.files)["json"] != got["json"]
 
 
+@pytest.mark.slow
 def test_interrupted_run_resumes_without_loss_or_duplicates(fleet_root, reference, client,
                                                             tmp_path):
     root = tmp_path / "lab"
@@ -241,6 +243,7 @@ def test_bad_options_and_outputs_refused(fleet_root, tmp_path, capsys):
     assert sorted(os.listdir(inside)) == before and os.listdir(other) == ["keep.txt"]
 
 
+@pytest.mark.slow
 def test_cli_on_an_existing_scheduler(fleet_root, reference, client, tmp_path, capsys):
     one = find_campaigns([fleet_root])[3]
     root = tmp_path / "lab"

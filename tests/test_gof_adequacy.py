@@ -9,14 +9,15 @@ import jsonschema
 import numpy as np
 import pytest
 
-import hrg_symbolic.whitening as whitening
-from hrg_symbolic.adequacy import assess
+import hrg_symbolic.noise.whittle as whittle
+from hrg_symbolic.fit.adequacy import assess
 from hrg_symbolic.cli import main
-from hrg_symbolic.fit import fit_campaign
-from hrg_symbolic.gof import band_test, simulate_angle_noise
+from hrg_symbolic.fit.fitter import fit_campaign
+from hrg_symbolic.fit.gof import band_test, simulate_angle_noise
 from hrg_symbolic.json_document import schema_path
-from hrg_symbolic.noise_reml import refine_colored_terms
-from hrg_symbolic.whitening import AngleNoise, noise_of_fit
+from hrg_symbolic.noise.angle import AngleNoise
+from hrg_symbolic.noise.estimate import noise_of_fit
+from hrg_symbolic.noise.reml import refine_colored_terms
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from _campaigns import campaign  # noqa: E402
@@ -33,6 +34,7 @@ def _old_z(g, noise):
     return (chi2 - dof) / math.sqrt(2 * dof + (2 * noise.white_var_rel_err * dof) ** 2)
 
 
+@pytest.mark.slow
 def test_band_test_fails_where_the_old_chi2_passed():
     """An angle random walk left out of a white model (diagnose's first pass): the
     low band carries 6.7 sigma of excess over the top band; the old chi2 gave z ~ 0."""
@@ -44,6 +46,7 @@ def test_band_test_fails_where_the_old_chi2_passed():
     assert _old_z(g, white) < 3.09          # p > 1e-3: the old test let it pass
 
 
+@pytest.mark.slow
 def test_band_test_is_scale_free_and_passes_the_model_on_its_own_data():
     fit = fit_campaign(campaign(4), noise=None)
     noise = noise_of_fit(fit)
@@ -62,6 +65,7 @@ def test_simulated_angle_noise_has_the_model_spectrum():
     assert var == pytest.approx(m.arw ** 2 * 0.005 + 2 * m.white ** 2, rel=0.02)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", [5, 20, 43])
 def test_whittle_keeps_no_spurious_term_with_the_deviance_scaled(seed, monkeypatch):
     """White campaigns on which the BIC test of the unscaled deviance keeps an angle
@@ -69,10 +73,11 @@ def test_whittle_keeps_no_spurious_term_with_the_deviance_scaled(seed, monkeypat
     multiplied by it) keeps none."""
     fit = fit_campaign(campaign(seed), noise=None)
     assert not noise_of_fit(fit).colored
-    monkeypatch.setattr(whitening, "ESTIMATOR_INFLATION", 1.0)
+    monkeypatch.setattr(whittle, "ESTIMATOR_INFLATION", 1.0)
     assert "arw" in noise_of_fit(fit).used
 
 
+@pytest.mark.slow
 def test_reml_tests_the_angle_random_walk_again():
     """Started from a spurious angle random walk (the unscaled test's, seed 20), the
     restricted likelihood does not inherit it as detected."""
@@ -83,17 +88,19 @@ def test_reml_tests_the_angle_random_walk_again():
     assert gains.get("arw", 0.0) < math.log(fit.n)
 
 
+@pytest.mark.slow
 def test_reml_keeps_a_real_angle_random_walk():
     fit = fit_campaign(campaign(200_001, noise="arw=0.03deg/sqrt(h)"), noise=None)
     out, _ = refine_colored_terms(fit, noise_of_fit(fit))
     assert "arw" in out.detected
 
 
+@pytest.mark.slow
 def test_fit_knows_a_damping_anisotropy_concealed_in_colored_noise(tmp_path, capsys):
     """The tried case: 4 runs x 40 s, b = 1e-5 rad/s, colored noise: the noise model
     takes the drift for a rate random walk (residual 4.7x its white level); the
     structure in theta common to the runs says the model is inadequate."""
-    from hrg_symbolic.recording import write_recording
+    from hrg_symbolic.recording.loader import write_recording
     recs = campaign(500_000, **DAMPED)
     for j, r in enumerate(recs):
         write_recording(str(tmp_path / f"run{j}.csv"), r)
@@ -109,14 +116,16 @@ def test_fit_knows_a_damping_anisotropy_concealed_in_colored_noise(tmp_path, cap
     assert len([ln for ln in err.splitlines() if "inadequate" in ln]) == 1
 
 
+@pytest.mark.slow
 def test_fit_of_a_null_campaign_is_adequate():
     fit = fit_campaign(campaign(400_001, noise="arw=0.03deg/sqrt(h),bias_instability=0.1deg/h"))
     a = assess(fit)
     assert a["adequate"], a["evidence"]
 
 
+@pytest.mark.slow
 def test_a_noise_level_above_the_ceiling_is_inadequate():
-    from hrg_symbolic.gyro_noise import parse_noise_spec
+    from hrg_symbolic.noise.field import parse_noise_spec
     fit = fit_campaign(campaign(1, noise="arw=0.05deg/sqrt(h)"))
     assert assess(fit, parse_noise_spec("arw=0.5deg/sqrt(h)"))["adequate"]
     a = assess(fit, parse_noise_spec("arw=0.01deg/sqrt(h)"))

@@ -1,4 +1,4 @@
-"""Issue 12: no input ever overwritten, no silent wrong answer, no hang.
+"""No input ever overwritten, no silent wrong answer, no hang.
 
 The guarded writer (``safe_io``), the loader's caps and plausibility checks,
 the trust warnings behind exit status 3, the size caps of the commands, and
@@ -19,8 +19,7 @@ from hypothesis import strategies as st
 
 from hrg_symbolic import safe_io
 from hrg_symbolic.cli import main
-from hrg_symbolic.recording import (MAX_CELL, MAX_COLUMNS, RecordingError, load_recording,
-                                    write_recording)
+from hrg_symbolic.recording import (MAX_COLUMNS, RecordingError, load_recording)
 from hrg_symbolic.simulator import InstrumentParams, RunSpec, check_trackable, simulate_run
 from hrg_symbolic.tracker import max_safe_step
 

@@ -1,4 +1,4 @@
-"""The likelihood under gyro noise (issue 10): whitening filter, noise estimate,
+"""The likelihood under gyro noise: whitening filter, noise estimate,
 honest standard errors and the finder's verdicts under colored noise."""
 import math
 
@@ -88,6 +88,7 @@ def _campaign(seed, noise, rates=(-10.0, 6.0, 12.0), duration=60.0, fs=100.0, ch
 COLORED = NoiseModel(arw=math.radians(0.03) / 60, bias_instability=math.radians(0.2) / 3600)
 
 
+@pytest.mark.slow
 def test_colored_noise_controls_are_consistent():
     for seed, channels in ((1, True), (2, False)):
         d = diagnose(_campaign(seed, COLORED, channels=channels))
@@ -96,12 +97,13 @@ def test_colored_noise_controls_are_consistent():
         assert d.noise.colored
 
 
+@pytest.mark.slow
 def test_standard_errors_honest_under_colored_noise():
     """Spread over seeds against the mean reported standard error (gamma, u1, u2,
     K and an effect parameter, a bias drift fitted where there is none): the GLS
     fit under the estimated noise model is honest, the white fit is not.  The
     full figure (60 seeds, bias instability too): tests/bench_stderr_colored.py."""
-    from hrg_symbolic.diagnose import _noise_model
+    from hrg_symbolic.diagnose.pipeline import _noise_model
     from hrg_symbolic.fit import fit_runs, runs_from_recordings
     noise = NoiseModel(arw=math.radians(0.05) / 60)
     names = ("gamma", "u1", "u2", "K", "bias_rate")
@@ -130,10 +132,11 @@ def test_standard_errors_honest_under_colored_noise():
     assert np.std(white_gamma, ddof=1) / np.mean(white_err) > 2.0   # white errors would lie
 
 
+@pytest.mark.slow
 def test_goodness_of_fit_passes_its_model_and_adequacy_rejects_slivers():
     recs = _campaign(5, None)
     fit = fit_campaign(recs)
-    from hrg_symbolic.diagnose import _noise_model
+    from hrg_symbolic.diagnose.pipeline import _noise_model
     noise = _noise_model(fit)
     g = goodness_of_fit(fit, noise)
     assert g["passes"]
@@ -144,6 +147,7 @@ def test_goodness_of_fit_passes_its_model_and_adequacy_rejects_slivers():
     assert explained_share(fit, fit, noise) is None       # no clear excess: nothing to share
 
 
+@pytest.mark.slow
 def test_slow_motion_stderr_is_the_random_walk_bound():
     """Under angle random walk the wave's wander goes through the readout like
     the fitted motion: the 2k-theta ripple's phase is no clock of the smooth

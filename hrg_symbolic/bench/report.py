@@ -53,7 +53,7 @@ def format_report(result):
     lines.append(f"main parameter within 10 %:                             {_pct(s['param_within_10pct'])}")
     lines.append(f"false alarms on controls (any effect or not consistent):{_pct(s['false_alarm'])}")
     if s["control_findings"]:
-        lines.append(f"  effects named on controls: " + ", ".join(f"{k} x{v}" for k, v in s["control_findings"].items()))
+        lines.append("  effects named on controls: " + ", ".join(f"{k} x{v}" for k, v in s["control_findings"].items()))
     if c.get("outside"):
         lines.append(f"outside the registry (no registry effect named, not explained): "
                      f"{_pct(s['outside_right'])}")
@@ -80,7 +80,7 @@ def format_report(result):
                                             if isinstance(v, (int, float))))
     if result.get("targets"):
         lines.append("")
-        lines.append("targets of issue 7 (reported, not tuned to):")
+        lines.append("targets of the benchmark (reported, not tuned to):")
         for row in result["targets"]:
             v = row["value"]
             val = "-" if v is None else (f"{v:.1f} min" if "time" in row["target"] else f"{100 * v:.1f} %")

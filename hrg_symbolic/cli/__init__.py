@@ -21,7 +21,7 @@ import re
 import sys
 import warnings
 
-__all__ = ["main", "UsageError", "EXIT_OK", "EXIT_BAD_INPUT", "EXIT_UNTRUSTWORTHY",
+__all__ = ["main", "build_parser", "UsageError", "EXIT_OK", "EXIT_BAD_INPUT", "EXIT_UNTRUSTWORTHY",
            "print_warnings", "short", "recording_warnings", "fit_failure"]
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_UNTRUSTWORTHY = 0, 2, 3
@@ -76,7 +76,7 @@ def noise_floor_spec(text):
         ...
     argparse.ArgumentTypeError: 'white=1arcsec': white angle noise and quantization are measured by every record; give arw, bias_instability or rrw
     """
-    from ..gyro_noise import parse_noise_spec
+    from ..noise.field import parse_noise_spec
     try:
         model = parse_noise_spec(text)
     except ValueError as exc:
@@ -114,7 +114,7 @@ def short(text, limit: int = 40) -> str:
 def print_warnings(warnings) -> None:
     """Each warning as one line ``hrg: warning: ...`` on stderr."""
     for w in warnings:
-        print(f"hrg: warning: {_one_line(str(w))}", file=sys.stderr)
+        print(f"hrg: warning: {one_line(str(w))}", file=sys.stderr)
 
 
 def recording_warnings(recordings):
@@ -136,16 +136,31 @@ def recording_warnings(recordings):
 def fit_failure(recordings, exc) -> str:
     """One line for a fit that raised: names the files (exit status 3)."""
     names = ", ".join(str(r.path or r.name) for r in recordings[:3]) + (", ..." if len(recordings) > 3 else "")
-    return _one_line(f"hrg: error: {names}: the article's model could not be fitted to these "
+    return one_line(f"hrg: error: {names}: the article's model could not be fitted to these "
                      f"recordings ({exc}); the result is not trustworthy")
 
 
-def _one_line(text: str) -> str:
+def one_line(text: str) -> str:
     text = " ".join(text.split())
     return text if len(text) <= MAX_MESSAGE else text[:MAX_MESSAGE - 1] + "…"
 
 
-def _build_parser(command: str | None):
+_ALL = object()   # _build_parser(_ALL): every subcommand's arguments
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The whole ``hrg`` parser, every subcommand's arguments added.
+
+    ``main`` adds only the running subcommand's arguments (its module is the only
+    one imported); the CLI reference of the documentation is generated from this.
+
+    >>> sorted(build_parser()._subparsers._group_actions[0].choices) == sorted(COMMANDS)
+    True
+    """
+    return _build_parser(_ALL)
+
+
+def _build_parser(command):
     parser = _Parser(prog="hrg", description="hrg-symbolic: audit the article, derive and tabulate the "
                      "exact readout error, simulate, fit and diagnose recordings")
     from .. import __version__
@@ -153,7 +168,7 @@ def _build_parser(command: str | None):
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name, help_text in COMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
-        if name == command:  # import only the module that will run
+        if name == command or command is _ALL:  # import only the module that will run
             importlib.import_module(f"hrg_symbolic.cli.{name}").add_arguments(p)
     return parser
 
@@ -183,7 +198,7 @@ def main(argv=None) -> int:
               "--sample-rate, --order)", file=sys.stderr)
         return 2
     except (UsageError, ValueError, OSError, ArithmeticError) as exc:
-        print(f"hrg: error: {_one_line(_describe(exc))}", file=sys.stderr)
+        print(f"hrg: error: {one_line(_describe(exc))}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("hrg: interrupted", file=sys.stderr)

@@ -39,7 +39,7 @@ def add_arguments(p):
     add_quiet_option(p)
     from . import add_noise_floor_option
     add_noise_floor_option(p)
-    # the model's adequacy (hrg_symbolic.adequacy)
+    # the model's adequacy (hrg_symbolic.fit.adequacy)
     from . import noise_floor_spec
     p.add_argument("--noise-ceiling", metavar="SPEC", type=noise_floor_spec, default=None,
                    help="colored noise levels the instrument cannot exceed (its datasheet's "
@@ -50,10 +50,10 @@ def add_arguments(p):
 def run(args) -> int:
     from .jsonout import resolve_paths
     resolve_paths(args, "fit")
-    from ..fit import fit_campaign
+    from ..fit.fitter import fit_campaign
     from ..ieee1431 import rate_test_report
     from ..ripple import K_from_ripple_or_note
-    from ..recording import load_campaign
+    from ..recording.loader import load_campaign
     from ..trust import require_fit_data
 
     stages = ["load", "fit", "rate test"] + (["report"] if args.report else [])
@@ -64,6 +64,8 @@ def run(args) -> int:
         if args.report:
             _check_report_dir(args.report, args.force, inputs)
         require_fit_data(recordings)
+        from ..plausibility import check_readout
+        check_readout(recordings, use_channels=not args.no_channels)   # exit 2 before the fit
         every, doubts = recording_warnings(recordings)
         ripple, ripple_line = K_from_ripple_or_note(recordings)
         st.next()
@@ -75,8 +77,8 @@ def run(args) -> int:
             return EXIT_UNTRUSTWORTHY
         st.next()
         test = rate_test_report(result)
-        # the model's adequacy: one line naming the evidence (hrg_symbolic.adequacy)
-        from ..adequacy import assess, inadequate_line
+        # the model's adequacy: one line naming the evidence (hrg_symbolic.fit.adequacy)
+        from ..fit.adequacy import assess, inadequate_line
         adequacy = assess(result, getattr(args, "noise_ceiling", None))
         if not adequacy["adequate"]:
             print_warnings([inadequate_line(adequacy)])
@@ -139,7 +141,7 @@ def _write_report(outdir, fit, test, recordings, force):
     import matplotlib.pyplot as plt
 
     from .. import safe_io
-    from ..allan import estimate_noise_model, plot_allan, quantization_step, residual_pieces
+    from ..noise.allan import estimate_noise_model, plot_allan, quantization_step, residual_pieces
 
     safe_io.ensure_dir(outdir)
     names = ", ".join(os.path.basename(str(r.path or r.name)) for r in recordings)

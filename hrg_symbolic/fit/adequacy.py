@@ -8,7 +8,7 @@ model lacks (a damping anisotropy's drift b sin 4(theta - theta_b), a
 pick-off nonlinearity's higher harmonics), however the noise model has
 widened its error bars.  ``theta_structure`` tests for it by the score test
 of extending the fit by common profiles of theta, in the fit's own
-likelihood (rows whitened as the fit's, ``fit.likelihood_jacobians``, the
+likelihood (rows whitened as the fit's, ``fit.likelihood.likelihood_jacobians``, the
 fit's columns projected out):
 
 * ``angle`` profiles, the same readout-like term sin 2k theta, cos 2k theta
@@ -30,7 +30,7 @@ histogram profiles; the harmonics are the binning a smooth physical term
 needs, in the metric of the colored noise.
 
 A fitted noise level above the instrument's ceiling (``noise_ceiling``: a
-``gyro_noise.NoiseModel`` of the output rate, the datasheet's maxima) is not
+``noise.field.NoiseModel`` of the output rate, the datasheet's maxima) is not
 accepted as noise either.  ``assess`` returns the verdict with its evidence:
 ``"adequate"`` is what ``hrg fit --json`` writes; when it is false, the
 rate-test table (IEEE Std 1431 form) is not to be trusted and
@@ -41,6 +41,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
+from ..noise.estimate import noise_of_fit
+from ..noise.field import FIELD_UNITS
+from ..stats import sigma_from_chi2
+from .fitter import fit_runs
+from .likelihood import likelihood_jacobians
 
 __all__ = ["assess", "theta_structure", "structure_tests", "inadequate_line", "KMAX",
            "P_MIN", "MAX_ROWS"]
@@ -87,7 +93,6 @@ def _profiles(run, theta, kmax, swept=None):
 def _normal_equations(fit, kmax):
     """The profiles' normal equations in the fit's likelihood, run by run accumulated:
     (G, b, C, JTJ, JTr, angle rss, angle rows, profile names, per-run (X, r, J, idx))."""
-    from .fit import likelihood_jacobians
     thetas = fit.theta_true()
     filters = fit.layout.filters if fit.noise is not None else None
     slopes = fit.readout_slopes() if filters is not None else None
@@ -128,7 +133,6 @@ def theta_structure(fit, kmax=KMAX):
     harmonic 2k theta), "sigma"} (the pair of profiles that alone explains most); None
     with fewer than two runs or more than ``MAX_ROWS`` rows."""
     from scipy import stats
-    from .stats import sigma_from_chi2
     if len(fit.runs) < 2 or fit.n > MAX_ROWS:
         return None
     G, b, C, JTJ, JTr, rss, rows, names, _ = _normal_equations(fit, kmax)
@@ -191,7 +195,7 @@ def structure_tests(fit, kmax=KMAX):
     """Two score tests of a structure in theta common to the runs: ``own`` -
     ``theta_structure`` under the fit's noise model; ``refit`` - the same under
     the noise model the fit's residual has once the common profiles are taken out
-    (``whitening.noise_of_fit`` of the white fit's residual extended by them, its
+    (``noise.estimate.noise_of_fit`` of the white fit's residual extended by them, its
     angle random walk and white level at least the fit's own: the profiles are
     smooth and cannot stand for those).  A structure common to the runs can be
     taken by the noise estimate for a rate random walk or a bias instability (the
@@ -199,8 +203,6 @@ def structure_tests(fit, kmax=KMAX):
     test has little power left; when there is no such structure the profiles take
     little of the runs' independent wander and the two noise models agree.
     Returns {"own", "refit" (with its "noise_terms")} or None."""
-    from .fit import fit_runs
-    from .whitening import noise_of_fit
     if len(fit.runs) < 2 or fit.n > MAX_ROWS:
         return None
     own = theta_structure(fit, kmax)
@@ -234,7 +236,6 @@ _CEILING_TERMS = (("arw", "arw", "arw_deg_per_sqrt_h", "angle random walk"),
 def _above_ceiling(fit, ceiling):
     """[(term name, fitted level, ceiling) in the field's units] of the fit's noise
     model's colored terms above ``ceiling`` (a NoiseModel of the output rate)."""
-    from .gyro_noise import FIELD_UNITS
     model = fit.likelihood_noise
     if ceiling is None or model is None:
         return []

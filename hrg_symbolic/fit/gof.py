@@ -1,7 +1,7 @@
 """Goodness of fit of a fitted model against its noise model: a band-ratio test.
 
 Under the fit's noise model the residual, whitened as the fit's likelihood
-whitens it (``fit.likelihood_jacobians``: the innovations of the noise model,
+whitens it (``fit.likelihood.likelihood_jacobians``: the innovations of the noise model,
 or the raw residual under white noise), is white noise projected off the
 fit's own columns: e = (I - P) w, w ~ N(0, c I).  Its periodogram ordinates
 P_k = 2 |X_k|^2 / n (run by run, the mean and the Nyquist bin left out) are
@@ -26,7 +26,7 @@ its noise model hold, whatever c is.  Two bands are tested:
   motion, the table's once-per-revolution ripple) live.
 
 Under a colored noise model the levels of the colored terms were read off
-the same residual (``whitening.estimate_noise``), mostly off the low band:
+the same residual (``noise.estimate``), mostly off the low band:
 there the ratio is partly fitted, its spread much narrower than the
 F-distribution's.  Its null is then calibrated by a parametric bootstrap
 (``BOOTSTRAP``): noise drawn from the fitted model on every run's clock
@@ -55,6 +55,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
+from ..noise.angle import FLICKER_PER_DECADE, flicker_time_constants
+from ..noise.estimate import estimate_noise, structure_free_residuals
+from .likelihood import likelihood_jacobians
 
 __all__ = ["band_test", "excess_spread", "gof_line", "gof_cell", "GOF_P_MIN", "LOW_BAND_HZ",
            "LOW_BAND_MIN_BINS", "LEVERAGE_ROWS", "BOOTSTRAP", "simulate_angle_noise"]
@@ -85,7 +89,6 @@ def excess_spread(dof, noise):
 def _whitened(fit):
     """Per run: (whitened angle residual, whitened angle Jacobian or None, the run's
     parameter indices) as the fit's likelihood has them."""
-    from .fit import likelihood_jacobians
     if fit.n <= LEVERAGE_ROWS:
         for idx, r, J, nr in likelihood_jacobians(fit):
             na = len(r) - nr
@@ -216,10 +219,9 @@ def band_test(fit, noise=None, seed=0):
 
 def simulate_angle_noise(model, n, T, duration, rng):
     """One path of ``model``'s angle noise (an AngleNoise: white, angle random walk,
-    flicker as the bank of ``whitening.flicker_time_constants``, rate random walk) of
+    flicker as the bank of ``noise.angle.flicker_time_constants``, rate random walk) of
     n samples T apart, the state-space model of ``AngleNoise.filter`` drawn exactly."""
     from scipy.signal import lfilter
-    from .whitening import FLICKER_PER_DECADE, flicker_time_constants
     x = model.white * rng.standard_normal(n)
     step = np.zeros(n)                      # the angle's increment per sample
     if model.arw > 0:
@@ -238,8 +240,7 @@ def simulate_angle_noise(model, n, T, duration, rng):
 
 def _bootstrap(fit, seed):
     """Band ratios of noise-only replicates under ``fit.noise``, the noise model
-    estimated again on each (as ``whitening.noise_of_fit`` estimates it)."""
-    from .whitening import estimate_noise, structure_free_residuals
+    estimated again on each (as ``noise.estimate.noise_of_fit`` estimates it)."""
     model = fit.noise
     geometry = [(run.n, float(run.sample_period), float(run.t[-1] - run.t[0]) + float(run.sample_period))
                 for run in fit.runs]
