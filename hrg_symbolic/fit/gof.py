@@ -33,7 +33,10 @@ F-distribution's.  Its null is then calibrated by a parametric bootstrap
 (``simulate_angle_noise``), its noise model estimated again the same way,
 the draw whitened by that estimate and projected off each run's angle and
 rate; each band's ratio is standardised by the mean and standard deviation
-of its replicates, and p is the normal tail of that score.
+of its replicates, and p is the normal tail of that score.  On simulated
+null campaigns under colored noise the replicates' spread is narrower than
+the data's: the score's standard deviation came out 1.1 (whole band) to 1.3
+(low band), so under a colored model the test errs on the side of failing.
 
 The test passes when neither band's p-value is below ``GOF_P_MIN`` / 2
 (Bonferroni over the two).  The old form - the whitened chi-square against
