@@ -12,6 +12,7 @@ from ..heterogeneity import rate_effect_test, rate_line_effects
 from ..fit.compare import chi2_of, lr_sigma, explained_share, goodness_of_fit, model_bic
 from ..fit.data import runs_from_recordings
 from ..fit.fitter import fit_runs, predicted_rss_drop
+from ..fit.gof import excess_spread
 from ..noise.allan import estimate_noise_model
 from ..noise.angle import floor_of
 from ..noise.estimate import noise_of_fit, structure_free_residuals
@@ -355,14 +356,12 @@ def _discover(fit, noise, gof, reduced=None):
                 reduced = None
     if reduced is not None:
         chi2, dof = chi2_of(fit_copy, noise_copy)
-        u = 2 * noise_copy.white_var_rel_err
-        clear = 3 * math.sqrt(2 * dof + (u * dof) ** 2)
+        clear = 3 * excess_spread(dof, noise_copy)
         terms, joint = propose_terms(fit_copy, chi2 - dof, clear, noise_copy, channel_sigma,
                                      amplitude, full=fit, full_noise=noise)
     else:
         chi2, dof = chi2_of(fit, noise)
-        u = 2 * noise.white_var_rel_err
-        clear = 3 * math.sqrt(2 * dof + (u * dof) ** 2)
+        clear = 3 * excess_spread(dof, noise)
         terms, joint = propose_terms(fit, chi2 - dof, clear, noise, channel_sigma, amplitude)
     if not terms:
         return [], None, None, None

@@ -10,6 +10,7 @@ import numpy as np
 
 from .. import safe_io
 from ..effects import EFFECTS
+from ..fit.gof import gof_cell
 from ..ieee1431 import rate_test_report
 from ..noise.allan import plot_allan
 from ..plots import PLOT_FILES, write_diagnosis_plots
@@ -175,9 +176,8 @@ def _noise_section(d, plots):
         out += [f"Read off the Allan deviation of the final residual: {terms}.", ""]
     g = d.get("goodness_of_fit")
     if g:
-        out += [f"Goodness of fit of the whole model against the noise model: χ² {g['statistic']:.1f} "
-                f"on {g['dof']} degrees of freedom, p = {g['p_value']:.3g} "
-                f"({'passes' if g['passes'] else 'fails'}).", ""]
+        out += [f"Goodness of fit of the whole model against the noise model (whitened residual, "
+                f"whole and low band against the top band): {gof_cell(g)}.", ""]
     if plots and "allan.png" in plots:
         out += ["![Allan deviation of the residual](allan.png)", ""]
     return out

@@ -5,6 +5,7 @@ from dataclasses import dataclass, field
 
 from .. import heterogeneity
 from ..effects import get_effect
+from ..fit.gof import gof_line
 from ..units import field_beside
 from . import rules
 from .discover import term_location
@@ -148,8 +149,7 @@ class Diagnosis:
                          "the fits reported are on all samples")
         g = self.goodness_of_fit
         if g:
-            lines.append(f"goodness of fit: chi2 {g['statistic']:.1f} on {g['dof']} dof, "
-                         f"p = {g['p_value']:.3g} ({'passes' if g['passes'] else 'fails'})")
+            lines.append(gof_line(g))
         mism = [f for f in self.findings if is_mismatch(f)]
         if mism:
             lines.append("mismatch located:")

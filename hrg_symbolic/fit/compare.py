@@ -4,11 +4,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import stats
 
 from ..stats import sigma_from_chi2
-
-GOF_P_MIN = 1e-3           # the goodness-of-fit test of the whole model passes above this p-value
+from .gof import GOF_P_MIN, band_test, excess_spread  # noqa: F401 (GOF_P_MIN: its home is gof)
 
 
 def lr_sigma(fit0, fit1):
@@ -48,16 +46,10 @@ def chi2_of(fit, noise):
 
 
 def goodness_of_fit(fit, noise):
-    """Test of the whole model against the noise model: the angle residual's
-    chi-square (whitened under a colored noise model) against its degrees of
-    freedom, the variance of the statistic widened by the noise model's own
-    uncertainty (its white level is estimated from the same data)."""
-    chi2, dof = chi2_of(fit, noise)
-    u = 2 * noise.white_var_rel_err
-    z = (chi2 - dof) / math.sqrt(2 * dof + (u * dof) ** 2)
-    p = float(stats.norm.sf(z))
-    return {"statistic": round(chi2, 3), "dof": int(dof), "p_value": p,
-            "z": round(float(z), 3), "passes": bool(p > GOF_P_MIN)}
+    """Test of the whole model against the noise model: the whitened residual's
+    power in the whole band and in the low band against its power in the top
+    band (``gof.band_test``: the level is never read off the band tested)."""
+    return band_test(fit, noise)
 
 
 def explained_share(before, after, noise):
@@ -65,8 +57,7 @@ def explained_share(before, after, noise):
     ``after`` removes; None when there is no clear excess to share."""
     c0, dof = chi2_of(before, noise)
     c1, _ = chi2_of(after, noise)
-    u = 2 * noise.white_var_rel_err
-    spread = math.sqrt(2 * dof + (u * dof) ** 2)
+    spread = excess_spread(dof, noise)
     excess = c0 - dof
     if excess <= 3 * spread:
         return None

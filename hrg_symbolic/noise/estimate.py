@@ -16,7 +16,8 @@ def estimate_noise(residuals, runs, terms=TERMS):
     unmodelled effect do not pass for noise).  The spectral density is linear in
     the four variances (white, N^2, B^2, K^2), which are found by Fisher
     scoring projected on non-negative values; then backward elimination: a
-    colored term stays only when dropping it lowers 2 log L by more than
+    colored term stays only when dropping it lowers 2 log L, divided by
+    ``ESTIMATOR_INFLATION`` as the covariance is multiplied by it, by more than
     ln n_bands (BIC).  Returns (AngleNoise, log L of the white-only model).
     """
     geometry = run_geometry(runs)

@@ -198,7 +198,9 @@ def estimate(spectra, terms):
             v, l, e = fit(rest)
             trials.append((ll - l, term, v, l, e))
         gain, term, v, l, e = min(trials, key=lambda e: e[0])
-        if 2 * gain > math.log(n_eff):
+        # the band medians' deviance is ESTIMATOR_INFLATION times the Whittle
+        # likelihood's (as their covariance is): scaled back before the BIC test
+        if 2 * gain / ESTIMATOR_INFLATION > math.log(n_eff):
             break
         active.remove(term)
         var, ll, rel = v, l, e
