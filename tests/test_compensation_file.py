@@ -151,12 +151,12 @@ def test_cli_refusal_is_one_line_exit_2(good, tmp_path, capsys):
     for d, field in ((_set(good, ("readout", "params", "gamma"), "x"), "readout.params.gamma"),
                      (_set(good, ("predicted",), _DELETE), "predicted")):
         path = _write(tmp_path, d)
-        code = main(["apply", str(path), str(tmp_path / "nothing.csv"), "--out",
+        code = main(["apply", str(path), str(tmp_path / "nothing.csv"), "-o",
                      str(tmp_path / "out")])
         err = capsys.readouterr().err
         assert code == 2 and err.count("\n") == 1 and str(path) in err and field in err, err
     p = subprocess.run([sys.executable, "-m", "hrg_symbolic.cli", "apply", "/dev/zero",
-                        str(tmp_path / "x.csv"), "--out", str(tmp_path / "o")],
+                        str(tmp_path / "x.csv"), "-o", str(tmp_path / "o")],
                        capture_output=True, text=True, timeout=30)
     assert p.returncode == 2 and "Traceback" not in p.stderr and "/dev/zero" in p.stderr
 
@@ -186,7 +186,7 @@ def campaigns(tmp_path_factory):
     _set_instrument(root / "fit", "HRG-17")
     _set_instrument(root / "heldA", "HRG-17")
     _set_instrument(root / "heldB", "HRG-23")
-    assert main(["compensate", str(root / "fit"), "--out", str(root / "comp.json"),
+    assert main(["compensate", str(root / "fit"), "-o", str(root / "comp.json"),
                  "--fit-only", "--quiet"]) == 0
     return root
 
@@ -206,7 +206,7 @@ def test_compensation_records_instrument_and_campaign_hash(campaigns):
 
 def test_apply_refuses_another_instrument(campaigns, tmp_path, capsys):
     comp = campaigns / "comp.json"
-    code = main(["apply", str(comp), str(campaigns / "heldB"), "--out", str(tmp_path / "o")])
+    code = main(["apply", str(comp), str(campaigns / "heldB"), "-o", str(tmp_path / "o")])
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and "HRG-23" in err and "--other-instrument" in err
     assert not (tmp_path / "o").exists()
@@ -216,14 +216,14 @@ def test_apply_refuses_another_instrument(campaigns, tmp_path, capsys):
 
 def test_apply_flags_a_ripple_beyond_the_99_range(campaigns, tmp_path, capsys):
     comp = campaigns / "comp.json"
-    assert main(["apply", str(comp), str(campaigns / "heldA"), "--out", str(tmp_path / "a"),
+    assert main(["apply", str(comp), str(campaigns / "heldA"), "-o", str(tmp_path / "a"),
                  "--json", str(tmp_path / "a.json")]) == 0
     capsys.readouterr()
     doc = json.loads((tmp_path / "a.json").read_text())
     assert doc["untrustworthy"] == []
     for run in doc["runs"]:
         assert 0 < run["after"]["psi_total"] <= run["after_upper_99"]
-    code = main(["apply", str(comp), str(campaigns / "heldB"), "--out", str(tmp_path / "b"),
+    code = main(["apply", str(comp), str(campaigns / "heldB"), "-o", str(tmp_path / "b"),
                  "--other-instrument", "--json", str(tmp_path / "b.json")])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 3

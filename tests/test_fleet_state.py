@@ -129,7 +129,7 @@ def test_a_fifo_as_marker_is_recomputed_without_blocking(fleet, first_run, tmp_p
 
 def test_cli_warns_and_recomputes(fleet, first_run, tmp_path):
     out = _fresh(first_run, tmp_path)
-    cmd = [sys.executable, "-m", "hrg_symbolic.cli", "fleet", str(fleet), "--out", str(out),
+    cmd = [sys.executable, "-m", "hrg_symbolic.cli", "fleet", str(fleet), "-o", str(out),
            "--workers", "1", "--quiet"]
     camps = find_campaigns([fleet])
     _edit_marker(_paths(out, camps[0])[1], lambda m: m.update(n_files="many"))

@@ -181,8 +181,8 @@ def test_cli_refuses_swapped_channels_before_fitting(tmp_path):
     from hrg_symbolic.compensation import Compensation
     (tmp_path / "c.json").write_text(Compensation.from_values(
         {"gamma": INSTR.gamma, "u1": INSTR.u1, "u2": INSTR.u2}, K=0.3).to_json())
-    for cmd in (["fit"], ["diagnose"], ["compensate", "--out", str(tmp_path / "comp.json")],
-                ["apply", str(tmp_path / "c.json"), "--out", str(tmp_path / "o")]):
+    for cmd in (["fit"], ["diagnose"], ["compensate", "-o", str(tmp_path / "comp.json")],
+                ["apply", str(tmp_path / "c.json"), "-o", str(tmp_path / "o")]):
         p = subprocess.run([sys.executable, "-m", "hrg_symbolic.cli", *cmd, str(tmp_path / "c")],
                            capture_output=True, text=True, timeout=120)
         assert p.returncode == 2, (cmd, p.stderr)

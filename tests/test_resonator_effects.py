@@ -194,12 +194,12 @@ def test_resonator_model_refuses_a_table_motion_effect():
 def test_cli_resonator_model(tmp_path, capsys):
     from hrg_symbolic.cli import main
     out = tmp_path / "c"
-    assert main(["simulate", "--model", "resonator", "--out", str(out), "--rates=-10,10",
+    assert main(["simulate", "--model", "resonator", "-o", str(out), "--rates=-10,10",
                  "--duration", "5", "--sample-rate", "50", "--channels", "--seed", "1",
                  "--effect", "frequency_anisotropy:dw=0.05"]) == 0
     doc = json.loads((out / "truth.json").read_text())
     assert doc["model"]["name"] == "resonator" and doc["effects"] == ["frequency_anisotropy"]
-    assert main(["simulate", "--model", "resonator", "--out", str(tmp_path / "d"),
+    assert main(["simulate", "--model", "resonator", "-o", str(tmp_path / "d"),
                  "--tau", "-1"]) == 2
     assert not (tmp_path / "d").exists()
     err = capsys.readouterr().err.strip().splitlines()

@@ -93,12 +93,12 @@ def test_every_term_has_its_ieee_name():
 
 def test_cli_simulates_and_analyses_a_static_record(tmp_path, capsys):
     camp = tmp_path / "static"
-    assert main(["simulate", "--out", str(camp), "--rates", "0", "--duration", "600",
+    assert main(["simulate", "-o", str(camp), "--rates", "0", "--duration", "600",
                  "--sample-rate", "10", "--noise", "arw=0.05deg/sqrt(h)"]) == 0
     assert os.listdir(camp) and (camp / "static_0dps.csv").exists()
     capsys.readouterr()
     png, js = tmp_path / "allan.png", tmp_path / "noise.json"
-    assert main(["noise", str(camp), "--plot", str(png), "--json", str(js), "--quiet"]) == 0
+    assert main(["noise", str(camp), "-o", str(png), "--json", str(js), "--quiet"]) == 0
     out = capsys.readouterr().out
     assert "angle random walk" in out and "°/√h" in out and "rate ramp" in out
     doc = json.loads(js.read_text())
@@ -112,15 +112,15 @@ def test_cli_simulates_and_analyses_a_static_record(tmp_path, capsys):
     img = __import__("matplotlib.image", fromlist=["imread"]).imread(str(png))
     assert img.shape[0] >= 600 and img.shape[1] >= 900
     # the plot goes through the guarded writer: an existing file only with --force
-    assert main(["noise", str(camp), "--plot", str(png), "--quiet"]) == 2
+    assert main(["noise", str(camp), "-o", str(png), "--quiet"]) == 2
     assert "exists" in capsys.readouterr().err
-    assert main(["noise", str(camp), "--plot", str(png), "--quiet", "--force"]) == 0
+    assert main(["noise", str(camp), "-o", str(png), "--quiet", "--force"]) == 0
 
 
 @pytest.mark.parametrize("command", ["fit", "diagnose"])
 def test_fit_and_diagnose_refuse_a_static_only_campaign(tmp_path, capsys, command):
     camp = tmp_path / "static"
-    assert main(["simulate", "--out", str(camp), "--rates", "0,0", "--duration", "20",
+    assert main(["simulate", "-o", str(camp), "--rates", "0,0", "--duration", "20",
                  "--sample-rate", "10"]) == 0
     capsys.readouterr()
     assert main([command, str(camp), "--quiet"]) == 2
