@@ -202,7 +202,11 @@ class BenchSpec:
     truth.json's ``derived`` that holds it; ``needs_channels``: campaigns record
     the raw channels (without them it is not identifiable); ``slow_rates``: draw
     table rates below pi / (|1 - 4K| T) (it hides under the 4theta line only
-    within half a beat).
+    within half a beat); ``blind``: drawn and scored by the blind benchmark (False for an
+    effect that acts only on the runs' rate line, such as a K by direction: the
+    concealment certificate, ``concealment.certify``, reads the angle and channel
+    signatures within runs and cannot certify it, so the benchmark leaves it out rather
+    than draw an uncertified case; ``tests/test_verdict_cases.py`` tests it instead).
     """
     mechanism: str
     n_params: int
@@ -218,6 +222,7 @@ class BenchSpec:
     main_derived: str = ""
     needs_channels: bool = False
     slow_rates: bool = False
+    blind: bool = True
 
 
 # --- compensation ----------------------------------------------------------------------

@@ -46,7 +46,7 @@ EFFECT = Effect(
                   physical=identity_physical(("asymmetry",))),
     bench=BenchSpec(mechanism="not attributable at one run", n_params=1, family_size=1e-7,
                     main_param="asymmetry", signed=True, size_param="asymmetry",
-                    reference=1e-5, short="K asymmetry"),
+                    reference=1e-5, short="K asymmetry", blind=False),
     compensation=CompensationSpec(
         not_compensated=("the compensation divides by one K for both directions; a K by "
                          "direction is corrected by the IEEE 1431 asymmetry of the rate test")),
