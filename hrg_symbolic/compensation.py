@@ -78,6 +78,11 @@ from .fit.model import ReadoutState, readout_meas
 from .readout import ReadoutParams, theta_from_meas
 from .harmonic_ripple import DEFAULT_KMAX, RippleMeasure, measure_ripple, omega_factor
 from .series import SKEW_VARIABLES, VARIABLES, HarmonicTable, inverse_table
+from .compensation_order import (MAX_ORDER, OrderChoice, certified_order_chooser,  # noqa: F401
+                                 table_order_chooser)
+from .compensation_file import (MAX_FILE_BYTES, MOTION_RANGE_FACTOR, SCHEMA_PATH,  # noqa: F401
+                                NotFinite, campaign_identity, check_instrument, check_physics,
+                                check_schema, finite_float, not_finite)
 
 __all__ = ["SCHEMA_VERSION", "UNITS", "OrderChoice", "table_order_chooser",
            "certified_order_chooser", "Compensation",
@@ -86,16 +91,6 @@ __all__ = ["SCHEMA_VERSION", "UNITS", "OrderChoice", "table_order_chooser",
            "MOTION_RANGE_FACTOR", "MAX_FILE_BYTES"]
 
 SCHEMA_VERSION = 1
-#: the JSON Schema of the compensation file (types, required blocks, physical ranges)
-SCHEMA_PATH = os.path.join(os.path.dirname(os.path.abspath(__file__)), "schemas",
-                           "compensation.schema.json")
-#: an effect's rate-term parameter may exceed its plug-in's realistic ceiling
-#: (``Param.range``) by this factor and no more
-MOTION_RANGE_FACTOR = 100.0
-#: a compensation file larger than this is refused before it is parsed (order 30 with
-#: skew writes about 1 MB)
-MAX_FILE_BYTES = 64 * 2 ** 20
-MAX_ORDER = 10
 BOX_SIGMAS = 5.0            # the parameter box of the order choice: value ± 5 standard errors
 _NO_SPEC = "no compensation is defined for it (its plug-in has no CompensationSpec)"
 
@@ -144,82 +139,6 @@ def _rate_formula(integral, t):
 
 
 _GRID = 512                 # angles over one period pi for the harmonics of a residual
-
-
-# --- choosing the order ----------------------------------------------------------------
-
-@dataclass(frozen=True)
-class OrderChoice:
-    """Order N of the inverse series and the truncation bound [rad] that justified it."""
-    order: int
-    bound: float
-    method: str
-
-
-def _degree_bound(table: HarmonicTable, magnitudes, degree):
-    """sup over θ and over the box |p_j| <= magnitudes_j of the degree-``degree`` part:
-    Σ_k hypot(Σ|c| |p|^m over sin terms, over cos terms)."""
-    total = 0.0
-    for k in sorted({k for k, _ in table.harmonics()}):
-        parts = []
-        for kind in ("sin", "cos"):
-            s = 0.0
-            for powers, c in table.coefficient(k, kind).items():
-                if sum(powers) == degree:
-                    s += abs(float(c)) * math.prod(m ** e for m, e in zip(magnitudes, powers))
-            parts.append(s)
-        total += math.hypot(*parts) if k else parts[1]
-    return total
-
-
-def table_order_chooser(values, halfwidths, residual, skew, max_order=MAX_ORDER) -> OrderChoice:
-    """Smallest N whose truncation, estimated from the exact tables, is below ``residual``.
-
-    The estimate is the sup over θ and over the box |p_j| <= |value_j| + halfwidth_j of
-    the degree-(N+1) part of the exact inverse series, plus the degree-(N+2) part
-    summed as a geometric tail with the ratio of the two (the series' terms fall by
-    a factor ~max|r| per degree).  An estimate, not a proof: a certified bound
-    (another chooser with the same signature) can take its place.
-
-    >>> c = table_order_chooser({"gamma": 0.012, "u1": 0.006, "u2": -0.005}, {}, 1e-7, False)
-    >>> c.order, c.bound < 1e-7
-    (3, True)
-    """
-    names = SKEW_VARIABLES if skew else VARIABLES
-    mags = [abs(float(values.get(n, 0.0))) + abs(float(halfwidths.get(n, 0.0) or 0.0))
-            for n in names]
-    for N in range(1, max_order + 1):
-        tab = inverse_table(N + 2, skew)
-        d1, d2 = _degree_bound(tab, mags, N + 1), _degree_bound(tab, mags, N + 2)
-        rho = d2 / d1 if d1 > 0 else 0.0
-        est = d1 + (d2 / (1 - rho) if rho < 1 else math.inf)
-        if est < residual:
-            return OrderChoice(N, est, "exact inverse tables: degree N+1 part over the parameter "
-                                       "box plus the degree N+2 part as a geometric tail")
-    raise ValueError(f"--residual: {residual:g} rad is not reached by the inverse series up to "
-                     f"order {max_order} for these parameters")
-
-
-def certified_order_chooser(values, halfwidths, residual, skew) -> OrderChoice:
-    """The order from a certified bound: ``certify.choose_order`` over the box value ± halfwidth.
-
-    The same signature as ``table_order_chooser``; needs ``hrg_symbolic.certify`` (rigorous
-    interval bounds of the order-N inverse truncation over a parameter box).
-    """
-    try:
-        from .certify import Box, choose_order
-    except ImportError:
-        raise ValueError("--certified: hrg_symbolic.certify is not part of this installation") from None
-    from fractions import Fraction
-    names = SKEW_VARIABLES if skew else VARIABLES
-    ranges = {}
-    for n in names:
-        v, h = Fraction(float(values.get(n, 0.0))), Fraction(abs(float(halfwidths.get(n, 0.0) or 0.0)))
-        ranges[n] = (v - h, v + h)
-    order, cert = choose_order(Box.from_ranges(ranges, skew), residual, inverse=True)
-    return OrderChoice(int(order), float(cert.bound_float),
-                       "certified bound of the inverse truncation over the parameter box "
-                       "(hrg_symbolic.certify)")
 
 
 # --- the compensation ------------------------------------------------------------------
@@ -656,8 +575,8 @@ class Compensation:
         if d.get("schema_version") != SCHEMA_VERSION:
             raise ValueError(f"{where}: schema_version {d.get('schema_version')!r} is not "
                              f"supported (expected {SCHEMA_VERSION})")
-        _check_schema(d, where)
-        _check_physics(d, where)
+        check_schema(d, where)
+        check_physics(d, where)
         ser = need(d, "series", "")
         coeffs = []
         for i, c in enumerate(need(ser, "coefficients", "series.")):
@@ -818,7 +737,7 @@ def load_compensation(path) -> Compensation:
     """Read and validate a comp.json written by ``hrg compensate`` (one-line ValueError
     naming the file and the field): the JSON Schema ``SCHEMA_PATH`` (types, required
     blocks, physical ranges), then finiteness, harmonics k <= 2 N of the order N, the
-    readout domain and each effect's parameter range (``_check_physics``).  A FIFO or
+    readout domain and each effect's parameter range (``compensation_file.check_physics``).  A FIFO or
     device is refused before it is opened."""
     from . import safe_io
     path = os.fspath(path)
@@ -828,149 +747,14 @@ def load_compensation(path) -> Compensation:
                          f"({MAX_FILE_BYTES} bytes)")
     try:
         with open(path, encoding="utf-8") as fh:
-            d = json.load(fh, parse_constant=_not_finite, parse_float=_finite_float)
+            d = json.load(fh, parse_constant=not_finite, parse_float=finite_float)
     except UnicodeDecodeError:
         raise ValueError(f"{path}: not UTF-8 text (expected the JSON of hrg compensate)") from None
     except json.JSONDecodeError as exc:
         raise ValueError(f"{path}:{exc.lineno}: not valid JSON ({exc.msg})") from None
-    except _NotFinite as exc:
+    except NotFinite as exc:
         raise ValueError(f"{path}: a number that is not finite ({exc}); JSON numbers of a "
                          "compensation are finite") from None
     except RecursionError:
         raise ValueError(f"{path}: nested too deeply to be a compensation") from None
     return Compensation.from_dict(d, where=path)
-
-
-class _NotFinite(ValueError):
-    pass
-
-
-def _not_finite(text):
-    raise _NotFinite(text)
-
-
-def _finite_float(text):
-    x = float(text)
-    if not math.isfinite(x):
-        raise _NotFinite(text if len(text) <= 30 else text[:30] + "...")
-    return x
-
-
-_SCHEMA = []
-
-
-def _validator():
-    if not _SCHEMA:
-        import jsonschema
-        with open(SCHEMA_PATH, encoding="utf-8") as fh:
-            _SCHEMA.append(jsonschema.Draft202012Validator(json.load(fh)))
-    return _SCHEMA[0]
-
-
-def _field(path) -> str:
-    out = ""
-    for part in path:
-        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
-    return out or "(the document)"
-
-
-def _cut(text, limit=60):
-    text = " ".join(str(text).split())
-    return text if len(text) <= limit else text[:limit] + "..."
-
-
-def _check_schema(d, where):
-    """The first violation of the JSON Schema, as one line naming the field."""
-    errors = sorted(_validator().iter_errors(d), key=lambda e: (list(e.absolute_path), e.validator))
-    if not errors:
-        return
-    e = errors[0]
-    if e.validator == "required":
-        missing = [k for k in e.validator_value if isinstance(e.instance, dict) and k not in e.instance]
-        prefix = _field(e.absolute_path) + "." if e.absolute_path else ""
-        raise ValueError(f"{where}: missing field {prefix}{missing[0] if missing else '?'}")
-    what = {"type": f"must be of type {e.validator_value}",
-            "minimum": f"must be >= {e.validator_value}",
-            "maximum": f"must be <= {e.validator_value} (outside the physical range)",
-            "exclusiveMinimum": f"must be > {e.validator_value}",
-            "exclusiveMaximum": f"must be < {e.validator_value} (outside the physical range)",
-            "enum": f"must be one of {e.validator_value}",
-            "const": f"must be {e.validator_value!r}"}.get(e.validator, _cut(e.message))
-    raise ValueError(f"{where}: field {_field(e.absolute_path)} {what}, got "
-                     f"{_cut(json.dumps(e.instance) if not isinstance(e.instance, (dict, list)) else type(e.instance).__name__, 40)}")
-
-
-def _check_physics(d, where):
-    """What the schema cannot say: harmonics within the order, the readout inside the domain
-    of the closed form, each rate-term parameter within its plug-in's range."""
-    from .readout import roots
-    ser = d["series"]
-    order = ser["order"]
-    for i, c in enumerate(ser["coefficients"]):
-        if c["k"] > 2 * order:
-            raise ValueError(f"{where}: field series.coefficients[{i}].k = {c['k']}: beyond the "
-                             f"harmonics 2k <= {2 * order} of an order-{order} inverse series")
-    r = d["readout"]["params"]
-    rmax = max(abs(x) for x in roots(ReadoutParams.from_normalized(
-        r["gamma"], r["u1"], r["u2"], r.get("eps", 0.0))))
-    if not rmax < 1:
-        raise ValueError(f"{where}: field readout.params: gamma, u1, u2 put the origin outside "
-                         f"the Lissajous ellipse (max |r| = {rmax:.4g} >= 1): no tracker can "
-                         "follow such a readout")
-    for eff, block in d["motion"].items():
-        if eff not in EFFECTS:
-            continue                       # named by from_dict
-        for p, v in block["params"].items():
-            spec = EFFECTS[eff].params.get(p)
-            if spec is None:
-                raise ValueError(f"{where}: field motion.{eff}.params.{p}: not a parameter of "
-                                 f"{eff} (known: {', '.join(EFFECTS[eff].params)})")
-            if spec.range is not None and abs(v) > MOTION_RANGE_FACTOR * spec.range[1]:
-                raise ValueError(f"{where}: field motion.{eff}.params.{p} = {v:.4g} "
-                                 f"{spec.unit}: beyond {MOTION_RANGE_FACTOR:g} times the largest "
-                                 f"realistic value {spec.range[1]:g} (outside the physical range)")
-
-
-def campaign_identity(recordings) -> dict:
-    """``instrument`` and ``serial`` of a campaign (its recordings' metadata; None when not
-    recorded) and ``campaign_sha256``, a hash of its data (table rate, sample period, t and
-    dpsi of every run in name order: the same in every file format).  Recordings that
-    name different instruments are refused (one compensation is one instrument's)."""
-    import hashlib
-    ident = {}
-    for key in ("instrument", "serial"):
-        values = {(r.meta.get(key), r.name) for r in recordings if r.meta.get(key) is not None}
-        names = {str(v) for v, _ in values}
-        if len(names) > 1:
-            (a, fa), (b, fb) = sorted(values, key=str)[:2]
-            raise ValueError(f"{fb}: {key} {_cut(b, 40)!r} differs from {_cut(a, 40)!r} in {fa}: "
-                             "one compensation is for one instrument")
-        ident[key] = names.pop() if names else None
-    h = hashlib.sha256()
-    for r in sorted(recordings, key=lambda r: r.name):
-        h.update(np.asarray([r.table_rate, r.sample_period, r.n], dtype=float).tobytes())
-        h.update(np.ascontiguousarray(r.t, dtype=float).tobytes())
-        h.update(np.ascontiguousarray(r.dpsi, dtype=float).tobytes())
-    ident["campaign_sha256"] = h.hexdigest()
-    return ident
-
-
-def check_instrument(comp: Compensation, recordings, other_instrument=False) -> list:
-    """Refuse (ValueError naming the recording) a recording of another instrument or serial
-    than the compensation's, unless ``other_instrument``; returns notes for recordings that
-    cannot be checked (the compensation or the recording names none)."""
-    notes = []
-    for key in ("instrument", "serial"):
-        want = comp.source.get(key)
-        for r in recordings:
-            have = r.meta.get(key)
-            if want is None or have is None:
-                if want is not None:
-                    notes.append(f"{r.path or r.name}: no {key} recorded; the compensation is "
-                                 f"for {key} {_cut(want, 40)!r}")
-                continue
-            if str(have) != str(want) and not other_instrument:
-                raise ValueError(f"{r.path or r.name}: {key} {_cut(have, 40)!r}, the compensation "
-                                 f"is for {_cut(want, 40)!r} (--other-instrument to apply it "
-                                 "anyway)")
-    return notes
