@@ -3,7 +3,9 @@
 ``campaign(seed, ...)`` draws one campaign from ``seed`` alone: each run's
 initial wave angle and noise seed, and one gyro-noise path across the runs
 (``noise.simulate.campaign_noise``, the runs 30 s apart) when ``noise`` is given.
-``colored_spec(seed)`` draws the colored levels of a null campaign: angle
+``run_tasks(one, tasks, summary, jobs, every)`` runs ``one`` over the tasks in at most two
+spawned processes, printing ``summary`` of what has come back every ``every`` results, and
+``save_json(records, path)`` keeps them.  ``colored_spec(seed)`` draws the colored levels of a null campaign: angle
 random walk 0.01-0.1 deg/sqrt(h), bias instability 0.02-0.5 deg/h and, in
 every third campaign, a rate random walk 0.5-5 deg/h/sqrt(h) (log-uniform).
 """
@@ -47,3 +49,27 @@ def campaign(seed, rates=RATES, duration=DURATION, fs=SAMPLE_RATE, noise=None, e
     effs = [parse_effect_spec(e) for e in effects]
     return [simulate_run(instr, s, effs, record_channels=channels, noise=p)[0]
             for s, p in zip(specs, paths)]
+
+
+def run_tasks(one, tasks, summary, jobs=2, every=50):
+    """``one(task)`` over ``tasks`` in at most two spawned processes; the records, with a
+    progress line and ``summary(records)`` every ``every`` of them."""
+    import time
+    from multiprocessing import get_context
+    t0 = time.perf_counter()
+    records = []
+    with get_context("spawn").Pool(max(1, min(jobs, 2))) as pool:
+        for i, r in enumerate(pool.imap_unordered(one, tasks), 1):
+            records.append(r)
+            if i % every == 0:
+                print(f"[{i}/{len(tasks)} in {time.perf_counter() - t0:.0f} s]\n{summary(records)}",
+                      flush=True)
+    return records
+
+
+def save_json(records, path):
+    """Write the benchmark's records to ``path`` (nothing when ``path`` is None)."""
+    if path:
+        import json
+        with open(path, "w", encoding="utf-8") as fh:
+            json.dump(records, fh, indent=1)

@@ -16,7 +16,6 @@ assessed as ``hrg fit`` assesses it.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import time
@@ -62,6 +61,7 @@ def summary(records):
 
 
 def main(argv=None):
+    from _campaigns import run_tasks, save_json
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--n-white", type=int, default=100)
     ap.add_argument("--n-colored", type=int, default=100)
@@ -72,14 +72,7 @@ def main(argv=None):
     counts = {"white": a.n_white, "colored": a.n_colored, "damped": a.n_damped}
     tasks = [(k, SEED0[k] + i) for k in ("damped", "colored", "white") for i in range(counts[k])]
     t0 = time.perf_counter()
-    records = []
-    from multiprocessing import get_context
-    with get_context("spawn").Pool(max(1, min(a.jobs, 2))) as pool:
-        for i, r in enumerate(pool.imap_unordered(one, tasks), 1):
-            records.append(r)
-            if i % 20 == 0:
-                print(f"[{i}/{len(tasks)} in {time.perf_counter() - t0:.0f} s]\n{summary(records)}",
-                      flush=True)
+    records = run_tasks(one, tasks, summary, a.jobs, every=20)
     print("seeds: " + ", ".join(f"{k} {SEED0[k]}..{SEED0[k] + counts[k] - 1}" for k in counts)
           + f"; {time.perf_counter() - t0:.0f} s")
     print(summary(records))
@@ -87,9 +80,7 @@ def main(argv=None):
         if r["adequate"] == (r["kind"] == "damped"):
             print(f"  {r['kind']} seed {r['seed']}: adequate={r['adequate']} sigma {r['sigma']} "
                   f"noise {r['noise_terms']}")
-    if a.json:
-        with open(a.json, "w", encoding="utf-8") as fh:
-            json.dump(records, fh, indent=1)
+    save_json(records, a.json)
     return 0
 
 

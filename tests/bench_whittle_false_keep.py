@@ -15,7 +15,6 @@ the share in which each estimate keeps it.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import time
@@ -61,6 +60,7 @@ def summary(records):
 
 
 def main(argv=None):
+    from _campaigns import run_tasks, save_json
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--n-white", type=int, default=200)
     ap.add_argument("--n-arw", type=int, default=50)
@@ -69,20 +69,11 @@ def main(argv=None):
     a = ap.parse_args(argv)
     tasks = [("white", i) for i in range(a.n_white)] + [("arw", ARW_SEED0 + i) for i in range(a.n_arw)]
     t0 = time.perf_counter()
-    records = []
-    from multiprocessing import get_context
-    with get_context("spawn").Pool(max(1, min(a.jobs, 2))) as pool:
-        for i, r in enumerate(pool.imap_unordered(one, tasks), 1):
-            records.append(r)
-            if i % 50 == 0:
-                print(f"[{i}/{len(tasks)} in {time.perf_counter() - t0:.0f} s]\n{summary(records)}",
-                      flush=True)
+    records = run_tasks(one, tasks, summary, a.jobs, every=50)
     print(f"seeds: white 0..{a.n_white - 1}, arw {ARW_SEED0}..{ARW_SEED0 + a.n_arw - 1}; "
           f"{time.perf_counter() - t0:.0f} s")
     print(summary(records))
-    if a.json:
-        with open(a.json, "w", encoding="utf-8") as fh:
-            json.dump(records, fh, indent=1)
+    save_json(records, a.json)
     return 0
 
 
