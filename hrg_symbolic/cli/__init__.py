@@ -166,8 +166,11 @@ def _build_parser(command):
     from .. import __version__
     parser.add_argument("--version", action="version", version=f"hrg {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    from .reading import READS_RECORDINGS, parent
     for name, help_text in COMMANDS.items():
-        p = sub.add_parser(name, help=help_text, description=help_text)
+        reads = name in READS_RECORDINGS and (name == command or command is _ALL)
+        p = sub.add_parser(name, help=help_text, description=help_text,
+                           parents=[parent()] if reads else [])
         if name == command or command is _ALL:  # import only the module that will run
             importlib.import_module(f"hrg_symbolic.cli.{name}").add_arguments(p)
     return parser
@@ -184,6 +187,9 @@ def main(argv=None) -> int:
             print(f"hrg: error: no COMMAND given (one of {', '.join(COMMANDS)})", file=sys.stderr)
             return 2
         module = importlib.import_module(f"hrg_symbolic.cli.{args.command}")
+        from .reading import READS_RECORDINGS, apply_setup
+        if args.command in READS_RECORDINGS:
+            apply_setup(args)
         with warnings.catch_warnings():
             # numpy's overflow/invalid warnings are multi-line noise: every number that
             # matters is checked for finiteness and refused in one line where it enters

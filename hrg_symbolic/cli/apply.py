@@ -39,12 +39,13 @@ def add_arguments(p):
 
 def run(args) -> int:
     from ..compensation import load_compensation
-    from ..recording.loader import load_campaign, write_recording
+    from ..recording.loader import write_recording
+    from . import reading
 
     if args.kmax < 1 or args.kmax > 32:
         raise UsageError(f"--kmax: must be 1..32, got {args.kmax}")
     comp = load_compensation(args.comp)
-    recordings = load_campaign(args.paths)
+    recordings = reading.load(args, args.paths)
     from ..compensation import check_instrument
     from . import print_warnings
     print_warnings(check_instrument(comp, recordings, args.other_instrument))

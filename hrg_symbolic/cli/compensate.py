@@ -107,7 +107,7 @@ def run(args) -> int:
     from ..compensation import Compensation, certified_order_chooser, table_order_chooser
     from ..fit.fitter import fit_campaign
     from ..effects import EFFECTS
-    from ..recording.loader import load_campaign
+    from . import reading
 
     residual = _residual(args.residual)
     if args.fit_only and args.effect:
@@ -115,7 +115,7 @@ def run(args) -> int:
     for name in args.effect:
         if name not in EFFECTS:
             raise UsageError(f"--effect: unknown effect {name!r}; known: {', '.join(EFFECTS)}")
-    recordings = load_campaign(args.paths)
+    recordings = reading.load(args, args.paths)
     inputs = [str(r.path) for r in recordings]
     check_output_path(args.out, inputs, args.force)
     use_channels = not args.no_channels

@@ -36,7 +36,8 @@ def run(args) -> int:
 
     from ..recording.formats import convert, same_recording
     from ..recording.record import RecordingError
-    from ..recording.loader import load_campaign, load_recording
+    from ..recording.loader import load_recording
+    from . import reading
 
     if len(args.paths) < 2:
         raise UsageError("hrg convert: give the inputs and then OUT (a file or a directory)")
@@ -44,7 +45,7 @@ def run(args) -> int:
     if out in inputs:
         raise UsageError(f"hrg convert: OUT {out} is also an input")
     with Stages(["load", "write", "check"], args.quiet, "hrg convert") as st:
-        recordings = load_campaign(inputs)
+        recordings = reading.load(args, inputs)
         st.next()
         written = convert(recordings, out, args.to, overwrite=args.force,
                           inputs=inputs + [str(r.path) for r in recordings])

@@ -37,10 +37,10 @@ def run(args) -> int:
     from ..diagnose.report import check_report_dir, write_report
     from ..diagnose.pipeline import diagnosis_document
     from ..ripple import K_from_ripple_or_note
-    from ..recording.loader import load_campaign
+    from . import reading
     from ..trust import require_fit_data
 
-    recordings = load_campaign(args.paths)
+    recordings = reading.load(args, args.paths)
     inputs = [str(r.path) for r in recordings]
     # refuse the outputs before the (long) work
     if args.json and args.json != "-":

@@ -47,12 +47,12 @@ def run(args) -> int:
     from ..fit.fitter import fit_campaign
     from ..ieee1431 import rate_test_report
     from ..ripple import K_from_ripple_or_note
-    from ..recording.loader import load_campaign
+    from . import reading
     from ..trust import require_fit_data
 
     stages = ["load", "fit", "rate test"] + (["report"] if args.report else [])
     with Stages(stages, args.quiet, "hrg fit") as st:
-        recordings = load_campaign(args.paths)
+        recordings = reading.load(args, args.paths)
         inputs = [str(r.path) for r in recordings]
         check_json_target(args.json, args.force)
         if args.report:

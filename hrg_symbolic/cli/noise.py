@@ -40,9 +40,9 @@ def run(args) -> int:
     resolve_paths(args, "noise")
     from ..noise.allan import estimate_noise_model, plot_allan, quantization_step, residual_pieces
     from ..fit.fitter import fit_campaign
-    from ..recording.loader import load_campaign
+    from . import reading
 
-    recordings = load_campaign(args.paths)
+    recordings = reading.load(args, args.paths)
     inputs = [str(r.path) for r in recordings]
     for option, path in (("--plot", args.plot), ("--json", args.json)):
         if path and path != "-" and _is_input(path, inputs):

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import os
 import re
+import stat
+import zlib
 
 import numpy as np
 
@@ -66,7 +68,39 @@ def _decode_attr(value):
     return value
 
 
-def _read_hdf5(path):
+def too_big(path, name, count, limit, what="values"):
+    """Refuse a variable that declares more than ``limit`` values, before it is read."""
+    if count > limit:
+        raise RecordingError(path, f"variable {name!r}: {count} {what}, more than the size limit "
+                                   f"of {limit} samples (raise it with --max-samples)")
+
+
+def _check_external(path, name, ds):
+    """External storage of an HDF5 dataset: every file it names must be a regular file."""
+    for entry in ds.external or ():
+        ext = entry[0].decode("utf-8", "replace") if isinstance(entry[0], bytes) else str(entry[0])
+        for where in (ext, os.path.join(os.path.dirname(os.path.abspath(path)), ext)):
+            try:
+                st = os.stat(where)
+            except OSError:
+                continue
+            if not stat.S_ISREG(st.st_mode):
+                raise RecordingError(path, f"variable {name!r}: its data are stored in {ext!r}, "
+                                           "which is not a regular file (a FIFO or device); "
+                                           "refusing to read it")
+
+
+def _check_hdf5_dataset(path, name, obj, limit):
+    if obj.is_virtual:
+        raise RecordingError(path, f"variable {name!r}: a virtual dataset (data in other files); "
+                                   "store the data in the file itself")
+    too_big(path, name, obj.size, limit, f"values (shape {obj.shape})")
+    too_big(path, name, obj.size * max(1, obj.dtype.itemsize) // 8, limit,
+            f"8-byte words of {obj.dtype} data")
+    _check_external(path, name, obj)
+
+
+def _read_hdf5(path, limit):
     import h5py
 
     meta, columns = {}, {}
@@ -76,6 +110,7 @@ def _read_hdf5(path):
         for name, obj in f.items():
             if not isinstance(obj, h5py.Dataset):
                 continue                     # groups (MATLAB's #refs#, structs): not ours
+            _check_hdf5_dataset(path, name, obj, limit)
             cls = _decode_attr(obj.attrs.get("MATLAB_class", ""))
             if cls == "char":
                 _put(path, meta, name, _h5_text(path, name, obj))
@@ -91,11 +126,30 @@ def _read_hdf5(path):
     return meta, columns
 
 
-def _read_mat5(path):
-    from scipy.io import loadmat
+#: MATLAB classes a recording's variables may have (numbers, text); others are skipped unread
+MAT_CLASSES = {"double", "single", "int8", "uint8", "int16", "uint16", "int32", "uint32",
+               "int64", "uint64", "char", "logical"}
+
+
+def _read_mat5(path, limit):
+    from scipy.io import loadmat, whosmat
 
     meta, columns = {}, {}
-    variables = loadmat(path, squeeze_me=False, chars_as_strings=True, mat_dtype=False)
+    listed, seen = [], set()
+    for name, shape, cls in whosmat(path):
+        if name in seen:
+            raise RecordingError(path, f"variable {name!r} appears twice")
+        seen.add(name)
+        count = 1
+        for d in shape:
+            count *= int(d)
+        too_big(path, name, count, limit, f"values (shape {tuple(shape)})")
+        if cls in MAT_CLASSES:
+            listed.append(name)
+    if not listed:
+        return meta, columns
+    variables = loadmat(path, squeeze_me=False, chars_as_strings=True, mat_dtype=False,
+                        variable_names=listed)
     for name, value in variables.items():
         if name.startswith("__"):
             continue
@@ -109,9 +163,18 @@ def _read_mat5(path):
     return meta, columns
 
 
-def _read_parquet(path):
+def _read_parquet(path, limit):
     import pyarrow.parquet as pq
 
+    from .record import MAX_COLUMNS
+
+    md = pq.ParquetFile(path).metadata
+    if md.num_columns > MAX_COLUMNS:
+        raise RecordingError(path, f"{md.num_columns} columns, at most {MAX_COLUMNS}")
+    too_big(path, "(every column)", md.num_rows, limit, "rows")
+    raw = sum(md.row_group(i).total_byte_size for i in range(md.num_row_groups))
+    too_big(path, "(every column)", raw // (8 * max(1, md.num_columns)), limit,
+            f"rows' worth of data ({raw} bytes uncompressed)")
     table = pq.read_table(path)
     meta, columns = {}, {}
     for key, value in (table.schema.metadata or {}).items():
@@ -131,15 +194,21 @@ def _read_parquet(path):
     return meta, columns
 
 
-def read_columns(path, fmt: str):
+def read_columns(path, fmt: str, limit: int):
     """The metadata and columns of an HDF5 / MATLAB / Parquet recording (``fmt`` from its
-    first bytes), unchecked; a file the reader cannot read raises one ``RecordingError`` line."""
+    first bytes), unchecked; a file the reader cannot read raises one ``RecordingError`` line.
+
+    Declared shapes, row counts and uncompressed sizes are checked against ``limit``
+    (samples) before anything is read; duplicate variables are refused."""
     reader = {"hdf5": _read_hdf5, "mat5": _read_mat5, "parquet": _read_parquet}[fmt]
     try:
-        return reader(path)
+        return reader(path, limit)
     except RecordingError:
         raise
-    except (OSError, ValueError, KeyError, TypeError) as exc:
+    except MemoryError:
+        raise RecordingError(path, "its data do not fit in memory") from None
+    except (OSError, ValueError, KeyError, TypeError, IndexError, zlib.error, EOFError,
+            OverflowError) as exc:
         text = " ".join(str(exc).split()) or type(exc).__name__
         kind = {"hdf5": "HDF5 (or MATLAB v7.3)", "mat5": "MATLAB v5", "parquet": "Parquet"}[fmt]
         raise RecordingError(path, f"unreadable {kind} file ({text[:120]})") from None

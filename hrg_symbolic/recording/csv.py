@@ -37,6 +37,20 @@ class Head:
     units: list
     warnings: list
     row_word: str = "line"    # what the number after the file names: a text line or a data row
+    sep: str | None = ","     # the column separator (None: any run of whitespace)
+
+
+def split_cells(text: str, sep) -> list:
+    """The cells of one line: split at ``sep`` (None: at runs of whitespace)."""
+    return text.split() if sep is None else text.split(sep)
+
+
+def detect_separator(header: str):
+    """The separator of a header row: a comma, else a tab, a semicolon, or whitespace (None)."""
+    for sep in (",", "\t", ";"):
+        if sep in header:
+            return sep
+    return None if len(header.split()) > 1 else ","
 
 
 _CANONICAL = {name.lower(): name for name in COLUMNS}
@@ -50,7 +64,9 @@ def _decode(raw: bytes, path, lineno):
         raise RecordingError(path, "not UTF-8 text", lineno) from None
 
 
-def read_head(fh, path) -> Head:
+def read_head(fh, path, options=None) -> Head:
+    """Metadata lines and the header row; ``options`` (``setup.ReadOptions``) fill in what
+    the file does not carry (then no ``# hrg-recording: 1`` line is needed)."""
     meta, meta_lines, warnings = {}, {}, []
     lineno, header, seen_text = 0, None, False
     while header is None:
@@ -78,14 +94,18 @@ def read_head(fh, path) -> Head:
             parse_meta_line(text[1:].strip(), meta, meta_lines, path, lineno)
     if not seen_text:
         raise RecordingError(path, "empty file")
+    if options is not None and options.describes_file:
+        options.fill_meta(path, meta, meta_lines, parse_meta_line)
     if "hrg-recording" not in meta:
         seen = f" (line {lineno} reads {q(header)})" if header is not None else ""
         raise RecordingError(path, "not a recording: no '# hrg-recording: 1' line before "
-                                   "the header" + seen)
+                                   "the header" + seen + " (a bench log: give --column or "
+                                   "--config)")
     if header is None:
         raise RecordingError(path, "no header row after the metadata", lineno)
-    names, raw_names, units = parse_header(header, path, lineno, warnings)
-    return Head(meta, meta_lines, lineno, names, raw_names, units, warnings)
+    sep = detect_separator(header)
+    names, raw_names, units = parse_header(header, path, lineno, warnings, sep, options)
+    return Head(meta, meta_lines, lineno, names, raw_names, units, warnings, sep=sep)
 
 
 def parse_meta_line(body, meta, meta_lines, path, lineno):
@@ -135,25 +155,44 @@ def parse_meta_line(body, meta, meta_lines, path, lineno):
         meta[key] = value
 
 
-def parse_header(text, path, lineno, warnings):
-    if "," not in text and (";" in text or "\t" in text):
-        raise RecordingError(path, "header row: columns must be separated by commas", lineno)
+def parse_header(text, path, lineno, warnings, sep=",", options=None):
+    """Names, file names and units of the header row's columns (None: not a format column).
+
+    ``options.columns`` maps a file's own names to the format's (``setup.ReadOptions``)."""
     names, raw_names, units = [], [], []
-    ncol = text.count(",") + 1
+    cells = split_cells(text, sep)
+    ncol = len(cells)
     if ncol > MAX_COLUMNS:
         raise RecordingError(path, f"header row: {ncol} columns, at most {MAX_COLUMNS}", lineno)
-    for i, cell in enumerate(text.split(",")):
+    mapping = options.columns if options is not None else {}
+    taken = options.targets() if options is not None else set()
+    for i, cell in enumerate(cells):
+        whole = cell.strip().strip('"').strip()
         name, unit = parse_column_name(cell)
         if not name:
             raise RecordingError(path, f"header row: column {i + 1} has no name", lineno)
-        canon = _CANONICAL.get(name.lower())
+        hit = mapping.get(whole) or mapping.get(name)
+        if hit is not None:
+            canon, mapped_unit = hit
+            if mapping.get(whole) is not None:
+                name, unit = whole, ""
+            unit = mapped_unit or unit
+        else:
+            canon = _CANONICAL.get(name.lower())
+            if canon in taken:
+                canon = None           # the map names another column for this one
         if canon is not None and canon in names:
             raise RecordingError(path, f"header row: column {canon!r} appears twice", lineno)
-        if canon is None:
+        if canon is None and not mapping:
             warnings.append(f"column {q(name)} is not part of the format; ignored")
         names.append(canon)
         raw_names.append(name)
         units.append(unit)
+    for file_name, (canon, _) in mapping.items():
+        if canon not in names:
+            raise RecordingError(path, f"{options.source}: column map {canon}={q(file_name)}: "
+                                       f"the header row has no column {q(file_name)} (it has "
+                                       f"{', '.join(q(c, 20) for c in raw_names[:8])})", lineno)
     if not any(n in ("dpsi", "omega", "t", "As", "Ac", "theta") for n in names):
         raise RecordingError(path, f"not a recording: the header row {q(text)} has none "
                                    "of the columns t, dpsi, omega", lineno)
@@ -217,6 +256,9 @@ def _lines_from(path, first_line):
                 yield lineno, raw.decode("utf-8", errors="replace").rstrip("\r\n")
 
 
+DECIMAL_COMMA = re.compile(r"[+-]?\d*,\d+(?:[eE][+-]?\d+)?")
+
+
 def describe_cell(cell: str) -> str | None:
     c = cell.strip()
     if c == "":
@@ -226,6 +268,9 @@ def describe_cell(cell: str) -> str | None:
     try:
         value = float(c)
     except ValueError:
+        if DECIMAL_COMMA.fullmatch(c):
+            return (f"decimal comma in {q(c, 30)}: numbers must use a decimal point "
+                    "(export the log with '.' as the decimal separator)")
         return f"not a number ({q(c, 30)})"
     if math.isnan(value) or c.lower() in ("na", "n/a", "null", "none", "nan", "-nan"):
         return f"not a number ({q(c, 30)})"
@@ -247,7 +292,7 @@ def _first_bad_line(path, head: Head, start_row=0):
             return trailing_blank, "blank line inside the data"
         if text.lstrip().startswith("#"):
             return lineno, "comment line after the header row (metadata must come first)"
-        cells = text.split(",")
+        cells = split_cells(text, head.sep)
         if len(cells) != ncol:
             return lineno, f"{len(cells)} fields, the header row has {ncol}"
         for name, raw, cell in zip(head.names, head.raw_names, cells):
@@ -270,7 +315,8 @@ def parse_data(path, fh, head: Head):
         with warnings.catch_warnings():    # pandas' parser warnings: every row is checked below
             warnings.simplefilter("ignore")
             frame = pd.read_csv(fh, header=None, names=list(range(ncol)), dtype=dtype,
-                                skip_blank_lines=False, engine="c", index_col=False)
+                                skip_blank_lines=False, engine="c", index_col=False,
+                                sep=r"\s+" if head.sep is None else head.sep)
     except pd.errors.EmptyDataError:
         raise RecordingError(path, "no data rows after the header", head.header_line) from None
     except (ValueError, pd.errors.ParserError) as exc:
@@ -314,7 +360,7 @@ def check_finite(path, head, cols):
 
 def check_cell_lengths(path, head: Head):
     for lineno, text in _lines_from(path, head.header_line + 1):
-        for cell in text.split(","):
+        for cell in split_cells(text, head.sep):
             if len(cell.strip()) > MAX_CELL:
                 raise RecordingError(path, f"cell of {len(cell.strip())} characters (at most "
                                            f"{MAX_CELL}): {q(cell.strip(), 30)}", lineno)

@@ -34,6 +34,7 @@ from .csv import (
     header_sample_period,
 )
 from .record import VOLTAGE, COLUMNS, FORMAT_VERSION, SI_UNITS, Gap, RecordingError, q
+from .setup import default_max_samples
 
 
 @dataclass(eq=False)
@@ -171,11 +172,14 @@ class Recording:
                 f"gaps={len(self.gaps)}, warnings={len(self.warnings)})")
 
 
-def load_recording(path, *, max_missing_fraction: float = 0.01) -> Recording:
+def load_recording(path, *, max_missing_fraction: float = 0.01, options=None) -> Recording:
     """Read and validate one recording file; return a Recording in SI units.
 
     ``max_missing_fraction``: dropped samples beyond this share of the run are
     an error; fewer are reported (``gaps``, ``warnings``) and kept as they are.
+    ``options`` (``setup.ReadOptions``): a column map and metadata for a bench log
+    that does not carry them, and the size limit (rows per run, checked before the
+    data are read).
     """
     path = os.fspath(path)
     if os.path.isdir(path):
@@ -189,10 +193,11 @@ def load_recording(path, *, max_missing_fraction: float = 0.01) -> Recording:
         raise RecordingError(path, str(exc).split(": ", 1)[-1]) from None
     with fh:
         start = fh.read(8192)
-        binary = binary_format(start)
+        binary = binary_format(start, fh)
         if binary is not None:
             fh.close()
-            rec = read_binary(path, binary, max_missing_fraction=max_missing_fraction)  # same checks
+            rec = read_binary(path, binary, max_missing_fraction=max_missing_fraction,
+                              options=options)  # same checks
             safe_io.register_input(path)
             return rec
         if b"\x00" in start:
@@ -201,8 +206,9 @@ def load_recording(path, *, max_missing_fraction: float = 0.01) -> Recording:
             raise RecordingError(path, "lines end in CR only (old Mac text); convert the line "
                                        "endings to LF or CR LF", 1)
         fh.seek(0)
-        head = read_head(fh, path)
+        head = read_head(fh, path, options)
         data_bytes = size - fh.tell()
+        check_row_count(path, fh, head, data_bytes, options)
         factors = column_factors(head, path)
         period = header_sample_period(path, head)
         if "table_rate" not in head.meta:
@@ -263,10 +269,28 @@ def _finish(path, head, cols, factors, period, max_missing_fraction):
 RECORDING_SUFFIXES = (".csv", ".h5", ".hdf5", ".mat", ".parquet", ".pq")
 
 
-def binary_format(start: bytes):
-    """The binary format a file's first bytes announce ('hdf5', 'mat5', 'parquet'), or None."""
-    if start.startswith(b"\x89HDF\r\n\x1a\n") or start[512:520] == b"\x89HDF\r\n\x1a\n":
-        return "hdf5"                 # HDF5, or MATLAB v7.3 (a 512-byte header, then HDF5)
+HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+
+
+def binary_format(start: bytes, fh=None):
+    """The binary format a file's first bytes announce ('hdf5', 'mat5', 'parquet'), or None.
+
+    HDF5 may follow a user block of 512, 1024, 2048 ... bytes (MATLAB v7.3 has one of
+    512): with ``fh`` (the open file) the signature is looked for at each such offset.
+    """
+    offsets = [0] + [512 << k for k in range(40)]
+    for offset in offsets:
+        if offset + 8 <= len(start):
+            sig = start[offset:offset + 8]
+        elif fh is not None and len(start) >= 8192:
+            fh.seek(offset)
+            sig = fh.read(8)
+            if len(sig) < 8:
+                break
+        else:
+            break
+        if sig == HDF5_SIGNATURE:
+            return "hdf5"
     if start.startswith(b"MATLAB 5.0 MAT-file"):
         return "mat5"
     if start.startswith(b"PAR1"):
@@ -274,8 +298,8 @@ def binary_format(start: bytes):
     return None
 
 
-def recording_from_columns(path, meta, columns, *, max_missing_fraction: float = 0.01
-                           ) -> Recording:
+def recording_from_columns(path, meta, columns, *, max_missing_fraction: float = 0.01,
+                           options=None) -> Recording:
     """A Recording from metadata and columns held in memory (the binary formats,
     ``Recording.from_arrays``), validated by the same checks as a CSV file.
 
@@ -288,8 +312,11 @@ def recording_from_columns(path, meta, columns, *, max_missing_fraction: float =
         if not isinstance(key, str) or not KEY.fullmatch(f"{key}: x"):
             raise RecordingError(path, f"metadata key {q(key)} is not a plain word")
         parse_meta_line(f"{key}: {meta_text(path, key, value)}", parsed, lines, path, None)
+    if options is not None and options.describes_file:
+        options.fill_meta(path, parsed, lines, parse_meta_line)
     if "hrg-recording" not in parsed:
-        raise RecordingError(path, "not a recording: no 'hrg-recording: 1' metadata")
+        raise RecordingError(path, "not a recording: no 'hrg-recording: 1' metadata (a bench "
+                                   "log: give --column or --config)")
     if not columns:
         raise RecordingError(path, "not a recording: none of the columns t, dpsi, omega")
     cells, arrays = [], []
@@ -302,7 +329,7 @@ def recording_from_columns(path, meta, columns, *, max_missing_fraction: float =
         cells.append(f"{name}[{unit}]" if unit else name)
         arrays.append(array)
     warnings = []
-    names, raw_names, units = parse_header(",".join(cells), path, None, warnings)
+    names, raw_names, units = parse_header(",".join(cells), path, None, warnings, ",", options)
     head = Head(parsed, lines, 0, names, raw_names, units, warnings, row_word="row")
     factors = column_factors(head, path)
     period = header_sample_period(path, head)
@@ -347,7 +374,8 @@ def load_campaign(paths_or_dir, **kwargs) -> list:
     Directories inside the list are expanded the same way; other files in a
     directory (``truth.json``, notes) are ignored.  Keyword arguments go to
     ``load_recording``.  A K_nominal that differs between files is reported
-    in the later file's warnings.
+    in the later file's warnings.  The same run twice (``check_each_run_once``) is
+    refused.
     """
     items = [paths_or_dir] if isinstance(paths_or_dir, (str, os.PathLike)) else \
         list(paths_or_dir)
@@ -373,12 +401,27 @@ def load_campaign(paths_or_dir, **kwargs) -> list:
             continue
         seen.add(key)
         recs.append(load_recording(f, **kwargs))
+    check_each_run_once(recs)
     first = recs[0]
     for r in recs[1:]:
         if r.K_nominal != first.K_nominal:
             r.warnings.append(f"K_nominal {r.K_nominal} differs from {first.K_nominal} in "
                               f"{first.name}")
     return recs
+
+
+def check_each_run_once(recs) -> None:
+    """Refuse a campaign that holds one run twice: the same table rate, sample period, start
+    time, number of samples and increments (a copy, or one run in two formats), naming both."""
+    groups = {}
+    for rec in recs:
+        key = (rec.table_rate, rec.sample_period, rec.n, float(rec.t[0]) if rec.n else None)
+        for other in groups.get(key, ()):
+            if np.array_equal(other.dpsi, rec.dpsi) and np.array_equal(other.t, rec.t):
+                raise RecordingError(rec.path, f"the same run as {other.path} (same table rate, "
+                                               "start, samples and increments); a campaign "
+                                               "holds each run once")
+        groups.setdefault(key, []).append(rec)
 
 
 def write_recording(path, rec_or_arrays, meta=None, *, overwrite: bool = False,
@@ -435,8 +478,28 @@ def write_recording(path, rec_or_arrays, meta=None, *, overwrite: bool = False,
         raise RecordingError(path, str(exc).removeprefix(f"{path}: ")) from None
 
 
-def read_binary(path, fmt: str, *, max_missing_fraction: float = 0.01) -> Recording:
+def read_binary(path, fmt: str, *, max_missing_fraction: float = 0.01,
+                options=None) -> Recording:
     """Read an HDF5 / MATLAB / Parquet recording (``fmt`` from its first bytes): the columns of
     ``binary.read_columns`` through the same checks as a CSV file (``recording_from_columns``)."""
-    meta, columns = read_columns(path, fmt)
-    return recording_from_columns(path, meta, columns, max_missing_fraction=max_missing_fraction)
+    limit = options.limit if options is not None else default_max_samples()
+    meta, columns = read_columns(path, fmt, limit)
+    return recording_from_columns(path, meta, columns, max_missing_fraction=max_missing_fraction,
+                                  options=options)
+
+
+def check_row_count(path, fh, head, data_bytes, options):
+    """Refuse a CSV file with more data rows than the limit before its rows are parsed."""
+    limit = options.limit if options is not None else default_max_samples()
+    if data_bytes // (2 * max(1, len(head.names))) <= limit:
+        return                     # too small to hold that many rows
+    pos, rows = fh.tell(), 0
+    while True:
+        block = fh.read(1 << 22)
+        if not block:
+            break
+        rows += block.count(b"\n")
+        if rows > limit:
+            raise RecordingError(path, f"more than {limit} data rows (the size limit; raise it "
+                                       "with --max-samples)", head.header_line)
+    fh.seek(pos)
