@@ -69,10 +69,12 @@ def _decode_attr(value):
 
 
 def too_big(path, name, count, limit, what="values"):
-    """Refuse a variable that declares more than ``limit`` values, before it is read."""
+    """Refuse a variable (``name``; None: the whole table) that declares more than ``limit``
+    values, before it is read."""
     if count > limit:
-        raise RecordingError(path, f"variable {name!r}: {count} {what}, more than the size limit "
-                                   f"of {limit} samples (raise it with --max-samples)")
+        where = f"variable {name!r}: " if name is not None else ""
+        raise RecordingError(path, f"{where}{count} {what}, more than the size limit of {limit} "
+                                   "samples (raise it with --max-samples)")
 
 
 def _check_external(path, name, ds):
@@ -171,9 +173,9 @@ def _read_parquet(path, limit):
     md = pq.ParquetFile(path).metadata
     if md.num_columns > MAX_COLUMNS:
         raise RecordingError(path, f"{md.num_columns} columns, at most {MAX_COLUMNS}")
-    too_big(path, "(every column)", md.num_rows, limit, "rows")
+    too_big(path, None, md.num_rows, limit, "rows")
     raw = sum(md.row_group(i).total_byte_size for i in range(md.num_row_groups))
-    too_big(path, "(every column)", raw // (8 * max(1, md.num_columns)), limit,
+    too_big(path, None, raw // (8 * max(1, md.num_columns)), limit,
             f"rows' worth of data ({raw} bytes uncompressed)")
     table = pq.read_table(path)
     meta, columns = {}, {}

@@ -166,6 +166,7 @@ def parse_header(text, path, lineno, warnings, sep=",", options=None):
         raise RecordingError(path, f"header row: {ncol} columns, at most {MAX_COLUMNS}", lineno)
     mapping = options.columns if options is not None else {}
     taken = options.targets() if options is not None else set()
+    own = {}                           # format name -> its own column, when the map names another
     for i, cell in enumerate(cells):
         whole = cell.strip().strip('"').strip()
         name, unit = parse_column_name(cell)
@@ -180,7 +181,8 @@ def parse_header(text, path, lineno, warnings, sep=",", options=None):
         else:
             canon = _CANONICAL.get(name.lower())
             if canon in taken:
-                canon = None           # the map names another column for this one
+                own[canon] = i         # the map names another column for this one
+                canon = None
         if canon is not None and canon in names:
             raise RecordingError(path, f"header row: column {canon!r} appears twice", lineno)
         if canon is None and not mapping:
@@ -189,7 +191,9 @@ def parse_header(text, path, lineno, warnings, sep=",", options=None):
         raw_names.append(name)
         units.append(unit)
     for file_name, (canon, _) in mapping.items():
-        if canon not in names:
+        if canon not in names and canon in own:
+            names[own[canon]] = canon   # a file with the format's own names: the map is not needed
+        elif canon not in names:
             raise RecordingError(path, f"{options.source}: column map {canon}={q(file_name)}: "
                                        f"the header row has no column {q(file_name)} (it has "
                                        f"{', '.join(q(c, 20) for c in raw_names[:8])})", lineno)

@@ -139,7 +139,7 @@ class ReadOptions:
     columns: dict = field(default_factory=dict)
     meta: dict = field(default_factory=dict)
     max_samples: int | None = None
-    source: str = "the command line"
+    source: str = "the read options"
     sources: dict = field(default_factory=dict)   # metadata key -> where it came from
 
     @property
