@@ -579,6 +579,7 @@ def define_cases():
     case("global --help", ["--help"], "ok")
     case("fit --help", ["fit", "--help"], "ok")
     define_reliability_cases(camp)
+    define_benchlog_cases(camp)
 
 
 # --- plausibility of the channels, compensation files, fleet state ---------------------------
@@ -724,6 +725,230 @@ def define_reliability_cases(camp):
                         ("a directory", lambda p: p.mkdir())):
         case(f"{r}fleet: .done marker is {label}", ["fleet", "bad", "--out", "fl", "--quiet"],
              "any_clean", (), seq(bad_fleet(3), fleet_state(edit)), may_change=Under("fl/"))
+
+
+# --- bench logs, each run once, size limits before allocation ---------------------------
+
+BENCH_MAP = "t=Time (s),omega=GyroRate_dps[deg/s]"
+BENCH_META = ["--table-rate", "8 deg/s", "--sample-rate", "50 Hz", "--K-nominal", "0.3"]
+BENCH_TOML = """[instrument]
+name = "HRG-17"
+K_nominal = 0.3
+[recording]
+table_rate = "8 deg/s"
+sample_rate = "50 Hz"
+[columns]
+t = "Time (s)"
+omega = "GyroRate_dps[deg/s]"
+"""
+
+
+def bench_log(fname="bench.csv", sep=",", decimal=".", src="camp/rate_p8dps.csv"):
+    """A simulated run rewritten as a rate table's own log: its own header, no metadata."""
+    def f(d: Path):
+        lines = (BASE / src).read_text().splitlines()
+        head = next(i for i, ln in enumerate(lines) if not ln.startswith("#"))
+        rows = []
+        for ln in lines[head + 1:]:
+            cells = ln.split(",")
+            rate = math.degrees(float(cells[2]))
+            rows.append(sep.join((cells[0], repr(rate), "25.1")).replace(".", decimal))
+        header = "time rate temp" if sep == " " else sep.join(("Time (s)", "GyroRate_dps", "Temp_C"))
+        text_file(fname, "\n".join([header] + rows) + "\n")(d)
+    return f
+
+
+def hostile(name, make):
+    """A hostile file made once into the sandbox's base, copied into each case (``make(path)``)."""
+    def f(d: Path):
+        src = BASE / "hostile" / name
+        if not src.exists():
+            src.parent.mkdir(exist_ok=True)
+            make(src)
+        shutil.copy(src, d / name)
+    return f
+
+
+def _h5_attrs(f):
+    f.attrs["hrg-recording"] = 1
+    f.attrs["table_rate"] = 0.1
+    f.attrs["sample_period"] = 0.01
+
+
+def _h5_fill(path):
+    import h5py
+    with h5py.File(path, "w") as f:
+        _h5_attrs(f)
+        for c in ("t", "dpsi"):
+            f.create_dataset(c, shape=(2 * 10 ** 9,), dtype="f8", fillvalue=1.0, chunks=(1 << 20,))
+
+
+def _h5_external(target, n):
+    def make(path):
+        import h5py
+        with h5py.File(path, "w") as f:
+            _h5_attrs(f)
+            for c in ("t", "dpsi"):
+                f.create_dataset(c, shape=(n,), dtype="f8", external=[(target, 0, 8 * n)])
+    return make
+
+
+def _mat_bomb(path, n=300_000_000):
+    """MAT v5 with two compressed double vectors of n zeros each (a 2.4 GB inflation per variable)."""
+    import struct
+    import zlib
+
+    def tag(t, k):
+        return struct.pack("<II", t, k)
+    out = [b"MATLAB 5.0 MAT-file, hostile".ljust(116, b" ") + b"\x00" * 8 +
+           struct.pack("<H", 0x0100) + b"IM"]
+    for name in ("t", "dpsi"):
+        nm = name.encode()
+        head = (tag(6, 8) + struct.pack("<II", 6, 0) + tag(5, 8) + struct.pack("<ii", 1, n) +
+                tag(1, len(nm)) + nm + b"\x00" * (-len(nm) % 8) + tag(9, 8 * n))
+        c = zlib.compressobj(9)
+        parts = [c.compress(tag(14, len(head) + 8 * n) + head)]
+        zeros = b"\x00" * (1 << 22)
+        for _ in range(8 * n // len(zeros)):
+            parts.append(c.compress(zeros))
+        parts.append(c.compress(b"\x00" * (8 * n % len(zeros))) + c.flush())
+        body = b"".join(parts)
+        out.append(tag(15, len(body)) + body)
+    path.write_bytes(b"".join(out))
+
+
+def _mat_good(path, compress=True):
+    import numpy as np
+    from scipy.io import savemat
+    t = np.arange(1, 201) * 0.01
+    savemat(path, {"hrg_recording": 1.0, "table_rate": 0.1, "sample_period": 0.01, "t": t,
+                   "dpsi": np.full(200, 1e-3)}, do_compression=compress)
+
+
+def _mat_corrupt(path):
+    _mat_good(path)
+    raw = bytearray(path.read_bytes())
+    for i in range(len(raw) - 60, len(raw) - 20):
+        raw[i] ^= 0x5A
+    path.write_bytes(bytes(raw))
+
+
+def _mat_duplicate(path):
+    import numpy as np
+    from scipy.io import savemat
+    _mat_good(path)
+    extra = path.with_suffix(".extra")
+    savemat(extra, {"dpsi": np.full(200, 2e-3)}, do_compression=False)
+    path.write_bytes(path.read_bytes() + extra.read_bytes()[128:])
+    extra.unlink()
+
+
+def _parquet_rows(path, n=200_000_000):
+    import numpy as np
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    schema = pa.schema([("t", pa.float64()), ("dpsi", pa.float64())],
+                       metadata={"hrg-recording": "1", "table_rate": "0.1", "sample_period": "0.01"})
+    z = np.zeros(10_000_000)
+    with pq.ParquetWriter(path, schema, compression="zstd") as w:
+        for _ in range(n // len(z)):
+            w.write_table(pa.table({"t": z, "dpsi": z}, schema=schema))
+
+
+def as_format(src, fname, userblock=0):
+    """A simulated run rewritten as HDF5 (``userblock``: bytes of free text before the HDF5 data)."""
+    def f(d: Path):
+        import h5py
+        from hrg_symbolic.recording import load_recording
+        rec = load_recording(BASE / src)
+        with h5py.File(d / fname, "w", userblock_size=userblock or None) as h:
+            for key, value in rec.meta.items():
+                h.attrs[key] = value
+            for c in ("t", "dpsi", "omega", "As", "Ac"):
+                if getattr(rec, c) is not None:
+                    h[c] = getattr(rec, c)
+        if userblock:
+            with open(d / fname, "r+b") as fh:
+                fh.write(b"bench notes \x00\x01\x02")
+    return f
+
+
+def define_benchlog_cases(camp):
+    b = "benchlog: "
+    log = bench_log()
+    toml = text_file("hrg.toml", BENCH_TOML)
+    case(f"{b}fit: a bench log without metadata", ["fit", "bench.csv"], "refuse", ("bench.csv",),
+         log)
+    for cmd in (["noise"], ["fit"], ["diagnose", "--quiet"]):
+        case(f"{b}{cmd[0]}: the bench log with --column and its metadata",
+             cmd + ["bench.csv", "--column", BENCH_MAP] + BENCH_META, "ok_or_untrust", (), log)
+        case(f"{b}{cmd[0]}: the bench log with --config hrg.toml",
+             cmd + ["bench.csv", "--config", "hrg.toml"], "ok_or_untrust", (), seq(log, toml))
+    case(f"{b}convert: the bench log with --config to HDF5",
+         ["convert", "bench.csv", "out.h5", "--config", "hrg.toml"], "ok", (), seq(log, toml))
+    for label, sep in (("tab", "\t"), ("semicolon", ";")):
+        case(f"{b}noise: a {label}-separated bench log",
+             ["noise", "bench.csv", "--column", BENCH_MAP] + BENCH_META, "ok_or_untrust", (),
+             bench_log(sep=sep))
+        case(f"{b}noise: a {label}-separated bench log with decimal commas",
+             ["noise", "bench.csv", "--column", BENCH_MAP] + BENCH_META, "refuse", ("bench.csv",),
+             bench_log(sep=sep, decimal=","), line=True)
+    case(f"{b}noise: a whitespace-separated bench log",
+         ["noise", "bench.csv", "--column", "t=time,omega=rate[deg/s]"] + BENCH_META,
+         "ok_or_untrust", (), bench_log(sep=" "))
+    case(f"{b}fit: --column names a column the log lacks",
+         ["fit", "bench.csv", "--column", "t=Time (s),omega=Rate[deg/s]"] + BENCH_META, "refuse",
+         ("bench.csv",), log)
+    for bad in ("x=Time", "omega=r[furlong]", "omega", "omega=a,omega=b"):
+        case(f"{b}fit: --column {bad}", ["fit", "bench.csv", "--column", bad], "refuse",
+             ("--column",), log)
+    case(f"{b}fit: --table-rate against the file's table_rate", ["fit", "camp", "--table-rate",
+         "4 deg/s"], "refuse", ("--table-rate",), camp)
+    case(f"{b}fit: --table-rate not a number", ["fit", "bench.csv", "--column", BENCH_MAP,
+         "--table-rate", "fast", "--sample-rate", "50"], "refuse", ("--table-rate",), log)
+    case(f"{b}fit: --sample-rate and --sample-period", ["fit", "camp", "--sample-rate", "50",
+         "--sample-period", "20 ms"], "refuse", ("--sample-rate",), camp)
+    for value in ("0", "-5", "1e3", "x"):
+        case(f"{b}fit: --max-samples {value}", ["fit", "camp", "--max-samples", value], "refuse",
+             ("--max-samples",), camp)
+    case(f"{b}fit: a run over --max-samples", ["fit", "camp", "--max-samples", "100"], "refuse",
+         ("--max-samples",), camp)
+    for label, setup in (("a FIFO", lambda d: os.mkfifo(d / "hrg.toml")),
+                         ("not TOML", text_file("hrg.toml", "[recording\n")),
+                         ("binary", text_file("hrg.toml", b"\x00\xff\xfe")),
+                         ("an unknown table", text_file("hrg.toml", "[nose]\n")),
+                         ("a bad noise floor", text_file("hrg.toml", "[noise]\nfloor = 'rrw=x'\n")),
+                         ("a directory", lambda d: (d / "hrg.toml").mkdir())):
+        for cmd in (["fit"], ["noise"], ["apply", "comp.json"]):
+            case(f"{b}{cmd[0]}: --config is {label}", cmd + ["camp", "--config", "hrg.toml"]
+                 + (["--out", "o"] if cmd[0] == "apply" else []), "refuse", ("hrg.toml",),
+                 seq(camp, setup))
+    case(f"{b}fit: --config /dev/zero", ["fit", "camp", "--config", "/dev/zero"], "refuse",
+         ("/dev/zero",), camp)
+    # each run once
+    case(f"{b}fit: the same run twice (a copy)", ["fit", "camp"], "refuse", ("rate_p8dps_copy.csv",),
+         seq(camp, lambda d: shutil.copy(d / "camp/rate_p8dps.csv", d / "camp/rate_p8dps_copy.csv")))
+    case(f"{b}diagnose: the same run as CSV and HDF5", ["diagnose", "camp", "--quiet"], "refuse",
+         ("rate_p8dps.h5", "rate_p8dps.csv"), seq(camp, as_format("camp/rate_p8dps.csv",
+                                                                 "camp/rate_p8dps.h5")))
+    case(f"{b}fit: a MAT v5 file with two dpsi variables", ["fit", "dup.mat"], "refuse",
+         ("dup.mat",), hostile("dup.mat", _mat_duplicate))
+    # size limits before allocation, no hang
+    for name, make in (("fill.h5", _h5_fill), ("zero.h5", _h5_external("/dev/zero", 1_000_000)),
+                       ("zero_big.h5", _h5_external("/dev/zero", 500_000_000)),
+                       ("bomb.mat", _mat_bomb), ("rows.parquet", _parquet_rows),
+                       ("corrupt.mat", _mat_corrupt)):
+        for cmd in (["fit"], ["convert", name, "out.csv"]):
+            argv = cmd + ([name] if cmd[0] != "convert" else [])
+            case(f"{b}{cmd[0]}: {name}", argv, "refuse", (name,), hostile(name, make))
+
+    def fifo_external(d: Path):
+        os.mkfifo(d / "pipe")
+        _h5_external("pipe", 1000)(d / "pipe.h5")
+    case(f"{b}fit: HDF5 external storage in a FIFO", ["fit", "pipe.h5"], "refuse", ("pipe.h5",),
+         fifo_external)
+    case(f"{b}noise: HDF5 with a 2048-byte user block", ["noise", "ub.h5"], "ok_or_untrust", (),
+         as_format("camp/rate_p8dps.csv", "ub.h5", userblock=2048))
 
 
 def seq_fn(*fns):

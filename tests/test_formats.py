@@ -18,9 +18,9 @@ needs_examples = pytest.mark.skipif(not os.path.isdir(EXAMPLES),
 ENDING = {"csv": ".csv", "hdf5": ".h5", "mat5": ".mat", "mat7.3": ".mat", "parquet": ".parquet"}
 
 
-def full_recording(n=400, gap=True):
+def full_recording(n=400, gap=True, seed=3):
     """Every column, text metadata, a dropped sample, awkward float64 bits."""
-    rng = np.random.default_rng(3)
+    rng = np.random.default_rng(seed)
     T = 0.005
     t = np.arange(1, n + 1) * T
     if gap:
@@ -225,14 +225,14 @@ def test_matlab_refuses_a_metadata_key_it_cannot_name(tmp_path):
 
 
 def test_a_campaign_directory_may_mix_formats(tmp_path):
-    rec = full_recording(gap=False)
-    write_recording(tmp_path / "a.csv", rec)
-    write_recording_as(tmp_path / "b.h5", rec)
-    write_recording_as(tmp_path / "c.parquet", rec)
+    runs = [full_recording(gap=False, seed=s) for s in (3, 4, 5)]    # three runs: each once
+    write_recording(tmp_path / "a.csv", runs[0])
+    write_recording_as(tmp_path / "b.h5", runs[1])
+    write_recording_as(tmp_path / "c.parquet", runs[2])
     (tmp_path / "truth.json").write_text("{}")
     recs = load_campaign(str(tmp_path))
     assert [r.name for r in recs] == ["a.csv", "b.h5", "c.parquet"]
-    assert all(same_recording(recs[0], r) for r in recs[1:])
+    assert all(same_recording(run, r) for run, r in zip(runs, recs))
 
 
 def test_more_bad_binary_files_are_one_line_errors(tmp_path):

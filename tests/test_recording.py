@@ -343,9 +343,11 @@ def test_an_absurd_last_time_is_counted_not_wrapped(tmp_path, last, message):
     (b"", ": empty file"),
     (b"\n  \n\n", ": empty file"),
     (b"t,dpsi\n0.01,0.001\n", ": not a recording: no '# hrg-recording: 1' line before the "
-                              "header (line 1 reads 't,dpsi')"),
+                              "header (line 1 reads 't,dpsi') (a bench log: give --column or "
+                              "--config)"),
     (b'{"effect": "none"}\n', ": not a recording: no '# hrg-recording: 1' line before the "
-                              "header (line 1 reads '{\"effect\": \"none\"}')"),
+                              "header (line 1 reads '{\"effect\": \"none\"}') (a bench log: "
+                              "give --column or --config)"),
     (b"# hrg-recording: 1\n# table_rate: 1\n", ":2: no header row after the metadata"),
     (b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR", ":1: not a recording: binary data (NUL bytes)"),
     (b"# hrg-recording: 1\n# instrument: \xff\xfe\n", ":2: not UTF-8 text"),
@@ -430,8 +432,9 @@ def test_writer_refuses_existing_and_bad_input(tmp_path):
 # --- campaigns -------------------------------------------------------------------------
 
 def test_load_campaign_directory_list_and_errors(tmp_path):
-    for name in ("b.csv", "a.csv"):
-        write_text(tmp_path, good_lines(), name=name)
+    for seed, name in enumerate(("b.csv", "a.csv")):
+        write_text(tmp_path, good_lines(seed=seed), name=name)   # two runs (the same run twice
+        # is refused: test_recording_benchlog)
     (tmp_path / "truth.json").write_text("{}")
     recs = load_campaign(str(tmp_path))
     assert [r.name for r in recs] == ["a.csv", "b.csv"]
@@ -440,7 +443,7 @@ def test_load_campaign_directory_list_and_errors(tmp_path):
     empty.mkdir()
     with pytest.raises(RecordingError, match="no \\*.csv recordings in this directory"):
         load_campaign(str(empty))
-    lines = good_lines()
+    lines = good_lines(seed=2)
     lines[3] = "# K_nominal: 0.31"
     write_text(tmp_path, lines, name="c.csv")
     recs = load_campaign(str(tmp_path))

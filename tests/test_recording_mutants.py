@@ -205,8 +205,13 @@ def _header_error(text):
 
 
 def test_header_separator_and_column_count_edges():
-    assert _header_error("t;dpsi") == "f.csv:7: header row: columns must be separated by commas"
-    assert _header_error("t\tdpsi") == "f.csv:7: header row: columns must be separated by commas"
+    # the separator of the header row: a comma, else a tab, a semicolon, else whitespace
+    assert [rec_csv.detect_separator(h) for h in ("t;dpsi", "t\tdpsi", "t  dpsi", "dpsi",
+                                                   "t,dpsi;x", "t;dpsi\tx")] == \
+        [";", "\t", None, ",", ",", "\t"]
+    for sep, text in ((";", "t;dpsi"), ("\t", "t\tdpsi"), (None, " t  dpsi ")):
+        assert rec_csv.parse_header(text, "f.csv", 7, [], sep)[0] == ["t", "dpsi"]
+    assert _header_error("t;dpsi").startswith("f.csv:7: not a recording")   # read with commas
     assert _header_error("dpsi") == "f.csv:7: missing column 't' (time)"     # one column, no separator
     assert _header_error("t") == "f.csv:7: missing column: need 'dpsi' or 'omega'"
     names, _, _ = rec_csv.parse_header("t,dpsi,a;b", "f.csv", 7, [])          # a comma: not refused

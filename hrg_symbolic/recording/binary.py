@@ -148,6 +148,8 @@ def _read_mat5(path, limit):
         too_big(path, name, count, limit, f"values (shape {tuple(shape)})")
         if cls in MAT_CLASSES:
             listed.append(name)
+        elif _is_column(name):
+            raise RecordingError(path, f"column {name}: not numbers (MATLAB class {cls})")
     if not listed:
         return meta, columns
     variables = loadmat(path, squeeze_me=False, chars_as_strings=True, mat_dtype=False,
