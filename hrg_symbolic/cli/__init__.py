@@ -189,7 +189,7 @@ def main(argv=None) -> int:
         module = importlib.import_module(f"hrg_symbolic.cli.{args.command}")
         from .reading import READS_RECORDINGS, apply_setup
         if args.command in READS_RECORDINGS:
-            apply_setup(args)
+            apply_setup(args, noise_floor_spec)
         with warnings.catch_warnings():
             # numpy's overflow/invalid warnings are multi-line noise: every number that
             # matters is checked for finiteness and refused in one line where it enters

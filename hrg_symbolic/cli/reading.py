@@ -103,14 +103,14 @@ def read_options(args):
                        sources=sources)
 
 
-def apply_setup(args) -> None:
+def apply_setup(args, noise_floor_spec) -> None:
     """Defaults from ``--config`` for the options a command has and the command line left
-    unset: ``--noise-floor`` (``[noise] floor``) and ``--effect`` (``[diagnose] effects``)."""
+    unset: ``--noise-floor`` (``[noise] floor``, parsed by ``noise_floor_spec``, the option's
+    own type) and ``--effect`` (``[diagnose] effects``)."""
     setup = setup_of(args)
     if setup is None:
         return
     if setup.noise_floor is not None and getattr(args, "noise_floor", False) is None:
-        from . import noise_floor_spec
         try:
             args.noise_floor = noise_floor_spec(setup.noise_floor)
         except argparse.ArgumentTypeError as exc:
