@@ -885,7 +885,8 @@ def define_benchlog_cases(camp):
         case(f"{b}{cmd[0]}: the bench log with --config hrg.toml",
              cmd + ["bench.csv", "--config", "hrg.toml"], "ok_or_untrust", (), seq(log, toml))
     case(f"{b}convert: the bench log with --config to HDF5",
-         ["convert", "bench.csv", "out.h5", "--config", "hrg.toml"], "ok", (), seq(log, toml))
+         ["convert", "bench.csv", "o", "--to", "hdf5", "--config", "hrg.toml"], "ok", (),
+         seq(log, toml))
     for label, sep in (("tab", "\t"), ("semicolon", ";")):
         case(f"{b}noise: a {label}-separated bench log",
              ["noise", "bench.csv", "--column", BENCH_MAP] + BENCH_META, "ok_or_untrust", (),
@@ -922,7 +923,7 @@ def define_benchlog_cases(camp):
         for cmd in (["fit"], ["noise"], ["apply", "comp.json"]):
             case(f"{b}{cmd[0]}: --config is {label}", cmd + ["camp", "--config", "hrg.toml"]
                  + (["--out", "o"] if cmd[0] == "apply" else []), "refuse", ("hrg.toml",),
-                 seq(camp, setup))
+                 seq(camp, comp_file(), setup))
     case(f"{b}fit: --config /dev/zero", ["fit", "camp", "--config", "/dev/zero"], "refuse",
          ("/dev/zero",), camp)
     # each run once

@@ -110,11 +110,13 @@ def apply_setup(args, noise_floor_spec) -> None:
     setup = setup_of(args)
     if setup is None:
         return
-    if setup.noise_floor is not None and getattr(args, "noise_floor", False) is None:
+    if setup.noise_floor is not None:          # checked by every command that reads the file
         try:
-            args.noise_floor = noise_floor_spec(setup.noise_floor)
+            floor = noise_floor_spec(setup.noise_floor)
         except argparse.ArgumentTypeError as exc:
             raise ValueError(f"{setup.path}: noise.floor: {exc}") from None
+        if getattr(args, "noise_floor", False) is None:
+            args.noise_floor = floor
     if setup.effects and getattr(args, "effect", None) == []:
         args.effect = list(setup.effects)
 
