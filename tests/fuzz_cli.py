@@ -775,12 +775,12 @@ def _h5_attrs(f):
     f.attrs["sample_period"] = 0.01
 
 
-def _h5_fill(path):
+def _h5_fill(path, n=2 * 10 ** 9):
     import h5py
     with h5py.File(path, "w") as f:
         _h5_attrs(f)
         for c in ("t", "dpsi"):
-            f.create_dataset(c, shape=(2 * 10 ** 9,), dtype="f8", fillvalue=1.0, chunks=(1 << 20,))
+            f.create_dataset(c, shape=(n,), dtype="f8", fillvalue=1.0, chunks=(1 << 20,))
 
 
 def _h5_external(target, n):
@@ -938,6 +938,10 @@ def define_benchlog_cases(camp):
     for name, make in (("fill.h5", _h5_fill), ("zero.h5", _h5_external("/dev/zero", 1_000_000)),
                        ("zero_big.h5", _h5_external("/dev/zero", 500_000_000)),
                        ("bomb.mat", _mat_bomb), ("rows.parquet", _parquet_rows),
+                       # below the default size limit: refused by their inflation
+                       ("fill_small.h5", lambda p: _h5_fill(p, 10 ** 8)),
+                       ("bomb_small.mat", lambda p: _mat_bomb(p, 10 ** 8)),
+                       ("rows_small.parquet", lambda p: _parquet_rows(p, 10 ** 8)),
                        ("corrupt.mat", _mat_corrupt)):
         for cmd in (["fit"], ["convert", name, "out.csv"]):
             argv = cmd + ([name] if cmd[0] != "convert" else [])

@@ -298,3 +298,27 @@ def test_csv_row_count_checked_before_parsing(tmp_path):
     assert load_recording(path, options=ReadOptions(
         columns=options().columns, meta=options().meta, max_samples=N + 1)).n == N
     assert math.isfinite(load_recording(path, options=options()).duration)
+
+
+def test_declared_data_far_beyond_the_stored_bytes_refused_under_the_limit(tmp_path):
+    """A fill value of 1e8 samples (below the default size limit) in a file of kilobytes."""
+    path = tmp_path / "fill.h5"
+    _h5(path, shape=(10 ** 8,), dtype="f8", fillvalue=1.0, chunks=(1 << 16,))
+    msg = refusal(load_recording, path)
+    assert "declares 1600000000 bytes of data in" in msg and "--max-samples" in msg
+    # an explicit limit is the only check then: that limit refuses it as well
+    assert "more than the size limit of 1000" in refusal(
+        load_recording, path, options=ReadOptions(max_samples=1000))
+
+
+def test_a_compressed_recording_is_not_taken_for_a_bomb(tmp_path):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    n = 3_000_000                        # 48 MB of float64 data: above the 1 MB floor's 32 MB
+    t = np.arange(1, n + 1) * 1e-3
+    dpsi = np.full(n, 1e-4) + 1e-9 * np.random.default_rng(0).standard_normal(n)
+    table = pa.table({"t": t, "dpsi": dpsi}).replace_schema_metadata(
+        {"hrg-recording": "1", "table_rate": "0.1", "sample_period": "0.001"})
+    path = tmp_path / "long.parquet"
+    pq.write_table(table, path, compression="zstd")
+    assert load_recording(path).n == n

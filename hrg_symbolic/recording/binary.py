@@ -77,8 +77,27 @@ def too_big(path, name, count, limit, what="values"):
                                    "samples (raise it with --max-samples)")
 
 
+#: a binary file may declare at most this many times its own size in data (with the default
+#: size limit): compression of measured data gives far less; more is a fill value, a
+#: decompression bomb or storage outside the file
+MAX_INFLATION = 32
+INFLATION_FLOOR = 1 << 20      # bytes: a file this small may always declare 32 MB
+
+
+def check_inflation(path, declared: int, stored: int, inflation: bool) -> None:
+    """Refuse a file whose variables declare more than ``MAX_INFLATION`` times the bytes it
+    stores (``inflation`` False: the size limit was given explicitly, only it applies)."""
+    if inflation and declared > MAX_INFLATION * max(stored, INFLATION_FLOOR):
+        raise RecordingError(path, f"declares {declared} bytes of data in {stored} bytes of "
+                                   f"storage (more than {MAX_INFLATION} times; a fill value or a "
+                                   "decompression bomb?); if the file is right, give "
+                                   "--max-samples")
+
+
 def _check_external(path, name, ds):
-    """External storage of an HDF5 dataset: every file it names must be a regular file."""
+    """External storage of an HDF5 dataset: every file it names must be a regular file;
+    returns the bytes they hold."""
+    held = 0
     for entry in ds.external or ():
         ext = entry[0].decode("utf-8", "replace") if isinstance(entry[0], bytes) else str(entry[0])
         for where in (ext, os.path.join(os.path.dirname(os.path.abspath(path)), ext)):
@@ -90,6 +109,9 @@ def _check_external(path, name, ds):
                 raise RecordingError(path, f"variable {name!r}: its data are stored in {ext!r}, "
                                            "which is not a regular file (a FIFO or device); "
                                            "refusing to read it")
+            held += st.st_size
+            break
+    return held
 
 
 def _check_hdf5_dataset(path, name, obj, limit):
@@ -99,20 +121,24 @@ def _check_hdf5_dataset(path, name, obj, limit):
     too_big(path, name, obj.size, limit, f"values (shape {obj.shape})")
     too_big(path, name, obj.size * max(1, obj.dtype.itemsize) // 8, limit,
             f"8-byte words of {obj.dtype} data")
-    _check_external(path, name, obj)
+    return _check_external(path, name, obj)
 
 
-def _read_hdf5(path, limit):
+def _read_hdf5(path, limit, inflation):
     import h5py
 
     meta, columns = {}, {}
     with h5py.File(path, "r") as f:
         for key, value in f.attrs.items():
             _put(path, meta, key, _decode_attr(value))
-        for name, obj in f.items():
-            if not isinstance(obj, h5py.Dataset):
-                continue                     # groups (MATLAB's #refs#, structs): not ours
-            _check_hdf5_dataset(path, name, obj, limit)
+        datasets = [(name, obj) for name, obj in f.items() if isinstance(obj, h5py.Dataset)]
+        # groups (MATLAB's #refs#, structs): not ours
+        stored, declared = os.path.getsize(path), 0
+        for name, obj in datasets:
+            stored += _check_hdf5_dataset(path, name, obj, limit)
+            declared += obj.size * max(1, obj.dtype.itemsize)
+        check_inflation(path, declared, stored, inflation)
+        for name, obj in datasets:
             cls = _decode_attr(obj.attrs.get("MATLAB_class", ""))
             if cls == "char":
                 _put(path, meta, name, _h5_text(path, name, obj))
@@ -133,11 +159,11 @@ MAT_CLASSES = {"double", "single", "int8", "uint8", "int16", "uint16", "int32", 
                "int64", "uint64", "char", "logical"}
 
 
-def _read_mat5(path, limit):
+def _read_mat5(path, limit, inflation):
     from scipy.io import loadmat, whosmat
 
     meta, columns = {}, {}
-    listed, seen = [], set()
+    listed, seen, declared = [], set(), 0
     for name, shape, cls in whosmat(path):
         if name in seen:
             raise RecordingError(path, f"variable {name!r} appears twice")
@@ -148,8 +174,10 @@ def _read_mat5(path, limit):
         too_big(path, name, count, limit, f"values (shape {tuple(shape)})")
         if cls in MAT_CLASSES:
             listed.append(name)
+            declared += 8 * count
         elif _is_column(name):
             raise RecordingError(path, f"column {name}: not numbers (MATLAB class {cls})")
+    check_inflation(path, declared, os.path.getsize(path), inflation)
     if not listed:
         return meta, columns
     variables = loadmat(path, squeeze_me=False, chars_as_strings=True, mat_dtype=False,
@@ -167,7 +195,7 @@ def _read_mat5(path, limit):
     return meta, columns
 
 
-def _read_parquet(path, limit):
+def _read_parquet(path, limit, inflation):
     import pyarrow.parquet as pq
 
     from .record import MAX_COLUMNS
@@ -179,6 +207,7 @@ def _read_parquet(path, limit):
     raw = sum(md.row_group(i).total_byte_size for i in range(md.num_row_groups))
     too_big(path, None, raw // (8 * max(1, md.num_columns)), limit,
             f"rows' worth of data ({raw} bytes uncompressed)")
+    check_inflation(path, raw, os.path.getsize(path), inflation)
     table = pq.read_table(path)
     meta, columns = {}, {}
     for key, value in (table.schema.metadata or {}).items():
@@ -198,15 +227,16 @@ def _read_parquet(path, limit):
     return meta, columns
 
 
-def read_columns(path, fmt: str, limit: int):
+def read_columns(path, fmt: str, limit: int, inflation: bool = True):
     """The metadata and columns of an HDF5 / MATLAB / Parquet recording (``fmt`` from its
     first bytes), unchecked; a file the reader cannot read raises one ``RecordingError`` line.
 
     Declared shapes, row counts and uncompressed sizes are checked against ``limit``
-    (samples) before anything is read; duplicate variables are refused."""
+    (samples) before anything is read, and, with ``inflation``, the declared bytes against
+    the bytes the file stores (``check_inflation``); duplicate variables are refused."""
     reader = {"hdf5": _read_hdf5, "mat5": _read_mat5, "parquet": _read_parquet}[fmt]
     try:
-        return reader(path, limit)
+        return reader(path, limit, inflation)
     except RecordingError:
         raise
     except MemoryError:

@@ -483,7 +483,8 @@ def read_binary(path, fmt: str, *, max_missing_fraction: float = 0.01,
     """Read an HDF5 / MATLAB / Parquet recording (``fmt`` from its first bytes): the columns of
     ``binary.read_columns`` through the same checks as a CSV file (``recording_from_columns``)."""
     limit = options.limit if options is not None else default_max_samples()
-    meta, columns = read_columns(path, fmt, limit)
+    explicit = options is not None and options.max_samples is not None
+    meta, columns = read_columns(path, fmt, limit, inflation=not explicit)
     return recording_from_columns(path, meta, columns, max_missing_fraction=max_missing_fraction,
                                   options=options)
 
