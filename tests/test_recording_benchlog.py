@@ -322,3 +322,16 @@ def test_a_compressed_recording_is_not_taken_for_a_bomb(tmp_path):
     path = tmp_path / "long.parquet"
     pq.write_table(table, path, compression="zstd")
     assert load_recording(path).n == n
+
+
+def test_parquet_of_repeated_values_is_refused_by_its_inflation(tmp_path):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    n = 4_000_000                      # 64 MB of float64 zeros, stored in a few kB
+    z = np.zeros(n)
+    table = pa.table({"t": z, "dpsi": z}).replace_schema_metadata(
+        {"hrg-recording": "1", "table_rate": "0.1", "sample_period": "0.01"})
+    path = tmp_path / "zeros.parquet"
+    pq.write_table(table, path, compression="zstd")
+    assert path.stat().st_size < 100_000
+    assert f"declares {16 * n} bytes of data" in refusal(load_recording, path)

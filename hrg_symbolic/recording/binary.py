@@ -207,7 +207,10 @@ def _read_parquet(path, limit, inflation):
     raw = sum(md.row_group(i).total_byte_size for i in range(md.num_row_groups))
     too_big(path, None, raw // (8 * max(1, md.num_columns)), limit,
             f"rows' worth of data ({raw} bytes uncompressed)")
-    check_inflation(path, raw, os.path.getsize(path), inflation)
+    # encoded sizes are small for repeated values (run lengths, dictionaries): a float64
+    # column in memory is 8 bytes a row
+    check_inflation(path, max(raw, 8 * md.num_rows * md.num_columns), os.path.getsize(path),
+                    inflation)
     table = pq.read_table(path)
     meta, columns = {}, {}
     for key, value in (table.schema.metadata or {}).items():
