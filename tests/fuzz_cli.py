@@ -36,6 +36,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -758,13 +759,17 @@ def bench_log(fname="bench.csv", sep=",", decimal=".", src="camp/rate_p8dps.csv"
     return f
 
 
+_HOSTILE_LOCK = threading.Lock()
+
+
 def hostile(name, make):
     """A hostile file made once into the sandbox's base, copied into each case (``make(path)``)."""
     def f(d: Path):
         src = BASE / "hostile" / name
-        if not src.exists():
-            src.parent.mkdir(exist_ok=True)
-            make(src)
+        with _HOSTILE_LOCK:                     # cases run in threads: make each file once
+            if not src.exists():
+                src.parent.mkdir(exist_ok=True)
+                make(src)
         shutil.copy(src, d / name)
     return f
 
