@@ -68,7 +68,7 @@ def parse_column_map(text: str, where: str = "--column") -> dict:
     ``omega``, ``As``, ``Ac``, ``theta``), the file's column name and, in brackets,
     the unit of the file's column (no unit: SI, or the unit the file's header gives).
     """
-    pairs = [item for item in _split_items(text)]
+    pairs = _split_items(text)
     if not pairs:
         raise ValueError(f"{where}: empty column map (give e.g. t=Time,omega=Rate[deg/s])")
     return column_map(pairs, where)
@@ -89,15 +89,11 @@ def _split_items(text):
     out = []
     for item in items:
         if "=" not in item:
-            raise ValueError(f"{where_of(item)}: expected FORMAT=FILE_NAME[UNIT], e.g. "
-                             "omega=GyroRate_dps[deg/s]")
+            raise ValueError(f"--column {item.strip()[:60]}: expected FORMAT=FILE_NAME[UNIT], "
+                             "e.g. omega=GyroRate_dps[deg/s]")
         fmt, name = item.split("=", 1)
         out.append((fmt.strip(), name.strip()))
     return out
-
-
-def where_of(item):
-    return f"--column {item.strip()[:60]}"
 
 
 def column_map(pairs, where="--column") -> dict:
@@ -151,10 +147,6 @@ class ReadOptions:
     @property
     def limit(self) -> int:
         return self.max_samples if self.max_samples is not None else default_max_samples()
-
-    def mapped(self, cell_name: str):
-        """(format name, unit) for a file column name, or None when not mapped."""
-        return self.columns.get(cell_name)
 
     def targets(self) -> set:
         return {canon for canon, _ in self.columns.values()}
