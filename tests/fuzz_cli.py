@@ -762,6 +762,21 @@ def bench_log(fname="bench.csv", sep=",", decimal=".", src="camp/rate_p8dps.csv"
 _HOSTILE_LOCK = threading.Lock()
 
 
+def same_as_simulated(out, src="camp/rate_p8dps.csv"):
+    """Check: the run read from the bench log holds the simulated run's rates and metadata."""
+    def check(d: Path, stdout):
+        import numpy as np
+        from hrg_symbolic.recording import load_recording
+        got, ref = load_recording(d / out), load_recording(BASE / src)
+        if not np.allclose(got.omega, ref.omega, rtol=1e-14, atol=0):
+            return "the rates differ from the simulated run's"
+        if not (math.isclose(got.table_rate, ref.table_rate, rel_tol=1e-12) and
+                got.sample_period == ref.sample_period and got.K_nominal == ref.K_nominal):
+            return "the metadata differ from the simulated run's"
+        return None
+    return check
+
+
 def hostile(name, make):
     """A hostile file made once into the sandbox's base, copied into each case (``make(path)``)."""
     def f(d: Path):
@@ -891,7 +906,7 @@ def define_benchlog_cases(camp):
              cmd + ["bench.csv", "--config", "hrg.toml"], "ok_or_untrust", (), seq(log, toml))
     case(f"{b}convert: the bench log with --config to HDF5",
          ["convert", "bench.csv", "o", "--to", "hdf5", "--config", "hrg.toml"], "ok", (),
-         seq(log, toml))
+         seq(log, toml), check=same_as_simulated("o/bench.h5"))
     for label, sep in (("tab", "\t"), ("semicolon", ";")):
         case(f"{b}noise: a {label}-separated bench log",
              ["noise", "bench.csv", "--column", BENCH_MAP] + BENCH_META, "ok_or_untrust", (),
