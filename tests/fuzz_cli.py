@@ -412,8 +412,10 @@ def define_cases():
         ("K_nominal text", mutate("e.csv", set_meta("K_nominal", "abc")), True),
         ("duplicated key", mutate("e.csv", lambda ls: ls[:2] + [ls[1]] + ls[2:]), True),
         ("200 kB metadata line", mutate("e.csv", lambda ls: ls[:1] + ["# note: " + "y" * 200_000] + ls[1:]), True),
-        ("semicolon separated", mutate("e.csv", lambda ls: [ln.replace(",", ";") for ln in ls]), True),
-        ("tab separated", mutate("e.csv", lambda ls: [ln.replace(",", "\t") for ln in ls]), True),
+        ("semicolon separated, decimal commas", mutate("e.csv", lambda ls: [
+            ln.replace(",", ";").replace(".", ",") if not ln.startswith("#") else ln for ln in ls]), True),
+        ("tab header, comma data", mutate("e.csv", lambda ls: [
+            ln.replace(",", "\t") if ln.startswith("t,") else ln for ln in ls]), True),
         ("missing t column", mutate("e.csv", lambda ls: [ln.replace("t,", "time,", 1) if ln.startswith("t,") else ln for ln in ls]), True),
         ("missing dpsi and omega", mutate("e.csv", lambda ls: [",".join(ln.split(",")[:1] + ln.split(",")[3:]) if not ln.startswith("#") else ln for ln in ls]), True),
         ("As without Ac", mutate("e.csv", lambda ls: [",".join(ln.split(",")[:4]) if not ln.startswith("#") else ln for ln in ls]), True),
@@ -455,6 +457,9 @@ def define_cases():
         case(f"loader: {title}", ["fit", "e.csv"], "refuse", ("e.csv",), setup, line=line)
     for title, setup, line in loader[::4]:
         case(f"loader via diagnose: {title}", ["diagnose", "e.csv", "--quiet"], "refuse", ("e.csv",), setup, line=line)
+    for title, sep in (("semicolon", ";"), ("tab", "\t")):     # the header row decides
+        case(f"loader: {title} separated (valid)", ["fit", "e.csv", "--json"], "ok_or_untrust", (),
+             mutate("e.csv", lambda ls, sep=sep: [ln.replace(",", sep) for ln in ls]))
     case("loader: omega contradicting dpsi (dpsi used, warned)", ["fit", "e.csv", "--json"], "ok_or_untrust", (),
          mutate("e.csv", set_cell(12, 2, "1e5")))
     case("loader: quoted cells (read as numbers)", ["fit", "q.csv", "--json"], "ok_or_untrust", (),

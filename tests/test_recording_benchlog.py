@@ -196,6 +196,9 @@ def test_the_same_run_twice_is_refused_naming_both(tmp_path):
     assert msg.startswith(f"{b}: the same run as {a}")
     write_bench(tmp_path, "b.csv", seed=2)            # another run at the same rate: kept
     assert len(load_campaign([a, b], options=options())) == 2
+    link = str(tmp_path / "link.csv")                 # one file under two names: read once
+    os.link(a, link)
+    assert len(load_campaign([a, link], options=options())) == 1
 
 
 def test_the_same_run_in_two_formats_is_refused(tmp_path):

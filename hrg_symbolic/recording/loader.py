@@ -396,7 +396,11 @@ def load_campaign(paths_or_dir, **kwargs) -> list:
             files.append(item)
     seen, recs = set(), []
     for f in files:
-        key = os.path.realpath(f)
+        try:
+            st = os.stat(f)
+            key = (st.st_dev, st.st_ino)     # one file under two names (a link) is read once
+        except OSError:
+            key = os.path.realpath(f)        # load_recording says why it cannot be read
         if key in seen:
             continue
         seen.add(key)
