@@ -235,9 +235,12 @@ def build_parser(command: str | None = None, *, every: bool | None = None):
     from .. import __version__
     parser.add_argument("--version", action="version", version=f"hrg {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    from .reading import READS_RECORDINGS, parent
     for name, help_text in COMMANDS.items():
+        reads = name in READS_RECORDINGS and (every or name == command)
         p = sub.add_parser(name, help=help_text, description=help_text,
-                           formatter_class=argparse.RawDescriptionHelpFormatter)
+                           formatter_class=argparse.RawDescriptionHelpFormatter,
+                           parents=[parent()] if reads else [])
         if every or name == command:  # import only the module that will run
             module = importlib.import_module(f"hrg_symbolic.cli.{name}")
             module.add_arguments(p)
@@ -307,6 +310,9 @@ def main(argv=None) -> int:
             print(f"hrg: error: no COMMAND given (one of {', '.join(COMMANDS)})", file=sys.stderr)
             return 2
         module = importlib.import_module(f"hrg_symbolic.cli.{args.command}")
+        from .reading import READS_RECORDINGS, apply_setup
+        if args.command in READS_RECORDINGS:
+            apply_setup(args, noise_floor_spec)
         with warnings.catch_warnings():
             # numpy's overflow/invalid warnings are multi-line noise: every number that
             # matters is checked for finiteness and refused in one line where it enters

@@ -148,7 +148,7 @@ def run(args) -> int:
     from ..compensation import Compensation, certified_order_chooser, table_order_chooser
     from ..fit.fitter import fit_campaign
     from ..effects import EFFECTS
-    from ..recording.loader import load_campaign
+    from . import reading
 
     residual = _residual(args.residual)
     if args.fit_only and args.effect:
@@ -160,7 +160,7 @@ def run(args) -> int:
         if name not in EFFECTS:
             raise UsageError(f"--effect: unknown effect {name!r}; known: {', '.join(EFFECTS)}")
     diagnosis = load_diagnosis(args.from_diagnosis) if args.from_diagnosis else None
-    recordings = load_campaign(args.paths)
+    recordings = reading.load(args, args.paths)
     inputs = [str(r.path) for r in recordings]
     check_output_path(args.output, inputs, args.force)
     use_channels = not args.no_channels

@@ -44,7 +44,8 @@ def run(args) -> int:
 
     from ..recording.formats import convert, same_recording
     from ..recording.record import RecordingError
-    from ..recording.loader import load_campaign, load_recording
+    from ..recording.loader import load_recording
+    from . import reading
 
     if args.output:
         inputs, out = list(args.paths), args.output
@@ -55,7 +56,7 @@ def run(args) -> int:
     if out in inputs:
         raise UsageError(f"-o {out}: is also an input")
     with Stages(["load", "write", "check"], args.quiet, "hrg convert") as st:
-        recordings = load_campaign(inputs)
+        recordings = reading.load(args, inputs)
         st.next()
         written = convert(recordings, out, args.to, overwrite=args.force,
                           inputs=inputs + [str(r.path) for r in recordings])

@@ -40,9 +40,9 @@ def run(args) -> int:
     from .. import safe_io
     from ..noise.allan import estimate_noise_model, plot_allan, quantization_step, residual_pieces
     from ..fit.fitter import fit_campaign
-    from ..recording.loader import load_campaign
+    from . import reading
 
-    recordings = load_campaign(args.paths)
+    recordings = reading.load(args, args.paths)
     from .jsonout import check_json_target
     from .progress import Stages
     check_json_target(args.json, args.force)
