@@ -112,7 +112,6 @@ def _command_examples(name):
     return [e for e in _examples(_help(sub.choices[name])) if e not in seen] + seen
 
 
-SLOW = {"bench", "fleet", "audit"}
 _MAKES = ("-o", "--output", "--json", "--report")
 
 
@@ -120,8 +119,8 @@ def _top_examples():
     return _examples(build_parser(every=False).format_help())
 
 
-@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in SLOW else n
-                                  for n in COMMANDS] + ["hrg"])
+@pytest.mark.slow             # every example runs as a process on inputs made by the fixture
+@pytest.mark.parametrize("name", [*COMMANDS, "hrg"])
 def test_help_examples_run_as_written(name, inputs, tmp_path):
     """Each command's examples, in order, in a copy of the inputs they read; an input of
     the same name as what an example makes (camp/, comp.json) is taken away first."""

@@ -136,6 +136,7 @@ def test_base_model_campaigns_are_consistent(seed):
     assert d.left_out == [] and d.final is d.base
 
 
+@pytest.mark.slow
 def test_two_effects_at_once():
     recs = campaign([make("damping_anisotropy", b=1e-5, theta_b=0.3),
                      make("bias_drift", bias_rate=3e-7)])

@@ -144,6 +144,7 @@ def test_symbolic_harmonics_match_numbers_exactly_rational():
             assert abs(mpmath.mpf(C.p) / C.q - closed.C[n]) < mpmath.mpf(10) ** -49
 
 
+@pytest.mark.slow
 def test_symbolic_harmonics_with_skew():
     import sympy as sp
     p = ReadoutParams.from_normalized(0.2, 0.05, -0.03, 0.1)

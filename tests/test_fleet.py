@@ -149,6 +149,7 @@ def test_killed_worker_reruns_its_campaigns_results_identical(fleet_root, refere
     assert not any(is_done(out, c, noise_floor=floor) for c in res.campaigns)
 
 
+@pytest.mark.slow
 def test_a_worker_with_a_noise_floor_writes_what_hrg_diagnose_writes(fleet_root, tmp_path):
     """``hrg fleet --noise-floor`` hands the floor to each campaign's diagnosis: the
     worker's JSON is byte for byte ``hrg diagnose --noise-floor``'s, and it differs

@@ -61,6 +61,7 @@ def _edit_marker(path, fn):
         json.dump(marker, fh)
 
 
+@pytest.mark.slow
 def test_edited_state_is_recomputed_with_a_warning(fleet, first_run, tmp_path, client):
     out = _fresh(first_run, tmp_path)
     camps = find_campaigns([fleet])
@@ -98,6 +99,7 @@ def test_edited_state_is_recomputed_with_a_warning(fleet, first_run, tmp_path, c
     assert not fourth.computed and not fourth.warnings and len(fourth.skipped) == 3
 
 
+@pytest.mark.slow
 def test_a_fifo_as_marker_is_recomputed_without_blocking(fleet, first_run, tmp_path, client):
     out = _fresh(first_run, tmp_path)
     res = _run(fleet, out, client)
@@ -127,6 +129,7 @@ def test_a_fifo_as_marker_is_recomputed_without_blocking(fleet, first_run, tmp_p
     assert all(is_done(out, x) for x in res.campaigns)
 
 
+@pytest.mark.slow
 def test_cli_warns_and_recomputes(fleet, first_run, tmp_path):
     out = _fresh(first_run, tmp_path)
     cmd = [sys.executable, "-m", "hrg_symbolic.cli", "fleet", str(fleet), "-o", str(out),

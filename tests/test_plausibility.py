@@ -164,6 +164,7 @@ def test_too_little_turn_gives_no_verdict():
     check_readout([R(rec, As=rec.Ac, Ac=rec.As)])
 
 
+@pytest.mark.slow
 def test_cli_refuses_swapped_channels_before_fitting(tmp_path):
     simulate_campaign(INSTR, [RunSpec(math.radians(r), 15.0, 100.0, theta0=0.2, seed=i)
                               for i, r in enumerate((-10, 10))], (), tmp_path / "c",

@@ -247,6 +247,7 @@ def test_fresh_derivation_reproduces_the_stored_coefficients():
         assert R.same(stored[k], fresh[k]), k
 
 
+@pytest.mark.slow
 def test_check_mode_detects_a_changed_coefficient(tmp_path, capsys):
     (tmp_path / "resonator.json").write_text(R.dumps(R.regression_record()))
     assert R.main(["--check", "--directory", str(tmp_path)]) == 0
