@@ -246,7 +246,8 @@ def define_cases():
                                   ("rate_m8dps.csv", "8 deg/s"))]))
     case("issue: table_rate 0 in one run", ["diagnose", "camp", "--quiet"], "untrust", (),
          seq(camp, mutate("camp/rate_p8dps.csv", set_meta("table_rate", "0"))))
-    case("issue: table_rate 0 alone, fit", ["fit", "z.csv"], "untrust", (),
+    case("issue: table_rate 0 alone, fit (static: refused, pointing to hrg noise)", ["fit", "z.csv"], "refuse",
+         ("z.csv", "hrg noise"),
          mutate("z.csv", set_meta("table_rate", "0")))
     case("issue: single 10-s run without channels, fit", ["fit", "short"], "untrust", (), copy_camp("short", "short"))
     case("issue: single 10-s run without channels, diagnose", ["diagnose", "short", "--quiet"], "untrust", (),

@@ -110,7 +110,7 @@ def test_motion_sensitivities_are_the_picard_fixed_point():
     (|D| T = 2.4) where the iteration needs many steps."""
     from hrg_symbolic.fit import model as F
     from hrg_symbolic.effects import make
-    from hrg_symbolic.fit_model import cumulative_integral
+    from hrg_symbolic.quadrature import cumulative_integral
     instr = InstrumentParams(K=0.29, A_avg=150, gamma=0.008, u1=0.005, u2=-0.004, noise=3e-5)
     recs = [simulate_run(instr, RunSpec(math.radians(w), 300, 200, theta0=0.3, seed=1),
                          [make("damping_anisotropy", b=2e-3, theta_b=0.4)])[0] for w in (-5, 10)]
@@ -144,14 +144,15 @@ def test_theta_true_is_the_picard_fixed_point():
     theta-independent motion term beside it; its columns, sin, cos of 2 theta and feedback
     D are those at the returned theta."""
     from hrg_symbolic.fit import model as F
-    from hrg_symbolic.effects import make
+    from hrg_symbolic.fit.layout import Layout
+    from hrg_symbolic.effects import get_fit_effect, make
     instr = InstrumentParams(K=0.29, A_avg=150, gamma=0.008, u1=0.005, u2=-0.004, noise=3e-5)
     recs = [simulate_run(instr, RunSpec(math.radians(w), 300, 200, theta0=0.3, seed=1),
                          [make("damping_anisotropy", b=2e-3, theta_b=0.4)])[0] for w in (-5, 10)]
     runs = runs_from_recordings(recs)
     fit = fit_runs(runs, ("damping_anisotropy",))
     for extra in ((), ("bias_drift",)):
-        lay = F.Layout(effects=fit.effects + tuple(F.get_fit_effect(e) for e in extra), runs=runs)
+        lay = Layout(effects=fit.effects + tuple(get_fit_effect(e) for e in extra), runs=runs)
         p = np.zeros(lay.size)
         for i, name in enumerate(lay.names()):
             p[i] = fit.value(name) if name in fit.names else 1e-6     # bias_rate, rad/s^2
